@@ -1,0 +1,572 @@
+//! Experiment plans: the TOML a researcher writes, parsed in two stages (a raw layer that rejects
+//! unknown keys with their location, then a validated [`Plan`]) and expanded into run specs.
+//!
+//! The field docs of the raw types below are the plan reference (`docs/plan.md` is checked
+//! against them by a test).
+
+use crate::config::{ConfigRecord, TactileConfig};
+use crate::design::{self, DesignConfig};
+use crate::objects;
+use crate::regions::{self, Group};
+use crate::spec::{Budget, ObjectSpec, RunSpec, SPEC_SCHEMA_VERSION};
+use crate::suggest;
+use serde::Deserialize;
+use std::fmt;
+use std::ops::Range;
+use std::path::{Path, PathBuf};
+use toml::Spanned;
+
+/// Env steps per second and core of a training worker at the CPU default network, used to
+/// estimate core-hours. Measured with `python_worker/benchmarks/bench_train.py` (see README).
+pub const TRAIN_STEPS_PER_CORE_S: f64 = 400.0;
+
+// ---------------------------------------------------------------------------------------------
+// Raw layer: exactly the TOML, with spans.
+
+/// `[sweep]`: what the sweep is called, where it is stored and how it runs.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawSweep {
+    /// Sweep name; the store is `<results_dir>/<name>/`. Letters, digits, `-`, `_`, `.`.
+    name: Spanned<String>,
+    /// Directory that holds sweep stores, relative to the current directory. Default `results`.
+    results_dir: Option<String>,
+    /// `local` (default) or `slurm`.
+    backend: Option<Spanned<String>>,
+    /// Workers at once on the local backend; 0 (default) means one per core.
+    jobs: Option<Spanned<i64>>,
+    /// Seeds; every configuration and object runs once per seed. Default `[0]`.
+    seeds: Option<Spanned<Vec<i64>>>,
+    /// Attempts per run before it is marked failed (crashes and hangs count). Default 3.
+    max_attempts: Option<Spanned<i64>>,
+    /// Seconds without a line from a worker before it is killed and retried. Default 900.
+    silence_timeout_s: Option<Spanned<i64>>,
+    /// Tactile slots in the observation; 0 (default) means the largest configuration's size.
+    tactile_slots: Option<Spanned<i64>>,
+}
+
+/// `[budget]`: how long each run trains.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawBudget {
+    /// Epochs per run (the study: 3000).
+    epochs: Spanned<i64>,
+    /// Environments per worker (the study: 4096 on a GPU). Default 64.
+    num_envs: Option<Spanned<i64>>,
+    /// Steps per environment per epoch (the study: 16). Default 16.
+    horizon: Option<Spanned<i64>>,
+    /// Checkpoint every this many epochs (and at the end). Default 10.
+    checkpoint_every: Option<Spanned<i64>>,
+    /// Record evaluation episodes every this many epochs; 0 (default) only at the end.
+    eval_every: Option<Spanned<i64>>,
+    /// Evaluation episodes recorded each time. Default 1.
+    eval_episodes: Option<Spanned<i64>>,
+}
+
+/// `[[object]]`: an object from the catalog, with optional overrides.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawObject {
+    /// Catalog name: tennis, golf, softball, ellipsoid, cube.
+    name: Spanned<String>,
+    /// MuJoCo size in metres (radius, semi-axes or half-sizes).
+    size: Option<Spanned<Vec<f64>>>,
+    /// Mass in kg.
+    mass: Option<Spanned<f64>>,
+    /// Offset of the centre of mass from the centre, object frame, metres.
+    com_offset: Option<Spanned<Vec<f64>>>,
+    /// Sliding friction.
+    friction: Option<Spanned<f64>>,
+}
+
+/// `[[config]]`: one tactile configuration listed explicitly.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawConfig {
+    /// Optional label, e.g. `B1`.
+    label: Option<String>,
+    /// Region names (`FFdis`) or groups (`fingertips`, `palm`, `thumb`, `all`, ...). `[]` is no touch.
+    regions: Vec<Spanned<String>>,
+    /// Mark as a baseline: baselines run first. No-touch and fingertips-only are baselines anyway.
+    baseline: Option<bool>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawPlan {
+    sweep: RawSweep,
+    budget: RawBudget,
+    /// Overrides of the task configuration.
+    task: Option<toml::Table>,
+    /// Overrides of the learner configuration.
+    learner: Option<toml::Table>,
+    object: Option<Vec<RawObject>>,
+    config: Option<Vec<RawConfig>>,
+    design: Option<Vec<Spanned<toml::Table>>>,
+}
+
+// ---------------------------------------------------------------------------------------------
+// Errors.
+
+/// A plan error with its place in the file.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub struct PlanError {
+    /// The plan file.
+    pub file: PathBuf,
+    /// 1-based line, if known.
+    pub line: Option<usize>,
+    /// 1-based column, if known.
+    pub column: Option<usize>,
+    /// What is wrong and what was expected.
+    pub message: String,
+    /// The offending line of the file.
+    pub snippet: Option<String>,
+}
+
+impl fmt::Display for PlanError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match (self.line, self.column) {
+            (Some(l), Some(c)) => write!(f, "{}:{l}:{c}: {}", self.file.display(), self.message)?,
+            _ => write!(f, "{}: {}", self.file.display(), self.message)?,
+        }
+        if let (Some(s), Some(l), Some(c)) = (&self.snippet, self.line, self.column) {
+            let gutter = l.to_string().len();
+            write!(f, "\n{:gutter$} |\n{l} | {s}\n{:gutter$} | {:>c$}", "", "", "^")?;
+        }
+        Ok(())
+    }
+}
+
+struct Ctx<'a> {
+    file: &'a Path,
+    text: &'a str,
+}
+
+impl Ctx<'_> {
+    fn err(&self, span: Option<Range<usize>>, message: impl Into<String>) -> PlanError {
+        let (line, column, snippet) = match span {
+            Some(s) => {
+                let start = s.start.min(self.text.len());
+                let before = &self.text[..start];
+                let line = before.matches('\n').count() + 1;
+                let line_start = before.rfind('\n').map_or(0, |i| i + 1);
+                let column = self.text[line_start..start].chars().count() + 1;
+                let snippet = self.text[line_start..].lines().next().unwrap_or("").to_string();
+                (Some(line), Some(column), Some(snippet))
+            }
+            None => (None, None, None),
+        };
+        PlanError { file: self.file.to_path_buf(), line, column, message: message.into(), snippet }
+    }
+
+    fn at<T>(&self, v: &Spanned<T>, message: impl Into<String>) -> PlanError {
+        self.err(Some(v.span()), message)
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// Validated layer.
+
+/// Where the runs of a sweep execute.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum BackendKind {
+    /// Worker processes on this machine.
+    Local,
+    /// Job arrays on a Slurm cluster.
+    Slurm,
+}
+
+/// `[sweep]` after validation.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SweepSettings {
+    /// Sweep name.
+    pub name: String,
+    /// Directory holding sweep stores.
+    pub results_dir: PathBuf,
+    /// Backend.
+    pub backend: BackendKind,
+    /// Workers at once (0: one per core).
+    pub jobs: usize,
+    /// Attempts per run.
+    pub max_attempts: u32,
+    /// Silence timeout in seconds.
+    pub silence_timeout_s: u64,
+}
+
+/// A configuration of the plan, with where it came from.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PlannedConfig {
+    /// The regions.
+    pub config: TactileConfig,
+    /// Label.
+    pub label: Option<String>,
+    /// Runs first.
+    pub baseline: bool,
+}
+
+/// A validated plan.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Plan {
+    /// The file it came from.
+    pub source: PathBuf,
+    /// Its text (copied into the store).
+    pub text: String,
+    /// SHA-256 of the text.
+    pub hash: String,
+    /// `[sweep]`.
+    pub sweep: SweepSettings,
+    /// Seeds.
+    pub seeds: Vec<u64>,
+    /// `[budget]`.
+    pub budget: Budget,
+    /// `[task]` overrides.
+    pub task: serde_json::Map<String, serde_json::Value>,
+    /// `[learner]` overrides.
+    pub learner: serde_json::Map<String, serde_json::Value>,
+    /// Objects.
+    pub objects: Vec<ObjectSpec>,
+    /// Configurations, explicit ones first, then those of the designs.
+    pub configs: Vec<PlannedConfig>,
+    /// Tactile slots of every run.
+    pub tactile_slots: usize,
+}
+
+fn positive(ctx: &Ctx, v: &Option<Spanned<i64>>, default: i64, what: &str, min: i64) -> Result<u64, PlanError> {
+    match v {
+        None => Ok(default as u64),
+        Some(s) if *s.get_ref() >= min => Ok(*s.get_ref() as u64),
+        Some(s) => Err(ctx.at(s, format!("{what} must be at least {min}, found {}", s.get_ref()))),
+    }
+}
+
+fn to_json_map(ctx: &Ctx, t: Option<toml::Table>, what: &str) -> Result<serde_json::Map<String, serde_json::Value>, PlanError> {
+    let Some(t) = t else { return Ok(Default::default()) };
+    match serde_json::to_value(t) {
+        Ok(serde_json::Value::Object(m)) => Ok(m),
+        _ => Err(ctx.err(None, format!("[{what}] must be a table of plain values"))),
+    }
+}
+
+/// Resolve one region-or-group name into indices, with a suggestion when it is unknown.
+pub fn resolve_region_name(name: &str) -> Result<Vec<usize>, String> {
+    if let Some(i) = regions::index_of(name) {
+        return Ok(vec![i]);
+    }
+    if let Some(g) = Group::parse(name) {
+        return Ok(g.members());
+    }
+    let hint = suggest::hint(name, regions::names().chain(Group::NAMES));
+    Err(format!(
+        "unknown region `{name}`{hint}; expected a region ({}) or a group ({})",
+        regions::names().collect::<Vec<_>>().join(", "),
+        Group::NAMES.join(", ")
+    ))
+}
+
+impl Plan {
+    /// Read and validate a plan file.
+    pub fn load(path: &Path) -> Result<Plan, PlanError> {
+        let text = std::fs::read_to_string(path).map_err(|e| PlanError {
+            file: path.to_path_buf(),
+            line: None,
+            column: None,
+            message: format!("cannot read the plan: {e}"),
+            snippet: None,
+        })?;
+        Plan::parse(path, &text)
+    }
+
+    /// Validate a plan text; `file` is only used in messages.
+    pub fn parse(file: &Path, text: &str) -> Result<Plan, PlanError> {
+        let ctx = Ctx { file, text };
+        let raw: RawPlan = toml::from_str(text).map_err(|e| ctx.err(e.span(), e.message().trim().to_string()))?;
+
+        // [sweep]
+        let name = raw.sweep.name.get_ref().clone();
+        if name.is_empty() || !name.chars().all(|c| c.is_ascii_alphanumeric() || "-_.".contains(c)) || name.starts_with('.') {
+            return Err(ctx.at(&raw.sweep.name, format!("sweep name `{name}` must be letters, digits, `-`, `_` or `.`")));
+        }
+        let backend = match raw.sweep.backend.as_ref().map(|b| b.get_ref().as_str()) {
+            None | Some("local") => BackendKind::Local,
+            Some("slurm") => BackendKind::Slurm,
+            Some(other) => {
+                let b = raw.sweep.backend.as_ref().map(Spanned::span);
+                return Err(ctx.err(b, format!("unknown backend `{other}`{}; expected `local` or `slurm`", suggest::hint(other, ["local", "slurm"]))));
+            }
+        };
+        let seeds: Vec<u64> = match &raw.sweep.seeds {
+            None => vec![0],
+            Some(s) => {
+                if s.get_ref().is_empty() {
+                    return Err(ctx.at(s, "seeds must list at least one seed"));
+                }
+                let mut out = Vec::new();
+                for v in s.get_ref() {
+                    if *v < 0 {
+                        return Err(ctx.at(s, format!("seeds must be non-negative, found {v}")));
+                    }
+                    if out.contains(&(*v as u64)) {
+                        return Err(ctx.at(s, format!("seed {v} is listed twice")));
+                    }
+                    out.push(*v as u64);
+                }
+                out
+            }
+        };
+        let sweep = SweepSettings {
+            name,
+            results_dir: PathBuf::from(raw.sweep.results_dir.clone().unwrap_or_else(|| "results".into())),
+            backend,
+            jobs: positive(&ctx, &raw.sweep.jobs, 0, "sweep.jobs", 0)? as usize,
+            max_attempts: positive(&ctx, &raw.sweep.max_attempts, 3, "sweep.max_attempts", 1)? as u32,
+            silence_timeout_s: positive(&ctx, &raw.sweep.silence_timeout_s, 900, "sweep.silence_timeout_s", 1)?,
+        };
+
+        // [budget]
+        let b = &raw.budget;
+        let budget = Budget {
+            epochs: positive(&ctx, &Some(b.epochs.clone()), 0, "budget.epochs", 1)?,
+            num_envs: positive(&ctx, &b.num_envs, 64, "budget.num_envs", 1)?,
+            horizon: positive(&ctx, &b.horizon, 16, "budget.horizon", 1)?,
+            checkpoint_every: positive(&ctx, &b.checkpoint_every, 10, "budget.checkpoint_every", 1)?,
+            eval_every: positive(&ctx, &b.eval_every, 0, "budget.eval_every", 0)?,
+            eval_episodes: positive(&ctx, &b.eval_episodes, 1, "budget.eval_episodes", 0)?,
+        };
+        if let Some(e) = &b.eval_every
+            && budget.eval_every > budget.epochs
+        {
+            return Err(ctx.at(e, format!("budget.eval_every ({}) is larger than budget.epochs ({}): no episode would be recorded before the end; use 0 for the end only", budget.eval_every, budget.epochs)));
+        }
+        if budget.num_envs > 1 << 20 {
+            return Err(ctx.at(b.num_envs.as_ref().unwrap_or(&b.epochs), "budget.num_envs above 1048576 is not a budget one machine can hold"));
+        }
+
+        // [[object]]
+        let Some(raw_objects) = raw.object else {
+            return Err(ctx.err(None, format!("the plan has no [[object]]; add one, e.g. [[object]] name = \"tennis\" ({})", objects::names().collect::<Vec<_>>().join(", "))));
+        };
+        let mut objs: Vec<ObjectSpec> = Vec::new();
+        for o in &raw_objects {
+            let n = o.name.get_ref();
+            let Some(kind) = objects::find(n) else {
+                return Err(ctx.at(&o.name, format!(
+                    "unknown object `{n}`{}; expected one of {}",
+                    suggest::hint(n, objects::names()),
+                    objects::names().collect::<Vec<_>>().join(", ")
+                )));
+            };
+            let mut spec = ObjectSpec::from_kind(kind);
+            if let Some(s) = &o.size {
+                let v = s.get_ref();
+                let need = if kind.shape == crate::ObjectShape::Sphere { 1 } else { 3 };
+                if v.len() != need && v.len() != 3 || v.iter().take(need).any(|x| *x <= 0.0 || *x > 0.2) {
+                    return Err(ctx.at(s, format!("object.size for a {:?} needs {need} positive value(s) up to 0.2 m", kind.shape)));
+                }
+                spec.size = [v[0], *v.get(1).unwrap_or(&0.0), *v.get(2).unwrap_or(&0.0)];
+            }
+            if let Some(m) = &o.mass {
+                if !(*m.get_ref() > 0.0 && *m.get_ref() < 5.0) {
+                    return Err(ctx.at(m, "object.mass must be between 0 and 5 kg"));
+                }
+                spec.mass = *m.get_ref();
+            }
+            if let Some(c) = &o.com_offset {
+                let v = c.get_ref();
+                if v.len() != 3 || v.iter().any(|x| x.abs() > 0.05) {
+                    return Err(ctx.at(c, "object.com_offset needs 3 values within ±0.05 m"));
+                }
+                spec.com_offset = [v[0], v[1], v[2]];
+            }
+            if let Some(f) = &o.friction {
+                if !(*f.get_ref() > 0.0 && *f.get_ref() <= 5.0) {
+                    return Err(ctx.at(f, "object.friction must be in (0, 5]"));
+                }
+                spec.friction = *f.get_ref();
+            }
+            if objs.contains(&spec) {
+                return Err(ctx.at(&o.name, format!("object `{n}` is listed twice with the same settings")));
+            }
+            objs.push(spec);
+        }
+
+        // [[config]] and [[design]]
+        let mut configs: Vec<PlannedConfig> = Vec::new();
+        let mut seen: Vec<(TactileConfig, Range<usize>)> = Vec::new();
+        for c in raw.config.unwrap_or_default() {
+            let mut idx = Vec::new();
+            for r in &c.regions {
+                idx.extend(resolve_region_name(r.get_ref()).map_err(|m| ctx.at(r, m))?);
+            }
+            let config = TactileConfig::from_indices(idx);
+            let span = c.regions.first().map(Spanned::span).unwrap_or(0..0);
+            if let Some((_, first)) = seen.iter().find(|(s, _)| *s == config) {
+                let first_line = ctx.err(Some(first.clone()), "").line.unwrap_or(0);
+                return Err(ctx.err(Some(span), format!("configuration `{config}` is listed twice (first on line {first_line})")));
+            }
+            seen.push((config, span));
+            let baseline = c.baseline.unwrap_or(false) || config.is_empty() || config == TactileConfig::from_indices(Group::Fingertips.members());
+            configs.push(PlannedConfig { config, label: c.label, baseline });
+        }
+        for d in raw.design.unwrap_or_default() {
+            let span = d.span();
+            let dc = DesignConfig::from_table(d.into_inner()).map_err(|m| ctx.err(Some(span.clone()), m))?;
+            for pc in design::generate(&dc).map_err(|m| ctx.err(Some(span.clone()), m))? {
+                if !configs.iter().any(|c| c.config == pc.config) {
+                    configs.push(pc);
+                }
+            }
+        }
+        if configs.is_empty() {
+            return Err(ctx.err(None, "the plan has no configurations; add [[config]] regions = [...] or a [[design]]"));
+        }
+
+        let largest = configs.iter().map(|c| c.config.len()).max().unwrap_or(0);
+        let tactile_slots = match &raw.sweep.tactile_slots {
+            None => largest,
+            Some(s) if *s.get_ref() == 0 => largest,
+            Some(s) if *s.get_ref() < 0 || (*s.get_ref() as usize) < largest || *s.get_ref() > 19 => {
+                return Err(ctx.at(s, format!("sweep.tactile_slots must be between {largest} (the largest configuration) and 19, found {}", s.get_ref())));
+            }
+            Some(s) => *s.get_ref() as usize,
+        };
+
+        Ok(Plan {
+            source: file.to_path_buf(),
+            text: text.to_string(),
+            hash: crate::hash::sha256_hex(text.as_bytes()),
+            sweep,
+            seeds,
+            budget,
+            task: to_json_map(&ctx, raw.task, "task")?,
+            learner: to_json_map(&ctx, raw.learner, "learner")?,
+            objects: objs,
+            configs,
+            tactile_slots,
+        })
+    }
+
+    /// The runs, in queue order: seed by seed (so every configuration gets a first seed early),
+    /// within a seed object by object, baselines first.
+    pub fn expand(&self) -> Vec<RunSpec> {
+        let mut ordered: Vec<&PlannedConfig> = self.configs.iter().filter(|c| c.baseline).collect();
+        ordered.extend(self.configs.iter().filter(|c| !c.baseline));
+        let mut runs = Vec::new();
+        for &seed in &self.seeds {
+            for object in &self.objects {
+                for c in &ordered {
+                    let mut spec = RunSpec {
+                        schema_version: SPEC_SCHEMA_VERSION,
+                        run_id: String::new(),
+                        sweep: self.sweep.name.clone(),
+                        config: ConfigRecord::new(c.config, c.label.as_deref()),
+                        tactile_slots: self.tactile_slots,
+                        object: object.clone(),
+                        seed,
+                        budget: self.budget.clone(),
+                        task: self.task.clone(),
+                        learner: self.learner.clone(),
+                    };
+                    spec.run_id = spec.content_id();
+                    runs.push(spec);
+                }
+            }
+        }
+        runs
+    }
+
+    /// Directory of this sweep's store.
+    pub fn store_dir(&self) -> PathBuf {
+        self.sweep.results_dir.join(&self.sweep.name)
+    }
+
+    /// Scale the budget for a try on one machine: `epochs` and `num_envs` replace the plan's.
+    pub fn scale_budget(&mut self, epochs: Option<u64>, num_envs: Option<u64>) {
+        if let Some(e) = epochs {
+            self.budget.epochs = e.max(1);
+            self.budget.checkpoint_every = self.budget.checkpoint_every.min(self.budget.epochs);
+            if self.budget.eval_every > self.budget.epochs {
+                self.budget.eval_every = 0;
+            }
+        }
+        if let Some(n) = num_envs {
+            self.budget.num_envs = n.max(1);
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const GOOD: &str = r#"
+[sweep]
+name = "demo"
+seeds = [0, 1]
+
+[budget]
+epochs = 5
+num_envs = 8
+
+[task]
+control_hz = 20
+
+[[object]]
+name = "tennis"
+
+[[config]]
+regions = ["MFpalm", "THdis"]
+
+[[config]]
+label = "B1"
+regions = []
+
+[[config]]
+label = "B2"
+regions = ["fingertips"]
+"#;
+
+    fn parse(text: &str) -> Result<Plan, PlanError> {
+        Plan::parse(Path::new("plan.toml"), text)
+    }
+
+    #[test]
+    fn good_plan_expands_baselines_first_seed_by_seed() {
+        let plan = parse(GOOD).expect("valid");
+        assert_eq!(plan.tactile_slots, 5);
+        let runs = plan.expand();
+        assert_eq!(runs.len(), 6);
+        let labels: Vec<_> = runs.iter().map(|r| (r.config.label.as_str(), r.seed)).collect();
+        assert_eq!(labels, [("B1", 0), ("B2", 0), ("MFpalm+THdis", 0), ("B1", 1), ("B2", 1), ("MFpalm+THdis", 1)]);
+        let mut ids: Vec<_> = runs.iter().map(|r| r.run_id.clone()).collect();
+        ids.sort();
+        ids.dedup();
+        assert_eq!(ids.len(), 6, "run ids are unique");
+        assert_eq!(runs[0].task["control_hz"], 20);
+        // The same plan gives the same ids.
+        assert_eq!(parse(GOOD).expect("valid").expand()[2].run_id, runs[2].run_id);
+    }
+
+    #[test]
+    fn errors_carry_line_column_and_hint() {
+        let e = parse(&GOOD.replace("\"THdis\"", "\"THdist\"")).unwrap_err();
+        assert_eq!(e.line, Some(17));
+        assert!(e.message.contains("did you mean `THdis`"), "{}", e.message);
+        let e = parse(&GOOD.replace("num_envs = 8", "num_envs = 8\nnum_env = 3")).unwrap_err();
+        assert!(e.message.contains("unknown field `num_env`"), "{}", e.message);
+        assert_eq!(e.line, Some(9));
+        let e = parse(&GOOD.replace("\"tennis\"", "\"tenis\"")).unwrap_err();
+        assert!(e.message.contains("did you mean `tennis`"), "{}", e.message);
+        let e = parse(&GOOD.replace("epochs = 5", "epochs = 0")).unwrap_err();
+        assert!(e.message.contains("budget.epochs must be at least 1"), "{}", e.message);
+        let e = parse(&GOOD.replace("regions = []", "regions = [\"fingertips\"]")).unwrap_err();
+        assert!(e.message.contains("listed twice"), "{}", e.message);
+    }
+
+    #[test]
+    fn display_points_at_the_column() {
+        let e = parse(&GOOD.replace("\"THdis\"", "\"THdist\"")).unwrap_err();
+        let text = e.to_string();
+        assert!(text.starts_with("plan.toml:17:"), "{text}");
+        assert!(text.contains("^"), "{text}");
+    }
+}

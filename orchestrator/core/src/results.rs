@@ -1,0 +1,72 @@
+//! The results schema: what a finished worker writes as `result.json`.
+
+use crate::config::ConfigRecord;
+use serde::{Deserialize, Serialize};
+
+/// Version of the `result.json` schema.
+pub const RESULT_SCHEMA_VERSION: u32 = 1;
+
+/// Versions of what computed a result.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+pub struct Versions {
+    /// The tactile package.
+    pub tactile: String,
+    /// MuJoCo.
+    pub mujoco: String,
+    /// PyTorch.
+    pub torch: String,
+    /// The RL library (`rl_games x.y.z`).
+    pub learner: String,
+    /// Python.
+    pub python: String,
+}
+
+/// `result.json`: the outcome of one finished run.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct RunResult {
+    /// [`RESULT_SCHEMA_VERSION`].
+    pub schema_version: u32,
+    /// Run id.
+    pub run_id: String,
+    /// The configuration.
+    pub config: ConfigRecord,
+    /// Object name.
+    pub object: String,
+    /// Seed.
+    pub seed: u64,
+    /// Epochs trained.
+    pub epochs: u64,
+    /// Env steps trained.
+    pub env_steps: u64,
+    /// Wall time of training, summed over attempts (s).
+    pub wall_s: f64,
+    /// The study's score: the mean of the consecutive-successes curve smoothed by a moving
+    /// average of `smoothing_window` epochs.
+    pub score: f64,
+    /// Moving-average window (epochs).
+    pub smoothing_window: u64,
+    /// Consecutive successes at the last epoch (running average, unsmoothed).
+    pub final_consecutive_successes: f64,
+    /// Last value of the smoothed curve.
+    pub smoothed_final: f64,
+    /// Area under the smoothed curve divided by the epochs (equals `score` for a full curve).
+    pub auc_per_epoch: f64,
+    /// Hash of the compiled scene XML.
+    pub scene_hash: String,
+    /// Versions of the software that computed it.
+    pub versions: Versions,
+}
+
+impl RunResult {
+    /// Parse `result.json`.
+    pub fn from_json(text: &str) -> Result<RunResult, String> {
+        let r: RunResult = serde_json::from_str(text).map_err(|e| format!("result.json: {e}"))?;
+        if r.schema_version != RESULT_SCHEMA_VERSION {
+            return Err(format!("result.json: schema_version {} is not supported", r.schema_version));
+        }
+        if !r.score.is_finite() {
+            return Err("result.json: score is not a finite number".into());
+        }
+        Ok(r)
+    }
+}

@@ -1,0 +1,61 @@
+"""``python -m tactile COMMAND``: the worker's commands.
+
+- ``train --run-dir DIR``: train one run from ``DIR/spec.json`` (progress as JSON lines on stdout).
+- ``evaluate --run-dir DIR [--episodes N] [--record]``: evaluate the latest checkpoint.
+- ``env-check [--object NAME] [--regions LIST] [--json] [--render FILE.png]``: drop the object on
+  the open hand and print the region readings.
+- ``info``: versions and catalog hash as JSON (used by ``tactile doctor``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+
+def _parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="python -m tactile", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    sub = p.add_subparsers(dest="command", required=True)
+
+    t = sub.add_parser("train", help="train one run from DIR/spec.json")
+    t.add_argument("--run-dir", required=True, help="run folder holding spec.json")
+
+    e = sub.add_parser("evaluate", help="evaluate the latest checkpoint of a run")
+    e.add_argument("--run-dir", required=True)
+    e.add_argument("--episodes", type=int, default=10)
+    e.add_argument("--record", action="store_true", help="record the episodes as MCAP under DIR/episodes/")
+
+    c = sub.add_parser("env-check", help="drop the object on the open hand and print region readings")
+    c.add_argument("--object", default="tennis")
+    c.add_argument("--regions", default="all", help="comma-separated region or group names")
+    c.add_argument("--json", action="store_true")
+    c.add_argument("--render", metavar="FILE.png")
+    c.add_argument("--settle-s", type=float, default=1.0, help="simulated seconds to settle")
+
+    sub.add_parser("info", help="versions and catalog hash as JSON")
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = _parser().parse_args(argv)
+    if args.command == "train":
+        from tactile.train import main_train
+
+        return main_train(args)
+    if args.command == "evaluate":
+        from tactile.train import main_evaluate
+
+        return main_evaluate(args)
+    if args.command == "env-check":
+        from tactile.envcheck import main as env_check
+
+        return env_check(args)
+    if args.command == "info":
+        from tactile.info import main as info
+
+        return info()
+    return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

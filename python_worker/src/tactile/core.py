@@ -1,0 +1,142 @@
+"""Typed views of the shared definitions that the Rust core owns (``tactile._core``).
+
+Nothing here re-declares a region, an object or a schema: everything is read from the native
+module, which embeds ``mjcf/regions.toml`` and ``mjcf/objects.toml``.
+"""
+
+from __future__ import annotations
+
+import functools
+import json
+from dataclasses import dataclass
+from typing import Any
+
+from tactile import _core
+
+PROTOCOL_VERSION: int = _core.PROTOCOL_VERSION
+EXIT_FINISHED: int = _core.EXIT_FINISHED
+EXIT_BAD_INPUT: int = _core.EXIT_BAD_INPUT
+EXIT_INTERRUPTED: int = _core.EXIT_INTERRUPTED
+
+
+@dataclass(frozen=True)
+class Region:
+    """One tactile region: a box site on ``body`` reporting contacts of collision geom ``geom``."""
+
+    index: int
+    name: str
+    finger: str
+    latitude: str
+    body: str
+    geom: str
+    pos: tuple[float, float, float]
+    half_size: tuple[float, float, float]
+    draw: tuple[float, float]
+
+    @property
+    def site_name(self) -> str:
+        """Name of the MJCF site and sensor of this region."""
+        return f"region:{self.name}"
+
+
+@dataclass(frozen=True)
+class ObjectKind:
+    """A catalog object (sizes are MuJoCo sizes in metres, mass in kg)."""
+
+    name: str
+    shape: str
+    size: tuple[float, float, float]
+    mass: float
+    shell: bool
+    friction: float
+    note: str
+
+
+@functools.cache
+def regions() -> tuple[Region, ...]:
+    """The 19 regions in catalog order."""
+    out = []
+    for i, r in enumerate(json.loads(_core.regions_json())):
+        out.append(
+            Region(
+                index=i,
+                name=r["name"],
+                finger=r["finger"],
+                latitude=r["latitude"],
+                body=r["body"],
+                geom=r["geom"],
+                pos=tuple(r["pos"]),
+                half_size=tuple(r["half_size"]),
+                draw=tuple(r["draw"]),
+            )
+        )
+    return tuple(out)
+
+
+def region_names() -> list[str]:
+    """Region names in catalog order."""
+    return [r.name for r in regions()]
+
+
+def region(name: str) -> Region:
+    """The region called ``name``; ``ValueError`` with the valid names otherwise."""
+    for r in regions():
+        if r.name == name:
+            return r
+    resolve_regions([name])  # raises with a suggestion and the valid names
+    raise ValueError(f"`{name}` is a group, not a single region")
+
+
+@functools.cache
+def objects() -> tuple[ObjectKind, ...]:
+    """The object catalog."""
+    return tuple(
+        ObjectKind(
+            name=o["name"],
+            shape=o["shape"],
+            size=tuple(o["size"]),
+            mass=o["mass"],
+            shell=o["shell"],
+            friction=o["friction"],
+            note=o["note"],
+        )
+        for o in json.loads(_core.objects_json())
+    )
+
+
+def object_kind(name: str) -> ObjectKind:
+    """The catalog object called ``name``; ``ValueError`` listing the valid names otherwise."""
+    for o in objects():
+        if o.name == name:
+            return o
+    raise ValueError(f"unknown object `{name}`; expected one of {', '.join(o.name for o in objects())}")
+
+
+def resolve_regions(names: list[str]) -> list[str]:
+    """Region or group names (``fingertips``, ``palm``, ...) to region names in catalog order."""
+    return list(_core.resolve_regions(list(names)))
+
+
+def config_id(names: list[str]) -> str:
+    """Canonical id of a configuration."""
+    return str(_core.config_id(list(names)))
+
+
+def load_spec(text: str) -> dict[str, Any]:
+    """Parse and validate a ``spec.json`` text (schema owned by the Rust core)."""
+    return json.loads(_core.validate_spec(text))
+
+
+def validate_result(result: dict[str, Any]) -> dict[str, Any]:
+    """Check a ``result.json`` payload against the Rust schema; returns it canonicalised."""
+    return json.loads(_core.validate_result(json.dumps(result)))
+
+
+def encode_event(event: str, **fields: Any) -> str:
+    """One protocol line for ``event`` (checked against the Rust enum)."""
+    return str(_core.encode_event(json.dumps({"event": event, **fields})))
+
+
+def catalog_hash() -> str:
+    """Hash of the embedded catalogs, compared by ``tactile doctor``."""
+    return str(_core.catalog_hash())
