@@ -1,2 +1,23 @@
-//! placeholder
-fn main() {}
+//! `tactile`: plans, runs, resumes and aggregates tactile-sensing sweeps.
+//!
+//! `main` only parses the arguments, runs the command and turns the outcome into an exit code:
+//! 0 success, 1 runs failed (or a check failed), 2 bad input (plan, paths, environment),
+//! 130 stopped by Ctrl-C.
+
+mod args;
+mod commands;
+mod envvars;
+mod failure;
+mod progress;
+mod pyenv;
+
+use clap::Parser;
+use std::process::ExitCode;
+
+fn main() -> ExitCode {
+    let cli = args::Cli::parse();
+    match commands::run(cli) {
+        Ok(code) => code,
+        Err(err) => failure::report(&err),
+    }
+}

@@ -1,1 +1,256 @@
-//! placeholder
+//! The sweep store: `results/<sweep>/` with an SQLite index (runs, attempts, plans) and one
+//! folder per run. [`paths`] owns every file name; [`fsutil`] the atomic writes; [`index`] the
+//! database; [`Store`] ties them together under an exclusive lock.
+#![deny(missing_docs)]
+
+pub mod fsutil;
+pub mod index;
+pub mod paths;
+
+pub use index::{AttemptOutcome, RunRow, RunStatus};
+pub use paths::{RunPaths, StorePaths};
+
+use std::fs::File;
+use std::path::{Path, PathBuf};
+use tactile_core::plan::Plan;
+use tactile_core::results::RunResult;
+use tactile_core::spec::RunSpec;
+
+/// Store errors.
+#[derive(Debug, thiserror::Error)]
+pub enum StoreError {
+    /// A file operation failed.
+    #[error("{path}: {source}")]
+    Io {
+        /// The file or folder.
+        path: PathBuf,
+        /// The cause.
+        source: std::io::Error,
+    },
+    /// The SQLite index failed.
+    #[error("{path}: {source}")]
+    Db {
+        /// The database file.
+        path: PathBuf,
+        /// The cause.
+        source: rusqlite::Error,
+    },
+    /// Another orchestrator holds the store.
+    #[error("{0} is in use by another `tactile` process (it holds the lock); wait for it to finish, or stop it first")]
+    Locked(PathBuf),
+    /// The store belongs to another sweep or a newer schema.
+    #[error("{0}")]
+    Incompatible(String),
+}
+
+/// Result alias.
+pub type Result<T, E = StoreError> = std::result::Result<T, E>;
+
+/// What changed between the plan of the store and the plan being run.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct PlanChange {
+    /// Revision number of this plan in the store (1 for the first).
+    pub revision: i64,
+    /// The plan text differs from the previous revision.
+    pub changed: bool,
+    /// Runs added by this revision.
+    pub added: Vec<String>,
+    /// Runs of earlier revisions that this plan no longer contains (kept, not deleted).
+    pub dropped: Vec<String>,
+}
+
+/// An open store, held exclusively until dropped.
+pub struct Store {
+    paths: StorePaths,
+    index: index::Index,
+    _lock: File,
+}
+
+impl Store {
+    /// Open (or create) the store at `dir` and take its lock; fails with [`StoreError::Locked`]
+    /// if another live process holds it (the lock dies with its holder).
+    pub fn open(dir: &Path) -> Result<Store> {
+        let paths = StorePaths::new(dir);
+        fsutil::create_dir_all(paths.root())?;
+        fsutil::create_dir_all(&paths.runs_dir())?;
+        let lock = File::options()
+            .create(true)
+            .truncate(false)
+            .write(true)
+            .open(paths.lock())
+            .map_err(|e| StoreError::Io { path: paths.lock(), source: e })?;
+        match lock.try_lock() {
+            Ok(()) => {}
+            Err(std::fs::TryLockError::WouldBlock) => return Err(StoreError::Locked(paths.root().to_path_buf())),
+            Err(std::fs::TryLockError::Error(e)) => return Err(StoreError::Io { path: paths.lock(), source: e }),
+        }
+        let index = index::Index::open(&paths.db())?;
+        Ok(Store { paths, index, _lock: lock })
+    }
+
+    /// Open an existing store read-only, without the lock (for `status` while a sweep runs).
+    pub fn open_read_only(dir: &Path) -> Result<index::Index> {
+        let paths = StorePaths::new(dir);
+        if !paths.db().exists() {
+            return Err(StoreError::Incompatible(format!(
+                "{} is not a sweep store (no {}); pass the folder `tactile run` created, e.g. results/<sweep>",
+                dir.display(),
+                paths::DB_FILE
+            )));
+        }
+        index::Index::open_read_only(&paths.db())
+    }
+
+    /// File names of the store.
+    pub fn paths(&self) -> &StorePaths {
+        &self.paths
+    }
+
+    /// The index.
+    pub fn index(&self) -> &index::Index {
+        &self.index
+    }
+
+    /// The index, for writing.
+    pub fn index_mut(&mut self) -> &mut index::Index {
+        &mut self.index
+    }
+
+    /// Record `plan` and its runs: copy the plan into the store, add new runs (with their
+    /// `spec.json`), and report what changed against the previous revision.
+    pub fn apply_plan(&mut self, plan: &Plan, specs: &[RunSpec]) -> Result<PlanChange> {
+        if let Some(name) = self.index.meta("sweep")?
+            && name != plan.sweep.name
+        {
+            return Err(StoreError::Incompatible(format!(
+                "{} holds sweep `{name}`, not `{}`; use another results_dir or sweep name",
+                self.paths.root().display(),
+                plan.sweep.name
+            )));
+        }
+        self.index.set_meta("sweep", &plan.sweep.name)?;
+        let previous = self.index.latest_plan()?;
+        let changed = previous.as_ref().is_none_or(|(_, hash)| *hash != plan.hash);
+        let revision = if changed {
+            let rev = previous.as_ref().map_or(1, |(r, _)| r + 1);
+            fsutil::write_atomic(&self.paths.plan_copy(rev), plan.text.as_bytes())?;
+            self.index.add_plan(rev, &plan.hash, &plan.text)?;
+            rev
+        } else {
+            previous.as_ref().map_or(1, |(r, _)| *r)
+        };
+        let known: std::collections::HashSet<String> = self.index.run_ids()?.into_iter().collect();
+        let wanted: std::collections::HashSet<&str> = specs.iter().map(|s| s.run_id.as_str()).collect();
+        let mut added = Vec::new();
+        for (pos, spec) in specs.iter().enumerate() {
+            let run = self.paths.run(&spec.run_id);
+            fsutil::create_dir_all(run.root())?;
+            // The spec is content-addressed: rewriting it only ever writes the same bytes.
+            if !run.spec().exists() {
+                fsutil::write_atomic(&run.spec(), spec.to_json().as_bytes())?;
+            }
+            if !known.contains(&spec.run_id) {
+                added.push(spec.run_id.clone());
+            }
+            self.index.upsert_run(spec, revision, pos as i64)?;
+        }
+        let mut dropped: Vec<String> = known.into_iter().filter(|id| !wanted.contains(id.as_str())).collect();
+        dropped.sort();
+        self.index.set_in_plan(&specs.iter().map(|s| s.run_id.clone()).collect::<Vec<_>>())?;
+        Ok(PlanChange { revision, changed: changed && previous.is_some(), added: if previous.is_some() { added } else { Vec::new() }, dropped })
+    }
+
+    /// Bring the index in line with the run folders after a crash: runs marked running whose
+    /// worker is gone become pending again, and runs whose folder holds a valid `result.json`
+    /// are done, whatever the index said. Returns the ids recovered as done.
+    pub fn reconcile(&mut self) -> Result<Vec<String>> {
+        let mut recovered = Vec::new();
+        for row in self.index.runs()? {
+            if row.status == RunStatus::Done {
+                continue;
+            }
+            if let Some(result) = self.read_result(&row.run_id) {
+                self.index.mark_done(&row.run_id, &result)?;
+                recovered.push(row.run_id.clone());
+            } else if row.status == RunStatus::Running {
+                self.index.close_open_attempts(&row.run_id, AttemptOutcome::Lost)?;
+                self.index.set_status(&row.run_id, RunStatus::Pending, None)?;
+            }
+        }
+        Ok(recovered)
+    }
+
+    /// The run's `result.json`, if it exists and is valid.
+    pub fn read_result(&self, run_id: &str) -> Option<RunResult> {
+        let text = std::fs::read_to_string(self.paths.run(run_id).result()).ok()?;
+        RunResult::from_json(&text).ok()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const PLAN: &str = r#"
+[sweep]
+name = "unit"
+seeds = [0, 1]
+[budget]
+epochs = 2
+num_envs = 2
+[[object]]
+name = "golf"
+[[config]]
+regions = []
+[[config]]
+regions = ["THdis"]
+"#;
+
+    fn plan(text: &str) -> (Plan, Vec<RunSpec>) {
+        let p = Plan::parse(Path::new("p.toml"), text).expect("plan");
+        let specs = p.expand();
+        (p, specs)
+    }
+
+    #[test]
+    fn second_open_is_refused_while_the_first_lives() {
+        let dir = tempfile::tempdir().expect("tmp");
+        let first = Store::open(dir.path()).expect("open");
+        assert!(matches!(Store::open(dir.path()), Err(StoreError::Locked(_))));
+        drop(first);
+        Store::open(dir.path()).expect("lock released");
+    }
+
+    #[test]
+    fn plans_add_runs_and_report_changes() {
+        let dir = tempfile::tempdir().expect("tmp");
+        let mut store = Store::open(dir.path()).expect("open");
+        let (p, specs) = plan(PLAN);
+        let c = store.apply_plan(&p, &specs).expect("apply");
+        assert_eq!((c.revision, c.changed), (1, false));
+        assert_eq!(store.index().runs().expect("runs").len(), 4);
+        assert!(store.paths().run(&specs[0].run_id).spec().exists());
+        // Same plan again: nothing changes.
+        let c = store.apply_plan(&p, &specs).expect("apply");
+        assert_eq!((c.revision, c.changed, c.added.len()), (1, false, 0));
+        // One more config: a revision that adds two runs and drops none.
+        let (p2, specs2) = plan(&PLAN.replace("regions = [\"THdis\"]", "regions = [\"THdis\"]\n[[config]]\nregions = [\"FFdis\"]"));
+        let c = store.apply_plan(&p2, &specs2).expect("apply");
+        assert_eq!((c.revision, c.changed, c.added.len(), c.dropped.len()), (2, true, 2, 0));
+        // Another budget: every run is new; the old ones are kept but no longer in the plan.
+        let (p3, specs3) = plan(&PLAN.replace("epochs = 2", "epochs = 3"));
+        let c = store.apply_plan(&p3, &specs3).expect("apply");
+        assert_eq!((c.added.len(), c.dropped.len()), (4, 6));
+        assert_eq!(store.index().runs_in_plan().expect("runs").len(), 4);
+    }
+
+    #[test]
+    fn another_sweep_name_is_refused() {
+        let dir = tempfile::tempdir().expect("tmp");
+        let mut store = Store::open(dir.path()).expect("open");
+        let (p, specs) = plan(PLAN);
+        store.apply_plan(&p, &specs).expect("apply");
+        let (p2, specs2) = plan(&PLAN.replace("\"unit\"", "\"other\""));
+        assert!(matches!(store.apply_plan(&p2, &specs2), Err(StoreError::Incompatible(_))));
+    }
+}

@@ -1,0 +1,109 @@
+//! Command-line arguments. The doc comments are the `--help` text.
+
+use clap::{Args, Parser, Subcommand};
+use std::path::PathBuf;
+
+/// Plan, run, resume and aggregate tactile-sensing sweeps on the MuJoCo Shadow Hand.
+#[derive(Debug, Parser)]
+#[command(name = "tactile", version, about, long_about = None)]
+pub struct Cli {
+    /// What to do.
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+/// Commands.
+#[derive(Debug, Subcommand)]
+pub enum Command {
+    /// Run a plan: create or open its store and run every run not done yet. Running it again
+    /// resumes: finished runs are kept, interrupted ones continue from their checkpoint.
+    Run(RunArgs),
+    /// Show the state of every run of a sweep store.
+    Status(StatusArgs),
+    /// Plans: check one.
+    #[command(subcommand)]
+    Plan(PlanCommand),
+    /// The simulated hand: check the scene.
+    #[command(subcommand)]
+    Env(EnvCommand),
+    /// Create or update the Python worker environment (done by `run` when needed).
+    Setup(SetupArgs),
+    /// Report the interpreter, packages, MuJoCo version and whether the native module matches.
+    Doctor,
+}
+
+/// `tactile run`.
+#[derive(Debug, Args)]
+pub struct RunArgs {
+    /// The plan (TOML).
+    pub plan: PathBuf,
+    /// Workers at once (default: the plan's `sweep.jobs`, else one per core).
+    #[arg(long, short)]
+    pub jobs: Option<usize>,
+    /// Scale the budget down: train this many epochs per run instead of the plan's.
+    #[arg(long)]
+    pub epochs: Option<u64>,
+    /// Scale the budget down: this many environments per worker instead of the plan's.
+    #[arg(long)]
+    pub num_envs: Option<u64>,
+    /// Try runs that failed in an earlier invocation again.
+    #[arg(long)]
+    pub retry_failed: bool,
+}
+
+/// `tactile status`.
+#[derive(Debug, Args)]
+pub struct StatusArgs {
+    /// The sweep store (`results/<sweep>`).
+    pub dir: PathBuf,
+    /// Machine-readable output.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// `tactile plan ...`.
+#[derive(Debug, Subcommand)]
+pub enum PlanCommand {
+    /// Validate a plan and print its expansion into runs, with env steps and core-hours.
+    Check {
+        /// The plan (TOML).
+        plan: PathBuf,
+        /// Machine-readable output.
+        #[arg(long)]
+        json: bool,
+        /// Scale the budget down (as `tactile run --epochs`).
+        #[arg(long)]
+        epochs: Option<u64>,
+        /// Scale the budget down (as `tactile run --num-envs`).
+        #[arg(long)]
+        num_envs: Option<u64>,
+    },
+}
+
+/// `tactile env ...`.
+#[derive(Debug, Subcommand)]
+pub enum EnvCommand {
+    /// Drop the object on the open hand, let it settle, print every region's reading.
+    Check {
+        /// Catalog object.
+        #[arg(long, default_value = "tennis")]
+        object: String,
+        /// Comma-separated region or group names.
+        #[arg(long, default_value = "all")]
+        regions: String,
+        /// Machine-readable output.
+        #[arg(long)]
+        json: bool,
+        /// Write an offscreen image of the hand with the regions drawn.
+        #[arg(long, value_name = "FILE.png")]
+        render: Option<PathBuf>,
+    },
+}
+
+/// `tactile setup`.
+#[derive(Debug, Args)]
+pub struct SetupArgs {
+    /// Rebuild even if the environment is up to date.
+    #[arg(long)]
+    pub force: bool,
+}

@@ -1,0 +1,30 @@
+//! The commands, one module each.
+
+mod doctor;
+mod envcheck;
+mod plan;
+mod run;
+mod status;
+
+use crate::args::{Cli, Command, EnvCommand, PlanCommand};
+use anyhow::Result;
+use std::process::ExitCode;
+
+/// Run the command the user asked for.
+pub fn run(cli: Cli) -> Result<ExitCode> {
+    match cli.command {
+        Command::Run(args) => run::run(&args),
+        Command::Status(args) => status::status(&args),
+        Command::Plan(PlanCommand::Check { plan, json, epochs, num_envs }) => plan::check(&plan, json, epochs, num_envs),
+        Command::Env(EnvCommand::Check { object, regions, json, render }) => envcheck::check(&object, &regions, json, render.as_deref()),
+        Command::Setup(args) => doctor::setup(args.force),
+        Command::Doctor => doctor::doctor(),
+    }
+}
+
+/// Load a plan, turning its error into a bad-input failure.
+pub fn load_plan(path: &std::path::Path, epochs: Option<u64>, num_envs: Option<u64>) -> Result<tactile_core::Plan> {
+    let mut plan = tactile_core::Plan::load(path).map_err(|e| crate::failure::bad_input(e.to_string()))?;
+    plan.scale_budget(epochs, num_envs);
+    Ok(plan)
+}

@@ -1,0 +1,75 @@
+//! `tactile plan check`: validate a plan and show what it expands to.
+
+use super::load_plan;
+use anyhow::Result;
+use serde_json::json;
+use std::path::Path;
+use std::process::ExitCode;
+use tactile_core::plan::TRAIN_STEPS_PER_CORE_S;
+
+pub fn check(path: &Path, as_json: bool, epochs: Option<u64>, num_envs: Option<u64>) -> Result<ExitCode> {
+    let plan = load_plan(path, epochs, num_envs)?;
+    let runs = plan.expand();
+    let per_run = plan.budget.total_steps();
+    let total = per_run * runs.len() as u64;
+    let core_hours = total as f64 / TRAIN_STEPS_PER_CORE_S / 3600.0;
+    if as_json {
+        let out = json!({
+            "plan": path,
+            "sweep": plan.sweep.name,
+            "store": plan.store_dir(),
+            "counts": {"configs": plan.configs.len(), "objects": plan.objects.len(), "seeds": plan.seeds.len(), "runs": runs.len()},
+            "tactile_slots": plan.tactile_slots,
+            "budget": plan.budget,
+            "env_steps_per_run": per_run,
+            "env_steps_total": total,
+            "steps_per_core_s": TRAIN_STEPS_PER_CORE_S,
+            "core_hours": core_hours,
+            "runs": runs.iter().map(|r| json!({
+                "run_id": r.run_id, "config_id": r.config.id, "label": r.config.label,
+                "regions": r.config.regions, "object": r.object.name, "seed": r.seed,
+            })).collect::<Vec<_>>(),
+        });
+        println!("{}", serde_json::to_string_pretty(&out)?);
+        return Ok(ExitCode::SUCCESS);
+    }
+    let b = &plan.budget;
+    println!("plan {}: sweep `{}` stored in {}", path.display(), plan.sweep.name, plan.store_dir().display());
+    println!(
+        "  {} configuration(s) x {} object(s) x {} seed(s) = {} runs; {} tactile slots",
+        plan.configs.len(),
+        plan.objects.len(),
+        plan.seeds.len(),
+        runs.len(),
+        plan.tactile_slots
+    );
+    println!(
+        "  budget per run: {} epochs x {} steps x {} envs = {} env steps; {} in all",
+        b.epochs,
+        b.horizon,
+        b.num_envs,
+        thousands(per_run),
+        thousands(total)
+    );
+    println!(
+        "  estimate: {core_hours:.2} core-hours at {TRAIN_STEPS_PER_CORE_S:.0} env steps/s per core (training at the CPU default network, measured by python_worker/benchmarks/bench_train.py)"
+    );
+    println!("  runs, in queue order:");
+    for (i, r) in runs.iter().enumerate() {
+        println!("  {:>4}  {:<28} {:<10} seed {:<3} {}", i + 1, r.config.label, r.object.name, r.seed, r.run_id);
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+/// `1234567` → `1,234,567`.
+pub fn thousands(n: u64) -> String {
+    let s = n.to_string();
+    let mut out = String::new();
+    for (i, c) in s.chars().enumerate() {
+        if i > 0 && (s.len() - i) % 3 == 0 {
+            out.push(',');
+        }
+        out.push(c);
+    }
+    out
+}

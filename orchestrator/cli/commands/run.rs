@@ -1,0 +1,180 @@
+//! `tactile run`: open the store, add the plan's runs, run what is not done, summarise.
+
+use super::load_plan;
+use crate::args::RunArgs;
+use crate::envvars;
+use crate::failure::{bad_input, EXIT_FAILED, EXIT_INTERRUPTED};
+use crate::progress::{human_duration, Progress};
+use crate::pyenv::{self, PyEnv};
+use anyhow::{Context, Result};
+use std::collections::{BTreeMap, HashMap};
+use std::process::ExitCode;
+use std::time::{Duration, Instant};
+use tactile_core::plan::BackendKind;
+use tactile_runner::local::{self, LocalOptions};
+use tactile_runner::worker::WorkerCommand;
+use tactile_runner::StopSignal;
+use tactile_store::{RunRow, RunStatus, Store, StoreError};
+
+pub fn run(args: &RunArgs) -> Result<ExitCode> {
+    let plan = load_plan(&args.plan, args.epochs, args.num_envs)?;
+    if plan.sweep.backend == BackendKind::Slurm {
+        return Err(bad_input(format!(
+            "{}: backend `slurm` is not available in this build of tactile; use backend = \"local\"",
+            args.plan.display()
+        )));
+    }
+    let specs = plan.expand();
+
+    // The store first: a second orchestrator must be refused before it touches anything.
+    let store_dir = plan.store_dir();
+    let mut store = match Store::open(&store_dir) {
+        Ok(s) => s,
+        Err(e @ (StoreError::Locked(_) | StoreError::Incompatible(_))) => return Err(bad_input(e.to_string())),
+        Err(e) => return Err(e).with_context(|| format!("opening the store {}", store_dir.display())),
+    };
+    let command = worker_command()?;
+
+    wait_for_orphans(&store)?;
+    let recovered = store.reconcile()?;
+    let change = store.apply_plan(&plan, &specs).map_err(|e| match e {
+        StoreError::Incompatible(m) => bad_input(m),
+        other => anyhow::Error::new(other),
+    })?;
+    eprintln!("tactile: sweep `{}` in {} (plan revision {})", plan.sweep.name, store_dir.display(), change.revision);
+    if !recovered.is_empty() {
+        eprintln!("tactile: {} run(s) had finished while no orchestrator watched; recorded them", recovered.len());
+    }
+    if change.changed {
+        eprintln!(
+            "tactile: the plan changed since the last run: {} run(s) added, {} earlier run(s) are not in this plan (kept in the store, left out of this sweep)",
+            change.added.len(),
+            change.dropped.len()
+        );
+    }
+
+    let rows = store.index().runs_in_plan()?;
+    if args.retry_failed {
+        for r in rows.iter().filter(|r| r.status == RunStatus::Failed) {
+            store.index().set_status(&r.run_id, RunStatus::Pending, None)?;
+        }
+    }
+    let rows = store.index().runs_in_plan()?;
+    let earlier_failed = rows.iter().filter(|r| r.status == RunStatus::Failed).count();
+    let queue: Vec<String> = rows.iter().filter(|r| matches!(r.status, RunStatus::Pending | RunStatus::Running)).map(|r| r.run_id.clone()).collect();
+    let done_before = rows.iter().filter(|r| r.status == RunStatus::Done).count();
+    eprintln!(
+        "tactile: {} runs: {done_before} done, {} to run{}",
+        rows.len(),
+        queue.len(),
+        if earlier_failed > 0 { format!(", {earlier_failed} failed earlier (`--retry-failed` tries them again)") } else { String::new() }
+    );
+
+    let jobs = args.jobs.or(Some(plan.sweep.jobs).filter(|j| *j > 0)).unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
+    let options = LocalOptions {
+        jobs,
+        max_attempts: plan.sweep.max_attempts,
+        silence_timeout: Duration::from_secs(plan.sweep.silence_timeout_s),
+        stop_grace: Duration::from_secs(60),
+        command,
+    };
+
+    let stop = StopSignal::default();
+    {
+        let stop = stop.clone();
+        // A second installation in the same process fails; only tests would do that.
+        let _ = ctrlc::set_handler(move || stop.request());
+    }
+    let labels: HashMap<String, String> = rows.iter().map(|r| (r.run_id.clone(), format!("{} {} s{}", r.label, r.object, r.seed))).collect();
+    let remaining: HashMap<String, u64> = rows
+        .iter()
+        .filter(|r| queue.contains(&r.run_id))
+        .map(|r| (r.run_id.clone(), r.epochs_total.saturating_sub(r.epochs_done)))
+        .collect();
+    let started = Instant::now();
+    let outcome = {
+        let mut progress = Progress::new(rows.len(), done_before, labels, remaining);
+        local::run(&mut store, queue, &options, &mut progress, &stop)?
+    };
+
+    let rows = store.index().runs_in_plan()?;
+    print_summary(&rows, started.elapsed());
+    if outcome.interrupted {
+        eprintln!("tactile: stopped; run the same command again to resume");
+        return Ok(ExitCode::from(EXIT_INTERRUPTED));
+    }
+    if rows.iter().any(|r| r.status == RunStatus::Failed) {
+        eprintln!("tactile: some runs failed; see `tactile status {}`", store_dir.display());
+        return Ok(ExitCode::from(EXIT_FAILED));
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+fn worker_command() -> Result<WorkerCommand> {
+    if let Some(cmd) = envvars::get(envvars::WORKER) {
+        let mut parts = cmd.split_whitespace().map(str::to_string);
+        let program = parts.next().unwrap_or_default();
+        return Ok(WorkerCommand { program, args: parts.collect(), env: pyenv::worker_env() });
+    }
+    let env = PyEnv::locate();
+    env.ensure()?;
+    Ok(env.worker_command())
+}
+
+/// Workers of a killed orchestrator get SIGTERM and write a checkpoint; wait for them before
+/// starting anything on their runs.
+fn wait_for_orphans(store: &Store) -> Result<()> {
+    let pids = store.index().open_attempt_pids()?;
+    let deadline = Instant::now() + Duration::from_secs(120);
+    let alive = |pids: &[u32]| pids.iter().copied().filter(|p| tactile_runner::sys::alive(*p) && is_worker(*p)).collect::<Vec<_>>();
+    let mut left = alive(&pids);
+    if !left.is_empty() {
+        eprintln!("tactile: waiting for {} worker(s) of an earlier orchestrator to checkpoint and exit", left.len());
+    }
+    while !left.is_empty() && Instant::now() < deadline {
+        std::thread::sleep(Duration::from_millis(200));
+        left = alive(&left);
+    }
+    for p in left {
+        tactile_runner::sys::signal_group(p, tactile_runner::sys::SIGKILL);
+    }
+    Ok(())
+}
+
+/// Is `pid` a worker (its command line has `--run-dir`) rather than a reused pid?
+fn is_worker(pid: u32) -> bool {
+    std::fs::read(format!("/proc/{pid}/cmdline")).is_ok_and(|c| String::from_utf8_lossy(&c).contains("--run-dir"))
+}
+
+fn print_summary(rows: &[RunRow], elapsed: Duration) {
+    let done: Vec<&RunRow> = rows.iter().filter(|r| r.status == RunStatus::Done).collect();
+    let failed = rows.iter().filter(|r| r.status == RunStatus::Failed).count();
+    eprintln!();
+    eprintln!("summary: {} of {} runs done, {failed} failed, {} in this invocation", done.len(), rows.len(), human_duration(elapsed.as_secs_f64()));
+    if done.is_empty() {
+        return;
+    }
+    // Mean score per (configuration, object) over seeds, best first.
+    let mut groups: BTreeMap<(String, String), Vec<f64>> = BTreeMap::new();
+    for r in &done {
+        if let Some(s) = r.score {
+            groups.entry((r.label.clone(), r.object.clone())).or_default().push(s);
+        }
+    }
+    let mut table: Vec<((String, String), f64, f64, usize)> = groups
+        .into_iter()
+        .map(|(k, v)| {
+            let n = v.len() as f64;
+            let mean = v.iter().sum::<f64>() / n;
+            let sd = if v.len() > 1 { (v.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1.0)).sqrt() } else { f64::NAN };
+            (k, mean, sd, v.len())
+        })
+        .collect();
+    table.sort_by(|a, b| b.1.total_cmp(&a.1));
+    println!("{:<32} {:<10} {:>8} {:>8} {:>5}", "configuration", "object", "score", "sd", "seeds");
+    for ((label, object), mean, sd, n) in &table {
+        let sd = if sd.is_nan() { "-".to_string() } else { format!("{sd:.3}") };
+        println!("{label:<32} {object:<10} {mean:>8.3} {sd:>8} {n:>5}");
+    }
+    eprintln!("score: mean consecutive successes over training (the study's score, smoothed over 50 epochs)");
+}

@@ -1,0 +1,34 @@
+//! The few Unix calls the runner needs, wrapped so the rest of the crate stays safe.
+#![allow(unsafe_code)]
+
+/// Send `signal` to the process group `pgid` (the worker and its children).
+pub fn signal_group(pgid: u32, signal: i32) {
+    // SAFETY: killpg has no memory-safety preconditions; a stale pgid only yields ESRCH.
+    unsafe {
+        libc::killpg(pgid as libc::pid_t, signal);
+    }
+}
+
+/// Is process `pid` alive (and ours to signal)?
+pub fn alive(pid: u32) -> bool {
+    // SAFETY: kill with signal 0 only checks for existence.
+    unsafe { libc::kill(pid as libc::pid_t, 0) == 0 }
+}
+
+/// SIGTERM.
+pub const SIGTERM: i32 = libc::SIGTERM;
+/// SIGKILL.
+pub const SIGKILL: i32 = libc::SIGKILL;
+
+/// In the child, before exec: ask the kernel to send SIGTERM when the parent thread dies, so a
+/// worker whose orchestrator is killed checkpoints and stops instead of running on unobserved.
+pub fn set_parent_death_signal(cmd: &mut std::process::Command) {
+    use std::os::unix::process::CommandExt;
+    // SAFETY: prctl is async-signal-safe and touches no memory of the parent.
+    unsafe {
+        cmd.pre_exec(|| {
+            libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGTERM as libc::c_ulong, 0, 0, 0);
+            Ok(())
+        });
+    }
+}

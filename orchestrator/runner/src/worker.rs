@@ -1,0 +1,116 @@
+//! One worker process: how it is started, how its lines are read, how it is stopped.
+
+use crate::{sys, RunnerError};
+use std::io::{BufRead, BufReader, Read, Seek, SeekFrom};
+use std::path::Path;
+use std::process::{Child, Command, Stdio};
+use std::sync::mpsc::Sender;
+use std::time::Instant;
+
+/// The command that trains one run; `--run-dir DIR` is appended.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct WorkerCommand {
+    /// Program.
+    pub program: String,
+    /// Arguments before `--run-dir`.
+    pub args: Vec<String>,
+    /// Extra environment.
+    pub env: Vec<(String, String)>,
+}
+
+impl WorkerCommand {
+    /// The command as one line, for messages.
+    pub fn display(&self) -> String {
+        std::iter::once(self.program.as_str()).chain(self.args.iter().map(String::as_str)).collect::<Vec<_>>().join(" ")
+    }
+}
+
+/// What a reader thread sends.
+#[derive(Debug)]
+pub enum Pipe {
+    /// A stdout line.
+    Line(String),
+    /// Stdout closed.
+    Eof,
+}
+
+/// A running worker.
+pub struct Worker {
+    /// The child.
+    pub child: Child,
+    /// Its pid (also its process group id).
+    pub pid: u32,
+    /// When it last said something.
+    pub last_heard: Instant,
+    /// Stdout is closed.
+    pub eof: bool,
+    /// When it was asked to stop, if it was.
+    pub stop_sent: Option<Instant>,
+    /// Killed for silence.
+    pub timed_out: bool,
+}
+
+impl Worker {
+    /// Start `cmd --run-dir run_dir` in its own process group with stderr going to `stderr_file`,
+    /// and a thread that forwards its stdout lines as `(slot, Pipe)` on `tx`.
+    pub fn spawn(cmd: &WorkerCommand, run_dir: &Path, stderr_file: &Path, slot: usize, tx: Sender<(usize, Pipe)>) -> Result<Worker, RunnerError> {
+        if let Some(dir) = stderr_file.parent() {
+            std::fs::create_dir_all(dir).map_err(|e| RunnerError::Io { context: format!("creating {}", dir.display()), source: e })?;
+        }
+        let stderr = std::fs::File::create(stderr_file).map_err(|e| RunnerError::Io { context: format!("creating {}", stderr_file.display()), source: e })?;
+        let mut command = Command::new(&cmd.program);
+        command.args(&cmd.args).arg("--run-dir").arg(run_dir);
+        command.envs(cmd.env.iter().map(|(k, v)| (k, v)));
+        command.stdin(Stdio::null()).stdout(Stdio::piped()).stderr(Stdio::from(stderr));
+        {
+            use std::os::unix::process::CommandExt;
+            // Own process group: a terminal's Ctrl-C reaches the orchestrator only, which then
+            // stops the workers in order.
+            command.process_group(0);
+        }
+        sys::set_parent_death_signal(&mut command);
+        let mut child = command.spawn().map_err(|e| RunnerError::Spawn { program: cmd.display(), source: e })?;
+        let pid = child.id();
+        let stdout = child.stdout.take();
+        std::thread::spawn(move || {
+            if let Some(out) = stdout {
+                for line in BufReader::new(out).lines() {
+                    match line {
+                        Ok(l) => {
+                            if tx.send((slot, Pipe::Line(l))).is_err() {
+                                return;
+                            }
+                        }
+                        Err(_) => break,
+                    }
+                }
+            }
+            let _ = tx.send((slot, Pipe::Eof));
+        });
+        Ok(Worker { child, pid, last_heard: Instant::now(), eof: false, stop_sent: None, timed_out: false })
+    }
+
+    /// Ask the worker to checkpoint and stop (SIGTERM to its group), once.
+    pub fn request_stop(&mut self) {
+        if self.stop_sent.is_none() {
+            sys::signal_group(self.pid, sys::SIGTERM);
+            self.stop_sent = Some(Instant::now());
+        }
+    }
+
+    /// Kill the worker's group.
+    pub fn kill(&mut self) {
+        sys::signal_group(self.pid, sys::SIGKILL);
+        let _ = self.child.kill();
+    }
+}
+
+/// The last `max` bytes of a file, as text (for keeping a crashed worker's stderr in the index).
+pub fn tail(path: &Path, max: u64) -> String {
+    let Ok(mut f) = std::fs::File::open(path) else { return String::new() };
+    let len = f.metadata().map(|m| m.len()).unwrap_or(0);
+    let _ = f.seek(SeekFrom::Start(len.saturating_sub(max)));
+    let mut buf = Vec::new();
+    let _ = f.read_to_end(&mut buf);
+    String::from_utf8_lossy(&buf).into_owned()
+}
