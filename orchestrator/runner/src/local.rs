@@ -25,6 +25,9 @@ pub struct LocalOptions {
     pub command: WorkerCommand,
 }
 
+/// How long a worker killed for silence gets between SIGTERM and SIGKILL.
+const SILENT_GRACE: Duration = Duration::from_secs(5);
+
 struct Slot {
     run_id: String,
     attempt: i64,
@@ -100,8 +103,10 @@ pub fn run(store: &mut Store, queue: Vec<String>, options: &LocalOptions, observ
         let ids: Vec<usize> = slots.keys().copied().collect();
         for id in ids {
             let Some(s) = slots.get_mut(&id) else { continue };
+            // A silent worker is probably stuck: it gets a short grace, not the checkpoint grace.
+            let grace = if s.worker.timed_out { options.stop_grace.min(SILENT_GRACE) } else { options.stop_grace };
             if let Some(sent) = s.worker.stop_sent
-                && now.duration_since(sent) > options.stop_grace
+                && now.duration_since(sent) > grace
             {
                 s.worker.kill();
             }

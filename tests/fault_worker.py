@@ -1,0 +1,128 @@
+#!/usr/bin/env python3
+"""A FAKE worker for testing the orchestrator's fault handling. It trains nothing.
+
+It speaks the real worker protocol (JSON lines on stdout, exit codes 0/2/3), checkpoints and
+resumes like the real worker, and computes a deterministic "score" from the spec, so a sweep
+interrupted and resumed must end with exactly the results of an uninterrupted one. Faults are
+chosen with the environment variable FAULTS, a comma-separated list of `fault:config_label`:
+
+- `crash_once:L`  the first attempt of runs labelled L exits 1 at epoch 2 with a message on stderr
+- `crash:L`       every attempt of L crashes
+- `hang_once:L`   the first attempt of L goes silent at epoch 2 (until killed)
+- `garbage:L`     L prints a line that is not protocol, then goes on
+- `bad_input:L`   L reports bad input and exits 2
+EPOCH_S (default 0.05) is the time per epoch. Every completed run appends one line to
+`completions.log` in its run folder, so tests can count how often a run finished.
+"""
+
+import hashlib
+import json
+import os
+import signal
+import sys
+import time
+
+stop = False
+
+
+def on_term(signum, frame):
+    global stop
+    stop = True
+
+
+def emit(event, **fields):
+    sys.stdout.write(json.dumps({"v": 1, "event": event, **fields}) + "\n")
+    sys.stdout.flush()
+
+
+def atomic_write(path, text):
+    tmp = path + ".tmp"
+    with open(tmp, "w") as f:
+        f.write(text)
+        f.flush()
+        os.fsync(f.fileno())
+    os.replace(tmp, path)
+
+
+def main():
+    signal.signal(signal.SIGTERM, on_term)
+    signal.signal(signal.SIGINT, on_term)
+    run_dir = sys.argv[sys.argv.index("--run-dir") + 1]
+    try:
+        spec = json.load(open(os.path.join(run_dir, "spec.json")))
+    except (OSError, ValueError) as e:
+        emit("error", message=f"cannot read spec.json: {e}", kind="bad_input")
+        return 2
+    label = spec["config"]["label"]
+    faults = {}
+    for item in filter(None, os.environ.get("FAULTS", "").split(",")):
+        kind, _, target = item.partition(":")
+        faults.setdefault(target, set()).add(kind)
+    mine = faults.get(label, set())
+    attempts_file = os.path.join(run_dir, "fault_attempts")
+    attempt = int(open(attempts_file).read()) + 1 if os.path.exists(attempts_file) else 1
+    atomic_write(attempts_file, str(attempt))
+
+    if "bad_input" in mine:
+        emit("error", message="spec.json: unknown task key `frobnicate`", kind="bad_input")
+        return 2
+
+    ckpt = os.path.join(run_dir, "checkpoint.json")
+    state = json.load(open(ckpt)) if os.path.exists(ckpt) else {"epoch": 0, "curve": []}
+    emit("started", run_id=spec["run_id"], resumed_from_epoch=state["epoch"], pid=os.getpid())
+    epochs = spec["budget"]["epochs"]
+    every = spec["budget"]["checkpoint_every"]
+    base = int(hashlib.sha256(f"{spec['config']['id']}-{spec['seed']}".encode()).hexdigest()[:8], 16) / 2**32
+    epoch_s = float(os.environ.get("EPOCH_S", "0.05"))
+
+    while state["epoch"] < epochs:
+        if stop:
+            atomic_write(ckpt, json.dumps(state))
+            emit("checkpoint", epoch=state["epoch"], path="checkpoint.json")
+            emit("error", message="interrupted", kind="interrupted")
+            return 3
+        e = state["epoch"] + 1
+        if e == 2 and attempt == 1 and "crash_once" in mine or e == 2 and "crash" in mine:
+            sys.stderr.write("Traceback (most recent call last):\nRuntimeError: simulated crash at epoch 2\n")
+            return 1
+        if e == 2 and attempt == 1 and "hang_once" in mine:
+            while True:
+                time.sleep(1)
+        if "garbage" in mine and e == 1:
+            print("hello from a print() left in the worker", flush=True)
+        time.sleep(epoch_s)
+        cs = round(base * e, 6)
+        state["epoch"] = e
+        state["curve"].append(cs)
+        emit("epoch", epoch=e, env_steps=e * 16, steps_per_s=1000.0, consecutive_successes=cs, episode_return=None)
+        if e % every == 0 or e == epochs:
+            atomic_write(ckpt, json.dumps(state))
+            emit("checkpoint", epoch=e, path="checkpoint.json")
+
+    score = sum(state["curve"]) / len(state["curve"])
+    result = {
+        "schema_version": 1,
+        "run_id": spec["run_id"],
+        "config": spec["config"],
+        "object": spec["object"]["name"],
+        "seed": spec["seed"],
+        "epochs": epochs,
+        "env_steps": epochs * 16,
+        "wall_s": 0.0,
+        "score": score,
+        "smoothing_window": 50,
+        "final_consecutive_successes": state["curve"][-1],
+        "smoothed_final": state["curve"][-1],
+        "auc_per_epoch": score,
+        "scene_hash": "fake",
+        "versions": {"tactile": "fake", "mujoco": "", "torch": "", "learner": "", "python": ""},
+    }
+    atomic_write(os.path.join(run_dir, "result.json"), json.dumps(result))
+    with open(os.path.join(run_dir, "completions.log"), "a") as f:
+        f.write("finished\n")
+    emit("finished", score=score, epochs=epochs)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

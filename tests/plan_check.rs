@@ -1,0 +1,89 @@
+//! `tactile plan check`: located errors for broken plans, and the expansion of good ones.
+
+use crate::util::{tactile, text};
+
+const GOOD: &str = r#"[sweep]
+name = "check"
+seeds = [0, 1]
+
+[budget]
+epochs = 10
+num_envs = 8
+
+[[object]]
+name = "tennis"
+
+[[object]]
+name = "golf"
+mass = 0.05
+
+[[design]]
+kind = "baselines"
+
+[[config]]
+regions = ["THdis", "MFpalm", "palm"]
+"#;
+
+fn check(text_: &str) -> std::process::Output {
+    let dir = tempfile::tempdir().expect("tmp");
+    let p = dir.path().join("plan.toml");
+    std::fs::write(&p, text_).expect("write");
+    tactile().args(["plan", "check"]).arg(&p).output().expect("run")
+}
+
+#[test]
+fn good_plan_expands_with_counts_and_estimates() {
+    let dir = tempfile::tempdir().expect("tmp");
+    let p = dir.path().join("plan.toml");
+    std::fs::write(&p, GOOD).expect("write");
+    let out = tactile().args(["plan", "check", "--json"]).arg(&p).output().expect("run");
+    assert!(out.status.success(), "{}", text(&out));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("json");
+    assert_eq!(v["counts"]["runs"], 12, "3 configs x 2 objects x 2 seeds");
+    assert_eq!(v["tactile_slots"], 6, "the largest configuration: THdis + 5 palm regions");
+    assert_eq!(v["env_steps_per_run"], 10 * 16 * 8);
+    let runs = v["runs"].as_array().expect("runs");
+    assert_eq!(runs[0]["label"], "B1", "baselines run first");
+    assert_eq!(runs[1]["label"], "B2");
+    assert_eq!(runs[6]["seed"], 1, "seed by seed");
+    assert!(v["core_hours"].as_f64().expect("f64") > 0.0);
+    // Human output says the same.
+    let out = tactile().args(["plan", "check"]).arg(&p).output().expect("run");
+    let s = String::from_utf8_lossy(&out.stdout);
+    assert!(s.contains("= 12 runs"), "{s}");
+}
+
+#[test]
+fn broken_plans_name_the_place_and_the_fix() {
+    // (what is broken, replace this, with this, expected message part, expected line)
+    let cases: &[(&str, &str, &str, &str, usize)] = &[
+        ("unknown region", "\"THdis\"", "\"THdist\"", "unknown region `THdist` (did you mean `THdis`?)", 20),
+        ("unknown group", "\"palm\"", "\"palms\"", "did you mean `palm`?", 20),
+        ("unknown object", "\"golf\"", "\"gold\"", "unknown object `gold` (did you mean `golf`?)", 13),
+        ("unknown key", "num_envs = 8", "num_envs = 8\nnum_env = 2", "unknown field `num_env`", 8),
+        ("wrong type", "epochs = 10", "epochs = \"ten\"", "invalid type: string \"ten\", expected i64", 6),
+        ("impossible budget", "epochs = 10", "epochs = 0", "budget.epochs must be at least 1", 6),
+        ("duplicate seed", "seeds = [0, 1]", "seeds = [0, 0]", "seed 0 is listed twice", 3),
+        ("duplicate config", "\"THdis\", \"MFpalm\", \"palm\"]", "\"THdis\"]\n\n[[config]]\nregions = [\"THdis\"]", "configuration `THdis` is listed twice (first on line 20)", 23),
+        ("unknown design", "\"baselines\"", "\"baseline\"", "did you mean `baselines`?", 16),
+        ("bad mass", "mass = 0.05", "mass = -1.0", "object.mass must be between 0 and 5 kg", 14),
+        ("bad backend", "seeds = [0, 1]", "seeds = [0, 1]\nbackend = \"slurmm\"", "unknown backend `slurmm` (did you mean `slurm`?)", 4),
+        ("not TOML", "[budget]", "[budget", "unclosed table, expected `]`", 5),
+    ];
+    for (what, from, to, expected, line) in cases {
+        assert!(GOOD.contains(from), "{what}: the base plan has no `{from}`");
+        let out = check(&GOOD.replacen(from, to, 1));
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{what}: exit code\n{}", text(&out));
+        assert!(err.contains(expected), "{what}: expected `{expected}` in\n{err}");
+        assert!(err.contains(&format!("plan.toml:{line}:")), "{what}: expected line {line} in\n{err}");
+        assert!(!err.contains("panicked"), "{what}: {err}");
+    }
+}
+
+#[test]
+fn missing_plan_file_is_bad_input() {
+    let out = tactile().args(["plan", "check", "/nonexistent/plan.toml"]).output().expect("run");
+    assert_eq!(out.status.code(), Some(2), "{}", text(&out));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("cannot read the plan"), "{}", text(&out));
+}

@@ -1,0 +1,191 @@
+//! The local runner against a fake worker (tests/fault_worker.py) that crashes, hangs, prints
+//! garbage or gets interrupted; `kill -9` of the orchestrator; the store lock; changed plans.
+
+use crate::util::{run_dirs, status_json, tactile_with_fake_worker, text, write_plan};
+use std::path::Path;
+use std::time::{Duration, Instant};
+
+const CONFIGS: &[(&str, &str)] = &[("B1", ""), ("B2", "\"fingertips\""), ("A", "\"THdis\""), ("B", "\"MFpalm\"")];
+
+fn completions(run: &Path) -> usize {
+    std::fs::read_to_string(run.join("completions.log")).map_or(0, |s| s.lines().count())
+}
+
+fn scores(store: &Path) -> Vec<(String, f64)> {
+    let v = status_json(store);
+    let mut out: Vec<(String, f64)> = v["runs"]
+        .as_array()
+        .expect("runs")
+        .iter()
+        .map(|r| (r["run_id"].as_str().expect("id").to_string(), r["score"].as_f64().unwrap_or(f64::NAN)))
+        .collect();
+    out.sort_by(|a, b| a.0.cmp(&b.0));
+    out
+}
+
+#[test]
+fn clean_sweep_finishes_every_run_once_and_resume_is_a_no_op() {
+    let dir = tempfile::tempdir().expect("tmp");
+    let plan = write_plan(dir.path(), "clean", CONFIGS, "", 3);
+    let out = tactile_with_fake_worker("").arg("run").arg(&plan).output().expect("run");
+    assert!(out.status.success(), "{}", text(&out));
+    assert!(String::from_utf8_lossy(&out.stdout).contains("configuration"), "summary table on stdout\n{}", text(&out));
+    let store = dir.path().join("results/clean");
+    let v = status_json(&store);
+    assert_eq!(v["counts"]["done"], 4, "{v}");
+    for r in run_dirs(&store) {
+        assert_eq!(completions(&r), 1, "{}", r.display());
+        assert!(r.join("spec.json").exists() && r.join("result.json").exists());
+    }
+    // Again: nothing to run, nothing run twice.
+    let out = tactile_with_fake_worker("").arg("run").arg(&plan).output().expect("run");
+    assert!(out.status.success(), "{}", text(&out));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("4 done, 0 to run"), "{}", text(&out));
+    for r in run_dirs(&store) {
+        assert_eq!(completions(&r), 1);
+    }
+}
+
+#[test]
+fn crashed_worker_is_retried_with_its_stderr_kept() {
+    let dir = tempfile::tempdir().expect("tmp");
+    let plan = write_plan(dir.path(), "crash", CONFIGS, "", 3);
+    let out = tactile_with_fake_worker("crash_once:A").arg("run").arg(&plan).output().expect("run");
+    assert!(out.status.success(), "{}", text(&out));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("retry"), "{}", text(&out));
+    let store = dir.path().join("results/crash");
+    let v = status_json(&store);
+    assert_eq!(v["counts"]["done"], 4, "{v}");
+    let a = v["runs"].as_array().expect("runs").iter().find(|r| r["label"] == "A").expect("A").clone();
+    assert_eq!(a["attempts"], 2);
+    let run = store.join("runs").join(a["run_id"].as_str().expect("id"));
+    let stderr = std::fs::read_to_string(run.join("logs/attempt-1.stderr")).expect("stderr kept");
+    assert!(stderr.contains("simulated crash at epoch 2"), "{stderr}");
+    assert_eq!(completions(&run), 1);
+}
+
+#[test]
+fn run_that_keeps_crashing_fails_and_the_sweep_goes_on() {
+    let dir = tempfile::tempdir().expect("tmp");
+    let plan = write_plan(dir.path(), "fails", CONFIGS, "", 3);
+    let out = tactile_with_fake_worker("crash:A,bad_input:B").arg("run").arg(&plan).output().expect("run");
+    assert_eq!(out.status.code(), Some(1), "{}", text(&out));
+    let v = status_json(&dir.path().join("results/fails"));
+    assert_eq!((v["counts"]["done"].as_u64(), v["counts"]["failed"].as_u64()), (Some(2), Some(2)), "{v}");
+    let runs = v["runs"].as_array().expect("runs");
+    let a = runs.iter().find(|r| r["label"] == "A").expect("A");
+    assert_eq!(a["attempts"], 2, "max_attempts = 2");
+    assert!(a["error"].as_str().expect("error").contains("simulated crash"), "{a}");
+    let b = runs.iter().find(|r| r["label"] == "B").expect("B");
+    assert_eq!(b["attempts"], 1, "bad input is not retried");
+    assert!(b["error"].as_str().expect("error").contains("unknown task key"), "{b}");
+}
+
+#[test]
+fn silent_worker_is_killed_and_retried() {
+    let dir = tempfile::tempdir().expect("tmp");
+    let plan = write_plan(dir.path(), "hang", &CONFIGS[..2], "silence_timeout_s = 2", 3);
+    let started = Instant::now();
+    let out = tactile_with_fake_worker("hang_once:B2,garbage:B1").arg("run").arg(&plan).output().expect("run");
+    assert!(out.status.success(), "{}", text(&out));
+    assert!(started.elapsed() < Duration::from_secs(60), "the hang was cut short");
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("no output for 2 s"), "{err}");
+    assert!(err.contains("unreadable worker line"), "garbage is reported: {err}");
+    let v = status_json(&dir.path().join("results/hang"));
+    assert_eq!(v["counts"]["done"], 2, "{v}");
+}
+
+fn wait_until(what: &str, limit: Duration, mut f: impl FnMut() -> bool) {
+    let start = Instant::now();
+    while !f() {
+        assert!(start.elapsed() < limit, "timed out waiting for {what}");
+        std::thread::sleep(Duration::from_millis(50));
+    }
+}
+
+fn done_count(store: &Path) -> usize {
+    run_dirs(store).iter().filter(|r| r.join("result.json").exists()).count()
+}
+
+#[test]
+fn kill_9_of_the_orchestrator_then_resume_finishes_every_run_exactly_once() {
+    // Reference: the same sweep, uninterrupted.
+    let reference = tempfile::tempdir().expect("tmp");
+    let plan = write_plan(reference.path(), "k9", CONFIGS, "", 8);
+    let out = tactile_with_fake_worker("").arg("run").arg(&plan).env("EPOCH_S", "0.02").output().expect("run");
+    assert!(out.status.success(), "{}", text(&out));
+
+    let dir = tempfile::tempdir().expect("tmp");
+    let plan = write_plan(dir.path(), "k9", CONFIGS, "", 8);
+    let store = dir.path().join("results/k9");
+    let mut child = tactile_with_fake_worker("").arg("run").arg(&plan).env("EPOCH_S", "0.1").stderr(std::process::Stdio::null()).spawn().expect("spawn");
+    // Kill it while the first runs are done and others are half-way.
+    wait_until("a finished run", Duration::from_secs(60), || store.join("runs").exists() && done_count(&store) >= 1);
+    std::thread::sleep(Duration::from_millis(300));
+    child.kill().expect("kill -9");
+    child.wait().expect("reap");
+    assert!(done_count(&store) < 4, "killed before the end");
+
+    let out = tactile_with_fake_worker("").arg("run").arg(&plan).env("EPOCH_S", "0.02").output().expect("resume");
+    assert!(out.status.success(), "{}", text(&out));
+    for r in run_dirs(&store) {
+        assert_eq!(completions(&r), 1, "{} finished exactly once", r.display());
+    }
+    assert_eq!(scores(&store), scores(&reference.path().join("results/k9")), "same results as the uninterrupted sweep");
+}
+
+#[test]
+fn second_orchestrator_on_the_same_store_is_refused() {
+    let dir = tempfile::tempdir().expect("tmp");
+    let plan = write_plan(dir.path(), "lock", &CONFIGS[..2], "", 40);
+    let store = dir.path().join("results/lock");
+    let mut first = tactile_with_fake_worker("").arg("run").arg(&plan).env("EPOCH_S", "0.05").stderr(std::process::Stdio::null()).spawn().expect("spawn");
+    wait_until("the store", Duration::from_secs(30), || store.join("index.sqlite").exists());
+    let out = tactile_with_fake_worker("").arg("run").arg(&plan).output().expect("second");
+    first.kill().expect("kill");
+    first.wait().expect("reap");
+    assert_eq!(out.status.code(), Some(2), "{}", text(&out));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("in use by another `tactile` process"), "{}", text(&out));
+}
+
+#[test]
+fn ctrl_c_checkpoints_workers_and_the_next_run_resumes_them() {
+    let dir = tempfile::tempdir().expect("tmp");
+    let plan = write_plan(dir.path(), "sigint", &CONFIGS[..2], "", 30);
+    let store = dir.path().join("results/sigint");
+    let child = tactile_with_fake_worker("").arg("run").arg(&plan).env("EPOCH_S", "0.05").stderr(std::process::Stdio::piped()).spawn().expect("spawn");
+    wait_until("checkpoints", Duration::from_secs(30), || {
+        store.join("runs").exists() && run_dirs(&store).iter().all(|r| r.join("checkpoint.json").exists())
+    });
+    let pid = child.id().to_string();
+    assert!(std::process::Command::new("kill").args(["-INT", &pid]).status().expect("kill").success());
+    let out = child.wait_with_output().expect("wait");
+    assert_eq!(out.status.code(), Some(130), "{}", text(&out));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("writing checkpoints"), "{}", text(&out));
+    assert_eq!(done_count(&store), 0);
+
+    let out = tactile_with_fake_worker("").arg("run").arg(&plan).env("EPOCH_S", "0.005").output().expect("resume");
+    assert!(out.status.success(), "{}", text(&out));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("resumed"), "{}", text(&out));
+    for r in run_dirs(&store) {
+        assert_eq!(completions(&r), 1);
+        let first = std::fs::read_to_string(r.join("logs/attempt-2.events.jsonl")).expect("events");
+        assert!(!first.contains("\"resumed_from_epoch\":0"), "attempt 2 resumed from a checkpoint: {first}");
+    }
+}
+
+#[test]
+fn changed_plan_adds_runs_and_says_so() {
+    let dir = tempfile::tempdir().expect("tmp");
+    let plan = write_plan(dir.path(), "grow", &CONFIGS[..2], "", 2);
+    let out = tactile_with_fake_worker("").arg("run").arg(&plan).output().expect("run");
+    assert!(out.status.success(), "{}", text(&out));
+    let plan = write_plan(dir.path(), "grow", CONFIGS, "", 2);
+    let out = tactile_with_fake_worker("").arg("run").arg(&plan).output().expect("run");
+    assert!(out.status.success(), "{}", text(&out));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("the plan changed since the last run: 2 run(s) added"), "{err}");
+    assert!(err.contains("2 done, 2 to run"), "{err}");
+    assert!(dir.path().join("results/grow/plans/plan-002.toml").exists());
+}

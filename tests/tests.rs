@@ -1,0 +1,12 @@
+//! Integration tests of the `tactile` binary. Each module is one area:
+//!
+//! - `plan_check`: broken plans give located errors; good plans expand as documented.
+//! - `sweep_faults`: the local runner against a fake worker that crashes, hangs, talks nonsense
+//!   or is interrupted; `kill -9` of the orchestrator; the store lock; a changed plan.
+//! - `sweep_real`: a tiny sweep with the real Python worker (MuJoCo and PPO).
+
+mod util;
+
+mod plan_check;
+mod sweep_faults;
+mod sweep_real;
