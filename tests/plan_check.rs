@@ -87,3 +87,26 @@ fn missing_plan_file_is_bad_input() {
     assert_eq!(out.status.code(), Some(2), "{}", text(&out));
     assert!(String::from_utf8_lossy(&out.stderr).contains("cannot read the plan"), "{}", text(&out));
 }
+
+#[test]
+fn docs_plan_md_is_the_generated_reference() {
+    let out = tactile().args(["plan", "reference"]).output().expect("run");
+    assert!(out.status.success(), "{}", text(&out));
+    let docs = std::fs::read_to_string(crate::util::root().join("docs/plan.md")).expect("docs/plan.md");
+    assert_eq!(docs, String::from_utf8_lossy(&out.stdout), "docs/plan.md is stale: regenerate it with `cargo run -- plan reference > docs/plan.md`");
+}
+
+#[test]
+fn shipped_plans_are_valid() {
+    let mut plans = Vec::new();
+    for dir in ["sweeps", "sweeps/study"] {
+        if let Ok(entries) = std::fs::read_dir(crate::util::root().join(dir)) {
+            plans.extend(entries.flatten().map(|e| e.path()).filter(|p| p.extension().is_some_and(|e| e == "toml")));
+        }
+    }
+    assert!(!plans.is_empty());
+    for p in plans {
+        let out = tactile().args(["plan", "check"]).arg(&p).output().expect("run");
+        assert!(out.status.success(), "{}: {}", p.display(), text(&out));
+    }
+}

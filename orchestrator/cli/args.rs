@@ -78,6 +78,8 @@ pub enum PlanCommand {
         #[arg(long)]
         num_envs: Option<u64>,
     },
+    /// Print the plan reference (every field, its type, default and meaning) as Markdown.
+    Reference,
 }
 
 /// `tactile env ...`.

@@ -33,7 +33,7 @@ pub fn doctor() -> Result<ExitCode> {
             println!("interpreter      {}", info["executable"].as_str().unwrap_or("?"));
             if let Some(v) = info["versions"].as_object() {
                 for (k, v) in v {
-                    println!("  {k:<15}{}", v.as_str().unwrap_or("?"));
+                    println!("  {k:<19}{}", v.as_str().unwrap_or("?"));
                 }
             }
             println!("MuJoCo           {}", info["mujoco_version"].as_str().unwrap_or("?"));

@@ -16,6 +16,10 @@ pub fn run(cli: Cli) -> Result<ExitCode> {
         Command::Run(args) => run::run(&args),
         Command::Status(args) => status::status(&args),
         Command::Plan(PlanCommand::Check { plan, json, epochs, num_envs }) => plan::check(&plan, json, epochs, num_envs),
+        Command::Plan(PlanCommand::Reference) => {
+            print!("{}", tactile_core::plan::reference_markdown());
+            Ok(ExitCode::SUCCESS)
+        }
         Command::Env(EnvCommand::Check { object, regions, json, render }) => envcheck::check(&object, &regions, json, render.as_deref()),
         Command::Setup(args) => doctor::setup(args.force),
         Command::Doctor => doctor::doctor(),

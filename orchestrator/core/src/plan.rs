@@ -21,27 +21,19 @@ use toml::Spanned;
 pub const TRAIN_STEPS_PER_CORE_S: f64 = 400.0;
 
 // ---------------------------------------------------------------------------------------------
-// Raw layer: exactly the TOML, with spans.
+// Raw layer: exactly the TOML, with spans. The fields are documented in [`REFERENCE`].
 
 /// `[sweep]`: what the sweep is called, where it is stored and how it runs.
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 struct RawSweep {
-    /// Sweep name; the store is `<results_dir>/<name>/`. Letters, digits, `-`, `_`, `.`.
     name: Spanned<String>,
-    /// Directory that holds sweep stores, relative to the current directory. Default `results`.
     results_dir: Option<String>,
-    /// `local` (default) or `slurm`.
     backend: Option<Spanned<String>>,
-    /// Workers at once on the local backend; 0 (default) means one per core.
     jobs: Option<Spanned<i64>>,
-    /// Seeds; every configuration and object runs once per seed. Default `[0]`.
     seeds: Option<Spanned<Vec<i64>>>,
-    /// Attempts per run before it is marked failed (crashes and hangs count). Default 3.
     max_attempts: Option<Spanned<i64>>,
-    /// Seconds without a line from a worker before it is killed and retried. Default 900.
     silence_timeout_s: Option<Spanned<i64>>,
-    /// Tactile slots in the observation; 0 (default) means the largest configuration's size.
     tactile_slots: Option<Spanned<i64>>,
 }
 
@@ -49,17 +41,11 @@ struct RawSweep {
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 struct RawBudget {
-    /// Epochs per run (the study: 3000).
     epochs: Spanned<i64>,
-    /// Environments per worker (the study: 4096 on a GPU). Default 64.
     num_envs: Option<Spanned<i64>>,
-    /// Steps per environment per epoch (the study: 16). Default 16.
     horizon: Option<Spanned<i64>>,
-    /// Checkpoint every this many epochs (and at the end). Default 10.
     checkpoint_every: Option<Spanned<i64>>,
-    /// Record evaluation episodes every this many epochs; 0 (default) only at the end.
     eval_every: Option<Spanned<i64>>,
-    /// Evaluation episodes recorded each time. Default 1.
     eval_episodes: Option<Spanned<i64>>,
 }
 
@@ -67,15 +53,10 @@ struct RawBudget {
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 struct RawObject {
-    /// Catalog name: tennis, golf, softball, ellipsoid, cube.
     name: Spanned<String>,
-    /// MuJoCo size in metres (radius, semi-axes or half-sizes).
     size: Option<Spanned<Vec<f64>>>,
-    /// Mass in kg.
     mass: Option<Spanned<f64>>,
-    /// Offset of the centre of mass from the centre, object frame, metres.
     com_offset: Option<Spanned<Vec<f64>>>,
-    /// Sliding friction.
     friction: Option<Spanned<f64>>,
 }
 
@@ -83,11 +64,8 @@ struct RawObject {
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 struct RawConfig {
-    /// Optional label, e.g. `B1`.
     label: Option<String>,
-    /// Region names (`FFdis`) or groups (`fingertips`, `palm`, `thumb`, `all`, ...). `[]` is no touch.
     regions: Vec<Spanned<String>>,
-    /// Mark as a baseline: baselines run first. No-touch and fingertips-only are baselines anyway.
     baseline: Option<bool>,
 }
 
@@ -96,9 +74,7 @@ struct RawConfig {
 struct RawPlan {
     sweep: RawSweep,
     budget: RawBudget,
-    /// Overrides of the task configuration.
     task: Option<toml::Table>,
-    /// Overrides of the learner configuration.
     learner: Option<toml::Table>,
     object: Option<Vec<RawObject>>,
     config: Option<Vec<RawConfig>>,
@@ -494,6 +470,82 @@ impl Plan {
     }
 }
 
+
+// ---------------------------------------------------------------------------------------------
+// The plan reference.
+
+/// One documented plan field.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct FieldDoc {
+    /// Table (`sweep`, `budget`, `object`, `config`, `design`, `task`, `learner`).
+    pub table: &'static str,
+    /// Key.
+    pub key: &'static str,
+    /// TOML type.
+    pub ty: &'static str,
+    /// Default, or `required`.
+    pub default: &'static str,
+    /// Meaning.
+    pub doc: &'static str,
+}
+
+const fn f(table: &'static str, key: &'static str, ty: &'static str, default: &'static str, doc: &'static str) -> FieldDoc {
+    FieldDoc { table, key, ty, default, doc }
+}
+
+/// Every plan field. `docs/plan.md` is generated from this table (`tactile plan reference`), and
+/// tests check it against the parser, so the reference cannot drift from what plans accept.
+pub const REFERENCE: &[FieldDoc] = &[
+    f("sweep", "name", "string", "required", "Sweep name; the store is `<results_dir>/<name>/`. Letters, digits, `-`, `_`, `.`."),
+    f("sweep", "results_dir", "string", "\"results\"", "Folder of sweep stores, relative to the current directory."),
+    f("sweep", "backend", "string", "\"local\"", "`local`: worker processes on this machine. (`slurm` is reserved for the cluster backend, which this build does not have yet; `tactile run` refuses it.)"),
+    f("sweep", "jobs", "integer", "0", "Workers at once on the local backend; 0 means one per core. `tactile run --jobs` overrides it."),
+    f("sweep", "seeds", "array of integers", "[0]", "Seeds; every configuration and object runs once per seed."),
+    f("sweep", "max_attempts", "integer", "3", "Failed attempts (crash, hang) before a run is marked failed."),
+    f("sweep", "silence_timeout_s", "integer", "900", "Seconds without a line from a worker before it is killed and retried."),
+    f("sweep", "tactile_slots", "integer", "0", "Tactile slots in the observation (6 values each); 0 means the size of the largest configuration, so every run of the sweep trains the same network size."),
+    f("budget", "epochs", "integer", "required", "Epochs per run; an epoch is one rollout of `horizon` x `num_envs` env steps plus its PPO updates (the study: 3000)."),
+    f("budget", "num_envs", "integer", "64", "Environments stepped together by one worker (the study: 4096 on a GPU)."),
+    f("budget", "horizon", "integer", "16", "Steps per environment per epoch (the study: 16)."),
+    f("budget", "checkpoint_every", "integer", "10", "Checkpoint every this many epochs, and always at the end."),
+    f("budget", "eval_every", "integer", "0", "Record evaluation episodes every this many epochs; 0 records them only at the end."),
+    f("budget", "eval_episodes", "integer", "1", "Evaluation episodes recorded each time."),
+    f("object", "name", "string", "required", "Catalog object: tennis, golf, softball, ellipsoid, cube (`mjcf/objects.toml`)."),
+    f("object", "size", "array of floats", "catalog", "MuJoCo size in metres: radius (sphere), semi-axes (ellipsoid) or half-sizes (box)."),
+    f("object", "mass", "float", "catalog", "Mass in kg."),
+    f("object", "com_offset", "array of 3 floats", "[0, 0, 0]", "Offset of the centre of mass from the geometric centre, object frame, metres (non-uniform mass)."),
+    f("object", "friction", "float", "catalog", "Sliding friction of the object's contacts."),
+    f("config", "label", "string", "region names", "Label shown in tables, e.g. `B1`."),
+    f("config", "regions", "array of strings", "required", "Region names (`FFdis`, ..., `THpalm`) or groups (`fingertips`, `distal`, `middle`, `proximal`, `palm`, `thumb`, `ff`, `mf`, `rf`, `lf`, `all`); `[]` is no touch."),
+    f("config", "baseline", "boolean", "false", "Run it first. No touch and fingertips-only are baselines anyway."),
+    f("design", "kind", "string", "required", "A generator of configurations: `baselines` (B1 no touch, B2 fingertips) or `explicit` (`configs = [[\"FFdis\", \"THdis\"], ...]`)."),
+    f("task", "*", "any", "the worker's defaults", "Overrides of the task configuration (`TaskConfig` in the worker, see docs/environment.md); unknown keys are rejected by the worker."),
+    f("learner", "*", "any", "the worker's defaults", "Overrides of the learner configuration (`LearnerConfig`, see docs/training.md); unknown keys are rejected by the worker."),
+];
+
+/// The plan reference as Markdown (what `docs/plan.md` holds).
+pub fn reference_markdown() -> String {
+    let mut out = String::from(
+        "# Plan reference\n\nA plan is a TOML file; `tactile plan check FILE` validates it and prints its runs.\n\
+         Unknown keys, wrong types, unknown regions or objects, duplicates and impossible budgets are errors\n\
+         with the file, line and column. This page is generated by `tactile plan reference`; a test keeps it\n\
+         in step with the parser.\n",
+    );
+    let mut table = "";
+    for d in REFERENCE {
+        if d.table != table {
+            table = d.table;
+            let header = match table {
+                "object" | "config" | "design" => format!("[[{table}]]"),
+                _ => format!("[{table}]"),
+            };
+            out.push_str(&format!("\n## `{header}`\n\n| key | type | default | meaning |\n|---|---|---|---|\n"));
+        }
+        out.push_str(&format!("| `{}` | {} | {} | {} |\n", d.key, d.ty, d.default, d.doc));
+    }
+    out
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -560,6 +612,22 @@ regions = ["fingertips"]
         assert!(e.message.contains("budget.epochs must be at least 1"), "{}", e.message);
         let e = parse(&GOOD.replace("regions = []", "regions = [\"fingertips\"]")).unwrap_err();
         assert!(e.message.contains("listed twice"), "{}", e.message);
+    }
+
+    #[test]
+    fn reference_lists_exactly_the_fields_the_parser_accepts() {
+        // serde's unknown-field error lists the fields a table accepts.
+        let tables = [("sweep", "[sweep]"), ("budget", "[budget]"), ("object", "[[object]]"), ("config", "[[config]]")];
+        for (table, header) in tables {
+            let text = GOOD.replacen(header, &format!("{header}\nzzz = 1"), 1);
+            let e = parse(&text).unwrap_err();
+            let expected = e.message.split("expected one of").nth(1).unwrap_or(&e.message).to_string();
+            let mut accepted: Vec<&str> = expected.split('`').skip(1).step_by(2).collect();
+            accepted.sort();
+            let mut documented: Vec<&str> = REFERENCE.iter().filter(|d| d.table == table).map(|d| d.key).collect();
+            documented.sort();
+            assert_eq!(accepted, documented, "[{table}]: {}", e.message);
+        }
     }
 
     #[test]
