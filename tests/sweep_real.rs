@@ -12,7 +12,7 @@ fn tiny_real_sweep_trains_two_configurations() {
     std::fs::write(
         &plan,
         format!(
-            "[sweep]\nname = \"tiny\"\nresults_dir = \"{}\"\njobs = 2\n\n[budget]\nepochs = 3\nnum_envs = 4\nhorizon = 8\ncheckpoint_every = 2\n\n[learner]\nmlp_units = [64]\nlstm_units = 64\n\n[[object]]\nname = \"tennis\"\n\n[[config]]\nlabel = \"B1\"\nregions = []\n\n[[config]]\nlabel = \"B2\"\nregions = [\"fingertips\"]\n",
+            "[sweep]\nname = \"tiny\"\nresults_dir = \"{}\"\njobs = 2\n\n[budget]\nepochs = 3\nnum_envs = 4\nhorizon = 8\ncheckpoint_every = 2\n\n[learner]\ndense_units = 64\nlstm_units = 64\n\n[[object]]\nname = \"tennis\"\n\n[[config]]\nlabel = \"B1\"\nregions = []\n\n[[config]]\nlabel = \"B2\"\nregions = [\"fingertips\"]\n",
             dir.path().join("results").display()
         ),
     )

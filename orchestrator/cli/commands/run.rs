@@ -99,6 +99,7 @@ pub fn run(args: &RunArgs) -> Result<ExitCode> {
 
     let rows = store.index().runs_in_plan()?;
     print_summary(&rows, started.elapsed());
+    print_overhead(&outcome);
     if outcome.interrupted {
         eprintln!("tactile: stopped; run the same command again to resume");
         return Ok(ExitCode::from(EXIT_INTERRUPTED));
@@ -144,6 +145,27 @@ fn wait_for_orphans(store: &Store) -> Result<()> {
 /// Is `pid` a worker (its command line has `--run-dir`) rather than a reused pid?
 fn is_worker(pid: u32) -> bool {
     std::fs::read(format!("/proc/{pid}/cmdline")).is_ok_and(|c| String::from_utf8_lossy(&c).contains("--run-dir"))
+}
+
+/// The orchestrator's own cost: its CPU time per run and the gap between a worker's exit and
+/// the next start (read by `orchestrator/benches/sweep_overhead.sh`).
+fn print_overhead(outcome: &tactile_runner::SweepOutcome) {
+    let cpu = tactile_runner::sys::self_cpu_seconds();
+    let runs = (outcome.finished + outcome.failed).max(1);
+    let h = &outcome.handoffs;
+    let (mean, max) = if h.is_empty() {
+        (0.0, 0.0)
+    } else {
+        (h.iter().map(Duration::as_secs_f64).sum::<f64>() / h.len() as f64, h.iter().map(Duration::as_secs_f64).fold(0.0, f64::max))
+    };
+    eprintln!(
+        "overhead: orchestrator CPU {cpu:.3} s for {} runs ({:.1} ms per run); {} worker hand-offs, mean {:.1} ms, max {:.1} ms",
+        outcome.finished + outcome.failed,
+        cpu / runs as f64 * 1e3,
+        h.len(),
+        mean * 1e3,
+        max * 1e3
+    );
 }
 
 fn print_summary(rows: &[RunRow], elapsed: Duration) {

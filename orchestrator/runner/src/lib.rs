@@ -122,8 +122,10 @@ pub trait Observer {
 }
 
 /// How a sweep ended.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[derive(Debug, Clone, PartialEq, Eq, Default)]
 pub struct SweepOutcome {
+    /// Time from a worker's exit to the start of the next one, for each such hand-off.
+    pub handoffs: Vec<std::time::Duration>,
     /// Runs finished by this invocation.
     pub finished: usize,
     /// Runs that gave up.

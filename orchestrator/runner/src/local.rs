@@ -47,6 +47,7 @@ pub fn run(store: &mut Store, queue: Vec<String>, options: &LocalOptions, observ
     let mut outcome = SweepOutcome::default();
     let mut stop_level = 0usize;
     let mut last_tick = Instant::now();
+    let mut freed_at: Option<Instant> = None;
     let jobs = options.jobs.max(1);
 
     loop {
@@ -76,6 +77,9 @@ pub fn run(store: &mut Store, queue: Vec<String>, options: &LocalOptions, observ
             let slot = next_slot;
             next_slot += 1;
             let worker = Worker::spawn(&options.command, paths.root(), &paths.attempt_stderr(attempt_no), slot, tx.clone())?;
+            if let Some(t) = freed_at.take() {
+                outcome.handoffs.push(t.elapsed());
+            }
             let attempt = store.index_mut().start_attempt(&run_id, worker.pid)?;
             let events = std::fs::File::create(paths.attempt_events(attempt))
                 .map_err(|e| RunnerError::Io { context: format!("creating {}", paths.attempt_events(attempt).display()), source: e })?;
@@ -88,21 +92,19 @@ pub fn run(store: &mut Store, queue: Vec<String>, options: &LocalOptions, observ
             break;
         }
 
-        // Lines from workers.
-        match rx.recv_timeout(Duration::from_millis(200)) {
-            Ok((slot, msg)) => handle_pipe(store, &mut slots, slot, msg, observer)?,
-            Err(mpsc::RecvTimeoutError::Timeout) => {}
-            Err(mpsc::RecvTimeoutError::Disconnected) => {}
-        }
-        while let Ok((slot, msg)) = rx.try_recv() {
-            handle_pipe(store, &mut slots, slot, msg, observer)?;
+        // Lines and exits from workers.
+        let mut exited: Vec<(usize, Option<i32>)> = Vec::new();
+        let first = rx.recv_timeout(Duration::from_millis(200)).ok();
+        for (slot, msg) in first.into_iter().chain(std::iter::from_fn(|| rx.try_recv().ok())) {
+            match msg {
+                Pipe::Exited(code) => exited.push((slot, code)),
+                Pipe::Line(line) => handle_line(store, &mut slots, slot, &line, observer)?,
+            }
         }
 
-        // Exits, silence and stop escalation.
+        // Silence and stop escalation.
         let now = Instant::now();
-        let ids: Vec<usize> = slots.keys().copied().collect();
-        for id in ids {
-            let Some(s) = slots.get_mut(&id) else { continue };
+        for s in slots.values_mut() {
             // A silent worker is probably stuck: it gets a short grace, not the checkpoint grace.
             let grace = if s.worker.timed_out { options.stop_grace.min(SILENT_GRACE) } else { options.stop_grace };
             if let Some(sent) = s.worker.stop_sent
@@ -114,25 +116,15 @@ pub fn run(store: &mut Store, queue: Vec<String>, options: &LocalOptions, observ
                 s.worker.timed_out = true;
                 s.worker.request_stop();
             }
-            let status = match s.worker.child.try_wait() {
-                Ok(Some(status)) => status,
-                Ok(None) => continue,
-                Err(e) => return Err(RunnerError::Io { context: format!("waiting for worker {}", s.worker.pid), source: e }),
-            };
-            // Drain what the worker printed before exiting.
-            if !s.eof_seen() {
-                let deadline = Instant::now() + Duration::from_secs(2);
-                while !slots.get(&id).is_some_and(Slot::eof_seen) && Instant::now() < deadline {
-                    match rx.recv_timeout(Duration::from_millis(50)) {
-                        Ok((slot, msg)) => handle_pipe(store, &mut slots, slot, msg, observer)?,
-                        Err(_) => {}
-                    }
-                }
-            }
+        }
+
+        // Exits.
+        for (id, code) in std::mem::take(&mut exited) {
             let Some(s) = slots.remove(&id) else { continue };
             // Anything else left in the group (children of the worker) goes too.
             sys::signal_group(s.worker.pid, sys::SIGKILL);
-            finish_attempt(store, s, status.code(), options, stop_level > 0, &mut queue, &mut outcome, observer)?;
+            finish_attempt(store, s, code, options, stop_level > 0, &mut queue, &mut outcome, observer)?;
+            freed_at = Some(Instant::now());
         }
 
         if last_tick.elapsed() > Duration::from_millis(200) {
@@ -143,20 +135,13 @@ pub fn run(store: &mut Store, queue: Vec<String>, options: &LocalOptions, observ
     Ok(outcome)
 }
 
-impl Slot {
-    fn eof_seen(&self) -> bool {
-        self.worker.eof
-    }
-}
-
-fn handle_pipe(store: &mut Store, slots: &mut HashMap<usize, Slot>, slot: usize, msg: Pipe, observer: &mut dyn Observer) -> Result<(), RunnerError> {
+fn handle_line(store: &mut Store, slots: &mut HashMap<usize, Slot>, slot: usize, line: &str, observer: &mut dyn Observer) -> Result<(), RunnerError> {
     let Some(s) = slots.get_mut(&slot) else { return Ok(()) };
-    match msg {
-        Pipe::Eof => s.worker.eof = true,
-        Pipe::Line(line) => {
+    {
+        {
             s.worker.last_heard = Instant::now();
             let _ = writeln!(s.events, "{line}");
-            match protocol::parse_line(&line) {
+            match protocol::parse_line(line) {
                 Ok(WorkerEvent::Started { resumed_from_epoch, .. }) => {
                     observer.event(&SweepEvent::Started { run_id: s.run_id.clone(), attempt: s.attempt, resumed_from_epoch: Some(resumed_from_epoch) });
                 }

@@ -25,25 +25,22 @@ impl WorkerCommand {
     }
 }
 
-/// What a reader thread sends.
+/// What a worker's thread sends.
 #[derive(Debug)]
 pub enum Pipe {
     /// A stdout line.
     Line(String),
-    /// Stdout closed.
-    Eof,
+    /// The process exited (after its stdout closed): its exit code, `None` if killed by a signal.
+    Exited(Option<i32>),
 }
 
-/// A running worker.
+/// A running worker. Its thread owns the child process: it forwards stdout lines, then waits for
+/// the exit and reports it, so the runner wakes up the moment a worker ends.
 pub struct Worker {
-    /// The child.
-    pub child: Child,
     /// Its pid (also its process group id).
     pub pid: u32,
     /// When it last said something.
     pub last_heard: Instant,
-    /// Stdout is closed.
-    pub eof: bool,
     /// When it was asked to stop, if it was.
     pub stop_sent: Option<Instant>,
     /// Killed for silence.
@@ -72,22 +69,8 @@ impl Worker {
         let mut child = command.spawn().map_err(|e| RunnerError::Spawn { program: cmd.display(), source: e })?;
         let pid = child.id();
         let stdout = child.stdout.take();
-        std::thread::spawn(move || {
-            if let Some(out) = stdout {
-                for line in BufReader::new(out).lines() {
-                    match line {
-                        Ok(l) => {
-                            if tx.send((slot, Pipe::Line(l))).is_err() {
-                                return;
-                            }
-                        }
-                        Err(_) => break,
-                    }
-                }
-            }
-            let _ = tx.send((slot, Pipe::Eof));
-        });
-        Ok(Worker { child, pid, last_heard: Instant::now(), eof: false, stop_sent: None, timed_out: false })
+        std::thread::spawn(move || forward(child, stdout, slot, &tx));
+        Ok(Worker { pid, last_heard: Instant::now(), stop_sent: None, timed_out: false })
     }
 
     /// Ask the worker to checkpoint and stop (SIGTERM to its group), once.
@@ -101,8 +84,19 @@ impl Worker {
     /// Kill the worker's group.
     pub fn kill(&mut self) {
         sys::signal_group(self.pid, sys::SIGKILL);
-        let _ = self.child.kill();
     }
+}
+
+fn forward(mut child: Child, stdout: Option<std::process::ChildStdout>, slot: usize, tx: &Sender<(usize, Pipe)>) {
+    if let Some(out) = stdout {
+        for line in BufReader::new(out).lines() {
+            let Ok(line) = line else { break };
+            // A closed channel means the runner is gone; keep reading so the worker never blocks.
+            let _ = tx.send((slot, Pipe::Line(line)));
+        }
+    }
+    let code = child.wait().ok().and_then(|s| s.code());
+    let _ = tx.send((slot, Pipe::Exited(code)));
 }
 
 /// The last `max` bytes of a file, as text (for keeping a crashed worker's stderr in the index).
