@@ -4,9 +4,15 @@
 //! - `sweep_faults`: the local runner against a fake worker that crashes, hangs, talks nonsense
 //!   or is interrupted; `kill -9` of the orchestrator; the store lock; a changed plan.
 //! - `sweep_real`: a tiny sweep with the real Python worker (MuJoCo and PPO).
+//! - `sweep_slurm`: the Slurm backend against a real single-node Slurm started by the test.
+//! - `report`: designs, region importance and the report of a sweep.
+//! - `view`: recorded episodes turned into Rerun recordings.
 
 mod util;
 
 mod plan_check;
+mod report;
 mod sweep_faults;
 mod sweep_real;
+mod sweep_slurm;
+mod view;

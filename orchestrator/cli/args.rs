@@ -26,6 +26,14 @@ pub enum Command {
     /// The simulated hand: check the scene.
     #[command(subcommand)]
     Env(EnvCommand),
+    /// Analyse a sweep: region importance, convergence speed, tables, heat maps, an HTML report.
+    Report(crate::commands::report::ReportArgs),
+    /// Region importance from scores that come from elsewhere (a CSV of configuration, object, seed, score).
+    Importance(crate::commands::importance::ImportanceArgs),
+    /// Open a recorded episode in the Rerun viewer, or save it as a recording.
+    View(crate::commands::view::ViewArgs),
+    /// Cancel the Slurm jobs of a sweep.
+    Cancel(crate::commands::cancel::CancelArgs),
     /// Create or update the Python worker environment (done by `run` when needed).
     Setup(SetupArgs),
     /// Report the interpreter, packages, MuJoCo version and whether the native module matches.

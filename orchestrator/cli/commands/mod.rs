@@ -1,10 +1,14 @@
 //! The commands, one module each.
 
+pub mod cancel;
 mod doctor;
 mod envcheck;
+pub mod importance;
 mod plan;
+pub mod report;
 mod run;
 mod status;
+pub mod view;
 
 use crate::args::{Cli, Command, EnvCommand, PlanCommand};
 use anyhow::Result;
@@ -21,6 +25,10 @@ pub fn run(cli: Cli) -> Result<ExitCode> {
             Ok(ExitCode::SUCCESS)
         }
         Command::Env(EnvCommand::Check { object, regions, json, render }) => envcheck::check(&object, &regions, json, render.as_deref()),
+        Command::Report(args) => report::report(&args),
+        Command::Importance(args) => importance::importance(&args),
+        Command::View(args) => view::view(&args),
+        Command::Cancel(args) => cancel::cancel(&args),
         Command::Setup(args) => doctor::setup(args.force),
         Command::Doctor => doctor::doctor(),
     }

@@ -1,0 +1,1 @@
+//! Designs, region importance and the report of a sweep.

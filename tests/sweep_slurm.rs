@@ -1,0 +1,1 @@
+//! The Slurm backend against a real single-node Slurm.

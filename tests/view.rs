@@ -1,0 +1,1 @@
+//! Recorded episodes turned into Rerun recordings.
