@@ -1,0 +1,631 @@
+"""The batched tactile Shadow Hand environment (``tactile.batch.BatchEnv``) and its Gymnasium faces.
+
+``make_batch_env`` builds ``TactileBatchEnv``: ``num_envs`` environments, each with its own
+``MjModel`` copy (randomisation is per environment) and ``MjData``, stepped in one call with
+``actions[N, 20]``. Per-step work outside ``mj_step`` is vectorised across environments with
+indices resolved once by name. Finished environments auto-reset in the same step.
+
+Gymnasium: ``TactileVectorEnv`` (a ``gymnasium.vector.VectorEnv``, same-step autoreset) and
+``ShadowHandReorientEnv`` (a single ``gymnasium.Env``), registered as
+``tactile/ShadowHandReorient-v0`` when this module is imported.
+
+``frame(index)`` returns, for recorders: ``time`` (sim s since episode start), ``step``,
+``joint_names``, ``qpos`` (hand joints), ``ctrl`` (20), ``object_pos``, ``object_quat`` (wxyz),
+``target_pos``, ``target_quat``, ``region_names`` (19), ``active`` (bool[19]), ``region_wrench``
+(float[19, 6], all regions, without noise), ``region_pos`` ([19, 3] world), ``region_quat``
+([19, 4] wxyz), ``body_names`` (hand bodies), ``body_pos`` ([B, 3]), ``body_quat`` ([B, 4]),
+``object_shape``, ``object_size``.
+"""
+
+from __future__ import annotations
+
+import copy
+from typing import Any
+
+import gymnasium
+import mujoco
+import numpy as np
+
+from tactile import constants as C
+from tactile import core
+from tactile import task as T
+from tactile.batch import StepResult
+from tactile.randomize import EpisodeParams, ModelRandomizer
+from tactile.scene import ObjectSpec, build_scene, shape_inertia
+from tactile.sensors import RegionLayout, add_noise, python_region_wrench, to_site_frame
+
+STATE_VERSION = 1
+
+
+def _id(model: mujoco.MjModel, kind: mujoco.mjtObj, name: str) -> int:
+    i = mujoco.mj_name2id(model, kind, name)
+    if i < 0:
+        raise ValueError(f"`{name}` not found in the scene")
+    return i
+
+
+class TactileBatchEnv:
+    """A batch of in-hand manipulation environments with 19 tactile regions (see module doc)."""
+
+    def __init__(
+        self,
+        object_spec: dict[str, Any] | ObjectSpec,
+        regions: list[str],
+        tactile_slots: int,
+        num_envs: int,
+        seed: int,
+        task_overrides: dict[str, Any] | None = None,
+    ) -> None:
+        self.cfg = T.TaskConfig.from_overrides(task_overrides)
+        self.obj = object_spec if isinstance(object_spec, ObjectSpec) else ObjectSpec.from_dict(object_spec)
+        self.active_names = core.resolve_regions(list(regions))
+        if tactile_slots < len(self.active_names):
+            raise ValueError(f"tactile_slots={tactile_slots} is fewer than the {len(self.active_names)} active regions")
+        if num_envs < 1:
+            raise ValueError("num_envs must be at least 1")
+        self.num_envs = int(num_envs)
+        self.tactile_slots = int(tactile_slots)
+        self.action_dim = C.NUM_ACTIONS
+        self.obs_layout = T.obs_layout(self.cfg.obs_space, self.tactile_slots)
+        self.obs_dim = T.obs_dim(self.cfg.obs_space, self.tactile_slots)
+        self.base_dim = self.obs_dim - 6 * self.tactile_slots
+
+        model, self._xml = build_scene(self.obj, object_sensors=self.cfg.sensor_mode == "object")
+        self._model0 = model
+        self.substeps = self.cfg.substeps(model.opt.timestep)
+        self.goal_timeout_steps = self.cfg.goal_timeout_steps()
+        self._resolve(model)
+        centre_inertia = shape_inertia(self.obj)
+        self.models = [copy.deepcopy(model) for _ in range(self.num_envs)]
+        self.datas = [mujoco.MjData(m) for m in self.models]
+        self.randomizers = [ModelRandomizer(m, centre_inertia, np.asarray(self.obj.com_offset)) for m in self.models]
+        self._geometry(model)
+
+        n = self.num_envs
+        self.params: list[EpisodeParams] = [r.nominal() for r in self.randomizers]
+        self._push_prob = np.zeros(n)
+        self._mass = np.array([p.mass for p in self.params])
+        self.targets = np.zeros((n, C.NUM_ACTIONS))
+        self.smoothed_action = np.zeros((n, C.NUM_ACTIONS))
+        self.last_action = np.zeros((n, C.NUM_ACTIONS))
+        self.action_offset = np.zeros((n, C.NUM_ACTIONS))
+        self.ft_offset = np.zeros((n, 15))
+        self.obj_offset = np.zeros((n, 3))
+        self.goal_pos = np.zeros((n, 3))
+        self.goal_quat = np.tile([1.0, 0.0, 0.0, 0.0], (n, 1))
+        self.successes = np.zeros(n, dtype=np.int64)
+        self.goal_steps = np.zeros(n, dtype=np.int64)
+        self.episode_steps = np.zeros(n, dtype=np.int64)
+        self.push_force = np.zeros((n, 3))
+        # Gathered per step from every MjData (one copy per array per env).
+        self._qpos = np.zeros((n, model.nq))
+        self._qvel = np.zeros((n, model.nv))
+        self._xpos = np.zeros((n, model.nbody, 3))
+        self._sdata = np.zeros((n, model.nsensordata))
+        self._sxpos = np.zeros((n, model.nsite, 3))
+        self._sxmat = np.zeros((n, model.nsite, 9))
+        self.wrench = np.zeros((n, C.NUM_REGIONS, 6))
+        self.rng = np.random.default_rng(seed)
+        self.reset(seed)
+
+    # --------------------------------------------------------------------------------------------
+    # Construction helpers.
+
+    def _resolve(self, m: mujoco.MjModel) -> None:
+        """Every index used per step, resolved once by MJCF name."""
+        J, B = mujoco.mjtObj.mjOBJ_JOINT, mujoco.mjtObj.mjOBJ_BODY
+        self.layout = RegionLayout.from_model(m)
+        self.region_names = core.region_names()
+        self.active_idx = np.array([self.region_names.index(r) for r in self.active_names], dtype=np.int64)
+        self.active_mask = np.zeros(C.NUM_REGIONS, dtype=bool)
+        self.active_mask[self.active_idx] = True
+        obj_joint = _id(m, J, C.OBJECT_JOINT)
+        self.obj_qadr = int(m.jnt_qposadr[obj_joint])
+        self.obj_dadr = int(m.jnt_dofadr[obj_joint])
+        self.obj_body = _id(m, B, C.OBJECT_BODY)
+        self.target_mocap = int(m.body_mocapid[_id(m, B, C.TARGET_BODY)])
+        if self.target_mocap < 0:
+            raise ValueError("target body is not a mocap body")
+        self.fingertip_ids = np.array([_id(m, B, b) for b in C.FINGERTIP_BODIES])
+        self.fingertip_site_ids = np.array([_id(m, mujoco.mjtObj.mjOBJ_SITE, s) for s in C.FINGERTIP_SITES])
+        hand_joints = [j for j in range(m.njnt) if m.joint(j).name.startswith(C.HAND_PREFIX)]
+        self.joint_names = [m.joint(j).name for j in hand_joints]
+        self.hand_qadr = np.array([m.jnt_qposadr[j] for j in hand_joints])
+        self.hand_dadr = np.array([m.jnt_dofadr[j] for j in hand_joints])
+        self.hand_range = np.array([m.jnt_range[j] for j in hand_joints])
+        self.body_ids = np.array([b for b in range(m.nbody) if m.body(b).name.startswith(C.HAND_PREFIX)])
+        self.body_names = [m.body(b).name for b in self.body_ids]
+        if m.nu != C.NUM_ACTIONS:
+            raise ValueError(f"expected {C.NUM_ACTIONS} actuators, the model has {m.nu}")
+        self.ctrl_lo = m.actuator_ctrlrange[:, 0].copy()
+        self.ctrl_hi = m.actuator_ctrlrange[:, 1].copy()
+        # Actuated joint of each actuator (position actuators on joints), as a hand-joint index.
+        self.act_joint = np.array([hand_joints.index(int(m.actuator_trnid[a, 0])) for a in range(m.nu)])
+        # Coupled (unactuated) joints: the DIP joints J0 follow J1 through a limited fixed tendon.
+        self.coupled: list[tuple[int, int, float]] = []
+        actuated = set(self.act_joint.tolist())
+        for k, j in enumerate(hand_joints):
+            if k in actuated:
+                continue
+            for t in range(m.ntendon):
+                adr, num = m.tendon_adr[t], m.tendon_num[t]
+                if num != 2 or not m.tendon_limited[t]:
+                    continue
+                objs = [int(m.wrap_objid[adr + w]) for w in range(2)]
+                if j in objs:
+                    other = objs[1 - objs.index(j)]
+                    cj = m.wrap_prm[adr + objs.index(j)]
+                    co = m.wrap_prm[adr + objs.index(other)]
+                    self.coupled.append((k, hand_joints.index(other), float(-co / cj)))
+                    break
+
+    def _geometry(self, m: mujoco.MjModel) -> None:
+        """Palm surface height, spawn and goal centres (from the model at its default pose)."""
+        d = mujoco.MjData(m)
+        mujoco.mj_forward(m, d)
+        g = _id(m, mujoco.mjtObj.mjOBJ_GEOM, "robot0:C_palm0")
+        R = d.geom_xmat[g].reshape(3, 3)
+        self.palm_z = float(d.geom_xpos[g, 2] + np.abs(R[2]) @ m.geom_size[g])
+        size = np.array(self.obj.size)
+        if self.obj.shape == "sphere":
+            bound, rest = size[0], size[0]
+        elif self.obj.shape == "ellipsoid":
+            bound, rest = size.max(), size.min()
+        else:
+            bound, rest = float(np.linalg.norm(size)), size.min()
+        xy = m.body_pos[self.obj_body, :2]
+        self.spawn_pos = np.array([xy[0], xy[1], self.palm_z + bound + self.cfg.spawn_clearance])
+        self.goal_centre = np.array([xy[0], xy[1], self.palm_z + rest])
+        self.obs_origin = self.goal_centre.copy()
+        """Positions in the observation are relative to this point (nominal resting position)."""
+        self._origin15 = np.tile(self.obs_origin, 5)
+
+    # --------------------------------------------------------------------------------------------
+    # Reset.
+
+    def _set_params(self, i: int, p: EpisodeParams) -> None:
+        """Write episode parameters into env ``i``'s model (``mj_setConst`` clobbers its data)."""
+        self.params[i] = p
+        self.randomizers[i].apply(self.models[i], self.datas[i], p)
+        self._push_prob[i] = p.push_prob
+        self._mass[i] = p.mass
+
+    def _sample_goal(self, i: int) -> None:
+        rng = self.rng
+        lo = np.array([r[0] for r in self.cfg.goal_pos_range])
+        hi = np.array([r[1] for r in self.cfg.goal_pos_range])
+        self.goal_pos[i] = self.goal_centre + rng.uniform(lo, hi)
+        self.goal_quat[i] = T.random_quat(rng, 1)[0]
+        d = self.datas[i]
+        d.mocap_pos[self.target_mocap] = self.goal_pos[i]
+        d.mocap_quat[self.target_mocap] = self.goal_quat[i]
+
+    def _reset_one(self, i: int) -> None:
+        cfg, rng, m, d = self.cfg, self.rng, self.models[i], self.datas[i]
+        self._set_params(i, self.randomizers[i].sample(cfg, rng))
+        mujoco.mj_resetData(m, d)
+        lo, hi = self.hand_range[:, 0], self.hand_range[:, 1]
+        q = np.clip(cfg.hand_pose_noise * rng.uniform(lo, hi), lo, hi)
+        for k, other, ratio in self.coupled:
+            q[k] = np.clip(ratio * q[other], lo[k], hi[k])
+        d.qpos[self.hand_qadr] = q
+        pos = self.spawn_pos + rng.uniform(-cfg.object_pos_noise, cfg.object_pos_noise, 3)
+        quat = T.random_quat(rng, 1)[0] if cfg.random_object_rotation else np.array([1.0, 0, 0, 0])
+        d.qpos[self.obj_qadr : self.obj_qadr + 3] = pos
+        d.qpos[self.obj_qadr + 3 : self.obj_qadr + 7] = quat
+        self.targets[i] = np.clip(q[self.act_joint], self.ctrl_lo, self.ctrl_hi)
+        d.ctrl[:] = self.targets[i]
+        self._sample_goal(i)
+        self.smoothed_action[i] = 0.0
+        self.last_action[i] = 0.0
+        self.action_offset[i] = rng.normal(0.0, cfg.action_noise_corr_std, C.NUM_ACTIONS) if cfg.action_noise else 0.0
+        if cfg.obs_noise:
+            self.ft_offset[i] = rng.normal(0.0, cfg.fingertip_noise_corr_std, 15)
+            self.obj_offset[i] = rng.normal(0.0, cfg.object_pos_noise_corr_std, 3)
+        else:
+            self.ft_offset[i] = 0.0
+            self.obj_offset[i] = 0.0
+        self.successes[i] = 0
+        self.goal_steps[i] = 0
+        self.episode_steps[i] = 0
+        self.push_force[i] = 0.0
+        mujoco.mj_forward(m, d)
+        self._gather(i)
+
+    def reset(self, seed: int | None = None) -> np.ndarray:
+        """Reset every environment (in index order); ``seed`` re-seeds the batch's generator."""
+        if seed is not None:
+            self.rng = np.random.default_rng(seed)
+        for i in range(self.num_envs):
+            self._reset_one(i)
+        self.wrench = self._read_wrench(np.arange(self.num_envs))
+        return self._observe(np.arange(self.num_envs))
+
+    # --------------------------------------------------------------------------------------------
+    # Stepping.
+
+    def _gather(self, i: int) -> None:
+        d = self.datas[i]
+        self._qpos[i] = d.qpos
+        self._qvel[i] = d.qvel
+        self._xpos[i] = d.xpos
+        self._sdata[i] = d.sensordata
+        self._sxpos[i] = d.site_xpos
+        self._sxmat[i] = d.site_xmat
+
+    def _read_wrench(self, idx: np.ndarray) -> np.ndarray:
+        """``[len(idx), 19, 6]`` region wrenches of the environments ``idx`` from the gathered data."""
+        L = self.layout
+        mode = self.cfg.sensor_mode
+        sx = self._sxpos[idx][:, L.site_ids]
+        sm = self._sxmat[idx][:, L.site_ids]
+        if mode == "geom":
+            return to_site_frame(self._sdata[idx][:, L.sensor_rows], sx, sm, 1.0)
+        if mode == "object":
+            return to_site_frame(self._sdata[idx][:, L.object_sensor_rows], sx, sm, -1.0)
+        return np.stack([python_region_wrench(self.models[i], self.datas[i], L, L.object_body) for i in idx])
+
+    def _observe(self, idx: np.ndarray) -> np.ndarray:
+        """Observations ``float32[len(idx), obs_dim]`` of the environments ``idx`` (with noise)."""
+        cfg, n = self.cfg, len(idx)
+        qpos = self._qpos[idx]
+        o = self.obs_origin
+        if cfg.fingertips == "body":
+            ft = self._xpos[idx][:, self.fingertip_ids].reshape(n, 15) - self._origin15
+        else:
+            ft = self._sxpos[idx][:, self.fingertip_site_ids].reshape(n, 15) - self._origin15
+        obj_pos = qpos[:, self.obj_qadr : self.obj_qadr + 3] - o
+        obj_quat = qpos[:, self.obj_qadr + 3 : self.obj_qadr + 7]
+        if cfg.obs_noise:
+            ft = ft + self.ft_offset[idx] + self.rng.normal(0.0, cfg.fingertip_noise_std, (n, 15))
+            obj_pos = obj_pos + self.obj_offset[idx] + self.rng.normal(0.0, cfg.object_pos_noise_std, (n, 3))
+        goal_pos = self.goal_pos[idx] - o
+        rel = T.relative_quat(obj_quat, self.goal_quat[idx])
+        blocks = {
+            "fingertip_pos": ft,
+            "object_pos": obj_pos,
+            "object_quat": obj_quat,
+            "target_pos": goal_pos,
+            "object_minus_target": obj_pos - goal_pos,
+            "relative_quat": rel,
+            "last_action": self.last_action[idx],
+        }
+        if cfg.obs_space == "study_joints":
+            blocks["joint_pos"] = qpos[:, self.hand_qadr]
+            blocks["joint_vel"] = self._qvel[idx][:, self.hand_dadr] * cfg.joint_vel_scale
+        obs = np.zeros((n, self.obs_dim), dtype=np.float32)
+        col = 0
+        for name, width in self.obs_layout[: len(self.obs_layout) - self.tactile_slots]:
+            obs[:, col : col + width] = blocks[name]
+            col += width
+        k = len(self.active_idx)
+        if k:
+            tac = self.wrench[idx][:, self.active_idx].copy()
+            add_noise(tac, self.rng, cfg.tactile_noise_force, cfg.tactile_noise_torque)
+            tac[..., 0:3] *= cfg.tactile_force_scale
+            tac[..., 3:6] *= cfg.tactile_torque_scale
+            obs[:, col : col + 6 * k] = tac.reshape(n, 6 * k)
+        if cfg.clip_obs > 0:
+            np.clip(obs, -cfg.clip_obs, cfg.clip_obs, out=obs)
+        return obs
+
+    def step(self, actions: np.ndarray) -> StepResult:
+        """One control step of every environment (see ``tactile.batch``)."""
+        cfg, n, rng = self.cfg, self.num_envs, self.rng
+        a = np.asarray(actions, dtype=np.float64)
+        if a.shape != (n, C.NUM_ACTIONS):
+            raise ValueError(f"actions must have shape ({n}, {C.NUM_ACTIONS}), got {a.shape}")
+        if not np.all(np.isfinite(a)):
+            raise ValueError("actions contain NaN or inf")
+        if cfg.action_noise:
+            a = a + self.action_offset + rng.normal(0.0, cfg.action_noise_std, a.shape)
+        a = np.clip(a, -1.0, 1.0)
+        if cfg.action_ema < 1.0:
+            a = cfg.action_ema * a + (1.0 - cfg.action_ema) * self.smoothed_action
+        self.smoothed_action = a
+        self.last_action = a.copy()
+        self.targets = np.clip(self.targets + cfg.action_scale * a, self.ctrl_lo, self.ctrl_hi)
+        if cfg.random_forces:
+            self.push_force *= cfg.force_decay ** (cfg.control_dt / cfg.force_decay_interval)
+            new = rng.random(n) < self._push_prob
+            kicks = rng.normal(0.0, 1.0, (n, 3))
+            self.push_force[new] = kicks[new] * self._mass[new, None] * cfg.force_scale
+
+        # Physics: the only per-env Python loop.
+        k, ob, avg = self.substeps, self.obj_body, cfg.tactile_average
+        want_qvel = cfg.obs_space == "study_joints"
+        step = mujoco.mj_step
+        if avg:
+            acc = np.zeros((n, C.NUM_REGIONS, 6))
+            native = cfg.sensor_mode != "python_object"
+            rows = self.layout.sensor_rows if cfg.sensor_mode == "geom" else self.layout.object_sensor_rows
+            sign = 1.0 if cfg.sensor_mode == "geom" else -1.0
+            sids = self.layout.site_ids
+            rawbuf = np.empty((k, C.NUM_REGIONS, C.CONTACT_SENSOR_WIDTH))
+            sxbuf = np.empty((k, C.NUM_REGIONS, 3))
+            smbuf = np.empty((k, C.NUM_REGIONS, 9))
+        for i in range(n):
+            m, d = self.models[i], self.datas[i]
+            d.ctrl[:] = self.targets[i]
+            d.xfrc_applied[ob, 0:3] = self.push_force[i]
+            if avg:
+                # per-substep readings, transformed in one call per env
+                for j in range(k):
+                    step(m, d)
+                    if native:
+                        rawbuf[j] = d.sensordata[rows]
+                        sxbuf[j] = d.site_xpos[sids]
+                        smbuf[j] = d.site_xmat[sids]
+                    else:
+                        acc[i] += python_region_wrench(m, d, self.layout, self.layout.object_body)
+                if native:
+                    acc[i] = to_site_frame(rawbuf, sxbuf, smbuf, sign).sum(axis=0)
+            else:
+                step(m, d, nstep=k)
+            self._qpos[i] = d.qpos
+            if want_qvel:
+                self._qvel[i] = d.qvel
+            self._xpos[i] = d.xpos
+            self._sdata[i] = d.sensordata
+            self._sxpos[i] = d.site_xpos
+            self._sxmat[i] = d.site_xmat
+        all_idx = np.arange(n)
+        self.wrench = acc / k if avg else self._read_wrench(all_idx)
+        self.episode_steps += 1
+
+        # Task logic, vectorised.
+        obj_pos = self._qpos[:, self.obj_qadr : self.obj_qadr + 3]
+        obj_quat = self._qpos[:, self.obj_qadr + 3 : self.obj_qadr + 7]
+        pos_err, rot_err = T.goal_errors(obj_pos, obj_quat, self.goal_pos, self.goal_quat)
+        dropped = T.is_dropped(cfg, obj_pos, pos_err, self.palm_z)
+        reached = T.is_success(cfg, pos_err, rot_err, dropped)
+        timed_out = (self.goal_steps + 1 >= self.goal_timeout_steps) & ~reached & ~dropped
+        terms = T.reward_terms(cfg, pos_err, rot_err, a, reached, dropped, timed_out)
+        reward = T.total_reward(terms)
+        self.successes += reached
+        self.goal_steps += 1
+        self.goal_steps[reached] = 0
+        for i in np.flatnonzero(reached):
+            self._sample_goal(i)
+        max_hit = (self.successes >= cfg.max_consecutive_successes) if cfg.max_consecutive_successes > 0 else np.zeros(n, bool)
+        terminated = dropped | max_hit
+        truncated = timed_out & ~terminated
+        done = terminated | truncated
+        successes = self.successes.copy()
+        episode_length = self.episode_steps.copy()
+        obs = self._observe(all_idx)
+        final_obs = obs.copy()
+        done_idx = np.flatnonzero(done)
+        if len(done_idx):
+            for i in done_idx:
+                self._reset_one(int(i))
+            self.wrench[done_idx] = self._read_wrench(done_idx)
+            obs[done_idx] = self._observe(done_idx)
+        return StepResult(
+            obs=obs,
+            reward=reward,
+            terminated=terminated,
+            truncated=truncated,
+            reward_terms=terms,
+            successes=successes,
+            goal_reached=reached,
+            dropped=dropped,
+            rot_error=rot_err.astype(np.float32),
+            pos_error=pos_err.astype(np.float32),
+            extras={"final_obs": final_obs, "done": done, "episode_length": episode_length},
+        )
+
+    # --------------------------------------------------------------------------------------------
+    # State.
+
+    def get_state(self) -> dict[str, Any]:
+        """Everything needed to continue bit-identically (picklable: arrays, dicts, numbers)."""
+        spec = mujoco.mjtState.mjSTATE_INTEGRATION
+        size = mujoco.mj_stateSize(self._model0, spec)
+        phys = np.zeros((self.num_envs, size))
+        for i, (m, d) in enumerate(zip(self.models, self.datas)):
+            mujoco.mj_getState(m, d, phys[i], spec)
+        return {
+            "version": STATE_VERSION,
+            "num_envs": self.num_envs,
+            "obs_dim": self.obs_dim,
+            "physics": phys,
+            "params": [p.as_dict() for p in self.params],
+            "targets": self.targets.copy(),
+            "smoothed_action": self.smoothed_action.copy(),
+            "last_action": self.last_action.copy(),
+            "action_offset": self.action_offset.copy(),
+            "ft_offset": self.ft_offset.copy(),
+            "obj_offset": self.obj_offset.copy(),
+            "goal_pos": self.goal_pos.copy(),
+            "goal_quat": self.goal_quat.copy(),
+            "successes": self.successes.copy(),
+            "goal_steps": self.goal_steps.copy(),
+            "episode_steps": self.episode_steps.copy(),
+            "push_force": self.push_force.copy(),
+            "wrench": self.wrench.copy(),
+            "rng": copy.deepcopy(self.rng.bit_generator.state),
+        }
+
+    def set_state(self, state: dict[str, Any]) -> None:
+        """Continue from ``get_state``'s output (same object, regions, slots, num_envs and task)."""
+        if state.get("version") != STATE_VERSION:
+            raise ValueError(f"state version {state.get('version')} is not {STATE_VERSION}")
+        if state["num_envs"] != self.num_envs or state["obs_dim"] != self.obs_dim:
+            raise ValueError("state was saved from a batch with a different num_envs or obs_dim")
+        spec = mujoco.mjtState.mjSTATE_INTEGRATION
+        for i, (m, d) in enumerate(zip(self.models, self.datas)):
+            self._set_params(i, EpisodeParams.from_dict(state["params"][i]))
+            mujoco.mj_resetData(m, d)
+            mujoco.mj_setState(m, d, np.asarray(state["physics"][i], dtype=np.float64), spec)
+            mujoco.mj_forward(m, d)
+            self._gather(i)
+        for key in (
+            "targets", "smoothed_action", "last_action", "action_offset", "ft_offset", "obj_offset",
+            "goal_pos", "goal_quat", "successes", "goal_steps", "episode_steps", "push_force", "wrench",
+        ):  # fmt: skip
+            setattr(self, key, np.array(state[key], copy=True))
+        self.rng = np.random.default_rng()
+        self.rng.bit_generator.state = copy.deepcopy(state["rng"])
+
+    # --------------------------------------------------------------------------------------------
+    # Recording.
+
+    def frame(self, index: int) -> dict[str, Any]:
+        """What a recorder needs of environment ``index`` now (keys in the module doc)."""
+        m, d = self.models[index], self.datas[index]
+        sids = self.layout.site_ids
+        rq = np.zeros((C.NUM_REGIONS, 4))
+        for k, s in enumerate(sids):
+            mujoco.mju_mat2Quat(rq[k], d.site_xmat[s])
+        q = self.obj_qadr
+        return {
+            "time": float(d.time),
+            "step": int(self.episode_steps[index]),
+            "joint_names": list(self.joint_names),
+            "qpos": d.qpos[self.hand_qadr].copy(),
+            "ctrl": d.ctrl.copy(),
+            "object_pos": d.qpos[q : q + 3].copy(),
+            "object_quat": d.qpos[q + 3 : q + 7].copy(),
+            "target_pos": self.goal_pos[index].copy(),
+            "target_quat": self.goal_quat[index].copy(),
+            "region_names": list(self.region_names),
+            "active": self.active_mask.copy(),
+            "region_wrench": self.wrench[index].copy(),
+            "region_pos": d.site_xpos[sids].copy(),
+            "region_quat": rq,
+            "body_names": list(self.body_names),
+            "body_pos": d.xpos[self.body_ids].copy(),
+            "body_quat": d.xquat[self.body_ids].copy(),
+            "object_shape": self.obj.shape,
+            "object_size": list(self.obj.size),
+        }
+
+    def scene_xml(self) -> str:
+        return self._xml
+
+
+def make_batch_env(
+    object_spec: dict[str, Any],
+    regions: list[str],
+    tactile_slots: int,
+    num_envs: int,
+    seed: int,
+    task_overrides: dict[str, Any] | None = None,
+) -> TactileBatchEnv:
+    """Build the batched environment of one run (``object_spec`` is the run spec's ``object``)."""
+    return TactileBatchEnv(object_spec, regions, tactile_slots, num_envs, seed, task_overrides or {})
+
+
+# ------------------------------------------------------------------------------------------------
+# Gymnasium faces.
+
+
+def _object_arg(obj: str | dict[str, Any]) -> dict[str, Any]:
+    return {"name": obj} if isinstance(obj, str) else dict(obj)
+
+
+def _regions_arg(regions: str | list[str] | None) -> list[str]:
+    if regions is None:
+        return []
+    if isinstance(regions, str):
+        return [r.strip() for r in regions.split(",") if r.strip()]
+    return list(regions)
+
+
+def _obs_space(env: TactileBatchEnv) -> gymnasium.spaces.Box:
+    bound = env.cfg.clip_obs if env.cfg.clip_obs > 0 else np.inf
+    return gymnasium.spaces.Box(-bound, bound, (env.obs_dim,), np.float32)
+
+
+class TactileVectorEnv(gymnasium.vector.VectorEnv):
+    """``gymnasium.vector.VectorEnv`` over ``TactileBatchEnv`` (same-step autoreset; the finished
+    episode's last observation is in ``infos["final_obs"]`` where ``infos["_final_obs"]``)."""
+
+    metadata = {"autoreset_mode": gymnasium.vector.AutoresetMode.SAME_STEP, "render_modes": []}
+
+    def __init__(
+        self,
+        object: str | dict[str, Any] = "tennis",
+        regions: str | list[str] | None = "all",
+        num_envs: int = 4,
+        tactile_slots: int | None = None,
+        seed: int = 0,
+        task_overrides: dict[str, Any] | None = None,
+    ) -> None:
+        regs = _regions_arg(regions)
+        slots = len(core.resolve_regions(regs)) if tactile_slots is None else tactile_slots
+        self.batch = make_batch_env(_object_arg(object), regs, slots, num_envs, seed, task_overrides)
+        self.num_envs = num_envs
+        self.single_observation_space = _obs_space(self.batch)
+        self.single_action_space = gymnasium.spaces.Box(-1.0, 1.0, (C.NUM_ACTIONS,), np.float32)
+        self.observation_space = gymnasium.vector.utils.batch_space(self.single_observation_space, num_envs)
+        self.action_space = gymnasium.vector.utils.batch_space(self.single_action_space, num_envs)
+
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None) -> tuple[np.ndarray, dict[str, Any]]:
+        return self.batch.reset(seed), {}
+
+    def step(self, actions: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
+        r = self.batch.step(actions)
+        done = r.terminated | r.truncated
+        infos: dict[str, Any] = {
+            "successes": r.successes,
+            "goal_reached": r.goal_reached,
+            "rot_error": r.rot_error,
+            "pos_error": r.pos_error,
+            **{f"reward_{k}": v for k, v in r.reward_terms.items()},
+        }
+        if done.any():
+            infos["final_obs"] = r.extras["final_obs"]
+            infos["_final_obs"] = done
+        return r.obs, r.reward, r.terminated, r.truncated, infos
+
+
+class ShadowHandReorientEnv(gymnasium.Env):
+    """One tactile Shadow Hand environment as a ``gymnasium.Env`` (``tactile/ShadowHandReorient-v0``).
+
+    ``object``: catalog name or run-spec object dict; ``regions``: region/group names (list or
+    comma-separated); ``tactile_slots``: defaults to the number of active regions.
+    """
+
+    metadata = {"render_modes": []}
+
+    def __init__(
+        self,
+        object: str | dict[str, Any] = "tennis",
+        regions: str | list[str] | None = "all",
+        tactile_slots: int | None = None,
+        task_overrides: dict[str, Any] | None = None,
+        render_mode: str | None = None,
+    ) -> None:
+        regs = _regions_arg(regions)
+        slots = len(core.resolve_regions(regs)) if tactile_slots is None else tactile_slots
+        self.batch = make_batch_env(_object_arg(object), regs, slots, 1, 0, task_overrides)
+        self.observation_space = _obs_space(self.batch)
+        self.action_space = gymnasium.spaces.Box(-1.0, 1.0, (C.NUM_ACTIONS,), np.float32)
+        self.render_mode = render_mode
+        self._np_random = self.batch.rng
+
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None) -> tuple[np.ndarray, dict[str, Any]]:
+        obs = self.batch.reset(seed)
+        self._np_random = self.batch.rng
+        return obs[0], {}
+
+    def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
+        r = self.batch.step(np.asarray(action, dtype=np.float64).reshape(1, -1))
+        done = bool(r.terminated[0] or r.truncated[0])
+        obs = r.extras["final_obs"][0] if done else r.obs[0]
+        info = {
+            "successes": int(r.successes[0]),
+            "goal_reached": bool(r.goal_reached[0]),
+            "dropped": bool(r.dropped[0]),
+            "rot_error": float(r.rot_error[0]),
+            "pos_error": float(r.pos_error[0]),
+            "reward_terms": {k: float(v[0]) for k, v in r.reward_terms.items()},
+        }
+        return obs, float(r.reward[0]), bool(r.terminated[0]), bool(r.truncated[0]), info
+
+
+ENV_ID = "tactile/ShadowHandReorient-v0"
+if ENV_ID not in gymnasium.registry:
+    gymnasium.register(id=ENV_ID, entry_point="tactile.env:ShadowHandReorientEnv")
