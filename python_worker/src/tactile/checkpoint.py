@@ -1,0 +1,73 @@
+"""Checkpoint files of a run: ``checkpoints/epoch-XXXXX.pt``, written atomically, latest two kept.
+
+A checkpoint is one ``torch.save`` dict (see ``tactile.train.Trainer.state``): policy and
+optimiser, normalisers, rl_games counters, rollout state, RNG states, env state and the epoch.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import sys
+from pathlib import Path
+from typing import Any
+
+import torch
+
+from tactile.metrics import fsync_dir
+
+KEEP = 2
+"""Checkpoints kept (the newest ones)."""
+
+_NAME = re.compile(r"^epoch-(\d{5,})\.pt$")
+
+
+def path_for(directory: Path, epoch: int) -> Path:
+    """``directory/epoch-XXXXX.pt``."""
+    return directory / f"epoch-{epoch:05d}.pt"
+
+
+def list_checkpoints(directory: Path) -> list[tuple[int, Path]]:
+    """(epoch, path) of the checkpoint files, oldest first."""
+    if not directory.is_dir():
+        return []
+    out = []
+    for p in directory.iterdir():
+        m = _NAME.match(p.name)
+        if m:
+            out.append((int(m.group(1)), p))
+    return sorted(out)
+
+
+def save(directory: Path, epoch: int, state: dict[str, Any], keep: int = KEEP) -> Path:
+    """Write ``state`` as the checkpoint of ``epoch`` (temp file, fsync, rename), prune old ones."""
+    directory.mkdir(parents=True, exist_ok=True)
+    final = path_for(directory, epoch)
+    tmp = directory / f".{final.name}.tmp-{os.getpid()}"
+    with open(tmp, "wb") as f:
+        torch.save(state, f)
+        f.flush()
+        os.fsync(f.fileno())
+    os.replace(tmp, final)
+    fsync_dir(directory)
+    for _, old in list_checkpoints(directory)[:-keep]:
+        try:
+            old.unlink()
+        except OSError:
+            pass
+    return final
+
+
+def load(path: Path) -> dict[str, Any]:
+    """Read a checkpoint (our own files: full unpickling)."""
+    return torch.load(path, map_location="cpu", weights_only=False)
+
+
+def load_latest(directory: Path) -> tuple[Path, dict[str, Any]] | None:
+    """The newest readable checkpoint (a corrupt newest one falls back to the previous)."""
+    for _, p in reversed(list_checkpoints(directory)):
+        try:
+            return p, load(p)
+        except Exception as e:  # a torn or foreign file: try the older one
+            print(f"warning: cannot read checkpoint {p}: {e}", file=sys.stderr)
+    return None

@@ -1,0 +1,467 @@
+"""The learner: rl_games' recurrent PPO (``a2c_continuous``) configured for the tactile task.
+
+Three things live here: ``LearnerConfig`` (every setting, documented, with its source),
+``rl_games_params`` (the rl_games parameter dict built from it), and ``BatchVecEnv`` (the
+``rl_games`` ``IVecEnv`` adapter around a ``tactile.batch.BatchEnv`` that also keeps the epoch
+statistics the worker reports). ``build_agent`` constructs the agent through rl_games' own
+``Runner`` and algorithm factory; the worker then drives it one epoch at a time
+(``tactile.train``).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import dataclasses
+import difflib
+import sys
+import tempfile
+from dataclasses import dataclass, field, fields
+from typing import Any
+
+import numpy as np
+import torch
+
+from tactile.batch import BatchEnv
+
+CS_AVERAGING = 0.1
+"""Weight of the newest finished episodes in the consecutive-successes running average
+(IsaacGymEnvs ``av_factor``, task-anchors §1.5)."""
+
+
+@dataclass
+class LearnerConfig:
+    """PPO-LSTM settings. Defaults follow the study (IsaacGymEnvs ``ShadowHandPPOAsymmLSTM.yaml``,
+    task-anchors §1.10) except the network size, which is a smaller CPU default."""
+
+    dense_units: int = 256
+    """Units of the Dense+ReLU layer between the (normalised) input and the LSTM. Study: 1024
+    (OpenAI 2018 / the paper's network); 256 is the CPU default (docs/training.md)."""
+    lstm_units: int = 256
+    """LSTM units. Study: 512; 256 is the CPU default."""
+    lstm_layers: int = 1
+    """Stacked LSTM layers (study: 1)."""
+    lstm_layer_norm: bool = False
+    """LayerNorm on the LSTM output (rl_games ``rnn.layer_norm``; the IsaacGymEnvs LSTM config uses
+    it with LSTM-before-MLP; the study's Dense-then-LSTM network does not name it)."""
+    seq_length: int = 4
+    """Truncated-BPTT window in steps (rl_games ``seq_length``; IsaacGymEnvs 4)."""
+    gamma: float = 0.998
+    """Discount (IsaacGymEnvs 0.998)."""
+    tau: float = 0.95
+    """GAE lambda (IsaacGymEnvs 0.95)."""
+    learning_rate: float = 1e-4
+    """Initial Adam learning rate (IsaacGymEnvs 1e-4)."""
+    lr_schedule: str = "adaptive"
+    """``adaptive`` (KL-driven, IsaacGymEnvs), ``linear`` or ``constant``."""
+    kl_threshold: float = 0.016
+    """Target KL of the adaptive schedule (IsaacGymEnvs 0.016)."""
+    lr_update: str = "legacy"
+    """When the adaptive schedule acts (rl_games ``schedule_type``): ``legacy`` after every
+    minibatch on its KL (rl_games default; IsaacGymEnvs configs do not set it), ``standard`` after
+    every mini-epoch on the mean KL."""
+    num_minibatches: int = 4
+    """Minibatches per mini-epoch; minibatch size = horizon x num_envs / this. IsaacGymEnvs:
+    16384 of 65536 transitions = 4."""
+    mini_epochs: int = 4
+    """Passes over the rollout per epoch (IsaacGymEnvs 4)."""
+    e_clip: float = 0.2
+    """PPO ratio clip (IsaacGymEnvs 0.2)."""
+    clip_value: bool = True
+    """Clip the value update like the ratio (IsaacGymEnvs True)."""
+    entropy_coef: float = 0.0
+    """Entropy bonus (IsaacGymEnvs 0.0)."""
+    critic_coef: float = 4.0
+    """Value-loss weight (IsaacGymEnvs 4; rl_games multiplies it by 0.5)."""
+    grad_norm: float = 1.0
+    """Gradient-norm clip (IsaacGymEnvs 1.0, ``truncate_grads`` True)."""
+    truncate_grads: bool = True
+    """Clip gradients to ``grad_norm`` (IsaacGymEnvs True)."""
+    bounds_loss_coef: float = 1e-4
+    """Penalty on action means beyond +-1.1 (IsaacGymEnvs 1e-4)."""
+    normalize_input: bool = True
+    """Running mean/std normalisation of observations (IsaacGymEnvs True)."""
+    normalize_value: bool = True
+    """Running mean/std normalisation of value targets (IsaacGymEnvs True)."""
+    normalize_advantage: bool = True
+    """Per-batch advantage normalisation (IsaacGymEnvs True)."""
+    value_bootstrap: bool = True
+    """Bootstrap the value at time-outs (truncations) (rl_games default True)."""
+    reward_scale: float = 0.01
+    """Reward multiplier seen by the learner (IsaacGymEnvs ``reward_shaper.scale_value`` 0.01);
+    reported returns are unscaled."""
+    sigma_init: float = 0.0
+    """Initial log standard deviation of the state-independent Gaussian policy (IsaacGymEnvs:
+    ``fixed_sigma`` True, ``sigma_init`` const 0, so std 1)."""
+    torch_threads: int = 1
+    """Torch intra-op threads. 1 on shared machines (notes/learners.md: 2 threads collapse under
+    contention)."""
+    extra: dict[str, Any] = field(default_factory=dict)
+    """Raw rl_games ``config`` keys merged last (escape hatch; e.g. ``{"zero_rnn_on_done": false}``)."""
+
+    @classmethod
+    def study(cls) -> LearnerConfig:
+        """The study's network size (Dense 1024, LSTM 512) with the other defaults."""
+        return cls(dense_units=1024, lstm_units=512)
+
+    @classmethod
+    def from_overrides(cls, overrides: dict[str, Any]) -> LearnerConfig:
+        """Defaults with ``overrides`` (the spec's ``learner`` table) applied.
+
+        Unknown keys and wrongly typed values raise ``ValueError`` naming the key, with a
+        did-you-mean suggestion and the valid keys.
+        """
+        cfg = cls()
+        known = {f.name: f for f in fields(cls)}
+        for key, value in overrides.items():
+            if key not in known:
+                close = difflib.get_close_matches(key, list(known), n=1)
+                hint = f"; did you mean `{close[0]}`?" if close else ""
+                raise ValueError(
+                    f"unknown learner setting `{key}`{hint} (valid: {', '.join(sorted(known))})"
+                )
+            default = getattr(cfg, key)
+            setattr(cfg, key, _coerce(key, value, default))
+        cfg.validate()
+        return cfg
+
+    def validate(self) -> None:
+        """Check values that rl_games would reject late or silently misuse."""
+        if self.lr_schedule not in ("adaptive", "linear", "constant"):
+            raise ValueError(f"learner.lr_schedule `{self.lr_schedule}`: expected adaptive, linear or constant")
+        if self.lr_update not in ("legacy", "standard"):
+            raise ValueError(f"learner.lr_update `{self.lr_update}`: expected legacy or standard")
+        for name in ("dense_units", "lstm_units", "lstm_layers", "seq_length", "num_minibatches", "mini_epochs", "torch_threads"):
+            if getattr(self, name) < 1:
+                raise ValueError(f"learner.{name} must be at least 1")
+        if not isinstance(self.extra, dict):
+            raise ValueError("learner.extra must be a table of rl_games config keys")
+
+    def check_budget(self, num_envs: int, horizon: int) -> None:
+        """Check that the rollout splits into minibatches of whole BPTT sequences."""
+        batch = num_envs * horizon
+        if batch % self.num_minibatches:
+            raise ValueError(
+                f"horizon x num_envs = {batch} is not divisible by learner.num_minibatches = {self.num_minibatches}"
+            )
+        mb = batch // self.num_minibatches
+        if mb % self.seq_length or horizon % self.seq_length:
+            raise ValueError(
+                f"minibatch size {mb} and horizon {horizon} must be multiples of learner.seq_length = {self.seq_length}"
+            )
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain dict (stored in checkpoints)."""
+        return dataclasses.asdict(self)
+
+
+def _coerce(key: str, value: Any, default: Any) -> Any:
+    if isinstance(default, bool):
+        if not isinstance(value, bool):
+            raise ValueError(f"learner.{key} must be true or false, not {value!r}")
+        return value
+    if isinstance(default, int):
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise ValueError(f"learner.{key} must be an integer, not {value!r}")
+        return value
+    if isinstance(default, float):
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise ValueError(f"learner.{key} must be a number, not {value!r}")
+        return float(value)
+    if isinstance(default, str):
+        if not isinstance(value, str):
+            raise ValueError(f"learner.{key} must be a string, not {value!r}")
+        return value
+    if isinstance(default, dict):
+        if not isinstance(value, dict):
+            raise ValueError(f"learner.{key} must be a table, not {value!r}")
+        return dict(value)
+    return value
+
+
+def rl_games_params(
+    cfg: LearnerConfig,
+    *,
+    num_envs: int,
+    horizon: int,
+    seed: int,
+    env_info: dict[str, Any],
+    vec_env: Any,
+    train_dir: str,
+    epochs: int = -1,
+) -> dict[str, Any]:
+    """The rl_games ``params`` dict: ``obs -> norm -> Dense+ReLU -> LSTM -> (mu, value)``.
+
+    rl_games semantics (``network_builder.A2CBuilder``): with ``rnn.before_mlp: False`` the
+    ``mlp`` layers run first and the LSTM consumes their output; the heads read the LSTM output.
+    ``separate: False`` shares the trunk between policy and value, as IsaacGymEnvs does.
+    """
+    cfg.check_budget(num_envs, horizon)
+    config: dict[str, Any] = {
+        "name": "tactile",
+        "full_experiment_name": "tactile",
+        "train_dir": train_dir,
+        "env_name": "tactile",
+        "env_info": env_info,
+        "vec_env": vec_env,
+        "device": "cpu",
+        "ppo": True,
+        "multi_gpu": False,
+        "mixed_precision": False,
+        "torch_compile": False,
+        "normalize_input": cfg.normalize_input,
+        "normalize_value": cfg.normalize_value,
+        "normalize_advantage": cfg.normalize_advantage,
+        "value_bootstrap": cfg.value_bootstrap,
+        "reward_shaper": {"scale_value": cfg.reward_scale},
+        "num_actors": num_envs,
+        "gamma": cfg.gamma,
+        "tau": cfg.tau,
+        "learning_rate": cfg.learning_rate,
+        "lr_schedule": None if cfg.lr_schedule == "constant" else cfg.lr_schedule,
+        "schedule_type": cfg.lr_update,
+        "kl_threshold": cfg.kl_threshold,
+        "score_to_win": float("inf"),
+        "max_epochs": epochs,  # only the linear lr schedule reads it (the worker owns the loop)
+        "save_best_after": 2**62,
+        "save_frequency": 0,
+        "print_stats": False,
+        "grad_norm": cfg.grad_norm,
+        "entropy_coef": cfg.entropy_coef,
+        "truncate_grads": cfg.truncate_grads,
+        "e_clip": cfg.e_clip,
+        "clip_value": cfg.clip_value,
+        "horizon_length": horizon,
+        "minibatch_size": num_envs * horizon // cfg.num_minibatches,
+        "mini_epochs": cfg.mini_epochs,
+        "critic_coef": cfg.critic_coef,
+        "seq_length": cfg.seq_length,
+        "bounds_loss_coef": cfg.bounds_loss_coef,
+        "zero_rnn_on_done": True,
+        "clip_actions": True,
+    }
+    config.update(cfg.extra)
+    return {
+        # rl_games seeds numpy with it (needs < 2**32); build_agent re-seeds everything from the full seed
+        "seed": seed % 2**32,
+        "torch_threads": cfg.torch_threads,
+        "algo": {"name": "a2c_continuous"},
+        "model": {"name": "continuous_a2c_logstd"},
+        "network": {
+            "name": "actor_critic",
+            "separate": False,
+            "space": {
+                "continuous": {
+                    "mu_activation": "None",
+                    "sigma_activation": "None",
+                    "mu_init": {"name": "default"},
+                    "sigma_init": {"name": "const_initializer", "val": cfg.sigma_init},
+                    "fixed_sigma": True,
+                }
+            },
+            "mlp": {
+                "units": [cfg.dense_units],
+                "activation": "relu",
+                "d2rl": False,
+                "initializer": {"name": "default"},
+                "regularizer": {"name": "None"},
+            },
+            "rnn": {
+                "name": "lstm",
+                "units": cfg.lstm_units,
+                "layers": cfg.lstm_layers,
+                "before_mlp": False,
+                "layer_norm": cfg.lstm_layer_norm,
+            },
+        },
+        "config": config,
+    }
+
+
+class EpochStats:
+    """Per-epoch statistics over the steps one epoch plays, plus the running averages."""
+
+    def __init__(self, num_envs: int) -> None:
+        self.consecutive_successes = 0.0
+        """IsaacGymEnvs running average over finished episodes (``av`` = 0.1), updated each step."""
+        self.ep_return = np.zeros(num_envs, np.float64)
+        """Unscaled return of each environment's current episode."""
+        self.clear()
+
+    def clear(self) -> None:
+        """Forget this epoch's sums (not the running average or the open episodes)."""
+        self.steps = 0
+        self.term_sums: dict[str, float] = {}
+        self.finished_successes: list[int] = []
+        self.finished_returns: list[float] = []
+        self.finished_dropped = 0
+
+    def update(self, r: Any) -> None:
+        """Fold in one ``StepResult``."""
+        n = len(r.reward)
+        self.steps += n
+        for k, v in r.reward_terms.items():
+            self.term_sums[k] = self.term_sums.get(k, 0.0) + float(np.sum(v, dtype=np.float64))
+        self.ep_return += r.reward
+        done = np.asarray(r.terminated) | np.asarray(r.truncated)
+        if done.any():
+            idx = np.flatnonzero(done)
+            succ = np.asarray(r.successes)[idx]
+            self.consecutive_successes = CS_AVERAGING * float(succ.sum()) / len(idx) + (1.0 - CS_AVERAGING) * self.consecutive_successes
+            self.finished_successes.extend(int(s) for s in succ)
+            self.finished_returns.extend(float(x) for x in self.ep_return[idx])
+            self.finished_dropped += int(np.sum(np.asarray(r.dropped)[idx]))
+            self.ep_return[idx] = 0.0
+
+    def summary(self) -> dict[str, Any]:
+        """The epoch's numbers for ``metrics.jsonl``."""
+        n = len(self.finished_successes)
+        out: dict[str, Any] = {
+            "consecutive_successes": self.consecutive_successes,
+            "consecutive_successes_mean": (sum(self.finished_successes) / n) if n else None,
+            "episodes_finished": n,
+            "success_rate": (sum(1 for s in self.finished_successes if s > 0) / n) if n else None,
+            "drop_rate": (self.finished_dropped / n) if n else None,
+            "episode_return": (sum(self.finished_returns) / n) if n else None,
+        }
+        for k in sorted(self.term_sums):
+            out[f"reward_{k}"] = self.term_sums[k] / max(self.steps, 1)
+        return out
+
+    def state(self) -> dict[str, Any]:
+        """For checkpoints (at epoch boundaries only the running parts matter)."""
+        return {"consecutive_successes": self.consecutive_successes, "ep_return": self.ep_return.copy()}
+
+    def load(self, state: dict[str, Any]) -> None:
+        """Restore ``state()``."""
+        self.consecutive_successes = float(state["consecutive_successes"])
+        self.ep_return = np.array(state["ep_return"], np.float64)
+        self.clear()
+
+
+class EpochAbandoned(Exception):
+    """Raised inside a rollout to abandon the epoch (a signal arrived and nothing is lost)."""
+
+
+class BatchVecEnv:
+    """rl_games ``IVecEnv`` over a ``BatchEnv``: numpy in and out, dones = terminated | truncated,
+    ``infos["time_outs"]`` = truncations (for rl_games' value bootstrap)."""
+
+    def __init__(self, env: BatchEnv) -> None:
+        from rl_games.common.ivecenv import IVecEnv  # noqa: F401  (interface documented there)
+
+        self.env = env
+        self.stats = EpochStats(env.num_envs)
+        self.step_time = 0.0
+        """Seconds spent inside ``env.step`` since the last ``clear``."""
+        self.abandon: Any = None
+        """Optional ``() -> bool``, asked before each step: true raises ``EpochAbandoned``."""
+
+    # IVecEnv
+    def step(self, actions: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
+        import time
+
+        if self.abandon is not None and self.abandon():
+            raise EpochAbandoned()
+        t0 = time.perf_counter()
+        r = self.env.step(np.asarray(actions, np.float32))
+        self.step_time += time.perf_counter() - t0
+        self.stats.update(r)
+        done = (np.asarray(r.terminated) | np.asarray(r.truncated)).astype(np.uint8)
+        time_outs = (np.asarray(r.truncated) & ~np.asarray(r.terminated)).astype(np.uint8)
+        return r.obs.astype(np.float32, copy=False), np.asarray(r.reward, np.float32), done, {"time_outs": time_outs}
+
+    def reset(self) -> np.ndarray:
+        return self.env.reset().astype(np.float32, copy=False)
+
+    def get_number_of_agents(self) -> int:
+        return 1
+
+    def has_action_masks(self) -> bool:
+        return False
+
+    def seed(self, seed: int) -> None:
+        pass
+
+    def set_train_info(self, env_frames: Any, *args: Any, **kwargs: Any) -> None:
+        pass
+
+    def get_env_info(self) -> dict[str, Any]:
+        from gymnasium import spaces
+
+        return {
+            "observation_space": spaces.Box(-np.inf, np.inf, (self.env.obs_dim,), np.float32),
+            "action_space": spaces.Box(-1.0, 1.0, (self.env.action_dim,), np.float32),
+            "agents": 1,
+            "value_size": 1,
+        }
+
+    def get_env_state(self) -> dict[str, Any]:
+        return {"env": self.env.get_state(), "stats": self.stats.state()}
+
+    def set_env_state(self, state: dict[str, Any] | None) -> None:
+        if state is None:
+            return
+        self.env.set_state(state["env"])
+        self.stats.load(state["stats"])
+
+
+class _NullWriter:
+    """Swallows rl_games' TensorBoard calls (the worker writes its own metrics)."""
+
+    def add_scalar(self, *args: Any, **kwargs: Any) -> None:
+        pass
+
+    def flush(self) -> None:
+        pass
+
+    def close(self) -> None:
+        pass
+
+
+def build_agent(cfg: LearnerConfig, vec_env: BatchVecEnv, *, num_envs: int, horizon: int, seed: int, epochs: int = -1) -> Any:
+    """An rl_games ``A2CAgent`` built by rl_games' ``Runner`` and algorithm factory.
+
+    Compile off, ``cfg.torch_threads`` threads, rl_games' printing sent to stderr, its
+    TensorBoard writer closed (its scratch folder is a temporary directory that is removed).
+    Seeds torch/numpy/python from ``seed`` before the network is initialised.
+    """
+    from rl_games.torch_runner import Runner
+
+    scratch = tempfile.TemporaryDirectory(prefix="tactile-rlg-")
+    params = rl_games_params(
+        cfg, num_envs=num_envs, horizon=horizon, seed=seed, env_info=vec_env.get_env_info(), vec_env=vec_env,
+        train_dir=scratch.name, epochs=epochs,
+    )
+    with contextlib.redirect_stdout(sys.stderr):
+        runner = Runner()
+        # load_config, not load: load() deep-copies the params, which would copy the env
+        runner.load_config(params=params)
+        seed_everything(seed)
+        agent = runner.algo_factory.create("a2c_continuous", base_name="run", params=runner.params)
+    torch.set_num_threads(cfg.torch_threads)
+    if getattr(agent, "writer", None) is not None:
+        agent.writer.close()
+    agent.writer = _NullWriter()
+    agent._tactile_scratch = scratch  # removed with the agent
+    if agent.vec_env is not vec_env:
+        raise RuntimeError("rl_games did not keep the given vec_env")
+    return agent
+
+
+def seed_everything(seed: int) -> None:
+    """Seed torch, numpy's global generator and python's ``random``."""
+    import random
+
+    torch.manual_seed(seed)
+    np.random.seed(seed % 2**32)
+    random.seed(seed)
+
+
+def learner_version() -> str:
+    """``rl_games x.y.z``."""
+    import importlib.metadata
+
+    try:
+        return f"rl_games {importlib.metadata.version('rl-games')}"
+    except importlib.metadata.PackageNotFoundError:
+        return "rl_games unknown"

@@ -1,0 +1,126 @@
+"""Per-epoch metrics (``metrics.jsonl``, append-only, crash safe) and the run's score.
+
+One JSON object per line, flushed and fsynced as it is written. On resume the lines beyond the
+checkpoint's epoch are dropped (atomically), so a resumed run's file equals an uninterrupted one.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+from pathlib import Path
+from typing import Any
+
+SMOOTHING_WINDOW = 50
+"""Moving-average window of the study's score (epochs)."""
+
+
+def clean(value: Any) -> Any:
+    """JSON-safe copy: non-finite floats become ``None``, numpy/torch scalars become numbers."""
+    if isinstance(value, dict):
+        return {k: clean(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [clean(v) for v in value]
+    if isinstance(value, bool) or value is None or isinstance(value, str):
+        return value
+    if isinstance(value, int):
+        return value
+    if hasattr(value, "item"):
+        value = value.item()
+    if isinstance(value, float):
+        return value if math.isfinite(value) else None
+    return value
+
+
+class MetricsLog:
+    """``metrics.jsonl`` of a run."""
+
+    def __init__(self, path: Path) -> None:
+        self.path = path
+
+    def append(self, record: dict[str, Any]) -> None:
+        """Append one line, flushed and fsynced."""
+        line = json.dumps(clean(record), allow_nan=False, separators=(",", ":"))
+        with open(self.path, "a", encoding="utf-8") as f:
+            f.write(line + "\n")
+            f.flush()
+            os.fsync(f.fileno())
+
+    def read(self) -> list[dict[str, Any]]:
+        """Every complete line (a torn last line from a crash is skipped)."""
+        if not self.path.exists():
+            return []
+        out = []
+        for line in self.path.read_text(encoding="utf-8").splitlines():
+            try:
+                rec = json.loads(line)
+            except json.JSONDecodeError:
+                continue
+            if isinstance(rec, dict) and "epoch" in rec:
+                out.append(rec)
+        return out
+
+    def truncate_after(self, epoch: int) -> int:
+        """Keep the lines of epochs ``1..epoch`` (first occurrence each), atomically; returns how many."""
+        seen: set[int] = set()
+        keep = []
+        for rec in self.read():
+            e = int(rec["epoch"])
+            if e <= epoch and e not in seen:
+                seen.add(e)
+                keep.append(rec)
+        keep.sort(key=lambda r: r["epoch"])
+        text = "".join(json.dumps(r, allow_nan=False, separators=(",", ":")) + "\n" for r in keep)
+        atomic_write_text(self.path, text)
+        return len(keep)
+
+
+def atomic_write_text(path: Path, text: str) -> None:
+    """Write ``text`` to ``path`` through a temp file, fsync and rename."""
+    tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
+    with open(tmp, "w", encoding="utf-8") as f:
+        f.write(text)
+        f.flush()
+        os.fsync(f.fileno())
+    os.replace(tmp, path)
+    fsync_dir(path.parent)
+
+
+def fsync_dir(path: Path) -> None:
+    """fsync a directory so a rename in it is durable (no-op where unsupported)."""
+    try:
+        fd = os.open(path, os.O_RDONLY)
+    except OSError:
+        return
+    try:
+        os.fsync(fd)
+    except OSError:
+        pass
+    finally:
+        os.close(fd)
+
+
+def moving_average(curve: list[float], window: int) -> list[float]:
+    """Trailing moving average; the window is clipped at the start (first value = first point)."""
+    out = []
+    acc = 0.0
+    for i, x in enumerate(curve):
+        acc += x
+        if i >= window:
+            acc -= curve[i - window]
+        out.append(acc / min(i + 1, window))
+    return out
+
+
+def score(curve: list[float], window: int = SMOOTHING_WINDOW) -> dict[str, float]:
+    """The study's score of a consecutive-successes curve and its companions."""
+    if not curve:
+        return {"score": 0.0, "smoothed_final": 0.0, "auc_per_epoch": 0.0, "final_consecutive_successes": 0.0}
+    sm = moving_average(curve, window)
+    return {
+        "score": sum(sm) / len(sm),
+        "smoothed_final": sm[-1],
+        "auc_per_epoch": sum(sm) / len(curve),
+        "final_consecutive_successes": curve[-1],
+    }

@@ -1,0 +1,192 @@
+"""The train and evaluate commands on the dummy env: outputs, learning, bad input."""
+
+from __future__ import annotations
+
+import io
+import json
+import os
+import signal
+
+import pytest
+import torch
+from dummy_env import DummyBatchEnv, make_dummy_batch_env, make_spec, protocol_lines, write_spec
+
+from tactile import checkpoint, core
+from tactile.protocol_io import Protocol
+from tactile.train import run_evaluate, run_train
+
+torch.set_num_threads(1)
+
+TIMING = {"wall_s", "steps_per_s", "env_time_s", "rollout_time_s", "update_time_s", "epoch_time_s"}
+
+
+def train(run_dir, factory=make_dummy_batch_env):
+    out = io.StringIO()
+    code = run_train(run_dir, Protocol(out), factory)
+    return code, protocol_lines(out.getvalue())
+
+
+def metrics(run_dir):
+    return [json.loads(line) for line in (run_dir / "metrics.jsonl").read_text().splitlines()]
+
+
+def untimed(rows):
+    return [{k: v for k, v in r.items() if k not in TIMING} for r in rows]
+
+
+def test_tiny_run_writes_metrics_checkpoints_and_result(tmp_path):
+    write_spec(tmp_path, make_spec(epochs=5, checkpoint_every=2, eval_episodes=2))
+    code, lines = train(tmp_path)
+    assert code == core.EXIT_FINISHED
+    events = [ln["event"] for ln in lines]
+    assert events[0] == "started" and lines[0]["resumed_from_epoch"] == 0
+    assert events[-1] == "finished" and lines[-1]["epochs"] == 5
+    assert [ln["epoch"] for ln in lines if ln["event"] == "epoch"] == [1, 2, 3, 4, 5]
+    assert [ln["epoch"] for ln in lines if ln["event"] == "checkpoint"] == [2, 4, 5]
+    rows = metrics(tmp_path)
+    assert [r["epoch"] for r in rows] == [1, 2, 3, 4, 5]
+    assert rows[-1]["env_steps"] == 5 * 4 * 16
+    for key in ("consecutive_successes", "consecutive_successes_mean", "episodes_finished", "success_rate", "drop_rate",
+                "episode_return", "reward_dist", "reward_success", "actor_loss", "critic_loss", "entropy", "kl", "lr", "steps_per_s"):
+        assert key in rows[0], key
+    assert [e for e, _ in checkpoint.list_checkpoints(tmp_path / "checkpoints")] == [4, 5]
+    result = json.loads((tmp_path / "result.json").read_text())
+    assert core.validate_result(result) == result
+    assert result["epochs"] == 5 and result["smoothing_window"] == 50 and result["env_steps"] == 320
+    assert result["versions"]["learner"].startswith("rl_games")
+    assert result["final_consecutive_successes"] == rows[-1]["consecutive_successes"]
+    assert lines[-1]["score"] == pytest.approx(result["score"])
+    assert (tmp_path / "scene.xml").exists()
+    ev = json.loads((tmp_path / "eval.jsonl").read_text().splitlines()[-1])
+    assert ev["epoch"] == 5 and len(ev["episodes"]) == 2
+
+    # evaluate: the latest checkpoint, N episodes, one summary object last
+    out = io.StringIO()
+    assert run_evaluate(tmp_path, 3, False, Protocol(out), make_dummy_batch_env) == 0
+    summary = protocol_lines(out.getvalue())[-1]
+    assert summary["summary"] == "evaluation" and summary["epoch"] == 5 and summary["episodes"] == 3
+    assert len(summary["consecutive_successes"]) == 3
+
+    # a finished run started again does not train or evaluate again
+    evals = (tmp_path / "eval.jsonl").read_text()
+    code, lines = train(tmp_path)
+    assert code == 0 and [ln["event"] for ln in lines] == ["started", "finished"]
+    assert len(metrics(tmp_path)) == 5 and (tmp_path / "eval.jsonl").read_text() == evals
+
+
+def test_learning_improves_the_return(tmp_path):
+    # copy-the-target is easy: a fixed seed, a few epochs, clear improvement
+    learner = {"dense_units": 32, "lstm_units": 32, "learning_rate": 3e-3, "reward_scale": 1.0, "sigma_init": -1.0, "gamma": 0.9}
+    write_spec(tmp_path, make_spec(epochs=30, num_envs=8, checkpoint_every=0, eval_episodes=0, learner=learner, seed=5))
+    code, _ = train(tmp_path)
+    assert code == 0
+    rows = metrics(tmp_path)
+    dist = [r["reward_dist"] for r in rows]
+    first, last = sum(dist[:5]) / 5, sum(dist[-5:]) / 5
+    print("reward_dist first/last 5 epochs:", first, last, "cs:", [round(r["consecutive_successes"], 2) for r in rows])
+    assert last > first + 0.25 * abs(first), (first, last)
+    cs = [r["consecutive_successes"] for r in rows]
+    assert sum(cs[-5:]) > 2 * sum(cs[:5]), cs  # measured: about 5x
+
+
+@pytest.mark.parametrize(
+    ("checkpoint_every", "saved", "resumed"),
+    [
+        (4, [3], 3),  # epoch 2 is not on disk: epoch 3 is finished and checkpointed
+        (1, [1, 2], 2),  # epoch 2 is on disk: epoch 3 is abandoned
+    ],
+)
+def test_sigint_in_process_then_resume_matches_an_uninterrupted_run(tmp_path, checkpoint_every, saved, resumed):
+    spec = make_spec(epochs=6, checkpoint_every=checkpoint_every, eval_every=2, eval_episodes=1)
+    full, cut = tmp_path / "full", tmp_path / "cut"
+    write_spec(full, spec)
+    write_spec(cut, spec)
+    assert train(full)[0] == 0
+
+    class SignalAfter(DummyBatchEnv):
+        """Sends itself SIGINT in the middle of epoch 3 (16 steps per epoch)."""
+
+        steps = 0
+
+        def step(self, actions):
+            SignalAfter.steps += 1
+            if SignalAfter.steps == 2 * 16 + 5:
+                os.kill(os.getpid(), signal.SIGINT)
+            return super().step(actions)
+
+    def factory(**kw):
+        return SignalAfter(num_envs=kw["num_envs"], seed=kw["seed"]) if kw["num_envs"] > 1 else make_dummy_batch_env(**kw)
+
+    code, lines = train(cut, factory)
+    assert code == core.EXIT_INTERRUPTED
+    assert lines[-1]["event"] == "error" and lines[-1]["kind"] == "interrupted"
+    assert [ln["epoch"] for ln in lines if ln["event"] == "checkpoint"] == saved
+    assert len(metrics(cut)) == resumed
+    code, lines = train(cut)
+    assert code == 0 and lines[0]["resumed_from_epoch"] == resumed
+    assert untimed(metrics(cut)) == untimed(metrics(full))
+    a = json.loads((full / "result.json").read_text())
+    b = json.loads((cut / "result.json").read_text())
+    assert {k: v for k, v in a.items() if k != "wall_s"} == {k: v for k, v in b.items() if k != "wall_s"}
+
+
+def test_missing_spec_is_bad_input(tmp_path):
+    (tmp_path / "keep.txt").write_text("mine")
+    code, lines = train(tmp_path)
+    assert code == core.EXIT_BAD_INPUT
+    assert lines == [lines[0]] and lines[0]["kind"] == "bad_input" and "spec.json is missing" in lines[0]["message"]
+    assert (tmp_path / "keep.txt").read_text() == "mine"
+
+
+def test_malformed_spec_is_bad_input_and_files_are_kept(tmp_path):
+    (tmp_path / "spec.json").write_text('{"schema_version": 1,')
+    (tmp_path / "metrics.jsonl").write_text('{"epoch": 1}\n')
+    code, lines = train(tmp_path)
+    assert code == core.EXIT_BAD_INPUT and lines[-1]["kind"] == "bad_input"
+    assert "spec.json" in lines[-1]["message"] and "fix" in lines[-1]["message"]
+    assert (tmp_path / "spec.json").read_text() == '{"schema_version": 1,'
+    assert (tmp_path / "metrics.jsonl").read_text() == '{"epoch": 1}\n'
+
+
+def test_unknown_learner_key_suggests_the_right_one(tmp_path):
+    write_spec(tmp_path, make_spec(learner={"lstm_unit": 32}))
+    code, lines = train(tmp_path)
+    assert code == core.EXIT_BAD_INPUT
+    assert "unknown learner setting `lstm_unit`" in lines[-1]["message"] and "did you mean `lstm_units`" in lines[-1]["message"]
+
+
+def test_unwritable_run_dir_is_bad_input(tmp_path):
+    write_spec(tmp_path, make_spec())
+    if os.geteuid() == 0:  # root ignores permissions: make the probe file impossible instead
+        (tmp_path / f".write-probe-{os.getpid()}").mkdir()
+    else:
+        tmp_path.chmod(0o500)
+    try:
+        code, lines = train(tmp_path)
+    finally:
+        tmp_path.chmod(0o700)
+    assert code == core.EXIT_BAD_INPUT and "not writable" in lines[-1]["message"]
+    assert (tmp_path / "spec.json").exists() and not (tmp_path / "metrics.jsonl").exists()
+
+
+def test_checkpoints_of_other_settings_are_refused(tmp_path):
+    write_spec(tmp_path, make_spec(epochs=2, checkpoint_every=1, eval_episodes=0))
+    assert train(tmp_path)[0] == 0
+    before = sorted(p.name for p in (tmp_path / "checkpoints").iterdir())
+    write_spec(tmp_path, make_spec(epochs=2, checkpoint_every=1, eval_episodes=0, learner={"dense_units": 16, "lstm_units": 32}))
+    code, lines = train(tmp_path)
+    assert code == core.EXIT_BAD_INPUT and "another run or settings" in lines[-1]["message"]
+    assert sorted(p.name for p in (tmp_path / "checkpoints").iterdir()) == before
+    assert len(metrics(tmp_path)) == 2
+
+
+def test_a_torn_newest_checkpoint_falls_back_to_the_previous(tmp_path):
+    d = tmp_path / "checkpoints"
+    checkpoint.save(d, 2, {"epoch": 2})
+    checkpoint.save(d, 4, {"epoch": 4})
+    checkpoint.save(d, 6, {"epoch": 6})
+    assert [e for e, _ in checkpoint.list_checkpoints(d)] == [4, 6]
+    checkpoint.path_for(d, 6).write_bytes(b"torn")
+    path, state = checkpoint.load_latest(d)
+    assert path == checkpoint.path_for(d, 4) and state == {"epoch": 4}
+    assert not list(d.glob(".*tmp*"))
