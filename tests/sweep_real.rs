@@ -1,6 +1,30 @@
 //! A tiny sweep with the real worker: MuJoCo physics and PPO, a few epochs.
 
 use crate::util::{real_worker_available, run_dirs, status_json, tactile, text};
+use std::collections::BTreeMap;
+use std::path::Path;
+
+/// Read an episode with the Rust `mcap` crate (not the Python writer): messages per topic,
+/// metadata record names, chunk compressions.
+fn read_episode(path: &Path) -> (BTreeMap<String, usize>, Vec<String>, Vec<String>) {
+    let buf = std::fs::read(path).expect("read mcap");
+    let mut counts = BTreeMap::new();
+    for m in mcap::MessageStream::new(&buf).expect("mcap") {
+        let m = m.expect("message");
+        assert_eq!(m.channel.message_encoding, "protobuf", "{}", m.channel.topic);
+        assert_eq!(m.channel.schema.as_ref().expect("schema").encoding, "protobuf");
+        *counts.entry(m.channel.topic.clone()).or_insert(0) += 1;
+    }
+    let mut metadata = Vec::new();
+    for r in mcap::read::LinearReader::new(&buf).expect("mcap") {
+        if let mcap::records::Record::Metadata(md) = r.expect("record") {
+            metadata.push(md.name);
+        }
+    }
+    let summary = mcap::Summary::read(&buf).expect("summary").expect("has a summary");
+    let compressions = summary.chunk_indexes.iter().map(|c| c.compression.clone()).collect();
+    (counts, metadata, compressions)
+}
 
 #[test]
 fn tiny_real_sweep_trains_two_configurations() {
@@ -31,5 +55,16 @@ fn tiny_real_sweep_trains_two_configurations() {
         let result: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(r.join("result.json")).expect("result")).expect("json");
         assert_eq!(result["epochs"], 3);
         assert_eq!(result["env_steps"], 3 * 8 * 4);
+        // The evaluation episode at the end, read back by another MCAP implementation.
+        let episodes: Vec<_> = std::fs::read_dir(r.join("episodes")).expect("episodes/").flatten().map(|e| e.path()).filter(|p| p.extension().is_some_and(|e| e == "mcap")).collect();
+        assert_eq!(episodes.len(), 1, "{}", r.display());
+        let (counts, metadata, compressions) = read_episode(&episodes[0]);
+        let steps = counts["/episode/step"];
+        assert!(steps > 0);
+        for topic in ["/tf", "/object/pose", "/target/pose"] {
+            assert_eq!(counts[topic], steps, "one {topic} message per control step");
+        }
+        assert!(metadata.contains(&"tactile.run".to_string()), "{metadata:?}");
+        assert!(!compressions.is_empty() && compressions.iter().all(|c| c == "zstd"), "{compressions:?}");
     }
 }

@@ -11,6 +11,7 @@ pub mod design;
 pub mod hash;
 pub mod objects;
 pub mod plan;
+pub mod plandiff;
 pub mod protocol;
 pub mod regions;
 pub mod results;
