@@ -155,6 +155,16 @@ def test_unknown_learner_key_suggests_the_right_one(tmp_path):
     assert "unknown learner setting `lstm_unit`" in lines[-1]["message"] and "did you mean `lstm_units`" in lines[-1]["message"]
 
 
+def test_unknown_task_key_is_bad_input_before_any_env_is_built(tmp_path):
+    spec = make_spec()
+    spec["task"] = {"succes_tolerance": 0.2}
+    write_spec(tmp_path, spec)
+    code, lines = train(tmp_path)
+    assert code == core.EXIT_BAD_INPUT and lines[-1]["kind"] == "bad_input"
+    assert "unknown task setting `succes_tolerance`" in lines[-1]["message"]
+    assert "did you mean `success_tolerance`" in lines[-1]["message"]
+
+
 def test_unwritable_run_dir_is_bad_input(tmp_path):
     write_spec(tmp_path, make_spec())
     if os.geteuid() == 0:  # root ignores permissions: make the probe file impossible instead

@@ -107,6 +107,12 @@ def read_spec(paths: RunPaths) -> tuple[dict[str, Any], LearnerConfig]:
         cfg.check_budget(int(b["num_envs"]), int(b["horizon"]))
     except ValueError as e:
         raise BadInput(f"{paths.spec}: {e}; fix the plan's learner settings") from e
+    try:
+        from tactile.task import TaskConfig
+
+        TaskConfig.from_overrides(spec.get("task", {}))
+    except ValueError as e:
+        raise BadInput(f"{paths.spec}: task: {e}; fix the plan's task settings") from e
     return spec, cfg
 
 
@@ -129,13 +135,8 @@ def default_env_factory() -> EnvFactory:
 
 
 def make_env(factory: EnvFactory, spec: dict[str, Any], num_envs: int, seed: int) -> Any:
-    """The spec's env with ``num_envs`` environments; a rejected task setting is ``BadInput``."""
-    try:
-        return _call_factory(factory, spec, num_envs, seed)
-    except ValueError as e:
-        if "task setting" in str(e) or "unknown" in str(e):
-            raise BadInput(f"spec.json: task: {e}; fix the plan's task settings") from e
-        raise
+    """The spec's env with ``num_envs`` environments (the task settings were checked by ``read_spec``)."""
+    return _call_factory(factory, spec, num_envs, seed)
 
 
 def _call_factory(factory: EnvFactory, spec: dict[str, Any], num_envs: int, seed: int) -> Any:
