@@ -627,6 +627,8 @@ def run_episodes(
                     ret += float(r.reward[0])
                     succ = int(r.successes[0])
                     if recorder is not None:
+                        # The errors this step's action led to (before any goal change).
+                        frame = {**frame, "rot_error": float(r.rot_error[0]), "pos_error": float(r.pos_error[0])}
                         try:
                             recorder.add_step(
                                 frame,
