@@ -1,1 +1,195 @@
-//! Designs, region importance and the report of a sweep.
+//! `tactile report` and `tactile importance` on small synthetic sweeps: a store made by the fake
+//! worker, given learning curves with planted region effects; partial and empty sweeps; bad CSVs;
+//! and the HTML page opened in headless Chromium.
+
+use crate::util::{run_dirs, tactile, tactile_with_fake_worker, text};
+use std::path::{Path, PathBuf};
+
+/// A sweep with the baselines and 24 5-region configurations (B2 is one of them), two seeds, run by the fake
+/// worker; then every finished run gets a `metrics.jsonl` whose curve rises to a level set by
+/// planted region effects (THpalm best, FFmid worst), so the report has something to find.
+fn synthetic_store(dir: &Path, name: &str, faults: &str) -> PathBuf {
+    let plan = format!(
+        "[sweep]\nname = \"{name}\"\nresults_dir = \"{}\"\njobs = 2\nmax_attempts = 1\nseeds = [0, 1]\n\n[budget]\nepochs = 2\nnum_envs = 2\ncheckpoint_every = 1\n\n[[object]]\nname = \"tennis\"\n\n[[design]]\nkind = \"baselines\"\n\n[[design]]\nkind = \"subsets\"\nk = 5\ncount = 24\nseed = 1\n",
+        dir.join("results").display()
+    );
+    let path = dir.join(format!("{name}.toml"));
+    std::fs::write(&path, plan).expect("plan");
+    let out = tactile_with_fake_worker(faults).env("EPOCH_S", "0.0").arg("run").arg(&path).output().expect("run");
+    assert!(!faults.is_empty() || out.status.success(), "{}", text(&out));
+    let store = dir.join("results").join(name);
+    for run in run_dirs(&store) {
+        if !run.join("result.json").exists() {
+            continue;
+        }
+        let spec: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(run.join("spec.json")).expect("spec")).expect("json");
+        let regions: Vec<String> = spec["config"]["regions"].as_array().expect("regions").iter().map(|r| r.as_str().expect("name").to_string()).collect();
+        let seed = spec["seed"].as_u64().expect("seed") as f64;
+        let effect: f64 = regions.iter().map(|r| match r.as_str() { "THpalm" => 3.0, "FFmid" => -2.0, _ => 0.0 }).sum();
+        let level = if regions.is_empty() { 10.0 } else { 20.0 + effect + 0.2 * seed };
+        let mut lines = String::new();
+        for e in 1..=120 {
+            let v = level * (1.0 - (-(e as f64) / if regions.is_empty() { 60.0 } else { 20.0 }).exp());
+            lines.push_str(&format!("{{\"epoch\":{e},\"env_steps\":{},\"consecutive_successes\":{v},\"episode_return\":0.0}}\n", e * 32));
+        }
+        std::fs::write(run.join("metrics.jsonl"), lines).expect("metrics");
+    }
+    store
+}
+
+#[test]
+fn report_of_a_synthetic_sweep_has_every_table_figure_and_number() {
+    let dir = tempfile::tempdir().expect("tmp");
+    let store = synthetic_store(dir.path(), "synth", "");
+    let out = tactile().args(["report", "--no-mujoco", "--bootstrap", "200"]).arg(&store).output().expect("report");
+    assert!(out.status.success(), "{}", text(&out));
+    let rep = store.join("report");
+    for f in ["index.html", "report.json", "table2.md", "table2.csv", "table2_additive.csv", "best_configs.md", "heatmap_synth_study.svg", "heatmap_synth_additive.png", "curves_synth.svg", "curves_synth.png"] {
+        assert!(rep.join(f).exists(), "{f} missing\n{}", text(&out));
+    }
+    let json: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(rep.join("report.json")).expect("json")).expect("parses");
+    let e = &json["experiments"][0];
+    assert_eq!(e["runs_used"], 50, "{e}");
+    assert_eq!(e["runs_planned"], 50);
+    assert_eq!(json["partial"], false);
+    // The planted best and worst regions come out on top and at the bottom.
+    let regions = e["importance"]["additive"]["regions"].as_array().expect("regions");
+    let rank = |n: &str| regions.iter().find(|r| r["region"] == n).expect("region")["rank"].as_u64().expect("rank");
+    assert_eq!(rank("THpalm"), 1, "{}", e["importance"]["additive"]);
+    assert_eq!(rank("FFmid") as usize, regions.iter().filter(|r| r["estimable"] == true).count());
+    assert_eq!(e["importance"]["study"]["normalised"][regions_index("THpalm")], 1.0);
+    // B2 reaches B1's final level sooner: a speed-up above 1.
+    let b2 = e["configs"].as_array().expect("configs").iter().find(|c| c["label"] == "B2").expect("B2");
+    assert!(b2["speedup"].as_f64().expect("speed-up") > 1.0, "{b2}");
+    let html = std::fs::read_to_string(rep.join("index.html")).expect("html");
+    assert!(html.matches("<svg").count() >= 3, "inline figures");
+    assert!(!html.contains("src=\"http"), "self-contained");
+    let md = std::fs::read_to_string(rep.join("table2.md")).expect("md");
+    assert!(md.contains("| THpalm | 1.000 |"), "{md}");
+    // `tactile importance` on the same scores as a CSV gives the same study estimator.
+    let mut csv = String::from("config,object,seed,score\n");
+    for r in e["configs"].as_array().expect("configs") {
+        csv.push_str(&format!("\"{}\",tennis,0,{}\n", r["regions"].as_array().expect("r").iter().map(|v| v.as_str().expect("s")).collect::<Vec<_>>().join("+"), r["score"]));
+    }
+    let csv_path = dir.path().join("scores.csv");
+    std::fs::write(&csv_path, csv).expect("csv");
+    let out = tactile().args(["importance", "--json", "--bootstrap", "50"]).arg(&csv_path).output().expect("importance");
+    assert!(out.status.success(), "{}", text(&out));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("json");
+    let a = &v["objects"][0]["importance"]["study"]["normalised"];
+    let b = &e["importance"]["study"]["normalised"];
+    for i in 0..19 {
+        match (a[i].as_f64(), b[i].as_f64()) {
+            (Some(x), Some(y)) => assert!((x - y).abs() < 1e-9, "region {i}: {x} vs {y}"),
+            (x, y) => assert_eq!(x, y),
+        }
+    }
+    chromium_renders(&rep.join("index.html"), dir.path());
+}
+
+fn regions_index(name: &str) -> usize {
+    ["FFdis", "FFmid", "FFprox", "FFpalm", "MFdis", "MFmid", "MFprox", "MFpalm", "RFdis", "RFmid", "RFprox", "RFpalm", "LFdis", "LFmid", "LFprox", "LFpalm", "THdis", "THprox", "THpalm"]
+        .iter()
+        .position(|n| *n == name)
+        .expect("region")
+}
+
+/// Open the page in headless Chromium and take a screenshot; skipped (with the reason printed)
+/// where Chromium is not installed (CI: `apt-get install -y chromium`).
+fn chromium_renders(html: &Path, tmp: &Path) {
+    let Some(bin) = ["chromium", "chromium-browser", "google-chrome"].into_iter().find(|b| std::process::Command::new(b).arg("--version").output().is_ok_and(|o| o.status.success())) else {
+        eprintln!("skipped: headless Chromium check, no `chromium` on PATH (apt-get install -y chromium)");
+        return;
+    };
+    let shot = tmp.join("shot.png");
+    let profile = tmp.join("chromium-profile");
+    let out = std::process::Command::new(bin)
+        .args(["--headless", "--no-sandbox", "--disable-gpu", "--disable-background-networking", "--disable-component-update", "--disable-sync", "--no-first-run", "--hide-scrollbars", "--window-size=1280,2400"])
+        .arg(format!("--user-data-dir={}", profile.display()))
+        .arg(format!("--screenshot={}", shot.display()))
+        .arg(format!("file://{}", html.display()))
+        .output()
+        .expect("chromium");
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "chromium failed: {err}");
+    assert!(!err.contains("Uncaught") && !err.contains("Failed to load resource"), "{err}");
+    let png = std::fs::read(&shot).expect("screenshot written");
+    assert_eq!(&png[..8], b"\x89PNG\r\n\x1a\n");
+    // A blank page compresses to a few kilobytes; tables, heat maps and curves make it far larger.
+    assert!(png.len() > 40_000, "screenshot is only {} bytes: the figures did not render", png.len());
+}
+
+#[test]
+fn partial_sweeps_say_what_is_missing_and_empty_ones_are_errors() {
+    let dir = tempfile::tempdir().expect("tmp");
+    let store = synthetic_store(dir.path(), "part", "crash:B2");
+    let out = tactile().args(["report", "--no-mujoco", "--bootstrap", "20"]).arg(&store).output().expect("report");
+    assert!(out.status.success(), "{}", text(&out));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("partial, 48 of 50 runs used (2 missing)"), "{}", text(&out));
+    let html = std::fs::read_to_string(store.join("report/index.html")).expect("html");
+    assert!(html.contains("Partial report") && html.contains("B2 seed 0"), "partial banner");
+    let json: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(store.join("report/report.json")).expect("json")).expect("parses");
+    assert_eq!(json["partial"], true);
+    assert_eq!(json["experiments"][0]["missing"].as_array().expect("missing").len(), 2);
+
+    // No finished run at all.
+    let plan = format!(
+        "[sweep]\nname = \"none\"\nresults_dir = \"{}\"\nmax_attempts = 1\n\n[budget]\nepochs = 2\nnum_envs = 2\n\n[[object]]\nname = \"tennis\"\n\n[[config]]\nlabel = \"B1\"\nregions = []\n",
+        dir.path().join("results").display()
+    );
+    std::fs::write(dir.path().join("none.toml"), plan).expect("plan");
+    let _ = tactile_with_fake_worker("crash:B1").env("EPOCH_S", "0.0").arg("run").arg(dir.path().join("none.toml")).output().expect("run");
+    let out = tactile().args(["report", "--no-mujoco"]).arg(dir.path().join("results/none")).output().expect("report");
+    assert_eq!(out.status.code(), Some(2), "{}", text(&out));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("no finished runs"), "{}", text(&out));
+    let out = tactile().args(["report"]).arg(dir.path()).output().expect("report");
+    assert_eq!(out.status.code(), Some(2), "{}", text(&out));
+}
+
+#[test]
+fn latitude_sweep_gives_table_one_with_speed_ups() {
+    let dir = tempfile::tempdir().expect("tmp");
+    let plan = format!(
+        "[sweep]\nname = \"lat\"\nresults_dir = \"{}\"\njobs = 2\n\n[budget]\nepochs = 2\nnum_envs = 2\n\n[[object]]\nname = \"tennis\"\n\n[[design]]\nkind = \"baselines\"\n\n[[design]]\nkind = \"latitude\"\n",
+        dir.path().join("results").display()
+    );
+    std::fs::write(dir.path().join("lat.toml"), plan).expect("plan");
+    let out = tactile_with_fake_worker("").env("EPOCH_S", "0.0").arg("run").arg(dir.path().join("lat.toml")).output().expect("run");
+    assert!(out.status.success(), "{}", text(&out));
+    let store = dir.path().join("results/lat");
+    // B1 levels off at 10 after 200 epochs; the rows reach it sooner, the fingertips fastest.
+    for run in run_dirs(&store) {
+        let spec: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(run.join("spec.json")).expect("spec")).expect("json");
+        let tau = match spec["config"]["label"].as_str().expect("label") {
+            "B1" => 100.0,
+            "B2" => 10.0,
+            "middle" => 25.0,
+            "proximal" => 30.0,
+            _ => 15.0,
+        };
+        let level = if tau == 100.0 { 10.0 } else { 14.0 };
+        let lines: String = (1..=300).map(|e| format!("{{\"epoch\":{e},\"consecutive_successes\":{}}}\n", level * (1.0 - (-(e as f64) / tau).exp()))).collect();
+        std::fs::write(run.join("metrics.jsonl"), lines).expect("metrics");
+    }
+    let out = tactile().args(["report", "--no-mujoco", "--bootstrap", "10"]).arg(&store).output().expect("report");
+    assert!(out.status.success(), "{}", text(&out));
+    let t1 = std::fs::read_to_string(store.join("report/table1.md")).expect("table1");
+    assert!(t1.contains("| Exp 1 | distal phalanges | middle phalanges | proximal phalanges | upper palm |"), "{t1}");
+    let speed: Vec<f64> = t1.lines().find(|l| l.starts_with("| convergence speed")).expect("row").split('|').filter_map(|c| c.trim().strip_suffix('x')).map(|v| v.parse().expect("number")).collect();
+    assert_eq!(speed.len(), 4, "{t1}");
+    assert!(speed[0] > speed[1] && speed[1] > speed[2] && speed[2] > 1.0, "{t1}");
+    // The additive model cannot separate four disjoint rows: said, not hidden.
+    let html = std::fs::read_to_string(store.join("report/index.html")).expect("html");
+    assert!(html.contains("not identified"), "note on the additive model");
+}
+
+#[test]
+fn importance_csv_errors_name_the_line() {
+    let dir = tempfile::tempdir().expect("tmp");
+    let p = dir.path().join("s.csv");
+    std::fs::write(&p, "config,object,seed,score\nTHdis+FFdis,tennis,0,1.5\nTHdis+FFtip,tennis,0,2\n").expect("csv");
+    let out = tactile().arg("importance").arg(&p).output().expect("importance");
+    assert_eq!(out.status.code(), Some(2), "{}", text(&out));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("s.csv:3: unknown region `FFtip`"), "{err}");
+}

@@ -57,6 +57,10 @@ pub struct RunArgs {
     /// Try runs that failed in an earlier invocation again.
     #[arg(long)]
     pub retry_failed: bool,
+    /// Slurm backend: print the `sbatch` scripts (and task index) that would be submitted, and
+    /// submit nothing. Nothing is written.
+    #[arg(long)]
+    pub dry_run: bool,
 }
 
 /// `tactile status`.

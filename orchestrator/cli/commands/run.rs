@@ -1,5 +1,7 @@
 //! `tactile run`: open the store, add the plan's runs, run what is not done, summarise.
 
+mod slurm;
+
 use super::load_plan;
 use crate::args::RunArgs;
 use crate::envvars;
@@ -18,13 +20,10 @@ use tactile_store::{RunRow, RunStatus, Store, StoreError};
 
 pub fn run(args: &RunArgs) -> Result<ExitCode> {
     let plan = load_plan(&args.plan, args.epochs, args.num_envs)?;
-    if plan.sweep.backend == BackendKind::Slurm {
-        return Err(bad_input(format!(
-            "{}: backend `slurm` is not available in this build of tactile; use backend = \"local\"",
-            args.plan.display()
-        )));
-    }
     let specs = plan.expand();
+    if args.dry_run {
+        return slurm::dry_run(args, &plan, &specs);
+    }
 
     // The store first: a second orchestrator must be refused before it touches anything.
     let store_dir = plan.store_dir();
@@ -33,10 +32,20 @@ pub fn run(args: &RunArgs) -> Result<ExitCode> {
         Err(e @ (StoreError::Locked(_) | StoreError::Incompatible(_))) => return Err(bad_input(e.to_string())),
         Err(e) => return Err(e).with_context(|| format!("opening the store {}", store_dir.display())),
     };
+    if plan.sweep.backend == BackendKind::Slurm {
+        return slurm::run(args, &plan, &specs, store);
+    }
+    if !store.index().slurm_open_tasks()?.is_empty() {
+        return Err(bad_input(format!(
+            "{} has runs queued or running in Slurm from an earlier `backend = \"slurm\"` sweep; `tactile cancel {0}` first, or keep the plan's backend at \"slurm\"",
+            store_dir.display()
+        )));
+    }
     let command = worker_command()?;
 
     wait_for_orphans(&store)?;
     let recovered = store.reconcile()?;
+    let previous_plan = store.index().latest_plan_text()?;
     let change = store.apply_plan(&plan, &specs).map_err(|e| match e {
         StoreError::Incompatible(m) => bad_input(m),
         other => anyhow::Error::new(other),
@@ -51,6 +60,9 @@ pub fn run(args: &RunArgs) -> Result<ExitCode> {
             change.added.len(),
             change.dropped.len()
         );
+        for line in previous_plan.as_deref().map(|old| tactile_core::plandiff::diff(old, &plan.text)).unwrap_or_default() {
+            eprintln!("  changed {line}");
+        }
     }
 
     let rows = store.index().runs_in_plan()?;
@@ -98,7 +110,7 @@ pub fn run(args: &RunArgs) -> Result<ExitCode> {
     };
 
     let rows = store.index().runs_in_plan()?;
-    print_summary(&rows, started.elapsed());
+    summary(&rows, started.elapsed(), Some(&store));
     print_overhead(&outcome);
     if outcome.interrupted {
         eprintln!("tactile: stopped; run the same command again to resume");
@@ -169,6 +181,11 @@ fn print_overhead(outcome: &tactile_runner::SweepOutcome) {
 }
 
 fn print_summary(rows: &[RunRow], elapsed: Duration) {
+    summary(rows, elapsed, None);
+}
+
+/// The end-of-sweep table; with the store, it adds each run's return at the start and the end.
+fn summary(rows: &[RunRow], elapsed: Duration, store: Option<&Store>) {
     let done: Vec<&RunRow> = rows.iter().filter(|r| r.status == RunStatus::Done).collect();
     let failed = rows.iter().filter(|r| r.status == RunStatus::Failed).count();
     eprintln!();
@@ -193,10 +210,39 @@ fn print_summary(rows: &[RunRow], elapsed: Duration) {
         })
         .collect();
     table.sort_by(|a, b| b.1.total_cmp(&a.1));
-    println!("{:<32} {:<10} {:>8} {:>8} {:>5}", "configuration", "object", "score", "sd", "seeds");
-    for ((label, object), mean, sd, n) in &table {
-        let sd = if sd.is_nan() { "-".to_string() } else { format!("{sd:.3}") };
-        println!("{label:<32} {object:<10} {mean:>8.3} {sd:>8} {n:>5}");
+    // Episode return at the start and the end of training, averaged over seeds: shows learning
+    // long before consecutive successes move.
+    let mut returns: BTreeMap<(String, String), Vec<(f64, f64)>> = BTreeMap::new();
+    for r in &done {
+        if let Some(fl) = store.map(|s| first_last_return(&s.paths().run(&r.run_id).metrics())).flatten() {
+            returns.entry((r.label.clone(), r.object.clone())).or_default().push(fl);
+        }
     }
-    eprintln!("score: mean consecutive successes over training (the study's score, smoothed over 50 epochs)");
+    println!("{:<32} {:<10} {:>8} {:>8} {:>5} {:>22}", "configuration", "object", "score", "sd", "seeds", "return first -> last");
+    for (key, mean, sd, n) in &table {
+        let sd = if sd.is_nan() { "-".to_string() } else { format!("{sd:.3}") };
+        let ret = returns.get(key).map_or("-".to_string(), |v| {
+            let k = v.len() as f64;
+            format!("{:.1} -> {:.1}", v.iter().map(|x| x.0).sum::<f64>() / k, v.iter().map(|x| x.1).sum::<f64>() / k)
+        });
+        println!("{:<32} {:<10} {mean:>8.3} {sd:>8} {n:>5} {ret:>22}", key.0, key.1);
+    }
+    eprintln!("score: mean consecutive successes over training (the study's score, smoothed over 50 epochs);");
+    eprintln!("return: mean episode return over the first and the last tenth of the epochs");
+}
+
+/// Mean episode return over the first and the last tenth of a run's epochs (from metrics.jsonl).
+fn first_last_return(metrics: &std::path::Path) -> Option<(f64, f64)> {
+    let text = std::fs::read_to_string(metrics).ok()?;
+    let values: Vec<f64> = text
+        .lines()
+        .filter_map(|l| serde_json::from_str::<serde_json::Value>(l).ok())
+        .filter_map(|v| v.get("episode_return").and_then(serde_json::Value::as_f64))
+        .collect();
+    if values.is_empty() {
+        return None;
+    }
+    let k = values.len().div_ceil(10);
+    let mean = |s: &[f64]| s.iter().sum::<f64>() / s.len() as f64;
+    Some((mean(&values[..k]), mean(&values[values.len() - k..])))
 }

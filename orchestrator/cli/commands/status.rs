@@ -3,6 +3,9 @@
 use anyhow::Result;
 use serde_json::json;
 use std::process::ExitCode;
+use std::collections::HashMap;
+use tactile_runner::slurm::{self, Slurm};
+use tactile_store::index::{Index, SlurmTaskRow};
 use tactile_store::{RunStatus, Store};
 
 use crate::args::StatusArgs;
@@ -13,12 +16,26 @@ pub fn status(args: &StatusArgs) -> Result<ExitCode> {
     let runs = index.runs_in_plan()?;
     let count = |s: RunStatus| runs.iter().filter(|r| r.status == s).count();
     let (done, running, pending, failed) = (count(RunStatus::Done), count(RunStatus::Running), count(RunStatus::Pending), count(RunStatus::Failed));
+    let tasks = slurm_tasks(&index)?;
     if args.json {
+        let mut runs_json = serde_json::to_value(&runs)?;
+        if !tasks.is_empty()
+            && let Some(list) = runs_json.as_array_mut()
+        {
+            for r in list {
+                let id = r["run_id"].as_str().unwrap_or("").to_string();
+                r["slurm"] = tasks.get(&id).map_or(serde_json::Value::Null, |t| {
+                    json!({"job_id": t.slurm_id(), "array_job_id": t.job_id, "task_id": t.task_id, "state": t.state, "reason": t.reason, "exit_code": t.exit_code, "attempt": t.attempt, "ended": t.ended})
+                });
+            }
+        }
+        let jobs = index.slurm_jobs(false)?;
         let out = json!({
             "store": args.dir,
             "sweep": index.meta("sweep")?,
             "counts": {"runs": runs.len(), "done": done, "running": running, "pending": pending, "failed": failed},
-            "runs": runs,
+            "runs": runs_json,
+            "slurm_jobs": jobs,
         });
         println!("{}", serde_json::to_string_pretty(&out)?);
         return Ok(ExitCode::SUCCESS);
@@ -29,6 +46,9 @@ pub fn status(args: &StatusArgs) -> Result<ExitCode> {
         args.dir.display(),
         runs.len()
     );
+    if !tasks.is_empty() {
+        return print_with_slurm(&runs, &tasks);
+    }
     println!("  {:<8} {:<26} {:<10} {:>4} {:>11} {:>8} {:>8} {:>3}  run", "state", "config", "object", "seed", "epochs", "cons.s.", "score", "att");
     for r in &runs {
         let status = serde_json::to_value(r.status)?.as_str().unwrap_or("").to_string();
@@ -47,6 +67,61 @@ pub fn status(args: &StatusArgs) -> Result<ExitCode> {
             r.attempts,
             r.run_id
         );
+        if let Some(e) = &r.error
+            && r.status != RunStatus::Done
+        {
+            println!("           {}", truncate(e, 200));
+        }
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+/// The latest Slurm task of every run, with the live queue state where `squeue` answers (the
+/// store holds what the last `tactile run` saw).
+fn slurm_tasks(index: &Index) -> Result<HashMap<String, SlurmTaskRow>> {
+    let mut tasks: HashMap<String, SlurmTaskRow> = index.slurm_latest_tasks()?.into_iter().map(|t| (t.run_id.clone(), t)).collect();
+    if tasks.values().any(|t| !t.ended)
+        && let Some(sweep) = index.meta("sweep")?
+        && let Ok(queue) = Slurm::default().squeue(&slurm::job_name(&sweep))
+    {
+        for t in tasks.values_mut().filter(|t| !t.ended) {
+            match queue.iter().find(|q| Some(&q.job_id) == t.job_id.as_ref() && q.task_id == Some(t.task_id)) {
+                Some(q) => {
+                    t.state = Some(q.state.clone());
+                    t.reason = q.reason.clone();
+                }
+                None => t.reason = Some("left the queue; the next `tactile run` records how it ended".into()),
+            }
+        }
+    }
+    Ok(tasks)
+}
+
+fn print_with_slurm(runs: &[tactile_store::RunRow], tasks: &HashMap<String, SlurmTaskRow>) -> Result<ExitCode> {
+    println!("  {:<8} {:<12} {:<10} {:<26} {:<10} {:>4} {:>11} {:>8} {:>3}  run", "state", "slurm job", "slurm", "config", "object", "seed", "epochs", "score", "att");
+    for r in runs {
+        let status = serde_json::to_value(r.status)?.as_str().unwrap_or("").to_string();
+        let score = r.score.map_or("-".to_string(), |v| format!("{v:.3}"));
+        let (job, state) = tasks.get(&r.run_id).map_or(("-".to_string(), "-".to_string()), |t| (t.slurm_id().unwrap_or_else(|| "?".into()), t.state.clone().unwrap_or_default()));
+        println!(
+            "  {:<8} {:<12} {:<10} {:<26} {:<10} {:>4} {:>5}/{:<5} {:>8} {:>3}  {}",
+            status,
+            job,
+            state,
+            truncate(&r.label, 26),
+            r.object,
+            r.seed,
+            r.epochs_done,
+            r.epochs_total,
+            score,
+            r.attempts,
+            r.run_id
+        );
+        if let Some(reason) = tasks.get(&r.run_id).and_then(|t| t.reason.as_ref())
+            && r.status != RunStatus::Done
+        {
+            println!("           slurm: {}", truncate(reason, 200));
+        }
         if let Some(e) = &r.error
             && r.status != RunStatus::Done
         {

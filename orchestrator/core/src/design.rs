@@ -1,24 +1,93 @@
 //! Experimental designs: generators of tactile configurations, used in plans as
-//! `[[design]] kind = "..."` with parameters.
+//! `[[design]] kind = "..."` with parameters, and a coverage summary of any list of configurations.
 //!
 //! This is the extension point for new designs: add a variant to [`DesignConfig`], parse its
 //! parameters in [`DesignConfig::from_table`] and generate its configurations in [`generate`].
+//! Every design is deterministic: the same parameters (and `seed`) give the same configurations
+//! in the same order.
 
 use crate::config::TactileConfig;
 use crate::plan::{resolve_region_name, PlannedConfig};
-use crate::regions::Group;
+use crate::regions::{self, Finger, Group, Latitude, REGION_COUNT};
 use crate::suggest;
 
 /// Designs this build knows.
-pub const DESIGNS: [&str; 2] = ["baselines", "explicit"];
+pub const DESIGNS: [&str; 5] = ["baselines", "latitude", "subsets", "fixed-plus", "explicit"];
 
 /// A design with its parameters.
 #[derive(Debug, Clone, PartialEq)]
 pub enum DesignConfig {
     /// B1 (no touch) and B2 (the five fingertips).
     Baselines,
+    /// The study's first experiment: four groups of five regions, one per latitude.
+    Latitude {
+        /// The thumb region that stands in the middle row (the thumb has no middle phalanx).
+        thumb_middle: Option<usize>,
+    },
+    /// `count` configurations of `k` regions from `pool`, balanced, optionally seeded by the
+    /// study's families.
+    Subsets(SubsetsParams),
+    /// `fixed` regions plus `k` of the others, `count` configurations.
+    FixedPlus {
+        /// Regions present in every configuration.
+        fixed: TactileConfig,
+        /// How the added regions are drawn.
+        params: SubsetsParams,
+    },
     /// The configurations listed in `configs = [["FFdis", "THdis"], ...]`.
     Explicit(Vec<Vec<String>>),
+}
+
+/// Parameters of a balanced k-subset design.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SubsetsParams {
+    /// Regions per configuration (drawn from the pool).
+    pub k: usize,
+    /// Configurations to generate.
+    pub count: usize,
+    /// Seed of the random tie-breaking.
+    pub seed: u64,
+    /// Start from the study's families (same phalanx, same finger, same quadrant, diagonal).
+    pub families: bool,
+    /// Regions to draw from, catalog order.
+    pub pool: Vec<usize>,
+}
+
+/// Default thumb region of the middle row in the `latitude` design: THprox, the thumb's second
+/// bone from the tip, as the middle phalanx is for the fingers.
+pub const LATITUDE_THUMB_MIDDLE: &str = "THprox";
+
+fn take_int(t: &mut toml::Table, key: &str, kind: &str, min: i64) -> Result<Option<usize>, String> {
+    match t.remove(key) {
+        None => Ok(None),
+        Some(toml::Value::Integer(v)) if v >= min => Ok(Some(v as usize)),
+        Some(v) => Err(format!("design `{kind}`: `{key}` must be an integer of at least {min}, found {v}")),
+    }
+}
+
+fn take_bool(t: &mut toml::Table, key: &str, kind: &str) -> Result<Option<bool>, String> {
+    match t.remove(key) {
+        None => Ok(None),
+        Some(toml::Value::Boolean(b)) => Ok(Some(b)),
+        Some(v) => Err(format!("design `{kind}`: `{key}` must be true or false, found {v}")),
+    }
+}
+
+fn take_regions(t: &mut toml::Table, key: &str, kind: &str) -> Result<Option<TactileConfig>, String> {
+    match t.remove(key) {
+        None => Ok(None),
+        Some(toml::Value::Array(list)) => {
+            let mut idx = Vec::new();
+            for v in list {
+                let Some(n) = v.as_str() else {
+                    return Err(format!("design `{kind}`: `{key}` lists region or group names as strings"));
+                };
+                idx.extend(resolve_region_name(n).map_err(|e| format!("design `{kind}`: `{key}`: {e}"))?);
+            }
+            Ok(Some(TactileConfig::from_indices(idx)))
+        }
+        Some(v) => Err(format!("design `{kind}`: `{key}` must be a list of region names, found {v}")),
+    }
 }
 
 impl DesignConfig {
@@ -31,6 +100,34 @@ impl DesignConfig {
         };
         let design = match kind.as_str() {
             "baselines" => DesignConfig::Baselines,
+            "latitude" => {
+                let thumb_middle = match t.remove("thumb_middle") {
+                    None => regions::index_of(LATITUDE_THUMB_MIDDLE),
+                    Some(toml::Value::String(s)) if s == "none" => None,
+                    Some(toml::Value::String(s)) if s.starts_with("TH") && regions::index_of(&s).is_some() => regions::index_of(&s),
+                    Some(v) => return Err(format!("design `latitude`: `thumb_middle` must be \"THdis\", \"THprox\", \"THpalm\" or \"none\", found {v}")),
+                };
+                DesignConfig::Latitude { thumb_middle }
+            }
+            "subsets" | "fixed-plus" => {
+                let fixed = if kind == "fixed-plus" {
+                    let f = take_regions(&mut t, "fixed", &kind)?.ok_or("design `fixed-plus` needs `fixed = [\"fingertips\"]` (regions or groups)")?;
+                    if f.is_empty() {
+                        return Err("design `fixed-plus`: `fixed` is empty; use `subsets` instead".into());
+                    }
+                    f
+                } else {
+                    TactileConfig::NONE
+                };
+                let pool_set = take_regions(&mut t, "pool", &kind)?.unwrap_or(TactileConfig::from_indices(0..REGION_COUNT));
+                let pool: Vec<usize> = pool_set.indices().into_iter().filter(|i| !fixed.contains(*i)).collect();
+                let k = take_int(&mut t, "k", &kind, 1)?.ok_or_else(|| format!("design `{kind}` needs `k`, the regions drawn per configuration"))?;
+                let count = take_int(&mut t, "count", &kind, 1)?.ok_or_else(|| format!("design `{kind}` needs `count`, the configurations to generate"))?;
+                let seed = take_int(&mut t, "seed", &kind, 0)?.unwrap_or(0) as u64;
+                let families = take_bool(&mut t, "families", &kind)?.unwrap_or(true);
+                let params = SubsetsParams { k, count, seed, families, pool };
+                if kind == "fixed-plus" { DesignConfig::FixedPlus { fixed, params } } else { DesignConfig::Subsets(params) }
+            }
             "explicit" => {
                 let Some(toml::Value::Array(list)) = t.remove("configs") else {
                     return Err("design `explicit` needs `configs = [[\"FFdis\", ...], ...]`".into());
@@ -67,6 +164,18 @@ pub fn generate(design: &DesignConfig) -> Result<Vec<PlannedConfig>, String> {
                 baseline: true,
             },
         ],
+        DesignConfig::Latitude { thumb_middle } => latitude_groups(*thumb_middle)
+            .into_iter()
+            .map(|(lat, config)| PlannedConfig { config, label: Some(lat.as_str().to_string()), baseline: false })
+            .collect(),
+        DesignConfig::Subsets(p) => balanced_subsets(p, TactileConfig::NONE, "subsets")?
+            .into_iter()
+            .map(|config| PlannedConfig { config, label: None, baseline: false })
+            .collect(),
+        DesignConfig::FixedPlus { fixed, params } => balanced_subsets(params, *fixed, "fixed-plus")?
+            .into_iter()
+            .map(|config| PlannedConfig { config, label: None, baseline: false })
+            .collect(),
         DesignConfig::Explicit(list) => {
             let mut out: Vec<PlannedConfig> = Vec::new();
             for names in list {
@@ -85,12 +194,311 @@ pub fn generate(design: &DesignConfig) -> Result<Vec<PlannedConfig>, String> {
     })
 }
 
+/// The four latitude groups of the study's first experiment, fingertips first. Each row holds the
+/// four fingers' regions of that latitude plus one thumb region: THdis (distal), `thumb_middle`
+/// (middle; THprox by default, `None` leaves the row at four), THprox (proximal), THpalm (palm).
+pub fn latitude_groups(thumb_middle: Option<usize>) -> Vec<(Latitude, TactileConfig)> {
+    Latitude::ALL
+        .iter()
+        .map(|&lat| {
+            let mut idx = Group::Latitude(lat).members();
+            if lat == Latitude::Middle {
+                idx.extend(thumb_middle);
+            }
+            (lat, TactileConfig::from_indices(idx))
+        })
+        .collect()
+}
+
+// ---------------------------------------------------------------------------------------------
+// Balanced subsets.
+
+/// SplitMix64: the small deterministic generator designs (and the analysis) draw from.
+#[derive(Debug, Clone)]
+pub struct SplitMix64(u64);
+
+impl SplitMix64 {
+    /// A generator from a seed.
+    pub fn new(seed: u64) -> Self {
+        SplitMix64(seed ^ 0x5851_f42d_4c95_7f2d)
+    }
+
+    /// Next 64 random bits.
+    pub fn next_u64(&mut self) -> u64 {
+        self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+        z ^ (z >> 31)
+    }
+
+    /// Uniform in `[0, 1)`.
+    pub fn next_f64(&mut self) -> f64 {
+        (self.next_u64() >> 11) as f64 / (1u64 << 53) as f64
+    }
+
+    /// Uniform in `0..n` (`n > 0`).
+    pub fn below(&mut self, n: usize) -> usize {
+        (((self.next_u64() >> 11) as u128 * n as u128) >> 53) as usize
+    }
+
+    /// Standard normal (Box-Muller).
+    pub fn normal(&mut self) -> f64 {
+        let u = 1.0 - self.next_f64();
+        let v = self.next_f64();
+        (-2.0 * u.ln()).sqrt() * (std::f64::consts::TAU * v).cos()
+    }
+
+    /// Shuffle in place (Fisher-Yates).
+    pub fn shuffle<T>(&mut self, v: &mut [T]) {
+        for i in (1..v.len()).rev() {
+            let j = self.below(i + 1);
+            v.swap(i, j);
+        }
+    }
+}
+
+/// The study's families of regions: same phalanx (a latitude row), same finger, same "quadrant"
+/// (index+middle or ring+little fingers, times the upper two or lower two rows), and the
+/// diagonals of the 4 fingers x 4 rows grid (both directions). The thumb's regions join the
+/// families of their row and their finger; configurations are completed by balanced draws.
+pub fn families() -> Vec<(String, Vec<usize>)> {
+    let regs = regions::regions();
+    let find = |f: Finger, l: Latitude| regs.iter().position(|r| r.finger == f && r.latitude == l);
+    let fingers = [Finger::FF, Finger::MF, Finger::RF, Finger::LF];
+    let mut out = Vec::new();
+    for lat in Latitude::ALL {
+        out.push((format!("phalanx:{lat}"), Group::Latitude(lat).members()));
+    }
+    for f in Finger::ALL {
+        out.push((format!("finger:{f}"), Group::Finger(f).members()));
+    }
+    for (side, fs) in [("radial", [Finger::FF, Finger::MF]), ("ulnar", [Finger::RF, Finger::LF])] {
+        for (half, ls) in [("upper", [Latitude::Distal, Latitude::Middle]), ("lower", [Latitude::Proximal, Latitude::Palm])] {
+            let idx = fs.iter().flat_map(|&f| ls.iter().filter_map(move |&l| find(f, l))).collect();
+            out.push((format!("quadrant:{side}-{half}"), idx));
+        }
+    }
+    for d in 0..4 {
+        let down = (0..4).filter_map(|i| find(fingers[i], Latitude::ALL[(i + d) % 4])).collect();
+        out.push((format!("diagonal:down{d}"), down));
+        let up = (0..4).filter_map(|i| find(fingers[i], Latitude::ALL[(d + 4 - i) % 4])).collect();
+        out.push((format!("diagonal:up{d}"), up));
+    }
+    out
+}
+
+/// The kinds of families, in the order they are taken.
+const FAMILY_KINDS: [&str; 4] = ["phalanx", "finger", "quadrant", "diagonal"];
+
+fn binomial(n: usize, k: usize) -> u128 {
+    if k > n {
+        return 0;
+    }
+    (0..k).fold(1u128, |acc, i| acc * (n - i) as u128 / (i + 1) as u128)
+}
+
+/// Greedy balanced completion: add regions of `pool` to `chosen` until it has `k`, each time the
+/// region seen least often so far, ties broken by fewest pairings with the regions already
+/// chosen, then at random.
+fn complete(chosen: &mut Vec<usize>, k: usize, pool: &[usize], counts: &[usize], pairs: &[[usize; REGION_COUNT]], rng: &mut SplitMix64) {
+    while chosen.len() < k {
+        let mut best: Option<(usize, usize, u64, usize)> = None;
+        for &r in pool {
+            if chosen.contains(&r) {
+                continue;
+            }
+            let pair: usize = chosen.iter().map(|&c| pairs[r][c]).sum();
+            let key = (counts[r], pair, rng.next_u64(), r);
+            if best.is_none_or(|b| (key.0, key.1, key.2) < (b.0, b.1, b.2)) {
+                best = Some(key);
+            }
+        }
+        match best {
+            Some((_, _, _, r)) => chosen.push(r),
+            None => break,
+        }
+    }
+}
+
+/// `count` distinct configurations of `fixed` plus `k` regions of `p.pool`, each pool region
+/// appearing about equally often (counts differ by at most one where the design allows it).
+fn balanced_subsets(p: &SubsetsParams, fixed: TactileConfig, kind: &str) -> Result<Vec<TactileConfig>, String> {
+    let n = p.pool.len();
+    if p.k > n {
+        return Err(format!("design `{kind}` cannot be balanced: k = {} but only {n} regions are left to draw from", p.k));
+    }
+    let possible = binomial(n, p.k);
+    if (p.count as u128) > possible {
+        return Err(format!("design `{kind}` cannot be balanced: count = {} but only {possible} distinct configurations of {} from {n} regions exist", p.count, p.k));
+    }
+    if p.count * p.k < n {
+        return Err(format!(
+            "design `{kind}` cannot be balanced: {} configurations of {} regions cover only {} of the {n} regions; use count >= {}",
+            p.count,
+            p.k,
+            p.count * p.k,
+            n.div_ceil(p.k)
+        ));
+    }
+    let mut rng = SplitMix64::new(p.seed);
+    let mut counts = [0usize; REGION_COUNT];
+    let mut pairs = [[0usize; REGION_COUNT]; REGION_COUNT];
+    let mut out: Vec<TactileConfig> = Vec::new();
+    let add = |c: &[usize], out: &mut Vec<TactileConfig>, counts: &mut [usize; REGION_COUNT], pairs: &mut [[usize; REGION_COUNT]; REGION_COUNT]| {
+        for &a in c {
+            counts[a] += 1;
+            for &b in c {
+                if a != b {
+                    pairs[a][b] += 1;
+                }
+            }
+        }
+        out.push(TactileConfig::from_indices(c.iter().copied()).union(fixed));
+    };
+
+    // The study's families first (at most half the budget), restricted to the pool, each cut to
+    // k at random or completed by balanced draws; in a seeded random order.
+    if p.families {
+        // Kinds in turn (phalanx, finger, quadrant, diagonal), shuffled within each kind.
+        let mut by_kind: Vec<Vec<Vec<usize>>> = Vec::new();
+        for (name, idx) in families() {
+            let kind_name = name.split(':').next().unwrap_or("").to_string();
+            let idx: Vec<usize> = idx.into_iter().filter(|i| p.pool.contains(i)).collect();
+            if idx.len() < 2.min(p.k) {
+                continue;
+            }
+            let pos = FAMILY_KINDS.iter().position(|k| *k == kind_name).unwrap_or(0);
+            while by_kind.len() <= pos {
+                by_kind.push(Vec::new());
+            }
+            by_kind[pos].push(idx);
+        }
+        for list in &mut by_kind {
+            rng.shuffle(list);
+        }
+        let longest = by_kind.iter().map(Vec::len).max().unwrap_or(0);
+        let fam: Vec<Vec<usize>> = (0..longest).flat_map(|i| by_kind.iter().filter_map(move |l| l.get(i).cloned())).collect();
+        for mut idx in fam.into_iter().take(p.count / 2) {
+            rng.shuffle(&mut idx);
+            idx.truncate(p.k);
+            complete(&mut idx, p.k, &p.pool, &counts, &pairs, &mut rng);
+            let c = TactileConfig::from_indices(idx.iter().copied()).union(fixed);
+            if !out.contains(&c) {
+                add(&idx, &mut out, &mut counts, &mut pairs);
+            }
+        }
+    }
+
+    // Balanced random draws for the rest.
+    let mut failures = 0;
+    while out.len() < p.count {
+        let mut idx = Vec::with_capacity(p.k);
+        complete(&mut idx, p.k, &p.pool, &counts, &pairs, &mut rng);
+        let c = TactileConfig::from_indices(idx.iter().copied()).union(fixed);
+        if out.contains(&c) {
+            failures += 1;
+            if failures > 10_000 {
+                // Close to exhausting every combination: fall back to any unused one.
+                let unused = all_subsets(&p.pool, p.k).into_iter().map(|s| TactileConfig::from_indices(s).union(fixed)).find(|c| !out.contains(c));
+                match unused {
+                    Some(c) => {
+                        let idx: Vec<usize> = c.indices().into_iter().filter(|i| !fixed.contains(*i)).collect();
+                        add(&idx, &mut out, &mut counts, &mut pairs);
+                    }
+                    None => return Err(format!("design `{kind}`: ran out of distinct configurations")),
+                }
+            }
+            continue;
+        }
+        add(&idx, &mut out, &mut counts, &mut pairs);
+    }
+
+    let (lo, hi) = p.pool.iter().fold((usize::MAX, 0), |(lo, hi), &r| (lo.min(counts[r]), hi.max(counts[r])));
+    // Exact balance is possible when count * k is a multiple of n; allow one more step of slack
+    // for the families, which do not always fit the pool evenly.
+    let slack = if p.families { 2 } else { 1 };
+    if hi - lo > slack {
+        return Err(format!("design `{kind}` cannot be balanced with count = {}, k = {}: region counts range from {lo} to {hi}; try another count or families = false", p.count, p.k));
+    }
+    Ok(out)
+}
+
+fn all_subsets(pool: &[usize], k: usize) -> Vec<Vec<usize>> {
+    fn rec(pool: &[usize], k: usize, start: usize, cur: &mut Vec<usize>, out: &mut Vec<Vec<usize>>) {
+        if cur.len() == k {
+            out.push(cur.clone());
+            return;
+        }
+        for i in start..pool.len() {
+            cur.push(pool[i]);
+            rec(pool, k, i + 1, cur, out);
+            cur.pop();
+        }
+    }
+    let mut out = Vec::new();
+    rec(pool, k, 0, &mut Vec::new(), &mut out);
+    out
+}
+
+// ---------------------------------------------------------------------------------------------
+// Coverage.
+
+/// How often each region and each pair of regions appears in a list of configurations.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Coverage {
+    /// Configurations counted.
+    pub configs: usize,
+    /// Appearances of each region, catalog order.
+    pub region: [usize; REGION_COUNT],
+    /// Appearances of each pair (symmetric; the diagonal is the region count).
+    pub pair: [[usize; REGION_COUNT]; REGION_COUNT],
+}
+
+impl Coverage {
+    /// The coverage of `configs`.
+    pub fn of(configs: &[TactileConfig]) -> Coverage {
+        let mut cov = Coverage { configs: configs.len(), region: [0; REGION_COUNT], pair: [[0; REGION_COUNT]; REGION_COUNT] };
+        for c in configs {
+            let idx = c.indices();
+            for &a in &idx {
+                cov.region[a] += 1;
+                for &b in &idx {
+                    cov.pair[a][b] += 1;
+                }
+            }
+        }
+        cov
+    }
+
+    /// Distinct partners of region `r`.
+    pub fn partners(&self, r: usize) -> usize {
+        (0..REGION_COUNT).filter(|&o| o != r && self.pair[r][o] > 0).count()
+    }
+
+    /// A short text summary: per region its count and distinct partners, then the pair range.
+    pub fn summary(&self) -> String {
+        let mut s = format!("{} configurations\n{:<8} {:>5} {:>8}\n", self.configs, "region", "count", "partners");
+        for (i, r) in regions::regions().iter().enumerate() {
+            s.push_str(&format!("{:<8} {:>5} {:>8}\n", r.name, self.region[i], self.partners(i)));
+        }
+        let off: Vec<usize> = (0..REGION_COUNT).flat_map(|a| ((a + 1)..REGION_COUNT).map(move |b| (a, b))).map(|(a, b)| self.pair[a][b]).collect();
+        let (lo, hi) = off.iter().fold((usize::MAX, 0), |(lo, hi), &v| (lo.min(v), hi.max(v)));
+        s.push_str(&format!("pairs: each pair appears {lo} to {hi} times; {} of 171 pairs never appear together\n", off.iter().filter(|v| **v == 0).count()));
+        s
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
 
     fn table(s: &str) -> toml::Table {
         s.parse().expect("toml")
+    }
+
+    fn configs(s: &str) -> Vec<TactileConfig> {
+        generate(&DesignConfig::from_table(table(s)).expect("parses")).expect("generates").into_iter().map(|c| c.config).collect()
     }
 
     #[test]
@@ -103,11 +511,112 @@ mod tests {
 
     #[test]
     fn unknown_designs_and_parameters_are_errors() {
-        let e = DesignConfig::from_table(table("kind = 'baseline'")).unwrap_err();
+        let e = DesignConfig::from_table(table("kind = 'baseline'")).expect_err("an error");
         assert!(e.contains("did you mean `baselines`"), "{e}");
-        let e = DesignConfig::from_table(table("kind = 'baselines'\nk = 3")).unwrap_err();
+        let e = DesignConfig::from_table(table("kind = 'baselines'\nk = 3")).expect_err("an error");
         assert!(e.contains("no parameter `k`"), "{e}");
         let d = DesignConfig::from_table(table("kind = 'explicit'\nconfigs = [['FFdis'], ['FFdis']]")).expect("parses");
-        assert!(generate(&d).unwrap_err().contains("twice"));
+        assert!(generate(&d).expect_err("an error").contains("twice"));
+        let e = DesignConfig::from_table(table("kind = 'subsets'\nk = 5")).expect_err("an error");
+        assert!(e.contains("needs `count`"), "{e}");
+        let e = DesignConfig::from_table(table("kind = 'fixed-plus'\nfixed = ['tips']\nk = 3\ncount = 5")).expect_err("an error");
+        assert!(e.contains("unknown region `tips`"), "{e}");
+    }
+
+    #[test]
+    fn latitude_rows_have_five_regions_each_and_cover_the_hand() {
+        let c = configs("kind = 'latitude'");
+        assert_eq!(c.len(), 4);
+        assert!(c.iter().all(|c| c.len() == 5), "{c:?}");
+        assert_eq!(c[0], TactileConfig::from_indices(Group::Fingertips.members()));
+        assert!(c[1].names().contains(&"THprox") && c[2].names().contains(&"THprox"));
+        assert!(c[3].names().contains(&"THpalm"));
+        let all = c.iter().fold(TactileConfig::NONE, |a, b| a.union(*b));
+        assert_eq!(all.len(), 19);
+        assert_eq!(configs("kind = 'latitude'\nthumb_middle = 'none'")[1].len(), 4);
+    }
+
+    #[test]
+    fn subsets_are_balanced_distinct_varied_and_deterministic() {
+        for families in [true, false] {
+            let spec = format!("kind = 'subsets'\nk = 5\ncount = 38\nseed = 3\nfamilies = {families}");
+            let c = configs(&spec);
+            assert_eq!(c.len(), 38);
+            assert!(c.iter().all(|c| c.len() == 5));
+            let mut d = c.clone();
+            d.sort();
+            d.dedup();
+            assert_eq!(d.len(), 38, "no duplicates");
+            let cov = Coverage::of(&c);
+            let (lo, hi) = (cov.region.iter().min().copied().unwrap_or(0), cov.region.iter().max().copied().unwrap_or(0));
+            // 38 x 5 = 190 = 19 x 10: every region ten times (give or take the families' slack).
+            assert!(hi - lo <= if families { 2 } else { 0 }, "families={families}: {lo}..{hi}\n{}", cov.summary());
+            assert!((0..19).all(|r| cov.partners(r) >= 8), "varied partners\n{}", cov.summary());
+            assert_eq!(configs(&spec), c, "deterministic");
+            assert_ne!(configs(&spec.replace("seed = 3", "seed = 4")), c, "the seed matters");
+        }
+        // The families are there: some configuration holds all five fingertips.
+        let c = configs("kind = 'subsets'\nk = 5\ncount = 38");
+        assert!(c.contains(&TactileConfig::from_indices(Group::Fingertips.members())));
+    }
+
+    #[test]
+    fn fixed_plus_always_holds_the_fixed_regions() {
+        let c = configs("kind = 'fixed-plus'\nfixed = ['fingertips']\nk = 3\ncount = 28\nseed = 1");
+        let tips = TactileConfig::from_indices(Group::Fingertips.members());
+        assert_eq!(c.len(), 28);
+        assert!(c.iter().all(|c| c.len() == 8 && c.union(tips) == *c));
+        let cov = Coverage::of(&c);
+        let others: Vec<usize> = (0..19).filter(|i| !tips.contains(*i)).map(|i| cov.region[i]).collect();
+        assert!(others.iter().max().unwrap_or(&0) - others.iter().min().unwrap_or(&0) <= 2, "{others:?}");
+        let mut d = c.clone();
+        d.sort();
+        d.dedup();
+        assert_eq!(d.len(), 28);
+    }
+
+    #[test]
+    fn impossible_designs_are_clear_errors() {
+        let make = |s: &str| generate(&DesignConfig::from_table(table(s)).expect("parses"));
+        let e = make("kind = 'subsets'\nk = 5\ncount = 3").expect_err("an error");
+        assert!(e.contains("cannot be balanced") && e.contains("count >= 4"), "{e}");
+        let e = make("kind = 'fixed-plus'\nfixed = ['all']\nk = 1\ncount = 1").expect_err("an error");
+        assert!(e.contains("cannot be balanced"), "{e}");
+        let e = make("kind = 'subsets'\nk = 2\ncount = 5\npool = ['FFdis', 'MFdis', 'RFdis']").expect_err("an error");
+        assert!(e.contains("only 3 distinct"), "{e}");
+        // Every combination is fine, though.
+        assert_eq!(make("kind = 'subsets'\nk = 2\ncount = 3\npool = ['FFdis', 'MFdis', 'RFdis']").expect("ok").len(), 3);
+    }
+
+    #[test]
+    fn every_documented_parameter_is_accepted() {
+        let base = [
+            ("latitude", ""),
+            ("subsets", "k = 2\ncount = 10\n"),
+            ("fixed-plus", "fixed = ['fingertips']\nk = 2\ncount = 7\n"),
+            ("explicit", "configs = [['FFdis']]\n"),
+        ];
+        for d in crate::plan::REFERENCE.iter().filter(|d| d.table == "design" && d.key != "kind") {
+            let value = match d.key {
+                "configs" => "[['FFdis']]",
+                "thumb_middle" => "'THprox'",
+                "fixed" | "pool" => "['fingertips', 'palm']",
+                "families" => "false",
+                _ => "3",
+            };
+            let ok = base.iter().any(|(kind, rest)| {
+                let rest: String = rest.lines().filter(|l| !l.starts_with(&format!("{} =", d.key))).map(|l| format!("{l}\n")).collect();
+                DesignConfig::from_table(table(&format!("kind = '{kind}'\n{rest}{} = {value}", d.key))).is_ok()
+            });
+            assert!(ok, "documented design parameter `{}` is accepted by no design", d.key);
+        }
+    }
+
+    #[test]
+    fn families_have_the_study_shapes() {
+        let f = families();
+        assert_eq!(f.iter().filter(|(n, _)| n.starts_with("phalanx")).count(), 4);
+        assert!(f.iter().filter(|(n, _)| n.starts_with("diagonal")).all(|(_, idx)| idx.len() == 4));
+        assert!(f.iter().filter(|(n, _)| n.starts_with("quadrant")).all(|(_, idx)| idx.len() == 4));
     }
 }

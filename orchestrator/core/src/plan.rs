@@ -69,10 +69,29 @@ struct RawConfig {
     baseline: Option<bool>,
 }
 
+/// `[slurm]`: resources and settings of the Slurm backend.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawSlurm {
+    partition: Option<Spanned<String>>,
+    account: Option<Spanned<String>>,
+    cpus_per_task: Option<Spanned<i64>>,
+    mem: Option<Spanned<String>>,
+    time: Option<Spanned<String>>,
+    array_throttle: Option<Spanned<i64>>,
+    extra_sbatch: Option<Vec<Spanned<String>>>,
+    setup: Option<Vec<Spanned<String>>>,
+    python: Option<Spanned<String>>,
+    report_after: Option<bool>,
+    stop_before_limit_s: Option<Spanned<i64>>,
+    poll_s: Option<Spanned<i64>>,
+}
+
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 struct RawPlan {
     sweep: RawSweep,
+    slurm: Option<RawSlurm>,
     budget: RawBudget,
     task: Option<toml::Table>,
     learner: Option<toml::Table>,
@@ -169,6 +188,125 @@ pub struct SweepSettings {
     pub silence_timeout_s: u64,
 }
 
+/// `[slurm]` after validation (used when `sweep.backend = "slurm"`).
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct SlurmSettings {
+    /// `--partition`; `None` uses the cluster's default.
+    pub partition: Option<String>,
+    /// `--account`.
+    pub account: Option<String>,
+    /// `--cpus-per-task`.
+    pub cpus_per_task: u64,
+    /// `--mem` (e.g. `4G`).
+    pub mem: Option<String>,
+    /// `--time` (Slurm's format, e.g. `2-00:00:00`).
+    pub time: Option<String>,
+    /// Array tasks running at once (`%N`); 0 is no limit.
+    pub array_throttle: u64,
+    /// More `#SBATCH` options, one per entry (e.g. `--qos=long`).
+    pub extra_sbatch: Vec<String>,
+    /// Shell lines run in the job before the worker (e.g. `module load python`).
+    pub setup: Vec<String>,
+    /// The Python on the shared filesystem that runs the worker; `None` uses the project's
+    /// worker environment.
+    pub python: Option<PathBuf>,
+    /// Submit `tactile report` as a job that runs after the array.
+    pub report_after: bool,
+    /// Seconds before the time limit at which Slurm asks the worker to checkpoint (0: never).
+    pub stop_before_limit_s: u64,
+    /// Seconds between looks at the queue.
+    pub poll_s: u64,
+}
+
+/// `sbatch` options that tactile sets itself and a plan may not repeat in `extra_sbatch`.
+pub const SLURM_RESERVED_OPTIONS: &[&str] = &["--array", "-a", "--output", "-o", "--error", "-e", "--job-name", "-J", "--comment", "--signal", "--parsable", "--dependency", "-d", "--open-mode"];
+
+/// Is `t` a time limit in one of Slurm's formats (`M`, `M:S`, `H:M:S`, `D-H`, `D-H:M`, `D-H:M:S`)?
+fn valid_slurm_time(t: &str) -> bool {
+    if matches!(t, "UNLIMITED" | "INFINITE" | "unlimited" | "infinite") {
+        return true;
+    }
+    let num = |s: &str| !s.is_empty() && s.chars().all(|c| c.is_ascii_digit());
+    let (days, rest) = match t.split_once('-') {
+        Some((d, r)) => (Some(d), r),
+        None => (None, t),
+    };
+    if days.is_some_and(|d| !num(d)) {
+        return false;
+    }
+    let parts: Vec<&str> = rest.split(':').collect();
+    parts.iter().all(|p| num(p)) && (1..=3).contains(&parts.len())
+}
+
+/// Is `m` a memory size as `--mem` takes it (digits and an optional K, M, G or T)?
+fn valid_slurm_mem(m: &str) -> bool {
+    let digits = m.trim_end_matches(['K', 'M', 'G', 'T', 'k', 'm', 'g', 't']);
+    !digits.is_empty() && digits.chars().all(|c| c.is_ascii_digit()) && m.len() - digits.len() <= 1
+}
+
+fn parse_slurm(ctx: &Ctx, raw: Option<RawSlurm>) -> Result<SlurmSettings, PlanError> {
+    let Some(raw) = raw else {
+        return Ok(SlurmSettings { cpus_per_task: 1, stop_before_limit_s: 120, poll_s: 10, ..SlurmSettings::default() });
+    };
+    let word = |v: &Option<Spanned<String>>, what: &str| -> Result<Option<String>, PlanError> {
+        match v {
+            None => Ok(None),
+            Some(s) if !s.get_ref().is_empty() && !s.get_ref().chars().any(|c| c.is_whitespace() || c == '\'' || c == '"') => Ok(Some(s.get_ref().clone())),
+            Some(s) => Err(ctx.at(s, format!("slurm.{what} must be one word without spaces or quotes, found `{}`", s.get_ref()))),
+        }
+    };
+    let partition = word(&raw.partition, "partition")?;
+    let account = word(&raw.account, "account")?;
+    let mem = match &raw.mem {
+        Some(m) if !valid_slurm_mem(m.get_ref()) => return Err(ctx.at(m, format!("slurm.mem `{}` is not a memory size; write e.g. \"4G\" or \"500M\" (as `sbatch --mem` takes it)", m.get_ref()))),
+        m => m.as_ref().map(|m| m.get_ref().clone()),
+    };
+    let time = match &raw.time {
+        Some(t) if !valid_slurm_time(t.get_ref()) => return Err(ctx.at(t, format!("slurm.time `{}` is not a Slurm time limit; write minutes (\"90\"), \"HH:MM:SS\" or \"D-HH:MM:SS\"", t.get_ref()))),
+        t => t.as_ref().map(|t| t.get_ref().clone()),
+    };
+    let mut extra_sbatch = Vec::new();
+    for line in raw.extra_sbatch.unwrap_or_default() {
+        let text = line.get_ref().trim();
+        let text = text.strip_prefix("#SBATCH").map_or(text, str::trim);
+        if !text.starts_with('-') || text.contains('\n') {
+            return Err(ctx.at(&line, format!("slurm.extra_sbatch entries are sbatch options such as \"--qos=long\", found `{}`", line.get_ref())));
+        }
+        let option = text.split(['=', ' ']).next().unwrap_or("");
+        if SLURM_RESERVED_OPTIONS.contains(&option) {
+            return Err(ctx.at(&line, format!("slurm.extra_sbatch: `{option}` is set by tactile itself; remove this entry")));
+        }
+        extra_sbatch.push(text.to_string());
+    }
+    let mut setup = Vec::new();
+    for line in raw.setup.unwrap_or_default() {
+        if line.get_ref().contains('\n') {
+            return Err(ctx.at(&line, "slurm.setup entries are single shell lines; write one entry per line"));
+        }
+        setup.push(line.get_ref().clone());
+    }
+    let python = match &raw.python {
+        Some(p) if !Path::new(p.get_ref()).is_absolute() => {
+            return Err(ctx.at(p, format!("slurm.python `{}` must be an absolute path, on a filesystem the compute nodes share", p.get_ref())));
+        }
+        p => p.as_ref().map(|p| PathBuf::from(p.get_ref())),
+    };
+    Ok(SlurmSettings {
+        partition,
+        account,
+        cpus_per_task: positive(ctx, &raw.cpus_per_task, 1, "slurm.cpus_per_task", 1)?,
+        mem,
+        time,
+        array_throttle: positive(ctx, &raw.array_throttle, 0, "slurm.array_throttle", 0)?,
+        extra_sbatch,
+        setup,
+        python,
+        report_after: raw.report_after.unwrap_or(false),
+        stop_before_limit_s: positive(ctx, &raw.stop_before_limit_s, 120, "slurm.stop_before_limit_s", 0)?,
+        poll_s: positive(ctx, &raw.poll_s, 10, "slurm.poll_s", 1)?,
+    })
+}
+
 /// A configuration of the plan, with where it came from.
 #[derive(Debug, Clone, PartialEq)]
 pub struct PlannedConfig {
@@ -191,6 +329,8 @@ pub struct Plan {
     pub hash: String,
     /// `[sweep]`.
     pub sweep: SweepSettings,
+    /// `[slurm]` (defaults when the plan has none).
+    pub slurm: SlurmSettings,
     /// Seeds.
     pub seeds: Vec<u64>,
     /// `[budget]`.
@@ -297,6 +437,7 @@ impl Plan {
             max_attempts: positive(&ctx, &raw.sweep.max_attempts, 3, "sweep.max_attempts", 1)? as u32,
             silence_timeout_s: positive(&ctx, &raw.sweep.silence_timeout_s, 900, "sweep.silence_timeout_s", 1)?,
         };
+        let slurm = parse_slurm(&ctx, raw.slurm)?;
 
         // [budget]
         let b = &raw.budget;
@@ -411,6 +552,7 @@ impl Plan {
             text: text.to_string(),
             hash: crate::hash::sha256_hex(text.as_bytes()),
             sweep,
+            slurm,
             seeds,
             budget,
             task: to_json_map(&ctx, raw.task, "task")?,
@@ -498,7 +640,7 @@ const fn f(table: &'static str, key: &'static str, ty: &'static str, default: &'
 pub const REFERENCE: &[FieldDoc] = &[
     f("sweep", "name", "string", "required", "Sweep name; the store is `<results_dir>/<name>/`. Letters, digits, `-`, `_`, `.`."),
     f("sweep", "results_dir", "string", "\"results\"", "Folder of sweep stores, relative to the current directory."),
-    f("sweep", "backend", "string", "\"local\"", "`local`: worker processes on this machine. (`slurm` is reserved for the cluster backend, which this build does not have yet; `tactile run` refuses it.)"),
+    f("sweep", "backend", "string", "\"local\"", "`local`: worker processes on this machine. `slurm`: one job array per submission on a Slurm cluster, resources from `[slurm]` (docs/slurm.md)."),
     f("sweep", "jobs", "integer", "0", "Workers at once on the local backend; 0 means one per core. `tactile run --jobs` overrides it."),
     f("sweep", "seeds", "array of integers", "[0]", "Seeds; every configuration and object runs once per seed."),
     f("sweep", "max_attempts", "integer", "3", "Failed attempts (crash, hang) before a run is marked failed."),
@@ -518,9 +660,29 @@ pub const REFERENCE: &[FieldDoc] = &[
     f("config", "label", "string", "region names", "Label shown in tables, e.g. `B1`."),
     f("config", "regions", "array of strings", "required", "Region names (`FFdis`, ..., `THpalm`) or groups (`fingertips`, `distal`, `middle`, `proximal`, `palm`, `thumb`, `ff`, `mf`, `rf`, `lf`, `all`); `[]` is no touch."),
     f("config", "baseline", "boolean", "false", "Run it first. No touch and fingertips-only are baselines anyway."),
-    f("design", "kind", "string", "required", "A generator of configurations: `baselines` (B1 no touch, B2 fingertips) or `explicit` (`configs = [[\"FFdis\", \"THdis\"], ...]`)."),
+    f("design", "kind", "string", "required", "A generator of configurations: `baselines` (B1 no touch, B2 the five fingertips), `latitude` (the study's four rows of five regions), `subsets` (`count` balanced configurations of `k` regions), `fixed-plus` (`fixed` regions plus `k` of the others) or `explicit` (`configs = [[\"FFdis\", \"THdis\"], ...]`). `tactile report` prints how often each region and pair appears (docs/analysis.md)."),
+    f("design", "configs", "array of arrays of strings", "required by `explicit`", "`explicit`: the configurations, each a list of region or group names."),
+    f("design", "thumb_middle", "string", "\"THprox\"", "`latitude`: the thumb region of the middle row. The thumb has three regions for four rows: THdis joins the distal row, THprox the proximal row and, by default, also the middle row (it is the thumb's second bone from the tip, as the middle phalanx is for the fingers), THpalm the palm row. `\"none\"` leaves the middle row at four regions."),
+    f("design", "k", "integer", "required by `subsets`, `fixed-plus`", "Regions drawn per configuration (the study: 5 of 19; 3 of the 14 beside the fingertips)."),
+    f("design", "count", "integer", "required by `subsets`, `fixed-plus`", "Configurations to generate; they are distinct, and every drawable region appears equally often (counts differ by at most one, two with families). A count that cannot cover every region, or exceeds the distinct configurations, is an error."),
+    f("design", "seed", "integer", "0", "`subsets`, `fixed-plus`: seed of the random draws; the same seed gives the same configurations."),
+    f("design", "families", "boolean", "true", "`subsets`, `fixed-plus`: start with up to `count / 2` configurations from the study's families (same phalanx row, same finger, same quadrant, a diagonal of the finger x row grid; cut to `k` or completed by balanced draws), then balanced random draws with varied partners."),
+    f("design", "fixed", "array of strings", "required by `fixed-plus`", "`fixed-plus`: regions or groups present in every configuration (e.g. `[\"fingertips\"]`)."),
+    f("design", "pool", "array of strings", "all 19", "`subsets`, `fixed-plus`: the regions or groups drawn from (the fixed ones are left out)."),
     f("task", "*", "any", "the worker's defaults", "Overrides of the task configuration (`TaskConfig` in the worker, see docs/environment.md); unknown keys are rejected by the worker."),
     f("learner", "*", "any", "the worker's defaults", "Overrides of the learner configuration (`LearnerConfig`, see docs/training.md); unknown keys are rejected by the worker."),
+    f("slurm", "partition", "string", "the cluster's default", "`sbatch --partition`. Used only with `backend = \"slurm\"` (docs/slurm.md)."),
+    f("slurm", "account", "string", "none", "`sbatch --account`."),
+    f("slurm", "cpus_per_task", "integer", "1", "`sbatch --cpus-per-task`: cores of one run's job."),
+    f("slurm", "mem", "string", "the cluster's default", "`sbatch --mem`, e.g. `\"4G\"`."),
+    f("slurm", "time", "string", "the partition's limit", "`sbatch --time`: `\"MM\"`, `\"HH:MM:SS\"` or `\"D-HH:MM:SS\"`. A run that needs longer is resubmitted and continues from its checkpoint."),
+    f("slurm", "array_throttle", "integer", "0", "Array tasks running at once (`--array=0-N%K`); 0 is no limit."),
+    f("slurm", "extra_sbatch", "array of strings", "[]", "More `#SBATCH` options, one per entry, e.g. `[\"--qos=long\", \"--constraint=avx2\"]`. Options tactile sets itself (`--array`, `--output`, `--job-name`, ...) are refused."),
+    f("slurm", "setup", "array of strings", "[]", "Shell lines run in the job before the worker, e.g. `[\"module load python/3.11\"]`."),
+    f("slurm", "python", "string", "the project's worker environment", "Absolute path of the Python that runs the worker on the compute nodes (it needs the `tactile` package); it must be on a filesystem they share, as must the store."),
+    f("slurm", "report_after", "boolean", "false", "Submit `tactile report <store>` as a job that runs after the array (`--dependency=afterany`)."),
+    f("slurm", "stop_before_limit_s", "integer", "120", "Seconds before the time limit at which Slurm sends SIGTERM so the worker checkpoints (`--signal=B:TERM@N`); 0 sends nothing."),
+    f("slurm", "poll_s", "integer", "10", "Seconds between looks at the queue (`squeue`, `sacct`) while `tactile run` watches."),
 ];
 
 /// The plan reference as Markdown (what `docs/plan.md` holds).
@@ -628,6 +790,36 @@ regions = ["fingertips"]
             documented.sort();
             assert_eq!(accepted, documented, "[{table}]: {}", e.message);
         }
+    }
+
+    #[test]
+    fn slurm_table_is_validated_and_documented() {
+        let with = |t: &str| parse(&GOOD.replacen("[budget]", &format!("[slurm]\n{t}\n\n[budget]"), 1));
+        let p = with("partition = \"cpu\"\nmem = \"4G\"\ntime = \"1-00:00:00\"\narray_throttle = 8\nextra_sbatch = [\"--qos=long\", \"#SBATCH --constraint=avx2\"]").expect("valid");
+        assert_eq!(p.slurm.partition.as_deref(), Some("cpu"));
+        assert_eq!(p.slurm.extra_sbatch, ["--qos=long", "--constraint=avx2"]);
+        assert_eq!((p.slurm.cpus_per_task, p.slurm.array_throttle, p.slurm.stop_before_limit_s), (1, 8, 120));
+        assert_eq!(parse(GOOD).expect("valid").slurm.poll_s, 10, "defaults without a [slurm] table");
+        for (bad, says) in [
+            ("mem = \"4 GB\"", "not a memory size"),
+            ("time = \"1h\"", "not a Slurm time limit"),
+            ("extra_sbatch = [\"--array=0-3\"]", "set by tactile itself"),
+            ("extra_sbatch = [\"qos=long\"]", "sbatch options"),
+            ("python = \"venv/bin/python\"", "absolute path"),
+            ("partition = \"a b\"", "one word"),
+            ("cpus_per_task = 0", "at least 1"),
+        ] {
+            let e = with(bad).unwrap_err();
+            assert!(e.message.contains(says), "{bad}: {}", e.message);
+            assert_eq!(e.line, Some(7), "{bad}");
+        }
+        let e = with("zzz = 1").unwrap_err();
+        let expected = e.message.split("expected one of").nth(1).unwrap_or(&e.message).to_string();
+        let mut accepted: Vec<&str> = expected.split('`').skip(1).step_by(2).collect();
+        accepted.sort();
+        let mut documented: Vec<&str> = REFERENCE.iter().filter(|d| d.table == "slurm").map(|d| d.key).collect();
+        documented.sort();
+        assert_eq!(accepted, documented, "{}", e.message);
     }
 
     #[test]

@@ -19,6 +19,7 @@ fn json<T: serde::Serialize>(value: &T) -> String {
 #[pymodule]
 mod _core {
     use super::*;
+    use tactile_analysis::{curve, importance as imp, report as rep, scores_csv, sweep};
     use tactile_core::{config::TactileConfig, objects, plan, protocol, regions, results, spec};
 
     /// Version of the tactile crates this module was built from.
@@ -97,5 +98,66 @@ mod _core {
     fn encode_event(event_json: &str) -> PyResult<String> {
         let event: protocol::WorkerEvent = serde_json::from_str(event_json).map_err(|e| value_error(format!("not a worker event: {e}")))?;
         Ok(protocol::encode(&event))
+    }
+
+    /// The whole analysis of a sweep store (or a folder of stores) as JSON: what `tactile report`
+    /// writes as `report.json`. `options_json` as in `tactile.analysis`; raises `ValueError`.
+    #[pyfunction]
+    fn analysis_report_json(path: &str, options_json: &str) -> PyResult<String> {
+        let opts = rep::options_from_json(options_json).map_err(value_error)?;
+        let exps = sweep::load(std::path::Path::new(path)).map_err(value_error)?;
+        rep::analyze(&exps, &opts).map(|r| json(&r)).map_err(value_error)
+    }
+
+    /// Both importance estimators and the configuration scores of runs given as JSON
+    /// `[{"regions": [...], "seed": 0, "score": 1.0}, ...]`, as JSON; raises `ValueError`.
+    #[pyfunction]
+    fn analysis_importance_json(runs_json: &str, options_json: &str) -> PyResult<String> {
+        #[derive(serde::Deserialize)]
+        #[serde(deny_unknown_fields)]
+        struct Run {
+            regions: Vec<String>,
+            #[serde(default)]
+            seed: u64,
+            score: f64,
+        }
+        let opts = rep::options_from_json(options_json).map_err(value_error)?;
+        let runs: Vec<Run> = serde_json::from_str(runs_json).map_err(|e| value_error(format!("runs: {e}")))?;
+        let mut obs = Vec::new();
+        for (i, r) in runs.iter().enumerate() {
+            let mut idx = Vec::new();
+            for n in &r.regions {
+                idx.extend(plan::resolve_region_name(n).map_err(|e| value_error(format!("run {i}: {e}")))?);
+            }
+            obs.push(imp::Observation { config: TactileConfig::from_indices(idx), seed: r.seed, score: r.score });
+        }
+        let result = imp::importance(&obs, &opts.importance).map_err(value_error)?;
+        Ok(json(&serde_json::json!({"importance": result, "configs": imp::config_scores(&obs)})))
+    }
+
+    /// The rows of a scores CSV (`config,object,seed,score`) as JSON
+    /// `[{"line", "regions", "object", "seed", "score"}]`; raises `ValueError` naming the line.
+    #[pyfunction]
+    fn analysis_read_scores_csv(path: &str) -> PyResult<String> {
+        let text = std::fs::read_to_string(path).map_err(|e| value_error(format!("{path}: {e}")))?;
+        let rows = scores_csv::parse(path, &text).map_err(value_error)?;
+        let out: Vec<serde_json::Value> = rows
+            .iter()
+            .map(|r| serde_json::json!({"line": r.line, "regions": r.obs.config.names(), "object": r.object, "seed": r.obs.seed, "score": r.obs.score}))
+            .collect();
+        Ok(json(&out))
+    }
+
+    /// Trailing moving average of a curve (the window clipped at the start).
+    #[pyfunction]
+    fn analysis_smooth(values: Vec<f64>, window: usize) -> Vec<f64> {
+        curve::moving_average(&values, window)
+    }
+
+    /// A curve's score: `kind` is `mean` (the study's), `final` or `auc`; `None` for an empty curve.
+    #[pyfunction]
+    fn analysis_score(values: Vec<f64>, window: usize, kind: &str) -> PyResult<Option<f64>> {
+        let k = curve::ScoreKind::parse(kind).ok_or_else(|| value_error(format!("kind must be `mean`, `final` or `auc`, found `{kind}`")))?;
+        Ok(curve::score(&values, window, k))
     }
 }

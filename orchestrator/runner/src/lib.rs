@@ -4,6 +4,7 @@
 #![deny(missing_docs)]
 
 pub mod local;
+pub mod slurm;
 pub mod sys;
 pub mod worker;
 

@@ -9,8 +9,22 @@ use std::time::{SystemTime, UNIX_EPOCH};
 use tactile_core::results::RunResult;
 use tactile_core::spec::RunSpec;
 
-/// Version of the index schema.
-pub const INDEX_SCHEMA_VERSION: i64 = 1;
+/// Version of the index schema. 2 added the Slurm tables (`slurm_jobs`, `slurm_tasks`); a
+/// version-1 index is upgraded in place when opened for writing.
+pub const INDEX_SCHEMA_VERSION: i64 = 2;
+
+/// Tables of the Slurm backend (schema 2): one row per `sbatch` submission, one per array task.
+/// A submission is recorded before `sbatch` runs (`job_id` NULL) so that an orchestrator killed
+/// between `sbatch` and the record can find its job again by name and comment.
+const SLURM_SCHEMA: &str = "
+CREATE TABLE IF NOT EXISTS slurm_jobs(
+  submission INTEGER PRIMARY KEY, kind TEXT NOT NULL, job_id TEXT, name TEXT NOT NULL,
+  comment TEXT NOT NULL, script TEXT NOT NULL, submitted_at REAL NOT NULL, done INTEGER NOT NULL DEFAULT 0);
+CREATE TABLE IF NOT EXISTS slurm_tasks(
+  submission INTEGER NOT NULL, task_id INTEGER NOT NULL, run_id TEXT NOT NULL, attempt INTEGER NOT NULL,
+  state TEXT, reason TEXT, exit_code INTEGER, ended INTEGER NOT NULL DEFAULT 0, updated_at REAL,
+  PRIMARY KEY(submission, task_id));
+";
 
 const SCHEMA: &str = "
 CREATE TABLE IF NOT EXISTS meta(key TEXT PRIMARY KEY, value TEXT NOT NULL);
@@ -191,8 +205,16 @@ impl Index {
         conn.execute_batch(SCHEMA).map_err(db)?;
         let index = Index { conn, path: path.to_path_buf() };
         match index.meta("schema_version")? {
-            None => index.set_meta("schema_version", &INDEX_SCHEMA_VERSION.to_string())?,
+            None => {
+                index.conn.execute_batch(SLURM_SCHEMA).map_err(index.db())?;
+                index.set_meta("schema_version", &INDEX_SCHEMA_VERSION.to_string())?
+            }
             Some(v) if v == INDEX_SCHEMA_VERSION.to_string() => {}
+            // Schema 1 lacks only the Slurm tables.
+            Some(v) if v == "1" => {
+                index.conn.execute_batch(SLURM_SCHEMA).map_err(index.db())?;
+                index.set_meta("schema_version", &INDEX_SCHEMA_VERSION.to_string())?
+            }
             Some(v) => {
                 return Err(StoreError::Incompatible(format!(
                     "{}: index schema {v} is not supported by this build (schema {INDEX_SCHEMA_VERSION}); use a matching `tactile`",
@@ -448,5 +470,269 @@ impl Index {
             )
             .map(|_| ())
             .map_err(self.db())
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// The Slurm backend's records (schema 2).
+
+/// A task of a submission being recorded: (task id, run id, attempt).
+pub type PlannedTask = (i64, String, i64);
+
+/// One `sbatch` submission.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct SlurmJobRow {
+    /// Submission number in this store, from 1.
+    pub submission: i64,
+    /// `array` (the runs) or `report` (the dependent report job).
+    pub kind: String,
+    /// Slurm's job id (the array job id), once `sbatch` answered.
+    pub job_id: Option<String>,
+    /// `--job-name`.
+    pub name: String,
+    /// `--comment`, unique to this submission.
+    pub comment: String,
+    /// The batch script.
+    pub script: String,
+    /// Every task has ended (or, for a report job, it left the queue).
+    pub done: bool,
+}
+
+/// One array task: one attempt of one run.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct SlurmTaskRow {
+    /// Submission number.
+    pub submission: i64,
+    /// Array task id.
+    pub task_id: i64,
+    /// The array job id, once known.
+    pub job_id: Option<String>,
+    /// Run id.
+    pub run_id: String,
+    /// Attempt number of the run.
+    pub attempt: i64,
+    /// Latest Slurm state seen (`PENDING`, `RUNNING`, `COMPLETED`, `FAILED`, ...).
+    pub state: Option<String>,
+    /// Latest reason (pending reason, or why it ended).
+    pub reason: Option<String>,
+    /// Exit code, once ended.
+    pub exit_code: Option<i64>,
+    /// The task has ended and its attempt is closed.
+    pub ended: bool,
+}
+
+impl SlurmTaskRow {
+    /// `JOBID_TASK`, as Slurm names the task.
+    pub fn slurm_id(&self) -> Option<String> {
+        self.job_id.as_ref().map(|j| format!("{j}_{}", self.task_id))
+    }
+}
+
+impl Index {
+    fn has_slurm_tables(&self) -> Result<bool> {
+        let n: i64 = self
+            .conn
+            .query_row("SELECT COUNT(*) FROM sqlite_master WHERE type = 'table' AND name = 'slurm_tasks'", [], |r| r.get(0))
+            .map_err(self.db())?;
+        Ok(n > 0)
+    }
+
+    /// Record a submission before `sbatch` runs: its job row (without a job id) and one task per
+    /// run, each with the run's next attempt number. Returns the submission number and
+    /// `(task_id, run_id, attempt)` in task order.
+    pub fn slurm_begin_submission(&mut self, kind: &str, name: &str, comment_prefix: &str, script: &str, run_ids: &[String]) -> Result<(i64, Vec<PlannedTask>)> {
+        let path = self.path.clone();
+        let db = move |source| StoreError::Db { path: path.clone(), source };
+        let tx = self.conn.transaction().map_err(db.clone())?;
+        let submission: i64 = tx.query_row("SELECT COALESCE(MAX(submission), 0) + 1 FROM slurm_jobs", [], |r| r.get(0)).map_err(db.clone())?;
+        tx.execute(
+            "INSERT INTO slurm_jobs(submission, kind, name, comment, script, submitted_at) VALUES (?1, ?2, ?3, ?4, ?5, ?6)",
+            params![submission, kind, name, format!("{comment_prefix}{submission}"), script, now()],
+        )
+        .map_err(db.clone())?;
+        let mut tasks = Vec::new();
+        for (task, run_id) in run_ids.iter().enumerate() {
+            let attempt: i64 = tx
+                .query_row(
+                    "SELECT MAX((SELECT COALESCE(MAX(attempt), 0) FROM attempts WHERE run_id = ?1),
+                                (SELECT COALESCE(MAX(attempt), 0) FROM slurm_tasks WHERE run_id = ?1)) + 1",
+                    [run_id],
+                    |r| r.get(0),
+                )
+                .map_err(db.clone())?;
+            tx.execute(
+                "INSERT INTO slurm_tasks(submission, task_id, run_id, attempt, state, updated_at) VALUES (?1, ?2, ?3, ?4, 'SUBMITTING', ?5)",
+                params![submission, task as i64, run_id, attempt, now()],
+            )
+            .map_err(db.clone())?;
+            tasks.push((task as i64, run_id.clone(), attempt));
+        }
+        tx.commit().map_err(db)?;
+        Ok((submission, tasks))
+    }
+
+    /// `sbatch` accepted submission `submission` as `job_id`: its tasks become attempts and
+    /// their runs become running, in one transaction.
+    pub fn slurm_confirm_submission(&mut self, submission: i64, job_id: &str) -> Result<()> {
+        let path = self.path.clone();
+        let db = move |source| StoreError::Db { path: path.clone(), source };
+        let tx = self.conn.transaction().map_err(db.clone())?;
+        tx.execute("UPDATE slurm_jobs SET job_id = ?2 WHERE submission = ?1", params![submission, job_id]).map_err(db.clone())?;
+        let tasks: Vec<(String, i64)> = {
+            let mut st = tx.prepare("SELECT run_id, attempt FROM slurm_tasks WHERE submission = ?1").map_err(db.clone())?;
+            let rows = st.query_map([submission], |r| Ok((r.get(0)?, r.get(1)?))).map_err(db.clone())?;
+            rows.collect::<std::result::Result<_, _>>().map_err(db.clone())?
+        };
+        tx.execute("UPDATE slurm_tasks SET state = 'PENDING', updated_at = ?2 WHERE submission = ?1", params![submission, now()]).map_err(db.clone())?;
+        for (run_id, attempt) in tasks {
+            tx.execute("INSERT OR IGNORE INTO attempts(run_id, attempt, started_at) VALUES (?1, ?2, ?3)", params![run_id, attempt, now()])
+                .map_err(db.clone())?;
+            tx.execute(
+                "UPDATE runs SET status = 'running', attempts = ?2, started_at = COALESCE(started_at, ?3), error = NULL WHERE run_id = ?1",
+                params![run_id, attempt, now()],
+            )
+            .map_err(db.clone())?;
+        }
+        tx.commit().map_err(db)
+    }
+
+    /// Forget a submission that `sbatch` refused (or that never reached Slurm).
+    pub fn slurm_abandon_submission(&mut self, submission: i64) -> Result<()> {
+        let path = self.path.clone();
+        let db = move |source| StoreError::Db { path: path.clone(), source };
+        let tx = self.conn.transaction().map_err(db.clone())?;
+        tx.execute("DELETE FROM slurm_tasks WHERE submission = ?1", [submission]).map_err(db.clone())?;
+        tx.execute("DELETE FROM slurm_jobs WHERE submission = ?1", [submission]).map_err(db.clone())?;
+        tx.commit().map_err(db)
+    }
+
+    /// Submissions, oldest first (all of them, or those not done yet).
+    pub fn slurm_jobs(&self, only_open: bool) -> Result<Vec<SlurmJobRow>> {
+        if !self.has_slurm_tables()? {
+            return Ok(Vec::new());
+        }
+        let filter = if only_open { "WHERE done = 0" } else { "" };
+        let mut st = self
+            .conn
+            .prepare(&format!("SELECT submission, kind, job_id, name, comment, script, done FROM slurm_jobs {filter} ORDER BY submission"))
+            .map_err(self.db())?;
+        let rows = st
+            .query_map([], |r| {
+                Ok(SlurmJobRow {
+                    submission: r.get(0)?,
+                    kind: r.get(1)?,
+                    job_id: r.get(2)?,
+                    name: r.get(3)?,
+                    comment: r.get(4)?,
+                    script: r.get(5)?,
+                    done: r.get::<_, i64>(6)? != 0,
+                })
+            })
+            .map_err(self.db())?;
+        rows.collect::<std::result::Result<_, _>>().map_err(self.db())
+    }
+
+    /// Mark a submission done.
+    pub fn slurm_job_done(&self, submission: i64) -> Result<()> {
+        self.conn.execute("UPDATE slurm_jobs SET done = 1 WHERE submission = ?1", [submission]).map(|_| ()).map_err(self.db())
+    }
+
+    fn query_slurm_tasks(&self, filter: &str) -> Result<Vec<SlurmTaskRow>> {
+        if !self.has_slurm_tables()? {
+            return Ok(Vec::new());
+        }
+        let sql = format!(
+            "SELECT t.submission, t.task_id, j.job_id, t.run_id, t.attempt, t.state, t.reason, t.exit_code, t.ended
+             FROM slurm_tasks t JOIN slurm_jobs j ON j.submission = t.submission {filter} ORDER BY t.submission, t.task_id"
+        );
+        let mut st = self.conn.prepare(&sql).map_err(self.db())?;
+        let rows = st
+            .query_map([], |r| {
+                Ok(SlurmTaskRow {
+                    submission: r.get(0)?,
+                    task_id: r.get(1)?,
+                    job_id: r.get(2)?,
+                    run_id: r.get(3)?,
+                    attempt: r.get(4)?,
+                    state: r.get(5)?,
+                    reason: r.get(6)?,
+                    exit_code: r.get(7)?,
+                    ended: r.get::<_, i64>(8)? != 0,
+                })
+            })
+            .map_err(self.db())?;
+        rows.collect::<std::result::Result<_, _>>().map_err(self.db())
+    }
+
+    /// Tasks of confirmed submissions that have not ended.
+    pub fn slurm_open_tasks(&self) -> Result<Vec<SlurmTaskRow>> {
+        self.query_slurm_tasks("WHERE t.ended = 0 AND j.job_id IS NOT NULL")
+    }
+
+    /// Tasks of a submission.
+    pub fn slurm_tasks_of(&self, submission: i64) -> Result<Vec<SlurmTaskRow>> {
+        self.query_slurm_tasks(&format!("WHERE t.submission = {submission}"))
+    }
+
+    /// The latest task of every run that has one (for `tactile status`).
+    pub fn slurm_latest_tasks(&self) -> Result<Vec<SlurmTaskRow>> {
+        self.query_slurm_tasks("WHERE t.attempt = (SELECT MAX(u.attempt) FROM slurm_tasks u WHERE u.run_id = t.run_id)")
+    }
+
+    /// Record the state Slurm reports for a task still in the queue.
+    pub fn slurm_task_state(&self, submission: i64, task_id: i64, state: &str, reason: Option<&str>) -> Result<()> {
+        self.conn
+            .execute(
+                "UPDATE slurm_tasks SET state = ?3, reason = ?4, updated_at = ?5 WHERE submission = ?1 AND task_id = ?2",
+                params![submission, task_id, state, reason, now()],
+            )
+            .map(|_| ())
+            .map_err(self.db())
+    }
+
+    /// A task has ended with `state` (and its exit code when known).
+    pub fn slurm_task_ended(&self, submission: i64, task_id: i64, state: &str, reason: Option<&str>, exit_code: Option<i32>) -> Result<()> {
+        self.conn
+            .execute(
+                "UPDATE slurm_tasks SET state = ?3, reason = ?4, exit_code = ?5, ended = 1, updated_at = ?6 WHERE submission = ?1 AND task_id = ?2",
+                params![submission, task_id, state, reason, exit_code, now()],
+            )
+            .map(|_| ())
+            .map_err(self.db())
+    }
+}
+
+#[cfg(test)]
+mod slurm_tests {
+    use super::*;
+
+    #[test]
+    fn a_schema_1_index_is_upgraded_with_the_slurm_tables() {
+        let dir = tempfile::tempdir().expect("tmp");
+        let path = dir.path().join("index.sqlite");
+        {
+            // A store written before the Slurm tables existed.
+            let conn = Connection::open(&path).expect("open");
+            conn.execute_batch(SCHEMA).expect("schema");
+            conn.execute("INSERT INTO meta(key, value) VALUES ('schema_version', '1')", []).expect("meta");
+        }
+        let ro = Index::open_read_only(&path).expect("read-only");
+        assert!(ro.slurm_jobs(false).expect("no tables yet is no jobs").is_empty());
+        assert!(ro.slurm_latest_tasks().expect("no tables yet is no tasks").is_empty());
+        drop(ro);
+        let mut index = Index::open(&path).expect("upgrade");
+        assert_eq!(index.meta("schema_version").expect("meta").as_deref(), Some("2"));
+        let (sub, tasks) = index.slurm_begin_submission("array", "tactile-x", "tactile:t:", "job.sbatch", &["r1".to_string()]).expect("begin");
+        assert_eq!((sub, tasks), (1, vec![(0, "r1".to_string(), 1)]));
+        assert!(index.slurm_open_tasks().expect("open").is_empty(), "not confirmed yet");
+        assert_eq!(index.slurm_jobs(true).expect("jobs")[0].comment, "tactile:t:1");
+        index.slurm_confirm_submission(sub, "42").expect("confirm");
+        let open = index.slurm_open_tasks().expect("open");
+        assert_eq!(open[0].slurm_id().as_deref(), Some("42_0"));
+        index.slurm_task_ended(sub, 0, "FAILED", None, Some(1)).expect("end");
+        let (sub2, tasks) = index.slurm_begin_submission("array", "tactile-x", "tactile:t:", "job.sbatch", &["r1".to_string()]).expect("begin");
+        assert_eq!((sub2, tasks[0].2), (2, 2), "the next attempt of r1");
+        index.slurm_abandon_submission(sub2).expect("abandon");
+        assert_eq!(index.slurm_jobs(false).expect("jobs").len(), 1);
     }
 }

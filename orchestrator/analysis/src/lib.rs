@@ -1,0 +1,20 @@
+//! The analysis of tactile sweeps: per-run scores and convergence speed from `metrics.jsonl`,
+//! region importance the study's way and with an additive model and bootstrap intervals, and
+//! the report (tables, heat maps, learning curves, one HTML page and a JSON of every number).
+//!
+//! Dependencies run one way: `curve` and `stats` (numbers) → `importance` (estimators) →
+//! `sweep` and `scores_csv` (inputs) → `report` (assembly) → `figures` (SVG and PNG drawings).
+#![deny(missing_docs)]
+
+pub mod curve;
+pub mod importance;
+pub mod stats;
+
+pub use curve::ScoreKind;
+pub use importance::{importance, study_estimator, ImportanceOptions, Observation};
+pub mod figures;
+pub mod report;
+pub mod scores_csv;
+pub mod sweep;
+
+pub use report::{analyze, Report, ReportOptions};

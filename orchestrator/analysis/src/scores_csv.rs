@@ -1,0 +1,115 @@
+//! Scores that come from elsewhere: a CSV with one row per run (configuration as region names,
+//! object, seed, score).
+//!
+//! The header names the columns (any order, case-insensitive): `config` (or `configuration`,
+//! `regions`), `object` (optional, default `-`), `seed` (optional, default the row number) and
+//! `score`. A configuration is region or group names separated by `+`, `;`, `|` or spaces
+//! (commas inside double quotes too); empty or `none` is no touch.
+
+use crate::importance::Observation;
+use tactile_core::plan::resolve_region_name;
+use tactile_core::TactileConfig;
+
+/// One row of a scores CSV.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ScoreRow {
+    /// 1-based line in the file.
+    pub line: usize,
+    /// Object.
+    pub object: String,
+    /// The run.
+    pub obs: Observation,
+}
+
+fn split_csv_line(line: &str) -> Vec<String> {
+    let mut out = Vec::new();
+    let mut cur = String::new();
+    let mut quoted = false;
+    let mut chars = line.chars().peekable();
+    while let Some(c) = chars.next() {
+        match c {
+            '"' if quoted && chars.peek() == Some(&'"') => {
+                cur.push('"');
+                chars.next();
+            }
+            '"' => quoted = !quoted,
+            ',' if !quoted => out.push(std::mem::take(&mut cur)),
+            c => cur.push(c),
+        }
+    }
+    out.push(cur);
+    out.into_iter().map(|s| s.trim().to_string()).collect()
+}
+
+/// Parse a configuration cell.
+pub fn parse_config(cell: &str) -> Result<TactileConfig, String> {
+    let mut idx = Vec::new();
+    for name in cell.split(|c: char| c == '+' || c == ';' || c == '|' || c == ',' || c.is_whitespace()).filter(|s| !s.is_empty()) {
+        if name == "none" {
+            continue;
+        }
+        idx.extend(resolve_region_name(name)?);
+    }
+    Ok(TactileConfig::from_indices(idx))
+}
+
+/// Parse a scores CSV; errors name the line (`name:LINE: ...`).
+pub fn parse(name: &str, text: &str) -> Result<Vec<ScoreRow>, String> {
+    let mut lines = text.lines().enumerate().filter(|(_, l)| !l.trim().is_empty() && !l.trim_start().starts_with('#'));
+    let Some((hl, header)) = lines.next() else {
+        return Err(format!("{name}: empty file; expected a header `config,object,seed,score`"));
+    };
+    let cols: Vec<String> = split_csv_line(header).into_iter().map(|c| c.to_ascii_lowercase()).collect();
+    let find = |names: &[&str]| cols.iter().position(|c| names.contains(&c.as_str()));
+    let Some(ci) = find(&["config", "configuration", "regions"]) else {
+        return Err(format!("{name}:{}: no `config` column in the header (found {})", hl + 1, cols.join(", ")));
+    };
+    let Some(si) = find(&["score"]) else {
+        return Err(format!("{name}:{}: no `score` column in the header (found {})", hl + 1, cols.join(", ")));
+    };
+    let oi = find(&["object"]);
+    let seedi = find(&["seed"]);
+    let mut out = Vec::new();
+    for (i, line) in lines {
+        let n = i + 1;
+        let cells = split_csv_line(line);
+        if cells.len() != cols.len() {
+            return Err(format!("{name}:{n}: {} fields, the header has {}", cells.len(), cols.len()));
+        }
+        let config = parse_config(&cells[ci]).map_err(|e| format!("{name}:{n}: {e}"))?;
+        let score: f64 = cells[si].parse().map_err(|_| format!("{name}:{n}: score `{}` is not a number", cells[si]))?;
+        if !score.is_finite() {
+            return Err(format!("{name}:{n}: score `{}` is not a finite number", cells[si]));
+        }
+        let seed = match seedi {
+            Some(j) => cells[j].parse().map_err(|_| format!("{name}:{n}: seed `{}` is not a non-negative integer", cells[j]))?,
+            None => n as u64,
+        };
+        let object = oi.map_or_else(|| "-".to_string(), |j| cells[j].clone());
+        out.push(ScoreRow { line: n, object, obs: Observation { config, seed, score } });
+    }
+    if out.is_empty() {
+        return Err(format!("{name}: no rows after the header"));
+    }
+    Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn rows_parse_and_unknown_regions_name_the_line() {
+        let t = "config,object,seed,score\nTHdis+FFdis,tennis,0,12.5\n\"MFpalm, THpalm\",tennis,1,3\nnone,golf,0,1\n";
+        let rows = parse("s.csv", t).expect("parses");
+        assert_eq!(rows.len(), 3);
+        assert_eq!(rows[0].obs.config.len(), 2);
+        assert_eq!(rows[1].obs.config.to_string(), "MFpalm+THpalm");
+        assert!(rows[2].obs.config.is_empty());
+        let e = parse("s.csv", "config,score\nTHdis,1\nTHdist,2\n").expect_err("an error");
+        assert!(e.starts_with("s.csv:3: unknown region `THdist`") && e.contains("did you mean `THdis`"), "{e}");
+        let e = parse("s.csv", "config,score\nTHdis,abc\n").expect_err("an error");
+        assert!(e.contains("s.csv:2: score `abc`"), "{e}");
+        assert!(parse("s.csv", "regions\nTHdis\n").expect_err("an error").contains("no `score` column"));
+    }
+}

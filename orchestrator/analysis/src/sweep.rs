@@ -1,0 +1,122 @@
+//! Reading sweeps: one store (`results/<sweep>`) or a folder of stores (`results/`), split into
+//! experiments (one per sweep and object), with each run's learning curve from `metrics.jsonl`.
+
+use crate::curve;
+use std::path::{Path, PathBuf};
+use tactile_core::TactileConfig;
+use tactile_store::{RunStatus, Store, StorePaths};
+
+/// One run as the analysis sees it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RunData {
+    /// Run id.
+    pub run_id: String,
+    /// Configuration.
+    pub config: TactileConfig,
+    /// Label (`B1`, `distal`, region names).
+    pub label: String,
+    /// Seed.
+    pub seed: u64,
+    /// Finished?
+    pub done: bool,
+    /// State (`done`, `running`, `pending`, `failed`).
+    pub status: String,
+    /// Planned epochs.
+    pub epochs_total: u64,
+    /// Consecutive successes per epoch (`None` if `metrics.jsonl` is missing or unreadable).
+    pub curve: Option<Vec<f64>>,
+    /// The worker's score from `result.json` (fallback when there is no curve).
+    pub result_score: Option<f64>,
+    /// Why the curve is missing.
+    pub problem: Option<String>,
+}
+
+/// The runs of one sweep on one object.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Experiment {
+    /// `sweep` or `sweep/object` when the sweep has several objects.
+    pub name: String,
+    /// Sweep name.
+    pub sweep: String,
+    /// Object.
+    pub object: String,
+    /// Runs in the plan.
+    pub runs: Vec<RunData>,
+}
+
+/// Is `dir` a sweep store?
+pub fn is_store(dir: &Path) -> bool {
+    StorePaths::new(dir).db().exists()
+}
+
+/// The stores at `path`: itself if it is one, else its sub-folders that are (sorted).
+pub fn stores_at(path: &Path) -> Result<Vec<PathBuf>, String> {
+    if is_store(path) {
+        return Ok(vec![path.to_path_buf()]);
+    }
+    let entries = std::fs::read_dir(path).map_err(|e| format!("{}: {e}", path.display()))?;
+    let mut out: Vec<PathBuf> = entries.filter_map(|e| e.ok().map(|e| e.path())).filter(|p| is_store(p)).collect();
+    out.sort();
+    if out.is_empty() {
+        return Err(format!(
+            "{} is not a sweep store and holds none; pass the folder `tactile run` created (results/<sweep>) or the folder of several (results/)",
+            path.display()
+        ));
+    }
+    Ok(out)
+}
+
+/// Load every experiment under `path`.
+pub fn load(path: &Path) -> Result<Vec<Experiment>, String> {
+    let mut out = Vec::new();
+    for dir in stores_at(path)? {
+        out.extend(load_store(&dir)?);
+    }
+    Ok(out)
+}
+
+/// Load one store's experiments.
+pub fn load_store(dir: &Path) -> Result<Vec<Experiment>, String> {
+    let index = Store::open_read_only(dir).map_err(|e| e.to_string())?;
+    let sweep = index.meta("sweep").map_err(|e| e.to_string())?.unwrap_or_else(|| dir.file_name().map_or_else(String::new, |n| n.to_string_lossy().into_owned()));
+    let rows = index.runs_in_plan().map_err(|e| e.to_string())?;
+    let paths = StorePaths::new(dir);
+    let mut objects: Vec<String> = rows.iter().map(|r| r.object.clone()).collect();
+    objects.sort();
+    objects.dedup();
+    let mut out = Vec::new();
+    for object in &objects {
+        let mut runs = Vec::new();
+        for r in rows.iter().filter(|r| &r.object == object) {
+            let config = TactileConfig::parse_id(&r.config_id)
+                .or_else(|| TactileConfig::from_names(r.regions.iter().map(String::as_str)).ok())
+                .ok_or_else(|| format!("{}: run {} has an unknown configuration `{}`", dir.display(), r.run_id, r.config_id))?;
+            let rp = paths.run(&r.run_id);
+            let done = r.status == RunStatus::Done;
+            let (curve, problem) = if done {
+                match curve::read_metrics(&rp.metrics()) {
+                    Ok(c) if !c.is_empty() => (Some(c), None),
+                    Ok(_) => (None, Some("metrics.jsonl is empty".to_string())),
+                    Err(e) => (None, Some(e)),
+                }
+            } else {
+                (None, None)
+            };
+            runs.push(RunData {
+                run_id: r.run_id.clone(),
+                config,
+                label: r.label.clone(),
+                seed: r.seed,
+                done,
+                status: serde_json::to_value(r.status).ok().and_then(|v| v.as_str().map(str::to_string)).unwrap_or_default(),
+                epochs_total: r.epochs_total,
+                curve,
+                result_score: r.score,
+                problem,
+            });
+        }
+        let name = if objects.len() > 1 { format!("{sweep}/{object}") } else { sweep.clone() };
+        out.push(Experiment { name, sweep: sweep.clone(), object: object.clone(), runs });
+    }
+    Ok(out)
+}
