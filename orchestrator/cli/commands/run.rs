@@ -12,7 +12,8 @@ use anyhow::{Context, Result};
 use std::collections::{BTreeMap, HashMap};
 use std::process::ExitCode;
 use std::time::{Duration, Instant};
-use tactile_core::plan::BackendKind;
+use tactile_core::plan::{BackendKind, Plan};
+use tactile_core::spec::RunSpec;
 use tactile_runner::local::{self, LocalOptions};
 use tactile_runner::worker::WorkerCommand;
 use tactile_runner::StopSignal;
@@ -45,42 +46,10 @@ pub fn run(args: &RunArgs) -> Result<ExitCode> {
 
     wait_for_orphans(&store)?;
     let recovered = store.reconcile()?;
-    let previous_plan = store.index().latest_plan_text()?;
-    let change = store.apply_plan(&plan, &specs).map_err(|e| match e {
-        StoreError::Incompatible(m) => bad_input(m),
-        other => anyhow::Error::new(other),
-    })?;
-    eprintln!("tactile: sweep `{}` in {} (plan revision {})", plan.sweep.name, store_dir.display(), change.revision);
     if !recovered.is_empty() {
         eprintln!("tactile: {} run(s) had finished while no orchestrator watched; recorded them", recovered.len());
     }
-    if change.changed {
-        eprintln!(
-            "tactile: the plan changed since the last run: {} run(s) added, {} earlier run(s) are not in this plan (kept in the store, left out of this sweep)",
-            change.added.len(),
-            change.dropped.len()
-        );
-        for line in previous_plan.as_deref().map(|old| tactile_core::plandiff::diff(old, &plan.text)).unwrap_or_default() {
-            eprintln!("  changed {line}");
-        }
-    }
-
-    let rows = store.index().runs_in_plan()?;
-    if args.retry_failed {
-        for r in rows.iter().filter(|r| r.status == RunStatus::Failed) {
-            store.index().set_status(&r.run_id, RunStatus::Pending, None)?;
-        }
-    }
-    let rows = store.index().runs_in_plan()?;
-    let earlier_failed = rows.iter().filter(|r| r.status == RunStatus::Failed).count();
-    let queue: Vec<String> = rows.iter().filter(|r| matches!(r.status, RunStatus::Pending | RunStatus::Running)).map(|r| r.run_id.clone()).collect();
-    let done_before = rows.iter().filter(|r| r.status == RunStatus::Done).count();
-    eprintln!(
-        "tactile: {} runs: {done_before} done, {} to run{}",
-        rows.len(),
-        queue.len(),
-        if earlier_failed > 0 { format!(", {earlier_failed} failed earlier (`--retry-failed` tries them again)") } else { String::new() }
-    );
+    let todo = prepare(&mut store, &plan, &specs, args, "")?;
 
     let jobs = args.jobs.or(Some(plan.sweep.jobs).filter(|j| *j > 0)).unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
     let options = LocalOptions {
@@ -91,26 +60,15 @@ pub fn run(args: &RunArgs) -> Result<ExitCode> {
         command,
     };
 
-    let stop = StopSignal::default();
-    {
-        let stop = stop.clone();
-        // A second installation in the same process fails; only tests would do that.
-        let _ = ctrlc::set_handler(move || stop.request());
-    }
-    let labels: HashMap<String, String> = rows.iter().map(|r| (r.run_id.clone(), format!("{} {} s{}", r.label, r.object, r.seed))).collect();
-    let remaining: HashMap<String, u64> = rows
-        .iter()
-        .filter(|r| queue.contains(&r.run_id))
-        .map(|r| (r.run_id.clone(), r.epochs_total.saturating_sub(r.epochs_done)))
-        .collect();
+    let stop = stop_on_ctrl_c();
     let started = Instant::now();
     let outcome = {
-        let mut progress = Progress::new(rows.len(), done_before, labels, remaining);
-        local::run(&mut store, queue, &options, &mut progress, &stop)?
+        let mut progress = todo.progress();
+        local::run(&mut store, todo.queue, &options, &mut progress, &stop)?
     };
 
     let rows = store.index().runs_in_plan()?;
-    summary(&rows, started.elapsed(), Some(&store));
+    summary(&rows, started.elapsed(), &store);
     print_overhead(&outcome);
     if outcome.interrupted {
         eprintln!("tactile: stopped; run the same command again to resume");
@@ -121,6 +79,73 @@ pub fn run(args: &RunArgs) -> Result<ExitCode> {
         return Ok(ExitCode::from(EXIT_FAILED));
     }
     Ok(ExitCode::SUCCESS)
+}
+
+/// The runs left to do once the plan is in the store.
+struct Todo {
+    rows: Vec<RunRow>,
+    queue: Vec<String>,
+}
+
+impl Todo {
+    /// Progress display for these runs.
+    fn progress(&self) -> Progress {
+        let done = self.rows.iter().filter(|r| r.status == RunStatus::Done).count();
+        let labels: HashMap<String, String> = self.rows.iter().map(|r| (r.run_id.clone(), format!("{} {} s{}", r.label, r.object, r.seed))).collect();
+        let remaining: HashMap<String, u64> = self
+            .rows
+            .iter()
+            .filter(|r| self.queue.contains(&r.run_id))
+            .map(|r| (r.run_id.clone(), r.epochs_total.saturating_sub(r.epochs_done)))
+            .collect();
+        Progress::new(self.rows.len(), done, labels, remaining)
+    }
+}
+
+/// Put the plan into the store, say what changed since its last revision, reopen failed runs on
+/// `--retry-failed`, and queue what is not done. `backend` is added to the first line.
+fn prepare(store: &mut Store, plan: &Plan, specs: &[RunSpec], args: &RunArgs, backend: &str) -> Result<Todo> {
+    let previous_plan = store.index().latest_plan_text()?;
+    let change = store.apply_plan(plan, specs).map_err(|e| match e {
+        StoreError::Incompatible(m) => bad_input(m),
+        other => anyhow::Error::new(other),
+    })?;
+    eprintln!("tactile: sweep `{}` in {} (plan revision {}{backend})", plan.sweep.name, plan.store_dir().display(), change.revision);
+    if change.changed {
+        eprintln!(
+            "tactile: the plan changed since the last run: {} run(s) added, {} earlier run(s) are not in this plan (kept in the store, left out of this sweep)",
+            change.added.len(),
+            change.dropped.len()
+        );
+        for line in previous_plan.as_deref().map(|old| tactile_core::plandiff::diff(old, &plan.text)).unwrap_or_default() {
+            eprintln!("  changed {line}");
+        }
+    }
+    if args.retry_failed {
+        for r in store.index().runs_in_plan()?.iter().filter(|r| r.status == RunStatus::Failed) {
+            store.index().set_status(&r.run_id, RunStatus::Pending, None)?;
+        }
+    }
+    let rows = store.index().runs_in_plan()?;
+    let earlier_failed = rows.iter().filter(|r| r.status == RunStatus::Failed).count();
+    let queue: Vec<String> = rows.iter().filter(|r| matches!(r.status, RunStatus::Pending | RunStatus::Running)).map(|r| r.run_id.clone()).collect();
+    let done = rows.iter().filter(|r| r.status == RunStatus::Done).count();
+    eprintln!(
+        "tactile: {} runs: {done} done, {} to run{}",
+        rows.len(),
+        queue.len(),
+        if earlier_failed > 0 { format!(", {earlier_failed} failed earlier (`--retry-failed` tries them again)") } else { String::new() }
+    );
+    Ok(Todo { rows, queue })
+}
+
+/// A stop signal raised by Ctrl-C (and SIGTERM).
+fn stop_on_ctrl_c() -> StopSignal {
+    let stop = StopSignal::default();
+    let handler = stop.clone();
+    // A second installation in the same process fails; only tests would do that.
+    let _ = ctrlc::set_handler(move || handler.request());
+    stop
 }
 
 fn worker_command() -> Result<WorkerCommand> {
@@ -180,12 +205,8 @@ fn print_overhead(outcome: &tactile_runner::SweepOutcome) {
     );
 }
 
-fn print_summary(rows: &[RunRow], elapsed: Duration) {
-    summary(rows, elapsed, None);
-}
-
 /// The end-of-sweep table; with the store, it adds each run's return at the start and the end.
-fn summary(rows: &[RunRow], elapsed: Duration, store: Option<&Store>) {
+fn summary(rows: &[RunRow], elapsed: Duration, store: &Store) {
     let done: Vec<&RunRow> = rows.iter().filter(|r| r.status == RunStatus::Done).collect();
     let failed = rows.iter().filter(|r| r.status == RunStatus::Failed).count();
     eprintln!();
@@ -214,7 +235,7 @@ fn summary(rows: &[RunRow], elapsed: Duration, store: Option<&Store>) {
     // long before consecutive successes move.
     let mut returns: BTreeMap<(String, String), Vec<(f64, f64)>> = BTreeMap::new();
     for r in &done {
-        if let Some(fl) = store.map(|s| first_last_return(&s.paths().run(&r.run_id).metrics())).flatten() {
+        if let Some(fl) = first_last_return(&store.paths().run(&r.run_id).metrics()) {
             returns.entry((r.label.clone(), r.object.clone())).or_default().push(fl);
         }
     }

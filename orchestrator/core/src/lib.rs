@@ -9,6 +9,7 @@
 pub mod config;
 pub mod design;
 pub mod hash;
+pub mod layout;
 pub mod objects;
 pub mod plan;
 pub mod plandiff;

@@ -50,6 +50,12 @@ mod _core {
         json(&regions::regions())
     }
 
+    /// The names of a run folder's files, by role (`spec`, `result`, `metrics`, ...).
+    #[pyfunction]
+    fn run_layout() -> std::collections::BTreeMap<&'static str, &'static str> {
+        tactile_core::layout::RUN_FILES.into_iter().collect()
+    }
+
     /// The object catalog, as a JSON list.
     #[pyfunction]
     fn objects_json() -> String {

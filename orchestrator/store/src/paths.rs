@@ -1,6 +1,7 @@
 //! Every file name of a store, in one place.
 
 use std::path::{Path, PathBuf};
+use tactile_core::layout;
 
 /// The SQLite index file.
 pub const DB_FILE: &str = "index.sqlite";
@@ -67,32 +68,37 @@ impl RunPaths {
 
     /// `spec.json`, written by the orchestrator.
     pub fn spec(&self) -> PathBuf {
-        self.root.join("spec.json")
+        self.root.join(layout::SPEC)
     }
 
     /// `result.json`, written by the worker when the run is complete.
     pub fn result(&self) -> PathBuf {
-        self.root.join("result.json")
+        self.root.join(layout::RESULT)
     }
 
     /// Per-epoch metrics (JSON lines), written by the worker.
     pub fn metrics(&self) -> PathBuf {
-        self.root.join("metrics.jsonl")
+        self.root.join(layout::METRICS)
     }
 
     /// Checkpoints, written by the worker.
     pub fn checkpoints(&self) -> PathBuf {
-        self.root.join("checkpoints")
+        self.root.join(layout::CHECKPOINTS)
     }
 
     /// Recorded evaluation episodes (MCAP).
     pub fn episodes(&self) -> PathBuf {
-        self.root.join("episodes")
+        self.root.join(layout::EPISODES)
+    }
+
+    /// The compiled scene the worker trained on.
+    pub fn scene(&self) -> PathBuf {
+        self.root.join(layout::SCENE)
     }
 
     /// Worker logs.
     pub fn logs(&self) -> PathBuf {
-        self.root.join("logs")
+        self.root.join(layout::LOGS)
     }
 
     /// Standard error of attempt `n`.

@@ -14,7 +14,7 @@ from typing import Any
 
 import torch
 
-from tactile.metrics import fsync_dir
+from tactile.fsio import fsync_dir
 
 KEEP = 2
 """Checkpoints kept (the newest ones)."""

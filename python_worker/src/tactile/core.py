@@ -140,3 +140,9 @@ def encode_event(event: str, **fields: Any) -> str:
 def catalog_hash() -> str:
     """Hash of the embedded catalogs, compared by ``tactile doctor``."""
     return str(_core.catalog_hash())
+
+
+@functools.cache
+def run_layout() -> dict[str, str]:
+    """File names of a run folder by role (``spec``, ``result``, ``metrics``, ``checkpoints``, ...)."""
+    return dict(_core.run_layout())

@@ -20,6 +20,7 @@ import os
 import struct
 import sys
 import zlib
+from pathlib import Path
 from typing import Any
 
 if "MUJOCO_GL" not in os.environ and "mujoco" not in sys.modules:
@@ -30,6 +31,7 @@ import numpy as np
 
 from tactile import constants as C
 from tactile import core
+from tactile.fsio import atomic_write_bytes
 from tactile.scene import ObjectSpec, build_scene
 
 _STOPS = np.array([[68, 1, 84], [59, 82, 139], [33, 145, 140], [94, 201, 98], [253, 231, 37]], dtype=float) / 255.0
@@ -135,10 +137,7 @@ def write_png(path: str, img: np.ndarray) -> None:
 
     png = b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", struct.pack(">IIBBBBB", w, h, 8, 2, 0, 0, 0))
     png += chunk(b"IDAT", zlib.compress(raw, 6)) + chunk(b"IEND", b"")
-    tmp = f"{path}.tmp-{os.getpid()}"
-    with open(tmp, "wb") as f:
-        f.write(png)
-    os.replace(tmp, path)
+    atomic_write_bytes(Path(path), png)
 
 
 def run_jobs(jobs: list[dict[str, Any]]) -> None:

@@ -12,6 +12,8 @@ import os
 from pathlib import Path
 from typing import Any
 
+from tactile.fsio import atomic_write_text
+
 SMOOTHING_WINDOW = 50
 """Moving-average window of the study's score (epochs)."""
 
@@ -76,29 +78,6 @@ class MetricsLog:
         return len(keep)
 
 
-def atomic_write_text(path: Path, text: str) -> None:
-    """Write ``text`` to ``path`` through a temp file, fsync and rename."""
-    tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
-    with open(tmp, "w", encoding="utf-8") as f:
-        f.write(text)
-        f.flush()
-        os.fsync(f.fileno())
-    os.replace(tmp, path)
-    fsync_dir(path.parent)
-
-
-def fsync_dir(path: Path) -> None:
-    """fsync a directory so a rename in it is durable (no-op where unsupported)."""
-    try:
-        fd = os.open(path, os.O_RDONLY)
-    except OSError:
-        return
-    try:
-        os.fsync(fd)
-    except OSError:
-        pass
-    finally:
-        os.close(fd)
 
 
 def moving_average(curve: list[float], window: int) -> list[float]:
@@ -124,3 +103,4 @@ def score(curve: list[float], window: int = SMOOTHING_WINDOW) -> dict[str, float
         "auc_per_epoch": sum(sm) / len(curve),
         "final_consecutive_successes": curve[-1],
     }
+

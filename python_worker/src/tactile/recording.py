@@ -65,6 +65,7 @@ from mcap.writer import Writer as McapWriter
 from mcap_protobuf.decoder import DecoderFactory
 from mcap_protobuf.schema import build_file_descriptor_set
 
+from tactile.fsio import fsync_dir
 from tactile.proto import episode_file_descriptor_set, episode_messages
 
 __all__ = [
@@ -275,7 +276,7 @@ class EpisodeRecorder:
             self._file.close()
             self._file = None
             os.replace(self._tmp, self._path)
-            _fsync_dir(self._path.parent)
+            fsync_dir(self._path.parent)
         except BaseException:
             self.abort()
             raise
@@ -889,15 +890,3 @@ def _force_color(magnitude: float, full_n: float, active: bool) -> Color:
         r, g, b = 1.0, 0.85 * (1 - u), 0.0
     return Color(r=r, g=g, b=b, a=0.7)
 
-
-def _fsync_dir(directory: Path) -> None:
-    try:
-        fd = os.open(directory, os.O_RDONLY)
-    except OSError:
-        return
-    try:
-        os.fsync(fd)
-    except OSError:
-        pass
-    finally:
-        os.close(fd)

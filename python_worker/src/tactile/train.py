@@ -28,7 +28,8 @@ import torch
 
 from tactile import checkpoint, core
 from tactile.learner import BatchVecEnv, EpochAbandoned, LearnerConfig, build_agent, learner_version, seed_everything
-from tactile.metrics import SMOOTHING_WINDOW, MetricsLog, atomic_write_text, clean, score
+from tactile.fsio import atomic_write_text
+from tactile.metrics import SMOOTHING_WINDOW, MetricsLog, clean, score
 from tactile.protocol_io import Protocol, protocol_stdout
 
 EnvFactory = Callable[..., Any]
@@ -53,31 +54,31 @@ class RunPaths:
 
     @property
     def spec(self) -> Path:
-        return self.root / "spec.json"
+        return self.root / core.run_layout()["spec"]
 
     @property
     def metrics(self) -> Path:
-        return self.root / "metrics.jsonl"
+        return self.root / core.run_layout()["metrics"]
 
     @property
     def checkpoints(self) -> Path:
-        return self.root / "checkpoints"
+        return self.root / core.run_layout()["checkpoints"]
 
     @property
     def episodes(self) -> Path:
-        return self.root / "episodes"
+        return self.root / core.run_layout()["episodes"]
 
     @property
     def evals(self) -> Path:
-        return self.root / "eval.jsonl"
+        return self.root / core.run_layout()["evals"]
 
     @property
     def result(self) -> Path:
-        return self.root / "result.json"
+        return self.root / core.run_layout()["result"]
 
     @property
     def scene(self) -> Path:
-        return self.root / "scene.xml"
+        return self.root / core.run_layout()["scene"]
 
     def rel(self, p: Path) -> str:
         return str(p.relative_to(self.root))

@@ -1,7 +1,7 @@
 //! `tactile run` on the Slurm backend: the worker command as the compute nodes run it, the
 //! queue, the watch, the summary; and `--dry-run`, which prints the scripts and writes nothing.
 
-use super::{print_summary, worker_command};
+use super::{prepare, stop_on_ctrl_c, summary, worker_command};
 use crate::args::RunArgs;
 use crate::envvars;
 use crate::failure::{bad_input, EXIT_FAILED, EXIT_INTERRUPTED};
@@ -15,8 +15,8 @@ use tactile_core::plan::{BackendKind, Plan};
 use tactile_core::spec::RunSpec;
 use tactile_runner::slurm::{self, SlurmError, SlurmObserver, SlurmOptions};
 use tactile_runner::worker::WorkerCommand;
-use tactile_runner::{Observer, StopSignal, SweepEvent};
-use tactile_store::{RunStatus, Store, StoreError};
+use tactile_runner::{Observer, SweepEvent};
+use tactile_store::{RunStatus, Store};
 
 /// The worker command inside the allocation: `TACTILE_WORKER`, else `[slurm] python`, else the
 /// project's environment (set up here, on the shared filesystem, unless `setup` is false).
@@ -111,50 +111,17 @@ impl SlurmObserver for SlurmProgress {
 pub fn run(args: &RunArgs, plan: &Plan, specs: &[RunSpec], mut store: Store) -> Result<ExitCode> {
     let store_dir = plan.store_dir();
     let command = slurm_worker_command(plan, true)?;
-    let change = store.apply_plan(plan, specs).map_err(|e| match e {
-        StoreError::Incompatible(m) => bad_input(m),
-        other => anyhow::Error::new(other),
-    })?;
-    eprintln!("tactile: sweep `{}` in {} (plan revision {}, Slurm backend)", plan.sweep.name, store_dir.display(), change.revision);
-    if change.changed {
-        eprintln!(
-            "tactile: the plan changed since the last run: {} run(s) added, {} earlier run(s) are not in this plan (kept in the store, left out of this sweep)",
-            change.added.len(),
-            change.dropped.len()
-        );
-    }
-    if args.retry_failed {
-        for r in store.index().runs_in_plan()?.iter().filter(|r| r.status == RunStatus::Failed) {
-            store.index().set_status(&r.run_id, RunStatus::Pending, None)?;
-        }
-    }
-    let rows = store.index().runs_in_plan()?;
-    let earlier_failed = rows.iter().filter(|r| r.status == RunStatus::Failed).count();
-    let queue: Vec<String> = rows.iter().filter(|r| matches!(r.status, RunStatus::Pending | RunStatus::Running)).map(|r| r.run_id.clone()).collect();
-    let done_before = rows.iter().filter(|r| r.status == RunStatus::Done).count();
-    eprintln!(
-        "tactile: {} runs: {done_before} done, {} to run{}",
-        rows.len(),
-        queue.len(),
-        if earlier_failed > 0 { format!(", {earlier_failed} failed earlier (`--retry-failed` tries them again)") } else { String::new() }
-    );
-
-    let stop = StopSignal::default();
-    {
-        let stop = stop.clone();
-        let _ = ctrlc::set_handler(move || stop.request());
-    }
-    let labels: HashMap<String, String> = rows.iter().map(|r| (r.run_id.clone(), format!("{} {} s{}", r.label, r.object, r.seed))).collect();
-    let remaining: HashMap<String, u64> = rows.iter().filter(|r| queue.contains(&r.run_id)).map(|r| (r.run_id.clone(), r.epochs_total.saturating_sub(r.epochs_done))).collect();
+    let todo = prepare(&mut store, plan, specs, args, ", Slurm backend")?;
+    let stop = stop_on_ctrl_c();
     let opts = options(args, plan, command);
     let started = Instant::now();
     let outcome = {
-        let mut progress = SlurmProgress(Progress::new(rows.len(), done_before, labels, remaining));
-        slurm::run(&mut store, queue, &opts, &mut progress, &stop).map_err(slurm_failure)?
+        let mut progress = SlurmProgress(todo.progress());
+        slurm::run(&mut store, todo.queue, &opts, &mut progress, &stop).map_err(slurm_failure)?
     };
 
     let rows = store.index().runs_in_plan()?;
-    print_summary(&rows, started.elapsed());
+    summary(&rows, started.elapsed(), &store);
     if outcome.interrupted {
         if stop.requests() > 0 {
             eprintln!(
