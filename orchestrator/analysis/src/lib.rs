@@ -5,6 +5,7 @@
 //! Dependencies run one way: `curve` and `stats` (numbers) → `importance` (estimators) →
 //! `sweep` and `scores_csv` (inputs) → `report` (assembly) → `figures` (SVG and PNG drawings).
 #![deny(missing_docs)]
+#![cfg_attr(test, allow(clippy::unwrap_used))]
 
 pub mod curve;
 pub mod importance;

@@ -5,6 +5,7 @@
 //! `spec` (what one worker run gets) → `plan` (a TOML sweep, expanded into specs);
 //! `protocol` and `results` describe what a worker says and writes back.
 #![deny(missing_docs)]
+#![cfg_attr(test, allow(clippy::unwrap_used))]
 
 pub mod config;
 pub mod design;

@@ -2,6 +2,7 @@
 //! local backend (a worker per core, retries, silence timeouts, clean stops); [`Observer`]
 //! receives what happens so the CLI can draw progress without the runner knowing about terminals.
 #![deny(missing_docs)]
+#![cfg_attr(test, allow(clippy::unwrap_used))]
 
 pub mod local;
 pub mod slurm;

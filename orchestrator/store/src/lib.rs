@@ -2,6 +2,7 @@
 //! folder per run. [`paths`] owns every file name; [`fsutil`] the atomic writes; [`index`] the
 //! database; [`Store`] ties them together under an exclusive lock.
 #![deny(missing_docs)]
+#![cfg_attr(test, allow(clippy::unwrap_used))]
 
 pub mod fsutil;
 pub mod index;
