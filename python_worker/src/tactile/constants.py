@@ -41,7 +41,7 @@ FINGERTIP_BODIES: Final = (
     "robot0:thdistal",
 )
 """Distal bodies whose frame origins are the observed fingertip positions (IsaacGymEnvs uses the
-same five bodies, see notes/task-anchors.md §1.3)."""
+same five bodies in its `openai` observation)."""
 FINGERTIP_SITES: Final = (
     "robot0:S_fftip",
     "robot0:S_mftip",

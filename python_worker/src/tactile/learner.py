@@ -25,13 +25,13 @@ from tactile.batch import BatchEnv
 
 CS_AVERAGING = 0.1
 """Weight of the newest finished episodes in the consecutive-successes running average
-(IsaacGymEnvs ``av_factor``, task-anchors §1.5)."""
+(IsaacGymEnvs ``av_factor``)."""
 
 
 @dataclass
 class LearnerConfig:
     """PPO-LSTM settings. Defaults follow the study (IsaacGymEnvs ``ShadowHandPPOAsymmLSTM.yaml``,
-    task-anchors §1.10) except the network size, which is a smaller CPU default."""
+    `ShadowHandPPOAsymmLSTM.yaml`) except the network size, which is a smaller CPU default."""
 
     dense_units: int = 256
     """Units of the Dense+ReLU layer between the (normalised) input and the LSTM. Study: 1024
@@ -93,7 +93,7 @@ class LearnerConfig:
     """Initial log standard deviation of the state-independent Gaussian policy (IsaacGymEnvs:
     ``fixed_sigma`` True, ``sigma_init`` const 0, so std 1)."""
     torch_threads: int = 1
-    """Torch intra-op threads. 1 on shared machines (notes/learners.md: 2 threads collapse under
+    """Torch intra-op threads. 1 on shared machines (measured: 2 threads collapse under
     contention)."""
     extra: dict[str, Any] = field(default_factory=dict)
     """Raw rl_games ``config`` keys merged last (escape hatch; e.g. ``{"zero_rnn_on_done": false}``)."""

@@ -3,7 +3,7 @@
 ``sample_params`` draws the physical parameters of an episode (object mass and centre of mass,
 friction, hand joint damping, gravity, push probability) from the batch's generator;
 ``ModelRandomizer.apply`` writes them into that environment's own ``MjModel`` and refreshes the
-derived constants with ``mj_setConst``. The pitfalls of region-sensors.md §4 are handled here:
+derived constants with ``mj_setConst``. Three pitfalls of editing a compiled model are handled here:
 ``body_sameframe`` is cleared for the object once (otherwise a CoM offset is ignored), the object
 geom keeps priority 1 (so its friction is used), and ``mj_setConst`` runs before the episode's
 initial state is written (it overwrites ``MjData``). The parameters are plain arrays so that

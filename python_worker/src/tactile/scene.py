@@ -6,7 +6,7 @@ is edited with ``mujoco.MjSpec``:
 
 - one box site per region (group 4) inside the region's body, and one native ``contact`` sensor per
   region (``site`` = the box, ``geom2`` = the link's collision geom, ``data="found force torque
-  pos"``, ``reduce="netforce"``), see ``notes/region-sensors.md`` §2;
+  pos"``, ``reduce="netforce"``), see docs/environment.md;
 - optionally a second set of sensors with ``body2="object"`` (hand-object contacts only);
 - the stock egg is replaced by the run's object (sphere, ellipsoid or box with its MuJoCo size and
   mass, shell inertia for the hollow tennis ball, an explicit inertial with a centre-of-mass offset,
@@ -243,7 +243,7 @@ def set_object(spec: mujoco.MjSpec, obj: ObjectSpec) -> None:
     body.iquat = quat.tolist()
     body.inertia = vals.tolist()
     # Not "simple" (MuJoCo's fast path for bodies whose CoM sits at the origin): the CoM and the
-    # inertia frame are edited per episode (region-sensors.md §4, pitfall 1).
+    # inertia frame are edited per episode (otherwise MuJoCo ignores an offset centre of mass).
     body.simple = 0
 
     target = spec.body(C.TARGET_BODY)

@@ -4,9 +4,12 @@ reward, success and termination logic, and the observation layout.
 One task, one file (MuJoCo Playground style). ``TaskConfig`` holds every setting with its default
 and source; ``TaskConfig.from_overrides`` is how runs change it (unknown keys and wrong types are
 errors). The functions below are pure numpy over a batch ``[N, ...]`` so that the batch env (and a
-GPU port) share them. Citations: "study" = notes/study.tex (Almeida et al. 2025); "IGE §x" =
-IsaacGymEnvs facts in notes/task-anchors.md §1.x; "OpenAI T." = Akkaya/OpenAI 2018 tables (§5.1);
-"GR" = Gymnasium-Robotics (§2); "Playground" = MuJoCo Playground LEAP reorient (§4.2).
+GPU port) share them. Citations: "study" = Almeida et al., ICNSC 2025; "IGE" = IsaacGymEnvs, the
+study's code base (§1.2: `cfg/task/ShadowHandOpenAI_FF.yaml`; §1.3: observations, §1.4: reward,
+§1.5/§1.6: resets, §1.7: actions, all in `tasks/shadow_hand.py`; §1.8: `task.randomization_params`
+of that config); "OpenAI T." = the tables of OpenAI et al., "Learning Dexterous In-Hand
+Manipulation" (2018); "GR" = Gymnasium-Robotics' `shadow_dexterous_hand/manipulate.py`;
+"Playground" = MuJoCo Playground's LEAP hand `reorient.py`.
 """
 
 from __future__ import annotations
@@ -24,8 +27,8 @@ OBS_SPACES = ("study", "study_joints", "openai")
 """Named base observation spaces:
 
 - ``study`` (52): fingertips 15, object pos 3, object quat 4, target pos 3, object-target 3,
-  relative quat 4, last action 20 (the study's "52-dimensional" baseline, decomposed as in
-  task-anchors.md §0).
+  relative quat 4, last action 20 (the study's "52-dimensional" baseline, our decomposition: the
+  study does not list its 52 values).
 - ``study_joints`` (100): ``study`` + 24 hand joint angles + 24 joint velocities (x ``joint_vel_scale``),
   the "observational spaces featuring joint angles and velocities" the study also tried.
 - ``openai`` (42): IsaacGymEnvs' ``openai`` observation: fingertips 15, object pos 3, relative quat 4,
