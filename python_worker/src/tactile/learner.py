@@ -30,8 +30,8 @@ CS_AVERAGING = 0.1
 
 @dataclass
 class LearnerConfig:
-    """PPO-LSTM settings. Defaults follow the study (IsaacGymEnvs ``ShadowHandPPOAsymmLSTM.yaml``,
-    `ShadowHandPPOAsymmLSTM.yaml`) except the network size, which is a smaller CPU default."""
+    """PPO-LSTM settings. Defaults follow the study (IsaacGymEnvs ``ShadowHandPPOAsymmLSTM.yaml``)
+    except the network size, which is a smaller CPU default."""
 
     dense_units: int = 256
     """Units of the Dense+ReLU layer between the (normalised) input and the LSTM. Study: 1024
