@@ -17,7 +17,8 @@ use std::path::{Path, PathBuf};
 use toml::Spanned;
 
 /// Env steps per second and core of a training worker at the CPU default network, used to
-/// estimate core-hours. Measured with `python_worker/benchmarks/bench_train.py` (see README).
+/// estimate core-hours. Conservative: on the 2-core development machine each of two quickstart
+/// workers (64 envs) reported 430 to 790 steps/s, and `bench_train.py` measured 740 to 830.
 pub const TRAIN_STEPS_PER_CORE_S: f64 = 400.0;
 
 // ---------------------------------------------------------------------------------------------
