@@ -47,6 +47,11 @@ fn good_plan_expands_with_counts_and_estimates() {
     assert_eq!(runs[1]["label"], "B2");
     assert_eq!(runs[6]["seed"], 1, "seed by seed");
     assert!(v["core_hours"].as_f64().expect("f64") > 0.0);
+    // Coverage of the two configurations with touch (B2 and THdis+MFpalm+palm): THdis is in both.
+    assert_eq!(v["coverage"]["configs"], 2);
+    let thdis = v["coverage"]["regions"].as_array().expect("regions").iter().find(|r| r["region"] == "THdis").expect("THdis").clone();
+    assert_eq!(thdis["count"], 2);
+    assert_eq!(thdis["partners"], 4 + 5, "the other fingertips and the five palm regions");
     // Human output says the same.
     let out = tactile().args(["plan", "check"]).arg(&p).output().expect("run");
     let s = String::from_utf8_lossy(&out.stdout);

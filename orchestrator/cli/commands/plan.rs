@@ -5,6 +5,7 @@ use anyhow::Result;
 use serde_json::json;
 use std::path::Path;
 use std::process::ExitCode;
+use tactile_core::design::Coverage;
 use tactile_core::plan::TRAIN_STEPS_PER_CORE_S;
 
 pub fn check(path: &Path, as_json: bool, epochs: Option<u64>, num_envs: Option<u64>) -> Result<ExitCode> {
@@ -13,6 +14,9 @@ pub fn check(path: &Path, as_json: bool, epochs: Option<u64>, num_envs: Option<u
     let per_run = plan.budget.total_steps();
     let total = per_run * runs.len() as u64;
     let core_hours = total as f64 / TRAIN_STEPS_PER_CORE_S / 3600.0;
+    // Coverage of the configurations with touch (the baselines would only add zeros and fingertips).
+    let touched: Vec<_> = plan.configs.iter().filter(|c| !c.config.is_empty()).map(|c| c.config).collect();
+    let coverage = Coverage::of(&touched);
     if as_json {
         let out = json!({
             "plan": path,
@@ -25,6 +29,13 @@ pub fn check(path: &Path, as_json: bool, epochs: Option<u64>, num_envs: Option<u
             "env_steps_total": total,
             "steps_per_core_s": TRAIN_STEPS_PER_CORE_S,
             "core_hours": core_hours,
+            "coverage": {
+                "configs": coverage.configs,
+                "regions": tactile_core::regions::regions().iter().enumerate().map(|(i, r)| json!({
+                    "region": r.name, "count": coverage.region[i], "partners": coverage.partners(i),
+                })).collect::<Vec<_>>(),
+                "pairs": coverage.pair,
+            },
             "runs": runs.iter().map(|r| json!({
                 "run_id": r.run_id, "config_id": r.config.id, "label": r.config.label,
                 "regions": r.config.regions, "object": r.object.name, "seed": r.seed,
@@ -54,6 +65,10 @@ pub fn check(path: &Path, as_json: bool, epochs: Option<u64>, num_envs: Option<u
     println!(
         "  estimate: {core_hours:.2} core-hours at {TRAIN_STEPS_PER_CORE_S:.0} env steps/s per core (training at the CPU default network, measured by python_worker/benchmarks/bench_train.py)"
     );
+    println!("  coverage of the configurations with touch:");
+    for line in coverage.summary().lines() {
+        println!("    {line}");
+    }
     println!("  runs, in queue order:");
     for (i, r) in runs.iter().enumerate() {
         println!("  {:>4}  {:<28} {:<10} seed {:<3} {}", i + 1, r.config.label, r.object.name, r.seed, r.run_id);
