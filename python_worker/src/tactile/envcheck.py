@@ -26,6 +26,7 @@ from tactile import constants as C
 from tactile import core
 from tactile.scene import ObjectSpec, SceneError, build_scene
 from tactile.sensors import RegionLayout, read_regions, world_force
+from tactile.png import write_png
 
 
 @dataclass
@@ -137,24 +138,7 @@ def render_png(model: mujoco.MjModel, data: mujoco.MjData, path: str, width: int
     renderer.update_scene(data, camera=cam, scene_option=opt)
     img = renderer.render()
     renderer.close()
-    _write_png(path, img)
-
-
-def _write_png(path: str, img: np.ndarray) -> None:
-    """Minimal PNG writer (no imaging dependency)."""
-    import struct
-    import zlib
-
-    h, w, _ = img.shape
-    raw = b"".join(b"\x00" + img[y].tobytes() for y in range(h))
-
-    def chunk(tag: bytes, payload: bytes) -> bytes:
-        return struct.pack(">I", len(payload)) + tag + payload + struct.pack(">I", zlib.crc32(tag + payload) & 0xFFFFFFFF)
-
-    png = b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", struct.pack(">IIBBBBB", w, h, 8, 2, 0, 0, 0))
-    png += chunk(b"IDAT", zlib.compress(raw, 6)) + chunk(b"IEND", b"")
-    with open(path, "wb") as f:
-        f.write(png)
+    write_png(path, img)
 
 
 def _print_text(r: SettleResult) -> None:

@@ -17,10 +17,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import struct
 import sys
-import zlib
-from pathlib import Path
 from typing import Any
 
 if "MUJOCO_GL" not in os.environ and "mujoco" not in sys.modules:
@@ -31,7 +28,7 @@ import numpy as np
 
 from tactile import constants as C
 from tactile import core
-from tactile.fsio import atomic_write_bytes
+from tactile.png import write_png
 from tactile.scene import ObjectSpec, build_scene
 
 _STOPS = np.array([[68, 1, 84], [59, 82, 139], [33, 145, 140], [94, 201, 98], [253, 231, 37]], dtype=float) / 255.0
@@ -125,19 +122,6 @@ def render(values: dict[str, float | None], object_name: str = "tennis", width: 
     for x in range(x0, x1):
         img[height - 2 * bar_h : height - bar_h, x] = (np.array(colour((x - x0) / max(1, x1 - x0 - 1))) * 255).astype(np.uint8)
     return img
-
-
-def write_png(path: str, img: np.ndarray) -> None:
-    """Write an ``[h, w, 3]`` uint8 image as PNG (no imaging dependency)."""
-    h, w, _ = img.shape
-    raw = b"".join(b"\x00" + img[y].tobytes() for y in range(h))
-
-    def chunk(tag: bytes, payload: bytes) -> bytes:
-        return struct.pack(">I", len(payload)) + tag + payload + struct.pack(">I", zlib.crc32(tag + payload) & 0xFFFFFFFF)
-
-    png = b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", struct.pack(">IIBBBBB", w, h, 8, 2, 0, 0, 0))
-    png += chunk(b"IDAT", zlib.compress(raw, 6)) + chunk(b"IEND", b"")
-    atomic_write_bytes(Path(path), png)
 
 
 def run_jobs(jobs: list[dict[str, Any]]) -> None:
