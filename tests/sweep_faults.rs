@@ -155,8 +155,12 @@ fn ctrl_c_checkpoints_workers_and_the_next_run_resumes_them() {
     let plan = write_plan(dir.path(), "sigint", &CONFIGS[..2], "", 30);
     let store = dir.path().join("results/sigint");
     let child = tactile_with_fake_worker("").arg("run").arg(&plan).env("EPOCH_S", "0.05").stderr(std::process::Stdio::piped()).spawn().expect("spawn");
+    // Both runs have started and checkpointed (so the orchestrator is past its setup).
     wait_until("checkpoints", Duration::from_secs(30), || {
-        store.join("runs").exists() && run_dirs(&store).iter().all(|r| r.join("checkpoint.json").exists())
+        store.join("runs").exists() && {
+            let runs = run_dirs(&store);
+            runs.len() == 2 && runs.iter().all(|r| r.join("checkpoint.json").exists())
+        }
     });
     let pid = child.id().to_string();
     assert!(std::process::Command::new("kill").args(["-INT", &pid]).status().expect("kill").success());

@@ -106,7 +106,12 @@ fn scancel_of_a_running_job_then_run_resumes_it_from_its_checkpoint() {
     let plan = slurm_plan(dir.path(), "slurm-scancel", &CONFIGS[..1], "", 30);
     let store = dir.path().join("results/slurm-scancel");
     let child = sweep(c, "").arg("run").arg(&plan).env("EPOCH_S", "0.1").stderr(std::process::Stdio::piped()).spawn().expect("spawn");
-    wait_until("a checkpoint", Duration::from_secs(60), || store.join("runs").exists() && run_dirs(&store).iter().all(|r| r.join("checkpoint.json").exists()));
+    wait_until("a checkpoint", Duration::from_secs(60), || {
+        store.join("runs").exists() && {
+            let runs = run_dirs(&store);
+            !runs.is_empty() && runs.iter().all(|r| r.join("checkpoint.json").exists())
+        }
+    });
     let mut job = String::new();
     wait_until("the job id", Duration::from_secs(30), || {
         job = try_status(c, &store)
@@ -223,7 +228,12 @@ fn sigterm_to_the_batch_shell_checkpoints_and_the_run_is_resubmitted() {
     let plan = slurm_plan(dir.path(), "slurm-term", &CONFIGS[..1], "time = \"10\"", 30);
     let store = dir.path().join("results/slurm-term");
     let child = sweep(c, "").arg("run").arg(&plan).env("EPOCH_S", "0.1").stderr(std::process::Stdio::piped()).spawn().expect("spawn");
-    wait_until("a checkpoint", Duration::from_secs(60), || store.join("runs").exists() && run_dirs(&store).iter().all(|r| r.join("checkpoint.json").exists()));
+    wait_until("a checkpoint", Duration::from_secs(60), || {
+        store.join("runs").exists() && {
+            let runs = run_dirs(&store);
+            !runs.is_empty() && runs.iter().all(|r| r.join("checkpoint.json").exists())
+        }
+    });
     let mut job = String::new();
     wait_until("the job id", Duration::from_secs(30), || {
         job = try_status(c, &store)
