@@ -1,15 +1,11 @@
 //! The local runner against a fake worker (tests/fault_worker.py) that crashes, hangs, prints
 //! garbage or gets interrupted; `kill -9` of the orchestrator; the store lock; changed plans.
 
-use crate::util::{run_dirs, status_json, tactile_with_fake_worker, text, write_plan};
+use crate::util::{completions, run_dirs, status_json, tactile_with_fake_worker, text, wait_for_checkpoints, wait_until, write_plan};
 use std::path::Path;
 use std::time::{Duration, Instant};
 
 const CONFIGS: &[(&str, &str)] = &[("B1", ""), ("B2", "\"fingertips\""), ("A", "\"THdis\""), ("B", "\"MFpalm\"")];
-
-fn completions(run: &Path) -> usize {
-    std::fs::read_to_string(run.join("completions.log")).map_or(0, |s| s.lines().count())
-}
 
 fn scores(store: &Path) -> Vec<(String, f64)> {
     let v = status_json(store);
@@ -96,14 +92,6 @@ fn silent_worker_is_killed_and_retried() {
     assert_eq!(v["counts"]["done"], 2, "{v}");
 }
 
-fn wait_until(what: &str, limit: Duration, mut f: impl FnMut() -> bool) {
-    let start = Instant::now();
-    while !f() {
-        assert!(start.elapsed() < limit, "timed out waiting for {what}");
-        std::thread::sleep(Duration::from_millis(50));
-    }
-}
-
 fn done_count(store: &Path) -> usize {
     run_dirs(store).iter().filter(|r| r.join("result.json").exists()).count()
 }
@@ -155,13 +143,7 @@ fn ctrl_c_checkpoints_workers_and_the_next_run_resumes_them() {
     let plan = write_plan(dir.path(), "sigint", &CONFIGS[..2], "", 30);
     let store = dir.path().join("results/sigint");
     let child = tactile_with_fake_worker("").arg("run").arg(&plan).env("EPOCH_S", "0.05").stderr(std::process::Stdio::piped()).spawn().expect("spawn");
-    // Both runs have started and checkpointed (so the orchestrator is past its setup).
-    wait_until("checkpoints", Duration::from_secs(30), || {
-        store.join("runs").exists() && {
-            let runs = run_dirs(&store);
-            runs.len() == 2 && runs.iter().all(|r| r.join("checkpoint.json").exists())
-        }
-    });
+    wait_for_checkpoints(&store, 2, Duration::from_secs(30));
     let pid = child.id().to_string();
     assert!(std::process::Command::new("kill").args(["-INT", &pid]).status().expect("kill").success());
     let out = child.wait_with_output().expect("wait");

@@ -5,10 +5,10 @@
 //! cancel`; the dry run; bad input (no `sbatch`, an unknown partition).
 
 use crate::util::slurm::{cluster, Cluster};
-use crate::util::{run_dirs, status_json, tactile, tactile_with_fake_worker, text, write_plan};
+use crate::util::{completions, run_dirs, status_json, tactile, tactile_with_fake_worker, text, wait_for_checkpoints, wait_until, write_plan};
 use std::path::{Path, PathBuf};
 use std::process::Command;
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 const CONFIGS: &[(&str, &str)] = &[("B1", ""), ("A", "\"THdis\""), ("B", "\"MFpalm\"")];
 
@@ -41,16 +41,16 @@ fn try_status(c: &Cluster, store: &Path) -> Option<serde_json::Value> {
     serde_json::from_slice(&out.stdout).ok()
 }
 
-fn completions(run: &Path) -> usize {
-    std::fs::read_to_string(run.join("completions.log")).map_or(0, |s| s.lines().count())
-}
-
-fn wait_until(what: &str, limit: Duration, mut f: impl FnMut() -> bool) {
-    let start = Instant::now();
-    while !f() {
-        assert!(start.elapsed() < limit, "timed out waiting for {what}");
-        std::thread::sleep(Duration::from_millis(100));
-    }
+/// The Slurm job id of the run labelled `label`, once the store records it.
+fn wait_for_job_id(c: &Cluster, store: &Path, label: &str) -> String {
+    let mut job = String::new();
+    wait_until("the job id", Duration::from_secs(30), || {
+        job = try_status(c, store)
+            .and_then(|v| v["runs"].as_array()?.iter().find(|r| r["label"] == label)?["slurm"]["job_id"].as_str().map(str::to_string))
+            .unwrap_or_default();
+        !job.is_empty()
+    });
+    job
 }
 
 fn run_of<'a>(v: &'a serde_json::Value, label: &str) -> &'a serde_json::Value {
@@ -106,19 +106,8 @@ fn scancel_of_a_running_job_then_run_resumes_it_from_its_checkpoint() {
     let plan = slurm_plan(dir.path(), "slurm-scancel", &CONFIGS[..1], "", 30);
     let store = dir.path().join("results/slurm-scancel");
     let child = sweep(c, "").arg("run").arg(&plan).env("EPOCH_S", "0.1").stderr(std::process::Stdio::piped()).spawn().expect("spawn");
-    wait_until("a checkpoint", Duration::from_secs(60), || {
-        store.join("runs").exists() && {
-            let runs = run_dirs(&store);
-            !runs.is_empty() && runs.iter().all(|r| r.join("checkpoint.json").exists())
-        }
-    });
-    let mut job = String::new();
-    wait_until("the job id", Duration::from_secs(30), || {
-        job = try_status(c, &store)
-            .and_then(|v| v["runs"].as_array()?.iter().find(|r| r["label"] == "B1")?["slurm"]["job_id"].as_str().map(str::to_string))
-            .unwrap_or_default();
-        !job.is_empty()
-    });
+    wait_for_checkpoints(&store, 1, Duration::from_secs(60));
+    let job = wait_for_job_id(c, &store, "B1");
     let out = c.command("scancel").arg(&job).output().expect("scancel");
     assert!(out.status.success(), "{}", text(&out));
     let out = child.wait_with_output().expect("wait");
@@ -228,19 +217,8 @@ fn sigterm_to_the_batch_shell_checkpoints_and_the_run_is_resubmitted() {
     let plan = slurm_plan(dir.path(), "slurm-term", &CONFIGS[..1], "time = \"10\"", 30);
     let store = dir.path().join("results/slurm-term");
     let child = sweep(c, "").arg("run").arg(&plan).env("EPOCH_S", "0.1").stderr(std::process::Stdio::piped()).spawn().expect("spawn");
-    wait_until("a checkpoint", Duration::from_secs(60), || {
-        store.join("runs").exists() && {
-            let runs = run_dirs(&store);
-            !runs.is_empty() && runs.iter().all(|r| r.join("checkpoint.json").exists())
-        }
-    });
-    let mut job = String::new();
-    wait_until("the job id", Duration::from_secs(30), || {
-        job = try_status(c, &store)
-            .and_then(|v| v["runs"].as_array()?.iter().find(|r| r["label"] == "B1")?["slurm"]["job_id"].as_str().map(str::to_string))
-            .unwrap_or_default();
-        !job.is_empty()
-    });
+    wait_for_checkpoints(&store, 1, Duration::from_secs(60));
+    let job = wait_for_job_id(c, &store, "B1");
     let out = c.command("scancel").args(["--batch", "--signal=TERM"]).arg(&job).output().expect("scancel --signal");
     assert!(out.status.success(), "{}", text(&out));
     let out = child.wait_with_output().expect("wait");

@@ -6,6 +6,7 @@ pub mod slurm;
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
+use std::time::{Duration, Instant};
 
 /// The repository root.
 pub fn root() -> PathBuf {
@@ -74,4 +75,29 @@ pub fn real_worker_available() -> bool {
         eprintln!("skipped: the worker environment {} is not set up (run `cargo run -- setup`)", venv.display());
     }
     ok
+}
+
+/// How often the fake worker finished the run in `run` (it appends a line to `completions.log`).
+pub fn completions(run: &Path) -> usize {
+    std::fs::read_to_string(run.join("completions.log")).map_or(0, |s| s.lines().count())
+}
+
+/// Poll `f` until it holds; fail the test after `limit`.
+pub fn wait_until(what: &str, limit: Duration, mut f: impl FnMut() -> bool) {
+    let start = Instant::now();
+    while !f() {
+        assert!(start.elapsed() < limit, "timed out waiting for {what}");
+        std::thread::sleep(Duration::from_millis(50));
+    }
+}
+
+/// Wait until the store has `runs` run folders and each holds a checkpoint (so the orchestrator
+/// is past its setup and every worker has made progress).
+pub fn wait_for_checkpoints(store: &Path, runs: usize, limit: Duration) {
+    wait_until("checkpoints", limit, || {
+        store.join("runs").exists() && {
+            let dirs = run_dirs(store);
+            dirs.len() == runs && dirs.iter().all(|r| r.join("checkpoint.json").exists())
+        }
+    });
 }

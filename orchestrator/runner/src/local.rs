@@ -73,14 +73,14 @@ pub fn run(store: &mut Store, queue: Vec<String>, options: &LocalOptions, observ
             if row.status == RunStatus::Done {
                 continue;
             }
-            let attempt_no = row.attempts + 1;
+            let attempt = store.index().next_attempt(&run_id)?;
             let slot = next_slot;
             next_slot += 1;
-            let worker = Worker::spawn(&options.command, paths.root(), &paths.attempt_stderr(attempt_no), slot, tx.clone())?;
+            let worker = Worker::spawn(&options.command, paths.root(), &paths.attempt_stderr(attempt), slot, tx.clone())?;
             if let Some(t) = freed_at.take() {
                 outcome.handoffs.push(t.elapsed());
             }
-            let attempt = store.index_mut().start_attempt(&run_id, worker.pid)?;
+            store.index_mut().start_attempt(&run_id, attempt, worker.pid)?;
             let events = std::fs::File::create(paths.attempt_events(attempt))
                 .map_err(|e| RunnerError::Io { context: format!("creating {}", paths.attempt_events(attempt).display()), source: e })?;
             observer.event(&SweepEvent::Started { run_id: run_id.clone(), attempt, resumed_from_epoch: None });
@@ -119,7 +119,7 @@ pub fn run(store: &mut Store, queue: Vec<String>, options: &LocalOptions, observ
         }
 
         // Exits.
-        for (id, code) in std::mem::take(&mut exited) {
+        for (id, code) in exited {
             let Some(s) = slots.remove(&id) else { continue };
             // Anything else left in the group (children of the worker) goes too.
             sys::signal_group(s.worker.pid, sys::SIGKILL);
@@ -137,24 +137,20 @@ pub fn run(store: &mut Store, queue: Vec<String>, options: &LocalOptions, observ
 
 fn handle_line(store: &mut Store, slots: &mut HashMap<usize, Slot>, slot: usize, line: &str, observer: &mut dyn Observer) -> Result<(), RunnerError> {
     let Some(s) = slots.get_mut(&slot) else { return Ok(()) };
-    {
-        {
-            s.worker.last_heard = Instant::now();
-            let _ = writeln!(s.events, "{line}");
-            match protocol::parse_line(line) {
-                Ok(WorkerEvent::Started { resumed_from_epoch, .. }) => {
-                    observer.event(&SweepEvent::Started { run_id: s.run_id.clone(), attempt: s.attempt, resumed_from_epoch: Some(resumed_from_epoch) });
-                }
-                Ok(WorkerEvent::Epoch { epoch, env_steps, steps_per_s, consecutive_successes, .. }) => {
-                    store.index().progress(&s.run_id, epoch, env_steps, consecutive_successes, steps_per_s)?;
-                    observer.event(&SweepEvent::Progress { run_id: s.run_id.clone(), epoch, epochs: s.epochs, steps_per_s, consecutive_successes });
-                }
-                Ok(WorkerEvent::Finished { .. }) => s.finished_seen = true,
-                Ok(WorkerEvent::Error { message, .. }) => s.error_message = Some(message),
-                Ok(WorkerEvent::Checkpoint { .. } | WorkerEvent::Episode { .. }) => {}
-                Err(e) => observer.event(&SweepEvent::Warning { run_id: s.run_id.clone(), message: e.to_string() }),
-            }
+    s.worker.last_heard = Instant::now();
+    let _ = writeln!(s.events, "{line}");
+    match protocol::parse_line(line) {
+        Ok(WorkerEvent::Started { resumed_from_epoch, .. }) => {
+            observer.event(&SweepEvent::Started { run_id: s.run_id.clone(), attempt: s.attempt, resumed_from_epoch: Some(resumed_from_epoch) });
         }
+        Ok(WorkerEvent::Epoch { epoch, env_steps, steps_per_s, consecutive_successes, .. }) => {
+            store.index().progress(&s.run_id, epoch, env_steps, consecutive_successes, steps_per_s)?;
+            observer.event(&SweepEvent::Progress { run_id: s.run_id.clone(), epoch, epochs: s.epochs, steps_per_s, consecutive_successes });
+        }
+        Ok(WorkerEvent::Finished { .. }) => s.finished_seen = true,
+        Ok(WorkerEvent::Error { message, .. }) => s.error_message = Some(message),
+        Ok(WorkerEvent::Checkpoint { .. } | WorkerEvent::Episode { .. }) => {}
+        Err(e) => observer.event(&SweepEvent::Warning { run_id: s.run_id.clone(), message: e.to_string() }),
     }
     Ok(())
 }

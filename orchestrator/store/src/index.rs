@@ -323,7 +323,7 @@ impl Index {
         tx.commit().map_err(db)
     }
 
-    fn query_runs(&self, filter: &str) -> Result<Vec<RunRow>> {
+    fn query_runs(&self, filter: &str, params: &[&dyn rusqlite::ToSql]) -> Result<Vec<RunRow>> {
         let sql = format!(
             "SELECT run_id, config_id, label, regions, object, seed, status, in_plan, queue_pos, attempts,
                     epochs_total, epochs_done, env_steps, consecutive_successes, steps_per_s, wall_s, score, error,
@@ -332,7 +332,7 @@ impl Index {
         );
         let mut st = self.conn.prepare(&sql).map_err(self.db())?;
         let rows = st
-            .query_map([], |r| {
+            .query_map(params, |r| {
                 let regions: String = r.get(3)?;
                 Ok(RunRow {
                     run_id: r.get(0)?,
@@ -362,18 +362,17 @@ impl Index {
 
     /// Every run, those of the latest plan first, in queue order.
     pub fn runs(&self) -> Result<Vec<RunRow>> {
-        self.query_runs("")
+        self.query_runs("", &[])
     }
 
     /// The runs of the latest plan, in queue order.
     pub fn runs_in_plan(&self) -> Result<Vec<RunRow>> {
-        self.query_runs("WHERE in_plan = 1")
+        self.query_runs("WHERE in_plan = 1", &[])
     }
 
     /// One run.
     pub fn run(&self, run_id: &str) -> Result<Option<RunRow>> {
-        let escaped = run_id.replace('\'', "''");
-        Ok(self.query_runs(&format!("WHERE run_id = '{escaped}'"))?.into_iter().next())
+        Ok(self.query_runs("WHERE run_id = ?1", &[&run_id])?.into_iter().next())
     }
 
     /// Set a run's status (and its error message).
@@ -384,26 +383,34 @@ impl Index {
             .map_err(self.db())
     }
 
-    /// Start an attempt: the run becomes running; returns the attempt number.
-    pub fn start_attempt(&mut self, run_id: &str, pid: u32) -> Result<i64> {
+    /// Number of a run's next attempt: one more than any attempt recorded for it, by either backend.
+    pub fn next_attempt(&self, run_id: &str) -> Result<i64> {
+        self.conn
+            .query_row(
+                "SELECT MAX(COALESCE((SELECT MAX(attempt) FROM attempts WHERE run_id = ?1), 0),
+                            COALESCE((SELECT attempts FROM runs WHERE run_id = ?1), 0)) + 1",
+                [run_id],
+                |r| r.get(0),
+            )
+            .map_err(self.db())
+    }
+
+    /// Start attempt `attempt` (from [`Index::next_attempt`]) of worker `pid`: the run becomes running.
+    pub fn start_attempt(&mut self, run_id: &str, attempt: i64, pid: u32) -> Result<()> {
         let path = self.path.clone();
         let db = move |source| StoreError::Db { path: path.clone(), source };
         let tx = self.conn.transaction().map_err(db.clone())?;
-        let n: i64 = tx
-            .query_row("SELECT COALESCE(MAX(attempt), 0) + 1 FROM attempts WHERE run_id = ?1", [run_id], |r| r.get(0))
-            .map_err(db.clone())?;
         tx.execute(
             "INSERT INTO attempts(run_id, attempt, started_at, pid) VALUES (?1, ?2, ?3, ?4)",
-            params![run_id, n, now(), i64::from(pid)],
+            params![run_id, attempt, now(), i64::from(pid)],
         )
         .map_err(db.clone())?;
         tx.execute(
             "UPDATE runs SET status = 'running', attempts = ?2, started_at = COALESCE(started_at, ?3), error = NULL WHERE run_id = ?1",
-            params![run_id, n, now()],
+            params![run_id, attempt, now()],
         )
         .map_err(db.clone())?;
-        tx.commit().map_err(db)?;
-        Ok(n)
+        tx.commit().map_err(db)
     }
 
     /// Close an attempt.
