@@ -18,6 +18,22 @@ pub const SCENE: &str = "scene.xml";
 /// Per-attempt logs of the orchestrator.
 pub const LOGS: &str = "logs";
 
+/// Checkpoint files in [`CHECKPOINTS`] are `epoch-NNNNN.pt` (the epoch, at least five digits):
+/// `torch.save` files, which are zip archives.
+pub const CHECKPOINT_PREFIX: &str = "epoch-";
+/// See [`CHECKPOINT_PREFIX`].
+pub const CHECKPOINT_SUFFIX: &str = ".pt";
+
+/// The epoch of a checkpoint file named `name` (`epoch-00012.pt` is 12), or `None` when the name
+/// is not a checkpoint's (temporary files, files set aside).
+pub fn checkpoint_epoch(name: &str) -> Option<u64> {
+    let digits = name.strip_prefix(CHECKPOINT_PREFIX)?.strip_suffix(CHECKPOINT_SUFFIX)?;
+    if digits.len() < 5 || !digits.bytes().all(|b| b.is_ascii_digit()) {
+        return None;
+    }
+    digits.parse().ok()
+}
+
 /// Every name, by role.
 pub const RUN_FILES: [(&str, &str); 8] = [
     ("spec", SPEC),
@@ -29,3 +45,17 @@ pub const RUN_FILES: [(&str, &str); 8] = [
     ("scene", SCENE),
     ("logs", LOGS),
 ];
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn checkpoint_names_give_their_epoch() {
+        assert_eq!(checkpoint_epoch("epoch-00012.pt"), Some(12));
+        assert_eq!(checkpoint_epoch("epoch-123456.pt"), Some(123_456));
+        for other in ["epoch-12.pt", ".epoch-00012.pt.tmp-7", "epoch-00012.pt.damaged", "epoch-0001x.pt", "state.pt"] {
+            assert_eq!(checkpoint_epoch(other), None, "{other}");
+        }
+    }
+}

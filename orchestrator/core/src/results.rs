@@ -69,4 +69,30 @@ impl RunResult {
         }
         Ok(r)
     }
+
+    /// Parse the `result.json` of the run folder named `run_id`: [`RunResult::from_json`], and
+    /// the result must be that run's (a file copied from another folder is not).
+    pub fn from_json_for(text: &str, run_id: &str) -> Result<RunResult, String> {
+        let r = RunResult::from_json(text)?;
+        if r.run_id != run_id {
+            return Err(format!("result.json: run_id `{}` is not this folder's run `{run_id}`", r.run_id));
+        }
+        Ok(r)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_result_belongs_to_its_run_folder() {
+        let text = r#"{"schema_version": 1, "run_id": "r1", "config": {"id": "t0", "label": "B1", "regions": []}, "object": "golf",
+            "seed": 0, "epochs": 2, "env_steps": 64, "wall_s": 1.0, "score": 0.5, "smoothing_window": 50,
+            "final_consecutive_successes": 0.5, "smoothed_final": 0.5, "auc_per_epoch": 0.5, "scene_hash": "h",
+            "versions": {"tactile": "", "mujoco": "", "torch": "", "learner": "", "python": ""}}"#;
+        assert_eq!(RunResult::from_json_for(text, "r1").expect("its own").run_id, "r1");
+        assert!(RunResult::from_json_for(text, "r2").unwrap_err().contains("not this folder's run `r2`"));
+        assert!(RunResult::from_json_for(&text[..40], "r1").unwrap_err().starts_with("result.json: EOF"));
+    }
 }
