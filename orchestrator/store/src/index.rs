@@ -237,6 +237,37 @@ impl Index {
         |source| StoreError::Db { path: self.path.clone(), source }
     }
 
+    /// SQLite's own check of the file (`PRAGMA quick_check`): `None` when it is sound, else what
+    /// SQLite found.
+    pub fn damage(&self) -> Result<Option<String>> {
+        let mut st = self.conn.prepare("PRAGMA quick_check").map_err(self.db())?;
+        let rows = st.query_map([], |r| r.get::<_, String>(0)).map_err(self.db())?;
+        let found: Vec<String> = rows.collect::<std::result::Result<_, _>>().map_err(self.db())?;
+        Ok(if found.len() == 1 && found[0] == "ok" { None } else { Some(found.into_iter().take(3).collect::<Vec<_>>().join("; ")) })
+    }
+
+    /// Run `f` in one transaction (many changes, one sync to disk); nothing of it stays on error.
+    pub fn in_transaction<T>(&mut self, f: impl FnOnce(&Index) -> Result<T>) -> Result<T> {
+        self.conn.execute_batch("BEGIN IMMEDIATE").map_err(self.db())?;
+        match f(self) {
+            Ok(v) => {
+                self.conn.execute_batch("COMMIT").map_err(self.db())?;
+                Ok(v)
+            }
+            Err(e) => {
+                let _ = self.conn.execute_batch("ROLLBACK");
+                Err(e)
+            }
+        }
+    }
+
+    /// Plan revisions recorded.
+    pub fn plan_revisions(&self) -> Result<Vec<i64>> {
+        let mut st = self.conn.prepare("SELECT revision FROM plans ORDER BY revision").map_err(self.db())?;
+        let rows = st.query_map([], |r| r.get(0)).map_err(self.db())?;
+        rows.collect::<std::result::Result<_, _>>().map_err(self.db())
+    }
+
     /// A meta value.
     pub fn meta(&self, key: &str) -> Result<Option<String>> {
         self.conn
@@ -422,6 +453,19 @@ impl Index {
             )
             .map(|_| ())
             .map_err(self.db())
+    }
+
+    /// Record attempt `attempt` of a run as its logs tell it (when the index did not know it): an
+    /// open attempt (its worker `pid` still runs) when `outcome` is `None`, else a closed one.
+    pub fn record_logged_attempt(&self, run_id: &str, attempt: i64, at: f64, pid: Option<u32>, outcome: Option<AttemptOutcome>, message: &str) -> Result<()> {
+        let ended = outcome.map(|_| at);
+        self.conn
+            .execute(
+                "INSERT OR IGNORE INTO attempts(run_id, attempt, started_at, ended_at, pid, outcome, message) VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7)",
+                params![run_id, attempt, at, ended, pid.map(i64::from), outcome.map(AttemptOutcome::as_str), message],
+            )
+            .map_err(self.db())?;
+        self.conn.execute("UPDATE runs SET attempts = MAX(attempts, ?2) WHERE run_id = ?1", params![run_id, attempt]).map(|_| ()).map_err(self.db())
     }
 
     /// Close attempts left open by a dead orchestrator.
@@ -637,6 +681,18 @@ impl Index {
             })
             .map_err(self.db())?;
         rows.collect::<std::result::Result<_, _>>().map_err(self.db())
+    }
+
+    /// Record a submission found in the store's Slurm folder but not in the index, as done: its
+    /// number is taken (a new submission never reuses its folder) and nothing watches it.
+    pub fn slurm_record_past_submission(&self, submission: i64, kind: &str, name: &str, comment: &str, script: &str) -> Result<()> {
+        self.conn
+            .execute(
+                "INSERT OR IGNORE INTO slurm_jobs(submission, kind, name, comment, script, submitted_at, done) VALUES (?1, ?2, ?3, ?4, ?5, ?6, 1)",
+                params![submission, kind, name, comment, script, now()],
+            )
+            .map(|_| ())
+            .map_err(self.db())
     }
 
     /// Mark a submission done.

@@ -1,12 +1,19 @@
 //! The sweep store: `results/<sweep>/` with an SQLite index (runs, attempts, plans) and one
 //! folder per run. [`paths`] owns every file name; [`fsutil`] the atomic writes; [`index`] the
-//! database; [`Store`] ties them together under an exclusive lock.
+//! database; [`files`] reads and checks what the run folders hold; [`Store`] ties them together
+//! under an exclusive lock. The run folders are the truth: opening a store rebuilds a missing or
+//! unreadable index from them and brings a disagreeing one in line (`recover`), and [`verify`]
+//! checks a whole store without changing it.
 #![deny(missing_docs)]
 #![cfg_attr(test, allow(clippy::unwrap_used))]
 
+pub mod files;
 pub mod fsutil;
 pub mod index;
 pub mod paths;
+mod recover;
+pub mod verify;
+pub mod zipcheck;
 
 pub use index::{AttemptOutcome, RunRow, RunStatus};
 pub use paths::{RunPaths, StorePaths};
@@ -21,7 +28,7 @@ use tactile_core::spec::RunSpec;
 #[derive(Debug, thiserror::Error)]
 pub enum StoreError {
     /// A file operation failed.
-    #[error("{path}: {source}")]
+    #[error("{path}: {source}{}", io_hint(.source))]
     Io {
         /// The file or folder.
         path: PathBuf,
@@ -29,7 +36,7 @@ pub enum StoreError {
         source: std::io::Error,
     },
     /// The SQLite index failed.
-    #[error("{path}: {source}")]
+    #[error("{path}: {source}{}", db_hint(.source))]
     Db {
         /// The database file.
         path: PathBuf,
@@ -46,6 +53,35 @@ pub enum StoreError {
 
 /// Result alias.
 pub type Result<T, E = StoreError> = std::result::Result<T, E>;
+
+/// What to do when the disk is full.
+const FULL_HINT: &str = "; free some space and run the same command again (finished runs are kept)";
+
+fn db_hint(e: &rusqlite::Error) -> &'static str {
+    if e.sqlite_error_code() == Some(rusqlite::ErrorCode::DiskFull) { FULL_HINT } else { "" }
+}
+
+fn io_hint(e: &std::io::Error) -> &'static str {
+    if e.kind() == std::io::ErrorKind::StorageFull { FULL_HINT } else { "" }
+}
+
+impl StoreError {
+    /// Is this SQLite saying that the index file is not a database or is corrupt (as opposed to
+    /// a full disk, a lock or a newer schema)?
+    pub fn is_unreadable(&self) -> bool {
+        matches!(self, StoreError::Db { source, .. }
+            if matches!(source.sqlite_error_code(), Some(rusqlite::ErrorCode::NotADatabase | rusqlite::ErrorCode::DatabaseCorrupt)))
+    }
+
+    /// The cause alone, without the path.
+    pub fn cause(&self) -> String {
+        match self {
+            StoreError::Io { source, .. } => source.to_string(),
+            StoreError::Db { source, .. } => source.to_string(),
+            other => other.to_string(),
+        }
+    }
+}
 
 /// What changed between the plan of the store and the plan being run.
 #[derive(Debug, Clone, PartialEq, Default)]
@@ -64,12 +100,17 @@ pub struct PlanChange {
 pub struct Store {
     paths: StorePaths,
     index: index::Index,
+    notes: Vec<String>,
     _lock: File,
 }
 
 impl Store {
     /// Open (or create) the store at `dir` and take its lock; fails with [`StoreError::Locked`]
-    /// if another live process holds it (the lock dies with its holder).
+    /// if another live process holds it (the lock dies with its holder). Then the index is
+    /// brought in line with the run folders: a missing or unreadable index is set aside and
+    /// rebuilt from them, what the folders hold and the index lacks is added, and damaged results
+    /// and checkpoints are set aside (their runs resume from a checkpoint). What was decided is
+    /// in [`Store::take_notes`].
     pub fn open(dir: &Path) -> Result<Store> {
         let paths = StorePaths::new(dir);
         fsutil::create_dir_all(paths.root())?;
@@ -85,21 +126,42 @@ impl Store {
             Err(std::fs::TryLockError::WouldBlock) => return Err(StoreError::Locked(paths.root().to_path_buf())),
             Err(std::fs::TryLockError::Error(e)) => return Err(StoreError::Io { path: paths.lock(), source: e }),
         }
-        let index = index::Index::open(&paths.db())?;
-        Ok(Store { paths, index, _lock: lock })
+        let mut notes = Vec::new();
+        let (mut index, rebuilt) = recover::open_index(&paths, &mut notes)?;
+        recover::sync(&mut index, &paths, &mut notes)?;
+        recover::check_files(&mut index, &paths, &mut notes)?;
+        if rebuilt {
+            notes.push(recover::summary(&index)?);
+        }
+        Ok(Store { paths, index, notes, _lock: lock })
     }
 
     /// Open an existing store read-only, without the lock (for `status` while a sweep runs).
+    /// A store whose index is missing or unreadable is refused with what to do.
     pub fn open_read_only(dir: &Path) -> Result<index::Index> {
         let paths = StorePaths::new(dir);
+        let rebuild = "`tactile run` on the sweep's plan rebuilds it from the run folders (`tactile status --verify` lists what they hold)";
         if !paths.db().exists() {
+            if !paths.run_folders().is_empty() {
+                return Err(StoreError::Incompatible(format!("{} is missing; {rebuild}", paths.db().display())));
+            }
             return Err(StoreError::Incompatible(format!(
                 "{} is not a sweep store (no {}); pass the folder `tactile run` created, e.g. results/<sweep>",
                 dir.display(),
                 paths::DB_FILE
             )));
         }
-        index::Index::open_read_only(&paths.db())
+        let index = index::Index::open_read_only(&paths.db())?;
+        match index.meta("schema_version") {
+            Err(e) if e.is_unreadable() => Err(StoreError::Incompatible(format!("{} is unreadable ({}); {rebuild}", paths.db().display(), e.cause()))),
+            Err(e) => Err(e),
+            Ok(_) => Ok(index),
+        }
+    }
+
+    /// What opening the store and reconciling it decided, one line each, since the last call.
+    pub fn take_notes(&mut self) -> Vec<String> {
+        std::mem::take(&mut self.notes)
     }
 
     /// File names of the store.
@@ -146,9 +208,16 @@ impl Store {
         for (pos, spec) in specs.iter().enumerate() {
             let run = self.paths.run(&spec.run_id);
             fsutil::create_dir_all(run.root())?;
-            // The spec is content-addressed: rewriting it only ever writes the same bytes.
-            if !run.spec().exists() {
-                fsutil::write_atomic(&run.spec(), spec.to_json().as_bytes())?;
+            // The spec is content-addressed: a readable one is this spec, so only a missing or
+            // damaged one is written (the damaged one is kept aside).
+            match files::read_spec(&run) {
+                Ok(Some(_)) => {}
+                Ok(None) => fsutil::write_atomic(&run.spec(), spec.to_json().as_bytes())?,
+                Err(damage) => {
+                    let kept = fsutil::set_aside(&damage.path, recover::DAMAGED)?;
+                    fsutil::write_atomic(&run.spec(), spec.to_json().as_bytes())?;
+                    self.notes.push(format!("{damage}: set aside as {}; wrote the plan's spec of the run again", kept.display()));
+                }
             }
             if !known.contains(&spec.run_id) {
                 added.push(spec.run_id.clone());
@@ -161,30 +230,35 @@ impl Store {
         Ok(PlanChange { revision, changed: changed && previous.is_some(), added: if previous.is_some() { added } else { Vec::new() }, dropped })
     }
 
-    /// Bring the index in line with the run folders after a crash: runs marked running whose
-    /// worker is gone become pending again, and runs whose folder holds a valid `result.json`
-    /// are done, whatever the index said. Returns the ids recovered as done.
+    /// Bring the index in line with the run folders after a crash, once no worker of an earlier
+    /// orchestrator runs (local backend): runs whose folder holds a valid `result.json` are done,
+    /// whatever the index said, and runs marked running whose worker is gone become pending
+    /// again. Returns the ids recovered as done; each decision is also a note.
     pub fn reconcile(&mut self) -> Result<Vec<String>> {
         let mut recovered = Vec::new();
         for row in self.index.runs()? {
             if row.status == RunStatus::Done {
                 continue;
             }
+            let folder = self.paths.run(&row.run_id).root().display().to_string();
             if let Some(result) = self.read_result(&row.run_id) {
+                self.index.close_open_attempts(&row.run_id, AttemptOutcome::Finished)?;
                 self.index.mark_done(&row.run_id, &result)?;
+                self.notes.push(format!("{folder}: finished while no orchestrator watched (its result.json is valid): recorded as done"));
                 recovered.push(row.run_id.clone());
             } else if row.status == RunStatus::Running {
                 self.index.close_open_attempts(&row.run_id, AttemptOutcome::Lost)?;
                 self.index.set_status(&row.run_id, RunStatus::Pending, None)?;
+                let epoch = files::resume_epoch(&self.paths.run(&row.run_id));
+                self.notes.push(format!("{folder}: its worker stopped with the orchestrator that ran it: back in the queue, {}", recover::resumes(epoch, true)));
             }
         }
         Ok(recovered)
     }
 
-    /// The run's `result.json`, if it exists and is valid.
+    /// The run's `result.json`, if it exists and is valid (see [`files::read_result`]).
     pub fn read_result(&self, run_id: &str) -> Option<RunResult> {
-        let text = std::fs::read_to_string(self.paths.run(run_id).result()).ok()?;
-        RunResult::from_json(&text).ok()
+        files::read_result(&self.paths.run(run_id)).ok().flatten()
     }
 }
 

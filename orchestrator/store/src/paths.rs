@@ -6,6 +6,9 @@ use tactile_core::layout;
 /// The SQLite index file.
 pub const DB_FILE: &str = "index.sqlite";
 
+/// The folder of the Slurm backend's submissions (`sub-NNNN/`, named by the runner).
+pub const SLURM_DIR: &str = "slurm";
+
 /// Paths of a sweep store.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct StorePaths {
@@ -28,6 +31,11 @@ impl StorePaths {
         self.root.join(DB_FILE)
     }
 
+    /// The files SQLite keeps beside the index in WAL mode (`-wal`, `-shm`).
+    pub fn db_sidecars(&self) -> [PathBuf; 2] {
+        [self.root.join(format!("{DB_FILE}-wal")), self.root.join(format!("{DB_FILE}-shm"))]
+    }
+
     /// The single-writer lock.
     pub fn lock(&self) -> PathBuf {
         self.root.join(".lock")
@@ -35,7 +43,17 @@ impl StorePaths {
 
     /// Copy of plan revision `rev`.
     pub fn plan_copy(&self, rev: i64) -> PathBuf {
-        self.root.join("plans").join(format!("plan-{rev:03}.toml"))
+        self.plans_dir().join(format!("plan-{rev:03}.toml"))
+    }
+
+    /// Folder of the plan copies.
+    pub fn plans_dir(&self) -> PathBuf {
+        self.root.join("plans")
+    }
+
+    /// The plan copies in the store, `(revision, path)`, oldest first.
+    pub fn plan_copies(&self) -> Vec<(i64, PathBuf)> {
+        numbered_files(&self.plans_dir(), |name| name.strip_prefix("plan-")?.strip_suffix(".toml")?.parse().ok())
     }
 
     /// Folder holding the run folders.
@@ -47,6 +65,32 @@ impl StorePaths {
     pub fn run(&self, run_id: &str) -> RunPaths {
         RunPaths { root: self.runs_dir().join(run_id) }
     }
+
+    /// The names of the run folders in the store, sorted.
+    pub fn run_folders(&self) -> Vec<String> {
+        let Ok(entries) = std::fs::read_dir(self.runs_dir()) else { return Vec::new() };
+        let mut ids: Vec<String> = entries
+            .filter_map(|e| e.ok())
+            .filter(|e| e.file_type().is_ok_and(|t| t.is_dir()))
+            .filter_map(|e| e.file_name().to_str().map(str::to_string))
+            .filter(|name| !name.starts_with('.'))
+            .collect();
+        ids.sort();
+        ids
+    }
+
+    /// The Slurm submission folders in the store, `(submission, path)`, oldest first.
+    pub fn slurm_submissions(&self) -> Vec<(i64, PathBuf)> {
+        numbered_files(&self.root.join(SLURM_DIR), |name| name.strip_prefix("sub-")?.parse().ok())
+    }
+}
+
+/// The entries of `dir` whose names `number` parses, sorted by that number.
+fn numbered_files<T: Ord + Copy>(dir: &Path, number: impl Fn(&str) -> Option<T>) -> Vec<(T, PathBuf)> {
+    let Ok(entries) = std::fs::read_dir(dir) else { return Vec::new() };
+    let mut out: Vec<(T, PathBuf)> = entries.filter_map(|e| e.ok()).filter_map(|e| Some((number(e.file_name().to_str()?)?, e.path()))).collect();
+    out.sort_by_key(|(n, _)| *n);
+    out
 }
 
 /// Paths of one run folder (what the orchestrator and the worker write).
@@ -64,6 +108,11 @@ impl RunPaths {
     /// The run folder.
     pub fn root(&self) -> &Path {
         &self.root
+    }
+
+    /// The run id: the folder's name.
+    pub fn run_id(&self) -> String {
+        self.root.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default()
     }
 
     /// `spec.json`, written by the orchestrator.
@@ -84,6 +133,12 @@ impl RunPaths {
     /// Checkpoints, written by the worker.
     pub fn checkpoints(&self) -> PathBuf {
         self.root.join(layout::CHECKPOINTS)
+    }
+
+    /// The checkpoint files, `(epoch, path)`, oldest first (temporary and set-aside files are not
+    /// checkpoints).
+    pub fn checkpoint_files(&self) -> Vec<(u64, PathBuf)> {
+        numbered_files(&self.checkpoints(), layout::checkpoint_epoch)
     }
 
     /// Recorded evaluation episodes (MCAP).
@@ -109,5 +164,16 @@ impl RunPaths {
     /// Protocol lines of attempt `n` as received.
     pub fn attempt_events(&self, n: i64) -> PathBuf {
         self.logs().join(format!("attempt-{n}.events.jsonl"))
+    }
+
+    /// The attempt numbers that have a log (stderr or protocol lines), in order.
+    pub fn logged_attempts(&self) -> Vec<i64> {
+        let number = |name: &str| -> Option<i64> {
+            let rest = name.strip_prefix("attempt-")?;
+            rest.strip_suffix(".stderr").or_else(|| rest.strip_suffix(".events.jsonl"))?.parse().ok()
+        };
+        let mut out: Vec<i64> = numbered_files(&self.logs(), number).into_iter().map(|(n, _)| n).collect();
+        out.dedup();
+        out
     }
 }
