@@ -55,6 +55,18 @@ pub fn rename(from: &Path, to: &Path) -> Result<()> {
     Ok(())
 }
 
+/// Is the file system of `dir` out of space? (A probe of 64 KiB written there fails with "no
+/// space left"; the probe is removed.)
+pub fn no_space_left(dir: &Path) -> bool {
+    let probe = dir.join(format!(".space-probe-{}", std::process::id()));
+    let written = std::fs::File::create(&probe).and_then(|mut f| {
+        f.write_all(&[0u8; 64 * 1024])?;
+        f.sync_all()
+    });
+    let _ = std::fs::remove_file(&probe);
+    written.is_err_and(|e| e.kind() == std::io::ErrorKind::StorageFull)
+}
+
 /// fsync a folder so that a rename in it is durable (best effort: not every file system can).
 fn sync_dir(dir: &Path) {
     if let Ok(d) = std::fs::File::open(dir) {

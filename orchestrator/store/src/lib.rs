@@ -43,6 +43,15 @@ pub enum StoreError {
         /// The cause.
         source: rusqlite::Error,
     },
+    /// The disk holding the store is full (SQLite says only "disk I/O error" when it cannot
+    /// create or grow the index's shared-memory file).
+    #[error("{path}: {cause}: the disk is full{}", FULL_HINT)]
+    DiskFull {
+        /// The file.
+        path: PathBuf,
+        /// What failed.
+        cause: String,
+    },
     /// Another orchestrator holds the store.
     #[error("{0} is in use by another `tactile` process (it holds the lock); wait for it to finish, or stop it first")]
     Locked(PathBuf),
@@ -73,11 +82,24 @@ impl StoreError {
             if matches!(source.sqlite_error_code(), Some(rusqlite::ErrorCode::NotADatabase | rusqlite::ErrorCode::DatabaseCorrupt)))
     }
 
+    /// An I/O error of SQLite on a disk that turns out to be full is [`StoreError::DiskFull`].
+    pub fn or_disk_full(self) -> StoreError {
+        match self {
+            StoreError::Db { path, source }
+                if source.sqlite_error_code() == Some(rusqlite::ErrorCode::SystemIoFailure) && fsutil::no_space_left(path.parent().unwrap_or(Path::new("."))) =>
+            {
+                StoreError::DiskFull { path, cause: source.to_string() }
+            }
+            other => other,
+        }
+    }
+
     /// The cause alone, without the path.
     pub fn cause(&self) -> String {
         match self {
             StoreError::Io { source, .. } => source.to_string(),
             StoreError::Db { source, .. } => source.to_string(),
+            StoreError::DiskFull { cause, .. } => format!("{cause}: the disk is full"),
             other => other.to_string(),
         }
     }
@@ -151,10 +173,10 @@ impl Store {
                 paths::DB_FILE
             )));
         }
-        let index = index::Index::open_read_only(&paths.db())?;
+        let index = index::Index::open_read_only(&paths.db()).map_err(StoreError::or_disk_full)?;
         match index.meta("schema_version") {
             Err(e) if e.is_unreadable() => Err(StoreError::Incompatible(format!("{} is unreadable ({}); {rebuild}", paths.db().display(), e.cause()))),
-            Err(e) => Err(e),
+            Err(e) => Err(e.or_disk_full()),
             Ok(_) => Ok(index),
         }
     }
@@ -250,7 +272,7 @@ impl Store {
                 self.index.close_open_attempts(&row.run_id, AttemptOutcome::Lost)?;
                 self.index.set_status(&row.run_id, RunStatus::Pending, None)?;
                 let epoch = files::resume_epoch(&self.paths.run(&row.run_id));
-                self.notes.push(format!("{folder}: its worker stopped with the orchestrator that ran it: back in the queue, {}", recover::resumes(epoch, true)));
+                self.notes.push(format!("{folder}: its worker stopped with the orchestrator that ran it: back in the queue: {}", recover::resumes(epoch)));
             }
         }
         Ok(recovered)

@@ -9,7 +9,7 @@ use crate::files::{self, AttemptLog};
 use crate::index::{AttemptOutcome, Index, RunRow, RunStatus};
 use crate::paths::{RunPaths, StorePaths, DB_FILE};
 use crate::zipcheck::Depth;
-use crate::{fsutil, Result};
+use crate::{fsutil, Result, StoreError};
 use std::collections::{HashMap, HashSet};
 use std::path::{Path, PathBuf};
 use tactile_core::layout;
@@ -38,7 +38,7 @@ pub(crate) fn open_index(paths: &StorePaths, notes: &mut Vec<String>) -> Result<
     } else {
         let folders = paths.run_folders().len();
         if folders == 0 {
-            return Ok((Index::open(&db)?, false));
+            return Ok((Index::open(&db).map_err(StoreError::or_disk_full)?, false));
         }
         // A write-ahead log without its database must not be replayed into the new one.
         for side in paths.db_sidecars().iter().filter(|p| p.exists()) {
@@ -46,7 +46,7 @@ pub(crate) fn open_index(paths: &StorePaths, notes: &mut Vec<String>) -> Result<
         }
         notes.push(format!("{} is missing: rebuilding it from the {folders} run folder(s)", db.display()));
     }
-    Ok((Index::open(&db)?, true))
+    Ok((Index::open(&db).map_err(StoreError::or_disk_full)?, true))
 }
 
 /// The index at `db`, or why it cannot be read (errors that are not about the file, such as a
@@ -55,13 +55,13 @@ fn open_checked(db: &Path) -> Result<std::result::Result<Index, String>> {
     let index = match Index::open(db) {
         Ok(index) => index,
         Err(e) if e.is_unreadable() => return Ok(Err(e.cause())),
-        Err(e) => return Err(e),
+        Err(e) => return Err(e.or_disk_full()),
     };
     match index.damage() {
         Ok(None) => Ok(Ok(index)),
         Ok(Some(found)) => Ok(Err(found)),
         Err(e) if e.is_unreadable() => Ok(Err(e.cause())),
-        Err(e) => Err(e),
+        Err(e) => Err(e.or_disk_full()),
     }
 }
 
@@ -189,23 +189,23 @@ fn add_run(ix: &Index, run: &RunPaths, revision: i64, notes: &mut Vec<String>) -
                 ix.set_status(&id, RunStatus::Failed, Some(&why))?;
                 format!("failed: its worker rejected its input ({why}); fix that, then `tactile run --retry-failed`")
             }
-            _ => resumes(epoch, logged.latest.is_some()),
+            (None, None) => "not started yet".to_string(),
+            (None, Some(_)) => format!("unfinished: {}", resumes(epoch)),
         },
     };
     let attempts = match logged.numbers.len() {
         0 => String::new(),
-        n => format!(", {n} attempt(s) in its logs"),
+        n => format!("; {n} attempt(s) in its logs"),
     };
     notes.push(format!("{}: {state}{attempts}", run.root().display()));
     Ok(())
 }
 
-/// What becomes of an unfinished run that resumes from `epoch`.
-pub(crate) fn resumes(epoch: u64, started: bool) -> String {
-    match (epoch, started) {
-        (0, false) => "not started yet".to_string(),
-        (0, true) => "unfinished, without a usable checkpoint: it starts again".to_string(),
-        (e, _) => format!("unfinished: it resumes from its checkpoint at epoch {e}"),
+/// Where an unfinished run goes on from: its checkpoint at `epoch`, or the start.
+pub(crate) fn resumes(epoch: u64) -> String {
+    match epoch {
+        0 => "it starts again (no usable checkpoint)".to_string(),
+        e => format!("it resumes from its checkpoint at epoch {e}"),
     }
 }
 
@@ -241,7 +241,7 @@ pub(crate) fn check_files(index: &mut Index, paths: &StorePaths, notes: &mut Vec
                 notes.push(format!("{damage}: set aside as {}; the run resumes from the checkpoint before it", kept.display()));
             }
         }
-        let resume = resumes(files::resume_epoch(&run), true);
+        let resume = format!("unfinished: {}", resumes(files::resume_epoch(&run)));
         let done = row.status == RunStatus::Done;
         match result {
             Err(damage) => {

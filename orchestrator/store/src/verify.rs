@@ -93,9 +93,13 @@ fn index_rows(paths: &StorePaths, v: &mut Verification) -> Option<Vec<RunRow>> {
         None => ix.runs().map(Ok),
         Some(found) => Ok(Err(found)),
     });
-    let why = match found {
+    let why = match found.map_err(StoreError::or_disk_full) {
         Ok(Ok(rows)) => return Some(rows),
         Ok(Err(found)) => found,
+        Err(e @ StoreError::DiskFull { .. }) => {
+            v.problem(&db, format!("cannot be read: {}", e.cause()), "free some space on its disk, then verify again");
+            return None;
+        }
         Err(e) => e.cause(),
     };
     v.problem(&db, format!("the index is unreadable ({why})"), format!("{RUN} sets it aside and rebuilds it from the run folders"));
