@@ -71,6 +71,10 @@ pub struct StatusArgs {
     /// Machine-readable output.
     #[arg(long)]
     pub json: bool,
+    /// Check the whole store instead: the index against the run folders, and every result,
+    /// spec, metrics file and checkpoint readable; exits 1 with a list when something is wrong.
+    #[arg(long)]
+    pub verify: bool,
 }
 
 /// `tactile plan ...`.

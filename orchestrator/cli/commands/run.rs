@@ -28,11 +28,7 @@ pub fn run(args: &RunArgs) -> Result<ExitCode> {
 
     // The store first: a second orchestrator must be refused before it touches anything.
     let store_dir = plan.store_dir();
-    let mut store = match Store::open(&store_dir) {
-        Ok(s) => s,
-        Err(e @ (StoreError::Locked(_) | StoreError::Incompatible(_))) => return Err(bad_input(e.to_string())),
-        Err(e) => return Err(e).with_context(|| format!("opening the store {}", store_dir.display())),
-    };
+    let mut store = open_store(&store_dir)?;
     if plan.sweep.backend == BackendKind::Slurm {
         return slurm::run(args, &plan, &specs, store);
     }
@@ -45,10 +41,8 @@ pub fn run(args: &RunArgs) -> Result<ExitCode> {
     let command = worker_command()?;
 
     wait_for_orphans(&store)?;
-    let recovered = store.reconcile()?;
-    if !recovered.is_empty() {
-        eprintln!("tactile: {} run(s) had finished while no orchestrator watched; recorded them", recovered.len());
-    }
+    store.reconcile()?;
+    print_notes(&mut store);
     let todo = prepare(&mut store, &plan, &specs, args, "")?;
 
     let jobs = args.jobs.or(Some(plan.sweep.jobs).filter(|j| *j > 0)).unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
@@ -81,6 +75,25 @@ pub fn run(args: &RunArgs) -> Result<ExitCode> {
     Ok(ExitCode::SUCCESS)
 }
 
+/// Open the store (taking its lock), which brings its index in line with the run folders (a
+/// lost or unreadable index is rebuilt from them), and say what that decided.
+fn open_store(dir: &std::path::Path) -> Result<Store> {
+    let mut store = match Store::open(dir) {
+        Ok(s) => s,
+        Err(e @ (StoreError::Locked(_) | StoreError::Incompatible(_))) => return Err(bad_input(e.to_string())),
+        Err(e) => return Err(e).with_context(|| format!("opening the store {}", dir.display())),
+    };
+    print_notes(&mut store);
+    Ok(store)
+}
+
+/// What the store decided about its runs and files since the last call, one line each.
+fn print_notes(store: &mut Store) {
+    for note in store.take_notes() {
+        eprintln!("tactile: {note}");
+    }
+}
+
 /// The runs left to do once the plan is in the store.
 struct Todo {
     rows: Vec<RunRow>,
@@ -110,6 +123,7 @@ fn prepare(store: &mut Store, plan: &Plan, specs: &[RunSpec], args: &RunArgs, ba
         StoreError::Incompatible(m) => bad_input(m),
         other => anyhow::Error::new(other),
     })?;
+    print_notes(store);
     eprintln!("tactile: sweep `{}` in {} (plan revision {}{backend})", plan.sweep.name, plan.store_dir().display(), change.revision);
     if change.changed {
         eprintln!(

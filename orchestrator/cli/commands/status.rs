@@ -1,4 +1,5 @@
-//! `tactile status`: every run's state, from the store's index.
+//! `tactile status`: every run's state, from the store's index; with `--verify`, the whole
+//! store checked against its run folders.
 
 use anyhow::Result;
 use serde_json::json;
@@ -6,12 +7,16 @@ use std::process::ExitCode;
 use std::collections::HashMap;
 use tactile_runner::slurm::{self, Slurm};
 use tactile_store::index::{Index, SlurmTaskRow};
+use tactile_store::verify::{self, Finding};
 use tactile_store::{RunStatus, Store};
 
 use crate::args::StatusArgs;
-use crate::failure::bad_input;
+use crate::failure::{bad_input, EXIT_FAILED};
 
 pub fn status(args: &StatusArgs) -> Result<ExitCode> {
+    if args.verify {
+        return verify_store(args);
+    }
     let index = Store::open_read_only(&args.dir).map_err(|e| bad_input(e.to_string()))?;
     let runs = index.runs_in_plan()?;
     let count = |s: RunStatus| runs.iter().filter(|r| r.status == s).count();
@@ -74,6 +79,24 @@ pub fn status(args: &StatusArgs) -> Result<ExitCode> {
         }
     }
     Ok(ExitCode::SUCCESS)
+}
+
+/// `--verify`: the list of problems (and notes) on stdout, exit 1 when there is a problem.
+fn verify_store(args: &StatusArgs) -> Result<ExitCode> {
+    let v = verify::verify(&args.dir).map_err(|e| bad_input(e.to_string()))?;
+    if args.json {
+        let mut out = serde_json::to_value(&v)?;
+        out["ok"] = v.ok().into();
+        println!("{}", serde_json::to_string_pretty(&out)?);
+    } else {
+        println!("verify {}: {} runs in the index, {} run folders, {} checkpoints read", args.dir.display(), v.runs_in_index, v.run_folders, v.checkpoints);
+        let print = |kind: &str, f: &Finding| println!("{kind}: {}: {}
+    fix: {}", f.path.display(), f.problem, f.fix);
+        v.problems.iter().for_each(|f| print("problem", f));
+        v.notes.iter().for_each(|f| print("note", f));
+        println!("{}", if v.ok() { "the store is sound".to_string() } else { format!("{} problem(s)", v.problems.len()) });
+    }
+    Ok(if v.ok() { ExitCode::SUCCESS } else { ExitCode::from(EXIT_FAILED) })
 }
 
 /// The latest Slurm task of every run, with the live queue state where `squeue` answers (the
