@@ -1,10 +1,15 @@
 //! Reading sweeps: one store (`results/<sweep>`) or a folder of stores (`results/`), split into
 //! experiments (one per sweep and object), with each run's learning curve from `metrics.jsonl`.
+//! A run the index has as done counts only with a valid `result.json`: a damaged or missing one
+//! makes it unfinished, with the file and what to do in its `problem`.
 
 use crate::curve;
 use std::path::{Path, PathBuf};
 use tactile_core::TactileConfig;
-use tactile_store::{RunStatus, Store, StorePaths};
+use tactile_store::{files, RunPaths, RunStatus, Store, StorePaths};
+
+/// The `status` of a run the index has as done whose `result.json` is damaged or missing.
+pub const DAMAGED: &str = "damaged";
 
 /// One run as the analysis sees it.
 #[derive(Debug, Clone, PartialEq)]
@@ -92,8 +97,11 @@ pub fn load_store(dir: &Path) -> Result<Vec<Experiment>, String> {
                 .or_else(|| TactileConfig::from_names(r.regions.iter().map(String::as_str)).ok())
                 .ok_or_else(|| format!("{}: run {} has an unknown configuration `{}`", dir.display(), r.run_id, r.config_id))?;
             let rp = paths.run(&r.run_id);
-            let done = r.status == RunStatus::Done;
-            let (curve, problem) = if done {
+            let damage = if r.status == RunStatus::Done { result_damage(&rp) } else { None };
+            let done = r.status == RunStatus::Done && damage.is_none();
+            let (curve, problem) = if let Some(d) = damage {
+                (None, Some(d))
+            } else if done {
                 match curve::read_metrics(&rp.metrics()) {
                     Ok(c) if !c.is_empty() => (Some(c), None),
                     Ok(_) => (None, Some("metrics.jsonl is empty".to_string())),
@@ -108,7 +116,11 @@ pub fn load_store(dir: &Path) -> Result<Vec<Experiment>, String> {
                 label: r.label.clone(),
                 seed: r.seed,
                 done,
-                status: serde_json::to_value(r.status).ok().and_then(|v| v.as_str().map(str::to_string)).unwrap_or_default(),
+                status: if r.status == RunStatus::Done && !done {
+                    DAMAGED.to_string()
+                } else {
+                    serde_json::to_value(r.status).ok().and_then(|v| v.as_str().map(str::to_string)).unwrap_or_default()
+                },
                 epochs_total: r.epochs_total,
                 curve,
                 result_score: r.score,
@@ -119,4 +131,19 @@ pub fn load_store(dir: &Path) -> Result<Vec<Experiment>, String> {
         out.push(Experiment { name, sweep: sweep.clone(), object: object.clone(), runs });
     }
     Ok(out)
+}
+
+/// What is wrong with the `result.json` of a run the index has as done, and what to do.
+fn result_damage(run: &RunPaths) -> Option<String> {
+    let what = match files::read_result(run) {
+        Ok(Some(_)) => return None,
+        Ok(None) => format!("{} is missing although the index has the run as done", run.result().display()),
+        Err(d) => d.to_string(),
+    };
+    Some(format!("{what}: the run is left out as unfinished; `tactile run` on the sweep's plan resumes it from its checkpoint"))
+}
+
+/// The problems of runs left out because their `result.json` is damaged or missing.
+pub fn damaged_results(experiments: &[Experiment]) -> Vec<&str> {
+    experiments.iter().flat_map(|e| &e.runs).filter(|r| r.status == DAMAGED).filter_map(|r| r.problem.as_deref()).collect()
 }

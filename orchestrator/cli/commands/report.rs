@@ -60,6 +60,9 @@ pub fn report(args: &ReportArgs) -> Result<ExitCode> {
     let mut opts = options(&args.score, args.window, args.bootstrap, args.top_k, args.seed)?;
     opts.curves = args.curves.split(',').map(str::trim).filter(|s| !s.is_empty()).map(str::to_string).collect();
     let experiments = sweep::load(&args.path).map_err(bad_input)?;
+    for problem in sweep::damaged_results(&experiments) {
+        eprintln!("tactile: warning: {problem}");
+    }
     let rep = report::analyze(&experiments, &opts).map_err(|e| bad_input(format!("{}: {e}", args.path.display())))?;
     let out = args.out.clone().unwrap_or_else(|| args.path.join("report"));
     std::fs::create_dir_all(&out).map_err(|e| bad_input(format!("{}: {e}", out.display())))?;
