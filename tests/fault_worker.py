@@ -13,14 +13,20 @@ chosen with the environment variable FAULTS, a comma-separated list of `fault:co
 - `bad_input:L`   L reports bad input and exits 2
 EPOCH_S (default 0.05) is the time per epoch. Every completed run appends one line to
 `completions.log` in its run folder, so tests can count how often a run finished.
+
+Checkpoints are laid out as the real worker's: `checkpoints/epoch-NNNNN.pt`, zip archives (as
+`torch.save` writes them; here one JSON member), written atomically, the newest two kept, and a
+damaged newest one falls back to the one before.
 """
 
 import hashlib
+import io
 import json
 import os
 import signal
 import sys
 import time
+import zipfile
 
 stop = False
 
@@ -42,6 +48,41 @@ def atomic_write(path, text):
         f.flush()
         os.fsync(f.fileno())
     os.replace(tmp, path)
+
+
+def save_checkpoint(directory, state):
+    """Write the checkpoint of ``state["epoch"]`` and keep the newest two; returns its name."""
+    os.makedirs(directory, exist_ok=True)
+    buf = io.BytesIO()
+    with zipfile.ZipFile(buf, "w", zipfile.ZIP_STORED) as z:
+        z.writestr("fake/state.json", json.dumps(state))
+    name = f"epoch-{state['epoch']:05d}.pt"
+    tmp = os.path.join(directory, f".{name}.tmp-{os.getpid()}")
+    with open(tmp, "wb") as f:
+        f.write(buf.getvalue())
+        f.flush()
+        os.fsync(f.fileno())
+    os.replace(tmp, os.path.join(directory, name))
+    for old in checkpoint_names(directory)[:-2]:
+        os.unlink(os.path.join(directory, old))
+    return name
+
+
+def checkpoint_names(directory):
+    if not os.path.isdir(directory):
+        return []
+    return sorted(n for n in os.listdir(directory) if n.startswith("epoch-") and n.endswith(".pt"))
+
+
+def load_checkpoint(directory):
+    """The newest readable checkpoint's state, or a fresh one."""
+    for name in reversed(checkpoint_names(directory)):
+        try:
+            with zipfile.ZipFile(os.path.join(directory, name)) as z:
+                return json.loads(z.read("fake/state.json"))
+        except (OSError, ValueError, zipfile.BadZipFile, KeyError) as e:
+            sys.stderr.write(f"warning: cannot read checkpoint {name}: {e}\n")
+    return {"epoch": 0, "curve": []}
 
 
 def main():
@@ -67,8 +108,8 @@ def main():
         emit("error", message="spec.json: unknown task key `frobnicate`", kind="bad_input")
         return 2
 
-    ckpt = os.path.join(run_dir, "checkpoint.json")
-    state = json.load(open(ckpt)) if os.path.exists(ckpt) else {"epoch": 0, "curve": []}
+    ckpt_dir = os.path.join(run_dir, "checkpoints")
+    state = load_checkpoint(ckpt_dir)
     emit("started", run_id=spec["run_id"], resumed_from_epoch=state["epoch"], pid=os.getpid())
     epochs = spec["budget"]["epochs"]
     every = spec["budget"]["checkpoint_every"]
@@ -77,8 +118,8 @@ def main():
 
     while state["epoch"] < epochs:
         if stop:
-            atomic_write(ckpt, json.dumps(state))
-            emit("checkpoint", epoch=state["epoch"], path="checkpoint.json")
+            name = save_checkpoint(ckpt_dir, state)
+            emit("checkpoint", epoch=state["epoch"], path=f"checkpoints/{name}")
             emit("error", message="interrupted", kind="interrupted")
             return 3
         e = state["epoch"] + 1
@@ -96,8 +137,8 @@ def main():
         state["curve"].append(cs)
         emit("epoch", epoch=e, env_steps=e * 16, steps_per_s=1000.0, consecutive_successes=cs, episode_return=None)
         if e % every == 0 or e == epochs:
-            atomic_write(ckpt, json.dumps(state))
-            emit("checkpoint", epoch=e, path="checkpoint.json")
+            name = save_checkpoint(ckpt_dir, state)
+            emit("checkpoint", epoch=e, path=f"checkpoints/{name}")
 
     score = sum(state["curve"]) / len(state["curve"])
     result = {

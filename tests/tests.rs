@@ -5,6 +5,8 @@
 //!   or is interrupted; `kill -9` of the orchestrator; the store lock; a changed plan.
 //! - `sweep_real`: a tiny sweep with the real Python worker (MuJoCo and PPO).
 //! - `sweep_slurm`: the Slurm backend against a real single-node Slurm started by the test.
+//! - `store_recovery`: a lost or unreadable index rebuilt from the run folders, torn results and
+//!   checkpoints, a full disk, `tactile status --verify`.
 //! - `report`: designs, region importance and the report of a sweep.
 //! - `view`: recorded episodes turned into Rerun recordings.
 
@@ -12,6 +14,7 @@ mod util;
 
 mod plan_check;
 mod report;
+mod store_recovery;
 mod sweep_faults;
 mod sweep_real;
 mod sweep_slurm;

@@ -97,7 +97,70 @@ pub fn wait_for_checkpoints(store: &Path, runs: usize, limit: Duration) {
     wait_until("checkpoints", limit, || {
         store.join("runs").exists() && {
             let dirs = run_dirs(store);
-            dirs.len() == runs && dirs.iter().all(|r| r.join("checkpoint.json").exists())
+            dirs.len() == runs && dirs.iter().all(|r| !checkpoints(r).is_empty())
         }
     });
+}
+
+/// The checkpoint files of a run folder (`checkpoints/epoch-NNNNN.pt`), oldest first.
+pub fn checkpoints(run: &Path) -> Vec<PathBuf> {
+    let Ok(entries) = std::fs::read_dir(run.join("checkpoints")) else { return Vec::new() };
+    let mut v: Vec<PathBuf> = entries
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.file_name().and_then(|n| n.to_str()).is_some_and(|n| n.starts_with("epoch-") && n.ends_with(".pt")))
+        .collect();
+    v.sort();
+    v
+}
+
+/// A small tmpfs, mounted for one test and unmounted when dropped: a disk that fills up.
+pub struct Tmpfs {
+    dir: tempfile::TempDir,
+}
+
+impl Tmpfs {
+    /// Where it is mounted.
+    pub fn path(&self) -> &Path {
+        self.dir.path()
+    }
+}
+
+impl Drop for Tmpfs {
+    fn drop(&mut self) {
+        let _ = Command::new("umount").arg("--lazy").arg(self.dir.path()).status();
+    }
+}
+
+/// Mount a tmpfs of `size` (`mount -t tmpfs -o size=SIZE`, which needs root) for `test`; `None`
+/// (after printing why, past the harness's capture) when that cannot be done here. Under CI (`CI`
+/// set; CI runs as root) a tmpfs that cannot be mounted is a failure, never a silent pass.
+pub fn small_tmpfs(test: &str, size: &str) -> Option<Tmpfs> {
+    let dir = tempfile::tempdir().expect("tmp");
+    let out = Command::new("mount").args(["-t", "tmpfs", "-o", &format!("size={size}"), "tmpfs"]).arg(dir.path()).output();
+    let why = match out {
+        Ok(o) if o.status.success() => return Some(Tmpfs { dir }),
+        Ok(o) => String::from_utf8_lossy(&o.stderr).trim().to_string(),
+        Err(e) => format!("cannot run `mount`: {e}"),
+    };
+    assert!(std::env::var_os("CI").is_none(), "CI is set but {test} could not mount a tmpfs: {why}");
+    use std::io::Write;
+    let _ = writeln!(std::io::stderr(), "SKIPPED {test}: cannot mount a tmpfs here ({why}); run the tests as root to cover a full disk");
+    None
+}
+
+/// Fill the file system of `dir` with one file until it has no space left; returns that file.
+pub fn fill_disk(dir: &Path) -> PathBuf {
+    use std::io::Write;
+    let path = dir.join("filler");
+    let mut f = std::fs::File::create(&path).expect("filler");
+    let chunk = vec![0u8; 64 * 1024];
+    loop {
+        match f.write(&chunk) {
+            Ok(0) => break,
+            Ok(_) => {}
+            Err(e) if e.raw_os_error() == Some(28) => break,
+            Err(e) => panic!("filling {}: {e}", dir.display()),
+        }
+    }
+    path
 }

@@ -1,0 +1,286 @@
+//! The run folders are the truth: a store whose index is lost or unreadable is rebuilt from them
+//! and runs nothing twice (after a finished sweep, and mid-sweep with the orchestrator killed);
+//! a torn `result.json` or checkpoint is reported with its path and its run resumes; a full disk
+//! is a clear error that loses nothing; `tactile status --verify` lists what is wrong.
+
+use crate::util::{checkpoints, completions, fill_disk, run_dirs, small_tmpfs, status_json, tactile, tactile_with_fake_worker, text, wait_until, write_plan};
+use std::path::{Path, PathBuf};
+use std::process::Output;
+use std::time::Duration;
+
+const CONFIGS: &[(&str, &str)] = &[("B1", ""), ("B2", "\"fingertips\""), ("A", "\"THdis\""), ("B", "\"MFpalm\""), ("C", "\"FFdis\""), ("D", "\"RFdis\"")];
+
+/// What `tactile status --json` says of every run, in id order (fields a rebuilt index must
+/// give back as they were).
+fn runs(store: &Path) -> Vec<serde_json::Value> {
+    let v = status_json(store);
+    let mut out: Vec<serde_json::Value> = v["runs"]
+        .as_array()
+        .expect("runs")
+        .iter()
+        .map(|r| {
+            let keep = ["run_id", "label", "status", "in_plan", "attempts", "failed_attempts", "epochs_done", "env_steps", "consecutive_successes", "score", "wall_s"];
+            keep.iter().map(|k| (k.to_string(), r[*k].clone())).collect::<serde_json::Map<_, _>>().into()
+        })
+        .collect();
+    out.sort_by(|a, b| a["run_id"].as_str().cmp(&b["run_id"].as_str()));
+    out
+}
+
+fn scores(store: &Path) -> Vec<(String, serde_json::Value)> {
+    runs(store).into_iter().map(|r| (r["run_id"].as_str().expect("id").to_string(), r["score"].clone())).collect()
+}
+
+fn remove_index(store: &Path) {
+    for name in ["index.sqlite", "index.sqlite-wal", "index.sqlite-shm"] {
+        let _ = std::fs::remove_file(store.join(name));
+    }
+}
+
+fn run(plan: &Path, epoch_s: &str) -> Output {
+    tactile_with_fake_worker("").arg("run").arg(plan).env("EPOCH_S", epoch_s).output().expect("run")
+}
+
+fn verify(store: &Path) -> Output {
+    tactile().args(["status", "--verify"]).arg(store).output().expect("verify")
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+/// The run folder of the run labelled `label`.
+fn folder(store: &Path, label: &str) -> PathBuf {
+    let v = status_json(store);
+    let r = v["runs"].as_array().expect("runs").iter().find(|r| r["label"] == label).expect("label").clone();
+    store.join("runs").join(r["run_id"].as_str().expect("id"))
+}
+
+/// Keep the first half of a file: a write torn by a crash or a full disk.
+fn tear(path: &Path) {
+    let bytes = std::fs::read(path).expect("read");
+    std::fs::write(path, &bytes[..bytes.len() / 2]).expect("tear");
+}
+
+#[test]
+fn index_removed_after_a_finished_sweep_is_rebuilt_and_nothing_runs_again() {
+    let dir = tempfile::tempdir().expect("tmp");
+    let plan = write_plan(dir.path(), "lost", CONFIGS, "", 3);
+    let out = run(&plan, "0.01");
+    assert!(out.status.success(), "{}", text(&out));
+    let store = dir.path().join("results/lost");
+    let before = runs(&store);
+
+    remove_index(&store);
+    let out = tactile().arg("status").arg(&store).output().expect("status");
+    assert_eq!(out.status.code(), Some(2), "{}", text(&out));
+    assert!(stderr(&out).contains("index.sqlite is missing; `tactile run` on the sweep's plan rebuilds it"), "{}", text(&out));
+    let out = verify(&store);
+    assert_eq!(out.status.code(), Some(1), "{}", text(&out));
+    assert!(String::from_utf8_lossy(&out.stdout).contains("the index is missing"), "{}", text(&out));
+
+    let out = run(&plan, "0.01");
+    assert!(out.status.success(), "{}", text(&out));
+    let err = stderr(&out);
+    assert!(err.contains("index.sqlite is missing: rebuilding it from the 6 run folder(s)"), "{err}");
+    assert!(err.contains("rebuilt index.sqlite from the run folders: 6 run(s) (6 done, 0 failed, 0 to run)"), "{err}");
+    assert_eq!(err.matches(": done (its result.json, score").count(), 6, "one decision per run: {err}");
+    assert!(err.contains("6 runs: 6 done, 0 to run"), "{err}");
+    assert!(!err.contains("the plan changed"), "the plan revision came back from plans/: {err}");
+    for r in run_dirs(&store) {
+        assert_eq!(completions(&r), 1, "{} finished once", r.display());
+    }
+    assert_eq!(runs(&store), before, "the rebuilt index says what the lost one said");
+
+    // An unreadable index (not a database at all) is set aside and rebuilt the same way.
+    remove_index(&store);
+    std::fs::write(store.join("index.sqlite"), "this is a torn line, not a database\n").expect("garbage");
+    let out = run(&plan, "0.01");
+    assert!(out.status.success(), "{}", text(&out));
+    assert!(stderr(&out).contains("is unreadable (file is not a database): set aside as"), "{}", text(&out));
+    assert!(store.join("index.sqlite.damaged").exists());
+    assert_eq!(runs(&store), before);
+    for r in run_dirs(&store) {
+        assert_eq!(completions(&r), 1);
+    }
+    let out = verify(&store);
+    assert!(out.status.success(), "{}", text(&out));
+    assert!(String::from_utf8_lossy(&out.stdout).contains("the store is sound"), "{}", text(&out));
+}
+
+#[test]
+fn index_removed_mid_sweep_and_the_orchestrator_killed_then_every_run_finishes_exactly_once() {
+    let configs = &CONFIGS[..4];
+    let reference = tempfile::tempdir().expect("tmp");
+    let plan = write_plan(reference.path(), "midway", configs, "", 8);
+    let out = run(&plan, "0.01");
+    assert!(out.status.success(), "{}", text(&out));
+
+    let dir = tempfile::tempdir().expect("tmp");
+    let plan = write_plan(dir.path(), "midway", configs, "", 8);
+    let store = dir.path().join("results/midway");
+    let mut child = tactile_with_fake_worker("").arg("run").arg(&plan).env("EPOCH_S", "0.1").stderr(std::process::Stdio::null()).spawn().expect("spawn");
+    let finished = |s: &Path| run_dirs(s).iter().filter(|r| r.join("result.json").exists()).count();
+    wait_until("a finished run", Duration::from_secs(60), || store.join("runs").exists() && finished(&store) >= 1);
+    remove_index(&store);
+    // The orchestrator goes on a little on the deleted file (starting another run), then dies.
+    std::thread::sleep(Duration::from_millis(400));
+    child.kill().expect("kill -9");
+    child.wait().expect("reap");
+    assert!(finished(&store) < 4, "killed before the end");
+
+    let out = run(&plan, "0.01");
+    assert!(out.status.success(), "{}", text(&out));
+    assert!(stderr(&out).contains("index.sqlite is missing: rebuilding it from the 4 run folder(s)"), "{}", text(&out));
+    for r in run_dirs(&store) {
+        assert_eq!(completions(&r), 1, "{} finished exactly once\n{}", r.display(), text(&out));
+    }
+    assert_eq!(scores(&store), scores(&reference.path().join("results/midway")), "same results as the uninterrupted sweep");
+    let out = verify(&store);
+    assert!(out.status.success(), "{}", text(&out));
+}
+
+#[test]
+fn torn_result_json_is_reported_and_its_run_resumes_from_its_checkpoint() {
+    let dir = tempfile::tempdir().expect("tmp");
+    let plan = write_plan(dir.path(), "torn", &CONFIGS[..4], "", 3);
+    let out = run(&plan, "0.01");
+    assert!(out.status.success(), "{}", text(&out));
+    let store = dir.path().join("results/torn");
+    let before = scores(&store);
+    let a = folder(&store, "A");
+    let result = a.join("result.json");
+    tear(&result);
+
+    let out = verify(&store);
+    assert_eq!(out.status.code(), Some(1), "{}", text(&out));
+    let listed = String::from_utf8_lossy(&out.stdout);
+    assert!(listed.contains(&format!("problem: {}: damaged (EOF while parsing", result.display())), "{listed}");
+    assert!(listed.contains("sets it aside and resumes the run from its checkpoint"), "{listed}");
+
+    let out = tactile().args(["report", "--no-mujoco", "--bootstrap", "20"]).arg(&store).output().expect("report");
+    assert!(out.status.success(), "{}", text(&out));
+    assert!(stderr(&out).contains(&format!("tactile: warning: {} is damaged (EOF while parsing", result.display())), "{}", text(&out));
+    assert!(stderr(&out).contains("3 of 4 runs used (1 missing)"), "left out as unfinished, not trusted: {}", text(&out));
+
+    let out = run(&plan, "0.01");
+    assert!(out.status.success(), "{}", text(&out));
+    assert!(stderr(&out).contains(&format!("{} is damaged (EOF while parsing", result.display())), "{}", text(&out));
+    assert!(stderr(&out).contains("the run is unfinished: it resumes from its checkpoint at epoch 3"), "{}", text(&out));
+    assert!(stderr(&out).contains("4 runs: 3 done, 1 to run"), "{}", text(&out));
+    assert!(a.join("result.json.damaged").exists(), "the torn file is kept");
+    for r in run_dirs(&store) {
+        // The torn run's worker wrote its result a second time (from its last checkpoint).
+        assert_eq!(completions(&r), if r == a { 2 } else { 1 }, "{}", r.display());
+    }
+    assert_eq!(scores(&store), before);
+    let events = std::fs::read_to_string(a.join("logs/attempt-2.events.jsonl")).expect("events");
+    assert!(events.contains("\"resumed_from_epoch\": 3"), "resumed, not trained again: {events}");
+    let out = verify(&store);
+    assert!(out.status.success(), "{}", text(&out));
+}
+
+#[test]
+fn torn_checkpoint_is_set_aside_and_the_run_resumes_from_the_one_before() {
+    let reference = tempfile::tempdir().expect("tmp");
+    let plan = write_plan(reference.path(), "ckpt", &CONFIGS[..2], "", 30);
+    let out = run(&plan, "0.002");
+    assert!(out.status.success(), "{}", text(&out));
+
+    let dir = tempfile::tempdir().expect("tmp");
+    let plan = write_plan(dir.path(), "ckpt", &CONFIGS[..2], "", 30);
+    let store = dir.path().join("results/ckpt");
+    let child = tactile_with_fake_worker("").arg("run").arg(&plan).env("EPOCH_S", "0.05").stderr(std::process::Stdio::piped()).spawn().expect("spawn");
+    wait_until("two checkpoints of each run", Duration::from_secs(30), || {
+        store.join("runs").exists() && run_dirs(&store).len() == 2 && run_dirs(&store).iter().all(|r| checkpoints(r).len() == 2)
+    });
+    assert!(std::process::Command::new("kill").args(["-INT", &child.id().to_string()]).status().expect("kill").success());
+    let out = child.wait_with_output().expect("wait");
+    assert_eq!(out.status.code(), Some(130), "{}", text(&out));
+
+    let b1 = folder(&store, "B1");
+    let kept = checkpoints(&b1);
+    let (older, newest) = (kept[0].clone(), kept[1].clone());
+    let epoch = |p: &Path| p.file_name().and_then(|n| n.to_str()).and_then(|n| n[6..11].parse::<u64>().ok()).expect("epoch");
+    tear(&newest);
+    let out = verify(&store);
+    assert_eq!(out.status.code(), Some(1), "{}", text(&out));
+    assert!(String::from_utf8_lossy(&out.stdout).contains(&format!("problem: {}: damaged (no end-of-archive record", newest.display())), "{}", text(&out));
+
+    let out = run(&plan, "0.002");
+    assert!(out.status.success(), "{}", text(&out));
+    let err = stderr(&out);
+    assert!(err.contains(&format!("{} is damaged (no end-of-archive record", newest.display())) && err.contains("resumes from the checkpoint before it"), "{err}");
+    let events = std::fs::read_to_string(b1.join("logs/attempt-2.events.jsonl")).expect("events");
+    assert!(events.contains(&format!("\"resumed_from_epoch\": {}", epoch(&older))), "resumed from epoch {}: {events}", epoch(&older));
+    assert!(newest.with_file_name(format!("{}.damaged", newest.file_name().expect("name").to_string_lossy())).exists(), "kept aside");
+    for r in run_dirs(&store) {
+        assert_eq!(completions(&r), 1);
+    }
+    assert_eq!(scores(&store), scores(&reference.path().join("results/ckpt")), "same results as the uninterrupted sweep");
+
+    // A torn checkpoint of a finished run: reported, and the run stays done.
+    let last = checkpoints(&b1).pop().expect("a checkpoint");
+    tear(&last);
+    let out = verify(&store);
+    assert_eq!(out.status.code(), Some(1), "{}", text(&out));
+    assert!(String::from_utf8_lossy(&out.stdout).contains("nothing needs it: the run is finished"), "{}", text(&out));
+    let out = run(&plan, "0.002");
+    assert!(out.status.success() && stderr(&out).contains("2 runs: 2 done, 0 to run"), "{}", text(&out));
+    assert_eq!(completions(&b1), 1);
+}
+
+/// `tactile run` stopped on the full disk with an error that says so and what to do, and left
+/// the finished results and the index as they were.
+fn assert_stopped_by_the_full_disk(out: &Output, store: &Path, results: &[String]) {
+    assert_eq!(out.status.code(), Some(1), "{}", text(out));
+    let err = stderr(out);
+    assert!(err.contains("free some space and run the same command again (finished runs are kept)"), "{err}");
+    assert!(!err.contains("rebuilding") && !store.join("index.sqlite.damaged").exists(), "a full disk is not a damaged index: {err}");
+    let now: Vec<String> = run_dirs(store).iter().filter(|r| r.join("result.json").exists()).map(|r| std::fs::read_to_string(r.join("result.json")).expect("result")).collect();
+    assert_eq!(now, results, "finished results untouched");
+}
+
+#[test]
+fn full_disk_is_a_clear_error_that_loses_no_finished_run() {
+    let Some(disk) = small_tmpfs("full_disk_is_a_clear_error_that_loses_no_finished_run", "16m") else { return };
+    // The same sweep grown by two runs (written first: both plans are `full.toml` to write_plan).
+    let grown = disk.path().join("grown.toml");
+    std::fs::rename(write_plan(disk.path(), "full", &CONFIGS[..4], "", 3), &grown).expect("grown plan");
+    let plan = write_plan(disk.path(), "full", &CONFIGS[..2], "", 3);
+    let out = run(&plan, "0.01");
+    assert!(out.status.success(), "{}", text(&out));
+    let store = disk.path().join("results/full");
+    // A look with `tactile status` leaves the index's write-ahead log and shared memory behind.
+    let before = runs(&store);
+    let results: Vec<String> = run_dirs(&store).iter().map(|r| std::fs::read_to_string(r.join("result.json")).expect("result")).collect();
+
+    // Full while the index's files are all there: the first write fails.
+    let filler = fill_disk(disk.path());
+    let out = run(&grown, "0.01");
+    assert!(stderr(&out).contains("No space left on device") || stderr(&out).contains("database or disk is full"), "{}", text(&out));
+    assert_stopped_by_the_full_disk(&out, &store, &results);
+    assert_eq!(runs(&store), before, "the index is as it was");
+    std::fs::remove_file(&filler).expect("free space");
+
+    // Full after the last orchestrator closed the index (SQLite removed its shared memory then):
+    // opening it fails, with only "disk I/O error" from SQLite.
+    let out = run(&plan, "0.01");
+    assert!(out.status.success() && !store.join("index.sqlite-shm").exists(), "{}", text(&out));
+    let filler = fill_disk(disk.path());
+    let out = run(&grown, "0.01");
+    assert!(stderr(&out).contains("index.sqlite: disk I/O error: the disk is full"), "{}", text(&out));
+    assert_stopped_by_the_full_disk(&out, &store, &results);
+    let out = tactile().arg("status").arg(&store).output().expect("status");
+    assert!(!out.status.success() && stderr(&out).contains("the disk is full; free some space"), "{}", text(&out));
+    std::fs::remove_file(&filler).expect("free space");
+
+    let out = run(&grown, "0.01");
+    assert!(out.status.success(), "{}", text(&out));
+    assert!(stderr(&out).contains("4 runs: 2 done, 2 to run"), "{}", text(&out));
+    for r in run_dirs(&store) {
+        assert_eq!(completions(&r), 1, "{}", r.display());
+    }
+    let out = verify(&store);
+    assert!(out.status.success(), "{}", text(&out));
+}
