@@ -133,10 +133,12 @@ pub fn load_store(dir: &Path) -> Result<Vec<Experiment>, String> {
     Ok(out)
 }
 
-/// What is wrong with the `result.json` of a run the index has as done, and what to do.
+/// What is wrong with the `result.json` of a run the index has as done, and what to do (one
+/// written by another version of tactile is not wrong: the index has its score).
 fn result_damage(run: &RunPaths) -> Option<String> {
     let what = match files::read_result(run) {
         Ok(Some(_)) => return None,
+        Err(d) if d.other_version => return None,
         Ok(None) => format!("{} is missing although the index has the run as done", run.result().display()),
         Err(d) => d.to_string(),
     };

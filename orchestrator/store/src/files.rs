@@ -9,8 +9,8 @@ use crate::zipcheck::{self, Depth};
 use serde::Serialize;
 use std::path::{Path, PathBuf};
 use tactile_core::protocol::{self, WorkerEvent};
-use tactile_core::results::RunResult;
-use tactile_core::spec::RunSpec;
+use tactile_core::results::{RunResult, RESULT_SCHEMA_VERSION};
+use tactile_core::spec::{RunSpec, SPEC_SCHEMA_VERSION};
 
 /// A file that is there but cannot be used: its path and what is wrong with it.
 #[derive(Debug, Clone, PartialEq, Eq, Serialize)]
@@ -19,20 +19,34 @@ pub struct Damage {
     pub path: PathBuf,
     /// What is wrong, in a few words.
     pub problem: String,
+    /// The file is whole but was written by another version of tactile (another
+    /// `schema_version`): nothing is wrong with it, this build just cannot read it, so it is
+    /// kept as it is rather than treated as damaged.
+    pub other_version: bool,
+}
+
+impl Damage {
+    fn new(path: &Path, problem: impl Into<String>) -> Damage {
+        Damage { path: path.to_path_buf(), problem: problem.into(), other_version: false }
+    }
 }
 
 impl std::fmt::Display for Damage {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        write!(f, "{} is damaged ({})", self.path.display(), self.problem)
+        if self.other_version {
+            write!(f, "{} was written by another version of tactile ({})", self.path.display(), self.problem)
+        } else {
+            write!(f, "{} is damaged ({})", self.path.display(), self.problem)
+        }
     }
 }
 
 /// The text of `path`: `None` when there is no such file.
 fn read_text(path: &Path) -> Result<Option<String>, Damage> {
     match std::fs::read(path) {
-        Ok(bytes) => String::from_utf8(bytes).map(Some).map_err(|_| Damage { path: path.to_path_buf(), problem: "not UTF-8 text".into() }),
+        Ok(bytes) => String::from_utf8(bytes).map(Some).map_err(|_| Damage::new(path, "not UTF-8 text")),
         Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(None),
-        Err(e) => Err(Damage { path: path.to_path_buf(), problem: e.to_string() }),
+        Err(e) => Err(Damage::new(path, e.to_string())),
     }
 }
 
@@ -40,16 +54,27 @@ fn read_text(path: &Path) -> Result<Option<String>, Damage> {
 /// names the whole path.
 fn problem(path: &Path, message: String) -> Damage {
     let name = path.file_name().map(|n| format!("{}: ", n.to_string_lossy())).unwrap_or_default();
-    Damage { path: path.to_path_buf(), problem: message.strip_prefix(&name).map(str::to_string).unwrap_or(message) }
+    Damage::new(path, message.strip_prefix(&name).map(str::to_string).unwrap_or(message))
+}
+
+/// `text` is JSON, and its `schema_version` (when it has one) is `ours`; another version is
+/// [`Damage::other_version`].
+fn check_version(path: &Path, text: &str, ours: u32) -> Result<(), Damage> {
+    let value: serde_json::Value = serde_json::from_str(text).map_err(|e| Damage::new(path, e.to_string()))?;
+    match value.get("schema_version").and_then(serde_json::Value::as_u64) {
+        Some(v) if v != u64::from(ours) => Err(Damage { other_version: true, ..Damage::new(path, format!("schema_version {v}; this build reads {ours}")) }),
+        _ => Ok(()),
+    }
 }
 
 /// The run's `spec.json`: `None` when there is none.
 pub fn read_spec(run: &RunPaths) -> Result<Option<RunSpec>, Damage> {
     let path = run.spec();
     let Some(text) = read_text(&path)? else { return Ok(None) };
+    check_version(&path, &text, SPEC_SCHEMA_VERSION)?;
     let spec = RunSpec::from_json(&text).map_err(|e| problem(&path, e))?;
     if spec.run_id != run.run_id() {
-        return Err(Damage { path, problem: format!("its run_id `{}` is not this folder's run", spec.run_id) });
+        return Err(Damage::new(&path, format!("its run_id `{}` is not this folder's run", spec.run_id)));
     }
     Ok(Some(spec))
 }
@@ -58,12 +83,13 @@ pub fn read_spec(run: &RunPaths) -> Result<Option<RunSpec>, Damage> {
 pub fn read_result(run: &RunPaths) -> Result<Option<RunResult>, Damage> {
     let path = run.result();
     let Some(text) = read_text(&path)? else { return Ok(None) };
+    check_version(&path, &text, RESULT_SCHEMA_VERSION)?;
     RunResult::from_json_for(&text, &run.run_id()).map(Some).map_err(|e| problem(&path, e))
 }
 
 /// Is the checkpoint at `path` a whole archive?
 pub fn check_checkpoint(path: &Path, depth: Depth) -> Result<(), Damage> {
-    zipcheck::check(path, depth).map_err(|problem| Damage { path: path.to_path_buf(), problem })
+    zipcheck::check(path, depth).map_err(|problem| Damage::new(path, problem))
 }
 
 /// The run's checkpoints that are damaged, newest first.
@@ -83,7 +109,7 @@ pub fn check_metrics(run: &RunPaths) -> Result<(), Damage> {
     let Some(text) = read_text(&path)? else { return Ok(()) };
     for (i, line) in text.lines().enumerate().filter(|(_, l)| !l.trim().is_empty()) {
         if !serde_json::from_str::<serde_json::Value>(line).is_ok_and(|v| v.is_object()) {
-            return Err(Damage { path, problem: format!("line {} is not a JSON object", i + 1) });
+            return Err(Damage::new(&path, format!("line {} is not a JSON object", i + 1)));
         }
     }
     Ok(())
@@ -161,6 +187,10 @@ mod tests {
         let e = read_result(&r).unwrap_err();
         assert!(e.problem.contains("EOF") && e.path == r.result(), "{e}");
         assert!(e.to_string().starts_with(&format!("{} is damaged (", r.result().display())), "{e}");
+        assert!(!e.other_version);
+        std::fs::write(r.result(), r#"{"schema_version": 99, "run_id": "r1", "something": "new"}"#).expect("write");
+        let e = read_result(&r).unwrap_err();
+        assert!(e.other_version && e.to_string().contains("another version of tactile (schema_version 99; this build reads 1)"), "{e}");
     }
 
     #[test]

@@ -236,7 +236,7 @@ impl Store {
                 Ok(Some(_)) => {}
                 Ok(None) => fsutil::write_atomic(&run.spec(), spec.to_json().as_bytes())?,
                 Err(damage) => {
-                    let kept = fsutil::set_aside(&damage.path, recover::DAMAGED)?;
+                    let kept = fsutil::set_aside(&damage.path, if damage.other_version { "other-version" } else { recover::DAMAGED })?;
                     fsutil::write_atomic(&run.spec(), spec.to_json().as_bytes())?;
                     self.notes.push(format!("{damage}: set aside as {}; wrote the plan's spec of the run again", kept.display()));
                 }

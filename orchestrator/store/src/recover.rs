@@ -156,6 +156,10 @@ fn add_run(ix: &Index, run: &RunPaths, revision: i64, notes: &mut Vec<String>) -
             notes.push(format!("{}: no {}, so not a run of this store: left out of the index", run.root().display(), layout::SPEC));
             return Ok(());
         }
+        Err(damage) if damage.other_version => {
+            notes.push(format!("{damage}: the folder is left out of the index"));
+            return Ok(());
+        }
         Err(damage) => {
             notes.push(format!("{damage}: the folder is left out of the index; `tactile run` on the plan that has this run writes its spec again"));
             return Ok(());
@@ -178,6 +182,7 @@ fn add_run(ix: &Index, run: &RunPaths, revision: i64, notes: &mut Vec<String>) -
             ix.mark_done(&id, &result)?;
             format!("done (its result.json, score {:.3})", result.score)
         }
+        Err(damage) if damage.other_version => keep_finished_elsewhere(ix, &id, &damage)?,
         Err(_) => "unfinished: its result.json is damaged (below)".to_string(),
         Ok(None) => match (&logged.open, &logged.latest) {
             (Some(pid), _) => {
@@ -199,6 +204,15 @@ fn add_run(ix: &Index, run: &RunPaths, revision: i64, notes: &mut Vec<String>) -
     };
     notes.push(format!("{}: {state}{attempts}", run.root().display()));
     Ok(())
+}
+
+/// A run whose `result.json` another version of tactile wrote is finished, but this build can
+/// read neither its score nor the file: it is kept as failed with why, so that nothing runs it
+/// again (and overwrites the result) unless asked with `--retry-failed`.
+fn keep_finished_elsewhere(ix: &Index, run_id: &str, damage: &files::Damage) -> Result<String> {
+    let why = format!("{damage}; read it with a matching tactile, or `tactile run --retry-failed` to train the run again");
+    ix.set_status(run_id, RunStatus::Failed, Some(&why))?;
+    Ok(format!("kept as failed: {why}"))
 }
 
 /// Where an unfinished run goes on from: its checkpoint at `epoch`, or the start.
@@ -230,12 +244,13 @@ fn sync_slurm(ix: &Index, paths: &StorePaths, notes: &mut Vec<String>) -> Result
 /// Check the files the index relies on: a damaged `result.json` is set aside and its run is
 /// unfinished; a run the index has as done without a result is unfinished; a done run's score is
 /// result.json's; damaged checkpoints of unfinished runs are set aside (the worker resumes from
-/// the newest whole one).
+/// the newest whole one). A result another version of tactile wrote is left as it is.
 pub(crate) fn check_files(index: &mut Index, paths: &StorePaths, notes: &mut Vec<String>) -> Result<()> {
     for row in index.runs()? {
         let run = paths.run(&row.run_id);
         let result = files::read_result(&run);
-        if !matches!(result, Ok(Some(_))) {
+        let finished = matches!(&result, Ok(Some(_))) || matches!(&result, Err(d) if d.other_version);
+        if !finished {
             for damage in files::damaged_checkpoints(&run, Depth::Structure) {
                 let kept = fsutil::set_aside(&damage.path, DAMAGED)?;
                 notes.push(format!("{damage}: set aside as {}; the run resumes from the checkpoint before it", kept.display()));
@@ -244,6 +259,11 @@ pub(crate) fn check_files(index: &mut Index, paths: &StorePaths, notes: &mut Vec
         let resume = format!("unfinished: {}", resumes(files::resume_epoch(&run)));
         let done = row.status == RunStatus::Done;
         match result {
+            Err(damage) if damage.other_version => {
+                if !done && row.status != RunStatus::Failed {
+                    notes.push(format!("{}: {}", run.root().display(), keep_finished_elsewhere(index, &row.run_id, &damage)?));
+                }
+            }
             Err(damage) => {
                 let kept = fsutil::set_aside(&damage.path, DAMAGED)?;
                 let decision = format!("{damage}: set aside as {}; the run is {resume}", kept.display());
@@ -456,6 +476,30 @@ mod tests {
         store.reconcile().unwrap();
         assert!(store.take_notes().iter().any(|n| n.contains("recorded as done")));
         assert_eq!(store.index().run(&specs[0].run_id).unwrap().unwrap().status, RunStatus::Done);
+    }
+
+    #[test]
+    fn files_of_another_version_are_left_as_they_are() {
+        let dir = tempfile::tempdir().unwrap();
+        let specs = store(dir.path());
+        let mut store = Store::open(dir.path()).unwrap();
+        store.reconcile().unwrap();
+        let run = store.paths().run(&specs[0].run_id);
+        let newer = r#"{"schema_version": 2, "run_id": "from a newer tactile", "score": 0.5}"#;
+        std::fs::write(run.result(), newer).unwrap();
+        drop(store);
+        let v = verify::verify(dir.path()).unwrap();
+        assert!(v.ok() && v.notes.iter().any(|n| n.path == run.result() && n.problem.contains("another version")), "{v:#?}");
+        let mut store = Store::open(dir.path()).unwrap();
+        assert!(store.take_notes().is_empty(), "a finished run stays finished");
+        assert_eq!(store.index().run(&specs[0].run_id).unwrap().unwrap().status, RunStatus::Done);
+        drop(store);
+        remove_index(dir.path());
+        let mut store = Store::open(dir.path()).unwrap();
+        let notes = store.take_notes();
+        assert!(notes.iter().any(|n| n.contains("kept as failed") && n.contains("written by another version of tactile")), "{notes:#?}");
+        assert_eq!(store.index().run(&specs[0].run_id).unwrap().unwrap().status, RunStatus::Failed, "not run again");
+        assert_eq!(std::fs::read_to_string(run.result()).unwrap(), newer, "never moved or rewritten");
     }
 
     #[test]

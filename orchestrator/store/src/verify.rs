@@ -61,6 +61,10 @@ impl Verification {
     fn note(&mut self, path: &Path, what: impl Into<String>, fix: impl Into<String>) {
         self.notes.push(Finding { path: path.to_path_buf(), problem: what.into(), fix: fix.into() });
     }
+
+    fn other_version(&mut self, d: &Damage) {
+        self.note(&d.path, format!("written by another version of tactile ({})", d.problem), "nothing: this build leaves it as it is; a matching tactile reads it");
+    }
 }
 
 /// Check the store at `dir`. Fails only when `dir` is not a store at all.
@@ -121,11 +125,13 @@ fn check_run(run: &RunPaths, row: Option<&RunRow>, indexed: bool, v: &mut Verifi
     match files::read_spec(run) {
         Ok(Some(_)) => {}
         Ok(None) => v.problem(&run.spec(), "missing", format!("{RUN} writes it again (for the runs of that plan)")),
+        Err(d) if d.other_version => v.other_version(&d),
         Err(d) => v.damaged(d, format!("{RUN} sets it aside and writes the plan's spec again")),
     }
     let result = files::read_result(run);
-    let finished = matches!(result, Ok(Some(_)));
+    let finished = matches!(&result, Ok(Some(_))) || matches!(&result, Err(d) if d.other_version);
     match (result, row) {
+        (Err(d), _) if d.other_version => v.other_version(&d),
         (Err(d), _) => v.damaged(d, format!("{RUN} sets it aside and resumes the run from its checkpoint")),
         (Ok(None), Some(_)) if done => v.problem(&run.result(), "missing, but the index has the run as done", format!("{RUN} resumes the run from its checkpoint")),
         (Ok(Some(r)), Some(row)) if done && row.score != Some(r.score) => {
