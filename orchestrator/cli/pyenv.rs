@@ -196,7 +196,7 @@ pub fn check_native(info: &serde_json::Value) -> Result<()> {
     if let Some(e) = native.get("error") {
         return Err(bad_input(format!("the native module `tactile._core` does not load: {e}\nhint: run `tactile setup --force`")));
     }
-    let want_hash = tactile_core::hash::sha256_hex(format!("{}{}", tactile_core::regions::REGIONS_TOML, tactile_core::objects::OBJECTS_TOML).as_bytes());
+    let want_hash = tactile_core::hash::catalog_hash();
     let protocol = native["protocol"].as_u64().unwrap_or(0);
     if native["catalog_hash"].as_str() != Some(want_hash.as_str()) || protocol != u64::from(tactile_core::protocol::PROTOCOL_VERSION) {
         return Err(bad_input(format!(

@@ -13,7 +13,8 @@
 //! `cargo run --release -p tactile-analysis --example power [-- SIMS]`
 
 use tactile_analysis::importance::{additive_effects, study_estimator, Observation};
-use tactile_core::design::{generate, DesignConfig, SplitMix64};
+use tactile_core::design::{generate, DesignConfig};
+use tactile_core::rng::SplitMix64;
 use tactile_core::regions::REGION_COUNT;
 use tactile_core::TactileConfig;
 

@@ -70,6 +70,35 @@ pub fn score(curve: &[f64], window: usize, kind: ScoreKind) -> Option<f64> {
     })
 }
 
+/// What `result.json` records of a run's consecutive-successes curve.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct CurveSummary {
+    /// [`ScoreKind::Mean`] of the curve smoothed with `smoothing_window`.
+    pub score: f64,
+    /// Moving-average window (epochs).
+    pub smoothing_window: usize,
+    /// Last raw value.
+    pub final_consecutive_successes: f64,
+    /// Last smoothed value.
+    pub smoothed_final: f64,
+    /// Area under the smoothed curve per epoch.
+    pub auc_per_epoch: f64,
+}
+
+/// The summary the worker writes into `result.json`, computed here so that the worker and the
+/// report score a curve the same way. Zeros for an empty curve.
+pub fn summarize(curve: &[f64], window: usize) -> CurveSummary {
+    let sm = moving_average(curve, window);
+    let n = sm.len().max(1) as f64;
+    CurveSummary {
+        score: score(curve, window, ScoreKind::Mean).unwrap_or(0.0),
+        smoothing_window: window,
+        final_consecutive_successes: curve.last().copied().unwrap_or(0.0),
+        smoothed_final: sm.last().copied().unwrap_or(0.0),
+        auc_per_epoch: sm.iter().sum::<f64>() / n,
+    }
+}
+
 /// First epoch (1-based) at which `curve` reaches `level`, if it does.
 pub fn epochs_to_reach(curve: &[f64], level: f64) -> Option<usize> {
     curve.iter().position(|v| *v >= level).map(|i| i + 1)

@@ -10,7 +10,7 @@
 
 use crate::stats;
 use serde::Serialize;
-use tactile_core::design::SplitMix64;
+use tactile_core::rng::SplitMix64;
 use tactile_core::regions::{self, REGION_COUNT};
 use tactile_core::TactileConfig;
 

@@ -7,7 +7,7 @@
 //! (commas inside double quotes too); empty or `none` is no touch.
 
 use crate::importance::Observation;
-use tactile_core::plan::resolve_region_name;
+use tactile_core::regions::resolve_name;
 use tactile_core::TactileConfig;
 
 /// One row of a scores CSV.
@@ -48,7 +48,7 @@ pub fn parse_config(cell: &str) -> Result<TactileConfig, String> {
         if name == "none" {
             continue;
         }
-        idx.extend(resolve_region_name(name)?);
+        idx.extend(resolve_name(name)?);
     }
     Ok(TactileConfig::from_indices(idx))
 }

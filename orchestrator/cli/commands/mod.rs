@@ -37,6 +37,7 @@ pub fn run(cli: Cli) -> Result<ExitCode> {
 /// Load a plan, turning its error into a bad-input failure.
 pub fn load_plan(path: &std::path::Path, epochs: Option<u64>, num_envs: Option<u64>) -> Result<tactile_core::Plan> {
     let mut plan = tactile_core::Plan::load(path).map_err(|e| crate::failure::bad_input(e.to_string()))?;
-    plan.scale_budget(epochs, num_envs);
+    plan.scale_budget(epochs, num_envs)
+        .map_err(|e| crate::failure::bad_input(format!("{}: --num-envs {}: {e}", path.display(), num_envs.unwrap_or_default())))?;
     Ok(plan)
 }

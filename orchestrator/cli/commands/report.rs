@@ -1,7 +1,7 @@
 //! `tactile report`: the analysis of a sweep (or a folder of sweeps) written into `DIR/report/`.
 //!
 //! The numbers and figures come from `tactile-analysis`; the MuJoCo-painted hand is drawn by the
-//! worker's `tactile.handpaint` in the worker environment, and is left out (with a note in the
+//! worker's `python -m tactile paint-hand` in the worker environment, and is left out (with a note in the
 //! page) when that environment or an OpenGL context is missing.
 
 use crate::failure::bad_input;
@@ -121,7 +121,7 @@ fn paint_hands(rep: &report::Report, out: &Path) -> Result<Vec<ExtraImage>, Stri
     let job_file = out.join(".handpaint.json");
     std::fs::write(&job_file, serde_json::to_string(&jobs).unwrap_or_default()).map_err(|e| e.to_string())?;
     let mut cmd = Command::new(env.python());
-    cmd.args(["-m", "tactile.handpaint", "--jobs"]).arg(&job_file);
+    cmd.args(["-m", "tactile", "paint-hand", "--jobs"]).arg(&job_file);
     if std::env::var_os("MUJOCO_GL").is_none() {
         cmd.env("MUJOCO_GL", "osmesa");
     }
@@ -131,7 +131,7 @@ fn paint_hands(rep: &report::Report, out: &Path) -> Result<Vec<ExtraImage>, Stri
     if !output.status.success() {
         let err = String::from_utf8_lossy(&output.stderr);
         let tail: Vec<&str> = err.lines().rev().take(3).collect();
-        return Err(format!("tactile.handpaint failed ({}): {}", output.status, tail.into_iter().rev().collect::<Vec<_>>().join(" / ")));
+        return Err(format!("`python -m tactile paint-hand` failed ({}): {}", output.status, tail.into_iter().rev().collect::<Vec<_>>().join(" / ")));
     }
     Ok(images.into_iter().filter(|i| i.path.exists()).collect())
 }

@@ -2,7 +2,7 @@
 //!
 //! The orchestrator does not link Rerun (its Rust crate builds for many minutes). It resolves
 //! what to show (a run folder, an episode file, or runs of a sweep store) and runs the worker
-//! environment's `python -m tactile.viewer`, which logs with the Python `rerun-sdk` and either
+//! environment's `python -m tactile view`, which logs with the Python `rerun-sdk` and either
 //! writes an `.rrd` file (`--save`) or spawns the viewer as a separate process. Rerun's usage
 //! analytics are switched off in the environment of everything started here (`CI` set,
 //! `FORCE_RERUN_ANALYTICS` removed; see docs/viewer.md).
@@ -163,11 +163,11 @@ fn python() -> Result<PathBuf> {
     Ok(env.python())
 }
 
-/// Run `python -m tactile.viewer` on the resolved paths; its exit code is ours.
+/// Run `python -m tactile view` on the resolved paths; its exit code is ours.
 fn run_viewer(targets: &[PathBuf], args: &ViewArgs) -> Result<ExitCode> {
     let py = python()?;
     let mut cmd = Command::new(&py);
-    cmd.args(["-m", "tactile.viewer"]).args(targets);
+    cmd.args(["-m", "tactile", "view"]).args(targets);
     if let Some(e) = args.epoch {
         cmd.arg("--epoch").arg(e.to_string());
     }
@@ -181,7 +181,7 @@ fn run_viewer(targets: &[PathBuf], args: &ViewArgs) -> Result<ExitCode> {
         cmd.arg("--curves");
     }
     analytics_off(&mut cmd);
-    let status = cmd.status().with_context(|| format!("running {} -m tactile.viewer", py.display()))?;
+    let status = cmd.status().with_context(|| format!("running {} -m tactile view", py.display()))?;
     Ok(ExitCode::from(status.code().map_or(1, |c| c.clamp(0, 255) as u8)))
 }
 

@@ -92,6 +92,27 @@ impl fmt::Display for TactileConfig {
     }
 }
 
+/// A configuration of a plan, with where it came from.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PlannedConfig {
+    /// The regions.
+    pub config: TactileConfig,
+    /// Label.
+    pub label: Option<String>,
+    /// Runs first.
+    pub baseline: bool,
+    /// Task settings of this configuration over the sweep's (a design's choice, e.g. the latitude
+    /// design moves the observed positions with the touch sensors).
+    pub task: serde_json::Map<String, serde_json::Value>,
+}
+
+impl PlannedConfig {
+    /// A configuration with no settings of its own.
+    pub fn new(config: TactileConfig, label: Option<String>, baseline: bool) -> Self {
+        PlannedConfig { config, label, baseline, task: Default::default() }
+    }
+}
+
 /// A configuration as it travels in specs and results: id, label and names, all derived.
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]

@@ -6,8 +6,9 @@
 //! Every design is deterministic: the same parameters (and `seed`) give the same configurations
 //! in the same order.
 
-use crate::config::TactileConfig;
-use crate::plan::{resolve_region_name, PlannedConfig};
+use crate::config::{PlannedConfig, TactileConfig};
+use crate::regions::resolve_name;
+use crate::rng::SplitMix64;
 use crate::regions::{self, Finger, Group, Latitude, REGION_COUNT};
 use crate::suggest;
 
@@ -23,6 +24,9 @@ pub enum DesignConfig {
     Latitude {
         /// The thumb region that stands in the middle row (the thumb has no middle phalanx).
         thumb_middle: Option<usize>,
+        /// Move the observed positions with the touch sensors (`task.position_points` set to the
+        /// row), as the study did ("we moved the (position and touch) sensors").
+        move_positions: bool,
     },
     /// `count` configurations of `k` regions from `pool`, balanced, optionally seeded by the
     /// study's families.
@@ -82,7 +86,7 @@ fn take_regions(t: &mut toml::Table, key: &str, kind: &str) -> Result<Option<Tac
                 let Some(n) = v.as_str() else {
                     return Err(format!("design `{kind}`: `{key}` lists region or group names as strings"));
                 };
-                idx.extend(resolve_region_name(n).map_err(|e| format!("design `{kind}`: `{key}`: {e}"))?);
+                idx.extend(resolve_name(n).map_err(|e| format!("design `{kind}`: `{key}`: {e}"))?);
             }
             Ok(Some(TactileConfig::from_indices(idx)))
         }
@@ -107,7 +111,8 @@ impl DesignConfig {
                     Some(toml::Value::String(s)) if s.starts_with("TH") && regions::index_of(&s).is_some() => regions::index_of(&s),
                     Some(v) => return Err(format!("design `latitude`: `thumb_middle` must be \"THdis\", \"THprox\", \"THpalm\" or \"none\", found {v}")),
                 };
-                DesignConfig::Latitude { thumb_middle }
+                let move_positions = take_bool(&mut t, "move_positions", &kind)?.unwrap_or(true);
+                DesignConfig::Latitude { thumb_middle, move_positions }
             }
             "subsets" | "fixed-plus" => {
                 let fixed = if kind == "fixed-plus" {
@@ -157,37 +162,39 @@ impl DesignConfig {
 pub fn generate(design: &DesignConfig) -> Result<Vec<PlannedConfig>, String> {
     Ok(match design {
         DesignConfig::Baselines => vec![
-            PlannedConfig { config: TactileConfig::NONE, label: Some("B1".into()), baseline: true },
-            PlannedConfig {
-                config: TactileConfig::from_indices(Group::Fingertips.members()),
-                label: Some("B2".into()),
-                baseline: true,
-            },
+            PlannedConfig::new(TactileConfig::NONE, Some("B1".into()), true),
+            PlannedConfig::new(TactileConfig::from_indices(Group::Fingertips.members()), Some("B2".into()), true),
         ],
-        DesignConfig::Latitude { thumb_middle } => latitude_groups(*thumb_middle)
+        DesignConfig::Latitude { thumb_middle, move_positions } => latitude_groups(*thumb_middle)
             .into_iter()
-            .map(|(lat, config)| PlannedConfig { config, label: Some(lat.as_str().to_string()), baseline: false })
+            .map(|(lat, config)| {
+                let mut pc = PlannedConfig::new(config, Some(lat.as_str().to_string()), false);
+                if *move_positions {
+                    pc.task.insert("position_points".into(), lat.as_str().into());
+                }
+                pc
+            })
             .collect(),
         DesignConfig::Subsets(p) => balanced_subsets(p, TactileConfig::NONE, "subsets")?
             .into_iter()
-            .map(|config| PlannedConfig { config, label: None, baseline: false })
+            .map(|config| PlannedConfig::new(config, None, false))
             .collect(),
         DesignConfig::FixedPlus { fixed, params } => balanced_subsets(params, *fixed, "fixed-plus")?
             .into_iter()
-            .map(|config| PlannedConfig { config, label: None, baseline: false })
+            .map(|config| PlannedConfig::new(config, None, false))
             .collect(),
         DesignConfig::Explicit(list) => {
             let mut out: Vec<PlannedConfig> = Vec::new();
             for names in list {
                 let mut idx = Vec::new();
                 for n in names {
-                    idx.extend(resolve_region_name(n)?);
+                    idx.extend(resolve_name(n)?);
                 }
                 let config = TactileConfig::from_indices(idx);
                 if out.iter().any(|c| c.config == config) {
                     return Err(format!("design `explicit` lists `{config}` twice"));
                 }
-                out.push(PlannedConfig { config, label: None, baseline: false });
+                out.push(PlannedConfig::new(config, None, false));
             }
             out
         }
@@ -210,53 +217,15 @@ pub fn latitude_groups(thumb_middle: Option<usize>) -> Vec<(Latitude, TactileCon
         .collect()
 }
 
+/// The five regions whose centres `task.position_points = "<row>"` observes: the latitude rows
+/// with the default thumb regions (THdis, THprox, THprox, THpalm).
+pub fn position_rows() -> Vec<(Latitude, TactileConfig)> {
+    let thumb_prox = regions::index_of(LATITUDE_THUMB_MIDDLE);
+    latitude_groups(thumb_prox)
+}
+
 // ---------------------------------------------------------------------------------------------
 // Balanced subsets.
-
-/// SplitMix64: the small deterministic generator designs (and the analysis) draw from.
-#[derive(Debug, Clone)]
-pub struct SplitMix64(u64);
-
-impl SplitMix64 {
-    /// A generator from a seed.
-    pub fn new(seed: u64) -> Self {
-        SplitMix64(seed ^ 0x5851_f42d_4c95_7f2d)
-    }
-
-    /// Next 64 random bits.
-    pub fn next_u64(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-        z ^ (z >> 31)
-    }
-
-    /// Uniform in `[0, 1)`.
-    pub fn next_f64(&mut self) -> f64 {
-        (self.next_u64() >> 11) as f64 / (1u64 << 53) as f64
-    }
-
-    /// Uniform in `0..n` (`n > 0`).
-    pub fn below(&mut self, n: usize) -> usize {
-        (((self.next_u64() >> 11) as u128 * n as u128) >> 53) as usize
-    }
-
-    /// Standard normal (Box-Muller).
-    pub fn normal(&mut self) -> f64 {
-        let u = 1.0 - self.next_f64();
-        let v = self.next_f64();
-        (-2.0 * u.ln()).sqrt() * (std::f64::consts::TAU * v).cos()
-    }
-
-    /// Shuffle in place (Fisher-Yates).
-    pub fn shuffle<T>(&mut self, v: &mut [T]) {
-        for i in (1..v.len()).rev() {
-            let j = self.below(i + 1);
-            v.swap(i, j);
-        }
-    }
-}
 
 /// The study's families of regions: same phalanx (a latitude row), same finger, same "quadrant"
 /// (index+middle or ring+little fingers, times the upper two or lower two rows), and the
@@ -601,7 +570,7 @@ mod tests {
                 "configs" => "[['FFdis']]",
                 "thumb_middle" => "'THprox'",
                 "fixed" | "pool" => "['fingertips', 'palm']",
-                "families" => "false",
+                "families" | "move_positions" => "false",
                 _ => "3",
             };
             let ok = base.iter().any(|(kind, rest)| {
@@ -610,6 +579,17 @@ mod tests {
             });
             assert!(ok, "documented design parameter `{}` is accepted by no design", d.key);
         }
+    }
+
+    #[test]
+    fn latitude_rows_move_the_observed_positions() {
+        let rows = generate(&DesignConfig::from_table(table("kind = 'latitude'")).expect("valid")).expect("rows");
+        let points: Vec<_> = rows.iter().map(|r| r.task["position_points"].as_str().unwrap_or("")).collect();
+        assert_eq!(points, ["distal", "middle", "proximal", "palm"]);
+        let fixed = generate(&DesignConfig::from_table(table("kind = 'latitude'\nmove_positions = false")).expect("valid")).expect("rows");
+        assert!(fixed.iter().all(|r| r.task.is_empty()));
+        let names: Vec<Vec<&str>> = position_rows().iter().map(|(_, c)| c.names()).collect();
+        assert_eq!(names[1], ["FFmid", "MFmid", "RFmid", "LFmid", "THprox"]);
     }
 
     #[test]

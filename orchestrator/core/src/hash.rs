@@ -8,6 +8,12 @@ pub fn sha256_hex(bytes: &[u8]) -> String {
     digest.iter().map(|b| format!("{b:02x}")).collect()
 }
 
+/// Hash of both embedded catalogs (regions and objects): equal in the orchestrator and in the
+/// worker's native module exactly when they were built from the same catalogs.
+pub fn catalog_hash() -> String {
+    sha256_hex(format!("{}{}", crate::regions::REGIONS_TOML, crate::objects::OBJECTS_TOML).as_bytes())
+}
+
 /// Hash of a value's canonical JSON (serde_json with sorted map keys, as `serde_json::Value`
 /// sorts object keys), so the same content always gives the same id.
 pub fn content_hash<T: serde::Serialize>(value: &T) -> String {

@@ -34,6 +34,23 @@ pub fn checkpoint_epoch(name: &str) -> Option<u64> {
     digits.parse().ok()
 }
 
+/// The recorded evaluation episode `episode` of `epoch`, in [`EPISODES`]:
+/// `epoch-00040-ep-02.mcap`.
+pub fn episode_file(epoch: u64, episode: u64) -> String {
+    format!("epoch-{epoch:05}-ep-{episode:02}.mcap")
+}
+
+/// `(epoch, episode)` of an episode file name written by [`episode_file`], or `None`.
+pub fn parse_episode_file(name: &str) -> Option<(u64, u64)> {
+    let stem = name.strip_prefix("epoch-")?.strip_suffix(".mcap")?;
+    let (epoch, episode) = stem.split_once("-ep-")?;
+    let digits = |s: &str| s.len() >= 2 && s.bytes().all(|b| b.is_ascii_digit());
+    if !digits(epoch) || !digits(episode) {
+        return None;
+    }
+    Some((epoch.parse().ok()?, episode.parse().ok()?))
+}
+
 /// Every name, by role.
 pub const RUN_FILES: [(&str, &str); 8] = [
     ("spec", SPEC),
@@ -49,6 +66,15 @@ pub const RUN_FILES: [(&str, &str); 8] = [
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn episode_names_round_trip() {
+        assert_eq!(episode_file(40, 2), "epoch-00040-ep-02.mcap");
+        assert_eq!(parse_episode_file(&episode_file(123_456, 101)), Some((123_456, 101)));
+        for other in ["epoch-00040-ep-02.mcap.tmp", "epoch-x-ep-02.mcap", "ep-02.mcap", "epoch-00040-ep-.mcap"] {
+            assert_eq!(parse_episode_file(other), None, "{other}");
+        }
+    }
 
     #[test]
     fn checkpoint_names_give_their_epoch() {

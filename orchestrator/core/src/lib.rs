@@ -17,6 +17,8 @@ pub mod plandiff;
 pub mod protocol;
 pub mod regions;
 pub mod results;
+pub mod rng;
+pub mod settings;
 pub mod spec;
 pub mod suggest;
 

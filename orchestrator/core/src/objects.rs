@@ -34,6 +34,9 @@ pub struct ObjectKind {
     pub shell: bool,
     /// Sliding friction of the object's contacts.
     pub friction: f64,
+    /// Where the object rests on the hand: `[lo, hi]` per world axis (m), relative to its nominal
+    /// resting point; target positions are drawn from it.
+    pub hold_region: [[f64; 2]; 3],
     /// What it is.
     pub note: String,
 }
@@ -62,6 +65,9 @@ fn parse_catalog(text: &str) -> Result<Vec<ObjectKind>, String> {
         let n = if o.shape == ObjectShape::Sphere { 1 } else { 3 };
         if o.size[..n].iter().any(|s| *s <= 0.0) || o.mass <= 0.0 || o.friction <= 0.0 {
             return Err(format!("object `{}` needs positive size, mass and friction", o.name));
+        }
+        if o.hold_region.iter().any(|[lo, hi]| !(lo <= hi) || lo.abs() > 0.2 || hi.abs() > 0.2) {
+            return Err(format!("object `{}`: hold_region needs lo <= hi within 0.2 m of the resting point", o.name));
         }
     }
     Ok(file.object)
@@ -94,7 +100,16 @@ mod tests {
     #[test]
     fn catalog_is_valid() {
         let o = parse_catalog(OBJECTS_TOML).expect("catalog parses");
-        assert_eq!(o.len(), 5);
+        assert_eq!(o.len(), 6);
+    }
+
+    #[test]
+    fn study_balls_share_the_tennis_ball_density() {
+        let density = |n: &str| find(n).map(|o| o.mass / o.volume()).expect(n);
+        for name in ["golf", "softball", "ellipsoid", "cube"] {
+            assert!((density(name) / density("tennis") - 1.0).abs() < 0.01, "{name}");
+        }
+        assert!(density("golf_real") / density("tennis") > 4.0);
     }
 
     #[test]

@@ -92,10 +92,16 @@ pub struct Region {
     pub draw: [f64; 2],
 }
 
+/// Prefix of each region's MJCF box site, its contact sensor and its frame in recorded episodes
+/// (`region:FFdis`).
+pub const SITE_PREFIX: &str = "region:";
+/// Prefix of each region's optional object-only contact sensor (`region_obj:FFdis`).
+pub const OBJECT_SENSOR_PREFIX: &str = "region_obj:";
+
 impl Region {
     /// Name of the MJCF site and sensor of this region (`region:FFdis`).
     pub fn site_name(&self) -> String {
-        format!("region:{}", self.name)
+        format!("{SITE_PREFIX}{}", self.name)
     }
 }
 
@@ -144,6 +150,22 @@ pub fn index_of(name: &str) -> Option<usize> {
 /// Region names in catalog order.
 pub fn names() -> impl Iterator<Item = &'static str> {
     regions().iter().map(|r| r.name.as_str())
+}
+
+/// Resolve one region-or-group name into indices, with a suggestion when it is unknown.
+pub fn resolve_name(name: &str) -> Result<Vec<usize>, String> {
+    if let Some(i) = index_of(name) {
+        return Ok(vec![i]);
+    }
+    if let Some(g) = Group::parse(name) {
+        return Ok(g.members());
+    }
+    let hint = crate::suggest::hint(name, names().chain(Group::NAMES));
+    Err(format!(
+        "unknown region `{name}`{hint}; expected a region ({}) or a group ({})",
+        names().collect::<Vec<_>>().join(", "),
+        Group::NAMES.join(", ")
+    ))
 }
 
 /// Named groups of regions usable in plans besides the region names.

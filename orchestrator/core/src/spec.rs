@@ -2,10 +2,11 @@
 
 use crate::config::ConfigRecord;
 use crate::objects::{ObjectKind, ObjectShape};
+use crate::settings;
 use serde::{Deserialize, Serialize};
 
 /// Version of the `spec.json` schema. Bump on any incompatible change.
-pub const SPEC_SCHEMA_VERSION: u32 = 1;
+pub const SPEC_SCHEMA_VERSION: u32 = 2;
 
 /// The object of a run: a catalog entry with the plan's overrides applied.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -19,15 +20,58 @@ pub struct ObjectSpec {
     pub size: [f64; 3],
     /// Nominal mass (kg), before per-episode randomisation.
     pub mass: f64,
-    /// Thin-shell inertia.
+    /// Thin-shell inertia (default false).
+    #[serde(default)]
     pub shell: bool,
-    /// Sliding friction.
+    /// Sliding friction (default 1).
+    #[serde(default = "unit_friction")]
     pub friction: f64,
-    /// Offset of the centre of mass from the geometric centre, in the object frame (m).
+    /// Offset of the centre of mass from the geometric centre, in the object frame (m; default 0).
+    #[serde(default)]
     pub com_offset: [f64; 3],
+    /// Where the object rests on the hand (the catalog's `hold_region`; default the resting
+    /// point alone).
+    #[serde(default)]
+    pub hold_region: [[f64; 2]; 3],
+}
+
+fn unit_friction() -> f64 {
+    1.0
+}
+
+/// A value of an [`ObjectSpec`] out of bounds.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("object.{field} {message}")]
+pub struct ObjectError {
+    /// The field.
+    pub field: &'static str,
+    /// What is wrong.
+    pub message: String,
 }
 
 impl ObjectSpec {
+    /// Check every value against its bounds (the plan parser and `spec.json` reading both do).
+    pub fn validate(&self) -> Result<(), ObjectError> {
+        let err = |field, message: &str| Err(ObjectError { field, message: message.into() });
+        let need = if self.shape == ObjectShape::Sphere { 1 } else { 3 };
+        if self.size.iter().take(need).any(|x| !(*x > 0.0 && *x <= 0.2)) {
+            return Err(ObjectError { field: "size", message: format!("for a {:?} needs {need} positive value(s) up to 0.2 m", self.shape) });
+        }
+        if !(self.mass > 0.0 && self.mass < 5.0) {
+            return err("mass", "must be between 0 and 5 kg");
+        }
+        if self.com_offset.iter().any(|x| !(x.abs() <= 0.05)) {
+            return err("com_offset", "needs 3 values within ±0.05 m");
+        }
+        if !(self.friction > 0.0 && self.friction <= 5.0) {
+            return err("friction", "must be in (0, 5]");
+        }
+        if self.hold_region.iter().any(|[lo, hi]| !(lo <= hi && lo.abs() <= 0.2 && hi.abs() <= 0.2)) {
+            return err("hold_region", "needs [lo, hi] with lo <= hi within ±0.2 m per axis");
+        }
+        Ok(())
+    }
+
     /// The catalog object as it is.
     pub fn from_kind(kind: &ObjectKind) -> Self {
         ObjectSpec {
@@ -38,6 +82,7 @@ impl ObjectSpec {
             shell: kind.shell,
             friction: kind.friction,
             com_offset: [0.0; 3],
+            hold_region: kind.hold_region,
         }
     }
 }
@@ -59,6 +104,9 @@ pub struct Budget {
     /// Evaluation episodes recorded each time.
     pub eval_episodes: u64,
 }
+
+/// The budget of a plan that sets only `epochs` (the defaults `[budget]` documents).
+pub const DEFAULT_BUDGET: Budget = Budget { epochs: 1, num_envs: 64, horizon: 16, checkpoint_every: 10, eval_every: 0, eval_episodes: 1 };
 
 impl Budget {
     /// Env steps of one epoch.
@@ -93,9 +141,9 @@ pub struct RunSpec {
     pub seed: u64,
     /// Budget.
     pub budget: Budget,
-    /// Overrides of the task configuration (keys of the worker's `TaskConfig`).
+    /// Every task setting ([`crate::settings::TASK`]), resolved.
     pub task: serde_json::Map<String, serde_json::Value>,
-    /// Overrides of the learner configuration (keys of the worker's `LearnerConfig`).
+    /// Every learner setting ([`crate::settings::LEARNER`]), resolved.
     pub learner: serde_json::Map<String, serde_json::Value>,
 }
 
@@ -110,7 +158,77 @@ struct IdContent<'a> {
     learner: &'a serde_json::Map<String, serde_json::Value>,
 }
 
+/// The parts of a run a caller chooses, for runs made outside a plan (the worker's tests and
+/// benchmarks): missing budget fields take [`DEFAULT_BUDGET`]'s, the object is a catalog name with
+/// optional overrides, settings are overrides of the defaults.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SpecRequest {
+    /// Sweep name.
+    #[serde(default = "default_sweep")]
+    pub sweep: String,
+    /// Region or group names.
+    pub regions: Vec<String>,
+    /// Label (default: the region names).
+    #[serde(default)]
+    pub label: Option<String>,
+    /// Tactile slots (default: the number of regions).
+    #[serde(default)]
+    pub tactile_slots: Option<usize>,
+    /// `{"name": catalog name, ...overrides}`.
+    pub object: serde_json::Map<String, serde_json::Value>,
+    /// Seed.
+    #[serde(default)]
+    pub seed: u64,
+    /// Budget fields.
+    #[serde(default)]
+    pub budget: serde_json::Map<String, serde_json::Value>,
+    /// Task setting overrides.
+    #[serde(default)]
+    pub task: serde_json::Map<String, serde_json::Value>,
+    /// Learner setting overrides.
+    #[serde(default)]
+    pub learner: serde_json::Map<String, serde_json::Value>,
+}
+
+fn default_sweep() -> String {
+    "adhoc".into()
+}
+
 impl RunSpec {
+    /// A run with its content id.
+    #[allow(clippy::too_many_arguments)]
+    pub fn new(sweep: &str, config: ConfigRecord, tactile_slots: usize, object: ObjectSpec, seed: u64, budget: Budget, task: serde_json::Map<String, serde_json::Value>, learner: serde_json::Map<String, serde_json::Value>) -> RunSpec {
+        let mut spec = RunSpec { schema_version: SPEC_SCHEMA_VERSION, run_id: String::new(), sweep: sweep.into(), config, tactile_slots, object, seed, budget, task, learner };
+        spec.run_id = spec.content_id();
+        spec
+    }
+
+    /// The run a [`SpecRequest`] describes, checked like a `spec.json`.
+    pub fn from_request(req: SpecRequest) -> Result<RunSpec, String> {
+        let mut idx = Vec::new();
+        for n in &req.regions {
+            idx.extend(crate::regions::resolve_name(n)?);
+        }
+        let config = crate::config::TactileConfig::from_indices(idx);
+        let name = req.object.get("name").and_then(|v| v.as_str()).ok_or("object needs a `name`")?;
+        let kind = crate::objects::find(name).ok_or_else(|| format!("unknown object `{name}`"))?;
+        let mut object = serde_json::to_value(ObjectSpec::from_kind(kind)).map_err(|e| e.to_string())?;
+        let mut budget = serde_json::to_value(DEFAULT_BUDGET).map_err(|e| e.to_string())?;
+        for (target, patch) in [(&mut object, &req.object), (&mut budget, &req.budget)] {
+            if let Some(m) = target.as_object_mut() {
+                m.extend(patch.clone());
+            }
+        }
+        let object: ObjectSpec = serde_json::from_value(object).map_err(|e| format!("object: {e}"))?;
+        let budget: Budget = serde_json::from_value(budget).map_err(|e| format!("budget: {e}"))?;
+        let task = settings::TASK.resolve(&req.task).map_err(|e| e.to_string())?;
+        let learner = settings::LEARNER.resolve(&req.learner).map_err(|e| e.to_string())?;
+        let slots = req.tactile_slots.unwrap_or(config.len());
+        let spec = RunSpec::new(&req.sweep, ConfigRecord::new(config, req.label.as_deref()), slots, object, req.seed, budget, task, learner);
+        RunSpec::from_json(&spec.to_json())
+    }
+
     /// The id the content determines: `<config id>-<object>-s<seed>-<hash>`, where the hash covers
     /// every setting that changes what the run computes (not the sweep's name).
     pub fn content_id(&self) -> String {
@@ -135,6 +253,7 @@ impl RunSpec {
                 spec.schema_version
             ));
         }
+        spec.object.validate().map_err(|e| format!("spec.json: {e}"))?;
         let config = spec.config.config().map_err(|e| format!("spec.json: config: {e}"))?;
         if config.len() > spec.tactile_slots {
             return Err(format!(
@@ -146,6 +265,10 @@ impl RunSpec {
         if spec.budget.epochs == 0 || spec.budget.num_envs == 0 || spec.budget.horizon == 0 {
             return Err("spec.json: budget.epochs, num_envs and horizon must be positive".into());
         }
+        for (schema, values) in [(settings::TASK, &spec.task), (settings::LEARNER, &spec.learner)] {
+            schema.check_complete(values).map_err(|e| format!("spec.json: {e}"))?;
+        }
+        settings::check_budget(&spec.learner, spec.budget.num_envs, spec.budget.horizon).map_err(|e| format!("spec.json: {e}"))?;
         Ok(spec)
     }
 
@@ -172,8 +295,8 @@ pub(crate) mod tests {
             object: ObjectSpec::from_kind(crate::objects::find("tennis").expect("tennis")),
             seed: 3,
             budget: Budget { epochs: 4, num_envs: 8, horizon: 16, checkpoint_every: 2, eval_every: 0, eval_episodes: 1 },
-            task: Default::default(),
-            learner: Default::default(),
+            task: settings::TASK.defaults(),
+            learner: settings::LEARNER.defaults(),
         };
         spec.run_id = spec.content_id();
         spec

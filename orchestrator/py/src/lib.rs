@@ -20,7 +20,7 @@ fn json<T: serde::Serialize>(value: &T) -> String {
 mod _core {
     use super::*;
     use tactile_analysis::{curve, importance as imp, report as rep, scores_csv, sweep};
-    use tactile_core::{config::TactileConfig, objects, plan, protocol, regions, results, spec};
+    use tactile_core::{config::TactileConfig, design, objects, protocol, regions, results, settings, spec};
 
     /// Version of the tactile crates this module was built from.
     #[pymodule_export]
@@ -44,6 +44,37 @@ mod _core {
     #[pymodule_export]
     const RESULT_SCHEMA_VERSION: u32 = results::RESULT_SCHEMA_VERSION;
 
+    /// Version of the settings contract (`settings_schema_json`, `resolve_settings`).
+    #[pymodule_export]
+    const SETTINGS_VERSION: u32 = settings::SETTINGS_VERSION;
+
+    /// The schema of `section` (`task` or `learner`) as JSON: every setting with its kind,
+    /// default, group and doc; raises `ValueError` for another section.
+    #[pyfunction]
+    fn settings_schema_json(section: &str) -> PyResult<String> {
+        Ok(json(&section_schema(section)?.to_json()))
+    }
+
+    /// Every setting of `section` with the JSON object `overrides_json` applied and checked, as
+    /// JSON; raises `ValueError` naming the key (with a did-you-mean) when one is wrong.
+    #[pyfunction]
+    fn resolve_settings(section: &str, overrides_json: &str) -> PyResult<String> {
+        let schema = section_schema(section)?;
+        let overrides: serde_json::Map<String, serde_json::Value> = serde_json::from_str(overrides_json).map_err(|e| value_error(format!("{section} settings: {e}")))?;
+        schema.resolve(&overrides).map(|m| json(&m)).map_err(|e| value_error(e.message))
+    }
+
+    fn section_schema(section: &str) -> PyResult<settings::Schema> {
+        settings::schema(section).ok_or_else(|| value_error(format!("no settings section `{section}`; expected `task` or `learner`")))
+    }
+
+    /// The region names of each row of `task.position_points` (`distal`, `middle`, `proximal`,
+    /// `palm`), five each.
+    #[pyfunction]
+    fn position_rows() -> std::collections::BTreeMap<&'static str, Vec<&'static str>> {
+        design::position_rows().into_iter().map(|(lat, c)| (lat.as_str(), c.names())).collect()
+    }
+
     /// The 19 regions in catalog order, as a JSON list.
     #[pyfunction]
     fn regions_json() -> String {
@@ -62,10 +93,61 @@ mod _core {
         json(&objects::objects())
     }
 
+    /// The run-spec `object` of a catalog object without overrides, as JSON; raises `ValueError`
+    /// for an unknown name.
+    #[pyfunction]
+    fn object_spec_json(name: &str) -> PyResult<String> {
+        let kind = objects::find(name).ok_or_else(|| value_error(format!("unknown object `{name}`; expected one of {}", objects::names().collect::<Vec<_>>().join(", "))))?;
+        Ok(json(&spec::ObjectSpec::from_kind(kind)))
+    }
+
     /// Hash of both catalogs, to check that the module matches the orchestrator.
     #[pyfunction]
     fn catalog_hash() -> String {
-        tactile_core::hash::sha256_hex(format!("{}{}", regions::REGIONS_TOML, objects::OBJECTS_TOML).as_bytes())
+        tactile_core::hash::catalog_hash()
+    }
+
+    /// Number of tactile regions.
+    #[pymodule_export]
+    const NUM_REGIONS: usize = regions::REGION_COUNT;
+    /// Prefix of each region's site, sensor and recorded frame (`region:FFdis`).
+    #[pymodule_export]
+    const REGION_SITE_PREFIX: &str = regions::SITE_PREFIX;
+    /// Prefix of each region's object-only sensor.
+    #[pymodule_export]
+    const REGION_OBJECT_SENSOR_PREFIX: &str = regions::OBJECT_SENSOR_PREFIX;
+    /// The run's default moving-average window of learning curves (epochs).
+    #[pymodule_export]
+    const SMOOTHING_WINDOW: usize = curve::DEFAULT_WINDOW;
+
+    /// Object shapes (MuJoCo geom types) the catalog and plans use.
+    #[pyfunction]
+    fn object_shapes() -> Vec<String> {
+        [tactile_core::ObjectShape::Sphere, tactile_core::ObjectShape::Ellipsoid, tactile_core::ObjectShape::Box]
+            .iter()
+            .map(|s| serde_json::to_value(s).ok().and_then(|v| v.as_str().map(str::to_string)).unwrap_or_default())
+            .collect()
+    }
+
+    /// The file name of evaluation episode `episode` of `epoch` in a run's `episodes/`.
+    #[pyfunction]
+    fn episode_file(epoch: u64, episode: u64) -> String {
+        tactile_core::layout::episode_file(epoch, episode)
+    }
+
+    /// `(epoch, episode)` of an episode file name, or `None` when it is not one.
+    #[pyfunction]
+    fn parse_episode_file(name: &str) -> Option<(u64, u64)> {
+        tactile_core::layout::parse_episode_file(name)
+    }
+
+    /// A run spec's `object` checked (shape, sizes, mass, friction, centre of mass); returns its
+    /// canonical JSON or raises `ValueError`.
+    #[pyfunction]
+    fn validate_object_spec(text: &str) -> PyResult<String> {
+        let o: spec::ObjectSpec = serde_json::from_str(text).map_err(|e| value_error(format!("object: {e}")))?;
+        o.validate().map_err(|e| value_error(e.to_string()))?;
+        Ok(json(&o))
     }
 
     /// Region or group names → region names in catalog order; raises `ValueError` for unknown names.
@@ -73,7 +155,7 @@ mod _core {
     fn resolve_regions(names: Vec<String>) -> PyResult<Vec<String>> {
         let mut idx = Vec::new();
         for n in &names {
-            idx.extend(plan::resolve_region_name(n).map_err(value_error)?);
+            idx.extend(regions::resolve_name(n).map_err(value_error)?);
         }
         Ok(TactileConfig::from_indices(idx).names().into_iter().map(str::to_string).collect())
     }
@@ -84,6 +166,15 @@ mod _core {
         TactileConfig::from_names(names.iter().map(String::as_str))
             .map(TactileConfig::id)
             .map_err(|n| value_error(format!("unknown region `{n}`")))
+    }
+
+    /// A run spec built from a request (`{"regions", "object": {"name", ...}, "seed", "budget",
+    /// "task", "learner", ...}`, see `tactile_core::spec::SpecRequest`) as the orchestrator would
+    /// write it, as JSON; raises `ValueError`.
+    #[pyfunction]
+    fn build_spec_json(request_json: &str) -> PyResult<String> {
+        let req: spec::SpecRequest = serde_json::from_str(request_json).map_err(|e| value_error(format!("spec request: {e}")))?;
+        spec::RunSpec::from_request(req).map(|s| s.to_json()).map_err(value_error)
     }
 
     /// Validate a `spec.json` text; returns its canonical JSON or raises `ValueError`.
@@ -133,7 +224,7 @@ mod _core {
         for (i, r) in runs.iter().enumerate() {
             let mut idx = Vec::new();
             for n in &r.regions {
-                idx.extend(plan::resolve_region_name(n).map_err(|e| value_error(format!("run {i}: {e}")))?);
+                idx.extend(regions::resolve_name(n).map_err(|e| value_error(format!("run {i}: {e}")))?);
             }
             obs.push(imp::Observation { config: TactileConfig::from_indices(idx), seed: r.seed, score: r.score });
         }
@@ -152,6 +243,13 @@ mod _core {
             .map(|r| serde_json::json!({"line": r.line, "regions": r.obs.config.names(), "object": r.object, "seed": r.obs.seed, "score": r.obs.score}))
             .collect();
         Ok(json(&out))
+    }
+
+    /// The `result.json` summary of a consecutive-successes curve (score, window, final and
+    /// smoothed values) with the default window, as JSON.
+    #[pyfunction]
+    fn curve_summary_json(values: Vec<f64>) -> String {
+        json(&curve::summarize(&values, curve::DEFAULT_WINDOW))
     }
 
     /// Trailing moving average of a curve (the window clipped at the start).

@@ -39,19 +39,19 @@ def _parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     args = _parser().parse_args(argv)
     if args.command == "train":
-        from tactile.train import main_train
+        from tactile.learn.train import main_train
 
         return main_train(args)
     if args.command == "evaluate":
-        from tactile.train import main_evaluate
+        from tactile.learn.train import main_evaluate
 
         return main_evaluate(args)
     if args.command == "env-check":
-        from tactile.envcheck import main as env_check
+        from tactile.sim.envcheck import main as env_check
 
         return env_check(args)
     if args.command == "info":
-        from tactile.info import main as info
+        from tactile.shared.info import main as info
 
         return info()
     return 2

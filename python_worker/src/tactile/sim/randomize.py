@@ -17,9 +17,9 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from tactile import constants as C
-from tactile.scene import com_inertia
-from tactile.task import TaskConfig
+from tactile.sim import constants as C
+from tactile.sim.scene import com_inertia
+from tactile.sim.task import TaskConfig
 
 
 @dataclass

@@ -1,6 +1,6 @@
 """Checkpoint files of a run: ``checkpoints/epoch-XXXXX.pt``, written atomically, latest two kept.
 
-A checkpoint is one ``torch.save`` dict (see ``tactile.train.Trainer.state``): policy and
+A checkpoint is one ``torch.save`` dict (see ``tactile.learn.train.Trainer.state``): policy and
 optimiser, normalisers, rl_games counters, rollout state, RNG states, env state and the epoch.
 """
 
@@ -14,7 +14,7 @@ from typing import Any
 
 import torch
 
-from tactile.fsio import fsync_dir
+from tactile.shared.fsio import fsync_dir
 
 KEEP = 2
 """Checkpoints kept (the newest ones)."""

@@ -14,7 +14,7 @@ import sys
 from collections.abc import Iterator
 from typing import Any, TextIO
 
-from tactile import core
+from tactile.shared import core
 
 
 class Protocol:

@@ -8,7 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
-from tactile.fsio import atomic_write_bytes
+from tactile.shared.fsio import atomic_write_bytes
 
 
 def encode_png(img: np.ndarray) -> bytes:

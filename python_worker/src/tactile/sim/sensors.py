@@ -1,7 +1,7 @@
 """Read the 19 region wrenches: ``[19, 6]`` per environment, force in the region's site frame and
 torque about the region's centre, both acting ON the hand.
 
-The native contact sensors (see ``tactile.scene``) report, per region, the net force and torque of
+The native contact sensors (see ``tactile.sim.scene``) report, per region, the net force and torque of
 the matched contacts in the world frame, with the torque about the force-weighted contact centroid.
 ``to_site_frame`` rotates them into the site frame and moves the torque to the site centre, in one
 vectorised step for any leading batch shape (envs, substeps). ``python_region_wrench`` is the
@@ -17,8 +17,8 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from tactile import constants as C
-from tactile import core
+from tactile.sim import constants as C
+from tactile.shared import core
 
 SENSOR_MODES = ("geom", "object", "python_object")
 """How contacts are assigned to regions:

@@ -2,10 +2,10 @@
 
 Three things live here: ``LearnerConfig`` (every setting, documented, with its source),
 ``rl_games_params`` (the rl_games parameter dict built from it), and ``BatchVecEnv`` (the
-``rl_games`` ``IVecEnv`` adapter around a ``tactile.batch.BatchEnv`` that also keeps the epoch
+``rl_games`` ``IVecEnv`` adapter around a ``tactile.sim.batch.BatchEnv`` that also keeps the epoch
 statistics the worker reports). ``build_agent`` constructs the agent through rl_games' own
 ``Runner`` and algorithm factory; the worker then drives it one epoch at a time
-(``tactile.train``).
+(``tactile.learn.train``).
 """
 
 from __future__ import annotations
@@ -21,7 +21,7 @@ from typing import Any
 import numpy as np
 import torch
 
-from tactile.batch import BatchEnv
+from tactile.sim.batch import BatchEnv
 
 CS_AVERAGING = 0.1
 """Weight of the newest finished episodes in the consecutive-successes running average
@@ -55,10 +55,16 @@ class LearnerConfig:
     """``adaptive`` (KL-driven, IsaacGymEnvs), ``linear`` or ``constant``."""
     kl_threshold: float = 0.016
     """Target KL of the adaptive schedule (IsaacGymEnvs 0.016)."""
-    lr_update: str = "legacy"
-    """When the adaptive schedule acts (rl_games ``schedule_type``): ``legacy`` after every
-    minibatch on its KL (rl_games default; IsaacGymEnvs configs do not set it), ``standard`` after
-    every mini-epoch on the mean KL."""
+    lr_update: str = "standard"
+    """When the adaptive schedule acts (rl_games ``schedule_type``): ``standard`` after every
+    mini-epoch on its mean KL (IsaacGymEnvs ``ShadowHandPPOAsymmLSTM.yaml`` ``schedule_type:
+    standard``), ``legacy`` after every minibatch (rl_games' default)."""
+    asymmetric_critic: bool = True
+    """Train a separate value network on the privileged state (``tactile.sim.task.STATE_LAYOUT``)
+    instead of a value head on the policy's trunk (IsaacGymEnvs ``central_value_config``)."""
+    critic_minibatches: int = 2
+    """Minibatches per mini-epoch of the separate value network (IsaacGymEnvs: 32768 of 65536
+    transitions = 2); it uses the policy's network sizes, learning rate and mini-epochs, as there."""
     num_minibatches: int = 4
     """Minibatches per mini-epoch; minibatch size = horizon x num_envs / this. IsaacGymEnvs:
     16384 of 65536 transitions = 4."""
@@ -130,7 +136,7 @@ class LearnerConfig:
             raise ValueError(f"learner.lr_schedule `{self.lr_schedule}`: expected adaptive, linear or constant")
         if self.lr_update not in ("legacy", "standard"):
             raise ValueError(f"learner.lr_update `{self.lr_update}`: expected legacy or standard")
-        for name in ("dense_units", "lstm_units", "lstm_layers", "seq_length", "num_minibatches", "mini_epochs", "torch_threads"):
+        for name in ("dense_units", "lstm_units", "lstm_layers", "seq_length", "num_minibatches", "mini_epochs", "torch_threads", "critic_minibatches"):
             if getattr(self, name) < 1:
                 raise ValueError(f"learner.{name} must be at least 1")
         if not isinstance(self.extra, dict):
@@ -148,6 +154,12 @@ class LearnerConfig:
             raise ValueError(
                 f"minibatch size {mb} and horizon {horizon} must be multiples of learner.seq_length = {self.seq_length}"
             )
+        if self.asymmetric_critic:
+            if batch % self.critic_minibatches or (batch // self.critic_minibatches) % self.seq_length:
+                raise ValueError(
+                    f"horizon x num_envs = {batch} must split into learner.critic_minibatches = {self.critic_minibatches} "
+                    f"minibatches of whole learner.seq_length = {self.seq_length} sequences"
+                )
 
     def to_dict(self) -> dict[str, Any]:
         """Plain dict (stored in checkpoints)."""
@@ -239,6 +251,19 @@ def rl_games_params(
         "zero_rnn_on_done": True,
         "clip_actions": True,
     }
+    if cfg.asymmetric_critic:
+        config["central_value_config"] = {
+            "minibatch_size": num_envs * horizon // cfg.critic_minibatches,
+            "mini_epochs": cfg.mini_epochs,
+            "learning_rate": cfg.learning_rate,
+            "kl_threshold": cfg.kl_threshold,
+            "clip_value": cfg.clip_value,
+            "normalize_input": cfg.normalize_input,
+            "truncate_grads": cfg.truncate_grads,
+            "grad_norm": cfg.grad_norm,
+            "e_clip": cfg.e_clip,
+            "network": {"name": "actor_critic", "central_value": True, "mlp": _mlp(cfg), "rnn": _rnn(cfg)},
+        }
     config.update(cfg.extra)
     return {
         # rl_games seeds numpy with it (needs < 2**32); build_agent re-seeds everything from the full seed
@@ -258,22 +283,32 @@ def rl_games_params(
                     "fixed_sigma": True,
                 }
             },
-            "mlp": {
-                "units": [cfg.dense_units],
-                "activation": "relu",
-                "d2rl": False,
-                "initializer": {"name": "default"},
-                "regularizer": {"name": "None"},
-            },
-            "rnn": {
-                "name": "lstm",
-                "units": cfg.lstm_units,
-                "layers": cfg.lstm_layers,
-                "before_mlp": False,
-                "layer_norm": cfg.lstm_layer_norm,
-            },
+            "mlp": _mlp(cfg),
+            "rnn": _rnn(cfg),
         },
         "config": config,
+    }
+
+
+def _mlp(cfg: LearnerConfig) -> dict[str, Any]:
+    """The Dense+ReLU layer after the input (study: "an additional hidden layer after the inputs")."""
+    return {
+        "units": [cfg.dense_units],
+        "activation": "relu",
+        "d2rl": False,
+        "initializer": {"name": "default"},
+        "regularizer": {"name": "None"},
+    }
+
+
+def _rnn(cfg: LearnerConfig) -> dict[str, Any]:
+    """The LSTM, after the dense layer (``before_mlp: False``)."""
+    return {
+        "name": "lstm",
+        "units": cfg.lstm_units,
+        "layers": cfg.lstm_layers,
+        "before_mlp": False,
+        "layer_norm": cfg.lstm_layer_norm,
     }
 
 
@@ -346,10 +381,12 @@ class BatchVecEnv:
     """rl_games ``IVecEnv`` over a ``BatchEnv``: numpy in and out, dones = terminated | truncated,
     ``infos["time_outs"]`` = truncations (for rl_games' value bootstrap)."""
 
-    def __init__(self, env: BatchEnv) -> None:
+    def __init__(self, env: BatchEnv, privileged: bool = False) -> None:
         from rl_games.common.ivecenv import IVecEnv  # noqa: F401  (interface documented there)
 
         self.env = env
+        self.privileged = privileged
+        """Return ``{"obs", "states"}`` with the env's privileged state (asymmetric critic)."""
         self.stats = EpochStats(env.num_envs)
         self.step_time = 0.0
         """Seconds spent inside ``env.step`` since the last ``clear``."""
@@ -368,10 +405,14 @@ class BatchVecEnv:
         self.stats.update(r)
         done = (np.asarray(r.terminated) | np.asarray(r.truncated)).astype(np.uint8)
         time_outs = (np.asarray(r.truncated) & ~np.asarray(r.terminated)).astype(np.uint8)
-        return r.obs.astype(np.float32, copy=False), np.asarray(r.reward, np.float32), done, {"time_outs": time_outs}
+        return self._obs(r.obs), np.asarray(r.reward, np.float32), done, {"time_outs": time_outs}
 
-    def reset(self) -> np.ndarray:
-        return self.env.reset().astype(np.float32, copy=False)
+    def _obs(self, obs: np.ndarray) -> Any:
+        obs = obs.astype(np.float32, copy=False)
+        return {"obs": obs, "states": self.env.privileged_state()} if self.privileged else obs
+
+    def reset(self, seed: int | None = None) -> Any:
+        return self._obs(self.env.reset(seed))
 
     def get_number_of_agents(self) -> int:
         return 1
@@ -388,12 +429,15 @@ class BatchVecEnv:
     def get_env_info(self) -> dict[str, Any]:
         from gymnasium import spaces
 
-        return {
+        info = {
             "observation_space": spaces.Box(-np.inf, np.inf, (self.env.obs_dim,), np.float32),
             "action_space": spaces.Box(-1.0, 1.0, (self.env.action_dim,), np.float32),
             "agents": 1,
             "value_size": 1,
         }
+        if self.privileged:
+            info["state_space"] = spaces.Box(-np.inf, np.inf, (self.env.state_dim,), np.float32)
+        return info
 
     def get_env_state(self) -> dict[str, Any]:
         return {"env": self.env.get_state(), "stats": self.stats.state()}

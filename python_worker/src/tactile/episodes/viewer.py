@@ -1,7 +1,7 @@
 """Recorded episodes and learning curves in the Rerun viewer (``tactile view``).
 
-``python -m tactile.viewer RUN_DIR|EPISODE.mcap [more ...] [--epoch E] [--episode N]
-[--save FILE.rrd] [--curves]`` reads an episode with ``tactile.recording.read_episode`` (plus the
+``python -m tactile.episodes.viewer RUN_DIR|EPISODE.mcap [more ...] [--epoch E] [--episode N]
+[--save FILE.rrd] [--curves]`` reads an episode with ``tactile.episodes.recording.read_episode`` (plus the
 ``/tf`` transforms) and logs it with the Rerun SDK, then either writes a ``.rrd`` file (``--save``,
 no display needed) or spawns the viewer (a separate ``rerun`` process) and streams to it.
 
@@ -195,7 +195,7 @@ def read_transforms(path: Path) -> dict[int, dict[str, tuple[list[float], list[f
 
 def load_episode(path: Path) -> dict[str, Any]:
     """``read_episode`` plus ``tf``; a damaged or empty file is a ``BadInput``."""
-    from tactile.recording import read_episode
+    from tactile.episodes.recording import read_episode
 
     try:
         ep = read_episode(path)
@@ -205,7 +205,7 @@ def load_episode(path: Path) -> dict[str, Any]:
     except Exception as e:
         raise BadInput(
             f"{path} is not a readable episode ({type(e).__name__}: {e}); the file is damaged or "
-            f"was not written by tactile.recording. Record the episode again "
+            f"was not written by tactile.episodes.recording. Record the episode again "
             f"(`python -m tactile evaluate --run-dir RUN_DIR --episodes 1 --record`); "
             f"`rerun mcap check {path.name}` tells more"
         ) from e
@@ -307,7 +307,7 @@ def log_episode(rec: Any, run: Run, ep: dict[str, Any], style: Style) -> LoggedE
     """Log one decoded episode (``load_episode``) into the recording stream ``rec``."""
     import rerun as rr
 
-    from tactile.viewer_meshes import load_scene_model, scene_geometry
+    from tactile.episodes.viewer_meshes import load_scene_model, scene_geometry
 
     steps = ep["steps"]
     T = len(steps)
@@ -421,7 +421,7 @@ def log_episode(rec: Any, run: Run, ep: dict[str, Any], style: Style) -> LoggedE
     region_half = geo.region_half_size if geo is not None else {}
     if not region_half:
         try:
-            from tactile import core
+            from tactile.shared import core
 
             region_half = {r.name: np.asarray(r.half_size, dtype=np.float64) for r in core.regions()}
         except Exception:
@@ -497,14 +497,14 @@ def log_episode(rec: Any, run: Run, ep: dict[str, Any], style: Style) -> LoggedE
 
 def pose_errors(ep: dict[str, Any]) -> dict[str, np.ndarray] | None:
     """Rotation (rad) and position (m) error of the object to the target per step, computed from
-    the recorded poses with the task's own definition (``tactile.task.goal_errors``), for
+    the recorded poses with the task's own definition (``tactile.sim.task.goal_errors``), for
     recordings whose steps carry no errors. ``None`` when the poses do not cover every step."""
     o, t = ep["object_pose"], ep["target_pose"]
     n = len(ep["steps"])
     if len(o["position"]) != n or len(t["position"]) != n:
         return None
     try:
-        from tactile.task import goal_errors
+        from tactile.sim.task import goal_errors
     except Exception:
         return None
     wxyz = lambda q: np.concatenate([q[:, 3:4], q[:, :3]], axis=1)  # noqa: E731
@@ -696,7 +696,7 @@ def check_display() -> None:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="python -m tactile.viewer", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p = argparse.ArgumentParser(prog="python -m tactile.episodes.viewer", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("paths", nargs="+", type=Path, help="run folder(s) or episode .mcap file(s); the 2nd and later are compared")
     p.add_argument("--epoch", type=int, help="episode of this evaluation epoch (default: the latest recorded)")
     p.add_argument("--episode", type=int, help="episode number within the epoch (default: the first)")

@@ -65,8 +65,9 @@ from mcap.writer import Writer as McapWriter
 from mcap_protobuf.decoder import DecoderFactory
 from mcap_protobuf.schema import build_file_descriptor_set
 
-from tactile.fsio import fsync_dir
-from tactile.proto import episode_file_descriptor_set, episode_messages
+from tactile.episodes.proto import episode_file_descriptor_set, episode_messages
+from tactile.shared import core
+from tactile.shared.fsio import fsync_dir
 
 __all__ = [
     "CHANNELS",
@@ -184,7 +185,7 @@ class EpisodeRecorder:
             self._writer = McapWriter(
                 self._file, chunk_size=chunk_size, compression=CompressionType.ZSTD
             )
-            self._writer.start(profile="", library="tactile.recording (mcap-python)")
+            self._writer.start(profile="", library="tactile.episodes.recording (mcap-python)")
             self._channels = self._register_channels()
             self._writer.add_metadata(META_RUN, self._run_metadata)
         except BaseException:
@@ -731,10 +732,6 @@ def _array(frame: Mapping[str, Any], key: str, shape: tuple[int, ...]) -> np.nda
 def _region_half_sizes(names: list[str]) -> np.ndarray:
     """Region box half-sizes from the region catalog, a default cube where it has none."""
     out = np.full((len(names), 3), DEFAULT_REGION_HALF_SIZE)
-    try:
-        from tactile import core  # the native module; absent in a bare checkout
-    except ImportError:
-        return out
     by_name = {r.name: r.half_size for r in core.regions()}
     for i, n in enumerate(names):
         if n in by_name:

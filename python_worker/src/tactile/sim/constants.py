@@ -1,7 +1,7 @@
 """MJCF names used as API: every body, geom, site, joint and sensor the worker reads, in one place.
 
 Everything else in the package reads the model through these names (resolved to ids once, at
-construction), never through raw indices. Region names come from the catalog (``tactile.core``).
+construction), never through raw indices. Region names come from the catalog (``tactile.shared.core``).
 """
 
 from __future__ import annotations
@@ -50,6 +50,9 @@ FINGERTIP_SITES: Final = (
     "robot0:S_thtip",
 )
 """OpenAI's fingertip marker sites (an alternative fingertip definition, about 2.6 cm further out)."""
+
+MCP_FLEX_JOINTS: Final = ("robot0:FFJ2", "robot0:MFJ2", "robot0:RFJ2", "robot0:LFJ2")
+"""The metacarpophalangeal flexion joints of the four fingers (the cupped start pose)."""
 
 REGION_SITE_PREFIX: Final = "region:"
 """Prefix of the box site and of the geom-mode contact sensor of each region (``region:FFdis``)."""

@@ -12,7 +12,7 @@ import os
 from pathlib import Path
 from typing import Any
 
-from tactile.fsio import atomic_write_text
+from tactile.shared.fsio import atomic_write_text
 
 SMOOTHING_WINDOW = 50
 """Moving-average window of the study's score (epochs)."""

@@ -29,8 +29,8 @@ from typing import Any
 import mujoco
 import numpy as np
 
-from tactile import constants as C
-from tactile import core
+from tactile.sim import constants as C
+from tactile.shared import core
 
 _SHAPES = {
     "sphere": mujoco.mjtGeom.mjGEOM_SPHERE,
@@ -54,12 +54,13 @@ class ObjectSpec:
     shell: bool = False
     friction: float = 1.0
     com_offset: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    hold_region: tuple[tuple[float, float], tuple[float, float], tuple[float, float]] = ((0.0, 0.0), (0.0, 0.0), (0.0, 0.0))
 
     @staticmethod
     def from_dict(d: dict[str, Any]) -> ObjectSpec:
         """Validate a run-spec ``object`` dict; missing fields are taken from the catalog entry of
         the same name, unknown keys and bad values raise ``ValueError``."""
-        allowed = {"name", "shape", "size", "mass", "shell", "friction", "com_offset", "note"}
+        allowed = {"name", "shape", "size", "mass", "shell", "friction", "com_offset", "hold_region", "note"}
         unknown = sorted(set(d) - allowed)
         if unknown:
             raise ValueError(f"unknown object field(s) {unknown}; expected a subset of {sorted(allowed)}")
@@ -69,7 +70,7 @@ class ObjectSpec:
         catalog = {o.name: o for o in core.objects()}
         if d["name"] in catalog:
             o = catalog[d["name"]]
-            base = {"shape": o.shape, "size": o.size, "mass": o.mass, "shell": o.shell, "friction": o.friction}
+            base = {"shape": o.shape, "size": o.size, "mass": o.mass, "shell": o.shell, "friction": o.friction, "hold_region": o.hold_region}
         elif not {"shape", "size", "mass"} <= set(d):
             # Not a catalog object and not fully specified: name the valid catalog objects.
             core.object_kind(d["name"])
@@ -99,6 +100,7 @@ class ObjectSpec:
             shell=bool(merged.get("shell", False)),
             friction=float(merged.get("friction", 1.0)),
             com_offset=com,  # type: ignore[arg-type]
+            hold_region=tuple(tuple(float(v) for v in r) for r in merged.get("hold_region", ((0.0, 0.0),) * 3)),  # type: ignore[arg-type]
         )
 
     @staticmethod
@@ -116,6 +118,7 @@ class ObjectSpec:
             "shell": self.shell,
             "friction": self.friction,
             "com_offset": list(self.com_offset),
+            "hold_region": [list(r) for r in self.hold_region],
         }
 
 

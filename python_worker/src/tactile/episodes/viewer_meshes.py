@@ -146,7 +146,7 @@ def scene_geometry(model: Any, source: str = "") -> SceneGeometry:
 
 def load_scene_model(run_dir: Path | None, spec: dict[str, Any] | None) -> tuple[Any, str, list[str]]:
     """The run's compiled MuJoCo scene: ``scene.xml`` of the run folder when it loads, else the
-    scene rebuilt from ``spec.json``'s object with ``tactile.scene``. Returns ``(model or None,
+    scene rebuilt from ``spec.json``'s object with ``tactile.sim.scene``. Returns ``(model or None,
     source, warnings)``."""
     warnings: list[str] = []
     try:
@@ -162,10 +162,10 @@ def load_scene_model(run_dir: Path | None, spec: dict[str, Any] | None) -> tuple
                 warnings.append(f"{xml} does not load here ({str(e).strip().splitlines()[0]}); rebuilding the scene")
     if spec is not None and isinstance(spec.get("object"), dict):
         try:
-            from tactile.scene import build_scene
+            from tactile.sim.scene import build_scene
 
             model, _xml = build_scene(spec["object"])
-            return model, "rebuilt from spec.json with tactile.scene", warnings
+            return model, "rebuilt from spec.json with tactile.sim.scene", warnings
         except Exception as e:
             warnings.append(f"could not rebuild the scene from spec.json ({e})")
     else:

@@ -35,6 +35,9 @@ OBS_SPACES = ("study", "study_joints", "openai")
   last action 20 (IGE §1.3).
 """
 
+GOAL_ROTATIONS = ("uniform", "near")
+"""How target orientations are drawn (see ``TaskConfig.goal_rotation``)."""
+
 ROT_REWARD_FORMS = ("linear", "inverse")
 """``linear``: the study's ``-beta * r``. ``inverse``: IsaacGymEnvs' ``+beta / (|r| + rot_eps)``."""
 
@@ -57,8 +60,10 @@ class TaskConfig:
     success_tolerance: float = 0.1
     """Rotation error below which the goal orientation is reached, rad (study: 0.1 rad; IGE base
     ShadowHand.yaml 0.1)."""
-    position_tolerance: float = 0.01
-    """Position error below which the goal position is reached, m (GR distance_threshold 0.01)."""
+    position_tolerance: float = 0.0
+    """Position error below which the goal position counts as reached, m; 0 = position is not part
+    of success (IGE §1.4: success is the rotation alone; position enters the reward as ``-alpha d``).
+    Gymnasium-Robotics uses 0.01 (GR distance_threshold)."""
     fall_distance: float = 0.24
     """Drop when the object is this far from the target position, m (IGE §1.2 fallDistance)."""
     drop_below_palm: float = 0.05
@@ -100,13 +105,21 @@ class TaskConfig:
     spawn_clearance: float = 0.01
     """Height of the object's lowest point above the palm surface at spawn, m ("dropped slightly
     above it", study)."""
-    goal_pos_range: tuple[tuple[float, float], tuple[float, float], tuple[float, float]] = (
-        (-0.04, 0.04),
-        (-0.06, 0.02),
-        (0.0, 0.06),
-    )
-    """Target position = the object's nominal resting position + U(range) per world axis
-    (GR §2.4 target_position_range for the egg/block)."""
+    hand_mcp_flex: float = 0.3
+    """Flexion of the four fingers' MCP joints (J2) added to the open pose at reset, rad (our
+    choice: on the flat hand a 10 cm softball rolls off over the fingers in 29 of 32 drops within
+    5 s; 0.3 rad, a slightly cupped open hand, keeps it; docs/environment.md)."""
+    goal_pos_range: tuple[tuple[float, float], tuple[float, float], tuple[float, float]] | None = None
+    """Target position = the object's nominal resting position + U(range) per world axis, m;
+    unset = the object's measured hold region (``hold_region`` in ``mjcf/objects.toml``: where the
+    object comes to rest on the hand under the reset distribution). GR §2.4 uses
+    ((-0.04, 0.04), (-0.06, 0.02), (0, 0.06)) for the egg, mostly out of reach of a resting ball."""
+    goal_rotation: str = "uniform"
+    """``uniform``: target orientations uniform on SO(3) (study: "randomly sampled"; IGE §1.6).
+    ``near``: the object's current orientation turned by an angle U(``goal_angle_range``) about a
+    uniformly random axis (an easier task for curricula and CPU budgets)."""
+    goal_angle_range: tuple[float, float] = (0.0, 3.141592653589793)
+    """Angle range of ``near`` targets, rad."""
     random_object_rotation: bool = True
     """Initial object orientation uniform on SO(3) (IGE §1.6 uses rotations about x then y)."""
 
@@ -130,7 +143,7 @@ class TaskConfig:
     (measured about 20 % slower per env step)."""
     sensor_mode: str = "geom"
     """Which contacts the regions see: ``geom`` (any partner of the link geom), ``object`` or
-    ``python_object`` (hand-object only), see ``tactile.sensors.SENSOR_MODES``."""
+    ``python_object`` (hand-object only), see ``tactile.sim.sensors.SENSOR_MODES``."""
     tactile_noise_force: float = 0.0
     """Gaussian noise std on region forces, N (the study adds noise but gives no value)."""
     tactile_noise_torque: float = 0.0
@@ -180,10 +193,12 @@ class TaskConfig:
             raise ValueError(f"obs_space `{self.obs_space}` unknown; expected one of {', '.join(OBS_SPACES)}")
         if self.rot_reward_form not in ROT_REWARD_FORMS:
             raise ValueError(f"rot_reward_form `{self.rot_reward_form}` unknown; expected one of {', '.join(ROT_REWARD_FORMS)}")
-        from tactile.sensors import SENSOR_MODES
+        from tactile.sim.sensors import SENSOR_MODES
 
         if self.sensor_mode not in SENSOR_MODES:
             raise ValueError(f"sensor_mode `{self.sensor_mode}` unknown; expected one of {', '.join(SENSOR_MODES)}")
+        if self.goal_rotation not in GOAL_ROTATIONS:
+            raise ValueError(f"goal_rotation `{self.goal_rotation}` unknown; expected one of {', '.join(GOAL_ROTATIONS)}")
         if self.fingertips not in ("body", "site"):
             raise ValueError(f"fingertips `{self.fingertips}` unknown; expected body or site")
         if not self.control_dt > 0 or not self.goal_timeout_s > 0:
@@ -297,6 +312,21 @@ def rotation_error(q_obj: np.ndarray, q_goal: np.ndarray) -> np.ndarray:
     return 2.0 * np.arcsin(np.minimum(1.0, s))
 
 
+def axis_angle_quat(axis: np.ndarray, angle: np.ndarray) -> np.ndarray:
+    """``[..., 4]`` rotations by ``angle`` about unit ``axis`` ``[..., 3]``."""
+    half = 0.5 * np.asarray(angle)[..., None]
+    return np.concatenate([np.cos(half), np.sin(half) * axis], axis=-1)
+
+
+def near_quat(rng: np.random.Generator, q: np.ndarray, angle_range: tuple[float, float]) -> np.ndarray:
+    """``q`` ``[4]`` turned by an angle ``U(angle_range)`` about a uniformly random axis (the
+    rotation error to ``q`` of the result is that angle)."""
+    axis = rng.normal(size=3)
+    axis /= np.linalg.norm(axis)
+    out = quat_mul(axis_angle_quat(axis, rng.uniform(*angle_range)), q)
+    return out * (1.0 if out[0] >= 0 else -1.0)
+
+
 def random_quat(rng: np.random.Generator, n: int) -> np.ndarray:
     """``[n, 4]`` orientations uniform on SO(3) (normalised Gaussian 4-vectors), w >= 0."""
     q = rng.normal(size=(n, 4))
@@ -320,8 +350,12 @@ def is_dropped(cfg: TaskConfig, obj_pos: np.ndarray, pos_error: np.ndarray, palm
 
 
 def is_success(cfg: TaskConfig, pos_error: np.ndarray, rot_error: np.ndarray, dropped: np.ndarray) -> np.ndarray:
-    """The goal is reached: rotation and position within tolerance, and not dropped."""
-    return (rot_error < cfg.success_tolerance) & (pos_error < cfg.position_tolerance) & ~dropped
+    """The goal is reached: rotation within tolerance (and position, when a position tolerance is
+    set), and not dropped."""
+    ok = (rot_error < cfg.success_tolerance) & ~dropped
+    if cfg.position_tolerance > 0:
+        ok &= pos_error < cfg.position_tolerance
+    return ok
 
 
 def reward_terms(
@@ -382,6 +416,32 @@ def base_layout(obs_space: str) -> list[tuple[str, int]]:
 def obs_layout(obs_space: str, tactile_slots: int) -> list[tuple[str, int]]:
     """The full layout: base blocks then ``tactile_slots`` blocks of 6 (force xyz, torque xyz)."""
     return base_layout(obs_space) + [(f"tactile_{k}", 6) for k in range(tactile_slots)]
+
+
+STATE_LAYOUT: list[tuple[str, int]] = [
+    ("joint_pos", 24),
+    ("joint_vel", 24),
+    ("object_pos", 3),
+    ("object_quat", 4),
+    ("object_linvel", 3),
+    ("object_angvel", 3),
+    ("target_pos", 3),
+    ("target_quat", 4),
+    ("object_minus_target", 3),
+    ("relative_quat", 4),
+    ("fingertip_pos", 15),
+    ("last_action", 20),
+    ("region_wrench", 6 * 19),
+]
+"""The asymmetric critic's privileged state: clean (no observation noise) and the same for every
+configuration of a sweep (all 19 region wrenches whatever the policy sees), so configurations differ
+only in what the policy observes. Velocities and wrenches are scaled as in the observation (IGE §1.3
+``full_state`` has the same kinds of entries, with dof forces and fingertip velocities instead of the
+region wrenches)."""
+
+
+def state_dim() -> int:
+    return sum(n for _, n in STATE_LAYOUT)
 
 
 def obs_dim(obs_space: str, tactile_slots: int) -> int:

@@ -6,7 +6,7 @@ they are exactly those of ``tactile report`` and ``tactile importance``.
 
 Example::
 
-    from tactile import analysis
+    from tactile.shared import analysis
     rep = analysis.report("results/tennis-5of19", bootstrap=1000)
     rows = analysis.region_table(rep)           # one dict per region and experiment
     curves = analysis.curves(rep)               # mean and band per chosen configuration

@@ -49,6 +49,7 @@ class ObjectKind:
     mass: float
     shell: bool
     friction: float
+    hold_region: tuple[tuple[float, float], tuple[float, float], tuple[float, float]]
     note: str
 
 
@@ -98,6 +99,7 @@ def objects() -> tuple[ObjectKind, ...]:
             mass=o["mass"],
             shell=o["shell"],
             friction=o["friction"],
+            hold_region=tuple(tuple(r) for r in o["hold_region"]),  # type: ignore[arg-type]
             note=o["note"],
         )
         for o in json.loads(_core.objects_json())
@@ -110,6 +112,11 @@ def object_kind(name: str) -> ObjectKind:
         if o.name == name:
             return o
     raise ValueError(f"unknown object `{name}`; expected one of {', '.join(o.name for o in objects())}")
+
+
+def object_spec(name: str) -> dict[str, Any]:
+    """The run spec's ``object`` for catalog object ``name`` without overrides."""
+    return dict(json.loads(_core.object_spec_json(name)))
 
 
 def resolve_regions(names: list[str]) -> list[str]:

@@ -5,7 +5,7 @@ Each region's box site (the patch whose contacts the region reports) is coloured
 object and target are hidden, and the palm is seen from above as the hand lies open. Regions
 without a value (fixed or not estimable) are drawn dark grey. A colour bar runs along the bottom.
 
-``python -m tactile.handpaint --jobs FILE.json`` renders a list of
+``python -m tactile.sim.handpaint --jobs FILE.json`` renders a list of
 ``{"values": {"FFdis": 0.4, ...}, "out": "hand.png", "object": "tennis"}`` (what ``tactile
 report`` writes); ``--values JSON --out FILE.png`` renders one. A headless machine needs an
 OpenGL context: ``MUJOCO_GL=osmesa`` (``apt-get install libosmesa6``) or ``MUJOCO_GL=egl``,
@@ -26,10 +26,10 @@ if "MUJOCO_GL" not in os.environ and "mujoco" not in sys.modules:
 import mujoco
 import numpy as np
 
-from tactile import constants as C
-from tactile import core
-from tactile.png import write_png
-from tactile.scene import ObjectSpec, build_scene
+from tactile.sim import constants as C
+from tactile.shared import core
+from tactile.shared.png import write_png
+from tactile.sim.scene import ObjectSpec, build_scene
 
 _STOPS = np.array([[68, 1, 84], [59, 82, 139], [33, 145, 140], [94, 201, 98], [253, 231, 37]], dtype=float) / 255.0
 HEADLIGHT = (0.15, 0.1, 0.0)
@@ -132,7 +132,7 @@ def run_jobs(jobs: list[dict[str, Any]]) -> None:
 
 
 def main(argv: list[str] | None = None) -> int:
-    p = argparse.ArgumentParser(prog="python -m tactile.handpaint", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p = argparse.ArgumentParser(prog="python -m tactile.sim.handpaint", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--jobs", help="JSON file with a list of jobs")
     p.add_argument("--values", help="JSON object region -> value in [0, 1] (or null)")
     p.add_argument("--out", help="PNG to write (with --values)")

@@ -3,7 +3,7 @@
 The worker reads ``DIR/spec.json``, builds the batch env and the rl_games agent, and drives the
 agent one epoch at a time (rollout of ``horizon x num_envs`` steps plus its PPO updates) so that it
 owns the metrics, checkpoints, signals and resume. Protocol lines go to stdout
-(``tactile.protocol_io``); logs to stderr. Files a run writes: see ``RunPaths`` and
+(``tactile.shared.protocol_io``); logs to stderr. Files a run writes: see ``RunPaths`` and
 docs/training.md.
 """
 
@@ -26,11 +26,12 @@ from typing import Any
 import numpy as np
 import torch
 
-from tactile import checkpoint, core
-from tactile.learner import BatchVecEnv, EpochAbandoned, LearnerConfig, build_agent, learner_version, seed_everything
-from tactile.fsio import atomic_write_text
-from tactile.metrics import SMOOTHING_WINDOW, MetricsLog, clean, score
-from tactile.protocol_io import Protocol, protocol_stdout
+from tactile.learn import checkpoint
+from tactile.shared import core
+from tactile.learn.learner import BatchVecEnv, EpochAbandoned, LearnerConfig, build_agent, learner_version, seed_everything
+from tactile.shared.fsio import atomic_write_text
+from tactile.learn.metrics import SMOOTHING_WINDOW, MetricsLog, clean, score
+from tactile.shared.protocol_io import Protocol, protocol_stdout
 
 EnvFactory = Callable[..., Any]
 """``(object_spec, regions, tactile_slots, num_envs, seed, task_overrides) -> BatchEnv``."""
@@ -109,7 +110,7 @@ def read_spec(paths: RunPaths) -> tuple[dict[str, Any], LearnerConfig]:
     except ValueError as e:
         raise BadInput(f"{paths.spec}: {e}; fix the plan's learner settings") from e
     try:
-        from tactile.task import TaskConfig
+        from tactile.sim.task import TaskConfig
 
         TaskConfig.from_overrides(spec.get("task", {}))
     except ValueError as e:
@@ -129,8 +130,8 @@ def check_writable(paths: RunPaths) -> None:
 
 
 def default_env_factory() -> EnvFactory:
-    """``tactile.env.make_batch_env``."""
-    from tactile.env import make_batch_env
+    """``tactile.sim.env.make_batch_env``."""
+    from tactile.sim.env import make_batch_env
 
     return make_batch_env
 
@@ -229,13 +230,12 @@ class Trainer:
         torch.set_num_threads(self.cfg.torch_threads)
         seed_everything(self.seed)
         self.env = make_env(self.env_factory, self.spec, self.num_envs, self.seed)
-        self.vec = BatchVecEnv(self.env)
+        self.vec = BatchVecEnv(self.env, privileged=self.cfg.asymmetric_critic)
         self.agent = build_agent(self.cfg, self.vec, num_envs=self.num_envs, horizon=self.horizon, seed=self.seed, epochs=self.epochs)
         self.agent.init_tensors()
 
     def start_fresh(self) -> None:
-        obs = self.env.reset(seed=self.seed)
-        self.agent.obs = self.agent.obs_to_tensors(np.asarray(obs, np.float32))
+        self.agent.obs = self.agent.obs_to_tensors(self.vec.reset(seed=self.seed))
         self.agent.curr_frames = self.agent.batch_size_envs
         # lines of an earlier attempt that died before its first checkpoint are recomputed
         if self.paths.metrics.exists():
@@ -278,6 +278,7 @@ class Trainer:
                     for n in ("game_rewards", "game_shaped_rewards", "game_lengths")
                 },
             },
+            "central_value": _central_value_state(a),
             "rng": {
                 "torch": torch.get_rng_state(),
                 "numpy": np.random.get_state(),
@@ -321,6 +322,7 @@ class Trainer:
         for n, (mean, size) in r["meters"].items():
             getattr(a, n).mean = mean.clone()
             getattr(a, n).current_size = size
+        _load_central_value_state(a, st["central_value"])
         torch.set_rng_state(st["rng"]["torch"])
         np.random.set_state(st["rng"]["numpy"])
         random.setstate(st["rng"]["python"])
@@ -526,6 +528,32 @@ class Trainer:
         return result
 
 
+def _central_value_state(agent: Any) -> dict[str, Any] | None:
+    """What the separate value network carries across epochs besides its weights (in
+    ``get_full_state_weights``): its recurrent state, learning rate and counters."""
+    if not agent.has_central_value:
+        return None
+    cv = agent.central_value_net
+    return {
+        "rnn_states": [s.clone() for s in cv.rnn_states] if cv.rnn_states is not None else None,
+        "lr": cv.lr,
+        "epoch_num": cv.epoch_num,
+        "frame": cv.frame,
+    }
+
+
+def _load_central_value_state(agent: Any, st: dict[str, Any] | None) -> None:
+    if st is None:
+        return
+    cv = agent.central_value_net
+    if st["rnn_states"] is not None:
+        cv.rnn_states = [s.clone() for s in st["rnn_states"]]
+    cv.lr = st["lr"]
+    cv.update_lr(cv.lr)
+    cv.epoch_num = st["epoch_num"]
+    cv.frame = st["frame"]
+
+
 def versions() -> dict[str, str]:
     """Versions for ``result.json``."""
     import tactile
@@ -563,7 +591,7 @@ def _abort(recorder: Any) -> None:
 
 def _recorder_class() -> Any:
     try:
-        from tactile.recording import EpisodeRecorder
+        from tactile.episodes.recording import EpisodeRecorder
     except Exception:  # not written yet, or its dependencies are missing
         return None
     return EpisodeRecorder
@@ -587,12 +615,12 @@ def run_episodes(
 
     Runs under forked torch/numpy/python RNG states, so training continues exactly as without
     evaluation. Records each episode to ``episodes/epoch-XXXXX-ep-YY.mcap`` when ``record`` and
-    ``tactile.recording`` is available, and emits one ``episode`` line per recorded episode.
+    ``tactile.episodes.recording`` is available, and emits one ``episode`` line per recorded episode.
     Episode indices (``YY``) start at ``first_index``.
     """
     rec_cls = _recorder_class() if record else None
     if record and rec_cls is None:
-        print("note: tactile.recording is not available; evaluation episodes are not recorded", file=sys.stderr)
+        print("note: tactile.episodes.recording is not available; evaluation episodes are not recorded", file=sys.stderr)
     np_state, py_state = np.random.get_state(), random.getstate()
     out: list[dict[str, Any]] = []
     model = agent.model
@@ -727,7 +755,7 @@ def run_evaluate(run_dir: Path, episodes: int, record: bool, proto: Protocol, en
         seed = int(spec["seed"])
         torch.set_num_threads(cfg.torch_threads)
         env = make_env(factory, spec, 1, seed + EVAL_SEED_OFFSET)
-        vec = BatchVecEnv(env)
+        vec = BatchVecEnv(env, privileged=cfg.asymmetric_critic)
         # a batch-1 agent: only the model's weights and normalisers are used
         agent = build_agent(cfg, vec, num_envs=1, horizon=cfg.seq_length * cfg.num_minibatches, seed=seed)
         agent.set_weights(st["rl_games"])

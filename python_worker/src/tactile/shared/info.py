@@ -22,7 +22,8 @@ def versions() -> dict[str, str]:
 def main() -> int:
     info: dict[str, object] = {"executable": sys.executable, "versions": versions()}
     try:
-        from tactile import _core, core
+        from tactile import _core
+        from tactile.shared import core
 
         info["native"] = {"version": _core.VERSION, "catalog_hash": core.catalog_hash(), "protocol": _core.PROTOCOL_VERSION}
     except ImportError as e:  # the native module is missing or built for another interpreter

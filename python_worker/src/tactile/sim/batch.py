@@ -73,7 +73,7 @@ class BatchEnv(Protocol):
         ...
 
     def frame(self, index: int) -> dict[str, Any]:
-        """What a recorder needs of environment ``index`` at this moment (see ``tactile.env``)."""
+        """What a recorder needs of environment ``index`` at this moment (see ``tactile.sim.env``)."""
         ...
 
     def scene_xml(self) -> str:

@@ -1,4 +1,4 @@
-"""The batched tactile Shadow Hand environment (``tactile.batch.BatchEnv``) and its Gymnasium faces.
+"""The batched tactile Shadow Hand environment (``tactile.sim.batch.BatchEnv``) and its Gymnasium faces.
 
 ``make_batch_env`` builds ``TactileBatchEnv``: ``num_envs`` environments, each with its own
 ``MjModel`` copy (randomisation is per environment) and ``MjData``, stepped in one call with
@@ -26,13 +26,13 @@ import gymnasium
 import mujoco
 import numpy as np
 
-from tactile import constants as C
-from tactile import core
-from tactile import task as T
-from tactile.batch import StepResult
-from tactile.randomize import EpisodeParams, ModelRandomizer
-from tactile.scene import ObjectSpec, build_scene, shape_inertia
-from tactile.sensors import RegionLayout, add_noise, python_region_wrench, to_site_frame
+from tactile.sim import constants as C
+from tactile.shared import core
+from tactile.sim import task as T
+from tactile.sim.batch import StepResult
+from tactile.sim.randomize import EpisodeParams, ModelRandomizer
+from tactile.sim.scene import ObjectSpec, build_scene, shape_inertia
+from tactile.sim.sensors import RegionLayout, add_noise, python_region_wrench, to_site_frame
 
 STATE_VERSION = 1
 
@@ -69,6 +69,8 @@ class TactileBatchEnv:
         self.obs_layout = T.obs_layout(self.cfg.obs_space, self.tactile_slots)
         self.obs_dim = T.obs_dim(self.cfg.obs_space, self.tactile_slots)
         self.base_dim = self.obs_dim - 6 * self.tactile_slots
+        self.state_layout = T.STATE_LAYOUT
+        self.state_dim = T.state_dim()
 
         model, self._xml = build_scene(self.obj, object_sensors=self.cfg.sensor_mode == "object")
         self._model0 = model
@@ -179,6 +181,13 @@ class TactileBatchEnv:
         self.obs_origin = self.goal_centre.copy()
         """Positions in the observation are relative to this point (nominal resting position)."""
         self._origin15 = np.tile(self.obs_origin, 5)
+        box = self.cfg.goal_pos_range if self.cfg.goal_pos_range is not None else self.obj.hold_region
+        self._goal_lo = np.array([r[0] for r in box])
+        self._goal_hi = np.array([r[1] for r in box])
+        self.rest_pose = np.zeros(len(self.joint_names))
+        """The open hand at reset: 0 but for the four MCP flexions (``hand_mcp_flex``)."""
+        for j in C.MCP_FLEX_JOINTS:
+            self.rest_pose[self.joint_names.index(j)] = self.cfg.hand_mcp_flex
 
     # --------------------------------------------------------------------------------------------
     # Reset.
@@ -191,11 +200,13 @@ class TactileBatchEnv:
         self._mass[i] = p.mass
 
     def _sample_goal(self, i: int) -> None:
-        rng = self.rng
-        lo = np.array([r[0] for r in self.cfg.goal_pos_range])
-        hi = np.array([r[1] for r in self.cfg.goal_pos_range])
-        self.goal_pos[i] = self.goal_centre + rng.uniform(lo, hi)
-        self.goal_quat[i] = T.random_quat(rng, 1)[0]
+        rng, cfg = self.rng, self.cfg
+        self.goal_pos[i] = self.goal_centre + rng.uniform(self._goal_lo, self._goal_hi)
+        if cfg.goal_rotation == "near":
+            q = self.datas[i].qpos[self.obj_qadr + 3 : self.obj_qadr + 7]
+            self.goal_quat[i] = T.near_quat(rng, q / np.linalg.norm(q), cfg.goal_angle_range)
+        else:
+            self.goal_quat[i] = T.random_quat(rng, 1)[0]
         d = self.datas[i]
         d.mocap_pos[self.target_mocap] = self.goal_pos[i]
         d.mocap_quat[self.target_mocap] = self.goal_quat[i]
@@ -205,7 +216,7 @@ class TactileBatchEnv:
         self._set_params(i, self.randomizers[i].sample(cfg, rng))
         mujoco.mj_resetData(m, d)
         lo, hi = self.hand_range[:, 0], self.hand_range[:, 1]
-        q = np.clip(cfg.hand_pose_noise * rng.uniform(lo, hi), lo, hi)
+        q = np.clip(self.rest_pose + cfg.hand_pose_noise * rng.uniform(lo, hi), lo, hi)
         for k, other, ratio in self.coupled:
             q[k] = np.clip(ratio * q[other], lo[k], hi[k])
         d.qpos[self.hand_qadr] = q
@@ -309,8 +320,40 @@ class TactileBatchEnv:
             np.clip(obs, -cfg.clip_obs, cfg.clip_obs, out=obs)
         return obs
 
+    def privileged_state(self) -> np.ndarray:
+        """The critic's input ``float32[N, state_dim]`` now (``tactile.sim.task.STATE_LAYOUT``): clean
+        (no observation noise), and the same for every configuration of a sweep (all 19 regions)."""
+        cfg, n, o = self.cfg, self.num_envs, self.obs_origin
+        qpos, qvel = self._qpos, self._qvel
+        q = self.obj_qadr
+        obj_pos = qpos[:, q : q + 3] - o
+        obj_quat = qpos[:, q + 3 : q + 7]
+        goal_pos = self.goal_pos - o
+        wrench = self.wrench.copy()
+        wrench[..., 0:3] *= cfg.tactile_force_scale
+        wrench[..., 3:6] *= cfg.tactile_torque_scale
+        blocks = {
+            "joint_pos": qpos[:, self.hand_qadr],
+            "joint_vel": qvel[:, self.hand_dadr] * cfg.joint_vel_scale,
+            "object_pos": obj_pos,
+            "object_quat": obj_quat,
+            "object_linvel": qvel[:, self.obj_dadr : self.obj_dadr + 3],
+            "object_angvel": qvel[:, self.obj_dadr + 3 : self.obj_dadr + 6] * cfg.joint_vel_scale,
+            "target_pos": goal_pos,
+            "target_quat": self.goal_quat,
+            "object_minus_target": obj_pos - goal_pos,
+            "relative_quat": T.relative_quat(obj_quat, self.goal_quat),
+            "fingertip_pos": self._xpos[:, self.fingertip_ids].reshape(n, 15) - self._origin15,
+            "last_action": self.last_action,
+            "region_wrench": wrench.reshape(n, 6 * C.NUM_REGIONS),
+        }
+        out = np.concatenate([blocks[name] for name, _ in self.state_layout], axis=1).astype(np.float32)
+        if cfg.clip_obs > 0:
+            np.clip(out, -cfg.clip_obs, cfg.clip_obs, out=out)
+        return out
+
     def step(self, actions: np.ndarray) -> StepResult:
-        """One control step of every environment (see ``tactile.batch``)."""
+        """One control step of every environment (see ``tactile.sim.batch``)."""
         cfg, n, rng = self.cfg, self.num_envs, self.rng
         a = np.asarray(actions, dtype=np.float64)
         if a.shape != (n, C.NUM_ACTIONS):
@@ -333,7 +376,7 @@ class TactileBatchEnv:
 
         # Physics: the only per-env Python loop.
         k, ob, avg = self.substeps, self.obj_body, cfg.tactile_average
-        want_qvel = cfg.obs_space == "study_joints"
+        want_qvel = True  # the critic's state has the joint velocities
         step = mujoco.mj_step
         if avg:
             acc = np.zeros((n, C.NUM_REGIONS, 6))
@@ -628,4 +671,4 @@ class ShadowHandReorientEnv(gymnasium.Env):
 
 ENV_ID = "tactile/ShadowHandReorient-v0"
 if ENV_ID not in gymnasium.registry:
-    gymnasium.register(id=ENV_ID, entry_point="tactile.env:ShadowHandReorientEnv")
+    gymnasium.register(id=ENV_ID, entry_point="tactile.sim.env:ShadowHandReorientEnv")

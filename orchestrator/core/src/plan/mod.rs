@@ -1,0 +1,504 @@
+//! Experiment plans: the TOML a researcher writes, parsed in two stages (a raw layer that rejects
+//! unknown keys with their location, [`raw`], then a validated [`Plan`]) and expanded into run
+//! specs. Every field is documented once in [`reference::REFERENCE`] and the settings schemas
+//! ([`crate::settings`]); `docs/plan.md` is generated from both.
+
+mod error;
+mod raw;
+pub mod reference;
+mod slurm;
+
+pub use error::PlanError;
+pub use reference::{reference_markdown, FieldDoc, REFERENCE};
+pub use slurm::{SlurmSettings, SLURM_RESERVED_OPTIONS};
+
+use crate::config::{ConfigRecord, PlannedConfig, TactileConfig};
+use crate::design::{self, DesignConfig};
+use crate::objects;
+use crate::regions::{self, Group};
+use crate::settings::{self, Schema};
+use crate::spec::{Budget, ObjectSpec, RunSpec, DEFAULT_BUDGET};
+use crate::suggest;
+use error::Ctx;
+use raw::{RawBudget, RawObject, RawPlan, RawSettings, RawSweep};
+use serde_json::{Map, Value};
+use std::ops::Range;
+use std::path::{Path, PathBuf};
+use toml::Spanned;
+
+/// Env steps per second and core of a training worker at the CPU default network, used to
+/// estimate core-hours. Conservative: on the 2-core development machine each of two quickstart
+/// workers (64 envs) reported 430 to 790 steps/s, and `bench_train.py` measured 740 to 830.
+pub const TRAIN_STEPS_PER_CORE_S: f64 = 400.0;
+
+/// Where the runs of a sweep execute.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum BackendKind {
+    /// Worker processes on this machine.
+    Local,
+    /// Job arrays on a Slurm cluster.
+    Slurm,
+}
+
+/// `[sweep]` after validation.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SweepSettings {
+    /// Sweep name.
+    pub name: String,
+    /// Directory holding sweep stores.
+    pub results_dir: PathBuf,
+    /// Backend.
+    pub backend: BackendKind,
+    /// Workers at once (0: one per core).
+    pub jobs: usize,
+    /// Attempts per run.
+    pub max_attempts: u32,
+    /// Silence timeout in seconds.
+    pub silence_timeout_s: u64,
+}
+
+/// A validated plan.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Plan {
+    /// The file it came from.
+    pub source: PathBuf,
+    /// Its text (copied into the store).
+    pub text: String,
+    /// SHA-256 of the text.
+    pub hash: String,
+    /// `[sweep]`.
+    pub sweep: SweepSettings,
+    /// `[slurm]` (defaults when the plan has none).
+    pub slurm: SlurmSettings,
+    /// Seeds.
+    pub seeds: Vec<u64>,
+    /// `[budget]`.
+    pub budget: Budget,
+    /// The task settings of the sweep: `[task]` over the defaults, every key.
+    pub task: Map<String, Value>,
+    /// The learner settings: `[learner]` over the defaults, every key.
+    pub learner: Map<String, Value>,
+    /// Objects.
+    pub objects: Vec<ObjectSpec>,
+    /// Configurations, explicit ones first, then those of the designs.
+    pub configs: Vec<PlannedConfig>,
+    /// Tactile slots of every run.
+    pub tactile_slots: usize,
+}
+
+pub(crate) fn positive(ctx: &Ctx, v: &Option<Spanned<i64>>, default: i64, what: &str, min: i64) -> Result<u64, PlanError> {
+    match v {
+        None => Ok(default as u64),
+        Some(s) if *s.get_ref() >= min => Ok(*s.get_ref() as u64),
+        Some(s) => Err(ctx.at(s, format!("{what} must be at least {min}, found {}", s.get_ref()))),
+    }
+}
+
+impl Plan {
+    /// Read and validate a plan file.
+    pub fn load(path: &Path) -> Result<Plan, PlanError> {
+        let text = std::fs::read_to_string(path).map_err(|e| PlanError {
+            file: path.to_path_buf(),
+            line: None,
+            column: None,
+            message: format!("cannot read the plan: {e}"),
+            snippet: None,
+        })?;
+        Plan::parse(path, &text)
+    }
+
+    /// Validate a plan text; `file` is only used in messages.
+    pub fn parse(file: &Path, text: &str) -> Result<Plan, PlanError> {
+        let ctx = Ctx { file, text };
+        let raw: RawPlan = toml::from_str(text).map_err(|e| ctx.err(e.span(), e.message().trim().to_string()))?;
+        let (sweep, seeds) = parse_sweep(&ctx, &raw.sweep)?;
+        let slurm = slurm::parse_slurm(&ctx, raw.slurm)?;
+        let budget = parse_budget(&ctx, &raw.budget)?;
+        let task = parse_settings(&ctx, settings::TASK, raw.task.as_ref())?;
+        let learner = parse_settings(&ctx, settings::LEARNER, raw.learner.as_ref())?;
+        settings::check_budget(&learner, budget.num_envs, budget.horizon).map_err(|e| {
+            let at = raw.learner.as_ref().and_then(|t| t.keys().find(|k| k.get_ref() == &e.key)).map(Spanned::span);
+            ctx.err(at.or(Some(raw.budget.epochs.span())), e.message)
+        })?;
+        let objects = parse_objects(&ctx, raw.object)?;
+        let configs = parse_configs(&ctx, raw.config.unwrap_or_default(), raw.design.unwrap_or_default())?;
+        let tactile_slots = parse_slots(&ctx, &raw.sweep, &configs)?;
+        Ok(Plan { source: file.to_path_buf(), text: text.to_string(), hash: crate::hash::sha256_hex(text.as_bytes()), sweep, slurm, seeds, budget, task, learner, objects, configs, tactile_slots })
+    }
+
+    /// The runs, in queue order: seed by seed (so every configuration gets a first seed early),
+    /// within a seed object by object, baselines first.
+    pub fn expand(&self) -> Vec<RunSpec> {
+        let mut ordered: Vec<&PlannedConfig> = self.configs.iter().filter(|c| c.baseline).collect();
+        ordered.extend(self.configs.iter().filter(|c| !c.baseline));
+        let mut runs = Vec::new();
+        for &seed in &self.seeds {
+            for object in &self.objects {
+                for c in &ordered {
+                    runs.push(RunSpec::new(
+                        &self.sweep.name,
+                        ConfigRecord::new(c.config, c.label.as_deref()),
+                        self.tactile_slots,
+                        object.clone(),
+                        seed,
+                        self.budget.clone(),
+                        self.config_task(c),
+                        self.learner.clone(),
+                    ));
+                }
+            }
+        }
+        runs
+    }
+
+    /// The task settings of configuration `c`: the sweep's, with the configuration's own on top.
+    fn config_task(&self, c: &PlannedConfig) -> Map<String, Value> {
+        let mut task = self.task.clone();
+        task.extend(c.task.clone());
+        task
+    }
+
+    /// Directory of this sweep's store.
+    pub fn store_dir(&self) -> PathBuf {
+        self.sweep.results_dir.join(&self.sweep.name)
+    }
+
+    /// Scale the budget for a try on one machine: `epochs` and `num_envs` replace the plan's.
+    pub fn scale_budget(&mut self, epochs: Option<u64>, num_envs: Option<u64>) -> Result<(), String> {
+        if let Some(e) = epochs {
+            self.budget.epochs = e.max(1);
+            self.budget.checkpoint_every = self.budget.checkpoint_every.min(self.budget.epochs);
+            if self.budget.eval_every > self.budget.epochs {
+                self.budget.eval_every = 0;
+            }
+        }
+        if let Some(n) = num_envs {
+            self.budget.num_envs = n.max(1);
+        }
+        settings::check_budget(&self.learner, self.budget.num_envs, self.budget.horizon).map_err(|e| e.message)
+    }
+}
+
+
+
+
+// ---------------------------------------------------------------------------------------------
+// The steps of `Plan::parse`.
+
+fn parse_sweep(ctx: &Ctx, raw: &RawSweep) -> Result<(SweepSettings, Vec<u64>), PlanError> {
+    let name = raw.name.get_ref().clone();
+    if name.is_empty() || !name.chars().all(|c| c.is_ascii_alphanumeric() || "-_.".contains(c)) || name.starts_with('.') {
+        return Err(ctx.at(&raw.name, format!("sweep name `{name}` must be letters, digits, `-`, `_` or `.`")));
+    }
+    let backend = match raw.backend.as_ref().map(|b| b.get_ref().as_str()) {
+        None | Some("local") => BackendKind::Local,
+        Some("slurm") => BackendKind::Slurm,
+        Some(other) => {
+            let b = raw.backend.as_ref().map(Spanned::span);
+            return Err(ctx.err(b, format!("unknown backend `{other}`{}; expected `local` or `slurm`", suggest::hint(other, ["local", "slurm"]))));
+        }
+    };
+    let seeds = parse_seeds(ctx, raw.seeds.as_ref())?;
+    let sweep = SweepSettings {
+        name,
+        results_dir: PathBuf::from(raw.results_dir.clone().unwrap_or_else(|| "results".into())),
+        backend,
+        jobs: positive(ctx, &raw.jobs, 0, "sweep.jobs", 0)? as usize,
+        max_attempts: positive(ctx, &raw.max_attempts, 3, "sweep.max_attempts", 1)? as u32,
+        silence_timeout_s: positive(ctx, &raw.silence_timeout_s, 900, "sweep.silence_timeout_s", 1)?,
+    };
+    Ok((sweep, seeds))
+}
+
+fn parse_seeds(ctx: &Ctx, raw: Option<&Spanned<Vec<i64>>>) -> Result<Vec<u64>, PlanError> {
+    let Some(s) = raw else { return Ok(vec![0]) };
+    if s.get_ref().is_empty() {
+        return Err(ctx.at(s, "seeds must list at least one seed"));
+    }
+    let mut out = Vec::new();
+    for v in s.get_ref() {
+        if *v < 0 {
+            return Err(ctx.at(s, format!("seeds must be non-negative, found {v}")));
+        }
+        if out.contains(&(*v as u64)) {
+            return Err(ctx.at(s, format!("seed {v} is listed twice")));
+        }
+        out.push(*v as u64);
+    }
+    Ok(out)
+}
+
+fn parse_budget(ctx: &Ctx, b: &RawBudget) -> Result<Budget, PlanError> {
+    let d = DEFAULT_BUDGET;
+    let budget = Budget {
+        epochs: positive(ctx, &Some(b.epochs.clone()), 0, "budget.epochs", 1)?,
+        num_envs: positive(ctx, &b.num_envs, d.num_envs as i64, "budget.num_envs", 1)?,
+        horizon: positive(ctx, &b.horizon, d.horizon as i64, "budget.horizon", 1)?,
+        checkpoint_every: positive(ctx, &b.checkpoint_every, d.checkpoint_every as i64, "budget.checkpoint_every", 1)?,
+        eval_every: positive(ctx, &b.eval_every, d.eval_every as i64, "budget.eval_every", 0)?,
+        eval_episodes: positive(ctx, &b.eval_episodes, d.eval_episodes as i64, "budget.eval_episodes", 0)?,
+    };
+    if let Some(e) = &b.eval_every
+        && budget.eval_every > budget.epochs
+    {
+        return Err(ctx.at(e, format!("budget.eval_every ({}) is larger than budget.epochs ({}): no episode would be recorded before the end; use 0 for the end only", budget.eval_every, budget.epochs)));
+    }
+    if budget.num_envs > 1 << 20 {
+        return Err(ctx.at(b.num_envs.as_ref().unwrap_or(&b.epochs), "budget.num_envs above 1048576 is not a budget one machine can hold"));
+    }
+    Ok(budget)
+}
+
+/// `[task]` or `[learner]` checked against its schema, every error at its key or value; the
+/// result holds every setting (defaults filled in).
+fn parse_settings(ctx: &Ctx, schema: Schema, raw: Option<&RawSettings>) -> Result<Map<String, Value>, PlanError> {
+    let mut overrides = Map::new();
+    for (key, value) in raw.into_iter().flatten() {
+        let json = serde_json::to_value(value.get_ref()).map_err(|e| ctx.at(value, format!("{}.{}: {e}", schema.section, key.get_ref())))?;
+        let checked = schema.check(key.get_ref(), &json).map_err(|e| {
+            let at = if schema.find(key.get_ref()).is_some() { value.span() } else { key.span() };
+            ctx.err(Some(at), e.message)
+        })?;
+        overrides.insert(key.get_ref().clone(), checked);
+    }
+    schema.resolve(&overrides).map_err(|e| {
+        let at = raw.and_then(|t| t.iter().find(|(k, _)| k.get_ref() == &e.key)).map(|(_, v)| v.span());
+        ctx.err(at, e.message)
+    })
+}
+
+fn parse_objects(ctx: &Ctx, raw: Option<Vec<RawObject>>) -> Result<Vec<ObjectSpec>, PlanError> {
+    let Some(raw_objects) = raw else {
+        return Err(ctx.err(None, format!("the plan has no [[object]]; add one, e.g. [[object]] name = \"tennis\" ({})", objects::names().collect::<Vec<_>>().join(", "))));
+    };
+    let mut objs: Vec<ObjectSpec> = Vec::new();
+    for o in &raw_objects {
+        let spec = parse_object(ctx, o)?;
+        if objs.contains(&spec) {
+            return Err(ctx.at(&o.name, format!("object `{}` is listed twice with the same settings", o.name.get_ref())));
+        }
+        objs.push(spec);
+    }
+    Ok(objs)
+}
+
+fn parse_object(ctx: &Ctx, o: &RawObject) -> Result<ObjectSpec, PlanError> {
+    let n = o.name.get_ref();
+    let Some(kind) = objects::find(n) else {
+        return Err(ctx.at(&o.name, format!("unknown object `{n}`{}; expected one of {}", suggest::hint(n, objects::names()), objects::names().collect::<Vec<_>>().join(", "))));
+    };
+    let mut spec = ObjectSpec::from_kind(kind);
+    let need = if kind.shape == crate::ObjectShape::Sphere { 1 } else { 3 };
+    if let Some(s) = &o.size {
+        let v = s.get_ref();
+        if v.len() != need && v.len() != 3 {
+            return Err(ctx.at(s, format!("object.size for a {:?} needs {need} value(s)", kind.shape)));
+        }
+        spec.size = [v[0], *v.get(1).unwrap_or(&0.0), *v.get(2).unwrap_or(&0.0)];
+    }
+    if let Some(c) = &o.com_offset {
+        let v = c.get_ref();
+        if v.len() != 3 {
+            return Err(ctx.at(c, "object.com_offset needs 3 values"));
+        }
+        spec.com_offset = [v[0], v[1], v[2]];
+    }
+    spec.mass = o.mass.as_ref().map_or(spec.mass, |m| *m.get_ref());
+    spec.friction = o.friction.as_ref().map_or(spec.friction, |f| *f.get_ref());
+    spec.validate().map_err(|e| {
+        let span = match e.field {
+            "size" => o.size.as_ref().map(Spanned::span),
+            "mass" => o.mass.as_ref().map(Spanned::span),
+            "com_offset" => o.com_offset.as_ref().map(Spanned::span),
+            "friction" => o.friction.as_ref().map(Spanned::span),
+            _ => None,
+        };
+        ctx.err(span.or(Some(o.name.span())), e.to_string())
+    })?;
+    Ok(spec)
+}
+
+fn parse_configs(ctx: &Ctx, listed: Vec<raw::RawConfig>, designs: Vec<Spanned<toml::Table>>) -> Result<Vec<PlannedConfig>, PlanError> {
+    let mut configs: Vec<PlannedConfig> = Vec::new();
+    let mut seen: Vec<(TactileConfig, Range<usize>)> = Vec::new();
+    for c in listed {
+        let mut idx = Vec::new();
+        for r in &c.regions {
+            idx.extend(regions::resolve_name(r.get_ref()).map_err(|m| ctx.at(r, m))?);
+        }
+        let config = TactileConfig::from_indices(idx);
+        let span = c.regions.first().map(Spanned::span).unwrap_or(0..0);
+        if let Some((_, first)) = seen.iter().find(|(s, _)| *s == config) {
+            let first_line = ctx.err(Some(first.clone()), "").line.unwrap_or(0);
+            return Err(ctx.err(Some(span), format!("configuration `{config}` is listed twice (first on line {first_line})")));
+        }
+        seen.push((config, span));
+        let baseline = c.baseline.unwrap_or(false) || config.is_empty() || config == TactileConfig::from_indices(Group::Fingertips.members());
+        configs.push(PlannedConfig::new(config, c.label, baseline));
+    }
+    for d in designs {
+        let span = d.span();
+        let dc = DesignConfig::from_table(d.into_inner()).map_err(|m| ctx.err(Some(span.clone()), m))?;
+        for pc in design::generate(&dc).map_err(|m| ctx.err(Some(span.clone()), m))? {
+            if !configs.iter().any(|c| c.config == pc.config) {
+                configs.push(pc);
+            }
+        }
+    }
+    if configs.is_empty() {
+        return Err(ctx.err(None, "the plan has no configurations; add [[config]] regions = [...] or a [[design]]"));
+    }
+    Ok(configs)
+}
+
+fn parse_slots(ctx: &Ctx, raw: &RawSweep, configs: &[PlannedConfig]) -> Result<usize, PlanError> {
+    let largest = configs.iter().map(|c| c.config.len()).max().unwrap_or(0);
+    Ok(match &raw.tactile_slots {
+        None => largest,
+        Some(s) if *s.get_ref() == 0 => largest,
+        Some(s) if *s.get_ref() < 0 || (*s.get_ref() as usize) < largest || *s.get_ref() > 19 => {
+            return Err(ctx.at(s, format!("sweep.tactile_slots must be between {largest} (the largest configuration) and 19, found {}", s.get_ref())));
+        }
+        Some(s) => *s.get_ref() as usize,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const GOOD: &str = r#"
+[sweep]
+name = "demo"
+seeds = [0, 1]
+
+[budget]
+epochs = 5
+num_envs = 8
+
+[task]
+control_dt = 0.05
+
+[[object]]
+name = "tennis"
+
+[[config]]
+regions = ["MFpalm", "THdis"]
+
+[[config]]
+label = "B1"
+regions = []
+
+[[config]]
+label = "B2"
+regions = ["fingertips"]
+"#;
+
+    fn parse(text: &str) -> Result<Plan, PlanError> {
+        Plan::parse(Path::new("plan.toml"), text)
+    }
+
+    #[test]
+    fn good_plan_expands_baselines_first_seed_by_seed() {
+        let plan = parse(GOOD).expect("valid");
+        assert_eq!(plan.tactile_slots, 5);
+        let runs = plan.expand();
+        assert_eq!(runs.len(), 6);
+        let labels: Vec<_> = runs.iter().map(|r| (r.config.label.as_str(), r.seed)).collect();
+        assert_eq!(labels, [("B1", 0), ("B2", 0), ("MFpalm+THdis", 0), ("B1", 1), ("B2", 1), ("MFpalm+THdis", 1)]);
+        let mut ids: Vec<_> = runs.iter().map(|r| r.run_id.clone()).collect();
+        ids.sort();
+        ids.dedup();
+        assert_eq!(ids.len(), 6, "run ids are unique");
+        assert_eq!(runs[0].task["control_dt"], 0.05);
+        assert_eq!(runs[0].task.len(), settings::TASK.settings.len(), "every task setting is resolved");
+        // The same plan gives the same ids.
+        assert_eq!(parse(GOOD).expect("valid").expand()[2].run_id, runs[2].run_id);
+    }
+
+    #[test]
+    fn errors_carry_line_column_and_hint() {
+        let e = parse(&GOOD.replace("\"THdis\"", "\"THdist\"")).unwrap_err();
+        assert_eq!(e.line, Some(17));
+        assert!(e.message.contains("did you mean `THdis`"), "{}", e.message);
+        let e = parse(&GOOD.replace("num_envs = 8", "num_envs = 8\nnum_env = 3")).unwrap_err();
+        assert!(e.message.contains("unknown field `num_env`"), "{}", e.message);
+        assert_eq!(e.line, Some(9));
+        let e = parse(&GOOD.replace("\"tennis\"", "\"tenis\"")).unwrap_err();
+        assert!(e.message.contains("did you mean `tennis`"), "{}", e.message);
+        let e = parse(&GOOD.replace("epochs = 5", "epochs = 0")).unwrap_err();
+        assert!(e.message.contains("budget.epochs must be at least 1"), "{}", e.message);
+        let e = parse(&GOOD.replace("regions = []", "regions = [\"fingertips\"]")).unwrap_err();
+        assert!(e.message.contains("listed twice"), "{}", e.message);
+    }
+
+    #[test]
+    fn reference_lists_exactly_the_fields_the_parser_accepts() {
+        // serde's unknown-field error lists the fields a table accepts.
+        let tables = [("sweep", "[sweep]"), ("budget", "[budget]"), ("object", "[[object]]"), ("config", "[[config]]")];
+        for (table, header) in tables {
+            let text = GOOD.replacen(header, &format!("{header}\nzzz = 1"), 1);
+            let e = parse(&text).unwrap_err();
+            let expected = e.message.split("expected one of").nth(1).unwrap_or(&e.message).to_string();
+            let mut accepted: Vec<&str> = expected.split('`').skip(1).step_by(2).collect();
+            accepted.sort();
+            let mut documented: Vec<&str> = REFERENCE.iter().filter(|d| d.table == table).map(|d| d.key).collect();
+            documented.sort();
+            assert_eq!(accepted, documented, "[{table}]: {}", e.message);
+        }
+    }
+
+    #[test]
+    fn slurm_table_is_validated_and_documented() {
+        let with = |t: &str| parse(&GOOD.replacen("[budget]", &format!("[slurm]\n{t}\n\n[budget]"), 1));
+        let p = with("partition = \"cpu\"\nmem = \"4G\"\ntime = \"1-00:00:00\"\narray_throttle = 8\nextra_sbatch = [\"--qos=long\", \"#SBATCH --constraint=avx2\"]").expect("valid");
+        assert_eq!(p.slurm.partition.as_deref(), Some("cpu"));
+        assert_eq!(p.slurm.extra_sbatch, ["--qos=long", "--constraint=avx2"]);
+        assert_eq!((p.slurm.cpus_per_task, p.slurm.array_throttle, p.slurm.stop_before_limit_s), (1, 8, 120));
+        assert_eq!(parse(GOOD).expect("valid").slurm.poll_s, 10, "defaults without a [slurm] table");
+        for (bad, says) in [
+            ("mem = \"4 GB\"", "not a memory size"),
+            ("time = \"1h\"", "not a Slurm time limit"),
+            ("extra_sbatch = [\"--array=0-3\"]", "set by tactile itself"),
+            ("extra_sbatch = [\"qos=long\"]", "sbatch options"),
+            ("python = \"venv/bin/python\"", "absolute path"),
+            ("partition = \"a b\"", "one word"),
+            ("cpus_per_task = 0", "at least 1"),
+        ] {
+            let e = with(bad).unwrap_err();
+            assert!(e.message.contains(says), "{bad}: {}", e.message);
+            assert_eq!(e.line, Some(7), "{bad}");
+        }
+        let e = with("zzz = 1").unwrap_err();
+        let expected = e.message.split("expected one of").nth(1).unwrap_or(&e.message).to_string();
+        let mut accepted: Vec<&str> = expected.split('`').skip(1).step_by(2).collect();
+        accepted.sort();
+        let mut documented: Vec<&str> = REFERENCE.iter().filter(|d| d.table == "slurm").map(|d| d.key).collect();
+        documented.sort();
+        assert_eq!(accepted, documented, "{}", e.message);
+    }
+
+    #[test]
+    fn task_and_learner_keys_are_typed() {
+        let e = parse(&GOOD.replace("control_dt = 0.05", "control_hz = 20")).unwrap_err();
+        assert_eq!((e.line, e.column), (Some(11), Some(1)));
+        assert!(e.message.contains("unknown task setting `control_hz` (did you mean `control_dt`?)"), "{}", e.message);
+        let e = parse(&GOOD.replace("control_dt = 0.05", "control_dt = \"fast\"")).unwrap_err();
+        assert_eq!((e.line, e.column), (Some(11), Some(14)));
+        assert!(e.message.contains("task.control_dt: expects a number"), "{}", e.message);
+        let e = parse(&GOOD.replace("control_dt = 0.05", "control_dt = 0.05\n\n[learner]\nnum_minibatches = 3")).unwrap_err();
+        assert_eq!(e.line, Some(14));
+        assert!(e.message.contains("learner.num_minibatches = 3"), "{}", e.message);
+        let e = parse(&GOOD.replace("control_dt = 0.05", "control_dt = 0.05\n\n[learner]\nlstm_unit = 64")).unwrap_err();
+        assert!(e.message.contains("did you mean `lstm_units`"), "{}", e.message);
+    }
+
+    #[test]
+    fn display_points_at_the_column() {
+        let e = parse(&GOOD.replace("\"THdis\"", "\"THdist\"")).unwrap_err();
+        let text = e.to_string();
+        assert!(text.starts_with("plan.toml:17:"), "{text}");
+        assert!(text.contains("^"), "{text}");
+    }
+}
+

@@ -1,0 +1,103 @@
+//! The plan reference: every plan field documented once; `docs/plan.md` is generated from it
+//! (`tactile plan reference`) and tests check it against the parser.
+
+use crate::settings;
+
+
+/// One documented plan field.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct FieldDoc {
+    /// Table (`sweep`, `budget`, `object`, `config`, `design`, `task`, `learner`).
+    pub table: &'static str,
+    /// Key.
+    pub key: &'static str,
+    /// TOML type.
+    pub ty: &'static str,
+    /// Default, or `required`.
+    pub default: &'static str,
+    /// Meaning.
+    pub doc: &'static str,
+}
+
+const fn f(table: &'static str, key: &'static str, ty: &'static str, default: &'static str, doc: &'static str) -> FieldDoc {
+    FieldDoc { table, key, ty, default, doc }
+}
+
+/// Every plan field. `docs/plan.md` is generated from this table (`tactile plan reference`), and
+/// tests check it against the parser, so the reference cannot drift from what plans accept.
+pub const REFERENCE: &[FieldDoc] = &[
+    f("sweep", "name", "string", "required", "Sweep name; the store is `<results_dir>/<name>/`. Letters, digits, `-`, `_`, `.`."),
+    f("sweep", "results_dir", "string", "\"results\"", "Folder of sweep stores, relative to the current directory."),
+    f("sweep", "backend", "string", "\"local\"", "`local`: worker processes on this machine. `slurm`: one job array per submission on a Slurm cluster, resources from `[slurm]` (docs/slurm.md)."),
+    f("sweep", "jobs", "integer", "0", "Workers at once on the local backend; 0 means one per core. `tactile run --jobs` overrides it."),
+    f("sweep", "seeds", "array of integers", "[0]", "Seeds; every configuration and object runs once per seed."),
+    f("sweep", "max_attempts", "integer", "3", "Failed attempts (crash, hang) before a run is marked failed."),
+    f("sweep", "silence_timeout_s", "integer", "900", "Seconds without a line from a worker before it is killed and retried."),
+    f("sweep", "tactile_slots", "integer", "0", "Tactile slots in the observation (6 values each); 0 means the size of the largest configuration, so every run of the sweep trains the same network size."),
+    f("budget", "epochs", "integer", "required", "Epochs per run; an epoch is one rollout of `horizon` x `num_envs` env steps plus its PPO updates (the study: 3000)."),
+    f("budget", "num_envs", "integer", "64", "Environments stepped together by one worker (the study: 4096 on a GPU)."),
+    f("budget", "horizon", "integer", "16", "Steps per environment per epoch (the study: 16)."),
+    f("budget", "checkpoint_every", "integer", "10", "Checkpoint every this many epochs, and always at the end."),
+    f("budget", "eval_every", "integer", "0", "Record evaluation episodes every this many epochs; 0 records them only at the end."),
+    f("budget", "eval_episodes", "integer", "1", "Evaluation episodes recorded each time."),
+    f("object", "name", "string", "required", "Catalog object: tennis, golf, golf_real, softball, ellipsoid, cube (`mjcf/objects.toml`)."),
+    f("object", "size", "array of floats", "catalog", "MuJoCo size in metres: radius (sphere), semi-axes (ellipsoid) or half-sizes (box)."),
+    f("object", "mass", "float", "catalog", "Mass in kg."),
+    f("object", "com_offset", "array of 3 floats", "[0, 0, 0]", "Offset of the centre of mass from the geometric centre, object frame, metres (non-uniform mass)."),
+    f("object", "friction", "float", "catalog", "Sliding friction of the object's contacts."),
+    f("config", "label", "string", "region names", "Label shown in tables, e.g. `B1`."),
+    f("config", "regions", "array of strings", "required", "Region names (`FFdis`, ..., `THpalm`) or groups (`fingertips`, `distal`, `middle`, `proximal`, `palm`, `thumb`, `ff`, `mf`, `rf`, `lf`, `all`); `[]` is no touch."),
+    f("config", "baseline", "boolean", "false", "Run it first. No touch and fingertips-only are baselines anyway."),
+    f("design", "kind", "string", "required", "A generator of configurations: `baselines` (B1 no touch, B2 the five fingertips), `latitude` (the study's four rows of five regions), `subsets` (`count` balanced configurations of `k` regions), `fixed-plus` (`fixed` regions plus `k` of the others) or `explicit` (`configs = [[\"FFdis\", \"THdis\"], ...]`). `tactile report` prints how often each region and pair appears (docs/analysis.md)."),
+    f("design", "configs", "array of arrays of strings", "required by `explicit`", "`explicit`: the configurations, each a list of region or group names."),
+    f("design", "thumb_middle", "string", "\"THprox\"", "`latitude`: the thumb region of the middle row. The thumb has three regions for four rows: THdis joins the distal row, THprox the proximal row and, by default, also the middle row (it is the thumb's second bone from the tip, as the middle phalanx is for the fingers), THpalm the palm row. `\"none\"` leaves the middle row at four regions."),
+    f("design", "k", "integer", "required by `subsets`, `fixed-plus`", "Regions drawn per configuration (the study: 5 of 19; 3 of the 14 beside the fingertips)."),
+    f("design", "count", "integer", "required by `subsets`, `fixed-plus`", "Configurations to generate; they are distinct, and every drawable region appears equally often (counts differ by at most one, two with families). A count that cannot cover every region, or exceeds the distinct configurations, is an error."),
+    f("design", "seed", "integer", "0", "`subsets`, `fixed-plus`: seed of the random draws; the same seed gives the same configurations."),
+    f("design", "families", "boolean", "true", "`subsets`, `fixed-plus`: start with up to `count / 2` configurations from the study's families (same phalanx row, same finger, same quadrant, a diagonal of the finger x row grid; cut to `k` or completed by balanced draws), then balanced random draws with varied partners."),
+    f("design", "fixed", "array of strings", "required by `fixed-plus`", "`fixed-plus`: regions or groups present in every configuration (e.g. `[\"fingertips\"]`)."),
+    f("design", "move_positions", "boolean", "true", "`latitude`: move the observed positions with the touch sensors (each row's runs set `task.position_points` to the row), as the study did: 'we moved the (position and touch) sensors'."),
+    f("design", "pool", "array of strings", "all 19", "`subsets`, `fixed-plus`: the regions or groups drawn from (the fixed ones are left out)."),
+    f("slurm", "partition", "string", "the cluster's default", "`sbatch --partition`. Used only with `backend = \"slurm\"` (docs/slurm.md)."),
+    f("slurm", "account", "string", "none", "`sbatch --account`."),
+    f("slurm", "cpus_per_task", "integer", "1", "`sbatch --cpus-per-task`: cores of one run's job."),
+    f("slurm", "mem", "string", "the cluster's default", "`sbatch --mem`, e.g. `\"4G\"`."),
+    f("slurm", "time", "string", "the partition's limit", "`sbatch --time`: `\"MM\"`, `\"HH:MM:SS\"` or `\"D-HH:MM:SS\"`. A run that needs longer is resubmitted and continues from its checkpoint."),
+    f("slurm", "array_throttle", "integer", "0", "Array tasks running at once (`--array=0-N%K`); 0 is no limit."),
+    f("slurm", "extra_sbatch", "array of strings", "[]", "More `#SBATCH` options, one per entry, e.g. `[\"--qos=long\", \"--constraint=avx2\"]`. Options tactile sets itself (`--array`, `--output`, `--job-name`, ...) are refused."),
+    f("slurm", "setup", "array of strings", "[]", "Shell lines run in the job before the worker, e.g. `[\"module load python/3.11\"]`."),
+    f("slurm", "python", "string", "the project's worker environment", "Absolute path of the Python that runs the worker on the compute nodes (it needs the `tactile` package); it must be on a filesystem they share, as must the store."),
+    f("slurm", "report_after", "boolean", "false", "Submit `tactile report <store>` as a job that runs after the array (`--dependency=afterany`)."),
+    f("slurm", "stop_before_limit_s", "integer", "120", "Seconds before the time limit at which Slurm sends SIGTERM so the worker checkpoints (`--signal=B:TERM@N`); 0 sends nothing."),
+    f("slurm", "poll_s", "integer", "10", "Seconds between looks at the queue (`squeue`, `sacct`) while `tactile run` watches."),
+];
+
+/// The plan reference as Markdown (what `docs/plan.md` holds).
+pub fn reference_markdown() -> String {
+    let mut out = String::from(
+        "# Plan reference\n\nA plan is a TOML file; `tactile plan check FILE` validates it and prints its runs.\n\
+         Unknown keys, wrong types, unknown regions or objects, duplicates and impossible budgets are errors\n\
+         with the file, line and column. This page is generated by `tactile plan reference`; a test keeps it\n\
+         in step with the parser.\n",
+    );
+    let mut table = "";
+    for d in REFERENCE {
+        if d.table != table {
+            table = d.table;
+            let header = match table {
+                "object" | "config" | "design" => format!("[[{table}]]"),
+                _ => format!("[{table}]"),
+            };
+            out.push_str(&format!("\n## `{header}`\n\n| key | type | default | meaning |\n|---|---|---|---|\n"));
+        }
+        out.push_str(&format!("| `{}` | {} | {} | {} |\n", d.key, d.ty, d.default, d.doc));
+    }
+    for schema in [settings::TASK, settings::LEARNER] {
+        out.push_str(&format!(
+            "\n## `[{0}]`\n\nEvery key is checked by `tactile plan check` (type, bounds, did-you-mean); a run's `spec.json` holds every {0} setting, defaults filled in.\n",
+            schema.section
+        ));
+        out.push_str(&settings::reference_markdown(&schema));
+    }
+    out
+}
