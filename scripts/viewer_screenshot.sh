@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The docs screenshot of `tactile view` (docs/images/viewer.png): a short episode of the real
 # environment (random actions, python_worker/tests/test_viewer.py's make_run), written as .rrd by
-# tactile.viewer and rendered by the Rerun viewer under Xvfb with software Vulkan (lavapipe).
+# `python -m tactile view` and rendered by the Rerun viewer under Xvfb with software Vulkan (lavapipe).
 #
 #   scripts/viewer_screenshot.sh [OUT.png] [RUN_DIR]    (default: docs/images/viewer.png, a new demo run)
 #
@@ -35,7 +35,7 @@ if [ -z "$run_dir" ]; then
   run_dir=$work/demo-run
   PYTHONPATH=$root/python_worker/tests nice "$py" -c "import sys; from test_viewer import make_run; make_run(sys.argv[1], steps=60, seed=1)" "$run_dir" >/dev/null
 fi
-nice "$py" -m tactile.viewer "$run_dir" --save "$work/episode.rrd" --quiet
+nice "$py" -m tactile view "$run_dir" --save "$work/episode.rrd" --quiet
 
 # A free display number.
 display=99

@@ -78,7 +78,7 @@ def main() -> None:
     import gymnasium
     import gymnasium_robotics
 
-    from tactile.env import make_batch_env
+    from tactile.sim.env import make_batch_env
 
     gymnasium.register_envs(gymnasium_robotics)
     n, steps, s = args.num_envs, args.steps, args.action_scale

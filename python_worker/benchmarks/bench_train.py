@@ -1,6 +1,6 @@
 """Training throughput against env-only throughput, measured in the same run.
 
-Runs the real worker loop (``tactile.train.Trainer``: rl_games rollout + PPO updates, metrics,
+Runs the real worker loop (``tactile.learn.trainer.Trainer``: rl_games rollout + PPO updates, metrics,
 no checkpoints until the end, no evaluation) in a temporary run folder, once per network size,
 and reads the per-epoch timings it writes to ``metrics.jsonl``:
 
@@ -29,7 +29,7 @@ import torch
 
 
 def make_spec(num_envs: int, horizon: int, epochs: int, dense: int, lstm: int, seed: int) -> dict[str, Any]:
-    from tactile import core
+    from tactile.shared import core
 
     regions = ["FFdis", "MFdis", "RFdis", "LFdis", "THdis"]
     o = core.object_kind("tennis")
@@ -51,7 +51,7 @@ def make_spec(num_envs: int, horizon: int, epochs: int, dense: int, lstm: int, s
 
 def env_factory(kind: str) -> Any:
     if kind == "real":
-        from tactile.env import make_batch_env
+        from tactile.sim.env import make_batch_env
 
         return make_batch_env
     sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
@@ -61,9 +61,11 @@ def env_factory(kind: str) -> Any:
 
 
 def measure(kind: str, num_envs: int, horizon: int, epochs: int, warmup: int, dense: int, lstm: int, seed: int) -> dict[str, Any]:
-    from tactile.learner import LearnerConfig
-    from tactile.protocol_io import Protocol
-    from tactile.train import RunPaths, Trainer
+    from tactile.learn.learner import LearnerConfig
+    from tactile.shared.protocol_io import Protocol
+    from tactile.learn.inputs import read_spec
+    from tactile.shared.runfolder import RunPaths
+    from tactile.learn.trainer import Trainer
 
     spec = make_spec(num_envs, horizon, epochs, dense, lstm, seed)
     with tempfile.TemporaryDirectory(prefix="bench-train-") as d:

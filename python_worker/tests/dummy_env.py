@@ -1,6 +1,6 @@
 """A tiny deterministic stand-in for the tactile batch env, for fast trainer tests.
 
-``DummyBatchEnv`` implements ``tactile.batch.BatchEnv``: each environment shows a hidden target
+``DummyBatchEnv`` implements ``tactile.sim.batch.BatchEnv``: each environment shows a hidden target
 vector in its observation and is rewarded for copying it into the first ``target_dim`` action
 components. Close enough counts as a reached goal (a new target is drawn), far off counts as a
 drop (the episode terminates), and a goal not reached within ``goal_steps`` times out (truncated).
@@ -14,7 +14,8 @@ from typing import Any
 
 import numpy as np
 
-from tactile.batch import StepResult
+from tactile.shared import core
+from tactile.sim.batch import StepResult
 
 
 class DummyBatchEnv:
@@ -118,8 +119,8 @@ class DummyBatchEnv:
         self._err = state["err"].copy()
 
     def frame(self, index: int) -> dict[str, Any]:
-        """A tiny frame for recorders."""
-        return {"target": self._target[index].tolist(), "error": float(self._err[index]), "successes": int(self._successes[index])}
+        """A synthetic frame with every key a recorder needs (``make_frame``)."""
+        return make_frame(int(self._goal_t[index]), np.random.default_rng(index))
 
     def scene_xml(self) -> str:
         """A placeholder scene."""
@@ -136,6 +137,14 @@ class DummyBatchEnv:
         self._goal_t[mask] = 0
         self._successes[mask] = 0
 
+    @property
+    def state_dim(self) -> int:
+        return self.obs_dim + self.target_dim
+
+    def privileged_state(self) -> np.ndarray:
+        """The observation plus the last error components (what a critic could know)."""
+        return np.concatenate([self._obs(), self._last[:, : self.target_dim] - self._target], axis=1).astype(np.float32)
+
     def _obs(self) -> np.ndarray:
         obs = np.zeros((self.num_envs, self.obs_dim), np.float32)
         k = self.target_dim
@@ -145,9 +154,9 @@ class DummyBatchEnv:
         return obs
 
 
-def make_dummy_batch_env(object_spec: dict, regions: list[str], tactile_slots: int, num_envs: int, seed: int, task_overrides: dict) -> DummyBatchEnv:
-    """Same signature as ``tactile.env.make_batch_env``."""
-    return DummyBatchEnv(num_envs=num_envs, seed=seed, **task_overrides)
+def make_dummy_batch_env(object_spec: dict, regions: list[str], tactile_slots: int, num_envs: int, seed: int, task: object) -> DummyBatchEnv:
+    """Same signature as ``tactile.sim.env.make_batch_env`` (the task settings do not apply)."""
+    return DummyBatchEnv(num_envs=num_envs, seed=seed)
 
 
 # -- helpers shared by the trainer tests ----------------------------------------------------------
@@ -157,7 +166,7 @@ FAST_LEARNER = {"dense_units": 32, "lstm_units": 32}
 
 
 def make_spec(
-    run_id: str = "test-run",
+    run_id: str | None = "test-run",
     *,
     epochs: int = 4,
     num_envs: int = 4,
@@ -170,25 +179,16 @@ def make_spec(
     task: dict | None = None,
     regions: tuple[str, ...] = ("FFdis", "THdis"),
 ) -> dict:
-    """A valid spec.json payload (config id from the Rust core, catalog object `tennis`)."""
-    from tactile import core
+    """A valid spec.json payload, built by the Rust core as the orchestrator builds one."""
+    import json
 
-    o = core.object_kind("tennis")
-    return {
-        "schema_version": 1,
-        "run_id": run_id,
+    from tactile import _core
+
+    request = {
         "sweep": "tests",
-        "config": {"id": core.config_id(list(regions)), "label": "+".join(regions), "regions": list(regions)},
+        "regions": list(regions),
         "tactile_slots": 5,
-        "object": {
-            "name": o.name,
-            "shape": o.shape,
-            "size": list(o.size),
-            "mass": o.mass,
-            "shell": o.shell,
-            "friction": o.friction,
-            "com_offset": [0.0, 0.0, 0.0],
-        },
+        "object": {"name": "tennis"},
         "seed": seed,
         "budget": {
             "epochs": epochs,
@@ -201,6 +201,10 @@ def make_spec(
         "task": dict(task or {}),
         "learner": dict(FAST_LEARNER if learner is None else learner),
     }
+    spec = json.loads(_core.build_spec_json(json.dumps(request)))
+    if run_id is not None:
+        spec["run_id"] = run_id
+    return spec
 
 
 def write_spec(run_dir, spec: dict) -> None:
@@ -216,7 +220,7 @@ WORKER_SNIPPET = """
 import sys, types
 sys.path.insert(0, {tests!r})
 from dummy_env import make_dummy_batch_env
-from tactile.train import main_train
+from tactile.learn.train import main_train
 sys.exit(main_train(types.SimpleNamespace(run_dir={run_dir!r}), env_factory=make_dummy_batch_env))
 """
 """``python -c`` program: the real train command with the dummy env injected."""
@@ -236,3 +240,63 @@ def protocol_lines(stdout: str) -> list[dict]:
     import json
 
     return [json.loads(line) for line in stdout.splitlines() if line.strip()]
+
+# -- synthetic frames (what ``tactile.sim.env`` returns from ``frame``) ---------------------------
+
+REGIONS = core.region_names()
+JOINTS = (
+    ["robot0:WRJ1", "robot0:WRJ0"]
+    + [f"robot0:{f}J{i}" for f in ("FF", "MF", "RF") for i in (3, 2, 1, 0)]
+    + [f"robot0:LFJ{i}" for i in (4, 3, 2, 1, 0)]
+    + [f"robot0:THJ{i}" for i in (4, 3, 2, 1, 0)]
+)
+BODIES = (
+    ["robot0:forearm", "robot0:wrist", "robot0:palm"]
+    + [f"robot0:{f}{p}" for f in ("ff", "mf", "rf") for p in ("knuckle", "proximal", "middle", "distal")]
+    + ["robot0:lfmetacarpal"]
+    + [f"robot0:lf{p}" for p in ("knuckle", "proximal", "middle", "distal")]
+    + [f"robot0:th{p}" for p in ("base", "proximal", "hub", "middle", "distal")]
+)
+DT = 0.05
+"""Seconds per control step."""
+
+
+def unit_quats(rng: np.random.Generator, n: int) -> np.ndarray:
+    q = rng.normal(size=(n, 4))
+    q /= np.linalg.norm(q, axis=1, keepdims=True)
+    q[q[:, 0] < 0] *= -1  # w >= 0, as MuJoCo usually reports
+    return q
+
+
+def make_frame(step: int, rng: np.random.Generator, shape: str = "sphere") -> dict:
+    """A frame as the environment builds it (random but realistic shapes and magnitudes)."""
+    active = np.zeros(len(REGIONS), dtype=bool)
+    active[[0, 16]] = True  # FFdis, THdis sensed
+    wrench = np.zeros((len(REGIONS), 6))
+    touching = rng.random(len(REGIONS)) < 0.4
+    wrench[touching, :3] = rng.normal(scale=1.5, size=(touching.sum(), 3))
+    wrench[touching, 3:] = rng.normal(scale=0.01, size=(touching.sum(), 3))
+    size = {"sphere": [0.035, 0, 0], "ellipsoid": [0.0306, 0.0306, 0.0459], "box": [0.0282] * 3}
+    return {
+        "time": (step + 1) * DT,
+        "step": step,
+        "joint_names": list(JOINTS),
+        "qpos": rng.uniform(-0.5, 1.5, size=24),
+        "ctrl": rng.uniform(-0.5, 1.5, size=20),
+        "object_pos": np.array([1.0, 0.87, 0.17]) + rng.normal(scale=0.01, size=3),
+        "object_quat": unit_quats(rng, 1)[0],
+        "target_pos": np.array([1.0, 0.87, 0.2]),
+        "target_quat": unit_quats(rng, 1)[0],
+        "region_names": list(REGIONS),
+        "active": active,
+        "region_wrench": wrench,
+        "region_pos": np.array([1.0, 0.9, 0.15]) + rng.normal(scale=0.03, size=(19, 3)),
+        "region_quat": unit_quats(rng, 19),
+        "body_names": list(BODIES),
+        "body_pos": np.array([1.0, 0.9, 0.15]) + rng.normal(scale=0.05, size=(len(BODIES), 3)),
+        "body_quat": unit_quats(rng, len(BODIES)),
+        "object_shape": shape,
+        "object_size": np.array(size[shape], dtype=float),
+        "rot_error": float(rng.uniform(0, 3)),
+        "pos_error": float(rng.uniform(0, 0.05)),
+    }

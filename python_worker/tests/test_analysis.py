@@ -1,4 +1,4 @@
-"""tactile.analysis: the binding returns the Rust analysis as notebook tables."""
+"""tactile.shared.analysis: the binding returns the Rust analysis as notebook tables."""
 
 from __future__ import annotations
 
@@ -14,16 +14,16 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from tactile import analysis, core
+from tactile.shared import analysis
+from tactile.shared import core
 
 
-def test_smooth_and_score_match_the_worker_metrics() -> None:
-    from tactile.metrics import moving_average, score
-
+def test_smooth_and_score_match_the_worker_result() -> None:
     curve = [float(i % 7) for i in range(120)]
-    assert np.allclose(analysis.smooth(curve, 50), moving_average(curve, 50))
-    assert math.isclose(analysis.score(curve, 50, "mean"), score(curve, 50)["score"])
-    assert math.isclose(analysis.score(curve, 50, "final"), score(curve, 50)["smoothed_final"])
+    summary = core.curve_summary(curve)
+    assert math.isclose(analysis.score(curve, 50, "mean"), summary["score"])
+    assert math.isclose(analysis.score(curve, 50, "final"), summary["smoothed_final"])
+    assert math.isclose(analysis.smooth(curve, 50)[-1], summary["smoothed_final"])
     assert analysis.score([], 50) is None
     with pytest.raises(ValueError, match="kind"):
         analysis.score(curve, 50, "median")
@@ -79,21 +79,19 @@ def test_scores_csv_and_bad_input(tmp_path: Path) -> None:
 
 
 def test_handpaint_colours_follow_the_scale() -> None:
-    pytest.importorskip("mujoco")
-    from tactile import handpaint
+    from tactile.sim import handpaint
 
     assert handpaint.colour(0.0) == pytest.approx((68 / 255, 1 / 255, 84 / 255))
     assert handpaint.colour(1.0) == pytest.approx((253 / 255, 231 / 255, 37 / 255))
     with pytest.raises(ValueError, match="unknown regions"):
-        from tactile.scene import ObjectSpec, build_scene
+        from tactile.sim.scene import ObjectSpec, build_scene
 
         model, _ = build_scene(ObjectSpec.from_catalog("tennis"))
         handpaint.paint(model, {"FFtip": 0.5})
 
 
 def test_handpaint_renders_a_png(tmp_path: Path) -> None:
-    pytest.importorskip("mujoco")
-    from tactile import handpaint
+    from tactile.sim import handpaint
 
     values = {n: i / 18 for i, n in enumerate(core.region_names())}
     values["FFdis"] = None

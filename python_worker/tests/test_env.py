@@ -10,10 +10,10 @@ import mujoco
 import numpy as np
 import pytest
 
-from tactile import constants as C
-from tactile import core
-from tactile.env import ENV_ID, TactileVectorEnv, make_batch_env
-from tactile.scene import scene_hash
+from tactile.sim import constants as C
+from tactile.shared import core
+from tactile.sim.env import ENV_ID, TactileVectorEnv, make_batch_env
+from tactile.sim.scene import scene_hash
 
 QUIET = {
     "randomize_mass": False,
@@ -27,6 +27,8 @@ QUIET = {
     "hand_pose_noise": 0.0,
     "object_pos_noise": 0.0,
     "random_object_rotation": False,
+    "tactile_noise_force": 0.0,
+    "tactile_noise_torque": 0.0,
 }
 TENNIS = {"name": "tennis"}
 
@@ -61,9 +63,12 @@ def test_reset_pose_is_open_and_object_above_palm():
     for i in range(3):
         f = env.frame(i)
         assert f["object_pos"][2] > env.palm_z + 0.035
-        bound = 0.2 * np.abs(env.hand_range).max(axis=1)  # 0 + 0.2 * U(lower, upper)
+        bound = 0.2 * np.abs(env.hand_range).max(axis=1)  # the open pose + 0.2 * U(lower, upper)
         act = env.act_joint
-        assert np.all(np.abs(f["qpos"][act]) <= bound[act] + 1e-12) and np.any(f["qpos"][act] != 0)
+        off = f["qpos"] - env.rest_pose
+        assert np.all(np.abs(off[act]) <= bound[act] + 1e-12) and np.any(off[act] != 0)
+        mcp = [env.joint_names.index(j) for j in C.MCP_FLEX_JOINTS]
+        assert np.all(env.rest_pose[mcp] == 0.3) and np.count_nonzero(env.rest_pose) == 4  # slightly cupped
         np.testing.assert_allclose(f["ctrl"], f["qpos"][act])  # targets start at the pose
         assert f["time"] == 0.0 and f["step"] == 0
     # per-env randomisation: each env has its own model
@@ -130,18 +135,18 @@ def test_goal_timeout_truncates():
 
 
 def test_consecutive_successes_count_across_goals():
-    over = {**QUIET, "success_tolerance": 3.2, "position_tolerance": 0.05, "max_consecutive_successes": 3}
+    over = {**QUIET, "success_tolerance": 3.14, "max_consecutive_successes": 3}
     env = make_batch_env(TENNIS, [], 0, 1, 0, over)
     q = env.obj_qadr
     for k in range(1, 4):
-        here = env.datas[0].qpos[q : q + 3].copy()
-        env.goal_pos[0] = here  # a goal the object is already at
+        here = env.datas[0].qpos[q + 3 : q + 7].copy()
+        env.goal_quat[0] = here  # a goal orientation the object is already at
         r = env.step(_zeros(env))
         assert r.goal_reached[0] and r.successes[0] == k
         assert r.reward_terms["success"][0] == 250.0
         if k < 3:
             assert not r.terminated[0]
-            assert not np.allclose(env.goal_pos[0], here)  # a new goal was drawn
+            assert not np.allclose(env.goal_quat[0], here)  # a new goal was drawn
             assert env.goal_steps[0] == 0
     assert r.terminated[0] and not r.truncated[0]
     assert env.successes[0] == 0  # reset after the episode ended
@@ -211,7 +216,7 @@ def test_vector_env_adapter():
 
 
 def test_unknown_names_and_bad_arguments():
-    with pytest.raises(ValueError, match="tennis, golf"):
+    with pytest.raises(ValueError, match="tenis"):
         make_batch_env({"name": "tenis"}, [], 0, 1, 0, {})
     with pytest.raises(ValueError, match="FFdis"):
         make_batch_env(TENNIS, ["FFdsi"], 5, 1, 0, {})
@@ -236,17 +241,19 @@ def test_sensing_options_in_the_env():
     base = {**QUIET, "obs_space": "study_joints"}
     plain = make_batch_env(TENNIS, ["all"], 19, 1, 0, base)
     avg = make_batch_env(TENNIS, ["all"], 19, 1, 0, {**base, "tactile_average": True})
-    pyo = make_batch_env(TENNIS, ["all"], 19, 1, 0, {**base, "sensor_mode": "python_object"})
-    obj = make_batch_env(TENNIS, ["all"], 19, 1, 0, {**base, "sensor_mode": "object"})
+    pyo = make_batch_env(TENNIS, ["all"], 19, 1, 0, {**base, "touch": "object"})
+    obj = make_batch_env(TENNIS, ["all"], 19, 1, 0, {**base, "touch": "object_native", "hand_mcp_flex": 0.0})
     noisy = make_batch_env(TENNIS, ["all"], 19, 1, 0, {**base, "tactile_noise_force": 0.05})
     for _ in range(16):  # the ball lands and rests on the palm
         rs = [e.step(np.zeros((1, 20))) for e in (plain, avg, pyo, obj, noisy)]
     weight = 0.058 * 9.81
-    for e in (plain, avg, pyo, obj):
+    for e in (plain, avg, pyo):
         fz = (e._sxmat[0][e.layout.site_ids].reshape(19, 3, 3) @ e.wrench[0, :, :3, None])[:, 2, 0].sum()
         assert fz == pytest.approx(-weight, rel=0.05)
     np.testing.assert_allclose(pyo.wrench, plain.wrench, atol=1e-12)  # no self-contacts in the open hand
-    np.testing.assert_allclose(obj.wrench, plain.wrench, atol=1e-12)
+    # the native object sensors agree on the flat hand, where no two boxes hold the same contact
+    fz = (obj._sxmat[0][obj.layout.site_ids].reshape(19, 3, 3) @ obj.wrench[0, :, :3, None])[:, 2, 0].sum()
+    assert fz == pytest.approx(-weight, rel=0.05)
     assert not np.array_equal(avg.wrench, plain.wrench)  # averaged over 25 substeps
     # study_joints: 52 base + 24 joint angles + 24 scaled velocities, then the tactile slots
     assert plain.obs_dim == 100 + 19 * 6
@@ -256,11 +263,57 @@ def test_sensing_options_in_the_env():
     assert not np.array_equal(rs[4].obs[0, 100:], rs[0].obs[0, 100:])
 
 
-def test_fingertip_points_body_or_site():
+def test_position_points_fingertips_sites_or_a_row_of_regions():
     body = make_batch_env(TENNIS, [], 0, 1, 0, QUIET)
-    site = make_batch_env(TENNIS, [], 0, 1, 0, {**QUIET, "fingertips": "site"})
+    site = make_batch_env(TENNIS, [], 0, 1, 0, {**QUIET, "position_points": "tip_sites"})
+    middle = make_batch_env(TENNIS, [], 0, 1, 0, {**QUIET, "position_points": "middle"})
+    om = middle.reset(0)
+    dm = middle.datas[0]
+    for k, name in enumerate(["FFmid", "MFmid", "RFmid", "LFmid", "THprox"]):
+        sid = middle.models[0].site(core.region(name).site_name).id
+        np.testing.assert_allclose(om[0, 3 * k : 3 * k + 3], dm.site_xpos[sid] - middle.obs_origin, atol=1e-6)
+    np.testing.assert_allclose(middle.privileged_state(), body.privileged_state(), atol=1e-6)  # the critic sees the fingertips
     ob, os_ = body.reset(0), site.reset(0)
     d = body.datas[0]
     np.testing.assert_allclose(ob[0, :3], d.xpos[body.fingertip_ids[0]] - body.obs_origin, atol=1e-6)
     gap = np.linalg.norm((os_[0, :15] - ob[0, :15]).reshape(5, 3), axis=1)
     assert np.all((gap > 0.02) & (gap < 0.03))  # the S_*tip sites sit about 2.6 cm beyond the body origins
+
+
+def test_a_held_object_at_the_goal_orientation_is_a_success():
+    """Success is the rotation (IsaacGymEnvs): an object resting on the hand at the target
+    orientation counts, wherever the target position is."""
+    env = make_batch_env(TENNIS, [], 0, 1, 0, QUIET)
+    for _ in range(20):  # the ball lands and rests on the palm
+        r = env.step(_zeros(env))
+    assert not r.dropped[0]
+    q = env.obj_qadr
+    env.goal_quat[0] = env.datas[0].qpos[q + 3 : q + 7]
+    env.goal_pos[0] = env.datas[0].qpos[q : q + 3] + [0.0, 0.0, 0.03]  # 3 cm above where it rests
+    r = env.step(_zeros(env))
+    assert r.goal_reached[0] and r.successes[0] == 1 and r.pos_error[0] > 0.02
+    strict = make_batch_env(TENNIS, [], 0, 1, 0, {**QUIET, "position_tolerance": 0.01})
+    for _ in range(20):
+        strict.step(_zeros(strict))
+    strict.goal_quat[0] = strict.datas[0].qpos[q + 3 : q + 7]
+    strict.goal_pos[0] = strict.datas[0].qpos[q : q + 3] + [0.0, 0.0, 0.03]
+    assert not strict.step(_zeros(strict)).goal_reached[0]
+
+
+@pytest.mark.parametrize("name", ["tennis", "golf", "softball", "ellipsoid", "cube"])
+def test_targets_are_drawn_where_the_hand_holds_the_object(name):
+    """Drawn target positions lie near places where the object was seen at rest on the hand; the
+    Gymnasium-Robotics box the task used before lies mostly out of reach (the control)."""
+    from tactile.sim.holdregion import measure
+
+    rest = measure(name, drops=48, settle_s=3.0, seed=1)
+    assert rest.drops <= 0.1 * rest.total, f"{rest.drops} of {rest.total} {name} drops rolled off the open hand"
+    env = make_batch_env({"name": name}, [], 0, 1, 0, QUIET)
+    rng = np.random.default_rng(0)
+    goals = rng.uniform(env._goal_lo, env._goal_hi, (2000, 3))
+    gr = rng.uniform([-0.04, -0.06, 0.0], [0.04, 0.02, 0.06], (2000, 3))
+    near, old = rest.distance_to_rest(goals), rest.distance_to_rest(gr)
+    print(f"{name}: drawn targets within 1 cm of a resting position {np.mean(near < 0.01):.0%} (median {np.median(near) * 100:.1f} cm); "
+          f"the old box {np.mean(old < 0.01):.0%} (median {np.median(old) * 100:.1f} cm)")
+    assert np.median(near) < 0.012 and np.mean(near < 0.015) > 0.65
+    assert np.median(old) > 0.03

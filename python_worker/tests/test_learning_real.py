@@ -1,4 +1,4 @@
-"""Learning on the real MuJoCo env (``tactile.env``): a short, seeded run on an easier setting of the
+"""Learning on the real MuJoCo env (``tactile.sim.env``): a short, seeded run on an easier setting of the
 task improves the episode return clearly (the acceptance criterion's learning test)."""
 
 from __future__ import annotations
@@ -10,8 +10,8 @@ import pytest
 import torch
 from dummy_env import make_spec, write_spec
 
-from tactile.protocol_io import Protocol
-from tactile.train import run_train
+from tactile.shared.protocol_io import Protocol
+from tactile.learn.train import run_train
 
 torch.set_num_threads(1)
 
@@ -57,7 +57,7 @@ WINDOW = 5
 
 def train_hold_the_ball(run_dir, learner_overrides=None) -> list[dict]:
     """Train on ``HOLD_THE_BALL``; the rows of ``metrics.jsonl``."""
-    env_mod = pytest.importorskip("tactile.env")
+    from tactile.sim import env as env_mod
     learner = {**LEARNER, **(learner_overrides or {})}
     spec = make_spec(epochs=EPOCHS, num_envs=NUM_ENVS, horizon=HORIZON, checkpoint_every=0, eval_episodes=0,
                      seed=SEED, learner=learner, task=HOLD_THE_BALL)

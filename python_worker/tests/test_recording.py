@@ -11,73 +11,16 @@ import pytest
 from mcap.reader import make_reader
 from mcap_protobuf.decoder import DecoderFactory
 
-from tactile import proto
-from tactile.recording import CHANNELS, PER_STEP_TOPICS, EpisodeRecorder, read_episode
+from tactile.episodes import proto
+from tactile.episodes.recording import CHANNELS, PER_STEP_TOPICS, EpisodeRecorder, read_episode
 
-REGIONS = [
-    "FFdis", "FFmid", "FFprox", "FFpalm", "MFdis", "MFmid", "MFprox", "MFpalm", "RFdis", "RFmid",
-    "RFprox", "RFpalm", "LFdis", "LFmid", "LFprox", "LFpalm", "THdis", "THprox", "THpalm",
-]  # fmt: skip
-JOINTS = (
-    ["robot0:WRJ1", "robot0:WRJ0"]
-    + [f"robot0:{f}J{i}" for f in ("FF", "MF", "RF") for i in (3, 2, 1, 0)]
-    + [f"robot0:LFJ{i}" for i in (4, 3, 2, 1, 0)]
-    + [f"robot0:THJ{i}" for i in (4, 3, 2, 1, 0)]
-)
-BODIES = (
-    ["robot0:forearm", "robot0:wrist", "robot0:palm"]
-    + [f"robot0:{f}{p}" for f in ("ff", "mf", "rf") for p in ("knuckle", "proximal", "middle", "distal")]
-    + ["robot0:lfmetacarpal"]
-    + [f"robot0:lf{p}" for p in ("knuckle", "proximal", "middle", "distal")]
-    + [f"robot0:th{p}" for p in ("base", "proximal", "hub", "middle", "distal")]
-)
-DT = 0.05  # s, a control step
+from dummy_env import BODIES, DT, JOINTS, REGIONS, make_frame, unit_quats
+
 N_STEPS = 30
 SUCCESS_STEPS = {7, 19}
 DROP_STEP = 29
 TERMS = ("dist", "rot", "action", "success", "drop")
 METADATA = {"run_id": "tennis-ffdis-s0", "config": "FFdis+THdis", "object": "tennis", "seed": "0"}
-
-
-def unit_quats(rng: np.random.Generator, n: int) -> np.ndarray:
-    q = rng.normal(size=(n, 4))
-    q /= np.linalg.norm(q, axis=1, keepdims=True)
-    q[q[:, 0] < 0] *= -1  # w >= 0, as MuJoCo usually reports
-    return q
-
-
-def make_frame(step: int, rng: np.random.Generator, shape: str = "sphere") -> dict:
-    """A frame as the environment builds it (random but realistic shapes and magnitudes)."""
-    active = np.zeros(len(REGIONS), dtype=bool)
-    active[[0, 16]] = True  # FFdis, THdis sensed
-    wrench = np.zeros((len(REGIONS), 6))
-    touching = rng.random(len(REGIONS)) < 0.4
-    wrench[touching, :3] = rng.normal(scale=1.5, size=(touching.sum(), 3))
-    wrench[touching, 3:] = rng.normal(scale=0.01, size=(touching.sum(), 3))
-    size = {"sphere": [0.035, 0, 0], "ellipsoid": [0.0306, 0.0306, 0.0459], "box": [0.0282] * 3}
-    return {
-        "time": (step + 1) * DT,
-        "step": step,
-        "joint_names": list(JOINTS),
-        "qpos": rng.uniform(-0.5, 1.5, size=24),
-        "ctrl": rng.uniform(-0.5, 1.5, size=20),
-        "object_pos": np.array([1.0, 0.87, 0.17]) + rng.normal(scale=0.01, size=3),
-        "object_quat": unit_quats(rng, 1)[0],
-        "target_pos": np.array([1.0, 0.87, 0.2]),
-        "target_quat": unit_quats(rng, 1)[0],
-        "region_names": list(REGIONS),
-        "active": active,
-        "region_wrench": wrench,
-        "region_pos": np.array([1.0, 0.9, 0.15]) + rng.normal(scale=0.03, size=(19, 3)),
-        "region_quat": unit_quats(rng, 19),
-        "body_names": list(BODIES),
-        "body_pos": np.array([1.0, 0.9, 0.15]) + rng.normal(scale=0.05, size=(len(BODIES), 3)),
-        "body_quat": unit_quats(rng, len(BODIES)),
-        "object_shape": shape,
-        "object_size": np.array(size[shape], dtype=float),
-        "rot_error": float(rng.uniform(0, 3)),
-        "pos_error": float(rng.uniform(0, 0.05)),
-    }
 
 
 def record(path, n_steps: int = N_STEPS, shape: str = "sphere", **kwargs):
@@ -269,7 +212,7 @@ def test_scene_draws_object_target_regions_and_forces(episode):
         world_force = _rotate(frame["region_quat"][i], frame["region_wrench"][i, :3])
         np.testing.assert_allclose(along, world_force / np.linalg.norm(world_force), atol=1e-9)
         assert arrow.shaft_length + arrow.head_length == pytest.approx(min(fmag[i] * 0.01, 0.05))
-    core = pytest.importorskip("tactile.core")  # region box sizes come from the catalog
+    from tactile.shared import core  # region box sizes come from the catalog
     half = core.region("FFdis").half_size
     assert [cubes[0].size.x, cubes[0].size.y, cubes[0].size.z] == pytest.approx([2 * h for h in half])
 

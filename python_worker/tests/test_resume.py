@@ -11,9 +11,9 @@ import pytest
 import torch
 from dummy_env import make_dummy_batch_env, make_spec, worker_command, write_spec
 
-from tactile import core
-from tactile.protocol_io import Protocol
-from tactile.train import run_train
+from tactile.shared import core
+from tactile.shared.protocol_io import Protocol
+from tactile.learn.train import run_train
 
 torch.set_num_threads(1)
 
@@ -94,7 +94,7 @@ def test_sigkill_after_a_checkpoint_resumes_from_it_and_matches(tmp_path, refere
 
 
 def test_real_env_tiny_run_and_resume_are_bit_identical(tmp_path):
-    env_mod = pytest.importorskip("tactile.env")
+    from tactile.sim import env as env_mod
     import os
 
     spec = make_spec(epochs=4, num_envs=4, horizon=16, checkpoint_every=2, eval_every=2, eval_episodes=1, seed=2,
@@ -106,15 +106,8 @@ def test_real_env_tiny_run_and_resume_are_bit_identical(tmp_path):
     assert run_train(full, Protocol(out), env_mod.make_batch_env) == 0
     lines = [json.loads(line) for line in out.getvalue().splitlines()]
     episodes = [ln for ln in lines if ln["event"] == "episode"]
-    try:
-        import tactile.recording  # noqa: F401
-
-        recorder = True
-    except ImportError:
-        recorder = False
-    if recorder:
-        assert [e["epoch"] for e in episodes] == [2, 4]
-        assert all((full / e["path"]).is_file() for e in episodes)
+    assert [e["epoch"] for e in episodes] == [2, 4]
+    assert all((full / e["path"]).is_file() for e in episodes)
     result = json.loads((full / "result.json").read_text())
     assert core.validate_result(result) == result and result["epochs"] == 4
     assert (full / "scene.xml").read_text().lstrip().startswith("<mujoco")

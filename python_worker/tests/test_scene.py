@@ -8,9 +8,9 @@ import mujoco
 import numpy as np
 import pytest
 
-from tactile import constants as C
-from tactile import core
-from tactile.scene import ObjectSpec, SceneError, build_scene, com_inertia, compile_spec, compose, scene_hash
+from tactile.sim import constants as C
+from tactile.shared import core
+from tactile.sim.scene import ObjectSpec, SceneError, build_scene, com_inertia, compile_spec, compose, scene_hash
 
 
 @pytest.fixture(scope="module")
@@ -107,11 +107,11 @@ def test_xml_loads_from_anywhere_and_hash_is_stable(tennis, tmp_path):
 
 
 def test_bad_names_and_values():
-    with pytest.raises(ValueError, match="tennis, golf, softball"):
+    with pytest.raises(ValueError, match="tennis, golf, golf_real, softball"):
         build_scene({"name": "tenis"})
-    with pytest.raises(ValueError, match="sphere, ellipsoid, box"):
+    with pytest.raises(ValueError, match="`sphere`, `ellipsoid`, `box`"):
         build_scene({"name": "x", "shape": "cone", "size": [0.01, 0, 0], "mass": 0.1})
-    with pytest.raises(ValueError, match="unknown object field"):
+    with pytest.raises(ValueError, match="unknown field `colour`"):
         ObjectSpec.from_dict({"name": "tennis", "colour": "yellow"})
     with pytest.raises(ValueError, match="mass"):
         build_scene({"name": "tennis", "mass": -1.0})

@@ -7,11 +7,11 @@ import mujoco
 import numpy as np
 import pytest
 
-from tactile import constants as C
-from tactile import core
-from tactile.envcheck import drop_and_settle
-from tactile.scene import build_scene
-from tactile.sensors import RegionLayout, add_noise, python_region_wrench, read_regions, to_site_frame, world_force
+from tactile.sim import constants as C
+from tactile.shared import core
+from tactile.sim.envcheck import drop_and_settle
+from tactile.sim.scene import build_scene
+from tactile.sim.sensors import RegionLayout, add_noise, python_region_wrench, read_regions, to_site_frame, world_force
 
 PROBE_R = 0.003
 
@@ -38,12 +38,12 @@ def test_no_contact_reads_zero(hand_scene):
     d.qpos[_object_qadr(m) + 2] = 1.0  # far above the hand
     mujoco.mj_forward(m, d)
     assert d.ncon == 0
-    for mode in ("geom", "object", "python_object"):
+    for mode in ("skin", "object_native", "object"):
         assert not np.any(read_regions(m, d, L, mode))
     assert not np.any(d.sensordata[L.sensor_rows])
 
 
-@pytest.mark.parametrize("k", range(C.NUM_REGIONS), ids=core.region_names())
+@pytest.mark.parametrize("k", range(core.NUM_REGIONS), ids=core.region_names())
 def test_probe_on_each_region_is_seen_by_that_region_only(probe_scene, k):
     m, d, L = probe_scene
     region = core.regions()[k]
@@ -64,7 +64,7 @@ def test_probe_on_each_region_is_seen_by_that_region_only(probe_scene, k):
     w = read_regions(m, d, L)
     mags = np.linalg.norm(w[:, :3], axis=1)
     assert mags[k] > 1e-3, f"{region.name} does not see the probe"
-    others = [core.region_names()[j] for j in range(C.NUM_REGIONS) if j != k and mags[j] > 0]
+    others = [core.region_names()[j] for j in range(core.NUM_REGIONS) if j != k and mags[j] > 0]
     assert others == [], f"probe on {region.name} also seen by {others}"
     # force ON the hand points into the hand (against the outward normal)
     assert w[k, :3] @ n_body < -0.5 * mags[k]
@@ -78,7 +78,7 @@ def test_tennis_ball_resting_weighs_mg():
     assert np.linalg.norm(r.total_force[:2]) < 0.02 * r.weight
     L = RegionLayout.from_model(r.model)
     np.testing.assert_allclose(r.wrench, python_region_wrench(r.model, r.data, L), atol=1e-12)
-    np.testing.assert_allclose(r.wrench, read_regions(r.model, r.data, L, "python_object"), atol=1e-12)
+    np.testing.assert_allclose(r.wrench, read_regions(r.model, r.data, L, "object"), atol=1e-12)
 
 
 @pytest.mark.parametrize("name,settle", [("golf", 1.0), ("softball", 0.5), ("ellipsoid", 1.0), ("cube", 1.0)])
@@ -101,10 +101,10 @@ def test_self_contact_is_seen_in_geom_mode_but_not_in_object_modes(hand_scene):
     for j, v in {"THJ4": 0.7, "THJ3": 1.0, "THJ0": -0.39, "FFJ2": 0.9, "FFJ1": 0.9, "FFJ0": 1.03}.items():
         d.qpos[m.jnt_qposadr[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, "robot0:" + j)]] = v
     mujoco.mj_forward(m, d)
-    geom = read_regions(m, d, L, "geom")
+    geom = read_regions(m, d, L, "skin")
     assert np.linalg.norm(geom[core.region_names().index("FFdis"), :3]) > 0.1
+    assert not np.any(read_regions(m, d, L, "object_native"))
     assert not np.any(read_regions(m, d, L, "object"))
-    assert not np.any(read_regions(m, d, L, "python_object"))
 
 
 def test_batched_transform_matches_single_and_world_force():
@@ -141,7 +141,7 @@ def _args(**kw):
 def test_env_check_command_prints_json_and_rejects_unknown_names(capsys):
     import json
 
-    from tactile.envcheck import main
+    from tactile.sim.envcheck import main
 
     assert main(_args(object="golf", regions="fingertips,THpalm", json=True)) == 0
     out = json.loads(capsys.readouterr().out)

@@ -7,8 +7,9 @@ import math
 import numpy as np
 import pytest
 
-from tactile import task as T
-from tactile.task import TaskConfig
+from tactile.shared import quat
+from tactile.sim import task as T
+from tactile.sim.task import TaskConfig
 
 
 def test_defaults_match_the_cited_values():
@@ -19,26 +20,31 @@ def test_defaults_match_the_cited_values():
     assert (c.dist_reward_scale, c.rot_reward_scale, c.action_penalty_scale) == (10.0, 1.0, 0.0002)
     assert (c.success_bonus, c.fall_penalty, c.fall_distance) == (250.0, 50.0, 0.24)
     assert c.max_consecutive_successes == 50
+    assert c.position_tolerance == 0.0, "success is the rotation alone (IsaacGymEnvs), position is in the reward"
+    assert c.touch == "skin" and c.tactile_noise_force > 0, "the study adds zero-mean Gaussian noise"
 
 
 def test_overrides_and_their_errors():
     c = TaskConfig.from_overrides({"success_tolerance": 0.4, "max_consecutive_successes": 3, "mass_range": [0.9, 1.1]})
-    assert c.success_tolerance == 0.4 and c.max_consecutive_successes == 3 and c.mass_range == (0.9, 1.1)
+    assert c.success_tolerance == 0.4 and c.max_consecutive_successes == 3 and c.mass_range == [0.9, 1.1]
     assert TaskConfig.from_overrides({"fall_penalty": 10}).fall_penalty == 10.0  # int for float is fine
     with pytest.raises(ValueError, match="did you mean `success_tolerance`"):
         TaskConfig.from_overrides({"succes_tolerance": 0.1})
-    with pytest.raises(ValueError, match="expects float"):
+    with pytest.raises(ValueError, match="expects a number"):
         TaskConfig.from_overrides({"success_tolerance": "0.1"})
-    with pytest.raises(ValueError, match="expects int"):
+    with pytest.raises(ValueError, match="expects an integer"):
         TaskConfig.from_overrides({"max_consecutive_successes": True})
-    with pytest.raises(ValueError, match="expects bool"):
+    with pytest.raises(ValueError, match="expects true or false"):
         TaskConfig.from_overrides({"randomize_mass": 1})
-    with pytest.raises(ValueError, match="list of"):
+    with pytest.raises(ValueError, match=r"expects \[lo, hi\]"):
         TaskConfig.from_overrides({"mass_range": [0.5]})
     with pytest.raises(ValueError, match="obs_space"):
         TaskConfig.from_overrides({"obs_space": "pixels"})
-    with pytest.raises(ValueError, match="not a multiple"):
-        TaskConfig.from_overrides({"control_dt": 0.051}).substeps(0.002)
+    with pytest.raises(ValueError, match="multiple of the model timestep"):
+        TaskConfig.from_overrides({"control_dt": 0.051})
+    with pytest.raises(AttributeError, match="read-only"):
+        c.success_tolerance = 0.2  # type: ignore[misc]
+    assert c.replace(success_tolerance=0.2).success_tolerance == 0.2 and c.success_tolerance == 0.4
 
 
 def _axis_angle(axis, angle):
@@ -48,15 +54,15 @@ def _axis_angle(axis, angle):
 
 def test_rotation_error_is_double_cover_safe():
     q = _axis_angle([1, 2, 3], 0.7)
-    assert T.rotation_error(q, q) == pytest.approx(0.0, abs=1e-7)
-    assert T.rotation_error(q, -q) == pytest.approx(0.0, abs=1e-7)
-    assert T.rotation_error(_axis_angle([0, 0, 1], math.pi / 2), np.array([1.0, 0, 0, 0])) == pytest.approx(math.pi / 2)
+    assert quat.angle_between(q, q) == pytest.approx(0.0, abs=1e-7)
+    assert quat.angle_between(q, -q) == pytest.approx(0.0, abs=1e-7)
+    assert quat.angle_between(_axis_angle([0, 0, 1], math.pi / 2), np.array([1.0, 0, 0, 0])) == pytest.approx(math.pi / 2)
     # a 350 degree rotation is 10 degrees away
-    assert T.rotation_error(_axis_angle([0, 1, 0], math.radians(350)), np.array([1.0, 0, 0, 0])) == pytest.approx(math.radians(10))
+    assert quat.angle_between(_axis_angle([0, 1, 0], math.radians(350)), np.array([1.0, 0, 0, 0])) == pytest.approx(math.radians(10))
     # non-unit inputs and batches
     qs = np.stack([2 * q, _axis_angle([1, 0, 0], 0.3)])
-    np.testing.assert_allclose(T.rotation_error(qs, np.stack([q, _axis_angle([1, 0, 0], 0.0)])), [0.0, 0.3], atol=1e-7)
-    r = T.random_quat(np.random.default_rng(0), 1000)
+    np.testing.assert_allclose(quat.angle_between(qs, np.stack([q, _axis_angle([1, 0, 0], 0.0)])), [0.0, 0.3], atol=1e-7)
+    r = quat.uniform(np.random.default_rng(0), 1000)
     np.testing.assert_allclose(np.linalg.norm(r, axis=1), 1.0)
     assert np.all(r[:, 0] >= 0)
 
@@ -70,18 +76,37 @@ def test_reward_terms_on_hand_built_states():
     reached = T.is_success(c, pos, rot, dropped)
     np.testing.assert_array_equal(reached, [False, True, False])
     a = np.full((3, 20), 0.5)
-    terms = T.reward_terms(c, pos, rot, a, reached, dropped, np.array([True, False, False]))
+    prev = rot + 0.1
+    terms = T.reward_terms(c, pos, rot, prev, a, reached, dropped, np.array([True, False, False]))
     assert set(terms) == {"distance", "rotation", "action", "success", "fall", "timeout"}
     np.testing.assert_allclose(terms["distance"], -10 * pos, rtol=1e-6)
-    np.testing.assert_allclose(terms["rotation"], -rot, rtol=1e-6)
+    lin = T.reward_terms(c.replace(rot_reward_form="linear"), pos, rot, prev, a, reached, dropped, ~reached)
+    np.testing.assert_allclose(lin["rotation"], -rot, rtol=1e-6)
     np.testing.assert_allclose(terms["action"], -0.0002 * 20 * 0.25, rtol=1e-6)
     np.testing.assert_allclose(terms["success"], [0, 250, 0])
     np.testing.assert_allclose(terms["fall"], [0, 0, -50])
     np.testing.assert_allclose(terms["timeout"], [-25, 0, 0])
     total = T.total_reward(terms)
     np.testing.assert_allclose(total, sum(terms.values()), rtol=1e-6)
-    inv = T.reward_terms(TaskConfig.from_overrides({"rot_reward_form": "inverse"}), pos, rot, a, reached, dropped, ~reached)
+    inv = T.reward_terms(c.replace(rot_reward_form="inverse"), pos, rot, prev, a, reached, dropped, ~reached)
     np.testing.assert_allclose(inv["rotation"], 1.0 / (rot + 0.1), rtol=1e-6)
+    prog = T.reward_terms(c.replace(rot_reward_form="progress", rot_reward_scale=50.0), pos, rot, prev, a, reached, dropped, ~reached)
+    np.testing.assert_allclose(prog["rotation"], 50.0 * 0.1, rtol=1e-5)
+
+
+def test_success_is_the_rotation_alone_unless_a_position_tolerance_is_set():
+    c = TaskConfig()
+    far = np.array([0.05])  # 5 cm from the target position
+    assert T.is_success(c, far, np.array([0.05]), np.array([False]))[0]
+    assert not T.is_success(c.replace(position_tolerance=0.01), far, np.array([0.05]), np.array([False]))[0]
+    assert not T.is_success(c, far, np.array([0.15]), np.array([False]))[0]
+
+
+def test_near_targets_are_at_the_drawn_angle():
+    rng = np.random.default_rng(0)
+    q = quat.uniform(rng, 1)[0]
+    angles = [float(quat.angle_between(quat.near(rng, q, (0.4, 0.8)), q)) for _ in range(200)]
+    assert 0.4 - 1e-9 <= min(angles) and max(angles) <= 0.8 + 1e-9
 
 
 def test_drop_when_too_low_and_no_success_while_dropped():

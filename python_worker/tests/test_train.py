@@ -11,9 +11,11 @@ import pytest
 import torch
 from dummy_env import DummyBatchEnv, make_dummy_batch_env, make_spec, protocol_lines, write_spec
 
-from tactile import checkpoint, core
-from tactile.protocol_io import Protocol
-from tactile.train import run_evaluate, run_train
+from tactile.learn import checkpoint
+from tactile.shared import core
+from tactile.shared.protocol_io import Protocol
+from tactile.learn.evaluate import run_evaluate
+from tactile.learn.train import run_train
 
 torch.set_num_threads(1)
 
@@ -149,7 +151,9 @@ def test_malformed_spec_is_bad_input_and_files_are_kept(tmp_path):
 
 
 def test_unknown_learner_key_suggests_the_right_one(tmp_path):
-    write_spec(tmp_path, make_spec(learner={"lstm_unit": 32}))
+    spec = make_spec()
+    spec["learner"]["lstm_unit"] = 32  # a hand-edited spec.json
+    write_spec(tmp_path, spec)
     code, lines = train(tmp_path)
     assert code == core.EXIT_BAD_INPUT
     assert "unknown learner setting `lstm_unit`" in lines[-1]["message"] and "did you mean `lstm_units`" in lines[-1]["message"]
@@ -157,7 +161,7 @@ def test_unknown_learner_key_suggests_the_right_one(tmp_path):
 
 def test_unknown_task_key_is_bad_input_before_any_env_is_built(tmp_path):
     spec = make_spec()
-    spec["task"] = {"succes_tolerance": 0.2}
+    spec["task"]["succes_tolerance"] = 0.2
     write_spec(tmp_path, spec)
     code, lines = train(tmp_path)
     assert code == core.EXIT_BAD_INPUT and lines[-1]["kind"] == "bad_input"

@@ -1,7 +1,7 @@
-"""``tactile.viewer``: episodes and learning curves as Rerun recordings, checked with Rerun's CLI.
+"""``tactile.episodes.viewer``: episodes and learning curves as Rerun recordings, checked with Rerun's CLI.
 
 ``make_run`` builds a small run folder (spec.json, scene.xml, metrics.jsonl and one episode of the
-real environment, recorded with ``tactile.recording``); ``tests/view.rs`` uses it too.
+real environment, recorded with ``tactile.episodes.recording``); ``tests/view.rs`` uses it too.
 """
 
 from __future__ import annotations
@@ -16,9 +16,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-rr = pytest.importorskip("rerun", reason="rerun-sdk is not installed in this environment")
+import rerun as rr
 
-from tactile import viewer  # noqa: E402
+from tactile.episodes import viewer
 
 RERUN = viewer.find_viewer()
 STEPS = 24
@@ -28,16 +28,14 @@ def make_run(run_dir: str | os.PathLike[str], steps: int = STEPS, seed: int = 0,
     """A run folder with one recorded episode of the real environment (random actions): ``steps``
     steps, or fewer when the episode ends first; a success at step 5 and a drop at the last step
     are marked by hand. ``episode_length(run_dir)`` is the number of steps recorded."""
-    from tactile import core
-    from tactile.env import make_batch_env
-    from tactile.recording import EpisodeRecorder
+    from tactile.shared import core
+    from tactile.sim.env import make_batch_env
+    from tactile.episodes.recording import EpisodeRecorder
 
     run_dir = Path(run_dir)
     run_dir.mkdir(parents=True, exist_ok=True)
     regions = ["FFdis", "THdis", "MFdis"]
-    o = core.object_kind("tennis")
-    obj = {"name": o.name, "shape": o.shape, "size": list(o.size), "mass": o.mass, "shell": o.shell,
-           "friction": o.friction, "com_offset": [0.0, 0.0, 0.004]}  # fmt: skip
+    obj = {**core.object_spec("tennis"), "com_offset": [0.0, 0.0, 0.004]}
     spec = {
         "schema_version": 1, "run_id": run_dir.name, "sweep": "viewer-test",
         "config": {"id": core.config_id(regions), "label": "+".join(regions), "regions": regions},
@@ -73,7 +71,7 @@ def make_run(run_dir: str | os.PathLike[str], steps: int = STEPS, seed: int = 0,
 
 
 def episode_length(run_dir: Path) -> int:
-    from tactile.recording import read_episode
+    from tactile.episodes.recording import read_episode
 
     return int(read_episode(next((Path(run_dir) / "episodes").glob("*.mcap")))["summary"]["steps"])
 
@@ -129,7 +127,7 @@ def test_save_writes_a_recording_rerun_accepts(run_dir: Path, tmp_path: Path) ->
 
 
 def test_meshes_come_from_the_installed_hand(run_dir: Path) -> None:
-    from tactile.viewer_meshes import load_scene_model, scene_geometry
+    from tactile.episodes.viewer_meshes import load_scene_model, scene_geometry
 
     model, source, warnings = load_scene_model(run_dir, None)
     assert model is not None and source.endswith("scene.xml") and not warnings

@@ -4,7 +4,12 @@
 - ``evaluate --run-dir DIR [--episodes N] [--record]``: evaluate the latest checkpoint.
 - ``env-check [--object NAME] [--regions LIST] [--json] [--render FILE.png]``: drop the object on
   the open hand and print the region readings.
+- ``hold-region [--object NAME ...]``: measure where objects come to rest on the hand.
+- ``view RUN_DIR ...``: log recorded episodes to the Rerun viewer (what ``tactile view`` runs).
+- ``paint-hand --jobs FILE.json``: render the hand with regions coloured by value (``tactile report``).
 - ``info``: versions and catalog hash as JSON (used by ``tactile doctor``).
+
+The orchestrator runs only ``python -m tactile <command>``, so modules can move without it knowing.
 """
 
 from __future__ import annotations
@@ -32,24 +37,47 @@ def _parser() -> argparse.ArgumentParser:
     c.add_argument("--render", metavar="FILE.png")
     c.add_argument("--settle-s", type=float, default=1.0, help="simulated seconds to settle")
 
+    h = sub.add_parser("hold-region", help="measure where objects come to rest on the hand (the catalog's hold_region)")
+    h.add_argument("--object", nargs="+", default=["tennis"], help="catalog object names")
+    h.add_argument("--drops", type=int, default=128)
+    h.add_argument("--settle-s", type=float, default=3.0)
+    h.add_argument("--seed", type=int, default=0)
+    h.add_argument("--json", action="store_true")
+
+    sub.add_parser("view", help="log episodes to the Rerun viewer (`tactile view`; arguments: `view --help`)", add_help=False)
+    sub.add_parser("paint-hand", help="render the hand with regions coloured by value (`tactile report`)", add_help=False)
     sub.add_parser("info", help="versions and catalog hash as JSON")
     return p
 
 
 def main(argv: list[str] | None = None) -> int:
+    argv = sys.argv[1:] if argv is None else argv
+    # commands with their own argument parsers get the rest of the command line
+    if argv[:1] == ["view"]:
+        from tactile.episodes.viewer import main as view
+
+        return view(argv[1:])
+    if argv[:1] == ["paint-hand"]:
+        from tactile.sim.handpaint import main as paint_hand
+
+        return paint_hand(argv[1:])
     args = _parser().parse_args(argv)
     if args.command == "train":
         from tactile.learn.train import main_train
 
         return main_train(args)
     if args.command == "evaluate":
-        from tactile.learn.train import main_evaluate
+        from tactile.learn.evaluate import main_evaluate
 
         return main_evaluate(args)
     if args.command == "env-check":
         from tactile.sim.envcheck import main as env_check
 
         return env_check(args)
+    if args.command == "hold-region":
+        from tactile.sim.holdregion import main as hold_region
+
+        return hold_region(args)
     if args.command == "info":
         from tactile.shared.info import main as info
 

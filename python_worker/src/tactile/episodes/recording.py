@@ -66,7 +66,9 @@ from mcap_protobuf.decoder import DecoderFactory
 from mcap_protobuf.schema import build_file_descriptor_set
 
 from tactile.episodes.proto import episode_file_descriptor_set, episode_messages
+from tactile.episodes.colours import INACTIVE_RGBA, force_rgb
 from tactile.shared import core
+from tactile.shared import quat as Q
 from tactile.shared.fsio import fsync_dir
 
 __all__ = [
@@ -79,8 +81,6 @@ __all__ = [
 WORLD_FRAME = "world"
 OBJECT_FRAME = "object"
 TARGET_FRAME = "target"
-REGION_FRAME_PREFIX = "region:"
-"""Region frames are ``region:<name>``, the name of the region's MJCF site."""
 
 META_RUN = "tactile.run"
 META_MODEL = "tactile.model"
@@ -460,7 +460,7 @@ class EpisodeRecorder:
             + [(OBJECT_FRAME, f["object_pos"], f["object_quat"])]
             + [(TARGET_FRAME, f["target_pos"], f["target_quat"])]
             + [
-                (REGION_FRAME_PREFIX + name, p, q)
+                (core.REGION_SITE_PREFIX + name, p, q)
                 for name, p, q in zip(
                     self._layout["region_names"], f["region_pos"], f["region_quat"]
                 )
@@ -512,7 +512,7 @@ class EpisodeRecorder:
         wrench = f["region_wrench"]
         fmag = np.linalg.norm(wrench[:, :3], axis=1)
         half = f.get("region_half_size", self._region_half)
-        force_world = np.einsum("nij,nj->ni", _rotations_wxyz(f["region_quat"]), wrench[:, :3])
+        force_world = np.einsum("nij,nj->ni", Q.to_matrix(f["region_quat"]), wrench[:, :3])
         for i in range(len(self._layout["region_names"])):
             pose = Pose(
                 position=_vec(f["region_pos"][i]), orientation=_quat_wxyz(f["region_quat"][i])
@@ -710,7 +710,7 @@ def _model_metadata(layout: dict[str, Any], time_base_ns: int) -> dict[str, str]
         "joint_names": json.dumps(layout["joint_names"]),
         "region_names": json.dumps(layout["region_names"]),
         "body_names": json.dumps(layout["body_names"]),
-        "region_frames": json.dumps([REGION_FRAME_PREFIX + n for n in layout["region_names"]]),
+        "region_frames": json.dumps([core.REGION_SITE_PREFIX + n for n in layout["region_names"]]),
         "object_shape": json.dumps(layout["object_shape"]),
         "object_size": json.dumps(layout["object_size"]),
         "time_base_ns": json.dumps(time_base_ns),
@@ -813,7 +813,7 @@ def _object_points(f: dict[str, Any], stamp: Timestamp) -> PointCloud:
     for k, (pos, quat) in enumerate(
         ((f["object_pos"], f["object_quat"]), (f["target_pos"], f["target_quat"]))
     ):
-        world = local @ _rotations_wxyz(quat[None])[0].T + pos
+        world = local @ Q.to_matrix(quat[None])[0].T + pos
         sl = slice(k * n, (k + 1) * n)
         points["x"][sl], points["y"][sl], points["z"][sl] = world.T
         points["target"][sl] = k
@@ -849,20 +849,6 @@ def _log(stamp: Timestamp, level: int, text: str) -> Log:
     return Log(timestamp=stamp, level=level, message=text, name="tactile.episode")
 
 
-def _rotations_wxyz(q: np.ndarray) -> np.ndarray:
-    """Rotation matrices ``[N, 3, 3]`` of unit quaternions ``[N, 4]`` in (w, x, y, z) order."""
-    q = q / np.linalg.norm(q, axis=1, keepdims=True)
-    w, x, y, z = q.T
-    return np.stack(
-        [
-            np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)], -1),
-            np.stack([2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)], -1),
-            np.stack([2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)], -1),
-        ],
-        axis=1,
-    )
-
-
 def _quat_x_to(d: np.ndarray) -> Quaternion:
     """The shortest rotation taking +x to the unit vector ``d`` (Foxglove arrows point along +x)."""
     w = 1.0 + float(d[0])
@@ -874,16 +860,10 @@ def _quat_x_to(d: np.ndarray) -> Quaternion:
 
 
 def _force_color(magnitude: float, full_n: float, active: bool) -> Color:
-    """Blue-grey at 0 N, yellow at half of ``full_n``, red at ``full_n`` and above; grey when the
-    region is not sensed in this configuration."""
+    """The shared force scale (``tactile.episodes.colours``); grey when the region is not sensed."""
     if not active:
-        return Color(r=0.45, g=0.45, b=0.45, a=0.25)
-    s = min(max(magnitude / full_n, 0.0), 1.0)
-    if s < 0.5:
-        u = s / 0.5
-        r, g, b = 0.55 + 0.45 * u, 0.65 + 0.2 * u, 0.8 * (1 - u)
-    else:
-        u = (s - 0.5) / 0.5
-        r, g, b = 1.0, 0.85 * (1 - u), 0.0
+        r, g, b, a = INACTIVE_RGBA
+        return Color(r=r, g=g, b=b, a=a)
+    r, g, b = (float(c) for c in force_rgb(magnitude, full_n))
     return Color(r=r, g=g, b=b, a=0.7)
 

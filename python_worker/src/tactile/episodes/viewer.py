@@ -50,14 +50,13 @@ from typing import Any
 
 import numpy as np
 
-EXIT_OK = 0
-EXIT_FAILED = 1
-EXIT_BAD_INPUT = 2
+from tactile.episodes.colours import INACTIVE_RGBA, force_rgb
+from tactile.shared import core, quat
+from tactile.shared.runfolder import RunPaths
 
 APP_ID = "tactile"
 VIEWER_FLUSH_TIMEOUT_S = 60.0
 """Longest wait for the spawned viewer to take the data."""
-EPISODE_NAME = re.compile(r"^epoch-(\d+)-ep-(\d+)\.mcap$")
 RECORD_HINT = "record one with `python -m tactile evaluate --run-dir {run} --episodes 1 --record` (it needs a checkpoint)"
 
 
@@ -107,7 +106,7 @@ class Run:
 
 def load_run(root: Path) -> Run:
     spec = None
-    p = root / "spec.json"
+    p = RunPaths(root).spec
     if p.is_file():
         try:
             spec = json.loads(p.read_text(encoding="utf-8"))
@@ -125,13 +124,13 @@ def load_run(root: Path) -> Run:
 
 def episode_files(run_dir: Path) -> list[tuple[int, int, Path]]:
     """``(epoch, episode, path)`` of every finished episode file, sorted."""
-    d = run_dir / "episodes"
+    d = RunPaths(run_dir).episodes
     out = []
     if d.is_dir():
         for p in d.iterdir():
-            m = EPISODE_NAME.match(p.name)
-            if m and p.is_file():
-                out.append((int(m.group(1)), int(m.group(2)), p))
+            found = core.parse_episode_file(p.name)
+            if found is not None and p.is_file():
+                out.append((found[0], found[1], p))
     return sorted(out)
 
 
@@ -164,11 +163,11 @@ def resolve(path: Path, epoch: int | None, episode: int | None, need_episode: bo
         if path.suffix != ".mcap":
             raise BadInput(f"{path} is not an episode file (.mcap) or a run folder")
         root = path.parent.parent if path.parent.name == "episodes" else None
-        run = load_run(root) if root is not None and (root / "spec.json").is_file() else Run(root=None, label=path.stem)
+        run = load_run(root) if root is not None and (RunPaths(root).spec).is_file() else Run(root=None, label=path.stem)
         return run, path
     if (path / "index.sqlite").is_file() or (path / "runs").is_dir():
         raise BadInput(f"{path} is a sweep store; pick a run: `tactile view {path} --run RUN_ID` (`tactile view {path}` lists them)")
-    if not (path / "spec.json").is_file() and not (path / "episodes").is_dir() and not (path / "metrics.jsonl").is_file():
+    if not RunPaths(path).spec.is_file() and not RunPaths(path).episodes.is_dir() and not RunPaths(path).metrics.is_file():
         raise BadInput(f"{path} is not a run folder (no spec.json, episodes/ or metrics.jsonl)")
     run = load_run(path)
     return run, (choose_episode(path, epoch, episode) if need_episode else None)
@@ -223,15 +222,9 @@ def force_colors(magnitude: np.ndarray, full_n: float, active: bool) -> np.ndarr
     m = np.asarray(magnitude, dtype=np.float64)
     out = np.zeros((len(m), 4), dtype=np.uint8)
     if not active:
-        out[:] = (115, 115, 115, 60)
+        out[:] = np.round(255 * np.array(INACTIVE_RGBA))
         return out
-    s = np.clip(m / full_n, 0.0, 1.0)
-    lo = s < 0.5
-    u = np.where(lo, s / 0.5, (s - 0.5) / 0.5)
-    r = np.where(lo, 0.55 + 0.45 * u, 1.0)
-    g = np.where(lo, 0.65 + 0.2 * u, 0.85 * (1 - u))
-    b = np.where(lo, 0.8 * (1 - u), 0.0)
-    out[:, 0], out[:, 1], out[:, 2] = (np.round(255 * c) for c in (r, g, b))
+    out[:, :3] = np.round(255 * force_rgb(m, full_n))
     out[:, 3] = 200
     return out
 
@@ -276,16 +269,9 @@ def slug(text: str) -> str:
     return re.sub(r"[^A-Za-z0-9_.-]+", "_", text).strip("_") or "run"
 
 
-def _quat_rows(q: np.ndarray) -> np.ndarray:
-    n = np.linalg.norm(q, axis=1, keepdims=True)
-    return q / np.where(n > 0, n, 1.0)
-
-
 def _rotate_xyzw(q: np.ndarray, v: np.ndarray) -> np.ndarray:
-    """Rotate vectors ``v[T, 3]`` by unit quaternions ``q[T, 4]`` (x, y, z, w)."""
-    u, w = q[:, :3], q[:, 3:4]
-    t = 2.0 * np.cross(u, v)
-    return v + w * t + np.cross(u, t)
+    """Rotate vectors ``v[T, 3]`` by unit quaternions ``q[T, 4]`` in Foxglove's (x, y, z, w) order."""
+    return quat.rotate(q[:, [3, 0, 1, 2]], v)
 
 
 def _scene_spec(run: Run, ep: dict[str, Any]) -> dict[str, Any] | None:
@@ -350,8 +336,7 @@ def log_episode(rec: Any, run: Run, ep: dict[str, Any], style: Style) -> LoggedE
         if not all(child in f for f in frames):
             return None
         pos = np.array([f[child][0] for f in frames], dtype=np.float64)
-        quat = _quat_rows(np.array([f[child][1] for f in frames], dtype=np.float64))
-        return pos, quat
+        return pos, quat.normalize(np.array([f[child][1] for f in frames], dtype=np.float64))
 
     # Hand bodies.
     body_names = model.get("body_names") or sorted({c for f in frames for c in f if c.startswith("robot0:")})
@@ -394,7 +379,7 @@ def log_episode(rec: Any, run: Run, ep: dict[str, Any], style: Style) -> LoggedE
         p = pose(name)
         if p is None:
             key = f"{name}_pose"
-            p = (ep[key]["position"], _quat_rows(ep[key]["orientation_xyzw"]))
+            p = (ep[key]["position"], quat.normalize(ep[key]["orientation_xyzw"]))
             if len(p[0]) != T:
                 out.warnings.append(f"no {name} pose in every step; {name} not drawn")
                 continue
@@ -420,14 +405,9 @@ def log_episode(rec: Any, run: Run, ep: dict[str, Any], style: Style) -> LoggedE
     fmag = np.linalg.norm(wrench[:, :, :3], axis=2)
     region_half = geo.region_half_size if geo is not None else {}
     if not region_half:
-        try:
-            from tactile.shared import core
-
-            region_half = {r.name: np.asarray(r.half_size, dtype=np.float64) for r in core.regions()}
-        except Exception:
-            region_half = {}
+        region_half = {r.name: np.asarray(r.half_size, dtype=np.float64) for r in core.regions()}
     for i, name in enumerate(names):
-        p = pose("region:" + name)
+        p = pose(core.REGION_SITE_PREFIX + name)
         if p is None:
             out.warnings.append(f"region {name} has no frame in every step; not drawn")
             continue
@@ -536,7 +516,7 @@ def log_curves(rec: Any, run: Run, label: str | None = None) -> list[str]:
 
     if run.root is None:
         return []
-    p = run.root / "metrics.jsonl"
+    p = RunPaths(run.root).metrics
     if not p.is_file():
         return []
     rows = []
@@ -754,7 +734,7 @@ def run(args: argparse.Namespace) -> int:
         raise BadInput(f"--save {args.save}: the file name must end in .rrd")
     need_episode = not args.curves
     targets = [resolve(p, args.epoch, args.episode, need_episode) for p in args.paths]
-    if args.curves and not any(r.root is not None and (r.root / "metrics.jsonl").is_file() for r, _ in targets):
+    if args.curves and not any(r.root is not None and RunPaths(r.root).metrics.is_file() for r, _ in targets):
         raise BadInput("none of the runs has a metrics.jsonl yet (no epoch finished), so there are no learning curves")
     episodes = [load_episode(ep) if ep is not None else None for _, ep in targets]
 
@@ -818,7 +798,7 @@ def run(args: argparse.Namespace) -> int:
     finally:
         if tmpdir is not None:
             tmpdir.cleanup()
-    return EXIT_OK
+    return core.EXIT_FINISHED
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -827,7 +807,7 @@ def main(argv: list[str] | None = None) -> int:
         return run(args)
     except BadInput as e:
         print(f"error: {e}", file=sys.stderr)
-        return EXIT_BAD_INPUT
+        return core.EXIT_BAD_INPUT
 
 
 if __name__ == "__main__":

@@ -17,6 +17,9 @@ from typing import Any
 
 import numpy as np
 
+from tactile.shared import core
+from tactile.shared.runfolder import RunPaths
+
 VISUAL_GROUP = 1
 """Geom group of the Shadow Hand's visual geoms (class ``robot0:D_Vizual``)."""
 
@@ -132,8 +135,8 @@ def scene_geometry(model: Any, source: str = "") -> SceneGeometry:
     geo = SceneGeometry(bodies=hand_meshes(model), source=source)
     for s in range(model.nsite):
         name = model.site(s).name
-        if name.startswith("region:"):
-            geo.region_half_size[name[len("region:") :]] = np.array(model.site_size[s], dtype=np.float64)
+        if name.startswith(core.REGION_SITE_PREFIX):
+            geo.region_half_size[name[len(core.REGION_SITE_PREFIX) :]] = np.array(model.site_size[s], dtype=np.float64)
     b = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, "object")
     if b >= 0:
         geo.object_com = np.array(model.body_ipos[b], dtype=np.float64)
@@ -154,7 +157,7 @@ def load_scene_model(run_dir: Path | None, spec: dict[str, Any] | None) -> tuple
     except ImportError as e:
         return None, "", [f"mujoco is not importable ({e}); the hand is drawn as points"]
     if run_dir is not None:
-        xml = run_dir / "scene.xml"
+        xml = RunPaths(run_dir).scene
         if xml.is_file():
             try:
                 return mujoco.MjModel.from_xml_path(os.fspath(xml)), os.fspath(xml), warnings

@@ -1,6 +1,6 @@
 """Checkpoint files of a run: ``checkpoints/epoch-XXXXX.pt``, written atomically, latest two kept.
 
-A checkpoint is one ``torch.save`` dict (see ``tactile.learn.train.Trainer.state``): policy and
+A checkpoint is one ``torch.save`` dict (see ``tactile.learn.trainer.Trainer.state``): policy and
 optimiser, normalisers, rl_games counters, rollout state, RNG states, env state and the epoch.
 """
 

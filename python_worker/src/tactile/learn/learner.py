@@ -1,6 +1,6 @@
 """The learner: rl_games' recurrent PPO (``a2c_continuous``) configured for the tactile task.
 
-Three things live here: ``LearnerConfig`` (every setting, documented, with its source),
+Three things live here: ``LearnerConfig`` (the learner's settings, declared in the Rust core),
 ``rl_games_params`` (the rl_games parameter dict built from it), and ``BatchVecEnv`` (the
 ``rl_games`` ``IVecEnv`` adapter around a ``tactile.sim.batch.BatchEnv`` that also keeps the epoch
 statistics the worker reports). ``build_agent`` constructs the agent through rl_games' own
@@ -11,16 +11,15 @@ statistics the worker reports). ``build_agent`` constructs the agent through rl_
 from __future__ import annotations
 
 import contextlib
-import dataclasses
-import difflib
 import sys
 import tempfile
-from dataclasses import dataclass, field, fields
+import time
 from typing import Any
 
 import numpy as np
 import torch
 
+from tactile.shared.settings import Settings
 from tactile.sim.batch import BatchEnv
 
 CS_AVERAGING = 0.1
@@ -28,166 +27,20 @@ CS_AVERAGING = 0.1
 (IsaacGymEnvs ``av_factor``)."""
 
 
-@dataclass
-class LearnerConfig:
-    """PPO-LSTM settings. Defaults follow the study (IsaacGymEnvs ``ShadowHandPPOAsymmLSTM.yaml``)
-    except the network size, which is a smaller CPU default."""
+class LearnerConfig(Settings):
+    """PPO-LSTM settings as the Rust core declares them (``tactile plan reference`` lists each with
+    its default and source; docs/training.md compares them with IsaacGymEnvs' recipe)."""
 
-    dense_units: int = 256
-    """Units of the Dense+ReLU layer between the (normalised) input and the LSTM. Study: 1024
-    (OpenAI 2018 / the paper's network); 256 is the CPU default (docs/training.md)."""
-    lstm_units: int = 256
-    """LSTM units. Study: 512; 256 is the CPU default."""
-    lstm_layers: int = 1
-    """Stacked LSTM layers (study: 1)."""
-    lstm_layer_norm: bool = False
-    """LayerNorm on the LSTM output (rl_games ``rnn.layer_norm``; the IsaacGymEnvs LSTM config uses
-    it with LSTM-before-MLP; the study's Dense-then-LSTM network does not name it)."""
-    seq_length: int = 4
-    """Truncated-BPTT window in steps (rl_games ``seq_length``; IsaacGymEnvs 4)."""
-    gamma: float = 0.998
-    """Discount (IsaacGymEnvs 0.998)."""
-    tau: float = 0.95
-    """GAE lambda (IsaacGymEnvs 0.95)."""
-    learning_rate: float = 1e-4
-    """Initial Adam learning rate (IsaacGymEnvs 1e-4)."""
-    lr_schedule: str = "adaptive"
-    """``adaptive`` (KL-driven, IsaacGymEnvs), ``linear`` or ``constant``."""
-    kl_threshold: float = 0.016
-    """Target KL of the adaptive schedule (IsaacGymEnvs 0.016)."""
-    lr_update: str = "standard"
-    """When the adaptive schedule acts (rl_games ``schedule_type``): ``standard`` after every
-    mini-epoch on its mean KL (IsaacGymEnvs ``ShadowHandPPOAsymmLSTM.yaml`` ``schedule_type:
-    standard``), ``legacy`` after every minibatch (rl_games' default)."""
-    asymmetric_critic: bool = True
-    """Train a separate value network on the privileged state (``tactile.sim.task.STATE_LAYOUT``)
-    instead of a value head on the policy's trunk (IsaacGymEnvs ``central_value_config``)."""
-    critic_minibatches: int = 2
-    """Minibatches per mini-epoch of the separate value network (IsaacGymEnvs: 32768 of 65536
-    transitions = 2); it uses the policy's network sizes, learning rate and mini-epochs, as there."""
-    num_minibatches: int = 4
-    """Minibatches per mini-epoch; minibatch size = horizon x num_envs / this. IsaacGymEnvs:
-    16384 of 65536 transitions = 4."""
-    mini_epochs: int = 4
-    """Passes over the rollout per epoch (IsaacGymEnvs 4)."""
-    e_clip: float = 0.2
-    """PPO ratio clip (IsaacGymEnvs 0.2)."""
-    clip_value: bool = True
-    """Clip the value update like the ratio (IsaacGymEnvs True)."""
-    entropy_coef: float = 0.0
-    """Entropy bonus (IsaacGymEnvs 0.0)."""
-    critic_coef: float = 4.0
-    """Value-loss weight (IsaacGymEnvs 4; rl_games multiplies it by 0.5)."""
-    grad_norm: float = 1.0
-    """Gradient-norm clip (IsaacGymEnvs 1.0, ``truncate_grads`` True)."""
-    truncate_grads: bool = True
-    """Clip gradients to ``grad_norm`` (IsaacGymEnvs True)."""
-    bounds_loss_coef: float = 1e-4
-    """Penalty on action means beyond +-1.1 (IsaacGymEnvs 1e-4)."""
-    normalize_input: bool = True
-    """Running mean/std normalisation of observations (IsaacGymEnvs True)."""
-    normalize_value: bool = True
-    """Running mean/std normalisation of value targets (IsaacGymEnvs True)."""
-    normalize_advantage: bool = True
-    """Per-batch advantage normalisation (IsaacGymEnvs True)."""
-    value_bootstrap: bool = True
-    """Bootstrap the value at time-outs (truncations) (rl_games default True)."""
-    reward_scale: float = 0.01
-    """Reward multiplier seen by the learner (IsaacGymEnvs ``reward_shaper.scale_value`` 0.01);
-    reported returns are unscaled."""
-    sigma_init: float = 0.0
-    """Initial log standard deviation of the state-independent Gaussian policy (IsaacGymEnvs:
-    ``fixed_sigma`` True, ``sigma_init`` const 0, so std 1)."""
-    torch_threads: int = 1
-    """Torch intra-op threads. 1 on shared machines (measured: 2 threads collapse under
-    contention)."""
-    extra: dict[str, Any] = field(default_factory=dict)
-    """Raw rl_games ``config`` keys merged last (escape hatch; e.g. ``{"zero_rnn_on_done": false}``)."""
+    SECTION = "learner"
 
     @classmethod
     def study(cls) -> LearnerConfig:
         """The study's network size (Dense 1024, LSTM 512) with the other defaults."""
-        return cls(dense_units=1024, lstm_units=512)
-
-    @classmethod
-    def from_overrides(cls, overrides: dict[str, Any]) -> LearnerConfig:
-        """Defaults with ``overrides`` (the spec's ``learner`` table) applied.
-
-        Unknown keys and wrongly typed values raise ``ValueError`` naming the key, with a
-        did-you-mean suggestion and the valid keys.
-        """
-        cfg = cls()
-        known = {f.name: f for f in fields(cls)}
-        for key, value in overrides.items():
-            if key not in known:
-                close = difflib.get_close_matches(key, list(known), n=1)
-                hint = f"; did you mean `{close[0]}`?" if close else ""
-                raise ValueError(
-                    f"unknown learner setting `{key}`{hint} (valid: {', '.join(sorted(known))})"
-                )
-            default = getattr(cfg, key)
-            setattr(cfg, key, _coerce(key, value, default))
-        cfg.validate()
-        return cfg
-
-    def validate(self) -> None:
-        """Check values that rl_games would reject late or silently misuse."""
-        if self.lr_schedule not in ("adaptive", "linear", "constant"):
-            raise ValueError(f"learner.lr_schedule `{self.lr_schedule}`: expected adaptive, linear or constant")
-        if self.lr_update not in ("legacy", "standard"):
-            raise ValueError(f"learner.lr_update `{self.lr_update}`: expected legacy or standard")
-        for name in ("dense_units", "lstm_units", "lstm_layers", "seq_length", "num_minibatches", "mini_epochs", "torch_threads", "critic_minibatches"):
-            if getattr(self, name) < 1:
-                raise ValueError(f"learner.{name} must be at least 1")
-        if not isinstance(self.extra, dict):
-            raise ValueError("learner.extra must be a table of rl_games config keys")
-
-    def check_budget(self, num_envs: int, horizon: int) -> None:
-        """Check that the rollout splits into minibatches of whole BPTT sequences."""
-        batch = num_envs * horizon
-        if batch % self.num_minibatches:
-            raise ValueError(
-                f"horizon x num_envs = {batch} is not divisible by learner.num_minibatches = {self.num_minibatches}"
-            )
-        mb = batch // self.num_minibatches
-        if mb % self.seq_length or horizon % self.seq_length:
-            raise ValueError(
-                f"minibatch size {mb} and horizon {horizon} must be multiples of learner.seq_length = {self.seq_length}"
-            )
-        if self.asymmetric_critic:
-            if batch % self.critic_minibatches or (batch // self.critic_minibatches) % self.seq_length:
-                raise ValueError(
-                    f"horizon x num_envs = {batch} must split into learner.critic_minibatches = {self.critic_minibatches} "
-                    f"minibatches of whole learner.seq_length = {self.seq_length} sequences"
-                )
+        return cls({"dense_units": 1024, "lstm_units": 512})
 
     def to_dict(self) -> dict[str, Any]:
         """Plain dict (stored in checkpoints)."""
-        return dataclasses.asdict(self)
-
-
-def _coerce(key: str, value: Any, default: Any) -> Any:
-    if isinstance(default, bool):
-        if not isinstance(value, bool):
-            raise ValueError(f"learner.{key} must be true or false, not {value!r}")
-        return value
-    if isinstance(default, int):
-        if isinstance(value, bool) or not isinstance(value, int):
-            raise ValueError(f"learner.{key} must be an integer, not {value!r}")
-        return value
-    if isinstance(default, float):
-        if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise ValueError(f"learner.{key} must be a number, not {value!r}")
-        return float(value)
-    if isinstance(default, str):
-        if not isinstance(value, str):
-            raise ValueError(f"learner.{key} must be a string, not {value!r}")
-        return value
-    if isinstance(default, dict):
-        if not isinstance(value, dict):
-            raise ValueError(f"learner.{key} must be a table, not {value!r}")
-        return dict(value)
-    return value
+        return self.as_dict()
 
 
 def rl_games_params(
@@ -207,7 +60,6 @@ def rl_games_params(
     ``mlp`` layers run first and the LSTM consumes their output; the heads read the LSTM output.
     ``separate: False`` shares the trunk between policy and value, as IsaacGymEnvs does.
     """
-    cfg.check_budget(num_envs, horizon)
     config: dict[str, Any] = {
         "name": "tactile",
         "full_experiment_name": "tactile",
@@ -264,7 +116,7 @@ def rl_games_params(
             "e_clip": cfg.e_clip,
             "network": {"name": "actor_critic", "central_value": True, "mlp": _mlp(cfg), "rnn": _rnn(cfg)},
         }
-    config.update(cfg.extra)
+    config.update(dict(cfg.extra))
     return {
         # rl_games seeds numpy with it (needs < 2**32); build_agent re-seeds everything from the full seed
         "seed": seed % 2**32,
@@ -394,9 +246,7 @@ class BatchVecEnv:
         """Optional ``() -> bool``, asked before each step: true raises ``EpochAbandoned``."""
 
     # IVecEnv
-    def step(self, actions: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
-        import time
-
+    def step(self, actions: Any) -> tuple[Any, np.ndarray, np.ndarray, dict[str, Any]]:
         if self.abandon is not None and self.abandon():
             raise EpochAbandoned()
         t0 = time.perf_counter()

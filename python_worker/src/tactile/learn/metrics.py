@@ -1,4 +1,5 @@
-"""Per-epoch metrics (``metrics.jsonl``, append-only, crash safe) and the run's score.
+"""Per-epoch metrics (``metrics.jsonl``, append-only, crash safe). The run's score is computed by the
+core (``core.curve_summary``), as the report computes it.
 
 One JSON object per line, flushed and fsynced as it is written. On resume the lines beyond the
 checkpoint's epoch are dropped (atomically), so a resumed run's file equals an uninterrupted one.
@@ -13,10 +14,6 @@ from pathlib import Path
 from typing import Any
 
 from tactile.shared.fsio import atomic_write_text
-
-SMOOTHING_WINDOW = 50
-"""Moving-average window of the study's score (epochs)."""
-
 
 def clean(value: Any) -> Any:
     """JSON-safe copy: non-finite floats become ``None``, numpy/torch scalars become numbers."""
@@ -76,31 +73,3 @@ class MetricsLog:
         text = "".join(json.dumps(r, allow_nan=False, separators=(",", ":")) + "\n" for r in keep)
         atomic_write_text(self.path, text)
         return len(keep)
-
-
-
-
-def moving_average(curve: list[float], window: int) -> list[float]:
-    """Trailing moving average; the window is clipped at the start (first value = first point)."""
-    out = []
-    acc = 0.0
-    for i, x in enumerate(curve):
-        acc += x
-        if i >= window:
-            acc -= curve[i - window]
-        out.append(acc / min(i + 1, window))
-    return out
-
-
-def score(curve: list[float], window: int = SMOOTHING_WINDOW) -> dict[str, float]:
-    """The study's score of a consecutive-successes curve and its companions."""
-    if not curve:
-        return {"score": 0.0, "smoothed_final": 0.0, "auc_per_epoch": 0.0, "final_consecutive_successes": 0.0}
-    sm = moving_average(curve, window)
-    return {
-        "score": sum(sm) / len(sm),
-        "smoothed_final": sm[-1],
-        "auc_per_epoch": sum(sm) / len(curve),
-        "final_consecutive_successes": curve[-1],
-    }
-

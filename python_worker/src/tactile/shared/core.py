@@ -17,6 +17,14 @@ PROTOCOL_VERSION: int = _core.PROTOCOL_VERSION
 EXIT_FINISHED: int = _core.EXIT_FINISHED
 EXIT_BAD_INPUT: int = _core.EXIT_BAD_INPUT
 EXIT_INTERRUPTED: int = _core.EXIT_INTERRUPTED
+RESULT_SCHEMA_VERSION: int = _core.RESULT_SCHEMA_VERSION
+NUM_REGIONS: int = _core.NUM_REGIONS
+REGION_SITE_PREFIX: str = _core.REGION_SITE_PREFIX
+"""Prefix of each region's box site, contact sensor and recorded frame (``region:FFdis``)."""
+REGION_OBJECT_SENSOR_PREFIX: str = _core.REGION_OBJECT_SENSOR_PREFIX
+"""Prefix of each region's object-only contact sensor (``region_obj:FFdis``)."""
+SMOOTHING_WINDOW: int = _core.SMOOTHING_WINDOW
+"""Moving-average window of learning curves (epochs)."""
 
 
 @dataclass(frozen=True)
@@ -36,7 +44,7 @@ class Region:
     @property
     def site_name(self) -> str:
         """Name of the MJCF site and sensor of this region."""
-        return f"region:{self.name}"
+        return REGION_SITE_PREFIX + self.name
 
 
 @dataclass(frozen=True)
@@ -112,6 +120,42 @@ def object_kind(name: str) -> ObjectKind:
         if o.name == name:
             return o
     raise ValueError(f"unknown object `{name}`; expected one of {', '.join(o.name for o in objects())}")
+
+
+def object_names() -> list[str]:
+    return [o.name for o in objects()]
+
+
+def object_shapes() -> list[str]:
+    """Object shapes (MuJoCo geom type names) the catalog and plans use."""
+    return list(_core.object_shapes())
+
+
+def validate_object_spec(obj: dict[str, Any]) -> dict[str, Any]:
+    """A run spec's ``object`` checked by the core; returns it canonicalised (``ValueError`` otherwise)."""
+    return dict(json.loads(_core.validate_object_spec(json.dumps(obj))))
+
+
+def position_rows() -> dict[str, list[str]]:
+    """The five regions each row of ``task.position_points`` observes."""
+    return {k: list(v) for k, v in _core.position_rows().items()}
+
+
+def episode_file(epoch: int, episode: int) -> str:
+    """File name of a recorded evaluation episode in a run's ``episodes/``."""
+    return str(_core.episode_file(epoch, episode))
+
+
+def parse_episode_file(name: str) -> tuple[int, int] | None:
+    """``(epoch, episode)`` of an episode file name, ``None`` when it is not one."""
+    found = _core.parse_episode_file(name)
+    return None if found is None else (int(found[0]), int(found[1]))
+
+
+def curve_summary(curve: list[float]) -> dict[str, Any]:
+    """What ``result.json`` records of a consecutive-successes curve (score, window, final and
+    smoothed values), computed by the core as the report computes it."""
+    return dict(json.loads(_core.curve_summary_json([float(x) for x in curve])))
 
 
 def object_spec(name: str) -> dict[str, Any]:

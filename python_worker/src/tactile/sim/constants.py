@@ -54,10 +54,6 @@ FINGERTIP_SITES: Final = (
 MCP_FLEX_JOINTS: Final = ("robot0:FFJ2", "robot0:MFJ2", "robot0:RFJ2", "robot0:LFJ2")
 """The metacarpophalangeal flexion joints of the four fingers (the cupped start pose)."""
 
-REGION_SITE_PREFIX: Final = "region:"
-"""Prefix of the box site and of the geom-mode contact sensor of each region (``region:FFdis``)."""
-REGION_OBJECT_SENSOR_PREFIX: Final = "region_obj:"
-"""Prefix of the optional object-mode sensors (``site`` + ``body2=object``)."""
 REGION_SITE_RGBA: Final = (0.9, 0.2, 0.2, 0.3)
 REGION_SITE_GROUP: Final = 4
 
@@ -67,6 +63,5 @@ CONTACT_REDUCE_NETFORCE: Final = 3
 CONTACT_SENSOR_WIDTH: Final = 10
 """Numbers per region sensor: found (1), force (3), torque (3), pos (3)."""
 
-NUM_REGIONS: Final = 19
 NUM_ACTIONS: Final = 20
 WRENCH_DIM: Final = 6

@@ -28,13 +28,14 @@ import numpy as np
 
 from tactile.sim import constants as C
 from tactile.shared import core
+from tactile.shared import quat
 from tactile.sim import task as T
 from tactile.sim.batch import StepResult
 from tactile.sim.randomize import EpisodeParams, ModelRandomizer
 from tactile.sim.scene import ObjectSpec, build_scene, shape_inertia
 from tactile.sim.sensors import RegionLayout, add_noise, python_region_wrench, to_site_frame
 
-STATE_VERSION = 1
+STATE_VERSION = 2
 
 
 def _id(model: mujoco.MjModel, kind: mujoco.mjtObj, name: str) -> int:
@@ -54,9 +55,9 @@ class TactileBatchEnv:
         tactile_slots: int,
         num_envs: int,
         seed: int,
-        task_overrides: dict[str, Any] | None = None,
+        task: T.TaskConfig | dict[str, Any] | None = None,
     ) -> None:
-        self.cfg = T.TaskConfig.from_overrides(task_overrides)
+        self.cfg = task if isinstance(task, T.TaskConfig) else T.TaskConfig.from_overrides(task)
         self.obj = object_spec if isinstance(object_spec, ObjectSpec) else ObjectSpec.from_dict(object_spec)
         self.active_names = core.resolve_regions(list(regions))
         if tactile_slots < len(self.active_names):
@@ -72,7 +73,7 @@ class TactileBatchEnv:
         self.state_layout = T.STATE_LAYOUT
         self.state_dim = T.state_dim()
 
-        model, self._xml = build_scene(self.obj, object_sensors=self.cfg.sensor_mode == "object")
+        model, self._xml = build_scene(self.obj, object_sensors=self.cfg.touch == "object_native")
         self._model0 = model
         self.substeps = self.cfg.substeps(model.opt.timestep)
         self.goal_timeout_steps = self.cfg.goal_timeout_steps()
@@ -95,6 +96,8 @@ class TactileBatchEnv:
         self.obj_offset = np.zeros((n, 3))
         self.goal_pos = np.zeros((n, 3))
         self.goal_quat = np.tile([1.0, 0.0, 0.0, 0.0], (n, 1))
+        self.prev_rot_err = np.zeros(n)
+        """Rotation error to the current goal after the last step (the progress reward's baseline)."""
         self.successes = np.zeros(n, dtype=np.int64)
         self.goal_steps = np.zeros(n, dtype=np.int64)
         self.episode_steps = np.zeros(n, dtype=np.int64)
@@ -106,7 +109,7 @@ class TactileBatchEnv:
         self._sdata = np.zeros((n, model.nsensordata))
         self._sxpos = np.zeros((n, model.nsite, 3))
         self._sxmat = np.zeros((n, model.nsite, 9))
-        self.wrench = np.zeros((n, C.NUM_REGIONS, 6))
+        self.wrench = np.zeros((n, core.NUM_REGIONS, 6))
         self.rng = np.random.default_rng(seed)
         self.reset(seed)
 
@@ -119,7 +122,7 @@ class TactileBatchEnv:
         self.layout = RegionLayout.from_model(m)
         self.region_names = core.region_names()
         self.active_idx = np.array([self.region_names.index(r) for r in self.active_names], dtype=np.int64)
-        self.active_mask = np.zeros(C.NUM_REGIONS, dtype=bool)
+        self.active_mask = np.zeros(core.NUM_REGIONS, dtype=bool)
         self.active_mask[self.active_idx] = True
         obj_joint = _id(m, J, C.OBJECT_JOINT)
         self.obj_qadr = int(m.jnt_qposadr[obj_joint])
@@ -129,7 +132,17 @@ class TactileBatchEnv:
         if self.target_mocap < 0:
             raise ValueError("target body is not a mocap body")
         self.fingertip_ids = np.array([_id(m, B, b) for b in C.FINGERTIP_BODIES])
-        self.fingertip_site_ids = np.array([_id(m, mujoco.mjtObj.mjOBJ_SITE, s) for s in C.FINGERTIP_SITES])
+        S = mujoco.mjtObj.mjOBJ_SITE
+        points = self.cfg.position_points
+        if points == "fingertips":
+            self.point_source, self.point_ids = "body", self.fingertip_ids
+        elif points == "tip_sites":
+            self.point_source, self.point_ids = "site", np.array([_id(m, S, s) for s in C.FINGERTIP_SITES])
+        else:
+            rows = core.position_rows()
+            self.point_source = "site"
+            self.point_ids = np.array([_id(m, S, core.region(r).site_name) for r in rows[points]])
+        """What the position block observes (``task.position_points``): body origins or site centres."""
         hand_joints = [j for j in range(m.njnt) if m.joint(j).name.startswith(C.HAND_PREFIX)]
         self.joint_names = [m.joint(j).name for j in hand_joints]
         self.hand_qadr = np.array([m.jnt_qposadr[j] for j in hand_joints])
@@ -204,12 +217,14 @@ class TactileBatchEnv:
         self.goal_pos[i] = self.goal_centre + rng.uniform(self._goal_lo, self._goal_hi)
         if cfg.goal_rotation == "near":
             q = self.datas[i].qpos[self.obj_qadr + 3 : self.obj_qadr + 7]
-            self.goal_quat[i] = T.near_quat(rng, q / np.linalg.norm(q), cfg.goal_angle_range)
+            self.goal_quat[i] = quat.near(rng, q / np.linalg.norm(q), cfg.goal_angle_range)
         else:
-            self.goal_quat[i] = T.random_quat(rng, 1)[0]
+            self.goal_quat[i] = quat.uniform(rng, 1)[0]
         d = self.datas[i]
         d.mocap_pos[self.target_mocap] = self.goal_pos[i]
         d.mocap_quat[self.target_mocap] = self.goal_quat[i]
+        q = d.qpos[self.obj_qadr + 3 : self.obj_qadr + 7]
+        self.prev_rot_err[i] = float(quat.angle_between(q, self.goal_quat[i]))
 
     def _reset_one(self, i: int) -> None:
         cfg, rng, m, d = self.cfg, self.rng, self.models[i], self.datas[i]
@@ -221,9 +236,9 @@ class TactileBatchEnv:
             q[k] = np.clip(ratio * q[other], lo[k], hi[k])
         d.qpos[self.hand_qadr] = q
         pos = self.spawn_pos + rng.uniform(-cfg.object_pos_noise, cfg.object_pos_noise, 3)
-        quat = T.random_quat(rng, 1)[0] if cfg.random_object_rotation else np.array([1.0, 0, 0, 0])
+        q0 = quat.uniform(rng, 1)[0] if cfg.random_object_rotation else np.array([1.0, 0, 0, 0])
         d.qpos[self.obj_qadr : self.obj_qadr + 3] = pos
-        d.qpos[self.obj_qadr + 3 : self.obj_qadr + 7] = quat
+        d.qpos[self.obj_qadr + 3 : self.obj_qadr + 7] = q0
         self.targets[i] = np.clip(q[self.act_joint], self.ctrl_lo, self.ctrl_hi)
         d.ctrl[:] = self.targets[i]
         self._sample_goal(i)
@@ -267,12 +282,12 @@ class TactileBatchEnv:
     def _read_wrench(self, idx: np.ndarray) -> np.ndarray:
         """``[len(idx), 19, 6]`` region wrenches of the environments ``idx`` from the gathered data."""
         L = self.layout
-        mode = self.cfg.sensor_mode
+        mode = self.cfg.touch
         sx = self._sxpos[idx][:, L.site_ids]
         sm = self._sxmat[idx][:, L.site_ids]
-        if mode == "geom":
+        if mode == "skin":
             return to_site_frame(self._sdata[idx][:, L.sensor_rows], sx, sm, 1.0)
-        if mode == "object":
+        if mode == "object_native":
             return to_site_frame(self._sdata[idx][:, L.object_sensor_rows], sx, sm, -1.0)
         return np.stack([python_region_wrench(self.models[i], self.datas[i], L, L.object_body) for i in idx])
 
@@ -281,17 +296,15 @@ class TactileBatchEnv:
         cfg, n = self.cfg, len(idx)
         qpos = self._qpos[idx]
         o = self.obs_origin
-        if cfg.fingertips == "body":
-            ft = self._xpos[idx][:, self.fingertip_ids].reshape(n, 15) - self._origin15
-        else:
-            ft = self._sxpos[idx][:, self.fingertip_site_ids].reshape(n, 15) - self._origin15
+        points = self._xpos if self.point_source == "body" else self._sxpos
+        ft = points[idx][:, self.point_ids].reshape(n, 15) - self._origin15
         obj_pos = qpos[:, self.obj_qadr : self.obj_qadr + 3] - o
         obj_quat = qpos[:, self.obj_qadr + 3 : self.obj_qadr + 7]
         if cfg.obs_noise:
             ft = ft + self.ft_offset[idx] + self.rng.normal(0.0, cfg.fingertip_noise_std, (n, 15))
             obj_pos = obj_pos + self.obj_offset[idx] + self.rng.normal(0.0, cfg.object_pos_noise_std, (n, 3))
         goal_pos = self.goal_pos[idx] - o
-        rel = T.relative_quat(obj_quat, self.goal_quat[idx])
+        rel = quat.relative(obj_quat, self.goal_quat[idx])
         blocks = {
             "fingertip_pos": ft,
             "object_pos": obj_pos,
@@ -342,10 +355,10 @@ class TactileBatchEnv:
             "target_pos": goal_pos,
             "target_quat": self.goal_quat,
             "object_minus_target": obj_pos - goal_pos,
-            "relative_quat": T.relative_quat(obj_quat, self.goal_quat),
+            "relative_quat": quat.relative(obj_quat, self.goal_quat),
             "fingertip_pos": self._xpos[:, self.fingertip_ids].reshape(n, 15) - self._origin15,
             "last_action": self.last_action,
-            "region_wrench": wrench.reshape(n, 6 * C.NUM_REGIONS),
+            "region_wrench": wrench.reshape(n, 6 * core.NUM_REGIONS),
         }
         out = np.concatenate([blocks[name] for name, _ in self.state_layout], axis=1).astype(np.float32)
         if cfg.clip_obs > 0:
@@ -379,14 +392,14 @@ class TactileBatchEnv:
         want_qvel = True  # the critic's state has the joint velocities
         step = mujoco.mj_step
         if avg:
-            acc = np.zeros((n, C.NUM_REGIONS, 6))
-            native = cfg.sensor_mode != "python_object"
-            rows = self.layout.sensor_rows if cfg.sensor_mode == "geom" else self.layout.object_sensor_rows
-            sign = 1.0 if cfg.sensor_mode == "geom" else -1.0
+            acc = np.zeros((n, core.NUM_REGIONS, 6))
+            native = cfg.touch != "object"
+            rows = self.layout.sensor_rows if cfg.touch == "skin" else self.layout.object_sensor_rows
+            sign = 1.0 if cfg.touch == "skin" else -1.0
             sids = self.layout.site_ids
-            rawbuf = np.empty((k, C.NUM_REGIONS, C.CONTACT_SENSOR_WIDTH))
-            sxbuf = np.empty((k, C.NUM_REGIONS, 3))
-            smbuf = np.empty((k, C.NUM_REGIONS, 9))
+            rawbuf = np.empty((k, core.NUM_REGIONS, C.CONTACT_SENSOR_WIDTH))
+            sxbuf = np.empty((k, core.NUM_REGIONS, 3))
+            smbuf = np.empty((k, core.NUM_REGIONS, 9))
         for i in range(n):
             m, d = self.models[i], self.datas[i]
             d.ctrl[:] = self.targets[i]
@@ -423,8 +436,9 @@ class TactileBatchEnv:
         dropped = T.is_dropped(cfg, obj_pos, pos_err, self.palm_z)
         reached = T.is_success(cfg, pos_err, rot_err, dropped)
         timed_out = (self.goal_steps + 1 >= self.goal_timeout_steps) & ~reached & ~dropped
-        terms = T.reward_terms(cfg, pos_err, rot_err, a, reached, dropped, timed_out)
+        terms = T.reward_terms(cfg, pos_err, rot_err, self.prev_rot_err, a, reached, dropped, timed_out)
         reward = T.total_reward(terms)
+        self.prev_rot_err[:] = rot_err
         self.successes += reached
         self.goal_steps += 1
         self.goal_steps[reached] = 0
@@ -487,6 +501,7 @@ class TactileBatchEnv:
             "episode_steps": self.episode_steps.copy(),
             "push_force": self.push_force.copy(),
             "wrench": self.wrench.copy(),
+            "prev_rot_err": self.prev_rot_err.copy(),
             "rng": copy.deepcopy(self.rng.bit_generator.state),
         }
 
@@ -505,7 +520,7 @@ class TactileBatchEnv:
             self._gather(i)
         for key in (
             "targets", "smoothed_action", "last_action", "action_offset", "ft_offset", "obj_offset",
-            "goal_pos", "goal_quat", "successes", "goal_steps", "episode_steps", "push_force", "wrench",
+            "goal_pos", "goal_quat", "successes", "goal_steps", "episode_steps", "push_force", "wrench", "prev_rot_err",
         ):  # fmt: skip
             setattr(self, key, np.array(state[key], copy=True))
         self.rng = np.random.default_rng()
@@ -518,7 +533,7 @@ class TactileBatchEnv:
         """What a recorder needs of environment ``index`` now (keys in the module doc)."""
         m, d = self.models[index], self.datas[index]
         sids = self.layout.site_ids
-        rq = np.zeros((C.NUM_REGIONS, 4))
+        rq = np.zeros((core.NUM_REGIONS, 4))
         for k, s in enumerate(sids):
             mujoco.mju_mat2Quat(rq[k], d.site_xmat[s])
         q = self.obj_qadr
@@ -554,10 +569,11 @@ def make_batch_env(
     tactile_slots: int,
     num_envs: int,
     seed: int,
-    task_overrides: dict[str, Any] | None = None,
+    task: T.TaskConfig | dict[str, Any] | None = None,
 ) -> TactileBatchEnv:
-    """Build the batched environment of one run (``object_spec`` is the run spec's ``object``)."""
-    return TactileBatchEnv(object_spec, regions, tactile_slots, num_envs, seed, task_overrides or {})
+    """Build the batched environment of one run (``object_spec`` is the run spec's ``object``,
+    ``task`` its settings or overrides of the defaults)."""
+    return TactileBatchEnv(object_spec, regions, tactile_slots, num_envs, seed, task)
 
 
 # ------------------------------------------------------------------------------------------------

@@ -85,12 +85,12 @@ def drop_and_settle(
     settle_s: float = 1.0,
     regions: list[str] | None = None,
     clearance: float = 0.01,
-    mode: str = "geom",
+    mode: str = "skin",
 ) -> SettleResult:
     """Drop ``obj`` ``clearance`` above the palm of the open hand and simulate ``settle_s`` seconds."""
     spec = obj if isinstance(obj, ObjectSpec) else ObjectSpec.from_dict(obj)
     active = core.resolve_regions(regions if regions is not None else ["all"])
-    model, _ = build_scene(spec, object_sensors=mode == "object")
+    model, _ = build_scene(spec, object_sensors=mode == "object_native")
     data = mujoco.MjData(model)
     layout = RegionLayout.from_model(model)
     data.ctrl[:] = open_hand_ctrl(model)

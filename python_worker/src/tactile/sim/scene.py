@@ -21,9 +21,9 @@ from __future__ import annotations
 
 import hashlib
 import importlib.util
+import json
 import math
 import os
-from dataclasses import dataclass
 from typing import Any
 
 import mujoco
@@ -32,94 +32,61 @@ import numpy as np
 from tactile.sim import constants as C
 from tactile.shared import core
 
-_SHAPES = {
-    "sphere": mujoco.mjtGeom.mjGEOM_SPHERE,
-    "ellipsoid": mujoco.mjtGeom.mjGEOM_ELLIPSOID,
-    "box": mujoco.mjtGeom.mjGEOM_BOX,
-}
+_SHAPES = {name: getattr(mujoco.mjtGeom, f"mjGEOM_{name.upper()}") for name in core.object_shapes()}
+"""The MuJoCo geom type of each object shape the core knows."""
 
 
 class SceneError(RuntimeError):
     """The scene could not be composed or compiled; the message carries MuJoCo's own text."""
 
 
-@dataclass(frozen=True)
 class ObjectSpec:
-    """The run's object (the ``object`` field of the run spec). Sizes are MuJoCo sizes in metres."""
+    """The run's object: the run spec's ``object``, declared and checked by the Rust core
+    (``ObjectSpec`` in ``orchestrator/core/src/spec.rs``). Read-only; sizes are MuJoCo sizes in
+    metres, ``hold_region`` the catalog's (see ``mjcf/objects.toml``)."""
 
-    name: str
-    shape: str
-    size: tuple[float, float, float]
-    mass: float
-    shell: bool = False
-    friction: float = 1.0
-    com_offset: tuple[float, float, float] = (0.0, 0.0, 0.0)
-    hold_region: tuple[tuple[float, float], tuple[float, float], tuple[float, float]] = ((0.0, 0.0), (0.0, 0.0), (0.0, 0.0))
+    __slots__ = ("_values",)
+
+    def __init__(self, values: dict[str, Any]) -> None:
+        object.__setattr__(self, "_values", core.validate_object_spec(values))
 
     @staticmethod
     def from_dict(d: dict[str, Any]) -> ObjectSpec:
-        """Validate a run-spec ``object`` dict; missing fields are taken from the catalog entry of
-        the same name, unknown keys and bad values raise ``ValueError``."""
-        allowed = {"name", "shape", "size", "mass", "shell", "friction", "com_offset", "hold_region", "note"}
-        unknown = sorted(set(d) - allowed)
-        if unknown:
-            raise ValueError(f"unknown object field(s) {unknown}; expected a subset of {sorted(allowed)}")
+        """A run-spec ``object`` dict; fields it leaves out are taken from the catalog entry of the
+        same name. Unknown fields and bad values raise ``ValueError`` (from the core)."""
         if "name" not in d:
             raise ValueError("object spec needs a `name`")
-        base: dict[str, Any] = {}
-        catalog = {o.name: o for o in core.objects()}
-        if d["name"] in catalog:
-            o = catalog[d["name"]]
-            base = {"shape": o.shape, "size": o.size, "mass": o.mass, "shell": o.shell, "friction": o.friction, "hold_region": o.hold_region}
-        elif not {"shape", "size", "mass"} <= set(d):
-            # Not a catalog object and not fully specified: name the valid catalog objects.
-            core.object_kind(d["name"])
-        merged = {**base, **{k: v for k, v in d.items() if k != "note"}}
-        shape = merged["shape"]
-        if shape not in _SHAPES:
-            raise ValueError(f"unknown object shape `{shape}`; expected one of {', '.join(_SHAPES)}")
-        size = tuple(float(x) for x in merged["size"])
-        if len(size) != 3:
-            raise ValueError(f"object size must have 3 numbers (MuJoCo size), got {list(size)}")
-        if shape == "sphere":
-            size = (size[0], 0.0, 0.0)
-        need = 1 if shape == "sphere" else 3
-        if any(s <= 0 for s in size[:need]):
-            raise ValueError(f"object size must be positive, got {list(size)}")
-        mass = float(merged["mass"])
-        if not mass > 0:
-            raise ValueError(f"object mass must be positive, got {mass}")
-        com = tuple(float(x) for x in merged.get("com_offset", (0.0, 0.0, 0.0)))
-        if len(com) != 3:
-            raise ValueError(f"com_offset must have 3 numbers, got {list(com)}")
-        return ObjectSpec(
-            name=str(merged["name"]),
-            shape=shape,
-            size=size,  # type: ignore[arg-type]
-            mass=mass,
-            shell=bool(merged.get("shell", False)),
-            friction=float(merged.get("friction", 1.0)),
-            com_offset=com,  # type: ignore[arg-type]
-            hold_region=tuple(tuple(float(v) for v in r) for r in merged.get("hold_region", ((0.0, 0.0),) * 3)),  # type: ignore[arg-type]
-        )
+        if d["name"] not in core.object_names() and "shape" not in d:
+            core.object_kind(d["name"])  # raises, naming the catalog objects
+        base = core.object_spec(d["name"]) if d["name"] in core.object_names() else {}
+        return ObjectSpec({**base, **{k: v for k, v in d.items() if k != "note"}})
 
     @staticmethod
     def from_catalog(name: str, com_offset: tuple[float, float, float] = (0.0, 0.0, 0.0)) -> ObjectSpec:
         """The catalog object ``name`` (``ValueError`` listing the valid names otherwise)."""
-        core.object_kind(name)
-        return ObjectSpec.from_dict({"name": name, "com_offset": list(com_offset)})
+        return ObjectSpec({**core.object_spec(name), "com_offset": list(com_offset)})
+
+    def __getattr__(self, name: str) -> Any:
+        try:
+            value = self._values[name]
+        except KeyError:
+            raise AttributeError(f"an object spec has no field `{name}`") from None
+        return tuple(tuple(v) if isinstance(v, list) else v for v in value) if isinstance(value, list) else value
+
+    def __setattr__(self, name: str, value: Any) -> None:
+        raise AttributeError("object specs are read-only")
+
+    def __eq__(self, other: object) -> bool:
+        return isinstance(other, ObjectSpec) and other._values == self._values
+
+    def __hash__(self) -> int:
+        return hash(json.dumps(self._values, sort_keys=True))
+
+    def __repr__(self) -> str:
+        return f"ObjectSpec({self._values!r})"
 
     def as_dict(self) -> dict[str, Any]:
-        return {
-            "name": self.name,
-            "shape": self.shape,
-            "size": list(self.size),
-            "mass": self.mass,
-            "shell": self.shell,
-            "friction": self.friction,
-            "com_offset": list(self.com_offset),
-            "hold_region": [list(r) for r in self.hold_region],
-        }
+        return json.loads(json.dumps(self._values))
 
 
 def asset_path() -> str:
@@ -205,7 +172,7 @@ def add_region_sensors(spec: mujoco.MjSpec, object_sensors: bool = False) -> Non
     if object_sensors:
         for r in core.regions():
             spec.add_sensor(
-                name=C.REGION_OBJECT_SENSOR_PREFIX + r.name,
+                name=core.REGION_OBJECT_SENSOR_PREFIX + r.name,
                 type=mujoco.mjtSensor.mjSENS_CONTACT,
                 objtype=mujoco.mjtObj.mjOBJ_SITE,
                 objname=r.site_name,

@@ -8,6 +8,17 @@ vectorised step for any leading batch shape (envs, substeps). ``python_region_wr
 reference implementation from ``data.contact`` (``mj_contactForce``) and the way to get object-only
 readings with geom exclusivity. Noise is added in Python (MuJoCo's sensor ``noise`` attribute does
 not change the simulated values).
+
+What a region feels is ``task.touch`` (declared in the Rust core):
+
+- ``skin`` (default): native sensors, contacts of the region's collision geom inside its box, any
+  partner (object, floor, finger-finger pairs), as a real skin.
+- ``object``: hand-object contacts of the region's own geom inside its box (exclusive, like
+  ``skin``), computed from ``data.contact`` with ``mj_contactForce`` (about 15 % slower per env
+  step than ``skin``).
+- ``object_native``: native sensors with ``body2=object``: hand-object contacts inside the box, any
+  hand geom. Fast, but where boxes of neighbouring links overlap (the proximal phalanx and the palm
+  patch at a flexed knuckle) a contact counts twice.
 """
 
 from __future__ import annotations
@@ -20,16 +31,7 @@ import numpy as np
 from tactile.sim import constants as C
 from tactile.shared import core
 
-SENSOR_MODES = ("geom", "object", "python_object")
-"""How contacts are assigned to regions:
 
-- ``geom`` (default): native sensors, contacts of the region's collision geom inside its box, any
-  partner (object, floor, finger-finger pairs): "skin" semantics.
-- ``object``: native sensors with ``body2=object``: hand-object contacts inside the box, any hand
-  geom (boxes of neighbouring links overlap a little, so a contact there counts twice).
-- ``python_object``: Python from ``data.contact``: hand-object contacts of the region's geom inside
-  its box (exclusive, like ``geom``), about 5-10x slower to read.
-"""
 
 
 @dataclass(frozen=True)
@@ -65,7 +67,7 @@ class RegionLayout:
             geom_ids.append(gid)
             adr = model.sensor_adr[sen]
             rows.append(np.arange(adr, adr + C.CONTACT_SENSOR_WIDTH))
-            osen = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SENSOR, C.REGION_OBJECT_SENSOR_PREFIX + r.name)
+            osen = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SENSOR, core.REGION_OBJECT_SENSOR_PREFIX + r.name)
             if osen < 0:
                 have_obj = False
             else:
@@ -112,19 +114,19 @@ def to_site_frame(raw: np.ndarray, site_xpos: np.ndarray, site_xmat: np.ndarray,
     return out
 
 
-def read_regions(model: mujoco.MjModel, data: mujoco.MjData, layout: RegionLayout, mode: str = "geom") -> np.ndarray:
+def read_regions(model: mujoco.MjModel, data: mujoco.MjData, layout: RegionLayout, mode: str = "skin") -> np.ndarray:
     """``[19, 6]`` region wrenches of one environment from its current ``MjData``."""
-    if mode == "geom":
+    if mode == "skin":
         raw = data.sensordata[layout.sensor_rows]
         return to_site_frame(raw, data.site_xpos[layout.site_ids], data.site_xmat[layout.site_ids], 1.0)
-    if mode == "object":
+    if mode == "object_native":
         if layout.object_sensor_rows is None:
             raise ValueError("the scene was built without object sensors (build_scene(object_sensors=True))")
         raw = data.sensordata[layout.object_sensor_rows]
         return to_site_frame(raw, data.site_xpos[layout.site_ids], data.site_xmat[layout.site_ids], -1.0)
-    if mode == "python_object":
+    if mode == "object":
         return python_region_wrench(model, data, layout, only_body=layout.object_body)
-    raise ValueError(f"unknown sensor mode `{mode}`; expected one of {', '.join(SENSOR_MODES)}")
+    raise ValueError(f"unknown touch mode `{mode}`; expected skin, object or object_native (task.touch)")
 
 
 def python_region_wrench(
@@ -136,7 +138,7 @@ def python_region_wrench(
     strictly inside the region's box; with ``only_body`` the other geom must belong to that body.
     Matches the native geom-mode sensors (``only_body=None``) to round-off.
     """
-    out = np.zeros((C.NUM_REGIONS, 6))
+    out = np.zeros((core.NUM_REGIONS, 6))
     ncon = data.ncon
     if ncon == 0:
         return out
