@@ -77,13 +77,20 @@ impl RunStatus {
         }
     }
 
-    fn parse(s: &str) -> RunStatus {
-        match s {
-            "running" => RunStatus::Running,
-            "done" => RunStatus::Done,
-            "failed" => RunStatus::Failed,
-            _ => RunStatus::Pending,
-        }
+    /// The status stored as `s`; any other text is an error that names it.
+    pub fn parse(s: &str) -> std::result::Result<RunStatus, UnknownStatus> {
+        [RunStatus::Pending, RunStatus::Running, RunStatus::Done, RunStatus::Failed].into_iter().find(|v| v.as_str() == s).ok_or_else(|| UnknownStatus(s.to_string()))
+    }
+}
+
+/// A run status in the index that is none of the known ones (a newer or damaged index).
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("unknown run status `{0}` (expected pending, running, done or failed)")]
+pub struct UnknownStatus(pub String);
+
+impl rusqlite::types::FromSql for RunStatus {
+    fn column_result(value: rusqlite::types::ValueRef<'_>) -> rusqlite::types::FromSqlResult<Self> {
+        RunStatus::parse(value.as_str()?).map_err(|e| rusqlite::types::FromSqlError::Other(Box::new(e)))
     }
 }
 
@@ -372,7 +379,7 @@ impl Index {
                     regions: serde_json::from_str(&regions).unwrap_or_default(),
                     object: r.get(4)?,
                     seed: r.get::<_, i64>(5)? as u64,
-                    status: RunStatus::parse(&r.get::<_, String>(6)?),
+                    status: r.get(6)?,
                     in_plan: r.get::<_, i64>(7)? != 0,
                     queue_pos: r.get(8)?,
                     attempts: r.get(9)?,
@@ -797,5 +804,27 @@ mod slurm_tests {
         assert_eq!((sub2, tasks[0].2), (2, 2), "the next attempt of r1");
         index.slurm_abandon_submission(sub2).expect("abandon");
         assert_eq!(index.slurm_jobs(false).expect("jobs").len(), 1);
+    }
+}
+
+#[cfg(test)]
+mod status_tests {
+    use super::*;
+
+    #[test]
+    fn statuses_round_trip_and_unknown_text_is_an_error_naming_it() {
+        for s in [RunStatus::Pending, RunStatus::Running, RunStatus::Done, RunStatus::Failed] {
+            assert_eq!(RunStatus::parse(s.as_str()), Ok(s));
+        }
+        assert_eq!(RunStatus::parse("runing"), Err(UnknownStatus("runing".into())));
+
+        let dir = tempfile::tempdir().expect("tmp");
+        let index = Index::open(&dir.path().join("index.sqlite")).expect("open");
+        index
+            .conn
+            .execute("INSERT INTO runs(run_id, config_id, label, regions, object, seed, first_revision, queue_pos, epochs_total, status) VALUES ('r1', 'c', 'B1', '[]', 'tennis', 0, 1, 0, 3, 'runing')", [])
+            .expect("insert");
+        let err = index.runs().expect_err("an unknown status is not read as pending").to_string();
+        assert!(err.contains("unknown run status `runing`"), "{err}");
     }
 }
