@@ -174,6 +174,10 @@ impl Observer for Progress {
         }
     }
 
+    fn note(&mut self, text: &str) {
+        self.say(&format!("tactile: {text}"));
+    }
+
     fn tick(&mut self, running: usize, _queued: usize) {
         let s = self.summary(running);
         if let Some(o) = &self.overall {

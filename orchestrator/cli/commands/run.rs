@@ -14,9 +14,8 @@ use std::process::ExitCode;
 use std::time::{Duration, Instant};
 use tactile_core::plan::{BackendKind, Plan};
 use tactile_core::spec::RunSpec;
-use tactile_runner::local::{self, LocalOptions};
 use tactile_runner::worker::WorkerCommand;
-use tactile_runner::StopSignal;
+use tactile_runner::{Backend, LocalBackend, LocalOptions, Observer, RunnerError, SlurmBackend, StopSignal, SweepEvent};
 use tactile_store::{RunRow, RunStatus, Store, StoreError};
 
 pub fn run(args: &RunArgs) -> Result<ExitCode> {
@@ -29,43 +28,23 @@ pub fn run(args: &RunArgs) -> Result<ExitCode> {
     // The store first: a second orchestrator must be refused before it touches anything.
     let store_dir = plan.store_dir();
     let mut store = open_store(&store_dir)?;
-    if plan.sweep.backend == BackendKind::Slurm {
-        return slurm::run(args, &plan, &specs, store);
-    }
-    if !store.index().slurm_open_tasks()?.is_empty() {
-        return Err(bad_input(format!(
-            "{} has runs queued or running in Slurm from an earlier `backend = \"slurm\"` sweep; `tactile cancel {0}` first, or keep the plan's backend at \"slurm\"",
-            store_dir.display()
-        )));
-    }
-    let command = worker_command()?;
-
-    wait_for_orphans(&store)?;
-    store.reconcile()?;
+    let mut backend = backend(args, &plan)?;
+    backend.open(&mut store, &mut Notes).map_err(runner_failure)?;
     print_notes(&mut store);
-    let todo = prepare(&mut store, &plan, &specs, args, "")?;
-
-    let jobs = args.jobs.or(Some(plan.sweep.jobs).filter(|j| *j > 0)).unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
-    let options = LocalOptions {
-        jobs,
-        max_attempts: plan.sweep.max_attempts,
-        silence_timeout: Duration::from_secs(plan.sweep.silence_timeout_s),
-        stop_grace: Duration::from_secs(60),
-        command,
-    };
+    let todo = prepare(&mut store, &plan, &specs, args, backend.label())?;
 
     let stop = stop_on_ctrl_c();
     let started = Instant::now();
     let outcome = {
         let mut progress = todo.progress();
-        local::run(&mut store, todo.queue, &options, &mut progress, &stop)?
+        backend.run(&mut store, todo.queue, &mut progress, &stop).map_err(runner_failure)?
     };
 
     let rows = store.index().runs_in_plan()?;
     summary(&rows, started.elapsed(), &store);
     print_overhead(&outcome);
     if outcome.interrupted {
-        eprintln!("tactile: stopped; run the same command again to resume");
+        eprintln!("tactile: {}", backend.resume_hint(stop.requests() > 0, &args.plan, &store_dir));
         return Ok(ExitCode::from(EXIT_INTERRUPTED));
     }
     if rows.iter().any(|r| r.status == RunStatus::Failed) {
@@ -73,6 +52,38 @@ pub fn run(args: &RunArgs) -> Result<ExitCode> {
         return Ok(ExitCode::from(EXIT_FAILED));
     }
     Ok(ExitCode::SUCCESS)
+}
+
+/// The plan's backend, with the worker command it runs.
+fn backend(args: &RunArgs, plan: &Plan) -> Result<Box<dyn Backend>> {
+    Ok(match plan.sweep.backend {
+        BackendKind::Local => {
+            let jobs = args.jobs.or(Some(plan.sweep.jobs).filter(|j| *j > 0)).unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
+            Box::new(LocalBackend::new(LocalOptions {
+                jobs,
+                max_attempts: plan.sweep.max_attempts,
+                silence_timeout: Duration::from_secs(plan.sweep.silence_timeout_s),
+                stop_grace: Duration::from_secs(60),
+                command: worker_command()?,
+            }))
+        }
+        BackendKind::Slurm => Box::new(SlurmBackend::new(slurm::options(args, plan, slurm::worker_command(plan, true)?))),
+    })
+}
+
+/// A runner error as the user should see it: their own to fix (exit 2) or a failure.
+fn runner_failure(e: RunnerError) -> anyhow::Error {
+    if e.is_bad_input() { bad_input(e.to_string()) } else { anyhow::Error::new(e) }
+}
+
+/// Notes of a backend before the progress display exists.
+struct Notes;
+
+impl Observer for Notes {
+    fn event(&mut self, _event: &SweepEvent) {}
+    fn note(&mut self, text: &str) {
+        eprintln!("tactile: {text}");
+    }
 }
 
 /// Open the store (taking its lock), which brings its index in line with the run folders (a
@@ -173,33 +184,8 @@ fn worker_command() -> Result<WorkerCommand> {
     Ok(env.worker_command())
 }
 
-/// Workers of a killed orchestrator get SIGTERM and write a checkpoint; wait for them before
-/// starting anything on their runs.
-fn wait_for_orphans(store: &Store) -> Result<()> {
-    let pids = store.index().open_attempt_pids()?;
-    let deadline = Instant::now() + Duration::from_secs(120);
-    let alive = |pids: &[u32]| pids.iter().copied().filter(|p| tactile_runner::sys::alive(*p) && is_worker(*p)).collect::<Vec<_>>();
-    let mut left = alive(&pids);
-    if !left.is_empty() {
-        eprintln!("tactile: waiting for {} worker(s) of an earlier orchestrator to checkpoint and exit", left.len());
-    }
-    while !left.is_empty() && Instant::now() < deadline {
-        std::thread::sleep(Duration::from_millis(200));
-        left = alive(&left);
-    }
-    for p in left {
-        tactile_runner::sys::signal_group(p, tactile_runner::sys::SIGKILL);
-    }
-    Ok(())
-}
-
-/// Is `pid` a worker (its command line has `--run-dir`) rather than a reused pid?
-fn is_worker(pid: u32) -> bool {
-    std::fs::read(format!("/proc/{pid}/cmdline")).is_ok_and(|c| String::from_utf8_lossy(&c).contains("--run-dir"))
-}
-
 /// The orchestrator's own cost: its CPU time per run and the gap between a worker's exit and
-/// the next start (read by `orchestrator/benches/sweep_overhead.sh`).
+/// the next start (read by `tactile bench sweep`).
 fn print_overhead(outcome: &tactile_runner::SweepOutcome) {
     let cpu = tactile_runner::sys::self_cpu_seconds();
     let runs = (outcome.finished + outcome.failed).max(1);

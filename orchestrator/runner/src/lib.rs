@@ -1,16 +1,24 @@
-//! Runs the runs of a sweep. [`worker`] starts and signals one worker process; [`local`] is the
-//! local backend (a worker per core, retries, silence timeouts, clean stops); [`Observer`]
-//! receives what happens so the CLI can draw progress without the runner knowing about terminals.
+//! Runs the runs of a sweep. A [`Backend`] is where they run: [`local`] (a worker process per
+//! core, silence timeouts, clean stops) or [`slurm`] (job arrays on a cluster). Both watch each
+//! attempt the same way and end it the same way ([`attempt`]: recorded in the index, retried or
+//! given up); [`worker`] starts and signals one worker process; [`Observer`] receives what
+//! happens so the CLI can draw progress without the runner knowing about terminals.
 #![deny(missing_docs)]
 #![cfg_attr(test, allow(clippy::unwrap_used))]
 
+mod attempt;
 pub mod local;
 pub mod slurm;
 pub mod sys;
 pub mod worker;
 
+pub use local::{LocalBackend, LocalOptions};
+pub use slurm::{SlurmBackend, SlurmOptions};
+
+use std::path::Path;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicUsize, Ordering};
+use tactile_store::Store;
 
 /// Runner errors (a run's own failure is not an error: it is recorded and the sweep goes on).
 #[derive(Debug, thiserror::Error)]
@@ -18,6 +26,12 @@ pub enum RunnerError {
     /// The store failed.
     #[error(transparent)]
     Store(#[from] tactile_store::StoreError),
+    /// The Slurm backend failed.
+    #[error(transparent)]
+    Slurm(#[from] slurm::SlurmError),
+    /// The store cannot be run by this backend as it is (what to do is in the message).
+    #[error("{0}")]
+    Refused(String),
     /// The worker program could not be started at all.
     #[error("could not start the worker `{program}`: {source}")]
     Spawn {
@@ -34,6 +48,33 @@ pub enum RunnerError {
         /// The cause.
         source: std::io::Error,
     },
+}
+
+impl RunnerError {
+    /// Is this the user's to fix (a missing program, a refused submission, a store held by
+    /// the other backend) rather than a failure of the machine?
+    pub fn is_bad_input(&self) -> bool {
+        matches!(self, RunnerError::Refused(_) | RunnerError::Slurm(slurm::SlurmError::NotFound { .. } | slurm::SlurmError::Rejected { .. }))
+    }
+}
+
+/// Where the runs of a sweep run. `tactile run` picks one from the plan and drives it the same
+/// way whichever it is.
+pub trait Backend {
+    /// Added to the sweep's first line (`, Slurm backend`); empty for the local backend.
+    fn label(&self) -> &'static str;
+
+    /// Make an open store ready for this backend before the plan goes in (the local backend
+    /// waits for workers of a killed orchestrator and brings the index in line with the run
+    /// folders; the Slurm backend checks that Slurm's tools are there).
+    fn open(&mut self, store: &mut Store, observer: &mut dyn Observer) -> Result<(), RunnerError>;
+
+    /// Run `queue` (run ids, in order) until every run is done or failed, or a stop is requested.
+    fn run(&mut self, store: &mut Store, queue: Vec<String>, observer: &mut dyn Observer, stop: &StopSignal) -> Result<SweepOutcome, RunnerError>;
+
+    /// What to tell the user after an interrupted sweep of `plan` in `store` (`stopped`: by
+    /// the user's Ctrl-C).
+    fn resume_hint(&self, stopped: bool, plan: &Path, store: &Path) -> String;
 }
 
 /// A stop request counter shared with a signal handler: 1 asks workers to checkpoint and stop,
@@ -117,6 +158,9 @@ pub enum SweepEvent {
 pub trait Observer {
     /// Called on the runner's thread for every event.
     fn event(&mut self, event: &SweepEvent);
+    /// A line for the user about what the backend does beyond the runs' own events
+    /// (submissions, reattachment, waiting for workers).
+    fn note(&mut self, text: &str);
     /// Called about five times a second so the observer can redraw.
     fn tick(&mut self, running: usize, queued: usize) {
         let _ = (running, queued);
@@ -132,6 +176,8 @@ pub struct SweepOutcome {
     pub finished: usize,
     /// Runs that gave up.
     pub failed: usize,
+    /// Runs cancelled outside tactile while the sweep ran (they wait for the next `tactile run`).
+    pub cancelled: usize,
     /// The sweep was stopped before the queue was empty.
     pub interrupted: bool,
 }

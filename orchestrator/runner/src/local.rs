@@ -1,13 +1,14 @@
-//! The local backend: one worker process per slot, fed from an ordered queue, with retries,
-//! silence timeouts and a clean stop on request.
+//! The local backend: one worker process per slot, fed from an ordered queue, with silence
+//! timeouts and a clean stop on request. How an attempt ends is [`crate::attempt`]'s.
 
-use crate::worker::{self, Pipe, Worker, WorkerCommand};
-use crate::{sys, Observer, RunnerError, StopSignal, SweepEvent, SweepOutcome};
+use crate::attempt::{Attempt, Ending, Next, Then};
+use crate::worker::{Pipe, Worker, WorkerCommand};
+use crate::{sys, Backend, Observer, RunnerError, StopSignal, SweepEvent, SweepOutcome};
 use std::collections::{HashMap, VecDeque};
 use std::io::Write;
+use std::path::Path;
 use std::sync::mpsc;
 use std::time::{Duration, Instant};
-use tactile_core::protocol::{self, WorkerEvent, EXIT_BAD_INPUT, EXIT_INTERRUPTED};
 use tactile_store::{AttemptOutcome, RunStatus, Store};
 
 /// Settings of a local sweep.
@@ -28,67 +29,108 @@ pub struct LocalOptions {
 /// How long a worker killed for silence gets between SIGTERM and SIGKILL.
 const SILENT_GRACE: Duration = Duration::from_secs(5);
 
+/// How long to wait for the workers of a killed orchestrator to checkpoint and exit.
+const ORPHAN_WAIT: Duration = Duration::from_secs(120);
+
+/// The local backend.
+#[derive(Debug, Clone)]
+pub struct LocalBackend {
+    options: LocalOptions,
+}
+
+impl LocalBackend {
+    /// A backend that runs workers on this machine.
+    pub fn new(options: LocalOptions) -> LocalBackend {
+        LocalBackend { options }
+    }
+}
+
+impl Backend for LocalBackend {
+    fn label(&self) -> &'static str {
+        ""
+    }
+
+    fn open(&mut self, store: &mut Store, observer: &mut dyn Observer) -> Result<(), RunnerError> {
+        if !store.index().slurm_open_tasks()?.is_empty() {
+            return Err(RunnerError::Refused(format!(
+                "{} has runs queued or running in Slurm from an earlier `backend = \"slurm\"` sweep; `tactile cancel {0}` first, or keep the plan's backend at \"slurm\"",
+                store.paths().root().display()
+            )));
+        }
+        wait_for_orphans(store, observer)?;
+        store.reconcile()?;
+        Ok(())
+    }
+
+    fn run(&mut self, store: &mut Store, queue: Vec<String>, observer: &mut dyn Observer, stop: &StopSignal) -> Result<SweepOutcome, RunnerError> {
+        run(store, queue, &self.options, observer, stop)
+    }
+
+    fn resume_hint(&self, _stopped: bool, _plan: &Path, _store: &Path) -> String {
+        "stopped; run the same command again to resume".to_string()
+    }
+}
+
+/// Workers of a killed orchestrator get SIGTERM and write a checkpoint; wait for them before
+/// starting anything on their runs, and kill those still there after [`ORPHAN_WAIT`].
+fn wait_for_orphans(store: &Store, observer: &mut dyn Observer) -> Result<(), RunnerError> {
+    let pids = store.index().open_attempt_pids()?;
+    let deadline = Instant::now() + ORPHAN_WAIT;
+    let alive = |pids: &[u32]| pids.iter().copied().filter(|p| sys::alive(*p) && is_worker(*p)).collect::<Vec<_>>();
+    let mut left = alive(&pids);
+    if !left.is_empty() {
+        observer.note(&format!("waiting for {} worker(s) of an earlier orchestrator to checkpoint and exit", left.len()));
+    }
+    while !left.is_empty() && Instant::now() < deadline {
+        std::thread::sleep(Duration::from_millis(200));
+        left = alive(&left);
+    }
+    for p in left {
+        sys::signal_group(p, sys::SIGKILL);
+    }
+    Ok(())
+}
+
+/// Is `pid` a worker (its command line has `--run-dir`) rather than a reused pid?
+fn is_worker(pid: u32) -> bool {
+    std::fs::read(format!("/proc/{pid}/cmdline")).is_ok_and(|c| String::from_utf8_lossy(&c).contains("--run-dir"))
+}
+
+/// How long `worker`, asked to stop, gets before it is killed. A silent worker is probably
+/// stuck: it gets a short grace, not the checkpoint grace.
+fn grace(options: &LocalOptions, worker: &Worker) -> Duration {
+    if worker.timed_out { options.stop_grace.min(SILENT_GRACE) } else { options.stop_grace }
+}
+
+/// A worker on an attempt.
 struct Slot {
-    run_id: String,
-    attempt: i64,
-    epochs: u64,
+    attempt: Attempt,
     worker: Worker,
     events: std::fs::File,
-    error_message: Option<String>,
-    finished_seen: bool,
+}
+
+/// The state of a local sweep.
+struct Sweep<'a> {
+    options: &'a LocalOptions,
+    queue: VecDeque<String>,
+    slots: HashMap<usize, Slot>,
+    next_slot: usize,
+    tx: mpsc::Sender<(usize, Pipe)>,
+    outcome: SweepOutcome,
+    stop_level: usize,
+    freed_at: Option<Instant>,
 }
 
 /// Run `queue` (run ids, in order) to completion, or until a stop is requested.
 pub fn run(store: &mut Store, queue: Vec<String>, options: &LocalOptions, observer: &mut dyn Observer, stop: &StopSignal) -> Result<SweepOutcome, RunnerError> {
-    let mut queue: VecDeque<String> = queue.into();
     let (tx, rx) = mpsc::channel::<(usize, Pipe)>();
-    let mut slots: HashMap<usize, Slot> = HashMap::new();
-    let mut next_slot = 0usize;
-    let mut outcome = SweepOutcome::default();
-    let mut stop_level = 0usize;
+    let mut sweep = Sweep { options, queue: queue.into(), slots: HashMap::new(), next_slot: 0, tx, outcome: SweepOutcome::default(), stop_level: 0, freed_at: None };
     let mut last_tick = Instant::now();
-    let mut freed_at: Option<Instant> = None;
-    let jobs = options.jobs.max(1);
-
     loop {
-        // Stop requests: first asks workers to checkpoint, second kills them.
-        let requests = stop.requests();
-        if requests > stop_level {
-            stop_level = requests;
-            observer.event(&SweepEvent::Stopping { forced: stop_level >= 2 });
-            for s in slots.values_mut() {
-                if stop_level >= 2 {
-                    s.worker.kill();
-                } else {
-                    s.worker.request_stop();
-                }
-            }
-        }
-
-        // Start workers while there is room.
-        while stop_level == 0 && slots.len() < jobs {
-            let Some(run_id) = queue.pop_front() else { break };
-            let paths = store.paths().run(&run_id);
-            let Some(row) = store.index().run(&run_id)? else { continue };
-            if row.status == RunStatus::Done {
-                continue;
-            }
-            let attempt = store.index().next_attempt(&run_id)?;
-            let slot = next_slot;
-            next_slot += 1;
-            let worker = Worker::spawn(&options.command, paths.root(), &paths.attempt_stderr(attempt), slot, tx.clone())?;
-            if let Some(t) = freed_at.take() {
-                outcome.handoffs.push(t.elapsed());
-            }
-            store.index_mut().start_attempt(&run_id, attempt, worker.pid)?;
-            let events = std::fs::File::create(paths.attempt_events(attempt))
-                .map_err(|e| RunnerError::Io { context: format!("creating {}", paths.attempt_events(attempt).display()), source: e })?;
-            observer.event(&SweepEvent::Started { run_id: run_id.clone(), attempt, resumed_from_epoch: None });
-            slots.insert(slot, Slot { run_id, attempt, epochs: row.epochs_total, worker, events, error_message: None, finished_seen: false });
-        }
-
-        if slots.is_empty() && (queue.is_empty() || stop_level > 0) {
-            outcome.interrupted = stop_level > 0;
+        sweep.stop_requests(stop.requests(), observer);
+        sweep.start_workers(store, observer)?;
+        if sweep.slots.is_empty() && (sweep.queue.is_empty() || sweep.stop_level > 0) {
+            sweep.outcome.interrupted = sweep.stop_level > 0;
             break;
         }
 
@@ -98,17 +140,81 @@ pub fn run(store: &mut Store, queue: Vec<String>, options: &LocalOptions, observ
         for (slot, msg) in first.into_iter().chain(std::iter::from_fn(|| rx.try_recv().ok())) {
             match msg {
                 Pipe::Exited(code) => exited.push((slot, code)),
-                Pipe::Line(line) => handle_line(store, &mut slots, slot, &line, observer)?,
+                Pipe::Line(line) => sweep.line(store, slot, &line, observer)?,
             }
         }
+        sweep.escalate();
+        for (slot, code) in exited {
+            sweep.exited(store, slot, code, observer)?;
+        }
 
-        // Silence and stop escalation.
+        if last_tick.elapsed() > Duration::from_millis(200) {
+            observer.tick(sweep.slots.len(), sweep.queue.len());
+            last_tick = Instant::now();
+        }
+    }
+    Ok(sweep.outcome)
+}
+
+impl Sweep<'_> {
+    /// Stop requests: the first asks workers to checkpoint, the second kills them.
+    fn stop_requests(&mut self, requests: usize, observer: &mut dyn Observer) {
+        if requests <= self.stop_level {
+            return;
+        }
+        self.stop_level = requests;
+        observer.event(&SweepEvent::Stopping { forced: self.stop_level >= 2 });
+        for s in self.slots.values_mut() {
+            if self.stop_level >= 2 {
+                s.worker.kill();
+            } else {
+                s.worker.request_stop();
+            }
+        }
+    }
+
+    /// Start workers while there is room.
+    fn start_workers(&mut self, store: &mut Store, observer: &mut dyn Observer) -> Result<(), RunnerError> {
+        while self.stop_level == 0 && self.slots.len() < self.options.jobs.max(1) {
+            let Some(run_id) = self.queue.pop_front() else { break };
+            let paths = store.paths().run(&run_id);
+            let Some(row) = store.index().run(&run_id)? else { continue };
+            if row.status == RunStatus::Done {
+                continue;
+            }
+            let attempt = store.index().next_attempt(&run_id)?;
+            let slot = self.next_slot;
+            self.next_slot += 1;
+            let worker = Worker::spawn(&self.options.command, paths.root(), &paths.attempt_stderr(attempt), slot, self.tx.clone())?;
+            if let Some(t) = self.freed_at.take() {
+                self.outcome.handoffs.push(t.elapsed());
+            }
+            store.index_mut().start_attempt(&run_id, attempt, worker.pid)?;
+            let events = std::fs::File::create(paths.attempt_events(attempt))
+                .map_err(|e| RunnerError::Io { context: format!("creating {}", paths.attempt_events(attempt).display()), source: e })?;
+            observer.event(&SweepEvent::Started { run_id: run_id.clone(), attempt, resumed_from_epoch: None });
+            self.slots.insert(slot, Slot { attempt: Attempt::new(run_id, attempt, row.epochs_total, paths), worker, events });
+        }
+        Ok(())
+    }
+
+    /// A stdout line of the worker in `slot`: kept in the attempt's events file, then read.
+    fn line(&mut self, store: &Store, slot: usize, line: &str, observer: &mut dyn Observer) -> Result<(), RunnerError> {
+        let Some(s) = self.slots.get_mut(&slot) else { return Ok(()) };
+        s.worker.last_heard = Instant::now();
+        let _ = writeln!(s.events, "{line}");
+        s.attempt.line(store.index(), line, observer)?;
+        Ok(())
+    }
+
+    /// Silence and stop escalation: a silent worker is asked to stop, one that does not stop
+    /// within its grace is killed.
+    fn escalate(&mut self) {
         let now = Instant::now();
-        for s in slots.values_mut() {
-            // A silent worker is probably stuck: it gets a short grace, not the checkpoint grace.
-            let grace = if s.worker.timed_out { options.stop_grace.min(SILENT_GRACE) } else { options.stop_grace };
+        let options = self.options;
+        for s in self.slots.values_mut() {
             if let Some(sent) = s.worker.stop_sent
-                && now.duration_since(sent) > grace
+                && now.duration_since(sent) > grace(options, &s.worker)
             {
                 s.worker.kill();
             }
@@ -117,108 +223,28 @@ pub fn run(store: &mut Store, queue: Vec<String>, options: &LocalOptions, observ
                 s.worker.request_stop();
             }
         }
-
-        // Exits.
-        for (id, code) in exited {
-            let Some(s) = slots.remove(&id) else { continue };
-            // Anything else left in the group (children of the worker) goes too.
-            sys::signal_group(s.worker.pid, sys::SIGKILL);
-            finish_attempt(store, s, code, options, stop_level > 0, &mut queue, &mut outcome, observer)?;
-            freed_at = Some(Instant::now());
-        }
-
-        if last_tick.elapsed() > Duration::from_millis(200) {
-            observer.tick(slots.len(), queue.len());
-            last_tick = Instant::now();
-        }
     }
-    Ok(outcome)
-}
 
-fn handle_line(store: &mut Store, slots: &mut HashMap<usize, Slot>, slot: usize, line: &str, observer: &mut dyn Observer) -> Result<(), RunnerError> {
-    let Some(s) = slots.get_mut(&slot) else { return Ok(()) };
-    s.worker.last_heard = Instant::now();
-    let _ = writeln!(s.events, "{line}");
-    match protocol::parse_line(line) {
-        Ok(WorkerEvent::Started { resumed_from_epoch, .. }) => {
-            observer.event(&SweepEvent::Started { run_id: s.run_id.clone(), attempt: s.attempt, resumed_from_epoch: Some(resumed_from_epoch) });
-        }
-        Ok(WorkerEvent::Epoch { epoch, env_steps, steps_per_s, consecutive_successes, .. }) => {
-            store.index().progress(&s.run_id, epoch, env_steps, consecutive_successes, steps_per_s)?;
-            observer.event(&SweepEvent::Progress { run_id: s.run_id.clone(), epoch, epochs: s.epochs, steps_per_s, consecutive_successes });
-        }
-        Ok(WorkerEvent::Finished { .. }) => s.finished_seen = true,
-        Ok(WorkerEvent::Error { message, .. }) => s.error_message = Some(message),
-        Ok(WorkerEvent::Checkpoint { .. } | WorkerEvent::Episode { .. }) => {}
-        Err(e) => observer.event(&SweepEvent::Warning { run_id: s.run_id.clone(), message: e.to_string() }),
-    }
-    Ok(())
-}
-
-#[allow(clippy::too_many_arguments)]
-fn finish_attempt(
-    store: &mut Store,
-    s: Slot,
-    code: Option<i32>,
-    options: &LocalOptions,
-    stopping: bool,
-    queue: &mut VecDeque<String>,
-    outcome: &mut SweepOutcome,
-    observer: &mut dyn Observer,
-) -> Result<(), RunnerError> {
-    let paths = store.paths().run(&s.run_id);
-    let stderr_tail = worker::tail(&paths.attempt_stderr(s.attempt), 4000);
-    let index = store.index();
-    // The run folder is the final word: a valid result.json means done, whatever the exit said.
-    if let Some(result) = store.read_result(&s.run_id) {
-        index.end_attempt(&s.run_id, s.attempt, AttemptOutcome::Finished, code, None, None)?;
-        index.mark_done(&s.run_id, &result)?;
-        outcome.finished += 1;
-        observer.event(&SweepEvent::Finished { run_id: s.run_id, score: result.score });
-        return Ok(());
-    }
-    let kind = if s.worker.timed_out {
-        AttemptOutcome::Timeout
-    } else {
-        match code {
-            Some(EXIT_INTERRUPTED) => AttemptOutcome::Interrupted,
-            Some(EXIT_BAD_INPUT) => AttemptOutcome::BadInput,
-            _ => AttemptOutcome::Crashed,
-        }
-    };
-    let exit = match code {
-        Some(c) => format!("exit code {c}"),
-        None => "killed by a signal".to_string(),
-    };
-    let message = match (kind, &s.error_message) {
-        (AttemptOutcome::Timeout, _) => format!("no output for {} s; killed", options.silence_timeout.as_secs()),
-        (_, Some(m)) => format!("{exit}: {m}"),
-        (AttemptOutcome::Crashed, None) if s.finished_seen => format!("{exit} after `finished` but without a valid result.json"),
-        (_, None) => {
-            let last = stderr_tail.lines().rev().find(|l| !l.trim().is_empty()).unwrap_or("").trim().to_string();
-            if last.is_empty() { exit } else { format!("{exit}: {last}") }
-        }
-    };
-    index.end_attempt(&s.run_id, s.attempt, kind, code, Some(&message), Some(&stderr_tail))?;
-    let failed_attempts = index.run(&s.run_id)?.map_or(0, |r| r.failed_attempts);
-    let log = paths.attempt_stderr(s.attempt);
-    if kind == AttemptOutcome::Interrupted && stopping {
-        index.set_status(&s.run_id, RunStatus::Pending, None)?;
-    } else if kind == AttemptOutcome::BadInput || failed_attempts >= i64::from(options.max_attempts) {
-        let why = if kind == AttemptOutcome::BadInput {
-            message.clone()
-        } else {
-            format!("{message} (gave up after {failed_attempts} failed attempts; stderr in {})", log.display())
+    /// The worker in `slot` exited with `code`: end its attempt.
+    fn exited(&mut self, store: &Store, slot: usize, code: Option<i32>, observer: &mut dyn Observer) -> Result<(), RunnerError> {
+        let Some(s) = self.slots.remove(&slot) else { return Ok(()) };
+        // Anything else left in the group (children of the worker) goes too.
+        sys::signal_group(s.worker.pid, sys::SIGKILL);
+        let stopping = self.stop_level > 0;
+        let (silence, timed_out) = (self.options.silence_timeout, s.worker.timed_out);
+        let ending = |a: &Attempt| {
+            if timed_out {
+                return Ending::Failed { kind: AttemptOutcome::Timeout, message: format!("no output for {} s; killed", silence.as_secs()) };
+            }
+            let exit = code.map_or_else(|| "killed by a signal".to_string(), |c| format!("exit code {c}"));
+            a.ending_from_exit(code, &exit, if stopping { Then::Wait } else { Then::Resume })
         };
-        index.set_status(&s.run_id, RunStatus::Failed, Some(&why))?;
-        outcome.failed += 1;
-        observer.event(&SweepEvent::Failed { run_id: s.run_id, message: why });
-    } else {
-        index.set_status(&s.run_id, RunStatus::Pending, Some(&message))?;
-        observer.event(&SweepEvent::Retry { run_id: s.run_id.clone(), message: format!("{message} (stderr in {})", log.display()) });
-        if !stopping {
-            queue.push_back(s.run_id);
+        let run_id = s.attempt.run_id.clone();
+        let next = s.attempt.end(store, code, ending, self.options.max_attempts, &mut self.outcome, observer)?;
+        if next == Next::Retry && !stopping {
+            self.queue.push_back(run_id);
         }
+        self.freed_at = Some(Instant::now());
+        Ok(())
     }
-    Ok(())
 }

@@ -14,16 +14,17 @@ pub mod script;
 pub use cli::Slurm;
 pub use script::SlurmPaths;
 
-use crate::worker::{self, WorkerCommand};
-use crate::{Observer, StopSignal, SweepEvent, SweepOutcome};
+use crate::attempt::{Attempt, Ending, Next, Then};
+use crate::worker::WorkerCommand;
+use crate::{Backend, Observer, RunnerError, StopSignal, SweepEvent, SweepOutcome};
 use cli::JobState;
-use std::collections::{HashMap, HashSet};
+use std::collections::{BTreeSet, HashMap, HashSet};
 use std::io::{Read, Seek, SeekFrom};
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 use tactile_core::plan::SlurmSettings;
-use tactile_core::protocol::{self, WorkerEvent, EXIT_BAD_INPUT, EXIT_INTERRUPTED};
-use tactile_store::index::SlurmTaskRow;
+use tactile_core::protocol::EXIT_INTERRUPTED;
+use tactile_store::index::{PlannedTask, SlurmTaskRow};
 use tactile_store::{fsutil, AttemptOutcome, RunPaths, RunStatus, Store, StoreError, StorePaths};
 
 /// Errors of the Slurm backend.
@@ -59,12 +60,6 @@ pub enum SlurmError {
     Store(#[from] StoreError),
 }
 
-/// Receives what the backend does beyond the runs' own events (submissions, reattachment).
-pub trait SlurmObserver: Observer {
-    /// A line for the user.
-    fn note(&mut self, text: &str);
-}
-
 /// Settings of a Slurm sweep.
 #[derive(Debug, Clone)]
 pub struct SlurmOptions {
@@ -85,15 +80,6 @@ pub const MAX_ARRAY_TASKS: usize = 1000;
 
 /// Key of a task: (submission, task id).
 type TaskKey = (i64, i64);
-
-struct Watched {
-    task: SlurmTaskRow,
-    run: RunPaths,
-    offset: u64,
-    epochs: u64,
-    error_message: Option<String>,
-    finished_seen: bool,
-}
 
 /// What the backend needs to know about its store.
 struct Ctx {
@@ -201,432 +187,442 @@ pub fn dry_run(store_root: &Path, sweep: &str, queue: &[(String, i64)], next_sub
     }
     out
 }
+/// The Slurm backend.
+#[derive(Debug, Clone)]
+pub struct SlurmBackend {
+    options: SlurmOptions,
+    slurm: Slurm,
+}
+
+impl SlurmBackend {
+    /// A backend that submits to the Slurm of this machine.
+    pub fn new(options: SlurmOptions) -> SlurmBackend {
+        SlurmBackend { options, slurm: Slurm::default() }
+    }
+}
+
+impl Backend for SlurmBackend {
+    fn label(&self) -> &'static str {
+        ", Slurm backend"
+    }
+
+    fn open(&mut self, _store: &mut Store, _observer: &mut dyn Observer) -> Result<(), RunnerError> {
+        Ok(self.slurm.check()?)
+    }
+
+    fn run(&mut self, store: &mut Store, queue: Vec<String>, observer: &mut dyn Observer, stop: &StopSignal) -> Result<SweepOutcome, RunnerError> {
+        Ok(run(store, queue, &self.options, observer, stop)?)
+    }
+
+    fn resume_hint(&self, stopped: bool, plan: &Path, store: &Path) -> String {
+        if stopped {
+            format!(
+                "stopped watching; the jobs keep running in Slurm: `tactile run {}` reattaches to them, `tactile cancel {}` cancels them",
+                plan.display(),
+                store.display()
+            )
+        } else {
+            "run the same command again to resubmit the cancelled runs".to_string()
+        }
+    }
+}
 
 /// Run `queue` (run ids, in order) on Slurm and watch the jobs until every run is done or
 /// failed, or a stop is requested (the jobs then keep running; a later call reattaches).
-pub fn run(store: &mut Store, queue: Vec<String>, options: &SlurmOptions, observer: &mut dyn SlurmObserver, stop: &StopSignal) -> Result<SweepOutcome, SlurmError> {
-    let slurm = Slurm::default();
-    slurm.check()?;
-    let ctx = Ctx::new(store)?;
-    recover_unconfirmed(store, &slurm, &ctx, observer)?;
-
-    // Tasks already in Slurm from an earlier invocation: watch them, do not submit them again.
-    let mut watched: HashMap<TaskKey, Watched> = HashMap::new();
-    for mut t in store.index().slurm_open_tasks()? {
-        // Forget the state seen last time, so the first look reports running tasks as started.
-        t.state = None;
-        watch(store, &ctx, &mut watched, t)?;
-    }
-    let attached: HashSet<String> = watched.values().map(|w| w.task.run_id.clone()).collect();
-    if !attached.is_empty() {
-        let jobs: HashSet<String> = watched.values().filter_map(|w| w.task.job_id.clone()).collect();
-        let mut jobs: Vec<String> = jobs.into_iter().collect();
-        jobs.sort();
-        observer.note(&format!("reattached to {} run(s) already in Slurm (job {})", attached.len(), jobs.join(", ")));
-    }
-    let mut to_submit: Vec<String> = Vec::new();
-    for id in queue {
-        if attached.contains(&id) {
-            continue;
-        }
-        let Some(row) = store.index().run(&id)? else { continue };
-        match row.status {
-            RunStatus::Done | RunStatus::Failed => {}
-            _ if store.read_result(&id).is_some() => {
-                if let Some(result) = store.read_result(&id) {
-                    store.index().close_open_attempts(&id, AttemptOutcome::Finished)?;
-                    store.index().mark_done(&id, &result)?;
-                }
-            }
-            RunStatus::Running => {
-                // Left running by a local sweep or a lost submission: nothing is on it now.
-                store.index().close_open_attempts(&id, AttemptOutcome::Lost)?;
-                store.index().set_status(&id, RunStatus::Pending, None)?;
-                to_submit.push(id);
-            }
-            RunStatus::Pending => to_submit.push(id),
-        }
-    }
-
-    let mut outcome = SweepOutcome::default();
-    let mut first_pass = true;
-    let mut cancelled = 0usize;
-    let mut report: Option<i64> = None;
+pub fn run(store: &mut Store, queue: Vec<String>, options: &SlurmOptions, observer: &mut dyn Observer, stop: &StopSignal) -> Result<SweepOutcome, SlurmError> {
+    let mut sweep = Sweep::new(store, options, observer)?;
+    sweep.queue(store, queue)?;
     loop {
         if stop.requests() > 0 {
-            outcome.interrupted = true;
+            sweep.outcome.interrupted = true;
             break;
         }
-        poll(store, &slurm, &ctx, &mut watched, options, first_pass, &mut to_submit, &mut cancelled, &mut outcome, observer)?;
-        first_pass = false;
-        if !to_submit.is_empty() {
-            let runs = std::mem::take(&mut to_submit);
-            // Slurm's default MaxArraySize is 1001: task ids 0 to 1000.
-            for chunk in runs.chunks(MAX_ARRAY_TASKS) {
-                submit_array(store, &slurm, &ctx, &mut watched, options, chunk.to_vec(), observer)?;
-            }
-            if options.settings.report_after {
-                report = Some(submit_report(store, &slurm, &ctx, options, report, observer)?);
-            }
-        }
-        if watched.is_empty() {
+        sweep.poll(store, observer)?;
+        sweep.submit(store, observer)?;
+        if sweep.watched.is_empty() {
             break;
         }
         // Sleep in short steps, so Ctrl-C is answered at once.
         let until = Instant::now() + Duration::from_secs(options.settings.poll_s);
         while Instant::now() < until && stop.requests() == 0 {
-            let running = watched.values().filter(|w| w.task.state.as_deref() == Some("RUNNING")).count();
-            observer.tick(running, watched.len() - running);
+            let running = sweep.watched.values().filter(|w| w.task.state.as_deref() == Some("RUNNING")).count();
+            observer.tick(running, sweep.watched.len() - running);
             std::thread::sleep(Duration::from_millis(200));
         }
     }
+    let cancelled = sweep.outcome.cancelled;
     if cancelled > 0 {
         observer.note(&format!("{cancelled} run(s) were cancelled in Slurm while this sweep ran; `tactile run` again resubmits them, from their checkpoints"));
-        outcome.interrupted = true;
+        sweep.outcome.interrupted = true;
     }
-    Ok(outcome)
+    Ok(sweep.outcome)
 }
 
-/// Submissions recorded before `sbatch` whose job id was never recorded (the orchestrator died
-/// in between): find the job by its comment, or forget the submission if Slurm never got it.
-fn recover_unconfirmed(store: &mut Store, slurm: &Slurm, ctx: &Ctx, observer: &mut dyn SlurmObserver) -> Result<(), SlurmError> {
-    for job in store.index().slurm_jobs(true)? {
-        if job.job_id.is_some() {
-            continue;
-        }
-        match slurm.find_by_comment(&job.name, &job.comment) {
-            Some(id) => {
-                store.index_mut().slurm_confirm_submission(job.submission, &id)?;
-                observer.note(&format!("found job {id} of an interrupted submission ({})", job.comment));
-            }
-            None => store.index_mut().slurm_abandon_submission(job.submission)?,
-        }
-    }
-    let _ = ctx;
-    Ok(())
+/// A task in Slurm, watched until it leaves the queue.
+struct Watched {
+    task: SlurmTaskRow,
+    /// How far its protocol lines have been read.
+    offset: u64,
+    attempt: Attempt,
 }
 
-fn watch(store: &Store, ctx: &Ctx, watched: &mut HashMap<TaskKey, Watched>, task: SlurmTaskRow) -> Result<(), SlurmError> {
-    let run = ctx.run_paths(&task.run_id);
-    let epochs = store.index().run(&task.run_id)?.map_or(0, |r| r.epochs_total);
-    // Progress lines already in the file were seen by an earlier invocation: start at its end.
-    let offset = std::fs::metadata(run.attempt_events(task.attempt)).map_or(0, |m| m.len());
-    watched.insert((task.submission, task.task_id), Watched { task, run, offset, epochs, error_message: None, finished_seen: false });
-    Ok(())
-}
-
-fn submit_array(store: &mut Store, slurm: &Slurm, ctx: &Ctx, watched: &mut HashMap<TaskKey, Watched>, options: &SlurmOptions, runs: Vec<String>, observer: &mut dyn SlurmObserver) -> Result<(), SlurmError> {
-    let next = store.index().slurm_jobs(false)?.last().map_or(1, |j| j.submission + 1);
-    let script_path = ctx.paths.script(next);
-    let (sub, tasks) = store.index_mut().slurm_begin_submission("array", &ctx.name, &ctx.comment_prefix(), &script_path.display().to_string(), &runs)?;
-    debug_assert_eq!(sub, next, "the store is locked: nobody else adds submissions");
-    let comment = format!("{}{sub}", ctx.comment_prefix());
-    let index_lines: Vec<(i64, RunPaths)> = tasks.iter().map(|(_, id, attempt)| (*attempt, ctx.run_paths(id))).collect();
-    let text = script::ArrayScript {
-        sweep: &ctx.sweep,
-        job_name: &ctx.name,
-        comment: &comment,
-        submission: sub,
-        tasks: tasks.len(),
-        throttle: options.throttle,
-        settings: &options.settings,
-        command: &options.command,
-        paths: &ctx.paths,
-    }
-    .render();
-    let script_path = ctx.paths.script(sub);
-    let written = fsutil::write_atomic(&ctx.paths.tasks(sub), script::render_tasks(&index_lines).as_bytes()).and_then(|()| fsutil::write_atomic(&script_path, text.as_bytes()));
-    if let Err(e) = written {
-        store.index_mut().slurm_abandon_submission(sub)?;
-        return Err(e.into());
-    }
-    match slurm.sbatch(&script_path) {
-        Ok(job) => {
-            store.index_mut().slurm_confirm_submission(sub, &job)?;
-            observer.note(&format!("submitted job array {job} ({} run(s)); Slurm's output in {}", tasks.len(), ctx.paths.submission(sub).display()));
-            for t in store.index().slurm_tasks_of(sub)? {
-                watch(store, ctx, watched, t)?;
-            }
-            Ok(())
-        }
-        Err(SlurmError::Rejected { message, .. }) => {
-            store.index_mut().slurm_abandon_submission(sub)?;
-            Err(SlurmError::Rejected { hint: hint_for(&message, slurm, &script_path), message })
-        }
-        Err(e) => {
-            store.index_mut().slurm_abandon_submission(sub)?;
-            Err(e)
-        }
-    }
-}
-
-/// Submit the report job after every array still open; a report job of an earlier
-/// submission that has not started yet is replaced.
-fn submit_report(store: &mut Store, slurm: &Slurm, ctx: &Ctx, options: &SlurmOptions, previous: Option<i64>, observer: &mut dyn SlurmObserver) -> Result<i64, SlurmError> {
-    let jobs = store.index().slurm_jobs(true)?;
-    if let Some(prev) = previous
-        && let Some(j) = jobs.iter().find(|j| j.submission == prev)
-        && let Some(id) = &j.job_id
-    {
-        slurm.scancel(std::slice::from_ref(id))?;
-        store.index().slurm_job_done(prev)?;
-    }
-    let after: Vec<String> = jobs.iter().filter(|j| j.kind == "array").filter_map(|j| j.job_id.clone()).collect();
-    let next = store.index().slurm_jobs(false)?.last().map_or(1, |j| j.submission + 1);
-    let script_path = ctx.paths.script(next);
-    let (sub, _) = store.index_mut().slurm_begin_submission("report", &ctx.name, &ctx.comment_prefix(), &script_path.display().to_string(), &[])?;
-    let comment = format!("{}{sub}", ctx.comment_prefix());
-    let text = script::render_report(&ctx.sweep, &ctx.name, &comment, sub, &after, &options.settings, &options.tactile, &ctx.store_root, &ctx.paths);
-    let script_path = ctx.paths.script(sub);
-    if let Err(e) = fsutil::write_atomic(&script_path, text.as_bytes()) {
-        store.index_mut().slurm_abandon_submission(sub)?;
-        return Err(e.into());
-    }
-    match slurm.sbatch(&script_path) {
-        Ok(job) => {
-            store.index_mut().slurm_confirm_submission(sub, &job)?;
-            observer.note(&format!("submitted the report as job {job}, after job(s) {}", after.join(", ")));
-            Ok(sub)
-        }
-        Err(e) => {
-            store.index_mut().slurm_abandon_submission(sub)?;
-            Err(match e {
-                SlurmError::Rejected { message, .. } => SlurmError::Rejected { hint: hint_for(&message, slurm, &script_path), message },
-                e => e,
-            })
-        }
-    }
-}
-
-/// Read the protocol lines a running worker appended since the last look.
-fn tail_events(store: &Store, w: &mut Watched, observer: &mut dyn SlurmObserver) -> Result<(), SlurmError> {
-    let path = w.run.attempt_events(w.task.attempt);
-    let Ok(mut f) = std::fs::File::open(&path) else { return Ok(()) };
-    if f.seek(SeekFrom::Start(w.offset)).is_err() {
-        return Ok(());
-    }
-    let mut buf = Vec::new();
-    let _ = f.read_to_end(&mut buf);
-    let Some(end) = buf.iter().rposition(|b| *b == b'\n') else { return Ok(()) };
-    w.offset += end as u64 + 1;
-    for line in String::from_utf8_lossy(&buf[..end]).lines().filter(|l| !l.trim().is_empty()) {
-        let run_id = w.task.run_id.clone();
-        match protocol::parse_line(line) {
-            Ok(WorkerEvent::Started { resumed_from_epoch, .. }) => {
-                observer.event(&SweepEvent::Started { run_id, attempt: w.task.attempt, resumed_from_epoch: Some(resumed_from_epoch) });
-            }
-            Ok(WorkerEvent::Epoch { epoch, env_steps, steps_per_s, consecutive_successes, .. }) => {
-                store.index().progress(&run_id, epoch, env_steps, consecutive_successes, steps_per_s)?;
-                observer.event(&SweepEvent::Progress { run_id, epoch, epochs: w.epochs, steps_per_s, consecutive_successes });
-            }
-            Ok(WorkerEvent::Finished { .. }) => w.finished_seen = true,
-            Ok(WorkerEvent::Error { message, .. }) => w.error_message = Some(message),
-            Ok(WorkerEvent::Checkpoint { .. } | WorkerEvent::Episode { .. }) => {}
-            Err(e) => observer.event(&SweepEvent::Warning { run_id, message: e.to_string() }),
-        }
-    }
-    Ok(())
-}
-
-#[allow(clippy::too_many_arguments)]
-fn poll(
-    store: &mut Store,
-    slurm: &Slurm,
-    ctx: &Ctx,
-    watched: &mut HashMap<TaskKey, Watched>,
-    options: &SlurmOptions,
+/// A Slurm sweep under way: the backend's view of the store, the tasks watched, what is to be
+/// submitted, and how the sweep went so far.
+struct Sweep<'a> {
+    slurm: Slurm,
+    ctx: Ctx,
+    options: &'a SlurmOptions,
+    watched: HashMap<TaskKey, Watched>,
+    to_submit: Vec<String>,
+    /// Until the first look at the queue is over: a task found cancelled then was cancelled
+    /// while no orchestrator watched, and running the sweep again is the request to resume it.
     first_pass: bool,
-    to_submit: &mut Vec<String>,
-    cancelled: &mut usize,
-    outcome: &mut SweepOutcome,
-    observer: &mut dyn SlurmObserver,
-) -> Result<(), SlurmError> {
-    let queue = match slurm.squeue(&ctx.name) {
-        Ok(q) => q,
-        Err(e @ SlurmError::NotFound { .. }) => return Err(e),
-        // The controller may be restarting: conclude nothing this time.
-        Err(e) => {
-            observer.note(&format!("could not read the queue ({e}); trying again"));
+    /// The submission of the report job, once there is one.
+    report: Option<i64>,
+    outcome: SweepOutcome,
+}
+
+impl<'a> Sweep<'a> {
+    /// Open the backend's view of the store and reattach to the tasks of earlier invocations.
+    fn new(store: &mut Store, options: &'a SlurmOptions, observer: &mut dyn Observer) -> Result<Sweep<'a>, SlurmError> {
+        let mut sweep = Sweep {
+            slurm: Slurm::default(),
+            ctx: Ctx::new(store)?,
+            options,
+            watched: HashMap::new(),
+            to_submit: Vec::new(),
+            first_pass: true,
+            report: None,
+            outcome: SweepOutcome::default(),
+        };
+        sweep.recover_unconfirmed(store, observer)?;
+        // Tasks already in Slurm from an earlier invocation: watch them, do not submit them again.
+        for mut t in store.index().slurm_open_tasks()? {
+            // Forget the state seen last time, so the first look reports running tasks as started.
+            t.state = None;
+            sweep.watch(store, t)?;
+        }
+        if !sweep.watched.is_empty() {
+            let runs: HashSet<&str> = sweep.watched.values().map(|w| w.task.run_id.as_str()).collect();
+            let jobs: BTreeSet<&str> = sweep.watched.values().filter_map(|w| w.task.job_id.as_deref()).collect();
+            observer.note(&format!("reattached to {} run(s) already in Slurm (job {})", runs.len(), jobs.into_iter().collect::<Vec<_>>().join(", ")));
+        }
+        Ok(sweep)
+    }
+
+    /// Submissions recorded before `sbatch` whose job id was never recorded (the orchestrator
+    /// died in between): find the job by its comment, or forget the submission if Slurm never
+    /// got it.
+    fn recover_unconfirmed(&self, store: &mut Store, observer: &mut dyn Observer) -> Result<(), SlurmError> {
+        for job in store.index().slurm_jobs(true)? {
+            if job.job_id.is_some() {
+                continue;
+            }
+            match self.slurm.find_by_comment(&job.name, &job.comment) {
+                Some(id) => {
+                    store.index_mut().slurm_confirm_submission(job.submission, &id)?;
+                    observer.note(&format!("found job {id} of an interrupted submission ({})", job.comment));
+                }
+                None => store.index_mut().slurm_abandon_submission(job.submission)?,
+            }
+        }
+        Ok(())
+    }
+
+    /// Queue the runs of `queue` that are not in Slurm already and not done or failed.
+    fn queue(&mut self, store: &mut Store, queue: Vec<String>) -> Result<(), SlurmError> {
+        let attached: HashSet<String> = self.watched.values().map(|w| w.task.run_id.clone()).collect();
+        for id in queue {
+            if attached.contains(&id) {
+                continue;
+            }
+            let Some(row) = store.index().run(&id)? else { continue };
+            match row.status {
+                RunStatus::Done | RunStatus::Failed => {}
+                _ if store.read_result(&id).is_some() => {
+                    if let Some(result) = store.read_result(&id) {
+                        store.index().close_open_attempts(&id, AttemptOutcome::Finished)?;
+                        store.index().mark_done(&id, &result)?;
+                    }
+                }
+                RunStatus::Running => {
+                    // Left running by a local sweep or a lost submission: nothing is on it now.
+                    store.index().close_open_attempts(&id, AttemptOutcome::Lost)?;
+                    store.index().set_status(&id, RunStatus::Pending, None)?;
+                    self.to_submit.push(id);
+                }
+                RunStatus::Pending => self.to_submit.push(id),
+            }
+        }
+        Ok(())
+    }
+
+    fn watch(&mut self, store: &Store, task: SlurmTaskRow) -> Result<(), SlurmError> {
+        let run = self.ctx.run_paths(&task.run_id);
+        let epochs = store.index().run(&task.run_id)?.map_or(0, |r| r.epochs_total);
+        // Progress lines already in the file were seen by an earlier invocation: start at its end.
+        let offset = std::fs::metadata(run.attempt_events(task.attempt)).map_or(0, |m| m.len());
+        let attempt = Attempt::new(task.run_id.clone(), task.attempt, epochs, run);
+        self.watched.insert((task.submission, task.task_id), Watched { task, offset, attempt });
+        Ok(())
+    }
+
+    /// Submit what is queued as job arrays, and the report job after them if the plan asks.
+    fn submit(&mut self, store: &mut Store, observer: &mut dyn Observer) -> Result<(), SlurmError> {
+        if self.to_submit.is_empty() {
             return Ok(());
         }
-    };
-    let in_queue: HashMap<(String, Option<i64>), &JobState> = queue.iter().map(|q| ((q.job_id.clone(), q.task_id), q)).collect();
-    // Report jobs that left the queue are done.
-    for j in store.index().slurm_jobs(true)? {
-        if j.kind == "report"
+        let runs = std::mem::take(&mut self.to_submit);
+        // Slurm's default MaxArraySize is 1001: task ids 0 to 1000.
+        for chunk in runs.chunks(MAX_ARRAY_TASKS) {
+            self.submit_array(store, chunk, observer)?;
+        }
+        if self.options.settings.report_after {
+            self.report = Some(self.submit_report(store, observer)?);
+        }
+        Ok(())
+    }
+
+    fn submit_array(&mut self, store: &mut Store, runs: &[String], observer: &mut dyn Observer) -> Result<(), SlurmError> {
+        let (ctx, options) = (&self.ctx, self.options);
+        let (sub, job, tasks) = self.sbatch(store, "array", runs, |sub, comment, tasks| {
+            let index_lines: Vec<(i64, RunPaths)> = tasks.iter().map(|(_, id, attempt)| (*attempt, ctx.run_paths(id))).collect();
+            let script = script::ArrayScript {
+                sweep: &ctx.sweep,
+                job_name: &ctx.name,
+                comment,
+                submission: sub,
+                tasks: tasks.len(),
+                throttle: options.throttle,
+                settings: &options.settings,
+                command: &options.command,
+                paths: &ctx.paths,
+            };
+            vec![(ctx.paths.tasks(sub), script::render_tasks(&index_lines)), (ctx.paths.script(sub), script.render())]
+        })?;
+        observer.note(&format!("submitted job array {job} ({} run(s)); Slurm's output in {}", tasks.len(), self.ctx.paths.submission(sub).display()));
+        for t in store.index().slurm_tasks_of(sub)? {
+            self.watch(store, t)?;
+        }
+        Ok(())
+    }
+
+    /// Submit the report job after every array still open; a report job of an earlier
+    /// submission that has not started yet is replaced.
+    fn submit_report(&self, store: &mut Store, observer: &mut dyn Observer) -> Result<i64, SlurmError> {
+        let jobs = store.index().slurm_jobs(true)?;
+        if let Some(prev) = self.report
+            && let Some(j) = jobs.iter().find(|j| j.submission == prev)
             && let Some(id) = &j.job_id
-            && !in_queue.contains_key(&(id.clone(), None))
         {
-            store.index().slurm_job_done(j.submission)?;
+            self.slurm.scancel(std::slice::from_ref(id))?;
+            store.index().slurm_job_done(prev)?;
         }
+        let after: Vec<String> = jobs.iter().filter(|j| j.kind == "array").filter_map(|j| j.job_id.clone()).collect();
+        let (ctx, settings, tactile) = (&self.ctx, &self.options.settings, &self.options.tactile);
+        let (sub, job, _) = self.sbatch(store, "report", &[], |sub, comment, _| {
+            vec![(ctx.paths.script(sub), script::render_report(&ctx.sweep, &ctx.name, comment, sub, &after, settings, tactile, &ctx.store_root, &ctx.paths))]
+        })?;
+        observer.note(&format!("submitted the report as job {job}, after job(s) {}", after.join(", ")));
+        Ok(sub)
     }
-    let mut gone: Vec<TaskKey> = Vec::new();
-    let mut keys: Vec<TaskKey> = watched.keys().copied().collect();
-    keys.sort();
-    for key in keys {
-        let Some(w) = watched.get_mut(&key) else { continue };
-        let Some(job) = w.task.job_id.clone() else { continue };
-        match in_queue.get(&(job, Some(w.task.task_id))) {
-            Some(q) => {
-                if w.task.state.as_deref() != Some(q.state.as_str()) || w.task.reason != q.reason {
-                    store.index().slurm_task_state(key.0, key.1, &q.state, q.reason.as_deref())?;
-                    if q.state == "RUNNING" && w.task.state.as_deref() != Some("RUNNING") {
-                        observer.event(&SweepEvent::Started { run_id: w.task.run_id.clone(), attempt: w.task.attempt, resumed_from_epoch: None });
-                    }
-                    w.task.state = Some(q.state.clone());
-                    w.task.reason = q.reason.clone();
-                }
-                tail_events(store, w, observer)?;
+
+    /// One submission of `kind` for `runs`: recorded in the store before `sbatch` runs and
+    /// confirmed with its job id after, or forgotten if it fails. `files` gives the files to
+    /// write for the submission, its comment and its tasks, the batch script last. Returns the
+    /// submission, the job id and the tasks.
+    fn sbatch(
+        &self,
+        store: &mut Store,
+        kind: &str,
+        runs: &[String],
+        files: impl FnOnce(i64, &str, &[PlannedTask]) -> Vec<(PathBuf, String)>,
+    ) -> Result<(i64, String, Vec<PlannedTask>), SlurmError> {
+        let next = store.index().slurm_jobs(false)?.last().map_or(1, |j| j.submission + 1);
+        let prefix = self.ctx.comment_prefix();
+        let (sub, tasks) = store.index_mut().slurm_begin_submission(kind, &self.ctx.name, &prefix, &self.ctx.paths.script(next).display().to_string(), runs)?;
+        debug_assert_eq!(sub, next, "the store is locked: nobody else adds submissions");
+        let files = files(sub, &format!("{prefix}{sub}"), &tasks);
+        let written: Result<(), StoreError> = files.iter().try_for_each(|(path, text)| fsutil::write_atomic(path, text.as_bytes()));
+        if let Err(e) = written {
+            store.index_mut().slurm_abandon_submission(sub)?;
+            return Err(e.into());
+        }
+        let script_path = files.last().map_or_else(|| self.ctx.paths.script(sub), |(p, _)| p.clone());
+        match self.slurm.sbatch(&script_path) {
+            Ok(job) => {
+                store.index_mut().slurm_confirm_submission(sub, &job)?;
+                Ok((sub, job, tasks))
             }
-            None => gone.push(key),
+            Err(e) => {
+                store.index_mut().slurm_abandon_submission(sub)?;
+                Err(match e {
+                    SlurmError::Rejected { message, .. } => SlurmError::Rejected { hint: hint_for(&message, &self.slurm, &script_path), message },
+                    e => e,
+                })
+            }
         }
     }
-    if gone.is_empty() {
-        return Ok(());
-    }
-    let mut jobs: Vec<String> = gone.iter().filter_map(|k| watched.get(k).and_then(|w| w.task.job_id.clone())).collect();
-    jobs.sort();
-    jobs.dedup();
-    let ended = slurm.ended(&jobs);
-    let mut subs: HashSet<i64> = HashSet::new();
-    for key in gone {
-        let Some(mut w) = watched.remove(&key) else { continue };
-        tail_events(store, &mut w, observer)?;
-        let info = ended.iter().find(|e| Some(&e.job_id) == w.task.job_id.as_ref() && e.task_id == Some(w.task.task_id));
-        let exit_file = std::fs::read_to_string(ctx.paths.exit_status(key.0, key.1)).ok().and_then(|s| s.trim().parse::<i32>().ok());
-        finish_task(store, ctx, w, info, exit_file, options, first_pass, to_submit, cancelled, outcome, observer)?;
-        subs.insert(key.0);
-    }
-    for sub in subs {
-        if store.index().slurm_tasks_of(sub)?.iter().all(|t| t.ended) {
-            store.index().slurm_job_done(sub)?;
+
+    /// One look at the queue: states of the watched tasks, their new protocol lines, and the
+    /// end of those that left it.
+    fn poll(&mut self, store: &mut Store, observer: &mut dyn Observer) -> Result<(), SlurmError> {
+        let queue = match self.slurm.squeue(&self.ctx.name) {
+            Ok(q) => q,
+            Err(e @ SlurmError::NotFound { .. }) => return Err(e),
+            // The controller may be restarting: conclude nothing this time.
+            Err(e) => {
+                observer.note(&format!("could not read the queue ({e}); trying again"));
+                return Ok(());
+            }
+        };
+        let in_queue: HashMap<(String, Option<i64>), &JobState> = queue.iter().map(|q| ((q.job_id.clone(), q.task_id), q)).collect();
+        // Report jobs that left the queue are done.
+        for j in store.index().slurm_jobs(true)? {
+            if j.kind == "report"
+                && let Some(id) = &j.job_id
+                && !in_queue.contains_key(&(id.clone(), None))
+            {
+                store.index().slurm_job_done(j.submission)?;
+            }
         }
+        let mut gone: Vec<TaskKey> = Vec::new();
+        let mut keys: Vec<TaskKey> = self.watched.keys().copied().collect();
+        keys.sort();
+        for key in keys {
+            let Some(w) = self.watched.get_mut(&key) else { continue };
+            let Some(job) = w.task.job_id.clone() else { continue };
+            match in_queue.get(&(job, Some(w.task.task_id))) {
+                Some(q) => {
+                    w.seen_in_queue(store, q, observer)?;
+                    w.read_lines(store, observer)?;
+                }
+                None => gone.push(key),
+            }
+        }
+        self.end_gone(store, gone, observer)
     }
-    Ok(())
+
+    /// End the tasks that left the queue, with how Slurm says they ended.
+    fn end_gone(&mut self, store: &mut Store, gone: Vec<TaskKey>, observer: &mut dyn Observer) -> Result<(), SlurmError> {
+        let first_pass = std::mem::replace(&mut self.first_pass, false);
+        if gone.is_empty() {
+            return Ok(());
+        }
+        let jobs: BTreeSet<String> = gone.iter().filter_map(|k| self.watched.get(k).and_then(|w| w.task.job_id.clone())).collect();
+        let ended = self.slurm.ended(&jobs.into_iter().collect::<Vec<_>>());
+        let mut subs: BTreeSet<i64> = BTreeSet::new();
+        for key in gone {
+            let Some(mut w) = self.watched.remove(&key) else { continue };
+            w.read_lines(store, observer)?;
+            let info = ended.iter().find(|e| Some(&e.job_id) == w.task.job_id.as_ref() && e.task_id == Some(w.task.task_id));
+            let exit_file = std::fs::read_to_string(self.ctx.paths.exit_status(key.0, key.1)).ok().and_then(|s| s.trim().parse::<i32>().ok());
+            self.finish(store, w, TaskEnd { info, exit_file, first_pass }, observer)?;
+            subs.insert(key.0);
+        }
+        for sub in subs {
+            if store.index().slurm_tasks_of(sub)?.iter().all(|t| t.ended) {
+                store.index().slurm_job_done(sub)?;
+            }
+        }
+        Ok(())
+    }
+
+    /// Record the end of a task that left the queue and end its attempt.
+    fn finish(&mut self, store: &mut Store, w: Watched, end: TaskEnd<'_>, observer: &mut dyn Observer) -> Result<(), SlurmError> {
+        let state = end.info.map(|i| i.state.as_str());
+        let code = end.exit_file.or(end.info.and_then(|i| i.exit_code));
+        let has_result = store.read_result(&w.task.run_id).is_some();
+        let shown_state = state.map(str::to_string).unwrap_or_else(|| match code {
+            _ if has_result => "COMPLETED".into(),
+            Some(0) => "COMPLETED".into(),
+            Some(_) => "FAILED".into(),
+            None => "UNKNOWN".into(),
+        });
+        store.index().slurm_task_ended(w.task.submission, w.task.task_id, &shown_state, end.info.and_then(|i| i.reason.as_deref()), code)?;
+        let slurm_id = w.task.slurm_id().unwrap_or_default();
+        let settings = &self.options.settings;
+        let ending = |a: &Attempt| judge(a, &slurm_id, state, code, end.first_pass, settings);
+        let run_id = w.task.run_id.clone();
+        if w.attempt.end(store, code, ending, self.options.max_attempts, &mut self.outcome, observer)? == Next::Retry {
+            self.to_submit.push(run_id);
+        }
+        Ok(())
+    }
 }
 
-/// How an ended task's attempt is judged.
-#[derive(Debug, Clone, PartialEq)]
-enum Verdict {
-    Finished,
-    /// Cancelled (scancel, `tactile cancel`): resubmitted only by a later `tactile run`.
-    Cancelled,
-    /// Stopped after a checkpoint (time limit ahead, preemption, node failure): resubmitted.
-    Interrupted(String),
-    /// Failed; counts against the attempts.
-    Failed(AttemptOutcome, String),
+/// How a task that left the queue ended, as far as Slurm and the batch script say.
+struct TaskEnd<'a> {
+    /// Slurm's record of its end (`sacct`, else `scontrol`), if any.
+    info: Option<&'a JobState>,
+    /// The exit status the batch script wrote beside the task index, if it did.
+    exit_file: Option<i32>,
+    /// Seen in the first look at the queue of this invocation.
+    first_pass: bool,
 }
 
-fn judge(has_result: bool, state: Option<&str>, code: Option<i32>, w: &Watched, settings: &SlurmSettings) -> Verdict {
-    if has_result {
-        return Verdict::Finished;
-    }
-    let exit = code.map_or_else(|| "no exit status".to_string(), |c| format!("exit code {c}"));
-    let detail = |exit: &str| match &w.error_message {
-        Some(m) => format!("{exit}: {m}"),
-        None => {
-            let tail = worker::tail(&w.run.attempt_stderr(w.task.attempt), 4000);
-            let last = tail.lines().rev().find(|l| !l.trim().is_empty()).unwrap_or("").trim().to_string();
-            if last.is_empty() { exit.to_string() } else { format!("{exit}: {last}") }
+impl Watched {
+    /// The task is in the queue in state `q`: record a change, and say when it starts running.
+    fn seen_in_queue(&mut self, store: &Store, q: &JobState, observer: &mut dyn Observer) -> Result<(), SlurmError> {
+        if self.task.state.as_deref() == Some(q.state.as_str()) && self.task.reason == q.reason {
+            return Ok(());
         }
-    };
+        store.index().slurm_task_state(self.task.submission, self.task.task_id, &q.state, q.reason.as_deref())?;
+        if q.state == "RUNNING" && self.task.state.as_deref() != Some("RUNNING") {
+            observer.event(&SweepEvent::Started { run_id: self.task.run_id.clone(), attempt: self.task.attempt, resumed_from_epoch: None });
+        }
+        self.task.state = Some(q.state.clone());
+        self.task.reason = q.reason.clone();
+        Ok(())
+    }
+
+    /// Read the protocol lines the worker appended since the last look.
+    fn read_lines(&mut self, store: &Store, observer: &mut dyn Observer) -> Result<(), SlurmError> {
+        let path = self.attempt.run.attempt_events(self.attempt.attempt);
+        let Ok(mut f) = std::fs::File::open(&path) else { return Ok(()) };
+        if f.seek(SeekFrom::Start(self.offset)).is_err() {
+            return Ok(());
+        }
+        let mut buf = Vec::new();
+        let _ = f.read_to_end(&mut buf);
+        let Some(end) = buf.iter().rposition(|b| *b == b'\n') else { return Ok(()) };
+        self.offset += end as u64 + 1;
+        for line in String::from_utf8_lossy(&buf[..end]).lines().filter(|l| !l.trim().is_empty()) {
+            self.attempt.line(store.index(), line, observer)?;
+        }
+        Ok(())
+    }
+}
+
+/// How an ended task's attempt ended (asked only when it left no valid `result.json`), from
+/// Slurm's state and the exit code; messages name the job `slurm_id`.
+fn judge(a: &Attempt, slurm_id: &str, state: Option<&str>, code: Option<i32>, first_pass: bool, settings: &SlurmSettings) -> Ending {
+    let resumed = |why: &str| Ending::Interrupted { message: format!("job {slurm_id} {why}; resubmitted, it continues from its checkpoint"), then: Then::Resume };
+    let failed = |kind, why: String| Ending::Failed { kind, message: format!("job {slurm_id}: {why}") };
     match state {
-        Some("CANCELLED") => Verdict::Cancelled,
-        Some("PREEMPTED") => Verdict::Interrupted("preempted by Slurm".into()),
-        Some("NODE_FAIL" | "BOOT_FAIL") => Verdict::Interrupted(format!("its node failed ({})", state.unwrap_or(""))),
-        Some("TIMEOUT") if code == Some(EXIT_INTERRUPTED) => Verdict::Interrupted("stopped at the time limit after a checkpoint".into()),
-        Some("TIMEOUT") => Verdict::Failed(
+        Some("CANCELLED") => Ending::Interrupted {
+            message: format!("cancelled in Slurm (job {slurm_id}); `tactile run` resubmits it, from its last checkpoint"),
+            // Cancelled before this invocation: running the sweep again is the request to resume.
+            then: if first_pass { Then::Resume } else { Then::Cancelled },
+        },
+        Some("PREEMPTED") => resumed("preempted by Slurm"),
+        Some("NODE_FAIL" | "BOOT_FAIL") => resumed(&format!("its node failed ({})", state.unwrap_or(""))),
+        Some("TIMEOUT") if code == Some(EXIT_INTERRUPTED) => resumed("stopped at the time limit after a checkpoint"),
+        Some("TIMEOUT") => failed(
             AttemptOutcome::Timeout,
             format!(
                 "hit the time limit ({}) before it could checkpoint; raise `time` or `stop_before_limit_s` in the plan's [slurm] table",
                 settings.time.as_deref().unwrap_or("the partition's")
             ),
         ),
-        Some("OUT_OF_MEMORY") => Verdict::Failed(AttemptOutcome::Crashed, format!("ran out of memory (mem = {}); raise `mem` in the plan's [slurm] table", settings.mem.as_deref().unwrap_or("the default"))),
-        _ if code == Some(EXIT_INTERRUPTED) => Verdict::Interrupted("stopped after a checkpoint (signalled before its time limit)".into()),
-        _ if code == Some(EXIT_BAD_INPUT) => Verdict::Failed(AttemptOutcome::BadInput, detail(&exit)),
-        _ if code == Some(0) && w.finished_seen => Verdict::Failed(AttemptOutcome::Crashed, "exit code 0 after `finished` but without a valid result.json".into()),
-        None if code.is_none() => Verdict::Failed(AttemptOutcome::Crashed, "left the queue without a trace (no result.json, no exit status, no record in Slurm)".into()),
-        _ => Verdict::Failed(AttemptOutcome::Crashed, detail(&exit)),
+        Some("OUT_OF_MEMORY") => failed(AttemptOutcome::Crashed, format!("ran out of memory (mem = {}); raise `mem` in the plan's [slurm] table", settings.mem.as_deref().unwrap_or("the default"))),
+        _ if code == Some(EXIT_INTERRUPTED) => resumed("stopped after a checkpoint (signalled before its time limit)"),
+        None if code.is_none() => failed(AttemptOutcome::Crashed, "left the queue without a trace (no result.json, no exit status, no record in Slurm)".into()),
+        _ => match a.ending_from_exit(code, &code.map_or_else(|| "no exit status".to_string(), |c| format!("exit code {c}")), Then::Resume) {
+            Ending::Failed { kind, message } => failed(kind, message),
+            interrupted => interrupted,
+        },
     }
-}
-
-#[allow(clippy::too_many_arguments)]
-fn finish_task(
-    store: &mut Store,
-    ctx: &Ctx,
-    w: Watched,
-    info: Option<&JobState>,
-    exit_file: Option<i32>,
-    options: &SlurmOptions,
-    first_pass: bool,
-    to_submit: &mut Vec<String>,
-    cancelled: &mut usize,
-    outcome: &mut SweepOutcome,
-    observer: &mut dyn SlurmObserver,
-) -> Result<(), SlurmError> {
-    let run_id = w.task.run_id.clone();
-    let (sub, task, attempt) = (w.task.submission, w.task.task_id, w.task.attempt);
-    let slurm_id = w.task.slurm_id().unwrap_or_default();
-    let state = info.map(|i| i.state.as_str());
-    let code = exit_file.or(info.and_then(|i| i.exit_code));
-    let result = store.read_result(&run_id);
-    let verdict = judge(result.is_some(), state, code, &w, &options.settings);
-    let shown_state = state.map(str::to_string).unwrap_or_else(|| match (&verdict, code) {
-        (Verdict::Finished, _) | (_, Some(0)) => "COMPLETED".into(),
-        (_, Some(_)) => "FAILED".into(),
-        (_, None) => "UNKNOWN".into(),
-    });
-    store.index().slurm_task_ended(sub, task, &shown_state, info.and_then(|i| i.reason.as_deref()), code)?;
-    let stderr_tail = worker::tail(&w.run.attempt_stderr(attempt), 4000);
-    let index = store.index();
-    match verdict {
-        Verdict::Finished => {
-            if let Some(result) = result {
-                index.end_attempt(&run_id, attempt, AttemptOutcome::Finished, code, None, None)?;
-                index.mark_done(&run_id, &result)?;
-                outcome.finished += 1;
-                observer.event(&SweepEvent::Finished { run_id, score: result.score });
-            }
-        }
-        Verdict::Cancelled => {
-            let msg = format!("cancelled in Slurm (job {slurm_id}); `tactile run` resubmits it, from its last checkpoint");
-            index.end_attempt(&run_id, attempt, AttemptOutcome::Interrupted, code, Some(&msg), Some(&stderr_tail))?;
-            index.set_status(&run_id, RunStatus::Pending, Some(&msg))?;
-            if first_pass {
-                // Cancelled before this invocation: running the sweep again is the request to resume.
-                to_submit.push(run_id);
-            } else {
-                *cancelled += 1;
-                observer.event(&SweepEvent::Warning { run_id, message: msg });
-            }
-        }
-        Verdict::Interrupted(why) => {
-            let msg = format!("job {slurm_id} {why}; resubmitted, it continues from its checkpoint");
-            index.end_attempt(&run_id, attempt, AttemptOutcome::Interrupted, code, Some(&msg), Some(&stderr_tail))?;
-            index.set_status(&run_id, RunStatus::Pending, Some(&msg))?;
-            observer.event(&SweepEvent::Retry { run_id: run_id.clone(), message: msg });
-            to_submit.push(run_id);
-        }
-        Verdict::Failed(kind, why) => {
-            let msg = format!("job {slurm_id}: {why}");
-            index.end_attempt(&run_id, attempt, kind, code, Some(&msg), Some(&stderr_tail))?;
-            let failed_attempts = index.run(&run_id)?.map_or(0, |r| r.failed_attempts);
-            let log = w.run.attempt_stderr(attempt);
-            if kind == AttemptOutcome::BadInput || failed_attempts >= i64::from(options.max_attempts) {
-                let why = if kind == AttemptOutcome::BadInput { msg } else { format!("{msg} (gave up after {failed_attempts} failed attempts; stderr in {})", log.display()) };
-                index.set_status(&run_id, RunStatus::Failed, Some(&why))?;
-                outcome.failed += 1;
-                observer.event(&SweepEvent::Failed { run_id, message: why });
-            } else {
-                index.set_status(&run_id, RunStatus::Pending, Some(&msg))?;
-                observer.event(&SweepEvent::Retry { run_id: run_id.clone(), message: format!("{msg} (stderr in {})", log.display()) });
-                to_submit.push(run_id);
-            }
-        }
-    }
-    let _ = ctx;
-    Ok(())
 }
 
 /// The sweep's open jobs (array and report), for `tactile cancel`; also finds a submission
