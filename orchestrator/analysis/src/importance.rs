@@ -145,6 +145,19 @@ pub(crate) struct Groups {
     pub scores: Vec<Vec<f64>>,
 }
 
+impl Groups {
+    /// Runs and score sums per configuration (the additive model's sufficient statistics).
+    fn counts_and_sums(&self) -> (Vec<f64>, Vec<f64>) {
+        (self.scores.iter().map(|s| s.len() as f64).collect(), self.scores.iter().map(|s| s.iter().sum()).collect())
+    }
+
+    /// The additive model fitted to the groups' scores.
+    fn fit(&self) -> Option<Fit> {
+        let (n, sum) = self.counts_and_sums();
+        fit_additive(&self.configs, &n, &sum)
+    }
+}
+
 pub(crate) fn group(obs: &[Observation]) -> Groups {
     let mut configs: Vec<TactileConfig> = obs.iter().map(|o| o.config).collect();
     configs.sort();
@@ -299,10 +312,183 @@ fn ci_of(values: &[f64]) -> Option<(f64, f64)> {
 /// Point estimates of the additive model only (centred effects, NaN where not estimable); used
 /// by the power benchmark, where the bootstrap is not needed.
 pub fn additive_effects(obs: &[Observation]) -> Option<[f64; REGION_COUNT]> {
-    let g = group(obs);
-    let n: Vec<f64> = g.scores.iter().map(|s| s.len() as f64).collect();
-    let sum: Vec<f64> = g.scores.iter().map(|s| s.iter().sum()).collect();
-    fit_additive(&g.configs, &n, &sum).map(|f| f.effects)
+    group(obs).fit().map(|f| f.effects)
+}
+
+/// How well the fit explains the runs.
+struct Goodness {
+    /// Mean score of the runs.
+    grand: f64,
+    /// Residual sum of squares.
+    ss_res: f64,
+    /// Total sum of squares around the mean.
+    ss_tot: f64,
+}
+
+impl Goodness {
+    fn of(obs: &[Observation], fit: &Fit) -> Goodness {
+        let all: Vec<f64> = obs.iter().map(|o| o.score).collect();
+        let grand = stats::mean(&all);
+        let (mut ss_res, mut ss_tot) = (0.0, 0.0);
+        for o in obs {
+            let r = o.score - fit.predict(o.config);
+            ss_res += r * r;
+            ss_tot += (o.score - grand) * (o.score - grand);
+        }
+        Goodness { grand, ss_res, ss_tot }
+    }
+}
+
+/// The residuals a bootstrap replicate draws from, with the design kept fixed: each replicate
+/// gives every configuration its fitted score plus a configuration residual drawn with
+/// replacement (its share beyond seed noise) plus, per run, a seed residual drawn with
+/// replacement. Residuals are inflated for the degrees of freedom the fit used.
+struct Residuals {
+    /// Fitted score per configuration.
+    pred: Vec<f64>,
+    /// Seed residuals (runs around their configuration's mean).
+    within: Vec<f64>,
+    /// Configuration residuals (means around the fit, beyond seed noise).
+    between: Vec<f64>,
+}
+
+impl Residuals {
+    fn of(g: &Groups, fit: &Fit, parameters: usize) -> Residuals {
+        let nc = g.configs.len();
+        let pred: Vec<f64> = g.configs.iter().map(|c| fit.predict(*c)).collect();
+        let mut within: Vec<f64> = Vec::new();
+        for s in &g.scores {
+            if s.len() >= 2 {
+                let m = stats::mean(s);
+                let f = (s.len() as f64 / (s.len() - 1) as f64).sqrt();
+                within.extend(s.iter().map(|v| (v - m) * f));
+            }
+        }
+        let var_w = if within.is_empty() { 0.0 } else { within.iter().map(|v| v * v).sum::<f64>() / within.len() as f64 };
+        let mut between: Vec<f64> = g.scores.iter().zip(&pred).map(|(s, p)| stats::mean(s) - p).collect();
+        let inflate = if nc > parameters { (nc as f64 / (nc - parameters) as f64).sqrt() } else { 1.0 };
+        between.iter_mut().for_each(|e| *e *= inflate);
+        let var_b = between.iter().map(|v| v * v).sum::<f64>() / nc as f64;
+        let inv_n = g.scores.iter().map(|s| 1.0 / s.len() as f64).sum::<f64>() / nc as f64;
+        let tau2 = if within.is_empty() { var_b } else { (var_b - var_w * inv_n).max(0.0) };
+        let shrink = if var_b > 0.0 { (tau2 / var_b).sqrt() } else { 0.0 };
+        between.iter_mut().for_each(|e| *e *= shrink);
+        Residuals { pred, within, between }
+    }
+
+    /// One replicate: the score sum of every configuration over as many runs as it has.
+    fn draw(&self, g: &Groups, rng: &mut SplitMix64) -> Vec<f64> {
+        let nc = g.configs.len();
+        let mut bs = vec![0.0; nc];
+        for ((sum, runs), pred) in bs.iter_mut().zip(&g.scores).zip(&self.pred) {
+            let e = self.between[rng.below(nc)];
+            for _ in 0..runs.len() {
+                let w = if self.within.is_empty() { 0.0 } else { self.within[rng.below(self.within.len())] };
+                *sum += pred + e + w;
+            }
+        }
+        bs
+    }
+}
+
+/// Two regions by name.
+type RegionPair = (String, String);
+
+/// What the bootstrap replicates give, per replicate and region.
+struct Replicates {
+    /// Replicates drawn.
+    count: usize,
+    /// Centred effects.
+    effects: Vec<[f64; REGION_COUNT]>,
+    /// Normalised effects.
+    effects_norm: Vec<[f64; REGION_COUNT]>,
+    /// The study's estimator, normalised.
+    study_norm: Vec<[f64; REGION_COUNT]>,
+    /// Replicates in which each region is among the top k.
+    top: [usize; REGION_COUNT],
+}
+
+impl Replicates {
+    fn draw(g: &Groups, residuals: &Residuals, opts: &ImportanceOptions) -> Replicates {
+        let b = opts.bootstrap;
+        let nc = g.configs.len();
+        let (n, _) = g.counts_and_sums();
+        let mut rng = SplitMix64::new(opts.seed);
+        let mut reps = Replicates { count: b, effects: vec![[f64::NAN; REGION_COUNT]; b], effects_norm: vec![[f64::NAN; REGION_COUNT]; b], study_norm: vec![[f64::NAN; REGION_COUNT]; b], top: [0; REGION_COUNT] };
+        let ones = vec![1.0; nc];
+        for rep in 0..b {
+            let bs = residuals.draw(g, &mut rng);
+            if let Some(f) = fit_additive(&g.configs, &n, &bs) {
+                reps.effects[rep] = f.effects;
+                reps.effects_norm[rep] = normalise_arr(&f.effects);
+                for r in rank_desc(&f.effects).into_iter().take(opts.top_k) {
+                    reps.top[r] += 1;
+                }
+            }
+            let means: Vec<f64> = bs.iter().zip(&n).map(|(s, n)| s / n).collect();
+            let sm = study_means(&g.configs, &means, &ones);
+            let sm: [f64; REGION_COUNT] = std::array::from_fn(|r| sm[r].unwrap_or(f64::NAN));
+            reps.study_norm[rep] = normalise_arr(&sm);
+        }
+        reps
+    }
+
+    /// The 95 % interval of region `r` in `values` (one of the per-replicate tables), if any
+    /// replicates were drawn.
+    fn ci(&self, values: &[[f64; REGION_COUNT]], r: usize) -> Option<(f64, f64)> {
+        if self.count == 0 {
+            return None;
+        }
+        ci_of(&values.iter().map(|v| v[r]).collect::<Vec<f64>>())
+    }
+
+    /// The pairs of regions (in ranking order) whose difference in effect is not significant
+    /// (its 95 % interval holds 0): every such pair, and the neighbours in the ranking among them.
+    fn not_significant(&self, ranking: &[usize], names: &[&str]) -> (Vec<RegionPair>, Vec<RegionPair>) {
+        let mut pairs = Vec::new();
+        let mut adjacent = Vec::new();
+        if self.count == 0 {
+            return (pairs, adjacent);
+        }
+        for (i, &a) in ranking.iter().enumerate() {
+            for &c in &ranking[i + 1..] {
+                let d: Vec<f64> = self.effects.iter().map(|v| v[a] - v[c]).collect();
+                if let Some((lo, hi)) = ci_of(&d)
+                    && lo <= 0.0
+                    && hi >= 0.0
+                {
+                    pairs.push((names[a].to_string(), names[c].to_string()));
+                }
+            }
+        }
+        for w in ranking.windows(2) {
+            let pair = (names[w[0]].to_string(), names[w[1]].to_string());
+            if pairs.contains(&pair) {
+                adjacent.push(pair);
+            }
+        }
+        (pairs, adjacent)
+    }
+}
+
+/// The additive model's estimate of every region, with the replicates' intervals.
+fn region_estimates(fit: &Fit, reps: &Replicates, ranking: &[usize], names: &[&str]) -> Vec<RegionEstimate> {
+    let norm = normalise_arr(&fit.effects);
+    (0..REGION_COUNT)
+        .map(|r| {
+            let ok = fit.effects[r].is_finite();
+            RegionEstimate {
+                region: names[r].to_string(),
+                estimable: ok,
+                effect: ok.then_some(fit.effects[r]),
+                ci: if ok { reps.ci(&reps.effects, r) } else { None },
+                normalised: ok.then_some(norm[r]),
+                normalised_ci: if ok { reps.ci(&reps.effects_norm, r) } else { None },
+                p_top_k: (ok && reps.count > 0).then(|| reps.top[r] as f64 / reps.count as f64),
+                rank: ranking.iter().position(|x| *x == r).map(|p| p + 1),
+            }
+        })
+        .collect()
 }
 
 /// Both estimators with bootstrap intervals.
@@ -314,138 +500,34 @@ pub fn importance(obs: &[Observation], opts: &ImportanceOptions) -> Result<Impor
         return Err(format!("the score of `{}` seed {} is not a finite number", o.config, o.seed));
     }
     let g = group(obs);
-    let nc = g.configs.len();
-    let n: Vec<f64> = g.scores.iter().map(|s| s.len() as f64).collect();
-    let sum: Vec<f64> = g.scores.iter().map(|s| s.iter().sum()).collect();
-    let fit = fit_additive(&g.configs, &n, &sum).ok_or("the additive model could not be fitted")?;
-    let mut study = study_estimator(obs);
-
-    // Residuals.
-    let all: Vec<f64> = obs.iter().map(|o| o.score).collect();
-    let grand = stats::mean(&all);
-    let (mut ss_res, mut ss_tot) = (0.0, 0.0);
-    for o in obs {
-        let r = o.score - fit.predict(o.config);
-        ss_res += r * r;
-        ss_tot += (o.score - grand) * (o.score - grand);
-    }
+    let fit = g.fit().ok_or("the additive model could not be fitted")?;
+    let goodness = Goodness::of(obs, &fit);
     let parameters = fit.columns.len() + 1;
     let dof = obs.len().saturating_sub(parameters).max(1);
+    let reps = Replicates::draw(&g, &Residuals::of(&g, &fit, parameters), opts);
 
-    // Bootstrap over configurations and seeds, with the design kept fixed: each replicate gives
-    // every configuration its fitted score plus a configuration residual drawn with replacement
-    // (its share beyond seed noise) plus, per run, a seed residual drawn with replacement.
-    // Residuals are inflated for the degrees of freedom the fit used.
-    let pred: Vec<f64> = g.configs.iter().map(|c| fit.predict(*c)).collect();
-    let mut within: Vec<f64> = Vec::new();
-    for s in &g.scores {
-        if s.len() >= 2 {
-            let m = stats::mean(s);
-            let f = (s.len() as f64 / (s.len() - 1) as f64).sqrt();
-            within.extend(s.iter().map(|v| (v - m) * f));
+    let mut study = study_estimator(obs);
+    for r in 0..REGION_COUNT {
+        if study.normalised[r].is_some() {
+            study.normalised_ci[r] = reps.ci(&reps.study_norm, r);
         }
     }
-    let var_w = if within.is_empty() { 0.0 } else { within.iter().map(|v| v * v).sum::<f64>() / within.len() as f64 };
-    let mut between: Vec<f64> = g.scores.iter().zip(&pred).map(|(s, p)| stats::mean(s) - p).collect();
-    let inflate = if nc > parameters { (nc as f64 / (nc - parameters) as f64).sqrt() } else { 1.0 };
-    between.iter_mut().for_each(|e| *e *= inflate);
-    let var_b = between.iter().map(|v| v * v).sum::<f64>() / nc as f64;
-    let inv_n = g.scores.iter().map(|s| 1.0 / s.len() as f64).sum::<f64>() / nc as f64;
-    let tau2 = if within.is_empty() { var_b } else { (var_b - var_w * inv_n).max(0.0) };
-    let shrink = if var_b > 0.0 { (tau2 / var_b).sqrt() } else { 0.0 };
-    between.iter_mut().for_each(|e| *e *= shrink);
-
-    let b = opts.bootstrap;
-    let mut rng = SplitMix64::new(opts.seed);
-    let mut eff = vec![[f64::NAN; REGION_COUNT]; b];
-    let mut eff_norm = vec![[f64::NAN; REGION_COUNT]; b];
-    let mut study_norm = vec![[f64::NAN; REGION_COUNT]; b];
-    let mut top = [0usize; REGION_COUNT];
-    let ones = vec![1.0; nc];
-    for rep in 0..b {
-        let mut bs = vec![0.0; nc];
-        for c in 0..nc {
-            let e = between[rng.below(nc)];
-            for _ in 0..g.scores[c].len() {
-                let w = if within.is_empty() { 0.0 } else { within[rng.below(within.len())] };
-                bs[c] += pred[c] + e + w;
-            }
-        }
-        if let Some(f) = fit_additive(&g.configs, &n, &bs) {
-            eff[rep] = f.effects;
-            eff_norm[rep] = normalise_arr(&f.effects);
-            for r in rank_desc(&f.effects).into_iter().take(opts.top_k) {
-                top[r] += 1;
-            }
-        }
-        let means: Vec<f64> = bs.iter().zip(&n).map(|(s, n)| s / n).collect();
-        let sm = study_means(&g.configs, &means, &ones);
-        let sm: [f64; REGION_COUNT] = std::array::from_fn(|r| sm[r].unwrap_or(f64::NAN));
-        study_norm[rep] = normalise_arr(&sm);
-    }
-    let column = |m: &[[f64; REGION_COUNT]], r: usize| m.iter().map(|v| v[r]).collect::<Vec<f64>>();
-    if b > 0 {
-        for r in 0..REGION_COUNT {
-            if study.normalised[r].is_some() {
-                study.normalised_ci[r] = ci_of(&column(&study_norm, r));
-            }
-        }
-    }
-
-    let ranking = rank_desc(&fit.effects);
-    let norm = normalise_arr(&fit.effects);
     let names: Vec<&str> = regions::names().collect();
-    let est: Vec<RegionEstimate> = (0..REGION_COUNT)
-        .map(|r| {
-            let ok = fit.effects[r].is_finite();
-            RegionEstimate {
-                region: names[r].to_string(),
-                estimable: ok,
-                effect: ok.then_some(fit.effects[r]),
-                ci: if ok && b > 0 { ci_of(&column(&eff, r)) } else { None },
-                normalised: ok.then_some(norm[r]),
-                normalised_ci: if ok && b > 0 { ci_of(&column(&eff_norm, r)) } else { None },
-                p_top_k: (ok && b > 0).then(|| top[r] as f64 / b as f64),
-                rank: ranking.iter().position(|x| *x == r).map(|p| p + 1),
-            }
-        })
-        .collect();
-
-    // Pairwise differences.
-    let mut not_sig = Vec::new();
-    let mut not_sig_adjacent = Vec::new();
-    if b > 0 {
-        for (i, &a) in ranking.iter().enumerate() {
-            for &c in &ranking[i + 1..] {
-                let d: Vec<f64> = eff.iter().map(|v| v[a] - v[c]).collect();
-                if let Some((lo, hi)) = ci_of(&d)
-                    && lo <= 0.0
-                    && hi >= 0.0
-                {
-                    not_sig.push((names[a].to_string(), names[c].to_string()));
-                }
-            }
-        }
-        for w in ranking.windows(2) {
-            let pair = (names[w[0]].to_string(), names[w[1]].to_string());
-            if not_sig.contains(&pair) {
-                not_sig_adjacent.push(pair);
-            }
-        }
-    }
-
+    let ranking = rank_desc(&fit.effects);
+    let (not_sig, not_sig_adjacent) = reps.not_significant(&ranking, &names);
+    let nc = g.configs.len();
     Ok(Importance {
         study,
         additive: AdditiveImportance {
-            regions: est,
-            fitted_mean: grand,
-            residual_sd: (ss_res / dof as f64).sqrt(),
-            r_squared: if ss_tot > 0.0 { 1.0 - ss_res / ss_tot } else { 0.0 },
+            regions: region_estimates(&fit, &reps, &ranking, &names),
+            fitted_mean: goodness.grand,
+            residual_sd: (goodness.ss_res / dof as f64).sqrt(),
+            r_squared: if goodness.ss_tot > 0.0 { 1.0 - goodness.ss_res / goodness.ss_tot } else { 0.0 },
             runs_used: obs.len(),
             configs_used: nc,
             parameters,
             identified: nc >= parameters,
-            bootstrap: b,
+            bootstrap: opts.bootstrap,
             top_k: opts.top_k,
             not_significant_adjacent: not_sig_adjacent,
             not_significant_pairs: not_sig,
@@ -456,9 +538,7 @@ pub fn importance(obs: &[Observation], opts: &ImportanceOptions) -> Result<Impor
 /// Every configuration's mean score over its seeds with a 95 % t-interval, best first.
 pub fn config_scores(obs: &[Observation]) -> Vec<ConfigScore> {
     let g = group(obs);
-    let n: Vec<f64> = g.scores.iter().map(|s| s.len() as f64).collect();
-    let sum: Vec<f64> = g.scores.iter().map(|s| s.iter().sum()).collect();
-    let fit = fit_additive(&g.configs, &n, &sum);
+    let fit = g.fit();
     let mut out: Vec<ConfigScore> = g
         .configs
         .iter()

@@ -201,8 +201,14 @@ pub struct Report {
 /// A band: lower and upper values per epoch.
 type Band = (Vec<f64>, Vec<f64>);
 
-/// A scored run: configuration, label, seed, score, smoothed curve.
-type Scored = (TactileConfig, String, u64, f64, Option<Vec<f64>>);
+/// A finished run with its score: configuration, seed, score and smoothed curve (none when
+/// its score is the worker's, for want of a readable `metrics.jsonl`).
+struct Scored {
+    config: TactileConfig,
+    seed: u64,
+    score: f64,
+    smoothed: Option<Vec<f64>>,
+}
 
 fn mean_curves(curves: &[&Vec<f64>]) -> (Vec<f64>, Option<Band>) {
     let len = curves.iter().map(|c| c.len()).min().unwrap_or(0);
@@ -221,77 +227,123 @@ fn mean_curves(curves: &[&Vec<f64>]) -> (Vec<f64>, Option<Band>) {
     (mean, band)
 }
 
-fn analyze_experiment(e: &Experiment, opts: &ReportOptions) -> ExperimentReport {
-    let mut missing = Vec::new();
-    let mut notes = Vec::new();
-    // (config, label, seed, score, smoothed curve)
-    let mut used: Vec<Scored> = Vec::new();
-    let mut fallback: Vec<String> = Vec::new();
-    for r in &e.runs {
-        if !r.done {
-            missing.push(MissingRun { run_id: r.run_id.clone(), label: r.label.clone(), seed: r.seed, status: r.status.clone(), reason: format!("not finished ({})", r.status) });
-            continue;
-        }
-        match &r.curve {
-            Some(c) => {
-                let sm = curve::moving_average(c, opts.window);
-                let score = curve::score(c, opts.window, opts.score).unwrap_or(0.0);
-                used.push((r.config, r.label.clone(), r.seed, score, Some(sm)));
+/// The runs of an experiment as the analysis uses them.
+struct Runs {
+    /// Finished runs with a score.
+    used: Vec<Scored>,
+    /// Runs left out, and why.
+    missing: Vec<MissingRun>,
+    /// Configurations in plan order, with their labels.
+    order: Vec<(TactileConfig, String)>,
+}
+
+impl Runs {
+    /// Score the finished runs of `e`; a run without a readable curve keeps the worker's score
+    /// where that is the score asked for (a note in `notes` says so), else it is missing.
+    fn of(e: &Experiment, opts: &ReportOptions, notes: &mut Vec<String>) -> Runs {
+        let mut used = Vec::new();
+        let mut missing = Vec::new();
+        let mut fallback: Vec<String> = Vec::new();
+        let missing_run = |r: &crate::sweep::RunData, reason: String| MissingRun { run_id: r.run_id.clone(), label: r.label.clone(), seed: r.seed, status: r.status.clone(), reason };
+        for r in &e.runs {
+            if !r.done {
+                missing.push(missing_run(r, format!("not finished ({})", r.status)));
+                continue;
             }
-            None => match r.result_score {
-                Some(s) if opts.score == ScoreKind::Mean && opts.window == curve::DEFAULT_WINDOW => {
-                    fallback.push(format!("{} seed {} ({})", r.label, r.seed, r.problem.clone().unwrap_or_default()));
-                    used.push((r.config, r.label.clone(), r.seed, s, None));
+            match &r.curve {
+                Some(c) => {
+                    let smoothed = curve::moving_average(c, opts.window);
+                    let score = curve::score(c, opts.window, opts.score).unwrap_or(0.0);
+                    used.push(Scored { config: r.config, seed: r.seed, score, smoothed: Some(smoothed) });
                 }
-                _ => missing.push(MissingRun {
-                    run_id: r.run_id.clone(),
-                    label: r.label.clone(),
-                    seed: r.seed,
-                    status: r.status.clone(),
-                    reason: r.problem.clone().unwrap_or_else(|| "no metrics.jsonl".into()),
-                }),
-            },
+                None => match r.result_score {
+                    Some(score) if opts.score == ScoreKind::Mean && opts.window == curve::DEFAULT_WINDOW => {
+                        fallback.push(format!("{} seed {} ({})", r.label, r.seed, r.problem.clone().unwrap_or_default()));
+                        used.push(Scored { config: r.config, seed: r.seed, score, smoothed: None });
+                    }
+                    _ => missing.push(missing_run(r, r.problem.clone().unwrap_or_else(|| "no metrics.jsonl".into()))),
+                },
+            }
         }
+        if !fallback.is_empty() {
+            notes.push(format!(
+                "{} finished run(s) have no readable metrics.jsonl: their scores are the worker's result.json scores and they have no curves: {}",
+                fallback.len(),
+                fallback.join("; ")
+            ));
+        }
+        let mut order: Vec<(TactileConfig, String)> = Vec::new();
+        for r in &e.runs {
+            if !order.iter().any(|(c, _)| *c == r.config) {
+                order.push((r.config, r.label.clone()));
+            }
+        }
+        Runs { used, missing, order }
     }
 
-    if !fallback.is_empty() {
-        notes.push(format!(
-            "{} finished run(s) have no readable metrics.jsonl: their scores are the worker's result.json scores and they have no curves: {}",
-            fallback.len(),
-            fallback.join("; ")
-        ));
+    /// The smoothed curves of configuration `c`.
+    fn curves_of(&self, c: TactileConfig) -> Vec<&Vec<f64>> {
+        self.used.iter().filter(|u| u.config == c).filter_map(|u| u.smoothed.as_ref()).collect()
     }
 
-    // Configurations in plan order.
-    let mut order: Vec<(TactileConfig, String)> = Vec::new();
-    for r in &e.runs {
-        if !order.iter().any(|(c, _)| *c == r.config) {
-            order.push((r.config, r.label.clone()));
+    /// The label of configuration `c` in the plan.
+    fn label_of(&self, c: TactileConfig) -> String {
+        self.order.iter().find(|o| o.0 == c).map_or_else(|| c.to_string(), |o| o.1.clone())
+    }
+
+    /// Its mean curve over seeds, if it has curves.
+    fn curve_summary(&self, c: TactileConfig, label: String) -> Option<CurveSummary> {
+        let cs = self.curves_of(c);
+        if cs.is_empty() {
+            return None;
+        }
+        let (mean, band) = mean_curves(&cs);
+        Some(CurveSummary { label, config: c.id(), seeds: cs.len(), mean, band })
+    }
+
+    /// The scores of the runs with touch, for the importance analysis.
+    fn observations(&self) -> Vec<Observation> {
+        self.used.iter().filter(|u| !u.config.is_empty()).map(|u| Observation { config: u.config, seed: u.seed, score: u.score }).collect()
+    }
+}
+
+/// The baseline (B1, no touch): its configuration, the final level of its mean smoothed
+/// curve and the epochs that curve needs to reach it.
+struct Baseline {
+    config: Option<TactileConfig>,
+    level: Option<f64>,
+    epochs: Option<usize>,
+}
+
+impl Baseline {
+    fn of(runs: &Runs, notes: &mut Vec<String>) -> Baseline {
+        let config = runs.order.iter().find(|(c, l)| c.is_empty() || l == "B1").map(|(c, _)| *c);
+        match config.map(|c| runs.curves_of(c)) {
+            Some(cs) if !cs.is_empty() => {
+                let (m, _) = mean_curves(&cs);
+                let level = m.last().copied();
+                Baseline { config, level, epochs: level.and_then(|l| curve::epochs_to_reach(&m, l)) }
+            }
+            _ => {
+                notes.push("no finished B1 (no touch) run: convergence speed against the baseline is not available".into());
+                Baseline { config, level: None, epochs: None }
+            }
         }
     }
-    let curves_of = |c: TactileConfig| -> Vec<&Vec<f64>> { used.iter().filter(|u| u.0 == c).filter_map(|u| u.4.as_ref()).collect() };
-    let baseline = order.iter().find(|(c, l)| c.is_empty() || l == "B1").map(|(c, _)| *c);
-    let (baseline_final, baseline_epochs) = match baseline.map(curves_of) {
-        Some(cs) if !cs.is_empty() => {
-            let (m, _) = mean_curves(&cs);
-            let last = m.last().copied();
-            (last, last.and_then(|l| curve::epochs_to_reach(&m, l)))
-        }
-        _ => {
-            notes.push("no finished B1 (no touch) run: convergence speed against the baseline is not available".into());
-            (None, None)
-        }
-    };
+}
+
+/// Every configuration with a score, in plan order: its score over seeds and its speed to the
+/// baseline's level.
+fn config_summaries(runs: &Runs, baseline: &Baseline) -> Vec<ConfigSummary> {
     let mut configs = Vec::new();
-    for (c, label) in &order {
-        let scores: Vec<f64> = used.iter().filter(|u| u.0 == *c).map(|u| u.3).collect();
+    for (c, label) in &runs.order {
+        let scores: Vec<f64> = runs.used.iter().filter(|u| u.config == *c).map(|u| u.score).collect();
         if scores.is_empty() {
             continue;
         }
         let (score, score_ci) = stats::mean_ci(&scores);
-        let cs = curves_of(*c);
-        let (m, _) = mean_curves(&cs);
-        let to_base = baseline_final.and_then(|l| curve::epochs_to_reach(&m, l));
+        let (m, _) = mean_curves(&runs.curves_of(*c));
+        let to_base = baseline.level.and_then(|l| curve::epochs_to_reach(&m, l));
         configs.push(ConfigSummary {
             config: c.id(),
             label: label.clone(),
@@ -303,87 +355,91 @@ fn analyze_experiment(e: &Experiment, opts: &ReportOptions) -> ExperimentReport 
             epochs: m.len(),
             epochs_to_baseline: to_base,
             share_to_baseline: to_base.map(|t| t as f64 / m.len().max(1) as f64),
-            speedup: match (baseline_epochs, to_base) {
+            speedup: match (baseline.epochs, to_base) {
                 (Some(b), Some(t)) if t > 0 => Some(b as f64 / t as f64),
                 _ => None,
             },
         });
     }
+    configs
+}
 
-    // Importance on the configurations with touch.
-    let obs: Vec<Observation> = used.iter().filter(|u| !u.0.is_empty()).map(|u| Observation { config: u.0, seed: u.2, score: u.3 }).collect();
-    let distinct: Vec<TactileConfig> = {
-        let mut v: Vec<TactileConfig> = obs.iter().map(|o| o.config).collect();
-        v.sort();
-        v.dedup();
-        v
-    };
-    let importance = if distinct.len() >= 2 {
-        match importance::importance(&obs, &opts.importance) {
-            Ok(i) => {
-                if !i.additive.identified {
-                    notes.push(format!(
-                        "the additive model has {} parameters but only {} distinct configurations: its effects are not identified (a latitude or explicit design); read the study's estimator and the configuration scores instead",
-                        i.additive.parameters, i.additive.configs_used
-                    ));
-                }
-                Some(i)
+/// Region importance on the configurations with touch (`distinct` of them), where there are
+/// at least two; why not, or what limits it, goes into `notes`.
+fn region_importance(obs: &[Observation], distinct: usize, opts: &ReportOptions, notes: &mut Vec<String>) -> Option<Importance> {
+    if distinct < 2 {
+        notes.push(format!("region importance needs at least two finished configurations with touch; this experiment has {distinct}"));
+        return None;
+    }
+    match importance::importance(obs, &opts.importance) {
+        Ok(i) => {
+            if !i.additive.identified {
+                notes.push(format!(
+                    "the additive model has {} parameters but only {} distinct configurations: its effects are not identified (a latitude or explicit design); read the study's estimator and the configuration scores instead",
+                    i.additive.parameters, i.additive.configs_used
+                ));
             }
-            Err(err) => {
-                notes.push(format!("region importance: {err}"));
-                None
-            }
+            Some(i)
         }
-    } else {
-        notes.push(format!("region importance needs at least two finished configurations with touch; this experiment has {}", distinct.len()));
-        None
-    };
-    let best: Vec<ConfigScore> = importance::config_scores(&obs).into_iter().take(opts.best).collect();
-
-    // Curves of the chosen configurations.
-    let mut curves = Vec::new();
-    for want in &opts.curves {
-        let hit = order.iter().find(|(c, l)| l == want || c.to_string() == *want || c.id() == *want);
-        if let Some((c, l)) = hit {
-            let cs = curves_of(*c);
-            if !cs.is_empty() {
-                let (mean, band) = mean_curves(&cs);
-                curves.push(CurveSummary { label: l.clone(), config: c.id(), seeds: cs.len(), mean, band });
-            }
+        Err(err) => {
+            notes.push(format!("region importance: {err}"));
+            None
         }
     }
+}
+
+/// The curves asked for (labels, region lists or ids); where none of them has curves, the
+/// baseline's and the best configuration's.
+fn chosen_curves(runs: &Runs, opts: &ReportOptions, baseline: &Baseline, best: &[ConfigScore]) -> Vec<CurveSummary> {
+    let mut curves: Vec<CurveSummary> = opts
+        .curves
+        .iter()
+        .filter_map(|want| runs.order.iter().find(|(c, l)| l == want || c.to_string() == *want || c.id() == *want))
+        .filter_map(|(c, l)| runs.curve_summary(*c, l.clone()))
+        .collect();
     if curves.is_empty() {
-        // Fall back to the baseline and the best configuration.
-        let mut picks: Vec<TactileConfig> = baseline.into_iter().collect();
-        picks.extend(best.first().and_then(|b| TactileConfig::parse_id(&b.config)));
-        for c in picks {
-            let cs = curves_of(c);
-            if !cs.is_empty() {
-                let label = order.iter().find(|o| o.0 == c).map_or_else(|| c.to_string(), |o| o.1.clone());
-                let (mean, band) = mean_curves(&cs);
-                curves.push(CurveSummary { label, config: c.id(), seeds: cs.len(), mean, band });
-            }
-        }
+        let picks = baseline.config.into_iter().chain(best.first().and_then(|b| TactileConfig::parse_id(&b.config)));
+        curves = picks.filter_map(|c| runs.curve_summary(c, runs.label_of(c))).collect();
     }
+    curves
+}
 
-    let cov = Coverage::of(&distinct);
+/// How often each region appears among `configs`, and the least and most frequent pair count.
+fn coverage(configs: &[TactileConfig]) -> (Vec<usize>, (usize, usize)) {
+    let cov = Coverage::of(configs);
     let pairs: Vec<usize> = (0..REGION_COUNT).flat_map(|a| ((a + 1)..REGION_COUNT).map(move |b| (a, b))).map(|(a, b)| cov.pair[a][b]).collect();
+    (cov.region.to_vec(), (pairs.iter().copied().min().unwrap_or(0), pairs.iter().copied().max().unwrap_or(0)))
+}
+
+fn analyze_experiment(e: &Experiment, opts: &ReportOptions) -> ExperimentReport {
+    let mut notes = Vec::new();
+    let runs = Runs::of(e, opts, &mut notes);
+    let baseline = Baseline::of(&runs, &mut notes);
+    let configs = config_summaries(&runs, &baseline);
+    let obs = runs.observations();
+    let mut distinct: Vec<TactileConfig> = obs.iter().map(|o| o.config).collect();
+    distinct.sort();
+    distinct.dedup();
+    let importance = region_importance(&obs, distinct.len(), opts, &mut notes);
+    let best: Vec<ConfigScore> = importance::config_scores(&obs).into_iter().take(opts.best).collect();
+    let curves = chosen_curves(&runs, opts, &baseline, &best);
+    let (coverage, pair_range) = coverage(&distinct);
     ExperimentReport {
         name: e.name.clone(),
         sweep: e.sweep.clone(),
         object: e.object.clone(),
         runs_planned: e.runs.len(),
-        runs_used: used.len(),
-        missing,
-        baseline_final,
-        baseline_epochs,
+        runs_used: runs.used.len(),
+        missing: runs.missing,
+        baseline_final: baseline.level,
+        baseline_epochs: baseline.epochs,
         configs,
         importance,
         notes,
         best,
         curves,
-        coverage: cov.region.to_vec(),
-        pair_range: (pairs.iter().copied().min().unwrap_or(0), pairs.iter().copied().max().unwrap_or(0)),
+        coverage,
+        pair_range,
     }
 }
 
@@ -398,88 +454,100 @@ pub fn analyze(experiments: &[Experiment], opts: &ReportOptions) -> Result<Repor
         let planned: usize = reports.iter().map(|r| r.runs_planned).sum();
         return Err(format!("no finished runs to analyse ({planned} runs planned, none done with metrics); run the sweep first (`tactile run PLAN`) or check `tactile status`"));
     }
-    let names: Vec<&str> = regions::names().collect();
+    let (table2, table2_additive) = table2(&reports, opts);
+    Ok(Report {
+        options: opts.clone(),
+        table1: table1(&reports, opts),
+        table2,
+        table2_additive,
+        table_best: best_table(&reports),
+        partial: reports.iter().any(|r| !r.missing.is_empty()),
+        experiments: reports,
+    })
+}
 
-    // Table I: the latitude groups, from the experiments of a `latitude` design (configurations
-    // labelled by their row; the distal row may carry the label B2, so rows also match by regions).
+/// Table I: the latitude groups, from the experiments of a `latitude` design (configurations
+/// labelled by their row; the distal row may carry the label B2, so rows also match by regions).
+fn table1(reports: &[ExperimentReport], opts: &ReportOptions) -> Option<Table> {
     let rows = latitude_groups(regions::index_of(tactile_core::design::LATITUDE_THUMB_MIDDLE));
     let row_names: Vec<&str> = rows.iter().map(|(l, _)| l.as_str()).collect();
     let latitude_exps: Vec<&ExperimentReport> = reports.iter().filter(|r| r.configs.iter().any(|c| row_names.contains(&c.label.as_str()))).collect();
-    let mut cells: Vec<Option<&ConfigSummary>> = Vec::new();
-    for (lat, cfg) in &rows {
-        let hit = latitude_exps.iter().flat_map(|r| r.configs.iter()).find(|c| c.label == lat.as_str() || c.config == cfg.id());
-        cells.push(hit);
-    }
-    let table1 = cells.iter().any(Option::is_some).then(|| Table {
+    let cells: Vec<Option<&ConfigSummary>> =
+        rows.iter().map(|(lat, cfg)| latitude_exps.iter().flat_map(|r| r.configs.iter()).find(|c| c.label == lat.as_str() || c.config == cfg.id())).collect();
+    let row = |name: &str, cell: &dyn Fn(Option<&ConfigSummary>) -> String| std::iter::once(name.to_string()).chain(cells.iter().map(|c| cell(*c))).collect::<Vec<_>>();
+    cells.iter().any(Option::is_some).then(|| Table {
         caption: format!("Table I: impact of sensor placement latitude (score: {} of the smoothed consecutive-successes curve, window {})", opts.score.as_str(), opts.window),
         header: ["Exp 1", "distal phalanges", "middle phalanges", "proximal phalanges", "upper palm"].map(String::from).to_vec(),
         rows: vec![
-            std::iter::once("consecutive successes".to_string()).chain(cells.iter().map(|c| f2(c.map(|c| c.score), 2))).collect(),
-            std::iter::once("convergence speed".to_string()).chain(cells.iter().map(|c| c.and_then(|c| c.speedup).map_or("-".into(), |s| format!("{s:.1}x")))).collect(),
-            std::iter::once("epochs to B1's final level".to_string())
-                .chain(cells.iter().map(|c| match c.and_then(|c| c.epochs_to_baseline.zip(c.share_to_baseline)) {
-                    Some((e, s)) => format!("{e} ({:.0} %)", s * 100.0),
-                    None => "-".into(),
+            row("consecutive successes", &|c| f2(c.map(|c| c.score), 2)),
+            row("convergence speed", &|c| c.and_then(|c| c.speedup).map_or("-".into(), |s| format!("{s:.1}x"))),
+            row("epochs to B1's final level", &|c| match c.and_then(|c| c.epochs_to_baseline.zip(c.share_to_baseline)) {
+                Some((e, s)) => format!("{e} ({:.0} %)", s * 100.0),
+                None => "-".into(),
+            }),
+        ],
+    })
+}
+
+/// Table II, one column per experiment with region importance: the study's estimator, and the
+/// additive model with its intervals.
+fn table2(reports: &[ExperimentReport], opts: &ReportOptions) -> (Table, Table) {
+    let with_imp: Vec<(&ExperimentReport, &Importance)> = reports.iter().filter_map(|r| r.importance.as_ref().map(|i| (r, i))).collect();
+    let mut header = vec!["region".to_string()];
+    header.extend(with_imp.iter().map(|(r, _)| format!("{} ({})", r.sweep, r.object)));
+    let mut study = Vec::new();
+    let mut additive = Vec::new();
+    for (i, n) in regions::names().enumerate() {
+        study.push(std::iter::once(n.to_string()).chain(with_imp.iter().map(|(_, imp)| f2(imp.study.normalised[i], 3))).collect());
+        additive.push(
+            std::iter::once(n.to_string())
+                .chain(with_imp.iter().map(|(_, imp)| {
+                    let e = &imp.additive.regions[i];
+                    match (e.normalised, e.normalised_ci) {
+                        (Some(v), Some((lo, hi))) => format!("{v:.3} [{lo:.2}, {hi:.2}]"),
+                        (Some(v), None) => format!("{v:.3}"),
+                        _ => "-".into(),
+                    }
                 }))
                 .collect(),
-        ],
-    });
+        );
+    }
+    study.push(std::iter::once("range (% of min)".to_string()).chain(with_imp.iter().map(|(_, i)| f2(i.study.range_pct_of_min, 1))).collect());
+    let runs_row: Vec<String> = std::iter::once("runs used".to_string()).chain(with_imp.iter().map(|(_, i)| i.additive.runs_used.to_string())).collect();
+    study.push(runs_row.clone());
+    additive.push(runs_row);
+    (
+        Table {
+            caption: "Table II: relative importance of the 19 regions, the study's estimator (mean score of the configurations containing the region, 0 worst, 1 best; - : fixed or absent)".into(),
+            header: header.clone(),
+            rows: study,
+        },
+        Table { caption: format!("Table II (additive model): normalised effects with bootstrap 95 % intervals ({} replicates)", opts.importance.bootstrap), header, rows: additive },
+    )
+}
 
-    // Table II.
-    let with_imp: Vec<&ExperimentReport> = reports.iter().filter(|r| r.importance.is_some()).collect();
-    let mut header = vec!["region".to_string()];
-    header.extend(with_imp.iter().map(|r| format!("{} ({})", r.sweep, r.object)));
-    let mut t2 = Vec::new();
-    let mut t2a = Vec::new();
-    for (i, n) in names.iter().enumerate() {
-        let mut row = vec![n.to_string()];
-        let mut rowa = vec![n.to_string()];
-        for r in &with_imp {
-            let imp = r.importance.as_ref().expect("filtered");
-            row.push(f2(imp.study.normalised[i], 3));
-            let e = &imp.additive.regions[i];
-            rowa.push(match (e.normalised, e.normalised_ci) {
-                (Some(v), Some((lo, hi))) => format!("{v:.3} [{lo:.2}, {hi:.2}]"),
-                (Some(v), None) => format!("{v:.3}"),
-                _ => "-".into(),
-            });
-        }
-        t2.push(row);
-        t2a.push(rowa);
-    }
-    let mut range_row = vec!["range (% of min)".to_string()];
-    range_row.extend(with_imp.iter().map(|r| f2(r.importance.as_ref().and_then(|i| i.study.range_pct_of_min), 1)));
-    t2.push(range_row);
-    let mut runs_row = vec!["runs used".to_string()];
-    runs_row.extend(with_imp.iter().map(|r| r.importance.as_ref().map_or(0, |i| i.additive.runs_used).to_string()));
-    t2.push(runs_row.clone());
-    t2a.push(runs_row);
-    let table2 = Table { caption: "Table II: relative importance of the 19 regions, the study's estimator (mean score of the configurations containing the region, 0 worst, 1 best; - : fixed or absent)".into(), header: header.clone(), rows: t2 };
-    let table2_additive = Table {
-        caption: format!("Table II (additive model): normalised effects with bootstrap 95 % intervals ({} replicates)", opts.importance.bootstrap),
-        header,
-        rows: t2a,
-    };
-    let mut best_rows = Vec::new();
-    for r in &reports {
-        for b in r.best.iter().take(5) {
-            best_rows.push(vec![
-                r.name.clone(),
-                b.regions.join("+"),
-                b.runs.to_string(),
-                format!("{:.2}", b.mean),
-                b.ci.map_or("-".into(), |(lo, hi)| format!("[{lo:.2}, {hi:.2}]")),
-                f2(b.predicted, 2),
-            ]);
-        }
-    }
-    let table_best = Table {
+/// The five best configurations of each experiment.
+fn best_table(reports: &[ExperimentReport]) -> Table {
+    let rows = reports
+        .iter()
+        .flat_map(|r| {
+            r.best.iter().take(5).map(|b| {
+                vec![
+                    r.name.clone(),
+                    b.regions.join("+"),
+                    b.runs.to_string(),
+                    format!("{:.2}", b.mean),
+                    b.ci.map_or("-".into(), |(lo, hi)| format!("[{lo:.2}, {hi:.2}]")),
+                    f2(b.predicted, 2),
+                ]
+            })
+        })
+        .collect();
+    Table {
         caption: "Best configurations (mean score over seeds, 95 % t-interval, additive-model prediction)".into(),
         header: ["experiment", "configuration", "runs", "score", "95 % interval", "predicted"].map(String::from).to_vec(),
-        rows: best_rows,
-    };
-    let partial = reports.iter().any(|r| !r.missing.is_empty());
-    Ok(Report { options: opts.clone(), experiments: reports, table1, table2, table2_additive, table_best, partial })
+        rows,
+    }
 }
 
 /// A file-name-safe form of an experiment name.
@@ -530,21 +598,71 @@ pub fn clean(dir: &Path) -> Result<(), String> {
     Ok(())
 }
 
+/// The files of a report, written atomically into its folder as the page is assembled.
+struct Output<'a> {
+    dir: &'a Path,
+    /// Written so far, relative to `dir`.
+    files: Vec<String>,
+    /// The page's body so far.
+    html: String,
+}
+
+impl Output<'_> {
+    /// Write `name` (atomically: a temporary file renamed over it).
+    fn put(&mut self, name: &str, bytes: &[u8]) -> Result<(), String> {
+        let p = self.dir.join(name);
+        let tmp = self.dir.join(format!(".{name}.tmp"));
+        std::fs::write(&tmp, bytes).and_then(|_| std::fs::rename(&tmp, &p)).map_err(|e| format!("{}: {e}", p.display()))?;
+        self.files.push(name.to_string());
+        Ok(())
+    }
+
+    /// Write `t` as `name.md` and `name.csv`, and add it to the page.
+    fn table(&mut self, name: &str, t: &Table) -> Result<(), String> {
+        self.put(&format!("{name}.md"), t.to_markdown().as_bytes())?;
+        self.put(&format!("{name}.csv"), t.to_csv().as_bytes())?;
+        self.html.push_str(&t.to_html());
+        Ok(())
+    }
+
+    /// Write `fig` as `name.svg` and `name.png`, and add it to the page with `caption`.
+    fn figure(&mut self, name: &str, fig: &figures::Figure, caption: &str) -> Result<(), String> {
+        let svg = fig.to_svg();
+        self.put(&format!("{name}.svg"), svg.as_bytes())?;
+        self.put(&format!("{name}.png"), &fig.to_png())?;
+        let _ = write!(self.html, "<figure>{svg}<figcaption>{caption}</figcaption></figure>");
+        Ok(())
+    }
+}
+
 /// Write the report into `dir` (created); returns the files written, relative to `dir`.
 pub fn write(dir: &Path, report: &Report, extra: &[ExtraImage], notes: &[String]) -> Result<Vec<String>, String> {
     std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
-    let mut files = Vec::new();
-    let mut put = |name: &str, bytes: &[u8]| -> Result<(), String> {
-        let p = dir.join(name);
-        let tmp = dir.join(format!(".{name}.tmp"));
-        std::fs::write(&tmp, bytes).and_then(|_| std::fs::rename(&tmp, &p)).map_err(|e| format!("{}: {e}", p.display()))?;
-        files.push(name.to_string());
-        Ok(())
-    };
-    let mut html_body = String::new();
-    let _ = writeln!(html_body, "<h1>Tactile sweep report</h1>");
+    let mut out = Output { dir, files: Vec::new(), html: intro_html(report, notes) };
+    if let Some(t1) = &report.table1 {
+        out.table("table1", t1)?;
+    } else {
+        out.html.push_str("<p class=\"note\">Table I: no experiment holds the latitude groups (design `latitude`).</p>\n");
+    }
+    for (name, t) in [("table2", &report.table2), ("table2_additive", &report.table2_additive), ("best_configs", &report.table_best)] {
+        out.table(name, t)?;
+    }
+    for e in &report.experiments {
+        write_experiment(&mut out, e, extra)?;
+    }
+    let json = serde_json::to_string_pretty(report).map_err(|e| e.to_string())?;
+    out.put("report.json", json.as_bytes())?;
+    let html = page_html(&out.html);
+    out.put("index.html", html.as_bytes())?;
+    Ok(out.files)
+}
+
+/// The page's opening: what the scores and the estimators are, the missing runs, the notes.
+fn intro_html(report: &Report, notes: &[String]) -> String {
+    let mut html = String::new();
+    let _ = writeln!(html, "<h1>Tactile sweep report</h1>");
     let _ = writeln!(
-        html_body,
+        html,
         "<p>Score: <b>{}</b> of the consecutive-successes curve smoothed over {} epochs. Region importance: the study's estimator and an additive model with {} bootstrap replicates (top-k: {}).</p>",
         report.options.score.as_str(),
         report.options.window,
@@ -552,125 +670,119 @@ pub fn write(dir: &Path, report: &Report, extra: &[ExtraImage], notes: &[String]
         report.options.importance.top_k
     );
     if report.partial {
-        let mut s = String::from("<div class=\"warn\"><b>Partial report.</b> Missing runs:<ul>");
-        for e in &report.experiments {
-            if !e.missing.is_empty() {
-                let _ = write!(s, "<li>{}: {} of {} runs used; missing: {}</li>", esc(&e.name), e.runs_used, e.runs_planned, esc(&e.missing.iter().map(|m| format!("{} seed {} ({})", m.label, m.seed, m.reason)).collect::<Vec<_>>().join("; ")));
-            }
+        html.push_str("<div class=\"warn\"><b>Partial report.</b> Missing runs:<ul>");
+        for e in report.experiments.iter().filter(|e| !e.missing.is_empty()) {
+            let missing = e.missing.iter().map(|m| format!("{} seed {} ({})", m.label, m.seed, m.reason)).collect::<Vec<_>>().join("; ");
+            let _ = write!(html, "<li>{}: {} of {} runs used; missing: {}</li>", esc(&e.name), e.runs_used, e.runs_planned, esc(&missing));
         }
-        s.push_str("</ul></div>");
-        html_body.push_str(&s);
+        html.push_str("</ul></div>");
     }
     for n in notes {
-        let _ = writeln!(html_body, "<p class=\"note\">{}</p>", esc(n));
+        let _ = writeln!(html, "<p class=\"note\">{}</p>", esc(n));
     }
+    html
+}
 
-    if let Some(t1) = &report.table1 {
-        put("table1.md", t1.to_markdown().as_bytes())?;
-        put("table1.csv", t1.to_csv().as_bytes())?;
-        html_body.push_str(&t1.to_html());
-    } else {
-        html_body.push_str("<p class=\"note\">Table I: no experiment holds the latitude groups (design `latitude`).</p>\n");
+/// One experiment's section: its configurations, coverage, importance with heat maps,
+/// learning curves and the images made elsewhere.
+fn write_experiment(out: &mut Output<'_>, e: &ExperimentReport, extra: &[ExtraImage]) -> Result<(), String> {
+    let slug = slug(&e.name);
+    let _ = writeln!(out.html, "<h2>{} (object: {})</h2><p>{} of {} runs used.</p>", esc(&e.name), esc(&e.object), e.runs_used, e.runs_planned);
+    for n in &e.notes {
+        let _ = writeln!(out.html, "<p class=\"note\">{}</p>", esc(n));
     }
-    for (name, t) in [("table2", &report.table2), ("table2_additive", &report.table2_additive), ("best_configs", &report.table_best)] {
-        put(&format!("{name}.md"), t.to_markdown().as_bytes())?;
-        put(&format!("{name}.csv"), t.to_csv().as_bytes())?;
-        html_body.push_str(&t.to_html());
+    out.html.push_str(&configs_table(e).to_html());
+    let (lo, hi) = e.coverage.iter().filter(|c| **c > 0).fold((usize::MAX, 0), |(lo, hi), c| (lo.min(*c), hi.max(*c)));
+    if hi > 0 {
+        let _ = writeln!(
+            out.html,
+            "<p>Coverage of the finished configurations with touch: each region appears {lo} to {hi} times ({}); each pair of regions appears {} to {} times.</p>",
+            esc(&regions::names().zip(&e.coverage).map(|(n, c)| format!("{n} {c}")).collect::<Vec<_>>().join(", ")),
+            e.pair_range.0,
+            e.pair_range.1
+        );
     }
+    if let Some(imp) = &e.importance {
+        write_importance(out, e, imp, &slug)?;
+    }
+    if !e.curves.is_empty() {
+        let lines: Vec<CurveLine> = e.curves.iter().map(|c| CurveLine { label: format!("{} ({} seeds)", c.label, c.seeds), mean: c.mean.clone(), band: c.band.clone() }).collect();
+        let fig = figures::curves(&format!("{}: learning curves, mean and 95 % band over seeds", e.name), &lines);
+        out.figure(&format!("curves_{slug}"), &fig, "Learning curves")?;
+    }
+    for x in extra.iter().filter(|x| x.experiment == e.name) {
+        match std::fs::read(&x.path) {
+            Ok(bytes) => {
+                let _ = write!(out.html, "<figure><img alt=\"{}\" src=\"data:image/png;base64,{}\"><figcaption>{}</figcaption></figure>", esc(&x.caption), figures::base64(&bytes), esc(&x.caption));
+            }
+            Err(err) => {
+                let _ = write!(out.html, "<p class=\"note\">{}: {}</p>", esc(&x.caption), esc(&err.to_string()));
+            }
+        }
+    }
+    Ok(())
+}
 
-    for e in &report.experiments {
-        let slug = slug(&e.name);
-        let _ = writeln!(html_body, "<h2>{} (object: {})</h2><p>{} of {} runs used.</p>", esc(&e.name), esc(&e.object), e.runs_used, e.runs_planned);
-        for n in &e.notes {
-            let _ = writeln!(html_body, "<p class=\"note\">{}</p>", esc(n));
-        }
-        let mut conf = Table {
-            caption: "Configurations".into(),
-            header: ["configuration", "runs", "score", "95 % interval", "epochs to B1 final", "share", "speed-up"].map(String::from).to_vec(),
-            rows: Vec::new(),
-        };
-        for c in &e.configs {
-            conf.rows.push(vec![
-                c.label.clone(),
-                c.runs.to_string(),
-                format!("{:.2}", c.score),
-                c.score_ci.map_or("-".into(), |(a, b)| format!("[{a:.2}, {b:.2}]")),
-                c.epochs_to_baseline.map_or("-".into(), |v| v.to_string()),
-                c.share_to_baseline.map_or("-".into(), |v| format!("{:.0} %", v * 100.0)),
-                c.speedup.map_or("-".into(), |v| format!("{v:.1}x")),
-            ]);
-        }
-        html_body.push_str(&conf.to_html());
-        let (lo, hi) = e.coverage.iter().filter(|c| **c > 0).fold((usize::MAX, 0), |(lo, hi), c| (lo.min(*c), hi.max(*c)));
-        if hi > 0 {
-            let _ = writeln!(
-                html_body,
-                "<p>Coverage of the finished configurations with touch: each region appears {lo} to {hi} times ({}); each pair of regions appears {} to {} times.</p>",
-                esc(&regions::names().zip(&e.coverage).map(|(n, c)| format!("{n} {c}")).collect::<Vec<_>>().join(", ")),
-                e.pair_range.0,
-                e.pair_range.1
-            );
-        }
-        if let Some(imp) = &e.importance {
-            let _ = writeln!(
-                html_body,
-                "<p>Study's estimator: range {} % of the minimum; additive model: {} runs, {} configurations, R² {:.2}, residual sd {:.3}. Neighbours in the ranking not significantly different: {}.</p>",
-                f2(imp.study.range_pct_of_min, 1),
-                imp.additive.runs_used,
-                imp.additive.configs_used,
-                imp.additive.r_squared,
-                imp.additive.residual_sd,
-                esc(&imp.additive.not_significant_adjacent.iter().map(|(a, b)| format!("{a}~{b}")).collect::<Vec<_>>().join(", "))
-            );
-            let mut tk = Table { caption: format!("Additive model per region (P(top {}))", imp.additive.top_k), header: ["rank", "region", "effect", "95 % interval", "P(top k)"].map(String::from).to_vec(), rows: Vec::new() };
-            let mut ranked: Vec<&importance::RegionEstimate> = imp.additive.regions.iter().filter(|r| r.rank.is_some()).collect();
-            ranked.sort_by_key(|r| r.rank);
-            for r in ranked {
-                tk.rows.push(vec![
-                    r.rank.map_or("-".into(), |v| v.to_string()),
-                    r.region.clone(),
-                    f2(r.effect, 3),
-                    r.ci.map_or("-".into(), |(a, b)| format!("[{a:.3}, {b:.3}]")),
-                    f2(r.p_top_k, 2),
-                ]);
-            }
-            html_body.push_str("<div class=\"row\">");
-            for (additive, tag, title) in [(false, "study", "study's estimator"), (true, "additive", "additive model")] {
-                let fig = figures::heat_map(&format!("{}: {title}", e.name), &heat_regions(imp, additive));
-                let svg = fig.to_svg();
-                put(&format!("heatmap_{slug}_{tag}.svg"), svg.as_bytes())?;
-                put(&format!("heatmap_{slug}_{tag}.png"), &fig.to_png())?;
-                let _ = write!(html_body, "<figure>{svg}<figcaption>Heat map, {title}</figcaption></figure>");
-            }
-            html_body.push_str("</div>");
-            html_body.push_str(&tk.to_html());
-        }
-        if !e.curves.is_empty() {
-            let lines: Vec<CurveLine> = e.curves.iter().map(|c| CurveLine { label: format!("{} ({} seeds)", c.label, c.seeds), mean: c.mean.clone(), band: c.band.clone() }).collect();
-            let fig = figures::curves(&format!("{}: learning curves, mean and 95 % band over seeds", e.name), &lines);
-            let svg = fig.to_svg();
-            put(&format!("curves_{slug}.svg"), svg.as_bytes())?;
-            put(&format!("curves_{slug}.png"), &fig.to_png())?;
-            let _ = write!(html_body, "<figure>{svg}<figcaption>Learning curves</figcaption></figure>");
-        }
-        for x in extra.iter().filter(|x| x.experiment == e.name) {
-            match std::fs::read(&x.path) {
-                Ok(bytes) => {
-                    let _ = write!(html_body, "<figure><img alt=\"{}\" src=\"data:image/png;base64,{}\"><figcaption>{}</figcaption></figure>", esc(&x.caption), figures::base64(&bytes), esc(&x.caption));
-                }
-                Err(err) => {
-                    let _ = write!(html_body, "<p class=\"note\">{}: {}</p>", esc(&x.caption), esc(&err.to_string()));
-                }
-            }
-        }
+/// The configurations of an experiment as a table for the page.
+fn configs_table(e: &ExperimentReport) -> Table {
+    Table {
+        caption: "Configurations".into(),
+        header: ["configuration", "runs", "score", "95 % interval", "epochs to B1 final", "share", "speed-up"].map(String::from).to_vec(),
+        rows: e
+            .configs
+            .iter()
+            .map(|c| {
+                vec![
+                    c.label.clone(),
+                    c.runs.to_string(),
+                    format!("{:.2}", c.score),
+                    c.score_ci.map_or("-".into(), |(a, b)| format!("[{a:.2}, {b:.2}]")),
+                    c.epochs_to_baseline.map_or("-".into(), |v| v.to_string()),
+                    c.share_to_baseline.map_or("-".into(), |v| format!("{:.0} %", v * 100.0)),
+                    c.speedup.map_or("-".into(), |v| format!("{v:.1}x")),
+                ]
+            })
+            .collect(),
     }
-    let json = serde_json::to_string_pretty(report).map_err(|e| e.to_string())?;
-    put("report.json", json.as_bytes())?;
-    let html = format!(
-        "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\"><title>Tactile sweep report</title><style>\nbody{{font-family:sans-serif;max-width:1400px;margin:2em auto;color:#222}}table{{border-collapse:collapse;margin:1em 0}}td,th{{border:1px solid #bbb;padding:2px 6px;font-size:13px}}h3{{font-size:15px;margin:1.2em 0 0.3em}}figure{{display:inline-block;margin:8px}}.warn{{background:#fff3cd;padding:8px;border:1px solid #e0c060}}.note{{color:#555;font-style:italic}}img{{max-width:560px}}\n</style></head><body>\n{html_body}\n</body></html>\n"
+}
+
+/// An experiment's region importance: the fit in a sentence, both heat maps, the ranking.
+fn write_importance(out: &mut Output<'_>, e: &ExperimentReport, imp: &Importance, slug: &str) -> Result<(), String> {
+    let _ = writeln!(
+        out.html,
+        "<p>Study's estimator: range {} % of the minimum; additive model: {} runs, {} configurations, R² {:.2}, residual sd {:.3}. Neighbours in the ranking not significantly different: {}.</p>",
+        f2(imp.study.range_pct_of_min, 1),
+        imp.additive.runs_used,
+        imp.additive.configs_used,
+        imp.additive.r_squared,
+        imp.additive.residual_sd,
+        esc(&imp.additive.not_significant_adjacent.iter().map(|(a, b)| format!("{a}~{b}")).collect::<Vec<_>>().join(", "))
     );
-    put("index.html", html.as_bytes())?;
-    Ok(files)
+    let mut ranked: Vec<&importance::RegionEstimate> = imp.additive.regions.iter().filter(|r| r.rank.is_some()).collect();
+    ranked.sort_by_key(|r| r.rank);
+    let ranking = Table {
+        caption: format!("Additive model per region (P(top {}))", imp.additive.top_k),
+        header: ["rank", "region", "effect", "95 % interval", "P(top k)"].map(String::from).to_vec(),
+        rows: ranked
+            .into_iter()
+            .map(|r| vec![r.rank.map_or("-".into(), |v| v.to_string()), r.region.clone(), f2(r.effect, 3), r.ci.map_or("-".into(), |(a, b)| format!("[{a:.3}, {b:.3}]")), f2(r.p_top_k, 2)])
+            .collect(),
+    };
+    out.html.push_str("<div class=\"row\">");
+    for (additive, tag, title) in [(false, "study", "study's estimator"), (true, "additive", "additive model")] {
+        let fig = figures::heat_map(&format!("{}: {title}", e.name), &heat_regions(imp, additive));
+        out.figure(&format!("heatmap_{slug}_{tag}"), &fig, &format!("Heat map, {title}"))?;
+    }
+    out.html.push_str("</div>");
+    out.html.push_str(&ranking.to_html());
+    Ok(())
+}
+
+/// The whole page around `body`.
+fn page_html(body: &str) -> String {
+    format!(
+        "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\"><title>Tactile sweep report</title><style>\nbody{{font-family:sans-serif;max-width:1400px;margin:2em auto;color:#222}}table{{border-collapse:collapse;margin:1em 0}}td,th{{border:1px solid #bbb;padding:2px 6px;font-size:13px}}h3{{font-size:15px;margin:1.2em 0 0.3em}}figure{{display:inline-block;margin:8px}}.warn{{background:#fff3cd;padding:8px;border:1px solid #e0c060}}.note{{color:#555;font-style:italic}}img{{max-width:560px}}\n</style></head><body>\n{body}\n</body></html>\n"
+    )
 }
 
 /// Options as JSON (for the Python binding): `{"window": 50, "score": "mean", "bootstrap": 1000,
