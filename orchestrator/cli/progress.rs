@@ -80,6 +80,13 @@ impl Progress {
         format!("{} running, {} failed, {}", running, self.failed, self.eta())
     }
 
+    /// The run's line is over: remove it (and its bar).
+    fn end_line(&mut self, run_id: &str) {
+        if let Some(b) = self.lines.remove(run_id).and_then(|line| line.bar) {
+            b.finish_and_clear();
+        }
+    }
+
     fn say(&self, text: &str) {
         match &self.multi {
             Some(m) => {
@@ -135,32 +142,20 @@ impl Observer for Progress {
             SweepEvent::Finished { run_id, score } => {
                 self.done += 1;
                 self.remaining_epochs.remove(run_id);
-                if let Some(line) = self.lines.remove(run_id)
-                    && let Some(b) = line.bar
-                {
-                    b.finish_and_clear();
-                }
+                self.end_line(run_id);
                 if let Some(o) = &self.overall {
                     o.set_position(self.done as u64);
                 }
                 self.say(&format!("finished {}  score {score:.3}  [{}/{} done]", self.label(run_id), self.done, self.total));
             }
             SweepEvent::Retry { run_id, message } => {
-                if let Some(line) = self.lines.remove(run_id)
-                    && let Some(b) = line.bar
-                {
-                    b.finish_and_clear();
-                }
+                self.end_line(run_id);
                 self.say(&format!("retry    {}: {message}", self.label(run_id)));
             }
             SweepEvent::Failed { run_id, message } => {
                 self.failed += 1;
                 self.remaining_epochs.remove(run_id);
-                if let Some(line) = self.lines.remove(run_id)
-                    && let Some(b) = line.bar
-                {
-                    b.finish_and_clear();
-                }
+                self.end_line(run_id);
                 self.say(&format!("FAILED   {}: {message}", self.label(run_id)));
             }
             SweepEvent::Warning { run_id, message } => self.say(&format!("warning  {}: {message}", self.label(run_id))),

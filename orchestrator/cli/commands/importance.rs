@@ -14,6 +14,16 @@ use tactile_core::regions;
 pub struct ImportanceArgs {
     /// The scores CSV (header `config,object,seed,score`; see docs/analysis.md).
     pub path: PathBuf,
+    #[command(flatten)]
+    pub estimate: EstimateArgs,
+    /// Machine-readable output (every number).
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// How region importance is estimated (`tactile importance` and `tactile report`).
+#[derive(Debug, clap::Args)]
+pub struct EstimateArgs {
     /// Bootstrap replicates of the intervals.
     #[arg(long, default_value_t = 1000)]
     pub bootstrap: usize,
@@ -23,9 +33,16 @@ pub struct ImportanceArgs {
     /// Seed of the bootstrap.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
-    /// Machine-readable output (every number).
-    #[arg(long)]
-    pub json: bool,
+}
+
+impl EstimateArgs {
+    /// The analysis options these stand for.
+    pub fn options(&self) -> Result<ImportanceOptions> {
+        if self.top_k == 0 || self.top_k > regions::REGION_COUNT {
+            return Err(bad_input(format!("--top-k must be between 1 and {}", regions::REGION_COUNT)));
+        }
+        Ok(ImportanceOptions { bootstrap: self.bootstrap, top_k: self.top_k, seed: self.seed })
+    }
 }
 
 fn fmt(v: Option<f64>, d: usize) -> String {
@@ -35,10 +52,7 @@ fn fmt(v: Option<f64>, d: usize) -> String {
 pub fn importance(args: &ImportanceArgs) -> Result<ExitCode> {
     let text = std::fs::read_to_string(&args.path).map_err(|e| bad_input(format!("{}: {e}", args.path.display())))?;
     let rows = scores_csv::parse(&args.path.display().to_string(), &text).map_err(bad_input)?;
-    if args.top_k == 0 || args.top_k > 19 {
-        return Err(bad_input("--top-k must be between 1 and 19"));
-    }
-    let opts = ImportanceOptions { bootstrap: args.bootstrap, top_k: args.top_k, seed: args.seed };
+    let opts = args.estimate.options()?;
     let mut objects: Vec<String> = rows.iter().map(|r| r.object.clone()).collect();
     objects.sort();
     objects.dedup();

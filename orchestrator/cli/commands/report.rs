@@ -10,7 +10,8 @@ use anyhow::Result;
 use std::path::{Path, PathBuf};
 use std::process::{Command, ExitCode};
 use tactile_analysis::report::{self, ExtraImage, ReportOptions};
-use tactile_analysis::{sweep, ImportanceOptions, ScoreKind};
+use super::importance::EstimateArgs;
+use tactile_analysis::{sweep, ScoreKind};
 
 /// `tactile report` arguments.
 #[derive(Debug, clap::Args)]
@@ -27,15 +28,8 @@ pub struct ReportArgs {
     /// A run's score: `mean` (the study's: mean of the smoothed curve), `final` or `auc`.
     #[arg(long, default_value = "mean")]
     pub score: String,
-    /// Bootstrap replicates of the intervals.
-    #[arg(long, default_value_t = 1000)]
-    pub bootstrap: usize,
-    /// The k of "probability of being in the top k".
-    #[arg(long, default_value_t = 5)]
-    pub top_k: usize,
-    /// Seed of the bootstrap.
-    #[arg(long, default_value_t = 0)]
-    pub seed: u64,
+    #[command(flatten)]
+    pub estimate: EstimateArgs,
     /// Configurations whose learning curves are drawn: labels or region lists, comma-separated.
     #[arg(long, default_value = "B1,B2")]
     pub curves: String,
@@ -45,19 +39,16 @@ pub struct ReportArgs {
 }
 
 /// Options from the arguments.
-pub fn options(score: &str, window: usize, bootstrap: usize, top_k: usize, seed: u64) -> Result<ReportOptions> {
-    let score = ScoreKind::parse(score).ok_or_else(|| bad_input(format!("--score must be `mean`, `final` or `auc`, found `{score}`")))?;
-    if window == 0 {
+fn options(args: &ReportArgs) -> Result<ReportOptions> {
+    let score = ScoreKind::parse(&args.score).ok_or_else(|| bad_input(format!("--score must be `mean`, `final` or `auc`, found `{}`", args.score)))?;
+    if args.window == 0 {
         return Err(bad_input("--window must be at least 1"));
     }
-    if top_k == 0 || top_k > 19 {
-        return Err(bad_input("--top-k must be between 1 and 19"));
-    }
-    Ok(ReportOptions { window, score, importance: ImportanceOptions { bootstrap, top_k, seed }, ..ReportOptions::default() })
+    Ok(ReportOptions { window: args.window, score, importance: args.estimate.options()?, ..ReportOptions::default() })
 }
 
 pub fn report(args: &ReportArgs) -> Result<ExitCode> {
-    let mut opts = options(&args.score, args.window, args.bootstrap, args.top_k, args.seed)?;
+    let mut opts = options(args)?;
     opts.curves = args.curves.split(',').map(str::trim).filter(|s| !s.is_empty()).map(str::to_string).collect();
     let experiments = sweep::load(&args.path).map_err(bad_input)?;
     for problem in sweep::damaged_results(&experiments) {

@@ -244,12 +244,22 @@ impl Index {
         |source| StoreError::Db { path: self.path.clone(), source }
     }
 
+    /// Run one statement.
+    fn exec(&self, sql: &str, params: impl rusqlite::Params) -> Result<()> {
+        self.conn.execute(sql, params).map(|_| ()).map_err(self.db())
+    }
+
+    /// Run a query and map every row it returns.
+    fn rows<T>(&self, sql: &str, params: impl rusqlite::Params, map: impl FnMut(&rusqlite::Row<'_>) -> rusqlite::Result<T>) -> Result<Vec<T>> {
+        let mut st = self.conn.prepare(sql).map_err(self.db())?;
+        let rows = st.query_map(params, map).map_err(self.db())?;
+        rows.collect::<std::result::Result<_, _>>().map_err(self.db())
+    }
+
     /// SQLite's own check of the file (`PRAGMA quick_check`): `None` when it is sound, else what
     /// SQLite found.
     pub fn damage(&self) -> Result<Option<String>> {
-        let mut st = self.conn.prepare("PRAGMA quick_check").map_err(self.db())?;
-        let rows = st.query_map([], |r| r.get::<_, String>(0)).map_err(self.db())?;
-        let found: Vec<String> = rows.collect::<std::result::Result<_, _>>().map_err(self.db())?;
+        let found: Vec<String> = self.rows("PRAGMA quick_check", [], |r| r.get(0))?;
         Ok(if found.len() == 1 && found[0] == "ok" { None } else { Some(found.into_iter().take(3).collect::<Vec<_>>().join("; ")) })
     }
 
@@ -270,9 +280,7 @@ impl Index {
 
     /// Plan revisions recorded.
     pub fn plan_revisions(&self) -> Result<Vec<i64>> {
-        let mut st = self.conn.prepare("SELECT revision FROM plans ORDER BY revision").map_err(self.db())?;
-        let rows = st.query_map([], |r| r.get(0)).map_err(self.db())?;
-        rows.collect::<std::result::Result<_, _>>().map_err(self.db())
+        self.rows("SELECT revision FROM plans ORDER BY revision", [], |r| r.get(0))
     }
 
     /// A meta value.
@@ -285,10 +293,7 @@ impl Index {
 
     /// Set a meta value.
     pub fn set_meta(&self, key: &str, value: &str) -> Result<()> {
-        self.conn
-            .execute("INSERT INTO meta(key, value) VALUES (?1, ?2) ON CONFLICT(key) DO UPDATE SET value = excluded.value", [key, value])
-            .map(|_| ())
-            .map_err(self.db())
+        self.exec("INSERT INTO meta(key, value) VALUES (?1, ?2) ON CONFLICT(key) DO UPDATE SET value = excluded.value", [key, value])
     }
 
     /// Latest plan revision and hash.
@@ -309,41 +314,33 @@ impl Index {
 
     /// Record a plan revision.
     pub fn add_plan(&self, revision: i64, hash: &str, text: &str) -> Result<()> {
-        self.conn
-            .execute("INSERT INTO plans(revision, hash, created_at, text) VALUES (?1, ?2, ?3, ?4)", params![revision, hash, now(), text])
-            .map(|_| ())
-            .map_err(self.db())
+        self.exec("INSERT INTO plans(revision, hash, created_at, text) VALUES (?1, ?2, ?3, ?4)", params![revision, hash, now(), text])
     }
 
     /// Every run id.
     pub fn run_ids(&self) -> Result<Vec<String>> {
-        let mut st = self.conn.prepare("SELECT run_id FROM runs").map_err(self.db())?;
-        let rows = st.query_map([], |r| r.get(0)).map_err(self.db())?;
-        rows.collect::<std::result::Result<_, _>>().map_err(self.db())
+        self.rows("SELECT run_id FROM runs", [], |r| r.get(0))
     }
 
     /// Insert a run if it is new; refresh its queue position either way.
     pub fn upsert_run(&self, spec: &RunSpec, revision: i64, queue_pos: i64) -> Result<()> {
         let regions = serde_json::to_string(&spec.config.regions).unwrap_or_default();
-        self.conn
-            .execute(
-                "INSERT INTO runs(run_id, config_id, label, regions, object, seed, first_revision, queue_pos, epochs_total)
-                 VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9)
-                 ON CONFLICT(run_id) DO UPDATE SET queue_pos = excluded.queue_pos, label = excluded.label",
-                params![
-                    spec.run_id,
-                    spec.config.id,
-                    spec.config.label,
-                    regions,
-                    spec.object.name,
-                    spec.seed as i64,
-                    revision,
-                    queue_pos,
-                    spec.budget.epochs as i64
-                ],
-            )
-            .map(|_| ())
-            .map_err(self.db())
+        self.exec(
+            "INSERT INTO runs(run_id, config_id, label, regions, object, seed, first_revision, queue_pos, epochs_total)
+             VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9)
+             ON CONFLICT(run_id) DO UPDATE SET queue_pos = excluded.queue_pos, label = excluded.label",
+            params![
+                spec.run_id,
+                spec.config.id,
+                spec.config.label,
+                regions,
+                spec.object.name,
+                spec.seed as i64,
+                revision,
+                queue_pos,
+                spec.budget.epochs as i64
+            ],
+        )
     }
 
     /// Mark exactly `ids` as the runs of the latest plan.
@@ -368,34 +365,30 @@ impl Index {
                     (SELECT COUNT(*) FROM attempts a WHERE a.run_id = runs.run_id AND a.outcome IN ('crashed', 'timeout', 'bad_input'))
              FROM runs {filter} ORDER BY in_plan DESC, queue_pos, run_id"
         );
-        let mut st = self.conn.prepare(&sql).map_err(self.db())?;
-        let rows = st
-            .query_map(params, |r| {
-                let regions: String = r.get(3)?;
-                Ok(RunRow {
-                    run_id: r.get(0)?,
-                    config_id: r.get(1)?,
-                    label: r.get(2)?,
-                    regions: serde_json::from_str(&regions).unwrap_or_default(),
-                    object: r.get(4)?,
-                    seed: r.get::<_, i64>(5)? as u64,
-                    status: r.get(6)?,
-                    in_plan: r.get::<_, i64>(7)? != 0,
-                    queue_pos: r.get(8)?,
-                    attempts: r.get(9)?,
-                    epochs_total: r.get::<_, i64>(10)? as u64,
-                    epochs_done: r.get::<_, i64>(11)? as u64,
-                    env_steps: r.get::<_, i64>(12)? as u64,
-                    consecutive_successes: r.get(13)?,
-                    steps_per_s: r.get(14)?,
-                    wall_s: r.get(15)?,
-                    score: r.get(16)?,
-                    error: r.get(17)?,
-                    failed_attempts: r.get(18)?,
-                })
+        self.rows(&sql, params, |r| {
+            let regions: String = r.get(3)?;
+            Ok(RunRow {
+                run_id: r.get(0)?,
+                config_id: r.get(1)?,
+                label: r.get(2)?,
+                regions: serde_json::from_str(&regions).unwrap_or_default(),
+                object: r.get(4)?,
+                seed: r.get::<_, i64>(5)? as u64,
+                status: r.get(6)?,
+                in_plan: r.get::<_, i64>(7)? != 0,
+                queue_pos: r.get(8)?,
+                attempts: r.get(9)?,
+                epochs_total: r.get::<_, i64>(10)? as u64,
+                epochs_done: r.get::<_, i64>(11)? as u64,
+                env_steps: r.get::<_, i64>(12)? as u64,
+                consecutive_successes: r.get(13)?,
+                steps_per_s: r.get(14)?,
+                wall_s: r.get(15)?,
+                score: r.get(16)?,
+                error: r.get(17)?,
+                failed_attempts: r.get(18)?,
             })
-            .map_err(self.db())?;
-        rows.collect::<std::result::Result<_, _>>().map_err(self.db())
+        })
     }
 
     /// Every run, those of the latest plan first, in queue order.
@@ -415,10 +408,7 @@ impl Index {
 
     /// Set a run's status (and its error message).
     pub fn set_status(&self, run_id: &str, status: RunStatus, error: Option<&str>) -> Result<()> {
-        self.conn
-            .execute("UPDATE runs SET status = ?2, error = ?3 WHERE run_id = ?1", params![run_id, status.as_str(), error])
-            .map(|_| ())
-            .map_err(self.db())
+        self.exec("UPDATE runs SET status = ?2, error = ?3 WHERE run_id = ?1", params![run_id, status.as_str(), error])
     }
 
     /// Number of a run's next attempt: one more than any attempt recorded for it, by either backend.
@@ -453,13 +443,10 @@ impl Index {
 
     /// Close an attempt.
     pub fn end_attempt(&self, run_id: &str, attempt: i64, outcome: AttemptOutcome, exit_code: Option<i32>, message: Option<&str>, stderr_tail: Option<&str>) -> Result<()> {
-        self.conn
-            .execute(
-                "UPDATE attempts SET ended_at = ?3, exit_code = ?4, outcome = ?5, message = ?6, stderr_tail = ?7 WHERE run_id = ?1 AND attempt = ?2",
-                params![run_id, attempt, now(), exit_code, outcome.as_str(), message, stderr_tail],
-            )
-            .map(|_| ())
-            .map_err(self.db())
+        self.exec(
+            "UPDATE attempts SET ended_at = ?3, exit_code = ?4, outcome = ?5, message = ?6, stderr_tail = ?7 WHERE run_id = ?1 AND attempt = ?2",
+            params![run_id, attempt, now(), exit_code, outcome.as_str(), message, stderr_tail],
+        )
     }
 
     /// Record attempt `attempt` of a run as its logs tell it (when the index did not know it): an
@@ -472,62 +459,44 @@ impl Index {
                 params![run_id, attempt, at, ended, pid.map(i64::from), outcome.map(AttemptOutcome::as_str), message],
             )
             .map_err(self.db())?;
-        self.conn.execute("UPDATE runs SET attempts = MAX(attempts, ?2) WHERE run_id = ?1", params![run_id, attempt]).map(|_| ()).map_err(self.db())
+        self.exec("UPDATE runs SET attempts = MAX(attempts, ?2) WHERE run_id = ?1", params![run_id, attempt])
     }
 
     /// Close attempts left open by a dead orchestrator.
     pub fn close_open_attempts(&self, run_id: &str, outcome: AttemptOutcome) -> Result<()> {
-        self.conn
-            .execute(
-                "UPDATE attempts SET ended_at = ?2, outcome = ?3, message = 'the orchestrator stopped while this attempt ran' WHERE run_id = ?1 AND ended_at IS NULL",
-                params![run_id, now(), outcome.as_str()],
-            )
-            .map(|_| ())
-            .map_err(self.db())
+        self.exec(
+            "UPDATE attempts SET ended_at = ?2, outcome = ?3, message = 'the orchestrator stopped while this attempt ran' WHERE run_id = ?1 AND ended_at IS NULL",
+            params![run_id, now(), outcome.as_str()],
+        )
     }
 
     /// Pids of attempts still open (their orchestrator died while they ran).
     pub fn open_attempt_pids(&self) -> Result<Vec<u32>> {
-        let mut st = self.conn.prepare("SELECT pid FROM attempts WHERE ended_at IS NULL AND pid IS NOT NULL").map_err(self.db())?;
-        let rows = st.query_map([], |r| r.get::<_, i64>(0)).map_err(self.db())?;
-        let pids: Vec<i64> = rows.collect::<std::result::Result<_, _>>().map_err(self.db())?;
+        let pids: Vec<i64> = self.rows("SELECT pid FROM attempts WHERE ended_at IS NULL AND pid IS NOT NULL", [], |r| r.get(0))?;
         Ok(pids.into_iter().filter_map(|p| u32::try_from(p).ok()).collect())
     }
 
     /// Attempts of a run.
     pub fn attempts(&self, run_id: &str) -> Result<Vec<AttemptRow>> {
-        let mut st = self
-            .conn
-            .prepare("SELECT run_id, attempt, pid, exit_code, outcome, message FROM attempts WHERE run_id = ?1 ORDER BY attempt")
-            .map_err(self.db())?;
-        let rows = st
-            .query_map([run_id], |r| {
-                Ok(AttemptRow { run_id: r.get(0)?, attempt: r.get(1)?, pid: r.get(2)?, exit_code: r.get(3)?, outcome: r.get(4)?, message: r.get(5)? })
-            })
-            .map_err(self.db())?;
-        rows.collect::<std::result::Result<_, _>>().map_err(self.db())
+        self.rows("SELECT run_id, attempt, pid, exit_code, outcome, message FROM attempts WHERE run_id = ?1 ORDER BY attempt", [run_id], |r| {
+            Ok(AttemptRow { run_id: r.get(0)?, attempt: r.get(1)?, pid: r.get(2)?, exit_code: r.get(3)?, outcome: r.get(4)?, message: r.get(5)? })
+        })
     }
 
     /// Record an epoch report.
     pub fn progress(&self, run_id: &str, epoch: u64, env_steps: u64, cs: f64, steps_per_s: f64) -> Result<()> {
-        self.conn
-            .execute(
-                "UPDATE runs SET epochs_done = ?2, env_steps = ?3, consecutive_successes = ?4, steps_per_s = ?5 WHERE run_id = ?1",
-                params![run_id, epoch as i64, env_steps as i64, cs, steps_per_s],
-            )
-            .map(|_| ())
-            .map_err(self.db())
+        self.exec(
+            "UPDATE runs SET epochs_done = ?2, env_steps = ?3, consecutive_successes = ?4, steps_per_s = ?5 WHERE run_id = ?1",
+            params![run_id, epoch as i64, env_steps as i64, cs, steps_per_s],
+        )
     }
 
     /// The run is done with `result`.
     pub fn mark_done(&self, run_id: &str, result: &RunResult) -> Result<()> {
-        self.conn
-            .execute(
-                "UPDATE runs SET status = 'done', finished_at = ?2, wall_s = ?3, score = ?4, final_cs = ?5, epochs_done = ?6, env_steps = ?7, error = NULL WHERE run_id = ?1",
-                params![run_id, now(), result.wall_s, result.score, result.final_consecutive_successes, result.epochs as i64, result.env_steps as i64],
-            )
-            .map(|_| ())
-            .map_err(self.db())
+        self.exec(
+            "UPDATE runs SET status = 'done', finished_at = ?2, wall_s = ?3, score = ?4, final_cs = ?5, epochs_done = ?6, env_steps = ?7, error = NULL WHERE run_id = ?1",
+            params![run_id, now(), result.wall_s, result.score, result.final_consecutive_successes, result.epochs as i64, result.env_steps as i64],
+        )
     }
 }
 
@@ -670,41 +639,31 @@ impl Index {
             return Ok(Vec::new());
         }
         let filter = if only_open { "WHERE done = 0" } else { "" };
-        let mut st = self
-            .conn
-            .prepare(&format!("SELECT submission, kind, job_id, name, comment, script, done FROM slurm_jobs {filter} ORDER BY submission"))
-            .map_err(self.db())?;
-        let rows = st
-            .query_map([], |r| {
-                Ok(SlurmJobRow {
-                    submission: r.get(0)?,
-                    kind: r.get(1)?,
-                    job_id: r.get(2)?,
-                    name: r.get(3)?,
-                    comment: r.get(4)?,
-                    script: r.get(5)?,
-                    done: r.get::<_, i64>(6)? != 0,
-                })
+        self.rows(&format!("SELECT submission, kind, job_id, name, comment, script, done FROM slurm_jobs {filter} ORDER BY submission"), [], |r| {
+            Ok(SlurmJobRow {
+                submission: r.get(0)?,
+                kind: r.get(1)?,
+                job_id: r.get(2)?,
+                name: r.get(3)?,
+                comment: r.get(4)?,
+                script: r.get(5)?,
+                done: r.get::<_, i64>(6)? != 0,
             })
-            .map_err(self.db())?;
-        rows.collect::<std::result::Result<_, _>>().map_err(self.db())
+        })
     }
 
     /// Record a submission found in the store's Slurm folder but not in the index, as done: its
     /// number is taken (a new submission never reuses its folder) and nothing watches it.
     pub fn slurm_record_past_submission(&self, submission: i64, kind: &str, name: &str, comment: &str, script: &str) -> Result<()> {
-        self.conn
-            .execute(
-                "INSERT OR IGNORE INTO slurm_jobs(submission, kind, name, comment, script, submitted_at, done) VALUES (?1, ?2, ?3, ?4, ?5, ?6, 1)",
-                params![submission, kind, name, comment, script, now()],
-            )
-            .map(|_| ())
-            .map_err(self.db())
+        self.exec(
+            "INSERT OR IGNORE INTO slurm_jobs(submission, kind, name, comment, script, submitted_at, done) VALUES (?1, ?2, ?3, ?4, ?5, ?6, 1)",
+            params![submission, kind, name, comment, script, now()],
+        )
     }
 
     /// Mark a submission done.
     pub fn slurm_job_done(&self, submission: i64) -> Result<()> {
-        self.conn.execute("UPDATE slurm_jobs SET done = 1 WHERE submission = ?1", [submission]).map(|_| ()).map_err(self.db())
+        self.exec("UPDATE slurm_jobs SET done = 1 WHERE submission = ?1", [submission])
     }
 
     fn query_slurm_tasks(&self, filter: &str) -> Result<Vec<SlurmTaskRow>> {
@@ -715,23 +674,19 @@ impl Index {
             "SELECT t.submission, t.task_id, j.job_id, t.run_id, t.attempt, t.state, t.reason, t.exit_code, t.ended
              FROM slurm_tasks t JOIN slurm_jobs j ON j.submission = t.submission {filter} ORDER BY t.submission, t.task_id"
         );
-        let mut st = self.conn.prepare(&sql).map_err(self.db())?;
-        let rows = st
-            .query_map([], |r| {
-                Ok(SlurmTaskRow {
-                    submission: r.get(0)?,
-                    task_id: r.get(1)?,
-                    job_id: r.get(2)?,
-                    run_id: r.get(3)?,
-                    attempt: r.get(4)?,
-                    state: r.get(5)?,
-                    reason: r.get(6)?,
-                    exit_code: r.get(7)?,
-                    ended: r.get::<_, i64>(8)? != 0,
-                })
+        self.rows(&sql, [], |r| {
+            Ok(SlurmTaskRow {
+                submission: r.get(0)?,
+                task_id: r.get(1)?,
+                job_id: r.get(2)?,
+                run_id: r.get(3)?,
+                attempt: r.get(4)?,
+                state: r.get(5)?,
+                reason: r.get(6)?,
+                exit_code: r.get(7)?,
+                ended: r.get::<_, i64>(8)? != 0,
             })
-            .map_err(self.db())?;
-        rows.collect::<std::result::Result<_, _>>().map_err(self.db())
+        })
     }
 
     /// Tasks of confirmed submissions that have not ended.
@@ -751,24 +706,18 @@ impl Index {
 
     /// Record the state Slurm reports for a task still in the queue.
     pub fn slurm_task_state(&self, submission: i64, task_id: i64, state: &str, reason: Option<&str>) -> Result<()> {
-        self.conn
-            .execute(
-                "UPDATE slurm_tasks SET state = ?3, reason = ?4, updated_at = ?5 WHERE submission = ?1 AND task_id = ?2",
-                params![submission, task_id, state, reason, now()],
-            )
-            .map(|_| ())
-            .map_err(self.db())
+        self.exec(
+            "UPDATE slurm_tasks SET state = ?3, reason = ?4, updated_at = ?5 WHERE submission = ?1 AND task_id = ?2",
+            params![submission, task_id, state, reason, now()],
+        )
     }
 
     /// A task has ended with `state` (and its exit code when known).
     pub fn slurm_task_ended(&self, submission: i64, task_id: i64, state: &str, reason: Option<&str>, exit_code: Option<i32>) -> Result<()> {
-        self.conn
-            .execute(
-                "UPDATE slurm_tasks SET state = ?3, reason = ?4, exit_code = ?5, ended = 1, updated_at = ?6 WHERE submission = ?1 AND task_id = ?2",
-                params![submission, task_id, state, reason, exit_code, now()],
-            )
-            .map(|_| ())
-            .map_err(self.db())
+        self.exec(
+            "UPDATE slurm_tasks SET state = ?3, reason = ?4, exit_code = ?5, ended = 1, updated_at = ?6 WHERE submission = ?1 AND task_id = ?2",
+            params![submission, task_id, state, reason, exit_code, now()],
+        )
     }
 }
 
