@@ -176,3 +176,30 @@ fn changed_plan_adds_runs_and_says_so() {
     assert!(err.contains("changed config:"), "the changed key is named: {err}");
     assert!(dir.path().join("results/grow/plans/plan-002.toml").exists());
 }
+
+/// Voluntary context switches of the main thread of process `pid` (how often it went to sleep).
+fn main_thread_wakeups(pid: u32) -> u64 {
+    let status = std::fs::read_to_string(format!("/proc/{pid}/task/{pid}/status")).expect("status of the orchestrator's main thread");
+    status.lines().find_map(|l| l.strip_prefix("voluntary_ctxt_switches:")).expect("voluntary_ctxt_switches").trim().parse().expect("a count")
+}
+
+#[test]
+fn waiting_orchestrator_sleeps_until_a_worker_speaks_or_its_silence_deadline() {
+    let dir = tempfile::tempdir().expect("tmp");
+    let plan = write_plan(dir.path(), "sleep", &CONFIGS[..1], "silence_timeout_s = 5", 3);
+    let store = dir.path().join("results/sleep");
+    let child = tactile_with_fake_worker("hang_once:B1").arg("run").arg(&plan).env("EPOCH_S", "0.01").stderr(std::process::Stdio::piped()).spawn().expect("spawn");
+    // The worker reports epoch 1, then goes silent.
+    wait_until("epoch 1", Duration::from_secs(30), || {
+        store.join("runs").exists() && run_dirs(&store).first().is_some_and(|r| std::fs::read_to_string(r.join("logs/attempt-1.events.jsonl")).is_ok_and(|t| t.contains("\"epoch\", \"epoch\": 1")))
+    });
+    std::thread::sleep(Duration::from_millis(300));
+    let before = main_thread_wakeups(child.id());
+    std::thread::sleep(Duration::from_secs(2));
+    let woke = main_thread_wakeups(child.id()) - before;
+    let out = child.wait_with_output().expect("wait");
+    assert!(out.status.success(), "{}", text(&out));
+    assert!(woke <= 2, "the orchestrator woke {woke} times in 2 s of silence (a 5 Hz poll wakes 10 times)");
+    assert!(String::from_utf8_lossy(&out.stderr).contains("no output for 5 s"), "the silence deadline still ends the attempt: {}", text(&out));
+    assert_eq!(status_json(&store)["counts"]["done"], 1);
+}

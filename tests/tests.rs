@@ -2,7 +2,8 @@
 //!
 //! - `plan_check`: broken plans give located errors; good plans expand as documented.
 //! - `sweep_faults`: the local runner against a fake worker that crashes, hangs, talks nonsense
-//!   or is interrupted; `kill -9` of the orchestrator; the store lock; a changed plan.
+//!   or is interrupted; `kill -9` of the orchestrator; the store lock; a changed plan; an
+//!   orchestrator that sleeps while it waits.
 //! - `sweep_real`: a tiny sweep with the real Python worker (MuJoCo and PPO).
 //! - `sweep_slurm`: the Slurm backend against a real single-node Slurm started by the test.
 //! - `store_recovery`: a lost or unreadable index rebuilt from the run folders, torn results and

@@ -179,6 +179,11 @@ impl Observer for Progress {
             o.set_message(s);
         }
     }
+
+    fn tick_every(&self) -> Option<Duration> {
+        // Only a terminal's bar has a clock (the ETA) to redraw.
+        self.overall.as_ref().map(|_| Duration::from_secs(1))
+    }
 }
 
 impl Drop for Progress {

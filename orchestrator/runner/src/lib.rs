@@ -16,7 +16,7 @@ pub use local::{LocalBackend, LocalOptions};
 pub use slurm::{SlurmBackend, SlurmOptions};
 
 use std::path::Path;
-use std::sync::Arc;
+use std::sync::{Arc, Mutex};
 use std::sync::atomic::{AtomicUsize, Ordering};
 use tactile_store::Store;
 
@@ -78,19 +78,48 @@ pub trait Backend {
 }
 
 /// A stop request counter shared with a signal handler: 1 asks workers to checkpoint and stop,
-/// 2 or more kills them.
-#[derive(Debug, Clone, Default)]
-pub struct StopSignal(Arc<AtomicUsize>);
+/// 2 or more kills them. A running sweep sleeps until something happens, so a request also
+/// calls the waker it set ([`StopSignal::on_request`]).
+#[derive(Clone, Default)]
+pub struct StopSignal(Arc<StopInner>);
+
+/// A function called on every stop request.
+type Waker = Box<dyn Fn() + Send>;
+
+#[derive(Default)]
+struct StopInner {
+    requests: AtomicUsize,
+    waker: Mutex<Option<Waker>>,
+}
+
+impl std::fmt::Debug for StopSignal {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("StopSignal").field("requests", &self.requests()).finish()
+    }
+}
 
 impl StopSignal {
-    /// Ask for a stop (called from the signal handler).
+    /// Ask for a stop (called from the signal handler's thread), and wake the sweep.
     pub fn request(&self) {
-        self.0.fetch_add(1, Ordering::SeqCst);
+        self.0.requests.fetch_add(1, Ordering::SeqCst);
+        if let Ok(waker) = self.0.waker.lock()
+            && let Some(wake) = waker.as_ref()
+        {
+            wake();
+        }
     }
 
     /// Stop requests so far.
     pub fn requests(&self) -> usize {
-        self.0.load(Ordering::SeqCst)
+        self.0.requests.load(Ordering::SeqCst)
+    }
+
+    /// Call `wake` on every request from now on, instead of the waker set before (one sweep
+    /// runs at a time).
+    pub fn on_request(&self, wake: impl Fn() + Send + 'static) {
+        if let Ok(mut waker) = self.0.waker.lock() {
+            *waker = Some(Box::new(wake));
+        }
     }
 }
 
@@ -161,9 +190,16 @@ pub trait Observer {
     /// A line for the user about what the backend does beyond the runs' own events
     /// (submissions, reattachment, waiting for workers).
     fn note(&mut self, text: &str);
-    /// Called about five times a second so the observer can redraw.
+    /// Called about once per [`Observer::tick_every`] while the sweep runs, so the observer can
+    /// redraw.
     fn tick(&mut self, running: usize, queued: usize) {
         let _ = (running, queued);
+    }
+    /// How often the observer wants [`Observer::tick`]; `None` (the default) for never, so a
+    /// waiting orchestrator sleeps until a worker speaks or exits, a stop is requested or a
+    /// deadline (a silence timeout, a stop's grace) comes.
+    fn tick_every(&self) -> Option<std::time::Duration> {
+        None
     }
 }
 

@@ -1,5 +1,10 @@
 //! The local backend: one worker process per slot, fed from an ordered queue, with silence
 //! timeouts and a clean stop on request. How an attempt ends is [`crate::attempt`]'s.
+//!
+//! While workers run the orchestrator sleeps: it wakes when a worker writes a line or exits, when
+//! a stop is requested, at the earliest deadline (a worker's silence timeout, the end of a stop's
+//! grace), and as often as the observer asks to redraw; so its CPU time per run does not grow
+//! with the run's length.
 
 use crate::attempt::{Attempt, Ending, Next, Then};
 use crate::worker::{Pipe, Worker, WorkerCommand};
@@ -102,6 +107,14 @@ fn grace(options: &LocalOptions, worker: &Worker) -> Duration {
     if worker.timed_out { options.stop_grace.min(SILENT_GRACE) } else { options.stop_grace }
 }
 
+/// What wakes a sleeping local sweep.
+enum Wake {
+    /// A worker's line or exit.
+    Worker(usize, Pipe),
+    /// A stop was requested.
+    Stop,
+}
+
 /// A worker on an attempt.
 struct Slot {
     attempt: Attempt,
@@ -115,7 +128,7 @@ struct Sweep<'a> {
     queue: VecDeque<String>,
     slots: HashMap<usize, Slot>,
     next_slot: usize,
-    tx: mpsc::Sender<(usize, Pipe)>,
+    tx: mpsc::Sender<Wake>,
     outcome: SweepOutcome,
     stop_level: usize,
     freed_at: Option<Instant>,
@@ -123,9 +136,14 @@ struct Sweep<'a> {
 
 /// Run `queue` (run ids, in order) to completion, or until a stop is requested.
 pub fn run(store: &mut Store, queue: Vec<String>, options: &LocalOptions, observer: &mut dyn Observer, stop: &StopSignal) -> Result<SweepOutcome, RunnerError> {
-    let (tx, rx) = mpsc::channel::<(usize, Pipe)>();
+    let (tx, rx) = mpsc::channel::<Wake>();
+    let wake = tx.clone();
+    stop.on_request(move || {
+        let _ = wake.send(Wake::Stop);
+    });
     let mut sweep = Sweep { options, queue: queue.into(), slots: HashMap::new(), next_slot: 0, tx, outcome: SweepOutcome::default(), stop_level: 0, freed_at: None };
-    let mut last_tick = Instant::now();
+    let tick_every = observer.tick_every();
+    let mut next_tick = tick_every.map(|d| Instant::now() + d);
     loop {
         sweep.stop_requests(stop.requests(), observer);
         sweep.start_workers(store, observer)?;
@@ -134,13 +152,19 @@ pub fn run(store: &mut Store, queue: Vec<String>, options: &LocalOptions, observ
             break;
         }
 
-        // Lines and exits from workers.
+        // Sleep until something happens, then take everything that did.
+        let until = sweep.next_deadline().into_iter().chain(next_tick).min();
+        let first = match until {
+            Some(t) => rx.recv_timeout(t.saturating_duration_since(Instant::now())).ok(),
+            None => rx.recv().ok(),
+        };
         let mut exited: Vec<(usize, Option<i32>)> = Vec::new();
-        let first = rx.recv_timeout(Duration::from_millis(200)).ok();
-        for (slot, msg) in first.into_iter().chain(std::iter::from_fn(|| rx.try_recv().ok())) {
-            match msg {
-                Pipe::Exited(code) => exited.push((slot, code)),
-                Pipe::Line(line) => sweep.line(store, slot, &line, observer)?,
+        for wake in first.into_iter().chain(std::iter::from_fn(|| rx.try_recv().ok())) {
+            match wake {
+                Wake::Worker(slot, Pipe::Exited(code)) => exited.push((slot, code)),
+                Wake::Worker(slot, Pipe::Line(line)) => sweep.line(store, slot, &line, observer)?,
+                // Read at the top of the loop.
+                Wake::Stop => {}
             }
         }
         sweep.escalate();
@@ -148,9 +172,11 @@ pub fn run(store: &mut Store, queue: Vec<String>, options: &LocalOptions, observ
             sweep.exited(store, slot, code, observer)?;
         }
 
-        if last_tick.elapsed() > Duration::from_millis(200) {
+        if let (Some(every), Some(t)) = (tick_every, next_tick)
+            && Instant::now() >= t
+        {
             observer.tick(sweep.slots.len(), sweep.queue.len());
-            last_tick = Instant::now();
+            next_tick = Some(Instant::now() + every);
         }
     }
     Ok(sweep.outcome)
@@ -185,7 +211,11 @@ impl Sweep<'_> {
             let attempt = store.index().next_attempt(&run_id)?;
             let slot = self.next_slot;
             self.next_slot += 1;
-            let worker = Worker::spawn(&self.options.command, paths.root(), &paths.attempt_stderr(attempt), slot, self.tx.clone())?;
+            let tx = self.tx.clone();
+            let send = move |pipe| {
+                let _ = tx.send(Wake::Worker(slot, pipe));
+            };
+            let worker = Worker::spawn(&self.options.command, paths.root(), &paths.attempt_stderr(attempt), send)?;
             if let Some(t) = self.freed_at.take() {
                 self.outcome.handoffs.push(t.elapsed());
             }
@@ -214,15 +244,28 @@ impl Sweep<'_> {
         let options = self.options;
         for s in self.slots.values_mut() {
             if let Some(sent) = s.worker.stop_sent
-                && now.duration_since(sent) > grace(options, &s.worker)
+                && now >= sent + grace(options, &s.worker)
             {
                 s.worker.kill();
             }
-            if s.worker.stop_sent.is_none() && now.duration_since(s.worker.last_heard) > options.silence_timeout {
+            if s.worker.stop_sent.is_none() && now >= s.worker.last_heard + options.silence_timeout {
                 s.worker.timed_out = true;
                 s.worker.request_stop();
             }
         }
+    }
+
+    /// The earliest moment [`Sweep::escalate`] has something to do: a worker's silence timeout,
+    /// or the end of the grace of one asked to stop (a killed worker's exit wakes the sweep).
+    fn next_deadline(&self) -> Option<Instant> {
+        self.slots
+            .values()
+            .filter(|s| !s.worker.killed)
+            .map(|s| match s.worker.stop_sent {
+                Some(sent) => sent + grace(self.options, &s.worker),
+                None => s.worker.last_heard + self.options.silence_timeout,
+            })
+            .min()
     }
 
     /// The worker in `slot` exited with `code`: end its attempt.

@@ -4,7 +4,6 @@ use crate::{sys, RunnerError};
 use std::io::{BufRead, BufReader, Read, Seek, SeekFrom};
 use std::path::Path;
 use std::process::{Child, Command, Stdio};
-use std::sync::mpsc::Sender;
 use std::time::Instant;
 
 /// The command that trains one run; `--run-dir DIR` is appended.
@@ -35,7 +34,7 @@ pub enum Pipe {
 }
 
 /// A running worker. Its thread owns the child process: it forwards stdout lines, then waits for
-/// the exit and reports it, so the runner wakes up the moment a worker ends.
+/// the exit and reports it, so the runner wakes up the moment a worker speaks or ends.
 pub struct Worker {
     /// Its pid (also its process group id).
     pub pid: u32,
@@ -45,12 +44,14 @@ pub struct Worker {
     pub stop_sent: Option<Instant>,
     /// Killed for silence.
     pub timed_out: bool,
+    /// Sent SIGKILL (its exit is on the way).
+    pub killed: bool,
 }
 
 impl Worker {
     /// Start `cmd --run-dir run_dir` in its own process group with stderr going to `stderr_file`,
-    /// and a thread that forwards its stdout lines as `(slot, Pipe)` on `tx`.
-    pub fn spawn(cmd: &WorkerCommand, run_dir: &Path, stderr_file: &Path, slot: usize, tx: Sender<(usize, Pipe)>) -> Result<Worker, RunnerError> {
+    /// and a thread that hands its stdout lines, then its exit, to `send`.
+    pub fn spawn(cmd: &WorkerCommand, run_dir: &Path, stderr_file: &Path, send: impl Fn(Pipe) + Send + 'static) -> Result<Worker, RunnerError> {
         if let Some(dir) = stderr_file.parent() {
             std::fs::create_dir_all(dir).map_err(|e| RunnerError::Io { context: format!("creating {}", dir.display()), source: e })?;
         }
@@ -69,8 +70,8 @@ impl Worker {
         let mut child = command.spawn().map_err(|e| RunnerError::Spawn { program: cmd.display(), source: e })?;
         let pid = child.id();
         let stdout = child.stdout.take();
-        std::thread::spawn(move || forward(child, stdout, slot, &tx));
-        Ok(Worker { pid, last_heard: Instant::now(), stop_sent: None, timed_out: false })
+        std::thread::spawn(move || forward(child, stdout, &send));
+        Ok(Worker { pid, last_heard: Instant::now(), stop_sent: None, timed_out: false, killed: false })
     }
 
     /// Ask the worker to checkpoint and stop (SIGTERM to its group), once.
@@ -84,19 +85,20 @@ impl Worker {
     /// Kill the worker's group.
     pub fn kill(&mut self) {
         sys::signal_group(self.pid, sys::SIGKILL);
+        self.killed = true;
     }
 }
 
-fn forward(mut child: Child, stdout: Option<std::process::ChildStdout>, slot: usize, tx: &Sender<(usize, Pipe)>) {
+fn forward(mut child: Child, stdout: Option<std::process::ChildStdout>, send: &impl Fn(Pipe)) {
     if let Some(out) = stdout {
         for line in BufReader::new(out).lines() {
             let Ok(line) = line else { break };
-            // A closed channel means the runner is gone; keep reading so the worker never blocks.
-            let _ = tx.send((slot, Pipe::Line(line)));
+            // If the runner is gone, `send` goes nowhere; keep reading so the worker never blocks.
+            send(Pipe::Line(line));
         }
     }
     let code = child.wait().ok().and_then(|s| s.code());
-    let _ = tx.send((slot, Pipe::Exited(code)));
+    send(Pipe::Exited(code));
 }
 
 /// The last `max` bytes of a file, as text (for keeping a crashed worker's stderr in the index).

@@ -21,6 +21,7 @@ use cli::JobState;
 use std::collections::{BTreeSet, HashMap, HashSet};
 use std::io::{Read, Seek, SeekFrom};
 use std::path::{Path, PathBuf};
+use std::sync::mpsc;
 use std::time::{Duration, Instant};
 use tactile_core::plan::SlurmSettings;
 use tactile_core::protocol::EXIT_INTERRUPTED;
@@ -232,6 +233,11 @@ impl Backend for SlurmBackend {
 pub fn run(store: &mut Store, queue: Vec<String>, options: &SlurmOptions, observer: &mut dyn Observer, stop: &StopSignal) -> Result<SweepOutcome, SlurmError> {
     let mut sweep = Sweep::new(store, options, observer)?;
     sweep.queue(store, queue)?;
+    // Between looks at the queue the orchestrator sleeps; a stop request wakes it at once.
+    let (wake, woken) = mpsc::channel::<()>();
+    stop.on_request(move || {
+        let _ = wake.send(());
+    });
     loop {
         if stop.requests() > 0 {
             sweep.outcome.interrupted = true;
@@ -242,12 +248,12 @@ pub fn run(store: &mut Store, queue: Vec<String>, options: &SlurmOptions, observ
         if sweep.watched.is_empty() {
             break;
         }
-        // Sleep in short steps, so Ctrl-C is answered at once.
         let until = Instant::now() + Duration::from_secs(options.settings.poll_s);
-        while Instant::now() < until && stop.requests() == 0 {
+        while stop.requests() == 0 && Instant::now() < until {
             let running = sweep.watched.values().filter(|w| w.task.state.as_deref() == Some("RUNNING")).count();
             observer.tick(running, sweep.watched.len() - running);
-            std::thread::sleep(Duration::from_millis(200));
+            let next = observer.tick_every().map_or(until, |every| until.min(Instant::now() + every));
+            let _ = woken.recv_timeout(next.saturating_duration_since(Instant::now()));
         }
     }
     let cancelled = sweep.outcome.cancelled;
