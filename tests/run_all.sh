@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
-# Every test of the project: Rust unit and integration tests, then the Python worker's tests.
-# It sets up the worker environment first (created on first use, reused afterwards), so the
-# integration tests run the real worker, and asks them to fail rather than skip without it.
+# Every test of the project: Rust unit and integration tests, the Python package's lint and type
+# checks, then the Python worker's tests. It sets up the worker environment first (created on first
+# use, reused afterwards), so the integration tests run the real worker, and asks them to fail
+# rather than skip without it. With CI set (as .ci/run sets it), a skipped Python test fails too.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -9,4 +10,6 @@ cargo build --locked
 cargo run --locked --quiet -- setup
 export TACTILE_REQUIRE_WORKER=1
 cargo test --locked
-.tactile/venv/bin/python -m pytest python_worker/tests -q -p no:cacheprovider
+py=.tactile/venv/bin/python
+(cd python_worker && "../$py" -m ruff check . && "../$py" -m mypy && "../$py" -m mypy.stubtest tactile._core)
+"$py" -m pytest python_worker/tests -q -p no:cacheprovider

@@ -62,10 +62,9 @@ def env_factory(kind: str) -> Any:
 
 def measure(kind: str, num_envs: int, horizon: int, epochs: int, warmup: int, dense: int, lstm: int, seed: int) -> dict[str, Any]:
     from tactile.learn.learner import LearnerConfig
-    from tactile.shared.protocol_io import Protocol
-    from tactile.learn.inputs import read_spec
-    from tactile.shared.runfolder import RunPaths
     from tactile.learn.trainer import Trainer
+    from tactile.shared.protocol_io import Protocol
+    from tactile.shared.runfolder import RunPaths
 
     spec = make_spec(num_envs, horizon, epochs, dense, lstm, seed)
     with tempfile.TemporaryDirectory(prefix="bench-train-") as d:

@@ -14,8 +14,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from tactile.shared import analysis
-from tactile.shared import core
+from tactile.shared import analysis, core
 
 
 def test_smooth_and_score_match_the_worker_result() -> None:
@@ -50,7 +49,7 @@ def test_additive_model_finds_a_planted_best_region() -> None:
     rng = random.Random(0)
     names = core.region_names()
     runs = []
-    for i in range(60):
+    for _ in range(60):
         regs = rng.sample(names, 5)
         base = 20.0 + 3.0 * ("THpalm" in regs) - 2.0 * ("FFmid" in regs)
         for seed in range(2):
@@ -98,7 +97,7 @@ def test_handpaint_renders_a_png(tmp_path: Path) -> None:
     try:
         img = handpaint.render(values, width=320, height=240)
     except RuntimeError as e:  # no OpenGL context on this machine
-        pytest.skip(f"offscreen rendering unavailable: {e}")
+        pytest.skip(f"offscreen rendering unavailable ({e}); install OSMesa: apt-get install libosmesa6")
     assert img.shape == (240, 320, 3)
     # The painted patches bring the scale's colours: the best region's yellow is in the image.
     yellow = (np.abs(img.astype(int) - np.array([253, 231, 37])).sum(axis=2) < 60).sum()

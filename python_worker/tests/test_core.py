@@ -1,16 +1,15 @@
-"""The shared definitions reach Python from the Rust core, and the stubs describe the module."""
+"""The shared definitions reach Python from the Rust core (the stubs are checked against the module by
+``mypy.stubtest`` in tests/run_all.sh), and Python declares no copy of them."""
 
 from __future__ import annotations
 
 import ast
-import re
 from pathlib import Path
 
 import pytest
 
 from tactile import _core
 from tactile.shared import core, settings
-
 
 PACKAGE = Path(core.__file__).resolve().parents[1]
 
@@ -55,13 +54,6 @@ def test_python_declares_no_copy_of_the_cores_definitions():
 def test_the_copy_check_finds_copies():
     bad = 'NUM_REGIONS = 19\nclass T:\n    control_dt: float = 0.05\nX = "metrics.jsonl"\ndef f():\n    """region: in a docstring is fine"""\n'
     assert copies_in(bad, "bad.py") == ["bad.py: literal 'metrics.jsonl'", "bad.py: class T declares setting `control_dt`", "bad.py: NUM_REGIONS = 19"]
-
-
-def test_stubs_list_exactly_what_the_native_module_exports():
-    stub = (PACKAGE / "_core.pyi").read_text()
-    declared = set(re.findall(r"^def (\w+)\(", stub, re.M)) | set(re.findall(r"^(\w+): ", stub, re.M))
-    exported = {n for n in dir(_core) if not n.startswith("_")}
-    assert declared == exported
 
 
 def test_catalog_views():

@@ -10,8 +10,8 @@ import mujoco
 import numpy as np
 import pytest
 
-from tactile.sim import constants as C
 from tactile.shared import core
+from tactile.sim import constants as C
 from tactile.sim.env import ENV_ID, TactileVectorEnv, make_batch_env
 from tactile.sim.scene import scene_hash
 
@@ -74,7 +74,7 @@ def test_reset_pose_is_open_and_object_above_palm():
     # per-env randomisation: each env has its own model
     masses = [m.body_mass[env.obj_body] for m in env.models]
     assert len(set(masses)) == 3 and all(0.5 * 0.058 <= x <= 1.5 * 0.058 for x in masses)
-    d, m, p = env.datas[0], env.models[0], env.params[0]
+    d, p = env.datas[0], env.params[0]
     R = d.xmat[env.obj_body].reshape(3, 3)
     np.testing.assert_allclose(d.xipos[env.obj_body] - d.xpos[env.obj_body], R @ p.com, atol=1e-12)
     assert np.linalg.norm(p.com) > 0
@@ -96,7 +96,7 @@ def test_frame_keys_and_shapes():
     assert set(f) == {
         "time", "step", "joint_names", "qpos", "ctrl", "object_pos", "object_quat", "target_pos",
         "target_quat", "region_names", "active", "region_wrench", "region_pos", "region_quat",
-        "body_names", "body_names", "body_pos", "body_quat", "object_shape", "object_size",
+        "body_names", "body_pos", "body_quat", "object_shape", "object_size",
     }  # fmt: skip
     assert len(f["joint_names"]) == 24 and f["qpos"].shape == (24,) and f["ctrl"].shape == (20,)
     assert f["region_wrench"].shape == (19, 6) and f["region_pos"].shape == (19, 3) and f["region_quat"].shape == (19, 4)

@@ -5,12 +5,12 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import torch
-from dummy_env import DummyBatchEnv
 
-from tactile.shared import core
-
-from tactile.sim.batch import StepResult
 from tactile.learn.learner import CS_AVERAGING, BatchVecEnv, EpochStats, LearnerConfig, build_agent
+from tactile.shared import core
+from tactile.sim.batch import StepResult
+
+from dummy_env import DummyBatchEnv
 
 torch.set_num_threads(1)
 

@@ -6,12 +6,12 @@ from __future__ import annotations
 import io
 import json
 
-import pytest
 import torch
-from dummy_env import make_spec, write_spec
 
-from tactile.shared.protocol_io import Protocol
 from tactile.learn.train import run_train
+from tactile.shared.protocol_io import Protocol
+
+from dummy_env import make_spec, write_spec
 
 torch.set_num_threads(1)
 

@@ -14,7 +14,7 @@ from mcap_protobuf.decoder import DecoderFactory
 from tactile.episodes import proto
 from tactile.episodes.recording import CHANNELS, PER_STEP_TOPICS, EpisodeRecorder, read_episode
 
-from dummy_env import BODIES, DT, JOINTS, REGIONS, make_frame, unit_quats
+from dummy_env import BODIES, DT, JOINTS, REGIONS, make_frame
 
 N_STEPS = 30
 SUCCESS_STEPS = {7, 19}
@@ -276,12 +276,11 @@ def test_time_base_offsets_log_times(tmp_path):
 def test_exception_mid_episode_leaves_no_file(tmp_path):
     path = tmp_path / "crash.mcap"
     rng = np.random.default_rng(0)
-    with pytest.raises(RuntimeError, match="simulated crash"):
-        with EpisodeRecorder(path, METADATA) as rec:
-            for step in range(5):
-                rec.add_step(make_frame(step, rng), np.zeros(20), {"dist": -1.0}, False, False)
-            assert rec.tmp_path.exists()
-            raise RuntimeError("simulated crash")
+    with pytest.raises(RuntimeError, match="simulated crash"), EpisodeRecorder(path, METADATA) as rec:
+        for step in range(5):
+            rec.add_step(make_frame(step, rng), np.zeros(20), {"dist": -1.0}, False, False)
+        assert rec.tmp_path.exists()
+        raise RuntimeError("simulated crash")
     assert list(tmp_path.iterdir()) == []
 
 
@@ -290,9 +289,8 @@ def test_bad_frame_inside_with_leaves_no_file(tmp_path):
     rng = np.random.default_rng(0)
     frame = make_frame(0, rng)
     frame["region_wrench"] = frame["region_wrench"][:, :3]
-    with pytest.raises(ValueError, match=r"region_wrench.*\(19, 6\)"):
-        with EpisodeRecorder(path, METADATA) as rec:
-            rec.add_step(frame, np.zeros(20), {}, False, False)
+    with pytest.raises(ValueError, match=r"region_wrench.*\(19, 6\)"), EpisodeRecorder(path, METADATA) as rec:
+        rec.add_step(frame, np.zeros(20), {}, False, False)
     assert list(tmp_path.iterdir()) == []
 
 

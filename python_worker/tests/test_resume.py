@@ -9,11 +9,12 @@ import subprocess
 
 import pytest
 import torch
-from dummy_env import make_dummy_batch_env, make_spec, worker_command, write_spec
 
+from tactile.learn.train import run_train
 from tactile.shared import core
 from tactile.shared.protocol_io import Protocol
-from tactile.learn.train import run_train
+
+from dummy_env import make_dummy_batch_env, make_spec, worker_command, write_spec
 
 torch.set_num_threads(1)
 
@@ -43,8 +44,8 @@ def reference(tmp_path_factory):
 
 def start_worker(run_dir):
     write_spec(run_dir, SPEC)
-    err = open(run_dir.parent / f"{run_dir.name}.stderr", "w")
-    return subprocess.Popen(worker_command(run_dir), stdout=subprocess.PIPE, stderr=err, text=True)
+    with open(run_dir.parent / f"{run_dir.name}.stderr", "w") as err:  # the child keeps its own descriptor
+        return subprocess.Popen(worker_command(run_dir), stdout=subprocess.PIPE, stderr=err, text=True)
 
 
 def read_until(proc, predicate):
@@ -94,8 +95,9 @@ def test_sigkill_after_a_checkpoint_resumes_from_it_and_matches(tmp_path, refere
 
 
 def test_real_env_tiny_run_and_resume_are_bit_identical(tmp_path):
-    from tactile.sim import env as env_mod
     import os
+
+    from tactile.sim import env as env_mod
 
     spec = make_spec(epochs=4, num_envs=4, horizon=16, checkpoint_every=2, eval_every=2, eval_episodes=1, seed=2,
                      learner={"dense_units": 64, "lstm_units": 64})

@@ -8,8 +8,8 @@ import mujoco
 import numpy as np
 import pytest
 
-from tactile.sim import constants as C
 from tactile.shared import core
+from tactile.sim import constants as C
 from tactile.sim.scene import ObjectSpec, SceneError, build_scene, com_inertia, compile_spec, compose, scene_hash
 
 

@@ -7,8 +7,8 @@ import mujoco
 import numpy as np
 import pytest
 
-from tactile.sim import constants as C
 from tactile.shared import core
+from tactile.sim import constants as C
 from tactile.sim.envcheck import drop_and_settle
 from tactile.sim.scene import build_scene
 from tactile.sim.sensors import RegionLayout, add_noise, python_region_wrench, read_regions, to_site_frame, world_force

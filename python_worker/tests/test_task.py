@@ -106,7 +106,7 @@ def test_near_targets_are_at_the_drawn_angle():
     rng = np.random.default_rng(0)
     q = quat.uniform(rng, 1)[0]
     angles = [float(quat.angle_between(quat.near(rng, q, (0.4, 0.8)), q)) for _ in range(200)]
-    assert 0.4 - 1e-9 <= min(angles) and max(angles) <= 0.8 + 1e-9
+    assert min(angles) >= 0.4 - 1e-9 and max(angles) <= 0.8 + 1e-9
 
 
 def test_drop_when_too_low_and_no_success_while_dropped():

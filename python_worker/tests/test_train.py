@@ -9,13 +9,14 @@ import signal
 
 import pytest
 import torch
-from dummy_env import DummyBatchEnv, make_dummy_batch_env, make_spec, protocol_lines, write_spec
 
 from tactile.learn import checkpoint
-from tactile.shared import core
-from tactile.shared.protocol_io import Protocol
 from tactile.learn.evaluate import run_evaluate
 from tactile.learn.train import run_train
+from tactile.shared import core
+from tactile.shared.protocol_io import Protocol
+
+from dummy_env import DummyBatchEnv, make_dummy_batch_env, make_spec, protocol_lines, write_spec
 
 torch.set_num_threads(1)
 

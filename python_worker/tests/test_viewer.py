@@ -16,8 +16,6 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-import rerun as rr
-
 from tactile.episodes import viewer
 
 RERUN = viewer.find_viewer()
@@ -28,9 +26,9 @@ def make_run(run_dir: str | os.PathLike[str], steps: int = STEPS, seed: int = 0,
     """A run folder with one recorded episode of the real environment (random actions): ``steps``
     steps, or fewer when the episode ends first; a success at step 5 and a drop at the last step
     are marked by hand. ``episode_length(run_dir)`` is the number of steps recorded."""
+    from tactile.episodes.recording import EpisodeRecorder
     from tactile.shared import core
     from tactile.sim.env import make_batch_env
-    from tactile.episodes.recording import EpisodeRecorder
 
     run_dir = Path(run_dir)
     run_dir.mkdir(parents=True, exist_ok=True)

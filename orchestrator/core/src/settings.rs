@@ -56,6 +56,8 @@ pub enum Kind {
         /// Upper bound of `hi`.
         max: f64,
     },
+    /// A non-zero vector `[x, y, z]` (a direction; the worker normalises it).
+    Vec3,
     /// Three `[lo, hi]` ranges (x, y, z) within `[-bound, bound]`, or unset.
     Box3 {
         /// Largest absolute value.
@@ -78,6 +80,8 @@ pub enum Default {
     Str(&'static str),
     /// `[lo, hi]`.
     Range(f64, f64),
+    /// `[x, y, z]`.
+    Vec3([f64; 3]),
     /// No value (`null` in JSON): the documented fallback applies.
     Unset,
     /// An empty table.
@@ -92,6 +96,7 @@ impl Default {
             Default::Float(x) => Value::from(x),
             Default::Str(s) => Value::from(s),
             Default::Range(a, b) => Value::from(vec![a, b]),
+            Default::Vec3(v) => Value::from(v.to_vec()),
             Default::Unset => Value::Null,
             Default::EmptyTable => Value::Object(Map::new()),
         }
@@ -104,6 +109,7 @@ impl Default {
             Default::Float(x) => format_float(x),
             Default::Str(s) => format!("\"{s}\""),
             Default::Range(a, b) => format!("[{}, {}]", format_float(a), format_float(b)),
+            Default::Vec3([x, y, z]) => format!("[{}, {}, {}]", format_float(x), format_float(y), format_float(z)),
             Default::Unset => "unset".into(),
             Default::EmptyTable => "{}".into(),
         }
@@ -245,6 +251,15 @@ fn check_value(s: &Setting, v: &Value) -> Result<Value, String> {
             let [lo, hi] = pair(v, min, max)?;
             Ok(Value::from(vec![lo, hi]))
         }
+        Kind::Vec3 => {
+            let a = v.as_array().filter(|a| a.len() == 3).ok_or_else(|| format!("expects [x, y, z], found {v}"))?;
+            let xyz: Result<Vec<f64>, String> = a.iter().map(|x| float_in(x, -1e3, 1e3, false)).collect();
+            let xyz = xyz?;
+            if xyz.iter().all(|x| *x == 0.0) {
+                return Err("expects a non-zero direction, found [0, 0, 0]".into());
+            }
+            Ok(Value::from(xyz))
+        }
         Kind::Box3 { bound } => {
             if v.is_null() {
                 return Ok(Value::Null);
@@ -349,6 +364,7 @@ fn type_text(kind: &Kind) -> String {
         }
         Kind::Choice { choices } => format!("one of {}", quoted(choices)),
         Kind::Range { min, max } => format!("[lo, hi] within [{min}, {max}]"),
+        Kind::Vec3 => "[x, y, z], non-zero".into(),
         Kind::Box3 { bound } => format!("[[lo, hi] x 3] within ±{bound}, or unset"),
         Kind::Table => "table".into(),
     }
@@ -421,8 +437,9 @@ pub const TASK: Schema = Schema {
         num("spawn_clearance", 0.0, 0.2, 0.01, RESET, "Height of the object's lowest point above the palm surface at spawn, m (the study: 'dropped slightly above it')."),
         b("random_object_rotation", true, RESET, "Initial object orientation uniform on SO(3) (IGE §1.6 uses rotations about x then y)."),
         Setting { key: "goal_pos_range", kind: Kind::Box3 { bound: 0.2 }, default: Default::Unset, group: RESET, doc: "Target position = the object's nominal resting point + U(range) per world axis, m; unset = the object's measured hold region (`hold_region` in `mjcf/objects.toml`: where it comes to rest on the hand under the reset distribution). GR §2.4 uses [[-0.04, 0.04], [-0.06, 0.02], [0, 0.06]] for the egg, out of reach of a resting ball." },
-        choice("goal_rotation", &["uniform", "near"], "uniform", RESET, "`uniform`: target orientations uniform on SO(3) (the study: 'randomly sampled'; IGE §1.6). `near`: the object's current orientation turned by an angle U(`goal_angle_range`) about a uniformly random axis (easier rungs of the learning ladder, docs/training.md)."),
-        range("goal_angle_range", 0.0, PI, 0.0, PI, RESET, "Angle of `near` targets from the object's orientation when they are drawn, rad."),
+        choice("goal_rotation", &["uniform", "near", "axis"], "uniform", RESET, "`uniform`: target orientations uniform on SO(3) (the study: 'randomly sampled'; IGE §1.6). `near`: the object's current orientation turned by an angle U(`goal_angle_range`) about a uniformly random axis; `axis`: the same about the fixed world axis `goal_axis`, always the same way round (easier rungs of the learning ladder, docs/training.md)."),
+        range("goal_angle_range", 0.0, PI, 0.0, PI, RESET, "Angle of `near` and `axis` targets from the object's orientation when they are drawn, rad."),
+        Setting { key: "goal_axis", kind: Kind::Vec3, default: Default::Vec3([0.0, 0.0, 1.0]), group: RESET, doc: "World axis of `axis` targets (normalised; +z is up, out of the palm)." },
         choice("obs_space", OBS_SPACES, "study", OBS, "Base observation: `study` (52: fingertips 15, object position 3 and orientation 4, target position 3, object - target 3, relative orientation 4, last action 20; our decomposition of the study's '52-dimensional' space), `study_joints` (100: + 24 joint angles + 24 joint velocities × `joint_vel_scale`), `openai` (42, IGE §1.3)."),
         choice("position_points", POSITION_POINTS, "fingertips", OBS, "The five points of the position block: `fingertips` = origins of the distal body frames (IGE §1.3), `tip_sites` = OpenAI's `robot0:S_*tip` marker sites (2.6 cm further out), or a row of region centres (`distal`, `middle`, `proximal`, `palm`), which the latitude design sets per configuration so that positions move with the touch sensors, as the study did."),
         choice("touch", TOUCH_MODES, "skin", OBS, "What a region feels: `skin` = every contact on the link's skin, finger on finger included (as a real skin does); `object` = the link's own contacts with the object only (from MuJoCo's contact list, about 15 % slower per env step); `object_native` = native sensors with `body2 = object`, fast but a contact where the boxes of neighbouring links overlap counts twice. With an exploring policy most of the skin's force is self-contact (docs/environment.md)."),

@@ -65,8 +65,8 @@ from mcap.writer import Writer as McapWriter
 from mcap_protobuf.decoder import DecoderFactory
 from mcap_protobuf.schema import build_file_descriptor_set
 
-from tactile.episodes.proto import episode_file_descriptor_set, episode_messages
 from tactile.episodes.colours import INACTIVE_RGBA, force_rgb
+from tactile.episodes.proto import episode_file_descriptor_set, episode_messages
 from tactile.shared import core
 from tactile.shared import quat as Q
 from tactile.shared.fsio import fsync_dir
@@ -755,13 +755,9 @@ _PACKED_TYPES = {
 def _point_cloud(points: np.ndarray, stamp: Timestamp) -> PointCloud:
     """A ``foxglove.PointCloud`` in ``world`` of a structured array (packed, little-endian)."""
     dt = points.dtype
-    assert dt.names is not None
-    fields = [
-        PackedElementField(
-            name=name, offset=dt.fields[name][1], type=_PACKED_TYPES[dt.fields[name][0]]
-        )
-        for name in dt.names
-    ]
+    assert dt.names is not None and dt.fields is not None
+    layout = dt.fields
+    fields = [PackedElementField(name=name, offset=layout[name][1], type=_PACKED_TYPES[layout[name][0]]) for name in dt.names]
     return PointCloud(
         timestamp=stamp,
         frame_id=WORLD_FRAME,
@@ -845,7 +841,8 @@ def _pose_in_frame(pos: Any, quat: Any, stamp: Timestamp) -> PoseInFrame:
     )
 
 
-def _log(stamp: Timestamp, level: int, text: str) -> Log:
+def _log(stamp: Timestamp, level: Any, text: str) -> Log:
+    """A ``foxglove.Log`` line; ``level`` is a ``Log.Level`` value."""
     return Log(timestamp=stamp, level=level, message=text, name="tactile.episode")
 
 

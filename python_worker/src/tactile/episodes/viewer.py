@@ -386,7 +386,7 @@ def log_episode(rec: Any, run: Run, ep: dict[str, Any], style: Style) -> LoggedE
         path = _path("world", name)
         shape_path = path + "/shape"
         # The target is a ghost: a translucent fill with a wireframe, same shape.
-        fill = "solid" if name == "object" else "transparentfillmajorwireframe"
+        fill = rr.components.FillMode.Solid if name == "object" else rr.components.FillMode.TransparentFillMajorWireframe
         if shape == "box":
             rec.log(shape_path, rr.Boxes3D(half_sizes=[half], centers=[gpos], quaternions=[gq_xyzw], colors=[color], fill_mode=fill), static=True)
         else:
@@ -492,6 +492,16 @@ def pose_errors(ep: dict[str, Any]) -> dict[str, np.ndarray] | None:
     return {"pos_error": np.asarray(pos_err, dtype=np.float64), "rot_error": np.asarray(rot_err, dtype=np.float64)}
 
 
+def _json_or_text(value: Any) -> Any:
+    """MCAP metadata values are strings: JSON where the recorder wrote a structure, else text."""
+    if not isinstance(value, str):
+        return value
+    try:
+        return json.loads(value)
+    except ValueError:
+        return value
+
+
 def _numeric_columns(rows: list[dict[str, Any]], prefix: str = "") -> dict[str, list[tuple[int, float]]]:
     cols: dict[str, list[tuple[int, float]]] = {}
     for k, r in enumerate(rows):
@@ -560,18 +570,8 @@ def send_properties(rec: Any, run: Run, ep: dict[str, Any] | None, episode_path:
 
     spec = run.spec or {}
     meta = ep["metadata"].get("tactile.run", {}) if ep else {}
-    cfg = spec.get("config", meta.get("config", ""))
-    if isinstance(cfg, str):
-        try:
-            cfg = json.loads(cfg)
-        except ValueError:
-            pass
-    obj = spec.get("object", meta.get("object", ""))
-    if isinstance(obj, str):
-        try:
-            obj = json.loads(obj)
-        except ValueError:
-            pass
+    cfg = _json_or_text(spec.get("config", meta.get("config", "")))
+    obj = _json_or_text(spec.get("object", meta.get("object", "")))
     props: dict[str, Any] = {
         "run_id": str(spec.get("run_id") or meta.get("run_id") or run.name),
         "config": cfg.get("label", cfg.get("id", "")) if isinstance(cfg, dict) else str(cfg),
@@ -748,18 +748,18 @@ def run(args: argparse.Namespace) -> int:
             # One viewer process for every recording (it keeps running after we exit; an
             # already running viewer on the port is reused).
             rr.init(APP_ID, spawn=False)  # module-level spawn needs an enabled global recording
-            rr.spawn(connect=False, executable_path=viewer, hide_welcome_screen=True)  # type: ignore[possibly-undefined]
-        recs = []
+            rr.spawn(connect=False, executable_path=viewer, hide_welcome_screen=True)
+        recs: list[tuple[Any, Run | None, dict[str, Any] | None, Path | None]] = []
         if args.curves:
             rec = rr.RecordingStream(APP_ID, send_properties=True)
             rec.send_recording_name("learning curves: " + ", ".join(r.name for r, _ in targets))
             recs.append((rec, None, None, None))
         else:
-            for (run_, ep_path), ep in zip(targets, episodes):
+            for (target_run, target_path), ep in zip(targets, episodes):
                 rec = rr.RecordingStream(APP_ID, send_properties=True)
                 meta = ep["metadata"].get("tactile.run", {}) if ep else {}
-                rec.send_recording_name(f"{run_.name} epoch {meta.get('epoch', '?')} episode {meta.get('episode', '?')}")
-                recs.append((rec, run_, ep, ep_path))
+                rec.send_recording_name(f"{target_run.name} epoch {meta.get('epoch', '?')} episode {meta.get('episode', '?')}")
+                recs.append((rec, target_run, ep, target_path))
         for k, (rec, run_, ep, ep_path) in enumerate(recs):
             bp = blueprint(args.curves, ep is not None, camera(ep))
             if args.save is not None:

@@ -53,8 +53,8 @@ def save(directory: Path, epoch: int, state: dict[str, Any], keep: int = KEEP) -
     for _, old in list_checkpoints(directory)[:-keep]:
         try:
             old.unlink()
-        except OSError:
-            pass
+        except OSError as e:  # an old checkpoint left behind costs disk, not correctness
+            print(f"warning: could not remove the old checkpoint {old}: {e}", file=sys.stderr)
     return final
 
 

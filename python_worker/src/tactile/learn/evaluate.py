@@ -21,11 +21,11 @@ import torch
 from tactile.episodes.recording import EpisodeRecorder
 from tactile.learn import checkpoint
 from tactile.learn.inputs import BadInput, EnvFactory, StopFlag, check_writable, default_env_factory, guarded, read_spec
-from tactile.shared.runfolder import RunPaths
 from tactile.learn.learner import BatchVecEnv, build_agent
 from tactile.learn.metrics import clean
 from tactile.shared import core
 from tactile.shared.protocol_io import Protocol, protocol_stdout
+from tactile.shared.runfolder import RunPaths
 
 EVAL_SEED_OFFSET = 1_000_003
 """Evaluation envs are seeded ``seed + EVAL_SEED_OFFSET * (epoch + 1)`` (apart from training's)."""

@@ -10,13 +10,12 @@ import sys
 import traceback
 from collections.abc import Callable
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Any
 
 from tactile.learn.learner import LearnerConfig
 from tactile.shared import core
-from tactile.shared.runfolder import RunPaths
 from tactile.shared.protocol_io import Protocol
+from tactile.shared.runfolder import RunPaths
 from tactile.sim.task import TaskConfig
 
 EnvFactory = Callable[..., Any]

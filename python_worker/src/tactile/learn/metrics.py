@@ -15,6 +15,7 @@ from typing import Any
 
 from tactile.shared.fsio import atomic_write_text
 
+
 def clean(value: Any) -> Any:
     """JSON-safe copy: non-finite floats become ``None``, numpy/torch scalars become numbers."""
     if isinstance(value, dict):

@@ -8,9 +8,9 @@ from pathlib import Path
 from typing import Any
 
 from tactile.learn.inputs import EnvFactory, StopFlag, check_writable, default_env_factory, guarded, read_spec
-from tactile.shared.runfolder import RunPaths
 from tactile.learn.trainer import Trainer
 from tactile.shared.protocol_io import Protocol, protocol_stdout
+from tactile.shared.runfolder import RunPaths
 
 
 def run_train(run_dir: Path, proto: Protocol, env_factory: EnvFactory | None = None) -> int:

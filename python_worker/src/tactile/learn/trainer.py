@@ -21,12 +21,12 @@ import torch
 from tactile.learn import checkpoint
 from tactile.learn.evaluate import EVAL_SEED_OFFSET, EpisodeBatch, EpisodeSession, run_episodes
 from tactile.learn.inputs import BadInput, EnvFactory, RunInputs, StopFlag
-from tactile.shared.runfolder import RunPaths
 from tactile.learn.learner import BatchVecEnv, EpochAbandoned, build_agent, learner_version, seed_everything
 from tactile.learn.metrics import MetricsLog, clean
 from tactile.shared import core
 from tactile.shared.fsio import atomic_write_text
 from tactile.shared.protocol_io import Protocol
+from tactile.shared.runfolder import RunPaths
 
 CHECKPOINT_FORMAT = 2
 """Bump when the checkpoint's content changes (2: the separate value network's state)."""

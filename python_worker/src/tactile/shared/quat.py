@@ -65,6 +65,12 @@ def near(rng: np.random.Generator, q: np.ndarray, angle_range: tuple[float, floa
     return out if out[0] >= 0 else -out
 
 
+def about(rng: np.random.Generator, q: np.ndarray, axis: np.ndarray, angle_range: tuple[float, float] | list[float]) -> np.ndarray:
+    """``q`` ``[4]`` turned by an angle ``U(angle_range)`` about the fixed unit ``axis`` (world frame), w >= 0."""
+    out = mul(from_axis_angle(np.asarray(axis, float), np.asarray(rng.uniform(angle_range[0], angle_range[1]))), q)
+    return out if out[0] >= 0 else -out
+
+
 def to_matrix(q: np.ndarray) -> np.ndarray:
     """Rotation matrices ``[..., 3, 3]`` of quaternions ``[..., 4]`` (normalised first)."""
     w, x, y, z = np.moveaxis(normalize(q), -1, 0)

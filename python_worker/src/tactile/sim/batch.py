@@ -9,6 +9,7 @@ Conventions:
   environments in the same call (IsaacGymEnvs style): the returned observation of a finished
   environment is the first observation of its next episode, and ``info`` carries the finished
   episode's statistics.
+- ``privileged_state()`` is the asymmetric critic's input after the last ``reset``/``step``.
 - ``get_state()``/``set_state()`` capture everything needed to continue bit-identically
   (simulator state, goals, counters, per-episode randomisation, RNG state).
 """
@@ -55,6 +56,8 @@ class BatchEnv(Protocol):
     num_envs: int
     obs_dim: int
     action_dim: int
+    state_dim: int
+    """Width of the privileged state (the asymmetric critic's input)."""
 
     def reset(self, seed: int | None = None) -> np.ndarray:
         """Reset every environment; ``seed`` re-seeds the batch's random generator."""
@@ -62,6 +65,10 @@ class BatchEnv(Protocol):
 
     def step(self, actions: np.ndarray) -> StepResult:
         """Apply ``actions`` for one control step to every environment."""
+        ...
+
+    def privileged_state(self) -> np.ndarray:
+        """``float32[N, state_dim]``: what the critic sees now, the same for every configuration."""
         ...
 
     def get_state(self) -> dict[str, Any]:

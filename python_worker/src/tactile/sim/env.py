@@ -26,9 +26,8 @@ import gymnasium
 import mujoco
 import numpy as np
 
+from tactile.shared import core, quat
 from tactile.sim import constants as C
-from tactile.shared import core
-from tactile.shared import quat
 from tactile.sim import task as T
 from tactile.sim.batch import StepResult
 from tactile.sim.randomize import EpisodeParams, ModelRandomizer
@@ -215,9 +214,12 @@ class TactileBatchEnv:
     def _sample_goal(self, i: int) -> None:
         rng, cfg = self.rng, self.cfg
         self.goal_pos[i] = self.goal_centre + rng.uniform(self._goal_lo, self._goal_hi)
+        q = self.datas[i].qpos[self.obj_qadr + 3 : self.obj_qadr + 7]
         if cfg.goal_rotation == "near":
-            q = self.datas[i].qpos[self.obj_qadr + 3 : self.obj_qadr + 7]
             self.goal_quat[i] = quat.near(rng, q / np.linalg.norm(q), cfg.goal_angle_range)
+        elif cfg.goal_rotation == "axis":
+            axis = np.asarray(cfg.goal_axis, float)
+            self.goal_quat[i] = quat.about(rng, q / np.linalg.norm(q), axis / np.linalg.norm(axis), cfg.goal_angle_range)
         else:
             self.goal_quat[i] = quat.uniform(rng, 1)[0]
         d = self.datas[i]
@@ -442,7 +444,7 @@ class TactileBatchEnv:
         self.successes += reached
         self.goal_steps += 1
         self.goal_steps[reached] = 0
-        for i in np.flatnonzero(reached):
+        for i in np.flatnonzero(reached).tolist():
             self._sample_goal(i)
         max_hit = (self.successes >= cfg.max_consecutive_successes) if cfg.max_consecutive_successes > 0 else np.zeros(n, bool)
         terminated = dropped | max_hit
@@ -454,8 +456,8 @@ class TactileBatchEnv:
         final_obs = obs.copy()
         done_idx = np.flatnonzero(done)
         if len(done_idx):
-            for i in done_idx:
-                self._reset_one(int(i))
+            for i in done_idx.tolist():
+                self._reset_one(i)
             self.wrench[done_idx] = self._read_wrench(done_idx)
             obs[done_idx] = self._observe(done_idx)
         return StepResult(
@@ -531,7 +533,7 @@ class TactileBatchEnv:
 
     def frame(self, index: int) -> dict[str, Any]:
         """What a recorder needs of environment ``index`` now (keys in the module doc)."""
-        m, d = self.models[index], self.datas[index]
+        d = self.datas[index]
         sids = self.layout.site_ids
         rq = np.zeros((core.NUM_REGIONS, 4))
         for k, s in enumerate(sids):

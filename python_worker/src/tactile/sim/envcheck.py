@@ -22,11 +22,11 @@ from typing import Any
 import mujoco
 import numpy as np
 
-from tactile.sim import constants as C
 from tactile.shared import core
+from tactile.shared.png import write_png
+from tactile.sim import constants as C
 from tactile.sim.scene import ObjectSpec, SceneError, build_scene
 from tactile.sim.sensors import RegionLayout, read_regions, world_force
-from tactile.shared.png import write_png
 
 
 @dataclass

@@ -26,9 +26,9 @@ if "MUJOCO_GL" not in os.environ and "mujoco" not in sys.modules:
 import mujoco
 import numpy as np
 
-from tactile.sim import constants as C
 from tactile.shared import core
 from tactile.shared.png import write_png
+from tactile.sim import constants as C
 from tactile.sim.scene import ObjectSpec, build_scene
 
 _STOPS = np.array([[68, 1, 84], [59, 82, 139], [33, 145, 140], [94, 201, 98], [253, 231, 37]], dtype=float) / 255.0

@@ -29,8 +29,8 @@ from typing import Any
 import mujoco
 import numpy as np
 
-from tactile.sim import constants as C
 from tactile.shared import core
+from tactile.sim import constants as C
 
 _SHAPES = {name: getattr(mujoco.mjtGeom, f"mjGEOM_{name.upper()}") for name in core.object_shapes()}
 """The MuJoCo geom type of each object shape the core knows."""

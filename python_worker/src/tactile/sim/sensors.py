@@ -28,10 +28,8 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from tactile.sim import constants as C
 from tactile.shared import core
-
-
+from tactile.sim import constants as C
 
 
 @dataclass(frozen=True)

@@ -15,6 +15,7 @@ import numpy as np
 from tactile.shared import quat
 from tactile.shared.settings import Settings
 
+
 class TaskConfig(Settings):
     """Every setting of the task, as the Rust core declares it (``tactile plan reference`` lists
     each with its unit, default and source). Units: metres, radians, seconds, newtons."""
