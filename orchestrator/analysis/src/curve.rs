@@ -99,6 +99,57 @@ pub fn summarize(curve: &[f64], window: usize) -> CurveSummary {
     }
 }
 
+/// Where a curve ends: the mean of its last epochs with a 95 % batch-means interval.
+///
+/// Consecutive epochs of one run are correlated, so the epochs are not independent samples: the
+/// tail is cut into `batches` consecutive batches and the interval is Student's t on the batch
+/// means (the batch-means method). It describes the level this one run reached, with the
+/// epoch-to-epoch noise of its policy; it says nothing about another seed.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct EndLevel {
+    /// Mean over the tail.
+    pub mean: f64,
+    /// Standard error from the batch means.
+    pub se: f64,
+    /// Batches (the degrees of freedom are `batches - 1`).
+    pub batches: usize,
+    /// Epochs in the tail.
+    pub epochs: usize,
+}
+
+impl EndLevel {
+    /// The 95 % interval.
+    pub fn interval(&self) -> (f64, f64) {
+        let h = crate::stats::t975(self.batches - 1) * self.se;
+        (self.mean - h, self.mean + h)
+    }
+
+    /// `other - self` with a 95 % Welch interval (Welch-Satterthwaite degrees of freedom).
+    pub fn difference(&self, other: &EndLevel) -> (f64, (f64, f64)) {
+        let d = other.mean - self.mean;
+        let (va, vb) = (self.se * self.se, other.se * other.se);
+        let se = (va + vb).sqrt();
+        let df_a = (self.batches - 1) as f64;
+        let df_b = (other.batches - 1) as f64;
+        let df = if va + vb > 0.0 { (va + vb).powi(2) / (va * va / df_a + vb * vb / df_b) } else { df_a + df_b };
+        let h = crate::stats::t975(df.floor().max(1.0) as usize) * se;
+        (d, (d - h, d + h))
+    }
+}
+
+/// The level of the last `share` of `curve` in `batches` batches; `None` when the tail has fewer
+/// than two epochs per batch.
+pub fn end_level(curve: &[f64], share: f64, batches: usize) -> Option<EndLevel> {
+    let tail = ((curve.len() as f64) * share).round() as usize;
+    let per = tail / batches.max(2);
+    if batches < 2 || per < 2 {
+        return None;
+    }
+    let used = &curve[curve.len() - per * batches..];
+    let means: Vec<f64> = used.chunks(per).map(crate::stats::mean).collect();
+    Some(EndLevel { mean: crate::stats::mean(&means), se: crate::stats::sd(&means) / (batches as f64).sqrt(), batches, epochs: used.len() })
+}
+
 /// First epoch (1-based) at which `curve` reaches `level`, if it does.
 pub fn epochs_to_reach(curve: &[f64], level: f64) -> Option<usize> {
     curve.iter().position(|v| *v >= level).map(|i| i + 1)
@@ -149,6 +200,23 @@ mod tests {
         assert_eq!(score(&[1.0, 2.0, 3.0, 4.0], 2, ScoreKind::Auc), Some(8.5));
         assert_eq!(epochs_to_reach(&[0.0, 1.0, 2.0], 1.0), Some(2));
         assert_eq!(epochs_to_reach(&[0.0], 1.0), None);
+    }
+
+    #[test]
+    fn end_level_uses_batch_means_of_the_tail() {
+        let flat: Vec<f64> = (0..100).map(|i| if i < 80 { 0.0 } else { 2.0 + (i % 2) as f64 }).collect();
+        let e = end_level(&flat, 0.2, 5).expect("tail of 20 epochs");
+        assert_eq!((e.epochs, e.batches), (20, 5));
+        assert!((e.mean - 2.5).abs() < 1e-12 && e.se.abs() < 1e-12, "{e:?}");
+        let noisy: Vec<f64> = (0..100).map(|i| ((i * 7919) % 13) as f64 / 13.0).collect();
+        let n = end_level(&noisy, 0.2, 5).expect("tail");
+        let (lo, hi) = n.interval();
+        assert!(lo < n.mean && n.mean < hi);
+        let (d, (dlo, dhi)) = n.difference(&e);
+        assert!(d > 0.0 && dlo > 0.0 && dhi > dlo, "a clear difference: {d} [{dlo}, {dhi}]");
+        let (d0, (lo0, hi0)) = n.difference(&n);
+        assert!(d0 == 0.0 && lo0 < 0.0 && hi0 > 0.0, "no difference with itself");
+        assert!(end_level(&flat[..8], 0.2, 5).is_none(), "too short");
     }
 
     #[test]
