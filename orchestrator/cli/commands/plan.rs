@@ -6,14 +6,14 @@ use serde_json::json;
 use std::path::Path;
 use std::process::ExitCode;
 use tactile_core::design::Coverage;
-use tactile_core::plan::TRAIN_STEPS_PER_CORE_S;
 
 pub fn check(path: &Path, as_json: bool, epochs: Option<u64>, num_envs: Option<u64>) -> Result<ExitCode> {
     let plan = load_plan(path, epochs, num_envs)?;
     let runs = plan.expand();
     let per_run = plan.budget.total_steps();
     let total = per_run * runs.len() as u64;
-    let core_hours = total as f64 / TRAIN_STEPS_PER_CORE_S / 3600.0;
+    let rate = plan.train_steps_per_core_s();
+    let core_hours = total as f64 / rate / 3600.0;
     // Coverage of the configurations with touch (the baselines would only add zeros and fingertips).
     let touched: Vec<_> = plan.configs.iter().filter(|c| !c.config.is_empty()).map(|c| c.config).collect();
     let coverage = Coverage::of(&touched);
@@ -27,7 +27,7 @@ pub fn check(path: &Path, as_json: bool, epochs: Option<u64>, num_envs: Option<u
             "budget": plan.budget,
             "env_steps_per_run": per_run,
             "env_steps_total": total,
-            "steps_per_core_s": TRAIN_STEPS_PER_CORE_S,
+            "steps_per_core_s": rate,
             "core_hours": core_hours,
             "coverage": {
                 "configs": coverage.configs,
@@ -63,7 +63,8 @@ pub fn check(path: &Path, as_json: bool, epochs: Option<u64>, num_envs: Option<u
         thousands(total)
     );
     println!(
-        "  estimate: {core_hours:.2} core-hours at {TRAIN_STEPS_PER_CORE_S:.0} env steps/s per core (training at the CPU default network, measured by python_worker/benchmarks/bench_train.py)"
+        "  estimate: {core_hours:.2} core-hours ({:.1} per run) at {rate:.0} env steps/s per core (training with this network on a busy core; a quiet core is about twice as fast; docs/training.md)",
+        core_hours / runs.len().max(1) as f64
     );
     println!("  coverage of the configurations with touch:");
     for line in coverage.summary().lines() {

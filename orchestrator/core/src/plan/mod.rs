@@ -26,10 +26,17 @@ use std::ops::Range;
 use std::path::{Path, PathBuf};
 use toml::Spanned;
 
-/// Env steps per second and core of a training worker at the CPU default network, used to
-/// estimate core-hours. Conservative: on the 2-core development machine each of two quickstart
-/// workers (64 envs) reported 430 to 790 steps/s, and `bench_train.py` measured 740 to 830.
+/// Training env steps per second and core at the CPU default network (dense 256, LSTM 256) with the
+/// separate value network, 64 envs, used to estimate core-hours. Conservative: measured 330 on the
+/// 2-core development machine while two other trainings ran (load average 3.1 to 3.4, 2026-12-15),
+/// about twice that on a quiet core.
 pub const TRAIN_STEPS_PER_CORE_S: f64 = 400.0;
+/// Throughput at the study's network (dense 1024, LSTM 512) relative to the CPU default, measured
+/// in the same invocation: 180 against 330 steps/s.
+pub const STUDY_NETWORK_FACTOR: f64 = 180.0 / 330.0;
+/// Throughput without the separate value network relative to with it, same invocation: 430
+/// against 330 steps/s (CPU default network).
+pub const NO_CRITIC_FACTOR: f64 = 430.0 / 330.0;
 
 /// Where the runs of a sweep execute.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -156,6 +163,15 @@ impl Plan {
         let mut task = self.task.clone();
         task.extend(c.task.clone());
         task
+    }
+
+    /// The estimated training env steps per second and core for this plan's learner (two measured
+    /// network sizes: the CPU default and anything larger is costed as the study's).
+    pub fn train_steps_per_core_s(&self) -> f64 {
+        let units = |k: &str| self.learner.get(k).and_then(Value::as_u64).unwrap_or(256);
+        let large = units("dense_units") * units("lstm_units") > 256 * 256;
+        let critic = self.learner.get("asymmetric_critic").and_then(Value::as_bool).unwrap_or(true);
+        TRAIN_STEPS_PER_CORE_S * if large { STUDY_NETWORK_FACTOR } else { 1.0 } * if critic { 1.0 } else { NO_CRITIC_FACTOR }
     }
 
     /// Directory of this sweep's store.

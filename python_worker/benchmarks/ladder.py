@@ -1,0 +1,112 @@
+"""The learning ladder's evidence: learning curves of sweep stores beside the negative controls.
+
+For each store (``results/<sweep>``, made by ``tactile run sweeps/ladder/<rung>.toml``) this prints
+the consecutive-successes curve of every configuration, binned over ``--bin`` epochs: the mean over
+seeds of the episodes that finished in the bin (each seed's bin is the mean of its episodes), with
+the lowest and highest seed. Beside it, the same number for two policies that do not learn, played on
+the store's own task settings (read from a run's ``spec.json``) with the same envs per worker: the
+zero action (hold still) and the untrained policy's exploration (Gaussian actions with the learner's
+initial standard deviation, ``exp(sigma_init)``). A rung learns when its curve rises clearly above
+both.
+
+    .tactile/venv/bin/python python_worker/benchmarks/ladder.py results/ladder-spin [...] [--markdown]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import platform
+import time
+from collections import defaultdict
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from tactile.shared import core
+from tactile.shared.runfolder import RunPaths
+from tactile.sim.env import make_batch_env
+
+
+def runs_of(store: Path) -> list[tuple[dict[str, Any], list[dict[str, Any]]]]:
+    """``(spec, metrics rows)`` of every run folder with metrics."""
+    out = []
+    for d in sorted((store / "runs").iterdir()):
+        paths = RunPaths(d)
+        if paths.spec.is_file() and paths.metrics.is_file():
+            rows = [json.loads(line) for line in paths.metrics.read_text().splitlines() if line.strip()]
+            out.append((json.loads(paths.spec.read_text()), rows))
+    return out
+
+
+def binned(rows: list[dict[str, Any]], width: int) -> list[float | None]:
+    """Mean consecutive successes of the episodes finished in each bin of ``width`` epochs."""
+    bins: dict[int, list[float]] = defaultdict(list)
+    for r in rows:
+        n = r.get("episodes_finished") or 0
+        if n and r.get("consecutive_successes_mean") is not None:
+            bins[(int(r["epoch"]) - 1) // width] += [float(r["consecutive_successes_mean"])] * int(n)
+    last = (max(int(r["epoch"]) for r in rows) - 1) // width if rows else -1
+    return [float(np.mean(bins[b])) if bins[b] else None for b in range(last + 1)]
+
+
+def control(spec: dict[str, Any], policy: str, std: float, steps: int) -> float:
+    """Mean successes per finished episode of ``policy`` on the spec's task."""
+    n = int(spec["budget"]["num_envs"])
+    env = make_batch_env(spec["object"], list(spec["config"]["regions"]), int(spec["tactile_slots"]), n, 10_007, spec["task"])
+    rng = np.random.default_rng(0)
+    succ: list[int] = []
+    for _ in range(steps):
+        a = np.clip(rng.normal(0.0, std, (n, env.action_dim)), -1, 1) if policy == "random" else np.zeros((n, env.action_dim))
+        r = env.step(a)
+        done = r.terminated | r.truncated
+        succ += [int(s) for s in r.successes[done]]
+    return float(np.mean(succ)) if succ else float("nan")
+
+
+def main() -> int:
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("stores", nargs="+", type=Path)
+    p.add_argument("--bin", type=int, default=50, help="epochs per bin")
+    p.add_argument("--control-steps", type=int, default=1000, help="env steps per environment for each control")
+    p.add_argument("--markdown", action="store_true")
+    a = p.parse_args()
+    print(f"machine: {platform.processor() or platform.machine()}, load average {' '.join(f'{x:.1f}' for x in __import__('os').getloadavg())}, {time.strftime('%Y-%m-%d')}")
+    for store in a.stores:
+        runs = runs_of(store)
+        if not runs:
+            print(f"{store}: no runs with metrics")
+            continue
+        spec = runs[0][0]
+        std = math.exp(float(spec["learner"]["sigma_init"]))
+        zero = control(spec, "zero", 0.0, a.control_steps)
+        rand = control(spec, "random", std, a.control_steps)
+        by_config: dict[str, list[list[float | None]]] = defaultdict(list)
+        for s, rows in runs:
+            by_config[s["config"]["label"]].append(binned(rows, a.bin))
+        b = spec["budget"]
+        print(f"\n{store.name}: {len(runs)} runs, {b['num_envs']} envs x horizon {b['horizon']} = {b['num_envs'] * b['horizon']} env steps per epoch; "
+              f"controls on the same task: zero action {zero:.2f}, exploration (std {std:.2f}) {rand:.2f}")
+        for label, curves in by_config.items():
+            width = max(len(c) for c in curves)
+            header = [f"{k * a.bin + 1}-{(k + 1) * a.bin}" for k in range(width)]
+            cells = []
+            for k in range(width):
+                vals = [c[k] for c in curves if k < len(c) and c[k] is not None]
+                cells.append(f"{np.mean(vals):.2f} [{min(vals):.2f}, {max(vals):.2f}]" if len(vals) > 1 else (f"{vals[0]:.2f}" if vals else "-"))
+            seeds = len(curves)
+            if a.markdown:
+                print(f"\n{label} ({seeds} seed{'s' if seeds > 1 else ''}), consecutive successes per epoch bin (mean [min, max] over seeds):\n")
+                print("| epochs | " + " | ".join(header) + " |")
+                print("|---|" + "---|" * width)
+                print(f"| {label} | " + " | ".join(cells) + " |")
+            else:
+                print(f"  {label} ({seeds} seeds): " + "  ".join(f"{h}: {c}" for h, c in zip(header, cells)))
+    print(f"\n(consecutive successes = goals reached per finished episode; window {a.bin} epochs; core {core.SMOOTHING_WINDOW}-epoch smoothing is not applied here)")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
