@@ -1,51 +1,53 @@
-"""Throughput of the batched tactile env against a raw ``mj_step`` loop and Gymnasium-Robotics.
+"""Env throughput against the physics it runs, and memory per env (run by ``tactile bench env``).
 
-Prints env steps per second per core (per process-CPU-second, robust on a shared machine; wall
-figures too) for:
-  (a) raw: the physics alone of run (b): every ``mj_step(m, d, nstep=25)`` call that (b) made,
-      replayed from the same state (``mj_setState`` + ``mj_step``) on the same models;
-  (b) ours: ``TactileBatchEnv.step`` with all 19 regions, default task (randomisation on,
-      auto-resets included), random actions;
-  (c) gym: ``gymnasium.make("HandManipulateEgg-v1")`` ``env.step`` (n_substeps 20) with random
-      actions, resets included;
-  (d) raw_egg: the physics alone of run (c), replayed the same way.
-The replays are recorded in an untimed pass (``mujoco.mj_step`` wrapped), so (a) and (b), and
-(c) and (d), simulate the same states. Variants are interleaved; each figure is the best of
-``--repeats`` runs. Ratios b/a and c/d.
+Throughput, in env steps per process-CPU-second (per core), each variant timed ``--repeats``
+times, interleaved, from the same start state:
 
-    python benchmarks/bench_env.py [--num-envs 16] [--steps 100] [--repeats 3] [--json]
+- ``raw``: the env's own models stepped continuously with ``mj_step(m, d, nstep)``, with the
+  controls and the substeps the env used (recorded per ``mj_step`` call in an untimed pass of
+  ``ours``), in the same order, and nothing else: no task logic, sensor read-out, resets or
+  replayed states. The physics alone, so ``ours / raw`` is at most 1 up to noise.
+- ``ours``: ``TactileBatchEnv.step`` with all 19 regions and the default task (randomisation and
+  auto-resets on), random actions.
+- ``gym`` and ``gym_raw``: Gymnasium-Robotics' ``HandManipulateEgg-v1`` ``env.step`` with random
+  actions (resets included), and its model stepped the same way as ``raw``.
+
+Memory: resident bytes per added env at ``--memory-envs`` envs, from two fresh processes that
+build and step an env of N and of N/2 envs: (RSS(N) - RSS(N/2)) / (N/2).
+
+Prints one JSON object (see docs/benchmarks.md)::
+
+    python benchmarks/bench_env.py [--num-envs 16] [--steps 100] [--repeats 5] [--memory-envs 256] [--quick]
 """
 
 from __future__ import annotations
 
 import argparse
-import json
-import platform
+import os
+import subprocess
+import sys
 import time
 from collections.abc import Callable
+from typing import Any
 
 import mujoco
 import numpy as np
 
-SPEC = mujoco.mjtState.mjSTATE_INTEGRATION
+from common import emit, log, spread
+
+Call = tuple[int, np.ndarray, int]
+"""One ``mj_step`` call of a pass: the index of its data, the controls it stepped with, nstep."""
 
 
-def _timed(fn: Callable[[], None], n_env_steps: int) -> tuple[float, float]:
-    w0, c0 = time.perf_counter(), time.process_time()
-    fn()
-    w1, c1 = time.perf_counter(), time.process_time()
-    return n_env_steps / max(c1 - c0, 1e-9), n_env_steps / max(w1 - w0, 1e-9)
-
-
-def _record(fn: Callable[[], None]) -> list[tuple[mujoco.MjModel, mujoco.MjData, np.ndarray, int]]:
-    """Run ``fn`` with ``mujoco.mj_step`` wrapped; return every call's (model, data, state, nstep)."""
+def record_calls(fn: Callable[[], None], datas: list[mujoco.MjData]) -> list[Call]:
+    """Run ``fn`` with ``mujoco.mj_step`` wrapped; return every call on one of ``datas``."""
+    index = {id(d): i for i, d in enumerate(datas)}
     orig = mujoco.mj_step
-    calls: list[tuple[mujoco.MjModel, mujoco.MjData, np.ndarray, int]] = []
+    calls: list[Call] = []
 
     def wrapped(m: mujoco.MjModel, d: mujoco.MjData, nstep: int = 1) -> None:
-        st = np.empty(mujoco.mj_stateSize(m, SPEC))
-        mujoco.mj_getState(m, d, st, SPEC)
-        calls.append((m, d, st, nstep))
+        if id(d) in index:
+            calls.append((index[id(d)], d.ctrl.copy(), nstep))
         orig(m, d, nstep=nstep)
 
     mujoco.mj_step = wrapped
@@ -56,24 +58,72 @@ def _record(fn: Callable[[], None]) -> list[tuple[mujoco.MjModel, mujoco.MjData,
     return calls
 
 
-def _replay(calls: list[tuple[mujoco.MjModel, mujoco.MjData, np.ndarray, int]]) -> Callable[[], None]:
+def stepping(models: list[mujoco.MjModel], datas: list[mujoco.MjData], calls: list[Call]) -> Callable[[], None]:
+    """The raw baseline of ``calls``: the same controls and substeps, stepped continuously."""
+
     def run() -> None:
-        step, set_state = mujoco.mj_step, mujoco.mj_setState
-        for m, d, st, k in calls:
-            set_state(m, d, st, SPEC)
-            step(m, d, nstep=k)
+        step = mujoco.mj_step
+        for i, ctrl, nstep in calls:
+            d = datas[i]
+            d.ctrl[:] = ctrl
+            step(models[i], d, nstep=nstep)
 
     return run
 
 
-def main() -> None:
+def rss_bytes() -> int:
+    """This process's resident set size."""
+    with open("/proc/self/statm") as f:
+        return int(f.read().split()[1]) * os.sysconf("SC_PAGE_SIZE")
+
+
+def rss_with_envs(n: int) -> int:
+    """The RSS of this process after building an env of ``n`` envs and stepping it."""
+    from tactile.sim.env import make_batch_env
+
+    env = make_batch_env({"name": "tennis"}, ["all"], 19, n, 0, {})
+    for _ in range(3):
+        env.step(np.zeros((n, env.action_dim)))
+    return rss_bytes()
+
+
+def memory_per_env(n: int) -> dict[str, Any]:
+    """Resident bytes per added env around ``n`` envs, each count in a fresh process."""
+    half = max(1, n // 2)
+    rss = {}
+    for k in (half, n):
+        out = subprocess.run([sys.executable, __file__, "--rss-of", str(k)], check=True, capture_output=True, text=True)
+        rss[k] = int(out.stdout.strip().splitlines()[-1])
+    return {"at_envs": n, "bytes_per_env": round((rss[n] - rss[half]) / (n - half)) if n > half else None, "rss_bytes": {str(k): v for k, v in rss.items()}}
+
+
+def throughput(variants: dict[str, tuple[Callable[[], None], Callable[[], None]]], env_steps: int, repeats: int) -> dict[str, list[float]]:
+    """Env steps per CPU-second of each variant (``(reset, run)``: only ``run`` is timed), per repeat."""
+    out: dict[str, list[float]] = {name: [] for name in variants}
+    for _ in range(repeats):
+        for name, (reset, run) in variants.items():
+            reset()
+            c0 = time.process_time()
+            run()
+            out[name].append(env_steps / max(time.process_time() - c0, 1e-9))
+    return out
+
+
+def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--num-envs", type=int, default=16)
     ap.add_argument("--steps", type=int, default=100, help="batched steps per measurement")
-    ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--repeats", type=int, default=5)
+    ap.add_argument("--memory-envs", type=int, default=256, help="envs at which memory per env is measured")
     ap.add_argument("--action-scale", type=float, default=0.5, help="random actions U(-s, s)")
-    ap.add_argument("--json", action="store_true")
+    ap.add_argument("--quick", action="store_true", help="tiny sizes (a check that it runs, not a measurement)")
+    ap.add_argument("--rss-of", type=int, help=argparse.SUPPRESS)
     args = ap.parse_args()
+    if args.rss_of:
+        print(rss_with_envs(args.rss_of))
+        return 0
+    if args.quick:
+        args.num_envs, args.steps, args.repeats, args.memory_envs = 2, 5, 2, 4
 
     import gymnasium
     import gymnasium_robotics
@@ -84,62 +134,57 @@ def main() -> None:
     n, steps, s = args.num_envs, args.steps, args.action_scale
     rng = np.random.default_rng(0)
     acts = rng.uniform(-s, s, (steps, n, 20))
+    log(f"env: {n} envs x {steps} steps, {args.repeats} repeats")
     env = make_batch_env({"name": "tennis"}, ["all"], 19, n, 0, {})
     resets = [0]
 
-    def run_ours() -> None:
+    def reset_ours() -> None:
         env.reset(0)
-        resets[0] = 0
+
+    def run_ours() -> None:
         for a in acts:
             r = env.step(a)
             resets[0] += int(np.sum(r.terminated | r.truncated))
 
     gym_env = gymnasium.make("HandManipulateEgg-v1")
+    gym = gym_env.unwrapped
     gym_acts = rng.uniform(-s, s, (steps * n, 20)).astype(np.float32)
 
-    def run_gym() -> None:
+    def reset_gym() -> None:
         gym_env.reset(seed=0)
+
+    def run_gym() -> None:
         for a in gym_acts:
             _, _, term, trunc, _ = gym_env.step(a)
             if term or trunc:
                 gym_env.reset()
 
-    raw = _replay(_record(run_ours))
-    raw_egg = _replay(_record(run_gym))
-    variants = {"raw": raw, "ours": run_ours, "gym": run_gym, "raw_egg": raw_egg}
-    best = {name: [0.0, 0.0] for name in variants}
-    for _ in range(args.repeats):
-        for name, fn in variants.items():
-            cpu, wall = _timed(fn, steps * n)
-            best[name][0] = max(best[name][0], cpu)
-            best[name][1] = max(best[name][1], wall)
-    out = {
-        "machine": f"{platform.machine()} {platform.processor() or ''}".strip(),
-        "mujoco": mujoco.__version__,
-        "num_envs": n,
-        "env_steps_per_measurement": steps * n,
-        "auto_resets_in_ours": resets[0],
-        "substeps_ours": env.substeps,
-        "substeps_gym": gym_env.unwrapped.n_substeps,
-        "repeats": args.repeats,
-        "env_steps_per_cpu_s": {name: round(v[0], 1) for name, v in best.items()},
-        "env_steps_per_wall_s": {name: round(v[1], 1) for name, v in best.items()},
-        "ratio_ours_vs_raw_cpu": round(best["ours"][0] / best["raw"][0], 3),
-        "ratio_gym_vs_raw_egg_cpu": round(best["gym"][0] / best["raw_egg"][0], 3),
-        "ratio_ours_vs_raw_wall": round(best["ours"][1] / best["raw"][1], 3),
-        "ratio_gym_vs_raw_egg_wall": round(best["gym"][1] / best["raw_egg"][1], 3),
-    }
-    if args.json:
-        print(json.dumps(out, indent=2))
-        return
-    print(f"mujoco {out['mujoco']}, {n} envs, {steps * n} env steps per measurement, best of {args.repeats}")
-    print(f"{'variant':10s} {'steps/cpu-s':>12s} {'steps/wall-s':>13s}")
-    for name in variants:
-        print(f"{name:10s} {best[name][0]:12.1f} {best[name][1]:13.1f}")
-    print(f"ours / raw (k={out['substeps_ours']}):     {out['ratio_ours_vs_raw_cpu']:.3f} (cpu)  {out['ratio_ours_vs_raw_wall']:.3f} (wall)")
-    print(f"gym / raw egg (k={out['substeps_gym']}): {out['ratio_gym_vs_raw_egg_cpu']:.3f} (cpu)  {out['ratio_gym_vs_raw_egg_wall']:.3f} (wall)")
-    print(f"auto-resets in one run of ours: {resets[0]}")
+    reset_ours()
+    raw = stepping(env.models, env.datas, record_calls(run_ours, env.datas))
+    reset_gym()
+    gym_raw = stepping([gym.model], [gym.data], record_calls(run_gym, [gym.data]))
+    resets[0] = 0
+    variants = {"raw": (reset_ours, raw), "ours": (reset_ours, run_ours), "gym": (reset_gym, run_gym), "gym_raw": (reset_gym, gym_raw)}
+    per_repeat = throughput(variants, steps * n, args.repeats)
+    ratio = [o / r for o, r in zip(per_repeat["ours"], per_repeat["raw"], strict=True)]
+    gym_ratio = [g / r for g, r in zip(per_repeat["gym"], per_repeat["gym_raw"], strict=True)]
+    log(f"env: memory at {args.memory_envs} envs")
+    emit(
+        {
+            "num_envs": n,
+            "steps": steps,
+            "repeats": args.repeats,
+            "substeps": env.substeps,
+            "gym_substeps": gym.n_substeps,
+            "auto_resets_per_repeat": resets[0] / args.repeats,
+            "steps_per_s_per_core": {name: spread(v, 1) for name, v in per_repeat.items()},
+            "ratio_to_raw": spread(ratio),
+            "gym_ratio_to_raw": spread(gym_ratio),
+            "memory": memory_per_env(args.memory_envs),
+        }
+    )
+    return 0
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(main())
