@@ -10,9 +10,11 @@
 //!   checkpoints, a full disk, `tactile status --verify`.
 //! - `report`: designs, region importance and the report of a sweep.
 //! - `view`: recorded episodes turned into Rerun recordings.
+//! - `bench`: `tactile bench --json` has every figure its documentation lists.
 
 mod util;
 
+mod bench;
 mod plan_check;
 mod report;
 mod store_recovery;

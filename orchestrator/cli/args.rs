@@ -34,6 +34,8 @@ pub enum Command {
     View(crate::commands::view::ViewArgs),
     /// Cancel the Slurm jobs of a sweep.
     Cancel(crate::commands::cancel::CancelArgs),
+    /// Measure the env, training and the orchestrator on this machine (docs/benchmarks.md).
+    Bench(BenchArgs),
     /// Create or update the Python worker environment (done by `run` when needed).
     Setup(SetupArgs),
     /// Report the interpreter, packages, MuJoCo version and whether the native module matches.
@@ -124,4 +126,32 @@ pub struct SetupArgs {
     /// Rebuild even if the environment is up to date.
     #[arg(long)]
     pub force: bool,
+}
+
+/// `tactile bench` arguments.
+#[derive(Debug, Args)]
+pub struct BenchArgs {
+    /// What to measure: the env, training, the orchestrator (sweep), or all of them.
+    #[arg(value_enum)]
+    pub what: BenchWhat,
+    /// Machine-readable output: every figure under the names listed in docs/benchmarks.md.
+    #[arg(long)]
+    pub json: bool,
+    /// Tiny sizes: checks in about a minute that every benchmark runs and reports every figure;
+    /// the figures themselves mean nothing.
+    #[arg(long)]
+    pub quick: bool,
+}
+
+/// The benchmarks.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum BenchWhat {
+    /// Env steps per second against the raw physics, and memory per env.
+    Env,
+    /// Training steps per second at the CPU default and the study's network.
+    Train,
+    /// The orchestrator's CPU per run and its hand-off latency (and the speed-up on all cores).
+    Sweep,
+    /// All of the above.
+    All,
 }

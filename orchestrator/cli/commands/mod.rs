@@ -1,5 +1,6 @@
 //! The commands, one module each.
 
+pub mod bench;
 pub mod cancel;
 mod doctor;
 mod envcheck;
@@ -29,6 +30,7 @@ pub fn run(cli: Cli) -> Result<ExitCode> {
         Command::Importance(args) => importance::importance(&args),
         Command::View(args) => view::view(&args),
         Command::Cancel(args) => cancel::cancel(&args),
+        Command::Bench(args) => bench::bench(&args),
         Command::Setup(args) => doctor::setup(args.force),
         Command::Doctor => doctor::doctor(),
     }
