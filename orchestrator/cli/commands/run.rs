@@ -21,14 +21,18 @@ use tactile_store::{RunRow, RunStatus, Store, StoreError};
 pub fn run(args: &RunArgs) -> Result<ExitCode> {
     let plan = load_plan(&args.plan, args.epochs, args.num_envs)?;
     let specs = plan.expand();
+    let store_dir = plan.store_dir();
     if args.dry_run {
-        return slurm::dry_run(args, &plan, &specs);
+        let text = backend(args, &plan, false)?
+            .dry_run(&store_dir, &plan.sweep.name, &specs, args.retry_failed, &mut Notes)
+            .map_err(|e| if e.is_bad_input() { bad_input(format!("{}: {e}", args.plan.display())) } else { anyhow::Error::new(e) })?;
+        print!("{text}");
+        return Ok(ExitCode::SUCCESS);
     }
 
     // The store first: a second orchestrator must be refused before it touches anything.
-    let store_dir = plan.store_dir();
     let mut store = open_store(&store_dir)?;
-    let mut backend = backend(args, &plan)?;
+    let mut backend = backend(args, &plan, true)?;
     backend.open(&mut store, &mut Notes).map_err(runner_failure)?;
     print_notes(&mut store);
     let todo = prepare(&mut store, &plan, &specs, args, backend.label())?;
@@ -54,8 +58,9 @@ pub fn run(args: &RunArgs) -> Result<ExitCode> {
     Ok(ExitCode::SUCCESS)
 }
 
-/// The plan's backend, with the worker command it runs.
-fn backend(args: &RunArgs, plan: &Plan) -> Result<Box<dyn Backend>> {
+/// The plan's backend, with the worker command it runs (the worker environment set up first
+/// when `setup`).
+fn backend(args: &RunArgs, plan: &Plan, setup: bool) -> Result<Box<dyn Backend>> {
     Ok(match plan.sweep.backend {
         BackendKind::Local => {
             let jobs = args.jobs.or(Some(plan.sweep.jobs).filter(|j| *j > 0)).unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
@@ -64,10 +69,10 @@ fn backend(args: &RunArgs, plan: &Plan) -> Result<Box<dyn Backend>> {
                 max_attempts: plan.sweep.max_attempts,
                 silence_timeout: Duration::from_secs(plan.sweep.silence_timeout_s),
                 stop_grace: Duration::from_secs(60),
-                command: worker_command()?,
+                command: worker_command(setup)?,
             }))
         }
-        BackendKind::Slurm => Box::new(SlurmBackend::new(slurm::options(args, plan, slurm::worker_command(plan, true)?))),
+        BackendKind::Slurm => Box::new(SlurmBackend::new(slurm::options(args, plan, slurm::worker_command(plan, setup)?))),
     })
 }
 
@@ -173,14 +178,18 @@ fn stop_on_ctrl_c() -> StopSignal {
     stop
 }
 
-fn worker_command() -> Result<WorkerCommand> {
+/// The worker command: `TACTILE_WORKER`, else the project's environment (set up first when
+/// `setup`).
+fn worker_command(setup: bool) -> Result<WorkerCommand> {
     if let Some(cmd) = envvars::get(envvars::WORKER) {
         let mut parts = cmd.split_whitespace().map(str::to_string);
         let program = parts.next().unwrap_or_default();
         return Ok(WorkerCommand { program, args: parts.collect(), env: pyenv::worker_env() });
     }
     let env = PyEnv::locate();
-    env.ensure()?;
+    if setup {
+        env.ensure()?;
+    }
     Ok(env.worker_command())
 }
 

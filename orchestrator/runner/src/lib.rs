@@ -18,6 +18,7 @@ pub use slurm::{SlurmBackend, SlurmOptions};
 use std::path::Path;
 use std::sync::{Arc, Mutex};
 use std::sync::atomic::{AtomicUsize, Ordering};
+use tactile_core::spec::RunSpec;
 use tactile_store::Store;
 
 /// Runner errors (a run's own failure is not an error: it is recorded and the sweep goes on).
@@ -75,6 +76,11 @@ pub trait Backend {
     /// What to tell the user after an interrupted sweep of `plan` in `store` (`stopped`: by
     /// the user's Ctrl-C).
     fn resume_hint(&self, stopped: bool, plan: &Path, store: &Path) -> String;
+
+    /// `tactile run --dry-run`: what this backend would submit for the runs `specs` of sweep
+    /// `sweep`, from the state of the store at `store_root` if there is one; writes nothing.
+    /// `retry_failed` counts runs that failed earlier in. Notes go to `observer`.
+    fn dry_run(&self, store_root: &Path, sweep: &str, specs: &[RunSpec], retry_failed: bool, observer: &mut dyn Observer) -> Result<String, RunnerError>;
 }
 
 /// A stop request counter shared with a signal handler: 1 asks workers to checkpoint and stop,

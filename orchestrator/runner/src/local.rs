@@ -14,6 +14,7 @@ use std::io::Write;
 use std::path::Path;
 use std::sync::mpsc;
 use std::time::{Duration, Instant};
+use tactile_core::spec::RunSpec;
 use tactile_store::{AttemptOutcome, RunStatus, Store};
 
 /// Settings of a local sweep.
@@ -73,6 +74,12 @@ impl Backend for LocalBackend {
 
     fn resume_hint(&self, _stopped: bool, _plan: &Path, _store: &Path) -> String {
         "stopped; run the same command again to resume".to_string()
+    }
+
+    fn dry_run(&self, _store_root: &Path, _sweep: &str, _specs: &[RunSpec], _retry_failed: bool, _observer: &mut dyn Observer) -> Result<String, RunnerError> {
+        Err(RunnerError::Refused(
+            "--dry-run prints the sbatch scripts of the Slurm backend, and this plan runs locally (backend = \"local\"); `tactile plan check` lists its runs".into(),
+        ))
     }
 }
 

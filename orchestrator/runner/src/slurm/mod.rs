@@ -25,6 +25,7 @@ use std::sync::mpsc;
 use std::time::{Duration, Instant};
 use tactile_core::plan::SlurmSettings;
 use tactile_core::protocol::EXIT_INTERRUPTED;
+use tactile_core::spec::RunSpec;
 use tactile_store::index::{PlannedTask, SlurmTaskRow};
 use tactile_store::{fsutil, AttemptOutcome, RunPaths, RunStatus, Store, StoreError, StorePaths};
 
@@ -153,6 +154,33 @@ fn hint_for(message: &str, slurm: &Slurm, script: &Path) -> String {
     format!("\nhint: {what}; the script is {} (`tactile run PLAN --dry-run` prints it)", script.display())
 }
 
+/// The runs of `specs` a submission would hold, with their attempt numbers, and the number of
+/// that submission, from the store at `store_root` if it exists (read only); `observer` hears
+/// of the runs already in Slurm.
+fn dry_run_queue(store_root: &Path, specs: &[RunSpec], retry_failed: bool, observer: &mut dyn Observer) -> Result<(Vec<(String, i64)>, i64), RunnerError> {
+    if !store_root.join(tactile_store::paths::DB_FILE).exists() {
+        return Ok((specs.iter().map(|s| (s.run_id.clone(), 1)).collect(), 1));
+    }
+    let index = Store::open_read_only(store_root).map_err(|e| RunnerError::Refused(e.to_string()))?;
+    let open: HashSet<String> = index.slurm_open_tasks()?.into_iter().map(|t| t.run_id).collect();
+    let latest: HashMap<String, i64> = index.slurm_latest_tasks()?.into_iter().map(|t| (t.run_id, t.attempt)).collect();
+    let next_submission = index.slurm_jobs(false)?.last().map_or(1, |j| j.submission + 1);
+    let mut queue = Vec::new();
+    for s in specs {
+        let row = index.run(&s.run_id)?;
+        let skip = row.as_ref().is_some_and(|r| r.status == RunStatus::Done || (r.status == RunStatus::Failed && !retry_failed));
+        if skip || open.contains(&s.run_id) {
+            continue;
+        }
+        let attempt = row.map_or(0, |r| r.attempts).max(latest.get(&s.run_id).copied().unwrap_or(0)) + 1;
+        queue.push((s.run_id.clone(), attempt));
+    }
+    if !open.is_empty() {
+        observer.note(&format!("{} run(s) are already in Slurm and would be watched, not submitted", open.len()));
+    }
+    Ok((queue, next_submission))
+}
+
 /// The scripts a submission of `queue` would use, for `tactile run --dry-run`; writes nothing.
 /// `store_root` need not exist yet.
 pub fn dry_run(store_root: &Path, sweep: &str, queue: &[(String, i64)], next_submission: i64, options: &SlurmOptions) -> String {
@@ -225,6 +253,13 @@ impl Backend for SlurmBackend {
         } else {
             "run the same command again to resubmit the cancelled runs".to_string()
         }
+    }
+
+    fn dry_run(&self, store_root: &Path, sweep: &str, specs: &[RunSpec], retry_failed: bool, observer: &mut dyn Observer) -> Result<String, RunnerError> {
+        let (queue, next_submission) = dry_run_queue(store_root, specs, retry_failed, observer)?;
+        let text = dry_run(store_root, sweep, &queue, next_submission, &self.options);
+        observer.note(&format!("dry run: {} run(s) would be submitted as one job array; nothing was submitted or written", queue.len()));
+        Ok(text)
     }
 }
 
