@@ -215,7 +215,7 @@ fn run_script<T: serde::de::DeserializeOwned>(env: &PyEnv, name: &str, quick: bo
 fn sweep_figures(env: &PyEnv, cores: usize, quick: bool) -> Result<SweepFigures> {
     let work = Scratch::new()?;
     let fake = |epoch_s: f64| WorkerCommand {
-        program: "python3".into(),
+        program: env.python().display().to_string(),
         args: vec![env.root.join("tests/fault_worker.py").display().to_string()],
         env: vec![("EPOCH_S".into(), epoch_s.to_string()), ("FAULTS".into(), String::new())],
     };
