@@ -3,8 +3,8 @@
 Throughput, in env steps per process-CPU-second (per core), each variant timed ``--repeats``
 times, interleaved, from the same start state:
 
-- ``raw``: the env's own models stepped continuously with ``mj_step(m, d, nstep)``, with the
-  controls and the substeps the env used (recorded per ``mj_step`` call in an untimed pass of
+- ``raw``: the env's own worlds (model with their parameters, data) stepped continuously with
+  ``mj_step(m, d, nstep)``, with the controls and the substeps the env used (recorded per ``mj_step`` call in an untimed pass of
   ``ours``), in the same order, and nothing else: no task logic, sensor read-out, resets or
   replayed states. The physics alone, so ``ours / raw`` is at most 1 up to noise.
 - ``ours``: ``TactileBatchEnv.step`` with all 19 regions and the default task (randomisation and
@@ -58,15 +58,28 @@ def record_calls(fn: Callable[[], None], datas: list[mujoco.MjData]) -> list[Cal
     return calls
 
 
-def stepping(models: list[mujoco.MjModel], datas: list[mujoco.MjData], calls: list[Call]) -> Callable[[], None]:
-    """The raw baseline of ``calls``: the same controls and substeps, stepped continuously."""
+World = Callable[[int], tuple[mujoco.MjModel, mujoco.MjData]]
+"""World ``i``'s model (holding its parameters) and data."""
+
+
+def worlds_of(env: Any) -> World:
+    """The env's worlds: through its ``world(i)`` where the worlds share one model (it loads
+    world ``i``'s parameters into it), else its per-env ``models`` and ``datas``."""
+    if hasattr(env, "world"):
+        world: World = env.world
+        return world
+    return lambda i: (env.models[i], env.datas[i])
+
+
+def stepping(world: World, calls: list[Call]) -> Callable[[], None]:
+    """The raw baseline of ``calls``: the same worlds, controls and substeps, stepped continuously."""
 
     def run() -> None:
         step = mujoco.mj_step
         for i, ctrl, nstep in calls:
-            d = datas[i]
+            m, d = world(i)
             d.ctrl[:] = ctrl
-            step(models[i], d, nstep=nstep)
+            step(m, d, nstep=nstep)
 
     return run
 
@@ -160,9 +173,9 @@ def main() -> int:
                 gym_env.reset()
 
     reset_ours()
-    raw = stepping(env.models, env.datas, record_calls(run_ours, env.datas))
+    raw = stepping(worlds_of(env), record_calls(run_ours, env.datas))
     reset_gym()
-    gym_raw = stepping([gym.model], [gym.data], record_calls(run_gym, [gym.data]))
+    gym_raw = stepping(lambda _: (gym.model, gym.data), record_calls(run_gym, [gym.data]))
     resets[0] = 0
     variants = {"raw": (reset_ours, raw), "ours": (reset_ours, run_ours), "gym": (reset_gym, run_gym), "gym_raw": (reset_gym, gym_raw)}
     per_repeat = throughput(variants, steps * n, args.repeats)
