@@ -1,6 +1,6 @@
 //! Runs the runs of a sweep. A [`Backend`] is where they run: [`local`] (a worker process per
 //! core, silence timeouts, clean stops) or [`slurm`] (job arrays on a cluster). Both watch each
-//! attempt the same way and end it the same way ([`attempt`]: recorded in the index, retried or
+//! attempt the same way and end it the same way (`attempt`: recorded in the index, retried or
 //! given up); [`worker`] starts and signals one worker process; [`Observer`] receives what
 //! happens so the CLI can draw progress without the runner knowing about terminals.
 #![deny(missing_docs)]

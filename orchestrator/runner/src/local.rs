@@ -1,5 +1,5 @@
 //! The local backend: one worker process per slot, fed from an ordered queue, with silence
-//! timeouts and a clean stop on request. How an attempt ends is [`crate::attempt`]'s.
+//! timeouts and a clean stop on request. How an attempt ends is the `attempt` module's.
 //!
 //! While workers run the orchestrator sleeps: it wakes when a worker writes a line or exits, when
 //! a stop is requested, at the earliest deadline (a worker's silence timeout, the end of a stop's
