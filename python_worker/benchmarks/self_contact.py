@@ -31,7 +31,7 @@ def measure(object_name: str, policy: str, std: float, num_envs: int, steps: int
         a = np.clip(rng.normal(0.0, std, (num_envs, env.action_dim)), -1, 1) if policy == "random" else np.zeros((num_envs, env.action_dim))
         env.step(a)
         for i in range(num_envs):
-            m, d = env.models[i], env.datas[i]
+            m, d = env.world(i)
             skin += np.linalg.norm(read_regions(m, d, env.layout, "skin")[:, :3], axis=1)
             obj += np.linalg.norm(read_regions(m, d, env.layout, "object")[:, :3], axis=1)
     names = core.region_names()

@@ -72,7 +72,7 @@ def test_reset_pose_is_open_and_object_above_palm():
         np.testing.assert_allclose(f["ctrl"], f["qpos"][act])  # targets start at the pose
         assert f["time"] == 0.0 and f["step"] == 0
     # per-env randomisation: each env has its own model
-    masses = [m.body_mass[env.obj_body] for m in env.models]
+    masses = [env.world(i)[0].body_mass[env.obj_body] for i in range(3)]
     assert len(set(masses)) == 3 and all(0.5 * 0.058 <= x <= 1.5 * 0.058 for x in masses)
     d, p = env.datas[0], env.params[0]
     R = d.xmat[env.obj_body].reshape(3, 3)
@@ -233,7 +233,7 @@ def test_scene_xml_loads():
     env = make_batch_env({"name": "cube"}, [], 0, 1, 0, {})
     xml = env.scene_xml()
     m = mujoco.MjModel.from_xml_string(xml)
-    assert m.nsensordata == env.models[0].nsensordata and len(scene_hash(xml)) == 64
+    assert m.nsensordata == env.model.nsensordata and len(scene_hash(xml)) == 64
     assert m.geom(C.OBJECT_GEOM).type[0] == mujoco.mjtGeom.mjGEOM_BOX
 
 
@@ -270,7 +270,7 @@ def test_position_points_fingertips_sites_or_a_row_of_regions():
     om = middle.reset(0)
     dm = middle.datas[0]
     for k, name in enumerate(["FFmid", "MFmid", "RFmid", "LFmid", "THprox"]):
-        sid = middle.models[0].site(core.region(name).site_name).id
+        sid = middle.model.site(core.region(name).site_name).id
         np.testing.assert_allclose(om[0, 3 * k : 3 * k + 3], dm.site_xpos[sid] - middle.obs_origin, atol=1e-6)
     np.testing.assert_allclose(middle.privileged_state(), body.privileged_state(), atol=1e-6)  # the critic sees the fingertips
     ob, os_ = body.reset(0), site.reset(0)
@@ -317,3 +317,29 @@ def test_targets_are_drawn_where_the_hand_holds_the_object(name):
           f"the old box {np.mean(old < 0.01):.0%} (median {np.median(old) * 100:.1f} cm)")
     assert np.median(near) < 0.012 and np.mean(near < 0.015) > 0.65
     assert np.median(old) > 0.03
+
+
+def test_worlds_share_one_model_with_their_own_parameters():
+    """A world's arrays written into the shared model give exactly the model a world of its own
+    would have after the same episode (every numeric field compared), so sharing changes no physics."""
+    import copy
+
+    from tactile.sim.randomize import ModelRandomizer
+    from tactile.sim.scene import build_scene, shape_inertia
+
+    env = make_batch_env(TENNIS, ["all"], 19, 3, 5, {})
+    for _ in range(3):
+        env.step(np.random.default_rng(0).uniform(-1, 1, (3, 20)))
+    pristine, _ = build_scene(env.obj)
+    differ = 0
+    for i in (2, 0, 1):
+        ref = copy.deepcopy(pristine)
+        ModelRandomizer(ref, shape_inertia(env.obj), np.asarray(env.obj.com_offset)).apply(ref, mujoco.MjData(ref), env.params[i])
+        shared, _ = env.world(i)
+        fields = [f for f in dir(ref) if not f.startswith("_") and isinstance(getattr(ref, f), np.ndarray)]
+        assert len(fields) > 100
+        for f in fields:
+            np.testing.assert_array_equal(getattr(shared, f), getattr(ref, f), err_msg=f)
+        np.testing.assert_array_equal(shared.opt.gravity, ref.opt.gravity)
+        differ += int(not np.array_equal(ref.body_mass, pristine.body_mass))
+    assert differ == 3, "each world has its own randomised mass"

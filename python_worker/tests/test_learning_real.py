@@ -98,10 +98,11 @@ def test_real_env_learns_to_hold_the_ball(tmp_path):
     the fingers so much that they knock the ball off the 5 cm disc in ~99 % of episodes, after
     ~12 steps (return ~ -48); the hand kept still would hold it (zero actions: no drop, return
     +5.1). Raising the return needs the policy to learn finger motions that keep the
-    ball on the palm, which PPO does within the budget (measured, seed 1: pooled return of the
-    first / last 5 epochs -47.7 -> -2.7, drop rate 0.98 -> 0.15; seeds 2-4 also pass). Not
-    trivially true: with ``learning_rate`` 1e-8 (a frozen policy; the input normaliser still
-    updates) the same run stays at -48.1 -> -48.0, drop rate 0.99 -> 0.99, and the assertion fails.
+    ball on the palm, which PPO does within the budget (measured 2026-12-15 with the default
+    learner, the separate value network included, seed 1: pooled return of the first / last 5
+    epochs -48.5 -> -11.3, drop rate 1.00 -> 0.30). Not trivially true: with ``learning_rate``
+    1e-8 (a frozen policy; the input normalisers still update) the same run stays at
+    -48.9 -> -48.4, drop rate 1.00 -> 0.99, and the assertion fails.
     """
     rows = train_hold_the_ball(tmp_path)
     assert [r["epoch"] for r in rows] == list(range(1, EPOCHS + 1))

@@ -1,7 +1,8 @@
 """The batched tactile Shadow Hand environment (``tactile.sim.batch.BatchEnv``) and its Gymnasium faces.
 
-``make_batch_env`` builds ``TactileBatchEnv``: ``num_envs`` environments, each with its own
-``MjModel`` copy (randomisation is per environment) and ``MjData``, stepped in one call with
+``make_batch_env`` builds ``TactileBatchEnv``: ``num_envs`` environments sharing one ``MjModel``,
+each with its own ``MjData`` and its own randomised parameters (``tactile.sim.randomize.WorldParams``,
+written into the shared model before the world is stepped), stepped in one call with
 ``actions[N, 20]``. Per-step work outside ``mj_step`` is vectorised across environments with
 indices resolved once by name. Finished environments auto-reset in the same step.
 
@@ -30,7 +31,7 @@ from tactile.shared import core, quat
 from tactile.sim import constants as C
 from tactile.sim import task as T
 from tactile.sim.batch import StepResult
-from tactile.sim.randomize import EpisodeParams, ModelRandomizer
+from tactile.sim.randomize import EpisodeParams, ModelRandomizer, WorldParams
 from tactile.sim.scene import ObjectSpec, build_scene, shape_inertia
 from tactile.sim.sensors import RegionLayout, add_noise, python_region_wrench, to_site_frame
 
@@ -73,18 +74,21 @@ class TactileBatchEnv:
         self.state_dim = T.state_dim()
 
         model, self._xml = build_scene(self.obj, object_sensors=self.cfg.touch == "object_native")
-        self._model0 = model
         self.substeps = self.cfg.substeps(model.opt.timestep)
         self.goal_timeout_steps = self.cfg.goal_timeout_steps()
         self._resolve(model)
         centre_inertia = shape_inertia(self.obj)
-        self.models = [copy.deepcopy(model) for _ in range(self.num_envs)]
-        self.datas = [mujoco.MjData(m) for m in self.models]
-        self.randomizers = [ModelRandomizer(m, centre_inertia, np.asarray(self.obj.com_offset)) for m in self.models]
+        self.model = model
+        """One model shared by every world; each world's randomised parameters live in ``worlds``."""
+        self.randomizer = ModelRandomizer(model, centre_inertia, np.asarray(self.obj.com_offset))
+        self.worlds = WorldParams(model, self.num_envs)
+        self.datas = [mujoco.MjData(model) for _ in range(self.num_envs)]
+        self._scratch = mujoco.MjData(model)
+        """``mj_setConst`` runs on it (it clobbers the data it is given)."""
         self._geometry(model)
 
         n = self.num_envs
-        self.params: list[EpisodeParams] = [r.nominal() for r in self.randomizers]
+        self.params: list[EpisodeParams] = [self.randomizer.nominal() for _ in range(n)]
         self._push_prob = np.zeros(n)
         self._mass = np.array([p.mass for p in self.params])
         self.targets = np.zeros((n, C.NUM_ACTIONS))
@@ -204,10 +208,15 @@ class TactileBatchEnv:
     # --------------------------------------------------------------------------------------------
     # Reset.
 
+    def world(self, i: int) -> tuple[mujoco.MjModel, mujoco.MjData]:
+        """The shared model holding world ``i``'s parameters, and world ``i``'s data."""
+        return self.worlds.load(i), self.datas[i]
+
     def _set_params(self, i: int, p: EpisodeParams) -> None:
-        """Write episode parameters into env ``i``'s model (``mj_setConst`` clobbers its data)."""
+        """Make ``p`` world ``i``'s parameters (the shared model then holds them)."""
         self.params[i] = p
-        self.randomizers[i].apply(self.models[i], self.datas[i], p)
+        self.randomizer.apply(self.model, self._scratch, p)
+        self.worlds.store(i)
         self._push_prob[i] = p.push_prob
         self._mass[i] = p.mass
 
@@ -229,8 +238,9 @@ class TactileBatchEnv:
         self.prev_rot_err[i] = float(quat.angle_between(q, self.goal_quat[i]))
 
     def _reset_one(self, i: int) -> None:
-        cfg, rng, m, d = self.cfg, self.rng, self.models[i], self.datas[i]
-        self._set_params(i, self.randomizers[i].sample(cfg, rng))
+        cfg, rng = self.cfg, self.rng
+        self._set_params(i, self.randomizer.sample(cfg, rng))
+        m, d = self.world(i)
         mujoco.mj_resetData(m, d)
         lo, hi = self.hand_range[:, 0], self.hand_range[:, 1]
         q = np.clip(self.rest_pose + cfg.hand_pose_noise * rng.uniform(lo, hi), lo, hi)
@@ -291,7 +301,7 @@ class TactileBatchEnv:
             return to_site_frame(self._sdata[idx][:, L.sensor_rows], sx, sm, 1.0)
         if mode == "object_native":
             return to_site_frame(self._sdata[idx][:, L.object_sensor_rows], sx, sm, -1.0)
-        return np.stack([python_region_wrench(self.models[i], self.datas[i], L, L.object_body) for i in idx])
+        return np.stack([python_region_wrench(*self.world(int(i)), L, L.object_body) for i in idx])
 
     def _observe(self, idx: np.ndarray) -> np.ndarray:
         """Observations ``float32[len(idx), obs_dim]`` of the environments ``idx`` (with noise)."""
@@ -403,7 +413,7 @@ class TactileBatchEnv:
             sxbuf = np.empty((k, core.NUM_REGIONS, 3))
             smbuf = np.empty((k, core.NUM_REGIONS, 9))
         for i in range(n):
-            m, d = self.models[i], self.datas[i]
+            m, d = self.world(i)
             d.ctrl[:] = self.targets[i]
             d.xfrc_applied[ob, 0:3] = self.push_force[i]
             if avg:
@@ -480,10 +490,10 @@ class TactileBatchEnv:
     def get_state(self) -> dict[str, Any]:
         """Everything needed to continue bit-identically (picklable: arrays, dicts, numbers)."""
         spec = mujoco.mjtState.mjSTATE_INTEGRATION
-        size = mujoco.mj_stateSize(self._model0, spec)
+        size = mujoco.mj_stateSize(self.model, spec)
         phys = np.zeros((self.num_envs, size))
-        for i, (m, d) in enumerate(zip(self.models, self.datas)):
-            mujoco.mj_getState(m, d, phys[i], spec)
+        for i, d in enumerate(self.datas):
+            mujoco.mj_getState(self.model, d, phys[i], spec)
         return {
             "version": STATE_VERSION,
             "num_envs": self.num_envs,
@@ -514,8 +524,9 @@ class TactileBatchEnv:
         if state["num_envs"] != self.num_envs or state["obs_dim"] != self.obs_dim:
             raise ValueError("state was saved from a batch with a different num_envs or obs_dim")
         spec = mujoco.mjtState.mjSTATE_INTEGRATION
-        for i, (m, d) in enumerate(zip(self.models, self.datas)):
+        for i, d in enumerate(self.datas):
             self._set_params(i, EpisodeParams.from_dict(state["params"][i]))
+            m = self.model
             mujoco.mj_resetData(m, d)
             mujoco.mj_setState(m, d, np.asarray(state["physics"][i], dtype=np.float64), spec)
             mujoco.mj_forward(m, d)

@@ -55,6 +55,61 @@ class EpisodeParams:
         )
 
 
+WORLD_FIELDS = (
+    "body_mass",
+    "body_ipos",
+    "body_iquat",
+    "body_inertia",
+    "body_subtreemass",
+    "body_invweight0",
+    "dof_damping",
+    "dof_invweight0",
+    "dof_M0",
+    "dof_length",
+    "light_poscom0",
+    "geom_friction",
+    "tendon_length0",
+    "tendon_invweight0",
+    "actuator_length0",
+    "actuator_acc0",
+)
+"""The ``MjModel`` arrays an episode's parameters change, directly or through ``mj_setConst``: the
+per-world state of a batch that shares one model (``WorldParams``). A test compares, field by field,
+a shared model with a world's arrays written in against a model of its own with the same episode
+applied."""
+
+
+class WorldParams:
+    """Per-world copies of ``WORLD_FIELDS`` (and gravity) for ``n`` worlds sharing one ``MjModel``:
+    an episode's parameters are applied to the shared model once (``store``), and its arrays are
+    written back before the world is stepped (``load``). A few kilobytes per world instead of a
+    model copy (about 8.5 MB with the hand's meshes)."""
+
+    def __init__(self, model: mujoco.MjModel, n: int) -> None:
+        self.model = model
+        self.arrays = {f: np.repeat(getattr(model, f)[None].copy(), n, axis=0) for f in WORLD_FIELDS}
+        self.gravity = np.repeat(model.opt.gravity[None].copy(), n, axis=0)
+        self.loaded = -1
+        """The world whose arrays the shared model holds now (-1: none known)."""
+
+    def store(self, i: int) -> None:
+        """Take world ``i``'s arrays from the shared model (just written by ``ModelRandomizer.apply``)."""
+        for f, a in self.arrays.items():
+            a[i] = getattr(self.model, f)
+        self.gravity[i] = self.model.opt.gravity
+        self.loaded = i
+
+    def load(self, i: int) -> mujoco.MjModel:
+        """The shared model holding world ``i``'s arrays."""
+        if self.loaded != i:
+            m = self.model
+            for f, a in self.arrays.items():
+                getattr(m, f)[...] = a[i]
+            m.opt.gravity[:] = self.gravity[i]
+            self.loaded = i
+        return self.model
+
+
 class ModelRandomizer:
     """Holds the nominal values of one compiled model and writes episode parameters into it."""
 
