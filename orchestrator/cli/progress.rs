@@ -23,15 +23,28 @@ pub struct Progress {
     done: usize,
     failed: usize,
     remaining_epochs: HashMap<String, u64>,
-    epochs_seen: u64,
-    started: Instant,
+    /// Per running run: when its first epoch of this invocation ended and how many it has ended
+    /// since (its own rate, free of the worker's start-up).
+    rates: HashMap<String, (Instant, u64)>,
+    /// The ETA before any run has a measured rate.
+    estimate: EtaEstimate,
     plain_every: Duration,
+}
+
+/// What the ETA assumes before it has measured anything: the plan's estimated seconds per epoch of
+/// one worker, and how many workers run at once.
+#[derive(Debug, Clone, Copy)]
+pub struct EtaEstimate {
+    /// Seconds per epoch per worker (the plan's env steps per epoch over its estimated rate).
+    pub epoch_s: f64,
+    /// Runs at once.
+    pub workers: usize,
 }
 
 impl Progress {
     /// Progress for `total` runs (`done` already finished); `labels` names runs for people;
     /// `remaining` holds the epochs each unfinished run still has to go.
-    pub fn new(total: usize, done: usize, labels: HashMap<String, String>, remaining: HashMap<String, u64>) -> Progress {
+    pub fn new(total: usize, done: usize, labels: HashMap<String, String>, remaining: HashMap<String, u64>, estimate: EtaEstimate) -> Progress {
         let tty = std::io::stderr().is_terminal();
         let (multi, overall) = if tty {
             let multi = MultiProgress::with_draw_target(ProgressDrawTarget::stderr());
@@ -56,8 +69,8 @@ impl Progress {
             done,
             failed: 0,
             remaining_epochs: remaining,
-            epochs_seen: 0,
-            started: Instant::now(),
+            rates: HashMap::new(),
+            estimate,
             plain_every: Duration::from_secs(10),
         }
     }
@@ -66,14 +79,22 @@ impl Progress {
         self.labels.get(run_id).cloned().unwrap_or_else(|| run_id.to_string())
     }
 
+    /// Epochs left over (epochs per second of one worker × workers busy). One worker's rate is
+    /// the mean of the running runs' own rates once one has two epochs 5 s apart (the first epoch
+    /// also pays the worker's start-up); the plan's estimate until then.
     fn eta(&self) -> String {
-        let elapsed = self.started.elapsed().as_secs_f64();
         let left: u64 = self.remaining_epochs.values().sum();
-        if self.epochs_seen == 0 || elapsed < 1.0 {
-            return "ETA --".into();
-        }
-        let rate = self.epochs_seen as f64 / elapsed;
-        format!("ETA {}", human_duration(left as f64 / rate))
+        let measured: Vec<f64> = self
+            .rates
+            .values()
+            .filter_map(|(since, n)| {
+                let dt = since.elapsed().as_secs_f64();
+                (*n >= 1 && dt >= 5.0).then(|| *n as f64 / dt)
+            })
+            .collect();
+        let per_worker = if measured.is_empty() { 1.0 / self.estimate.epoch_s.max(1e-9) } else { measured.iter().sum::<f64>() / measured.len() as f64 };
+        let busy = self.remaining_epochs.len().min(self.estimate.workers.max(1)).max(1);
+        format!("ETA {}", human_duration(left as f64 / (per_worker * busy as f64)))
     }
 
     fn summary(&self, running: usize) -> String {
@@ -121,7 +142,7 @@ impl Observer for Progress {
                 }
             }
             SweepEvent::Progress { run_id, epoch, epochs, steps_per_s, consecutive_successes } => {
-                self.epochs_seen += 1;
+                self.rates.entry(run_id.clone()).and_modify(|(_, n)| *n += 1).or_insert((Instant::now(), 0));
                 if let Some(left) = self.remaining_epochs.get_mut(run_id) {
                     *left = epochs.saturating_sub(*epoch);
                 }
@@ -142,6 +163,7 @@ impl Observer for Progress {
             SweepEvent::Finished { run_id, score } => {
                 self.done += 1;
                 self.remaining_epochs.remove(run_id);
+                self.rates.remove(run_id);
                 self.end_line(run_id);
                 if let Some(o) = &self.overall {
                     o.set_position(self.done as u64);
@@ -155,6 +177,7 @@ impl Observer for Progress {
             SweepEvent::Failed { run_id, message } => {
                 self.failed += 1;
                 self.remaining_epochs.remove(run_id);
+                self.rates.remove(run_id);
                 self.end_line(run_id);
                 self.say(&format!("FAILED   {}: {message}", self.label(run_id)));
             }

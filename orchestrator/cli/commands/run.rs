@@ -40,7 +40,8 @@ pub fn run(args: &RunArgs) -> Result<ExitCode> {
     let stop = stop_on_ctrl_c();
     let started = Instant::now();
     let outcome = {
-        let mut progress = todo.progress();
+        let estimate = crate::progress::EtaEstimate { epoch_s: plan.budget.steps_per_epoch() as f64 / plan.train_steps_per_core_s(), workers: backend.parallelism() };
+        let mut progress = todo.progress(estimate);
         backend.run(&mut store, todo.queue, &mut progress, &stop).map_err(runner_failure)?
     };
 
@@ -118,7 +119,7 @@ struct Todo {
 
 impl Todo {
     /// Progress display for these runs.
-    fn progress(&self) -> Progress {
+    fn progress(&self, estimate: crate::progress::EtaEstimate) -> Progress {
         let done = self.rows.iter().filter(|r| r.status == RunStatus::Done).count();
         let labels: HashMap<String, String> = self.rows.iter().map(|r| (r.run_id.clone(), format!("{} {} s{}", r.label, r.object, r.seed))).collect();
         let remaining: HashMap<String, u64> = self
@@ -127,7 +128,7 @@ impl Todo {
             .filter(|r| self.queue.contains(&r.run_id))
             .map(|r| (r.run_id.clone(), r.epochs_total.saturating_sub(r.epochs_done)))
             .collect();
-        Progress::new(self.rows.len(), done, labels, remaining)
+        Progress::new(self.rows.len(), done, labels, remaining, estimate)
     }
 }
 
@@ -223,42 +224,98 @@ fn summary(rows: &[RunRow], elapsed: Duration, store: &Store) {
     if done.is_empty() {
         return;
     }
-    // Mean score per (configuration, object) over seeds, best first.
-    let mut groups: BTreeMap<(String, String), Vec<f64>> = BTreeMap::new();
+    // Per (configuration, object): the score and where the curves started and ended, over seeds.
+    let mut groups: BTreeMap<(String, String), Vec<RunEnd>> = BTreeMap::new();
     for r in &done {
-        if let Some(s) = r.score {
-            groups.entry((r.label.clone(), r.object.clone())).or_default().push(s);
-        }
-    }
-    let mut table: Vec<((String, String), f64, f64, usize)> = groups
-        .into_iter()
-        .map(|(k, v)| {
-            let n = v.len() as f64;
-            let mean = v.iter().sum::<f64>() / n;
-            let sd = if v.len() > 1 { (v.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1.0)).sqrt() } else { f64::NAN };
-            (k, mean, sd, v.len())
-        })
-        .collect();
-    table.sort_by(|a, b| b.1.total_cmp(&a.1));
-    // Episode return at the start and the end of training, averaged over seeds: shows learning
-    // long before consecutive successes move.
-    let mut returns: BTreeMap<(String, String), Vec<(f64, f64)>> = BTreeMap::new();
-    for r in &done {
-        if let Some(fl) = first_last_return(&store.paths().run(&r.run_id).metrics()) {
-            returns.entry((r.label.clone(), r.object.clone())).or_default().push(fl);
-        }
-    }
-    println!("{:<32} {:<10} {:>8} {:>8} {:>5} {:>22}", "configuration", "object", "score", "sd", "seeds", "return first -> last");
-    for (key, mean, sd, n) in &table {
-        let sd = if sd.is_nan() { "-".to_string() } else { format!("{sd:.3}") };
-        let ret = returns.get(key).map_or("-".to_string(), |v| {
-            let k = v.len() as f64;
-            format!("{:.1} -> {:.1}", v.iter().map(|x| x.0).sum::<f64>() / k, v.iter().map(|x| x.1).sum::<f64>() / k)
+        let metrics = store.paths().run(&r.run_id).metrics();
+        let curve = tactile_analysis::curve::read_metrics(&metrics).unwrap_or_default();
+        groups.entry((r.label.clone(), r.object.clone())).or_default().push(RunEnd {
+            score: r.score,
+            start: start_level(&curve),
+            end: tactile_analysis::curve::end_level(&curve, END_SHARE, END_BATCHES),
+            returns: first_last_return(&metrics),
         });
-        println!("{:<32} {:<10} {mean:>8.3} {sd:>8} {n:>5} {ret:>22}", key.0, key.1);
     }
-    eprintln!("score: mean consecutive successes over training (the study's score, smoothed over 50 epochs);");
-    eprintln!("return: mean episode return over the first and the last tenth of the epochs");
+    let mut table: Vec<_> = groups.iter().collect();
+    table.sort_by(|a, b| mean(b.1.iter().filter_map(|r| r.score)).total_cmp(&mean(a.1.iter().filter_map(|r| r.score))));
+    println!("{:<32} {:<10} {:>7} {:>5} {:>26} {:>20}", "configuration", "object", "score", "seeds", "successes first -> end", "return first -> last");
+    for ((label, object), runs) in &table {
+        let score = mean(runs.iter().filter_map(|r| r.score));
+        let first = mean(runs.iter().filter_map(|r| r.start));
+        let ends: Vec<f64> = runs.iter().filter_map(|r| r.end.as_ref().map(|e| e.mean)).collect();
+        let end = match (runs.len(), runs[0].end.as_ref()) {
+            (1, Some(e)) => {
+                let (lo, hi) = e.interval();
+                format!("{:.2} [{lo:.2}, {hi:.2}]", e.mean)
+            }
+            _ => match tactile_analysis::stats::mean_ci(&ends) {
+                (m, Some((lo, hi))) => format!("{m:.2} [{lo:.2}, {hi:.2}]"),
+                (m, None) => format!("{m:.2}"),
+            },
+        };
+        let ret = {
+            let r: Vec<(f64, f64)> = runs.iter().filter_map(|r| r.returns).collect();
+            if r.is_empty() { "-".to_string() } else { format!("{:.1} -> {:.1}", mean(r.iter().map(|x| x.0)), mean(r.iter().map(|x| x.1))) }
+        };
+        println!("{label:<32} {object:<10} {score:>7.3} {:>5} {:>26} {ret:>20}", runs.len(), format!("{first:.2} -> {end}"));
+    }
+    for object in groups.keys().map(|k| k.1.clone()).collect::<std::collections::BTreeSet<_>>() {
+        if let (Some(b1), Some(b2)) = (groups.get(&("B1".to_string(), object.clone())), groups.get(&("B2".to_string(), object.clone()))) {
+            eprintln!("{}", compare_baselines(&object, b1, b2));
+        }
+    }
+    eprintln!("score: mean of the consecutive-successes curve smoothed over 50 epochs; successes: the running mean of");
+    eprintln!("goals per finished episode over the first tenth and the last fifth of the epochs, with a 95 % interval");
+    eprintln!("(batch means within one run; over seeds with several); return: episode return, first and last tenth");
+}
+
+/// The last fifth of a run's epochs, in five batches, is where its curve "ends".
+const END_SHARE: f64 = 0.2;
+const END_BATCHES: usize = 5;
+
+/// What the summary shows of one finished run.
+struct RunEnd {
+    score: Option<f64>,
+    start: Option<f64>,
+    end: Option<tactile_analysis::curve::EndLevel>,
+    returns: Option<(f64, f64)>,
+}
+
+fn mean(values: impl Iterator<Item = f64>) -> f64 {
+    let v: Vec<f64> = values.collect();
+    if v.is_empty() { f64::NAN } else { tactile_analysis::stats::mean(&v) }
+}
+
+/// Mean of the first tenth of a curve.
+fn start_level(curve: &[f64]) -> Option<f64> {
+    (!curve.is_empty()).then(|| tactile_analysis::stats::mean(&curve[..curve.len().div_ceil(10)]))
+}
+
+/// B2 against B1 at the end of training, said plainly: with several seeds a Welch interval over
+/// seeds; with one seed each, the interval of these two runs' ends and why it cannot separate the
+/// configurations.
+fn compare_baselines(object: &str, b1: &[RunEnd], b2: &[RunEnd]) -> String {
+    let ends = |g: &[RunEnd]| g.iter().filter_map(|r| r.end.as_ref().map(|e| e.mean)).collect::<Vec<_>>();
+    let (e1, e2) = (ends(b1), ends(b2));
+    if e1.len() >= 2 && e2.len() >= 2 {
+        let (m1, m2) = (tactile_analysis::stats::mean(&e1), tactile_analysis::stats::mean(&e2));
+        let (v1, v2) = (tactile_analysis::stats::sd(&e1).powi(2) / e1.len() as f64, tactile_analysis::stats::sd(&e2).powi(2) / e2.len() as f64);
+        let df = if v1 + v2 > 0.0 { (v1 + v2).powi(2) / (v1 * v1 / (e1.len() - 1) as f64 + v2 * v2 / (e2.len() - 1) as f64) } else { (e1.len() + e2.len() - 2) as f64 };
+        let h = tactile_analysis::stats::t975(df.floor().max(1.0) as usize) * (v1 + v2).sqrt();
+        let d = m2 - m1;
+        let verdict = if d - h > 0.0 || d + h < 0.0 { "different at this budget" } else { "not significant at this budget" };
+        return format!("B2 - B1 ({object}, end of training, over {} and {} seeds): {d:+.2} [{:+.2}, {:+.2}]: {verdict}", e1.len(), e2.len(), d - h, d + h);
+    }
+    match (b1.first().and_then(|r| r.end.as_ref()), b2.first().and_then(|r| r.end.as_ref())) {
+        (Some(a), Some(b)) => {
+            let (d, (lo, hi)) = a.difference(b);
+            format!(
+                "B2 - B1 ({object}, end of training): {d:+.2} [{lo:+.2}, {hi:+.2}] between these two runs; not significant at this budget: \
+                 with one seed per configuration the difference cannot be told from seed-to-seed variation (add seeds)"
+            )
+        }
+        _ => format!("B2 - B1 ({object}): the runs are too short to compare their ends"),
+    }
 }
 
 /// Mean episode return over the first and the last tenth of a run's epochs (from metrics.jsonl).

@@ -323,15 +323,15 @@ pub fn check_budget(learner: &Map<String, Value>, num_envs: u64, horizon: u64) -
     let (seq, mbs) = (get("seq_length"), get("num_minibatches"));
     let batch = num_envs * horizon;
     let err = |key: &str, message: String| Err(SettingError { key: key.into(), message });
-    if horizon % seq != 0 {
+    if !horizon.is_multiple_of(seq) {
         return err("seq_length", format!("budget.horizon = {horizon} must be a multiple of learner.seq_length = {seq}"));
     }
-    if batch % mbs != 0 || (batch / mbs) % seq != 0 {
+    if !batch.is_multiple_of(mbs) || !(batch / mbs).is_multiple_of(seq) {
         return err("num_minibatches", format!("num_envs x horizon = {batch} must split into learner.num_minibatches = {mbs} minibatches of whole learner.seq_length = {seq} sequences"));
     }
     if learner.get("asymmetric_critic").and_then(Value::as_bool).unwrap_or(false) {
         let cmb = get("critic_minibatches");
-        if batch % cmb != 0 || (batch / cmb) % seq != 0 {
+        if !batch.is_multiple_of(cmb) || !(batch / cmb).is_multiple_of(seq) {
             return err("critic_minibatches", format!("num_envs x horizon = {batch} must split into learner.critic_minibatches = {cmb} minibatches of whole learner.seq_length = {seq} sequences"));
         }
     }

@@ -60,7 +60,7 @@ impl ObjectSpec {
         if !(self.mass > 0.0 && self.mass < 5.0) {
             return err("mass", "must be between 0 and 5 kg");
         }
-        if self.com_offset.iter().any(|x| !(x.abs() <= 0.05)) {
+        if self.com_offset.iter().any(|x| x.is_nan() || x.abs() > 0.05) {
             return err("com_offset", "needs 3 values within ±0.05 m");
         }
         if !(self.friction > 0.0 && self.friction <= 5.0) {

@@ -65,6 +65,10 @@ pub trait Backend {
     /// Added to the sweep's first line (`, Slurm backend`); empty for the local backend.
     fn label(&self) -> &'static str;
 
+    /// How many runs it runs at once at most (the local backend's jobs, the Slurm array throttle;
+    /// `usize::MAX` when the cluster decides), for the ETA.
+    fn parallelism(&self) -> usize;
+
     /// Make an open store ready for this backend before the plan goes in (the local backend
     /// waits for workers of a killed orchestrator and brings the index in line with the run
     /// folders; the Slurm backend checks that Slurm's tools are there).

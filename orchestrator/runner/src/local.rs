@@ -56,6 +56,10 @@ impl Backend for LocalBackend {
         ""
     }
 
+    fn parallelism(&self) -> usize {
+        self.options.jobs.max(1)
+    }
+
     fn open(&mut self, store: &mut Store, observer: &mut dyn Observer) -> Result<(), RunnerError> {
         if !store.index().slurm_open_tasks()?.is_empty() {
             return Err(RunnerError::Refused(format!(

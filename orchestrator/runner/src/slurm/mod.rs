@@ -235,6 +235,13 @@ impl Backend for SlurmBackend {
         ", Slurm backend"
     }
 
+    fn parallelism(&self) -> usize {
+        match self.options.throttle {
+            0 => usize::MAX,
+            n => n as usize,
+        }
+    }
+
     fn open(&mut self, _store: &mut Store, _observer: &mut dyn Observer) -> Result<(), RunnerError> {
         Ok(self.slurm.check()?)
     }
