@@ -17,6 +17,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
 import platform
 import time
 from collections import defaultdict
@@ -28,6 +29,17 @@ import numpy as np
 from tactile.shared import core
 from tactile.shared.runfolder import RunPaths
 from tactile.sim.env import make_batch_env
+
+
+def cpu_model() -> str:
+    """The CPU's model name (``/proc/cpuinfo``), or the platform's machine type."""
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.machine()
 
 
 def runs_of(store: Path) -> list[tuple[dict[str, Any], list[dict[str, Any]]]]:
@@ -73,7 +85,7 @@ def main() -> int:
     p.add_argument("--control-steps", type=int, default=1000, help="env steps per environment for each control")
     p.add_argument("--markdown", action="store_true")
     a = p.parse_args()
-    print(f"machine: {platform.processor() or platform.machine()}, load average {' '.join(f'{x:.1f}' for x in __import__('os').getloadavg())}, {time.strftime('%Y-%m-%d')}")
+    print(f"machine: {cpu_model()}, {os.cpu_count()} cores, load average {' '.join(f'{x:.1f}' for x in os.getloadavg())}, {time.strftime('%Y-%m-%d')}")
     for store in a.stores:
         runs = runs_of(store)
         if not runs:
