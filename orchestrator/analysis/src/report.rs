@@ -153,6 +153,8 @@ pub struct ExperimentReport {
     pub sweep: String,
     /// Object.
     pub object: String,
+    /// What the regions felt (`task.touch`).
+    pub touch: Option<String>,
     /// Runs in the plan.
     pub runs_planned: usize,
     /// Finished runs with a score.
@@ -428,6 +430,7 @@ fn analyze_experiment(e: &Experiment, opts: &ReportOptions) -> ExperimentReport 
         name: e.name.clone(),
         sweep: e.sweep.clone(),
         object: e.object.clone(),
+        touch: e.touch.clone(),
         runs_planned: e.runs.len(),
         runs_used: runs.used.len(),
         missing: runs.missing,
@@ -440,6 +443,16 @@ fn analyze_experiment(e: &Experiment, opts: &ReportOptions) -> ExperimentReport 
         curves,
         coverage,
         pair_range,
+    }
+}
+
+/// What the regions felt, in words (`task.touch`).
+fn touch_sentence(touch: Option<&str>) -> String {
+    match touch {
+        Some("skin") => "The regions felt every contact on their skin (task.touch = skin), finger on finger and finger on palm included: importance partly measures what the hand feels of itself.".into(),
+        Some("object") | Some("object_native") => format!("The regions felt the object only (task.touch = {}).", touch.unwrap_or_default()),
+        Some(other) => format!("task.touch = {other}."),
+        None => "What the regions felt is not recorded (no readable spec.json).".into(),
     }
 }
 
@@ -687,7 +700,7 @@ fn intro_html(report: &Report, notes: &[String]) -> String {
 /// learning curves and the images made elsewhere.
 fn write_experiment(out: &mut Output<'_>, e: &ExperimentReport, extra: &[ExtraImage]) -> Result<(), String> {
     let slug = slug(&e.name);
-    let _ = writeln!(out.html, "<h2>{} (object: {})</h2><p>{} of {} runs used.</p>", esc(&e.name), esc(&e.object), e.runs_used, e.runs_planned);
+    let _ = writeln!(out.html, "<h2>{} (object: {})</h2><p>{} of {} runs used. {}</p>", esc(&e.name), esc(&e.object), e.runs_used, e.runs_planned, esc(&touch_sentence(e.touch.as_deref())));
     for n in &e.notes {
         let _ = writeln!(out.html, "<p class=\"note\">{}</p>", esc(n));
     }

@@ -47,6 +47,18 @@ pub struct Experiment {
     pub object: String,
     /// Runs in the plan.
     pub runs: Vec<RunData>,
+    /// What the regions felt (`task.touch` of the runs' specs: `skin`, `object`, ...), when a
+    /// run's spec says.
+    pub touch: Option<String>,
+}
+
+/// `task.touch` of the first run whose `spec.json` reads (every run of a sweep shares it).
+fn sweep_touch(paths: &StorePaths, rows: &[tactile_store::RunRow]) -> Option<String> {
+    rows.iter().find_map(|r| {
+        let text = std::fs::read_to_string(paths.run(&r.run_id).spec()).ok()?;
+        let spec = tactile_core::RunSpec::from_json(&text).ok()?;
+        spec.task.get("touch").and_then(|v| v.as_str()).map(str::to_string)
+    })
 }
 
 /// Is `dir` a sweep store?
@@ -89,6 +101,7 @@ pub fn load_store(dir: &Path) -> Result<Vec<Experiment>, String> {
     let mut objects: Vec<String> = rows.iter().map(|r| r.object.clone()).collect();
     objects.sort();
     objects.dedup();
+    let touch = sweep_touch(&paths, &rows);
     let mut out = Vec::new();
     for object in &objects {
         let mut runs = Vec::new();
@@ -128,7 +141,7 @@ pub fn load_store(dir: &Path) -> Result<Vec<Experiment>, String> {
             });
         }
         let name = if objects.len() > 1 { format!("{sweep}/{object}") } else { sweep.clone() };
-        out.push(Experiment { name, sweep: sweep.clone(), object: object.clone(), runs });
+        out.push(Experiment { name, sweep: sweep.clone(), object: object.clone(), runs, touch: touch.clone() });
     }
     Ok(out)
 }

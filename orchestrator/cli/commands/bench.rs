@@ -22,9 +22,6 @@ use tactile_store::Store;
 /// Version of the `--json` layout.
 const SCHEMA_VERSION: u32 = 1;
 
-/// The quickstart run the orchestrator's cost is projected to: its epochs are read from
-/// `sweeps/quickstart.toml`; this is its length on the 2-core development machine.
-const QUICKSTART_RUN_MINUTES: f64 = 17.0;
 
 /// Everything one invocation measured.
 #[derive(Debug, Serialize)]
@@ -220,7 +217,11 @@ fn sweep_figures(env: &PyEnv, cores: usize, quick: bool) -> Result<SweepFigures>
         env: vec![("EPOCH_S".into(), epoch_s.to_string()), ("FAULTS".into(), String::new())],
     };
     let short_runs = if quick { 8 } else { 200 };
-    let long_run_epochs = Plan::load(&env.root.join("sweeps/quickstart.toml")).map_err(|e| bad_input(e.to_string()))?.budget.epochs;
+    // The quickstart run the orchestrator's cost is projected to: its epochs, and its length at the
+    // plan's estimated training rate (`Plan::train_steps_per_core_s`).
+    let quickstart = Plan::load(&env.root.join("sweeps/quickstart.toml")).map_err(|e| bad_input(e.to_string()))?;
+    let long_run_epochs = quickstart.budget.epochs;
+    let quickstart_run_minutes = quickstart.budget.total_steps() as f64 / quickstart.train_steps_per_core_s() / 60.0;
     let window_s = if quick { 1.0 } else { 5.0 };
     eprintln!("tactile bench: sweep: {short_runs} fake runs of 1 epoch on {cores} workers");
     let short = Sweep { runs: short_runs, epochs: 1, budget: "num_envs = 1\ncheckpoint_every = 1", jobs: cores }.run(&work.0.join("short"), fake(0.0))?;
@@ -244,8 +245,8 @@ fn sweep_figures(env: &PyEnv, cores: usize, quick: bool) -> Result<SweepFigures>
         long_run_epochs,
         cpu_per_long_run_ms: round(long_cpu * 1e3, 3),
         cpu_ms_per_s_waiting: round(cpu_per_s_waiting * 1e3, 4),
-        quickstart_run_minutes: QUICKSTART_RUN_MINUTES,
-        quickstart_cpu_per_run_s: round(long_cpu + cpu_per_s_waiting * QUICKSTART_RUN_MINUTES * 60.0, 4),
+        quickstart_run_minutes: round(quickstart_run_minutes, 2),
+        quickstart_cpu_per_run_s: round(long_cpu + cpu_per_s_waiting * quickstart_run_minutes * 60.0, 4),
         scaling,
     })
 }

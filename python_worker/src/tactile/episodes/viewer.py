@@ -290,34 +290,26 @@ def _scene_spec(run: Run, ep: dict[str, Any]) -> dict[str, Any] | None:
 
 
 def log_episode(rec: Any, run: Run, ep: dict[str, Any], style: Style) -> LoggedEpisode:
-    """Log one decoded episode (``load_episode``) into the recording stream ``rec``."""
+    """Log one decoded episode (``load_episode``) into the recording stream ``rec``: the scene, the
+    hand, the object and target, the regions with their forces, the time series and the events."""
     import rerun as rr
 
+    log = _EpisodeLog(rec, ep)
+    rec.log("world", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
+    spec = _scene_spec(run, ep)
+    geo = _load_geometry(run, spec, log.out)
+    log.hand(geo)
+    log.object_and_target(geo, spec)
+    log.regions(geo, style)
+    log.series()
+    log.events()
+    return log.out
+
+
+def _load_geometry(run: Run, spec: dict[str, Any] | None, out: LoggedEpisode) -> Any:
+    """The scene geometry from the run's compiled MuJoCo model (or one rebuilt), ``None`` without."""
     from tactile.episodes.viewer_meshes import load_scene_model, scene_geometry
 
-    steps = ep["steps"]
-    T = len(steps)
-    out = LoggedEpisode(steps=T)
-    step_idx = np.array([s["step"] for s in steps], dtype=np.int64)
-    if len(set(step_idx.tolist())) != T:
-        step_idx = np.arange(T, dtype=np.int64)
-    sim_t = np.array([s["time"] for s in steps], dtype=np.float64)
-    log_t = [s["log_time_ns"] for s in steps]
-    index = [rr.TimeColumn("step", sequence=step_idx), rr.TimeColumn("sim_time", duration=sim_t)]
-
-    def send(path: str, columns: Any, rows: np.ndarray | None = None) -> None:
-        if rows is None:
-            rec.send_columns(path, indexes=index, columns=columns)
-        else:
-            idx = [rr.TimeColumn("step", sequence=step_idx[rows]), rr.TimeColumn("sim_time", duration=sim_t[rows])]
-            rec.send_columns(path, indexes=idx, columns=columns)
-        out.entities.append(path)
-
-    model = ep["model"]
-    rec.log("world", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
-
-    # Scene geometry from the compiled MuJoCo model.
-    spec = _scene_spec(run, ep)
     mj_model, source, warnings = load_scene_model(run.root, spec)
     if mj_model is None and spec is None:
         # The hand does not depend on the object: any catalog object gives its meshes.
@@ -325,154 +317,180 @@ def log_episode(rec: Any, run: Run, ep: dict[str, Any], style: Style) -> LoggedE
         warnings += more
         if mj_model is not None:
             warnings.append("the run's object is unknown here (no spec.json or run metadata): the centre of mass is not shown")
-    geo = scene_geometry(mj_model, source) if mj_model is not None else None
     out.warnings += warnings
+    return scene_geometry(mj_model, source) if mj_model is not None else None
 
-    # Poses per step from /tf, aligned to the steps by log time.
-    tf = ep["tf"]
-    frames = [tf.get(t, {}) for t in log_t]
 
-    def pose(child: str) -> tuple[np.ndarray, np.ndarray] | None:
-        if not all(child in f for f in frames):
+class _EpisodeLog:
+    """One episode being logged: the stream, the step and sim-time index columns, the per-step
+    poses from ``/tf`` (aligned to the steps by log time) and what was logged."""
+
+    def __init__(self, rec: Any, ep: dict[str, Any]) -> None:
+        import rerun as rr
+
+        self.rr, self.rec, self.ep = rr, rec, ep
+        self.steps = ep["steps"]
+        n = len(self.steps)
+        self.out = LoggedEpisode(steps=n)
+        step_idx = np.array([s["step"] for s in self.steps], dtype=np.int64)
+        self.step_idx = step_idx if len(set(step_idx.tolist())) == n else np.arange(n, dtype=np.int64)
+        self.sim_t = np.array([s["time"] for s in self.steps], dtype=np.float64)
+        self.log_t = [s["log_time_ns"] for s in self.steps]
+        self.index = [rr.TimeColumn("step", sequence=self.step_idx), rr.TimeColumn("sim_time", duration=self.sim_t)]
+        self.frames = [ep["tf"].get(t, {}) for t in self.log_t]
+
+    def send(self, path: str, columns: Any, rows: np.ndarray | None = None) -> None:
+        """Per-step columns at ``path`` (``rows``: only those steps)."""
+        rr = self.rr
+        idx = self.index if rows is None else [rr.TimeColumn("step", sequence=self.step_idx[rows]), rr.TimeColumn("sim_time", duration=self.sim_t[rows])]
+        self.rec.send_columns(path, indexes=idx, columns=columns)
+        self.out.entities.append(path)
+
+    def pose(self, child: str) -> tuple[np.ndarray, np.ndarray] | None:
+        """Positions and (x, y, z, w) orientations of frame ``child`` in every step, if it has one in each."""
+        if not all(child in f for f in self.frames):
             return None
-        pos = np.array([f[child][0] for f in frames], dtype=np.float64)
-        return pos, quat.normalize(np.array([f[child][1] for f in frames], dtype=np.float64))
+        pos = np.array([f[child][0] for f in self.frames], dtype=np.float64)
+        return pos, quat.normalize(np.array([f[child][1] for f in self.frames], dtype=np.float64))
 
-    # Hand bodies.
-    body_names = model.get("body_names") or sorted({c for f in frames for c in f if c.startswith("robot0:")})
-    missing_mesh = []
-    for body in body_names:
-        p = pose(body)
-        if p is None:
-            out.warnings.append(f"body {body} has no transform in every step; not drawn")
-            continue
-        path = _path("world", "hand", _short(body))
-        mesh = geo.bodies.get(body) if geo is not None else None
-        if mesh is not None:
-            rec.log(
-                path,
-                rr.Mesh3D(
-                    vertex_positions=mesh.vertices,
-                    triangle_indices=mesh.triangles,
-                    vertex_normals=mesh.normals,
-                    albedo_factor=HAND_COLOR,
-                ),
-                static=True,
-            )
-        elif geo is not None and geo.bodies:
-            continue  # a body without visual geometry (the hand mount)
-        else:
-            missing_mesh.append(body)
-            rec.log(path, rr.Points3D([[0.0, 0.0, 0.0]], radii=0.006, colors=[HAND_COLOR]), static=True)
-        send(path, rr.Transform3D.columns(translation=p[0], quaternion=p[1]))
-    if missing_mesh:
-        out.warnings.append(f"no hand meshes (no compiled scene): {len(missing_mesh)} bodies drawn as points")
-
-    # Object and target.
-    shape = model.get("object_shape", "sphere")
-    size = np.array(model.get("object_size", [0.03, 0, 0]), dtype=np.float64)
-    half = np.full(3, size[0]) if shape == "sphere" else size
-    gpos = geo.object_geom_pos if geo is not None else np.zeros(3)
-    gq = geo.object_geom_quat if geo is not None else np.array([1.0, 0, 0, 0])
-    gq_xyzw = [gq[1], gq[2], gq[3], gq[0]]
-    for name, color in (("object", OBJECT_COLOR), ("target", TARGET_COLOR)):
-        p = pose(name)
-        if p is None:
-            key = f"{name}_pose"
-            p = (ep[key]["position"], quat.normalize(ep[key]["orientation_xyzw"]))
-            if len(p[0]) != T:
-                out.warnings.append(f"no {name} pose in every step; {name} not drawn")
+    def hand(self, geo: Any) -> None:
+        """The hand's bodies: their meshes posed per step (points where there is no mesh)."""
+        rr, rec = self.rr, self.rec
+        model = self.ep["model"]
+        body_names = model.get("body_names") or sorted({c for f in self.frames for c in f if c.startswith("robot0:")})
+        missing_mesh = []
+        for body in body_names:
+            p = self.pose(body)
+            if p is None:
+                self.out.warnings.append(f"body {body} has no transform in every step; not drawn")
                 continue
-        path = _path("world", name)
-        shape_path = path + "/shape"
-        # The target is a ghost: a translucent fill with a wireframe, same shape.
-        fill = rr.components.FillMode.Solid if name == "object" else rr.components.FillMode.TransparentFillMajorWireframe
-        if shape == "box":
-            rec.log(shape_path, rr.Boxes3D(half_sizes=[half], centers=[gpos], quaternions=[gq_xyzw], colors=[color], fill_mode=fill), static=True)
-        else:
-            rec.log(shape_path, rr.Ellipsoids3D(half_sizes=[half], centers=[gpos], quaternions=[gq_xyzw], colors=[color], fill_mode=fill, line_radii=[0.0004]), static=True)
-        send(path, rr.Transform3D.columns(translation=p[0], quaternion=p[1]))
-        out.entities.append(shape_path)
-    com = geo.object_com if geo is not None and spec is not None else None
-    if com is not None:
-        rec.log("world/object/com", rr.Points3D([com], radii=0.004, colors=[(230, 40, 40)], labels=["CoM"]), static=True)
-        out.entities.append("world/object/com")
+            path = _path("world", "hand", _short(body))
+            mesh = geo.bodies.get(body) if geo is not None else None
+            if mesh is not None:
+                rec.log(path, rr.Mesh3D(vertex_positions=mesh.vertices, triangle_indices=mesh.triangles, vertex_normals=mesh.normals, albedo_factor=HAND_COLOR), static=True)
+            elif geo is not None and geo.bodies:
+                continue  # a body without visual geometry (the hand mount)
+            else:
+                missing_mesh.append(body)
+                rec.log(path, rr.Points3D([[0.0, 0.0, 0.0]], radii=0.006, colors=[HAND_COLOR]), static=True)
+            self.send(path, rr.Transform3D.columns(translation=p[0], quaternion=p[1]))
+        if missing_mesh:
+            self.out.warnings.append(f"no hand meshes (no compiled scene): {len(missing_mesh)} bodies drawn as points")
 
-    # Regions: boxes coloured by force, arrows along the force.
-    names = steps[0]["region_names"]
-    active = np.asarray(steps[0]["active"], dtype=bool)
-    wrench = np.stack([s["region_wrench"] for s in steps])  # [T, R, 6]
-    fmag = np.linalg.norm(wrench[:, :, :3], axis=2)
-    region_half = geo.region_half_size if geo is not None else {}
-    if not region_half:
-        region_half = {r.name: np.asarray(r.half_size, dtype=np.float64) for r in core.regions()}
-    for i, name in enumerate(names):
-        p = pose(core.REGION_SITE_PREFIX + name)
-        if p is None:
-            out.warnings.append(f"region {name} has no frame in every step; not drawn")
-            continue
-        h = region_half.get(name, np.full(3, 0.008))
-        path = _path("world", "regions", name)
-        rec.log(path, rr.Boxes3D(half_sizes=[h], fill_mode="solid", labels=[name], show_labels=False), static=True)
-        send(path, rr.Transform3D.columns(translation=p[0], quaternion=p[1]))
-        rec.send_columns(path, indexes=index, columns=rr.Boxes3D.columns(colors=force_colors(fmag[:, i], style.force_full_n, bool(active[i]))))
-        if active[i]:
-            f_world = _rotate_xyzw(p[1], wrench[:, i, :3])
-            m = np.linalg.norm(f_world, axis=1, keepdims=True)
-            length = np.minimum(m * style.arrow_m_per_n, style.arrow_max_m)
-            vec = np.where(m > 1e-9, f_world / np.where(m > 1e-9, m, 1.0) * length, 0.0)
-            fpath = _path("world", "forces", name)
-            rec.log(fpath, rr.Arrows3D.from_fields(colors=[(235, 50, 25)], radii=[0.0012]), static=True)
-            rec.send_columns(fpath, indexes=index, columns=rr.Arrows3D.columns(vectors=vec, origins=p[0]))
-            out.entities.append(fpath)
+    def object_and_target(self, geo: Any, spec: dict[str, Any] | None) -> None:
+        """The object (solid) and the target (a translucent ghost of the same shape), and the
+        object's centre of mass when the run's object is known."""
+        rr, rec, ep = self.rr, self.rec, self.ep
+        model = ep["model"]
+        shape = model.get("object_shape", "sphere")
+        size = np.array(model.get("object_size", [0.03, 0, 0]), dtype=np.float64)
+        half = np.full(3, size[0]) if shape == "sphere" else size
+        gpos = geo.object_geom_pos if geo is not None else np.zeros(3)
+        gq = geo.object_geom_quat if geo is not None else np.array([1.0, 0, 0, 0])
+        gq_xyzw = [gq[1], gq[2], gq[3], gq[0]]
+        for name, color in (("object", OBJECT_COLOR), ("target", TARGET_COLOR)):
+            p = self.pose(name)
+            if p is None:
+                key = f"{name}_pose"
+                p = (ep[key]["position"], quat.normalize(ep[key]["orientation_xyzw"]))
+                if len(p[0]) != len(self.steps):
+                    self.out.warnings.append(f"no {name} pose in every step; {name} not drawn")
+                    continue
+            path = _path("world", name)
+            shape_path = path + "/shape"
+            fill = rr.components.FillMode.Solid if name == "object" else rr.components.FillMode.TransparentFillMajorWireframe
+            if shape == "box":
+                rec.log(shape_path, rr.Boxes3D(half_sizes=[half], centers=[gpos], quaternions=[gq_xyzw], colors=[color], fill_mode=fill), static=True)
+            else:
+                rec.log(shape_path, rr.Ellipsoids3D(half_sizes=[half], centers=[gpos], quaternions=[gq_xyzw], colors=[color], fill_mode=fill, line_radii=[0.0004]), static=True)
+            self.send(path, rr.Transform3D.columns(translation=p[0], quaternion=p[1]))
+            self.out.entities.append(shape_path)
+        com = geo.object_com if geo is not None and spec is not None else None
+        if com is not None:
+            rec.log("world/object/com", rr.Points3D([com], radii=0.004, colors=[(230, 40, 40)], labels=["CoM"]), static=True)
+            self.out.entities.append("world/object/com")
 
-    # Time series.
-    for i, name in enumerate(names):
-        path = _path("plots", "force", name)
-        rec.log(path, rr.SeriesLines(names=[f"{name}{'' if active[i] else ' (not sensed)'} N"], widths=[1.5]), static=True)
-        send(path, rr.Scalars.columns(scalars=fmag[:, i]))
-    terms = list(dict.fromkeys(k for s in steps for k in s["reward_terms"]))
-    for term in terms:
-        vals = np.array([s["reward_terms"].get(term, math.nan) for s in steps], dtype=np.float64)
-        rows = np.flatnonzero(np.isfinite(vals))
-        path = _path("plots", "reward", term)
-        rec.log(path, rr.SeriesLines(names=[term]), static=True)
-        send(path, rr.Scalars.columns(scalars=vals[rows]), rows)
-    rec.log("plots/reward/total", rr.SeriesLines(names=["total"], widths=[2.5], colors=[(20, 20, 20)]), static=True)
-    send("plots/reward/total", rr.Scalars.columns(scalars=np.array([s["reward"] for s in steps], dtype=np.float64)))
-    derived = pose_errors(ep) if all(s["rot_error"] is None for s in steps) else None
-    for key, name, unit in (("rot_error", "rotation", "rad"), ("pos_error", "position", "m")):
-        vals = np.array([math.nan if s[key] is None else s[key] for s in steps], dtype=np.float64)
-        note = ""
-        if derived is not None and not np.isfinite(vals).any():
-            vals, note = derived[key], ", from the poses"
-        rows = np.flatnonzero(np.isfinite(vals))
-        if len(rows):
-            path = f"plots/error/{name}"
-            rec.log(path, rr.SeriesLines(names=[f"{name} error ({unit}{note})"]), static=True)
-            send(path, rr.Scalars.columns(scalars=vals[rows]), rows)
-    goal = np.array([s["goal_reached"] for s in steps], dtype=bool)
-    drop = np.array([s["dropped"] for s in steps], dtype=bool)
-    rec.log("plots/events/success", rr.SeriesPoints(names=["success"], colors=[(40, 170, 60)], markers=["Diamond"], marker_sizes=[6.0]), static=True)
-    rec.log("plots/events/drop", rr.SeriesPoints(names=["drop"], colors=[(220, 40, 40)], markers=["Cross"], marker_sizes=[8.0]), static=True)
-    if goal.any():
-        rows = np.flatnonzero(goal)
-        send("plots/events/success", rr.Scalars.columns(scalars=np.arange(1, len(rows) + 1, dtype=np.float64)), rows)
-    if drop.any():
-        rows = np.flatnonzero(drop)
-        send("plots/events/drop", rr.Scalars.columns(scalars=np.zeros(len(rows))), rows)
-    by_time = {t: k for k, t in enumerate(log_t)}
-    for e in ep["events"]:
-        k = by_time.get(e["log_time_ns"])
-        if k is None:
-            continue
-        rec.set_time("step", sequence=int(step_idx[k]))
-        rec.set_time("sim_time", duration=float(sim_t[k]))
-        rec.log("events", rr.TextLog(e["message"], level=e["level"]))
-    if ep["events"]:
-        out.entities.append("events")
-        rec.reset_time()
-    return out
+    def regions(self, geo: Any, style: Style) -> None:
+        """Region boxes coloured by force, and arrows along the force of the sensed ones."""
+        rr, rec = self.rr, self.rec
+        names = self.steps[0]["region_names"]
+        active = np.asarray(self.steps[0]["active"], dtype=bool)
+        wrench = np.stack([s["region_wrench"] for s in self.steps])  # [T, R, 6]
+        fmag = np.linalg.norm(wrench[:, :, :3], axis=2)
+        region_half = geo.region_half_size if geo is not None else {}
+        if not region_half:
+            region_half = {r.name: np.asarray(r.half_size, dtype=np.float64) for r in core.regions()}
+        for i, name in enumerate(names):
+            p = self.pose(core.REGION_SITE_PREFIX + name)
+            if p is None:
+                self.out.warnings.append(f"region {name} has no frame in every step; not drawn")
+                continue
+            h = region_half.get(name, np.full(3, 0.008))
+            path = _path("world", "regions", name)
+            rec.log(path, rr.Boxes3D(half_sizes=[h], fill_mode="solid", labels=[name], show_labels=False), static=True)
+            self.send(path, rr.Transform3D.columns(translation=p[0], quaternion=p[1]))
+            rec.send_columns(path, indexes=self.index, columns=rr.Boxes3D.columns(colors=force_colors(fmag[:, i], style.force_full_n, bool(active[i]))))
+            if active[i]:
+                f_world = _rotate_xyzw(p[1], wrench[:, i, :3])
+                m = np.linalg.norm(f_world, axis=1, keepdims=True)
+                length = np.minimum(m * style.arrow_m_per_n, style.arrow_max_m)
+                vec = np.where(m > 1e-9, f_world / np.where(m > 1e-9, m, 1.0) * length, 0.0)
+                fpath = _path("world", "forces", name)
+                rec.log(fpath, rr.Arrows3D.from_fields(colors=[(235, 50, 25)], radii=[0.0012]), static=True)
+                rec.send_columns(fpath, indexes=self.index, columns=rr.Arrows3D.columns(vectors=vec, origins=p[0]))
+                self.out.entities.append(fpath)
+        for i, name in enumerate(names):
+            path = _path("plots", "force", name)
+            rec.log(path, rr.SeriesLines(names=[f"{name}{'' if active[i] else ' (not sensed)'} N"], widths=[1.5]), static=True)
+            self.send(path, rr.Scalars.columns(scalars=fmag[:, i]))
+
+    def series(self) -> None:
+        """The reward terms and their total, the rotation and position errors, success and drop marks."""
+        rr, rec, steps = self.rr, self.rec, self.steps
+        for term in list(dict.fromkeys(k for s in steps for k in s["reward_terms"])):
+            vals = np.array([s["reward_terms"].get(term, math.nan) for s in steps], dtype=np.float64)
+            rows = np.flatnonzero(np.isfinite(vals))
+            path = _path("plots", "reward", term)
+            rec.log(path, rr.SeriesLines(names=[term]), static=True)
+            self.send(path, rr.Scalars.columns(scalars=vals[rows]), rows)
+        rec.log("plots/reward/total", rr.SeriesLines(names=["total"], widths=[2.5], colors=[(20, 20, 20)]), static=True)
+        self.send("plots/reward/total", rr.Scalars.columns(scalars=np.array([s["reward"] for s in steps], dtype=np.float64)))
+        derived = pose_errors(self.ep) if all(s["rot_error"] is None for s in steps) else None
+        for key, name, unit in (("rot_error", "rotation", "rad"), ("pos_error", "position", "m")):
+            vals = np.array([math.nan if s[key] is None else s[key] for s in steps], dtype=np.float64)
+            note = ""
+            if derived is not None and not np.isfinite(vals).any():
+                vals, note = derived[key], ", from the poses"
+            rows = np.flatnonzero(np.isfinite(vals))
+            if len(rows):
+                path = f"plots/error/{name}"
+                rec.log(path, rr.SeriesLines(names=[f"{name} error ({unit}{note})"]), static=True)
+                self.send(path, rr.Scalars.columns(scalars=vals[rows]), rows)
+        goal = np.array([s["goal_reached"] for s in steps], dtype=bool)
+        drop = np.array([s["dropped"] for s in steps], dtype=bool)
+        rec.log("plots/events/success", rr.SeriesPoints(names=["success"], colors=[(40, 170, 60)], markers=["Diamond"], marker_sizes=[6.0]), static=True)
+        rec.log("plots/events/drop", rr.SeriesPoints(names=["drop"], colors=[(220, 40, 40)], markers=["Cross"], marker_sizes=[8.0]), static=True)
+        if goal.any():
+            rows = np.flatnonzero(goal)
+            self.send("plots/events/success", rr.Scalars.columns(scalars=np.arange(1, len(rows) + 1, dtype=np.float64)), rows)
+        if drop.any():
+            rows = np.flatnonzero(drop)
+            self.send("plots/events/drop", rr.Scalars.columns(scalars=np.zeros(len(rows))), rows)
+
+    def events(self) -> None:
+        """The episode's log lines at their steps."""
+        rr, rec = self.rr, self.rec
+        by_time = {t: k for k, t in enumerate(self.log_t)}
+        for e in self.ep["events"]:
+            k = by_time.get(e["log_time_ns"])
+            if k is None:
+                continue
+            rec.set_time("step", sequence=int(self.step_idx[k]))
+            rec.set_time("sim_time", duration=float(self.sim_t[k]))
+            rec.log("events", rr.TextLog(e["message"], level=e["level"]))
+        if self.ep["events"]:
+            self.out.entities.append("events")
+            rec.reset_time()
 
 
 def pose_errors(ep: dict[str, Any]) -> dict[str, np.ndarray] | None:
@@ -483,10 +501,8 @@ def pose_errors(ep: dict[str, Any]) -> dict[str, np.ndarray] | None:
     n = len(ep["steps"])
     if len(o["position"]) != n or len(t["position"]) != n:
         return None
-    try:
-        from tactile.sim.task import goal_errors
-    except Exception:
-        return None
+    from tactile.sim.task import goal_errors
+
     wxyz = lambda q: np.concatenate([q[:, 3:4], q[:, :3]], axis=1)  # noqa: E731
     pos_err, rot_err = goal_errors(o["position"], wxyz(o["orientation_xyzw"]), t["position"], wxyz(t["orientation_xyzw"]))
     return {"pos_error": np.asarray(pos_err, dtype=np.float64), "rot_error": np.asarray(rot_err, dtype=np.float64)}

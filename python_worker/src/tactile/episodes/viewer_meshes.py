@@ -151,25 +151,23 @@ def load_scene_model(run_dir: Path | None, spec: dict[str, Any] | None) -> tuple
     """The run's compiled MuJoCo scene: ``scene.xml`` of the run folder when it loads, else the
     scene rebuilt from ``spec.json``'s object with ``tactile.sim.scene``. Returns ``(model or None,
     source, warnings)``."""
+    import mujoco
+
+    from tactile.sim.scene import SceneError, build_scene
+
     warnings: list[str] = []
-    try:
-        import mujoco
-    except ImportError as e:
-        return None, "", [f"mujoco is not importable ({e}); the hand is drawn as points"]
     if run_dir is not None:
         xml = RunPaths(run_dir).scene
         if xml.is_file():
             try:
                 return mujoco.MjModel.from_xml_path(os.fspath(xml)), os.fspath(xml), warnings
-            except Exception as e:  # e.g. mesh paths of another machine
+            except ValueError as e:  # mujoco's load error, e.g. mesh paths of another machine
                 warnings.append(f"{xml} does not load here ({str(e).strip().splitlines()[0]}); rebuilding the scene")
     if spec is not None and isinstance(spec.get("object"), dict):
         try:
-            from tactile.sim.scene import build_scene
-
             model, _xml = build_scene(spec["object"])
             return model, "rebuilt from spec.json with tactile.sim.scene", warnings
-        except Exception as e:
+        except (SceneError, ValueError) as e:
             warnings.append(f"could not rebuild the scene from spec.json ({e})")
     else:
         warnings.append("no scene.xml and no spec.json object; the hand is drawn as points")

@@ -378,7 +378,16 @@ class TactileBatchEnv:
         return out
 
     def step(self, actions: np.ndarray) -> StepResult:
-        """One control step of every environment (see ``tactile.sim.batch``)."""
+        """One control step of every environment (see ``tactile.sim.batch``): the actions applied,
+        the physics stepped, then the task's logic and the auto-reset of finished episodes."""
+        a = self._apply_actions(actions)
+        self._simulate()
+        self.episode_steps += 1
+        return self._advance_task(a)
+
+    def _apply_actions(self, actions: np.ndarray) -> np.ndarray:
+        """Noise, clipping and smoothing of the actions, the new joint targets, the random pushes;
+        returns the applied actions."""
         cfg, n, rng = self.cfg, self.num_envs, self.rng
         a = np.asarray(actions, dtype=np.float64)
         if a.shape != (n, C.NUM_ACTIONS):
@@ -398,50 +407,46 @@ class TactileBatchEnv:
             new = rng.random(n) < self._push_prob
             kicks = rng.normal(0.0, 1.0, (n, 3))
             self.push_force[new] = kicks[new] * self._mass[new, None] * cfg.force_scale
+        return a
 
-        # Physics: the only per-env Python loop.
-        k, ob, avg = self.substeps, self.obj_body, cfg.tactile_average
-        want_qvel = True  # the critic's state has the joint velocities
-        step = mujoco.mj_step
-        if avg:
-            acc = np.zeros((n, core.NUM_REGIONS, 6))
-            native = cfg.touch != "object"
-            rows = self.layout.sensor_rows if cfg.touch == "skin" else self.layout.object_sensor_rows
-            sign = 1.0 if cfg.touch == "skin" else -1.0
-            sids = self.layout.site_ids
-            rawbuf = np.empty((k, core.NUM_REGIONS, C.CONTACT_SENSOR_WIDTH))
-            sxbuf = np.empty((k, core.NUM_REGIONS, 3))
-            smbuf = np.empty((k, core.NUM_REGIONS, 9))
-        for i in range(n):
+    def _simulate(self) -> None:
+        """The physics of one control step, world by world (the only per-env Python loop), then the
+        region wrenches."""
+        averaged = np.zeros((self.num_envs, core.NUM_REGIONS, 6)) if self.cfg.tactile_average else None
+        for i in range(self.num_envs):
             m, d = self.world(i)
             d.ctrl[:] = self.targets[i]
-            d.xfrc_applied[ob, 0:3] = self.push_force[i]
-            if avg:
-                # per-substep readings, transformed in one call per env
-                for j in range(k):
-                    step(m, d)
-                    if native:
-                        rawbuf[j] = d.sensordata[rows]
-                        sxbuf[j] = d.site_xpos[sids]
-                        smbuf[j] = d.site_xmat[sids]
-                    else:
-                        acc[i] += python_region_wrench(m, d, self.layout, self.layout.object_body)
-                if native:
-                    acc[i] = to_site_frame(rawbuf, sxbuf, smbuf, sign).sum(axis=0)
+            d.xfrc_applied[self.obj_body, 0:3] = self.push_force[i]
+            if averaged is not None:
+                averaged[i] = self._step_averaging(m, d)
             else:
-                step(m, d, nstep=k)
-            self._qpos[i] = d.qpos
-            if want_qvel:
-                self._qvel[i] = d.qvel
-            self._xpos[i] = d.xpos
-            self._sdata[i] = d.sensordata
-            self._sxpos[i] = d.site_xpos
-            self._sxmat[i] = d.site_xmat
-        all_idx = np.arange(n)
-        self.wrench = acc / k if avg else self._read_wrench(all_idx)
-        self.episode_steps += 1
+                mujoco.mj_step(m, d, nstep=self.substeps)
+            self._gather(i)
+        self.wrench = averaged if averaged is not None else self._read_wrench(np.arange(self.num_envs))
 
-        # Task logic, vectorised.
+    def _step_averaging(self, m: mujoco.MjModel, d: mujoco.MjData) -> np.ndarray:
+        """One world's control step one physics step at a time; its region wrenches averaged over
+        the steps (``tactile_average``)."""
+        k, L, touch = self.substeps, self.layout, self.cfg.touch
+        if touch == "object":
+            total = np.zeros((core.NUM_REGIONS, 6))
+            for _ in range(k):
+                mujoco.mj_step(m, d)
+                total += python_region_wrench(m, d, L, L.object_body)
+            return total / k
+        rows = L.sensor_rows if touch == "skin" else L.object_sensor_rows
+        raw = np.empty((k, core.NUM_REGIONS, C.CONTACT_SENSOR_WIDTH))
+        sx = np.empty((k, core.NUM_REGIONS, 3))
+        sm = np.empty((k, core.NUM_REGIONS, 9))
+        for j in range(k):
+            mujoco.mj_step(m, d)
+            raw[j], sx[j], sm[j] = d.sensordata[rows], d.site_xpos[L.site_ids], d.site_xmat[L.site_ids]
+        return to_site_frame(raw, sx, sm, 1.0 if touch == "skin" else -1.0).sum(axis=0) / k
+
+    def _advance_task(self, a: np.ndarray) -> StepResult:
+        """Errors, success, drops and timeouts, the reward terms, new goals, and the same-step
+        auto-reset of finished episodes (vectorised but for the resets)."""
+        cfg, n = self.cfg, self.num_envs
         obj_pos = self._qpos[:, self.obj_qadr : self.obj_qadr + 3]
         obj_quat = self._qpos[:, self.obj_qadr + 3 : self.obj_qadr + 7]
         pos_err, rot_err = T.goal_errors(obj_pos, obj_quat, self.goal_pos, self.goal_quat)
@@ -462,7 +467,7 @@ class TactileBatchEnv:
         done = terminated | truncated
         successes = self.successes.copy()
         episode_length = self.episode_steps.copy()
-        obs = self._observe(all_idx)
+        obs = self._observe(np.arange(n))
         final_obs = obs.copy()
         done_idx = np.flatnonzero(done)
         if len(done_idx):
