@@ -227,8 +227,8 @@ fn sweep_figures(env: &PyEnv, cores: usize, quick: bool) -> Result<SweepFigures>
     let short = Sweep { runs: short_runs, epochs: 1, budget: "num_envs = 1\ncheckpoint_every = 1", jobs: cores }.run(&work.0.join("short"), fake(0.0))?;
     eprintln!("tactile bench: sweep: {cores} fake runs of {long_run_epochs} epochs");
     let long = Sweep { runs: cores, epochs: long_run_epochs, budget: "num_envs = 1\ncheckpoint_every = 10", jobs: cores }.run(&work.0.join("long"), fake(0.0))?;
-    eprintln!("tactile bench: sweep: {cores} fake runs that say nothing for {:.0} s", window_s + 2.0);
-    let cpu_per_s_waiting = waiting_cpu(&work.0.join("waiting"), fake(window_s + 2.0), cores, window_s)?;
+    eprintln!("tactile bench: sweep: {cores} fake runs that say nothing for {:.0} s", window_s + WAIT_SETTLE_S + 2.0);
+    let cpu_per_s_waiting = waiting_cpu(&work.0.join("waiting"), fake(window_s + WAIT_SETTLE_S + 2.0), cores, window_s)?;
     let scaling = if quick { None } else { Some(scaling(env, cores, &work.0)?) };
 
     let h = &short.handoffs;
@@ -251,12 +251,16 @@ fn sweep_figures(env: &PyEnv, cores: usize, quick: bool) -> Result<SweepFigures>
     })
 }
 
+/// Seconds between a waiting measurement's start and its sampling window: the store, the plan and
+/// the workers' start (a Python interpreter each, slower on a busy machine) are not waiting.
+const WAIT_SETTLE_S: f64 = 3.0;
+
 /// The orchestrator's CPU per second while its `jobs` workers run and say nothing: fake runs
-/// of one epoch of `window_s` + 2 s, this process's CPU sampled over `window_s` seconds of it
-/// (from 1 s after the start, when the workers have said they started).
+/// of one epoch of `window_s` + [`WAIT_SETTLE_S`] + 2 s, this process's CPU sampled over
+/// `window_s` seconds of it, from [`WAIT_SETTLE_S`] after the start.
 fn waiting_cpu(dir: &Path, command: WorkerCommand, jobs: usize, window_s: f64) -> Result<f64> {
     let sampler = std::thread::spawn(move || {
-        std::thread::sleep(Duration::from_secs(1));
+        std::thread::sleep(Duration::from_secs_f64(WAIT_SETTLE_S));
         let before = sys::self_cpu_seconds();
         std::thread::sleep(Duration::from_secs_f64(window_s));
         (sys::self_cpu_seconds() - before) / window_s
