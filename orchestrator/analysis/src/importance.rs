@@ -1,17 +1,21 @@
 //! Region importance from run scores: the study's estimator (mean score of the configurations
-//! that contain a region, normalised 0 to 1) and an additive model (least squares on region
-//! indicators, seeds as replicates) with a two-level bootstrap over configurations and seeds.
+//! that contain a region, normalised 0 to 1) with a bootstrap interval and a permutation test of
+//! its range, and the additive model ([`crate::model`]) with studentized bootstrap intervals,
+//! family-wise pair comparisons and plausible rank sets ([`crate::inference`]).
 //!
 //! The additive model is `score = mu + sum_r beta_r x_r + noise`. When every configuration has
 //! the same number of regions (the study's designs) `mu` and the mean of the `beta` cannot be
-//! told apart, so effects are reported centred: `beta_r - mean(beta)` over the estimable regions.
-//! A region present in every configuration (the fixed ones of `fixed-plus`) or in none is not
-//! estimable and is reported as such.
+//! told apart, so effects are reported centred: `beta_r - mean(beta)` over the regions that
+//! vary. A region present in every configuration (the fixed ones of `fixed-plus`), in none, or
+//! that the design cannot separate from others (aliased) is not estimable and is reported as
+//! such, with the reason.
 
+use crate::inference::{self, FamilyWise, PairComparison, Replicates};
+use crate::model::{Groups, Model, RegionStatus, VarianceComponents};
 use crate::stats;
 use serde::Serialize;
-use tactile_core::rng::SplitMix64;
 use tactile_core::regions::{self, REGION_COUNT};
+use tactile_core::rng::SplitMix64;
 use tactile_core::TactileConfig;
 
 /// One run's score.
@@ -28,17 +32,19 @@ pub struct Observation {
 /// Options of the importance analysis.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct ImportanceOptions {
-    /// Bootstrap replicates (0: point estimates only).
+    /// Bootstrap replicates (0: point estimates only); also the permutations of the range test.
     pub bootstrap: usize,
-    /// The `k` of "probability of being in the top k".
+    /// The `k` of the top-k frequency.
     pub top_k: usize,
-    /// Seed of the bootstrap.
+    /// Seed of the bootstrap and the permutations.
     pub seed: u64,
+    /// Confidence level of the intervals, the pair comparisons and the rank sets.
+    pub level: f64,
 }
 
 impl Default for ImportanceOptions {
     fn default() -> Self {
-        ImportanceOptions { bootstrap: 1000, top_k: 5, seed: 0 }
+        ImportanceOptions { bootstrap: 1000, top_k: 5, seed: 0, level: 0.95 }
     }
 }
 
@@ -50,12 +56,23 @@ pub struct StudyImportance {
     pub mean_score: Vec<Option<f64>>,
     /// The same, normalised: worst region 0, best 1.
     pub normalised: Vec<Option<f64>>,
-    /// Bootstrap 95 % interval of the normalised value.
+    /// Bootstrap percentile interval of the normalised value.
     pub normalised_ci: Vec<Option<(f64, f64)>>,
     /// Configurations containing each region.
     pub configs_per_region: Vec<usize>,
     /// (max - min) / min of the mean scores, in per cent (the study: 18.4 %).
     pub range_pct_of_min: Option<f64>,
+    /// Bootstrap percentile interval of the range (of what the estimator shows: noise widens a
+    /// range, so read it with the permutation test).
+    pub range_ci: Option<(f64, f64)>,
+    /// Permutation p-value of the range: the share of random reassignments of the
+    /// configurations' scores to the configurations (no region matters) whose range is at least
+    /// as large.
+    pub range_p_value: Option<f64>,
+    /// The median range of those reassignments: what noise alone shows.
+    pub range_null_median: Option<f64>,
+    /// Reassignments drawn.
+    pub permutations: usize,
     /// Distinct configurations used.
     pub configs_used: usize,
     /// Runs used.
@@ -67,20 +84,29 @@ pub struct StudyImportance {
 pub struct RegionEstimate {
     /// Region name.
     pub region: String,
-    /// Whether the data can estimate it.
+    /// Whether the design can estimate its centred effect.
     pub estimable: bool,
+    /// Why not, when it is not.
+    pub not_estimable: Option<String>,
+    /// The regions it is aliased with (the design cannot separate them).
+    pub aliased_with: Vec<String>,
     /// Centred effect on the score.
     pub effect: Option<f64>,
-    /// Bootstrap 95 % interval of the effect.
+    /// Its standard error.
+    pub se: Option<f64>,
+    /// Bootstrap-t interval of the effect at the options' level.
     pub ci: Option<(f64, f64)>,
     /// Effect normalised like the study's (worst 0, best 1).
     pub normalised: Option<f64>,
-    /// Bootstrap 95 % interval of the normalised effect.
+    /// Bootstrap percentile interval of the normalised effect.
     pub normalised_ci: Option<(f64, f64)>,
-    /// Share of bootstrap replicates in which the region is among the top k.
+    /// Top-k frequency: the share of bootstrap replicates in which the region is among the top
+    /// k (a bootstrap frequency, not a posterior probability).
     pub p_top_k: Option<f64>,
     /// 1-based rank by effect (1 = best).
     pub rank: Option<usize>,
+    /// The ranks the family-wise pair comparisons leave plausible, best and worst.
+    pub rank_set: Option<(usize, usize)>,
 }
 
 /// The additive model's estimates.
@@ -90,7 +116,7 @@ pub struct AdditiveImportance {
     pub regions: Vec<RegionEstimate>,
     /// Mean score of the runs used (the effects are deviations around it, per region).
     pub fitted_mean: f64,
-    /// Residual standard deviation of the runs around the fit.
+    /// Residual standard deviation of a configuration's mean around the fit.
     pub residual_sd: f64,
     /// Share of the run-to-run variance the model explains.
     pub r_squared: f64,
@@ -98,18 +124,32 @@ pub struct AdditiveImportance {
     pub runs_used: usize,
     /// Distinct configurations used.
     pub configs_used: usize,
-    /// Parameters fitted (intercept plus estimable regions).
+    /// The design's rank (the intercept included): the parameters the data identify.
     pub parameters: usize,
-    /// Whether there are at least as many distinct configurations as parameters.
+    /// Distinct configurations less the rank.
+    pub residual_df: usize,
+    /// Regions whose centred effect is estimable.
+    pub estimable: usize,
+    /// Every region that varies is estimable.
     pub identified: bool,
+    /// Seed-to-seed and configuration-to-configuration variance behind the weights.
+    pub variance: VarianceComponents,
     /// Bootstrap replicates.
     pub bootstrap: usize,
     /// The k of `p_top_k`.
     pub top_k: usize,
-    /// Neighbours in the ranking whose difference is not significant (its 95 % interval holds 0).
+    /// How the intervals were made, or why there are none.
+    pub intervals: String,
+    /// The family-wise comparison of every pair (none without intervals).
+    pub family: Option<FamilyWise>,
+    /// Every pair of estimable regions, ranking order.
+    pub pairs: Vec<PairComparison>,
+    /// Neighbours in the ranking not found different (family-wise).
     pub not_significant_adjacent: Vec<(String, String)>,
-    /// Every pair whose difference is not significant.
+    /// Every pair not found different (family-wise).
     pub not_significant_pairs: Vec<(String, String)>,
+    /// What limits the analysis, in words.
+    pub warnings: Vec<String>,
 }
 
 /// Both estimators on the same runs.
@@ -138,357 +178,197 @@ pub struct ConfigScore {
     pub predicted: Option<f64>,
 }
 
-/// Runs grouped by configuration (sorted by configuration id, deterministic).
-#[derive(Debug, Clone)]
-pub(crate) struct Groups {
-    pub configs: Vec<TactileConfig>,
-    pub scores: Vec<Vec<f64>>,
+fn groups(obs: &[Observation]) -> Groups {
+    Groups::of(obs.iter().map(|o| (o.config, o.seed, o.score)))
 }
 
-impl Groups {
-    /// Runs and score sums per configuration (the additive model's sufficient statistics).
-    fn counts_and_sums(&self) -> (Vec<f64>, Vec<f64>) {
-        (self.scores.iter().map(|s| s.len() as f64).collect(), self.scores.iter().map(|s| s.iter().sum()).collect())
-    }
-
-    /// The additive model fitted to the groups' scores.
-    fn fit(&self) -> Option<Fit> {
-        let (n, sum) = self.counts_and_sums();
-        fit_additive(&self.configs, &n, &sum)
-    }
-}
-
-pub(crate) fn group(obs: &[Observation]) -> Groups {
-    let mut configs: Vec<TactileConfig> = obs.iter().map(|o| o.config).collect();
-    configs.sort();
-    configs.dedup();
-    let mut scores = vec![Vec::new(); configs.len()];
-    let mut sorted: Vec<&Observation> = obs.iter().collect();
-    sorted.sort_by_key(|o| o.seed);
-    for o in sorted {
-        if let Ok(i) = configs.binary_search(&o.config) {
-            scores[i].push(o.score);
-        }
-    }
-    Groups { configs, scores }
-}
-
-/// Region means of the study's estimator from per-configuration means with weights (how often
-/// each configuration counts). Regions in no or every weighted configuration are `None`.
-fn study_means(configs: &[TactileConfig], means: &[f64], weights: &[f64]) -> [Option<f64>; REGION_COUNT] {
-    let used = weights.iter().filter(|w| **w > 0.0).count();
-    let mut out = [None; REGION_COUNT];
-    for (r, slot) in out.iter_mut().enumerate() {
-        let (mut s, mut w, mut n) = (0.0, 0.0, 0);
-        for ((c, m), wt) in configs.iter().zip(means).zip(weights) {
-            if *wt > 0.0 && c.contains(r) {
-                s += m * wt;
-                w += wt;
+/// Region means of the study's estimator from configuration means: NaN for regions in no or
+/// every configuration.
+pub(crate) fn study_means(configs: &[TactileConfig], means: &[f64]) -> [f64; REGION_COUNT] {
+    std::array::from_fn(|r| {
+        let (mut s, mut n) = (0.0, 0);
+        for (c, m) in configs.iter().zip(means) {
+            if c.contains(r) {
+                s += m;
                 n += 1;
             }
         }
-        if n > 0 && n < used {
-            *slot = Some(s / w);
-        }
-    }
-    out
+        if n > 0 && n < configs.len() { s / n as f64 } else { f64::NAN }
+    })
 }
 
-/// Min-max normalisation of the present values.
-fn normalise(values: &[Option<f64>]) -> Vec<Option<f64>> {
-    let present: Vec<f64> = values.iter().flatten().copied().collect();
+/// Min-max normalisation of the finite values (NaN stays NaN).
+pub(crate) fn normalise(values: &[f64; REGION_COUNT]) -> [f64; REGION_COUNT] {
+    let (lo, hi) = values.iter().filter(|v| v.is_finite()).fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| (lo.min(*v), hi.max(*v)));
+    std::array::from_fn(|r| {
+        let v = values[r];
+        if !v.is_finite() {
+            f64::NAN
+        } else if hi > lo {
+            (v - lo) / (hi - lo)
+        } else {
+            0.5
+        }
+    })
+}
+
+/// `(max - min) / min` in per cent, where there are two values and the minimum is positive.
+pub(crate) fn range_pct(values: &[f64; REGION_COUNT]) -> Option<f64> {
+    let present: Vec<f64> = values.iter().copied().filter(|v| v.is_finite()).collect();
     let (lo, hi) = present.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| (lo.min(*v), hi.max(*v)));
-    values
-        .iter()
-        .map(|v| v.map(|v| if hi > lo { (v - lo) / (hi - lo) } else { 0.5 }))
-        .collect()
+    (present.len() >= 2 && lo > 0.0).then(|| (hi - lo) / lo * 100.0)
+}
+
+fn finite(v: f64) -> Option<f64> {
+    v.is_finite().then_some(v)
 }
 
 /// The study's estimator on its own (no intervals): mean score of the configurations containing
 /// each region (a configuration's score is the mean over its seeds), normalised 0 to 1.
 pub fn study_estimator(obs: &[Observation]) -> StudyImportance {
-    let g = group(obs);
-    let means: Vec<f64> = g.scores.iter().map(|s| stats::mean(s)).collect();
-    let ones = vec![1.0; g.configs.len()];
-    let m = study_means(&g.configs, &means, &ones);
-    let present: Vec<f64> = m.iter().flatten().copied().collect();
-    let (lo, hi) = present.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| (lo.min(*v), hi.max(*v)));
+    let g = groups(obs);
+    let m = study_means(&g.configs, &g.means());
     StudyImportance {
-        mean_score: m.to_vec(),
-        normalised: normalise(&m),
+        mean_score: m.iter().map(|v| finite(*v)).collect(),
+        normalised: normalise(&m).iter().map(|v| finite(*v)).collect(),
         normalised_ci: vec![None; REGION_COUNT],
         configs_per_region: (0..REGION_COUNT).map(|r| g.configs.iter().filter(|c| c.contains(r)).count()).collect(),
-        range_pct_of_min: (present.len() >= 2 && lo > 0.0).then(|| (hi - lo) / lo * 100.0),
+        range_pct_of_min: range_pct(&m),
+        range_ci: None,
+        range_p_value: None,
+        range_null_median: None,
+        permutations: 0,
         configs_used: g.configs.len(),
         runs_used: obs.len(),
     }
 }
 
-/// A least-squares fit of the additive model.
-#[derive(Debug, Clone)]
-pub(crate) struct Fit {
-    /// Centred effects, NaN where not estimable.
-    pub effects: [f64; REGION_COUNT],
-    /// Raw coefficients (intercept first, then estimable regions in catalog order).
-    pub coef: Vec<f64>,
-    /// Estimable regions.
-    pub columns: Vec<usize>,
-}
-
-impl Fit {
-    pub fn predict(&self, c: TactileConfig) -> f64 {
-        self.coef[0] + self.columns.iter().enumerate().filter(|(_, r)| c.contains(**r)).map(|(j, _)| self.coef[j + 1]).sum::<f64>()
-    }
-}
-
-/// Fit from per-configuration sufficient statistics: `n[c]` runs with score sum `sum[c]`.
-pub(crate) fn fit_additive(configs: &[TactileConfig], n: &[f64], sum: &[f64]) -> Option<Fit> {
-    let used = n.iter().filter(|w| **w > 0.0).count();
-    if used == 0 {
-        return None;
-    }
-    let columns: Vec<usize> = (0..REGION_COUNT)
-        .filter(|&r| {
-            let k = configs.iter().zip(n).filter(|(c, w)| **w > 0.0 && c.contains(r)).count();
-            k > 0 && k < used
-        })
-        .collect();
-    let p = columns.len() + 1;
-    let mut xtx = vec![0.0; p * p];
-    let mut xty = vec![0.0; p];
-    let mut x = vec![0.0; p];
-    for ((c, w), s) in configs.iter().zip(n).zip(sum) {
-        if *w <= 0.0 {
-            continue;
-        }
-        x[0] = 1.0;
-        for (j, r) in columns.iter().enumerate() {
-            x[j + 1] = if c.contains(*r) { 1.0 } else { 0.0 };
-        }
-        for i in 0..p {
-            if x[i] == 0.0 {
-                continue;
-            }
-            xty[i] += s;
-            for j in 0..p {
-                xtx[i * p + j] += w * x[j];
+/// The study's estimator with the bootstrap's intervals and the range's permutation test:
+/// configuration means reassigned at random to the region sets, `count` times.
+fn study_with_intervals(obs: &[Observation], g: &Groups, reps: Option<&Replicates>, opts: &ImportanceOptions) -> StudyImportance {
+    let mut study = study_estimator(obs);
+    if let Some(reps) = reps {
+        let norm: Vec<[f64; REGION_COUNT]> = reps.kept.iter().map(normalise).collect();
+        for r in 0..REGION_COUNT {
+            if study.normalised[r].is_some() {
+                study.normalised_ci[r] = Replicates::percentile(&norm, r, opts.level);
             }
         }
+        let ranges: Vec<f64> = reps.kept.iter().map(|m| range_pct(m).unwrap_or(f64::NAN)).collect();
+        study.range_ci = stats::quantile(&ranges, (1.0 - opts.level) / 2.0).zip(stats::quantile(&ranges, 1.0 - (1.0 - opts.level) / 2.0));
     }
-    let trace: f64 = (0..p).map(|i| xtx[i * p + i]).sum();
-    let ridge = 1e-9 * trace / p as f64;
-    for i in 1..p {
-        xtx[i * p + i] += ridge;
+    if let Some(observed) = study.range_pct_of_min
+        && opts.bootstrap > 0
+        && g.configs.len() >= 3
+    {
+        let mut rng = SplitMix64::new(opts.seed ^ 0x7065_726d);
+        let mut means = g.means();
+        let null: Vec<f64> = (0..opts.bootstrap)
+            .map(|_| {
+                rng.shuffle(&mut means);
+                range_pct(&study_means(&g.configs, &means)).unwrap_or(f64::NAN)
+            })
+            .collect();
+        let at_least = null.iter().filter(|v| **v >= observed).count();
+        study.range_p_value = Some((1 + at_least) as f64 / (1 + null.len()) as f64);
+        study.range_null_median = stats::quantile(&null, 0.5);
+        study.permutations = null.len();
     }
-    let coef = stats::solve_spd(&xtx, &xty, p)?;
-    let mean_beta = if columns.is_empty() { 0.0 } else { coef[1..].iter().sum::<f64>() / columns.len() as f64 };
-    let mut effects = [f64::NAN; REGION_COUNT];
-    for (j, r) in columns.iter().enumerate() {
-        effects[*r] = coef[j + 1] - mean_beta;
-    }
-    Some(Fit { effects, coef, columns })
+    study
 }
 
-fn rank_desc(values: &[f64; REGION_COUNT]) -> Vec<usize> {
-    let mut idx: Vec<usize> = (0..REGION_COUNT).filter(|r| values[*r].is_finite()).collect();
-    idx.sort_by(|a, b| values[*b].total_cmp(&values[*a]).then(a.cmp(b)));
-    idx
+/// Point estimates of the additive model only (centred effects, NaN where not estimable), for
+/// simulations where the bootstrap is not needed; `None` when nothing is estimable.
+pub fn additive_effects(obs: &[Observation]) -> Option<[f64; REGION_COUNT]> {
+    let model = Model::fit(&groups(obs));
+    let e = model.effects(&model.coef);
+    e.iter().any(|v| v.is_finite()).then_some(e)
 }
 
-fn normalise_arr(values: &[f64; REGION_COUNT]) -> [f64; REGION_COUNT] {
-    let opts: Vec<Option<f64>> = values.iter().map(|v| v.is_finite().then_some(*v)).collect();
-    let n = normalise(&opts);
-    let mut out = [f64::NAN; REGION_COUNT];
-    for (o, v) in out.iter_mut().zip(n) {
-        *o = v.unwrap_or(f64::NAN);
+/// Mean of the runs, and the share of their variance the model's fitted means explain.
+fn goodness(obs: &[Observation], model: &Model) -> (f64, f64) {
+    let fitted = model.fitted(&model.coef);
+    let all: Vec<f64> = obs.iter().map(|o| o.score).collect();
+    let grand = stats::mean(&all);
+    let (mut ss_res, mut ss_tot) = (0.0, 0.0);
+    for o in obs {
+        let f = model.configs.binary_search(&o.config).map_or(grand, |i| fitted[i]);
+        ss_res += (o.score - f).powi(2);
+        ss_tot += (o.score - grand).powi(2);
+    }
+    (grand, if ss_tot > 0.0 { 1.0 - ss_res / ss_tot } else { 0.0 })
+}
+
+/// What limits the additive model, in words: nothing estimable, aliased regions, no intervals.
+fn warnings(model: &Model, no_intervals: Option<&str>) -> Vec<String> {
+    let mut out = Vec::new();
+    let names: Vec<&str> = regions::names().collect();
+    let estimable = model.status.iter().filter(|s| **s == RegionStatus::Estimable).count();
+    if estimable == 0 {
+        out.push(format!(
+            "no region effect is estimable: {} distinct configuration(s) with touch, design rank {}; every region is in all of them, in none, or cannot be separated from others",
+            model.configs.len(),
+            model.rank()
+        ));
+    }
+    let mut seen: Vec<usize> = Vec::new();
+    for (r, s) in model.status.iter().enumerate() {
+        if let RegionStatus::Aliased { with } = s
+            && !seen.contains(&r)
+        {
+            let mut group: Vec<usize> = vec![r];
+            group.extend(with.iter().filter_map(|n| regions::index_of(n)));
+            seen.extend(group.iter().copied());
+            let list: Vec<&str> = group.iter().map(|i| names[*i]).collect();
+            out.push(format!("{} cannot be separated by this design (aliased): not estimable, not split", list.join(", ")));
+        }
+    }
+    if let Some(why) = no_intervals
+        && estimable > 0
+    {
+        out.push(why.to_string());
     }
     out
 }
 
-fn ci_of(values: &[f64]) -> Option<(f64, f64)> {
-    Some((stats::quantile(values, 0.025)?, stats::quantile(values, 0.975)?))
-}
-
-/// Point estimates of the additive model only (centred effects, NaN where not estimable); used
-/// by the power benchmark, where the bootstrap is not needed.
-pub fn additive_effects(obs: &[Observation]) -> Option<[f64; REGION_COUNT]> {
-    group(obs).fit().map(|f| f.effects)
-}
-
-/// How well the fit explains the runs.
-struct Goodness {
-    /// Mean score of the runs.
-    grand: f64,
-    /// Residual sum of squares.
-    ss_res: f64,
-    /// Total sum of squares around the mean.
-    ss_tot: f64,
-}
-
-impl Goodness {
-    fn of(obs: &[Observation], fit: &Fit) -> Goodness {
-        let all: Vec<f64> = obs.iter().map(|o| o.score).collect();
-        let grand = stats::mean(&all);
-        let (mut ss_res, mut ss_tot) = (0.0, 0.0);
-        for o in obs {
-            let r = o.score - fit.predict(o.config);
-            ss_res += r * r;
-            ss_tot += (o.score - grand) * (o.score - grand);
-        }
-        Goodness { grand, ss_res, ss_tot }
-    }
-}
-
-/// The residuals a bootstrap replicate draws from, with the design kept fixed: each replicate
-/// gives every configuration its fitted score plus a configuration residual drawn with
-/// replacement (its share beyond seed noise) plus, per run, a seed residual drawn with
-/// replacement. Residuals are inflated for the degrees of freedom the fit used.
-struct Residuals {
-    /// Fitted score per configuration.
-    pred: Vec<f64>,
-    /// Seed residuals (runs around their configuration's mean).
-    within: Vec<f64>,
-    /// Configuration residuals (means around the fit, beyond seed noise).
-    between: Vec<f64>,
-}
-
-impl Residuals {
-    fn of(g: &Groups, fit: &Fit, parameters: usize) -> Residuals {
-        let nc = g.configs.len();
-        let pred: Vec<f64> = g.configs.iter().map(|c| fit.predict(*c)).collect();
-        let mut within: Vec<f64> = Vec::new();
-        for s in &g.scores {
-            if s.len() >= 2 {
-                let m = stats::mean(s);
-                let f = (s.len() as f64 / (s.len() - 1) as f64).sqrt();
-                within.extend(s.iter().map(|v| (v - m) * f));
-            }
-        }
-        let var_w = if within.is_empty() { 0.0 } else { within.iter().map(|v| v * v).sum::<f64>() / within.len() as f64 };
-        let mut between: Vec<f64> = g.scores.iter().zip(&pred).map(|(s, p)| stats::mean(s) - p).collect();
-        let inflate = if nc > parameters { (nc as f64 / (nc - parameters) as f64).sqrt() } else { 1.0 };
-        between.iter_mut().for_each(|e| *e *= inflate);
-        let var_b = between.iter().map(|v| v * v).sum::<f64>() / nc as f64;
-        let inv_n = g.scores.iter().map(|s| 1.0 / s.len() as f64).sum::<f64>() / nc as f64;
-        let tau2 = if within.is_empty() { var_b } else { (var_b - var_w * inv_n).max(0.0) };
-        let shrink = if var_b > 0.0 { (tau2 / var_b).sqrt() } else { 0.0 };
-        between.iter_mut().for_each(|e| *e *= shrink);
-        Residuals { pred, within, between }
-    }
-
-    /// One replicate: the score sum of every configuration over as many runs as it has.
-    fn draw(&self, g: &Groups, rng: &mut SplitMix64) -> Vec<f64> {
-        let nc = g.configs.len();
-        let mut bs = vec![0.0; nc];
-        for ((sum, runs), pred) in bs.iter_mut().zip(&g.scores).zip(&self.pred) {
-            let e = self.between[rng.below(nc)];
-            for _ in 0..runs.len() {
-                let w = if self.within.is_empty() { 0.0 } else { self.within[rng.below(self.within.len())] };
-                *sum += pred + e + w;
-            }
-        }
-        bs
-    }
-}
-
-/// Two regions by name.
-type RegionPair = (String, String);
-
-/// What the bootstrap replicates give, per replicate and region.
-struct Replicates {
-    /// Replicates drawn.
-    count: usize,
-    /// Centred effects.
-    effects: Vec<[f64; REGION_COUNT]>,
-    /// Normalised effects.
-    effects_norm: Vec<[f64; REGION_COUNT]>,
-    /// The study's estimator, normalised.
-    study_norm: Vec<[f64; REGION_COUNT]>,
-    /// Replicates in which each region is among the top k.
-    top: [usize; REGION_COUNT],
-}
-
-impl Replicates {
-    fn draw(g: &Groups, residuals: &Residuals, opts: &ImportanceOptions) -> Replicates {
-        let b = opts.bootstrap;
-        let nc = g.configs.len();
-        let (n, _) = g.counts_and_sums();
-        let mut rng = SplitMix64::new(opts.seed);
-        let mut reps = Replicates { count: b, effects: vec![[f64::NAN; REGION_COUNT]; b], effects_norm: vec![[f64::NAN; REGION_COUNT]; b], study_norm: vec![[f64::NAN; REGION_COUNT]; b], top: [0; REGION_COUNT] };
-        let ones = vec![1.0; nc];
-        for rep in 0..b {
-            let bs = residuals.draw(g, &mut rng);
-            if let Some(f) = fit_additive(&g.configs, &n, &bs) {
-                reps.effects[rep] = f.effects;
-                reps.effects_norm[rep] = normalise_arr(&f.effects);
-                for r in rank_desc(&f.effects).into_iter().take(opts.top_k) {
-                    reps.top[r] += 1;
-                }
-            }
-            let means: Vec<f64> = bs.iter().zip(&n).map(|(s, n)| s / n).collect();
-            let sm = study_means(&g.configs, &means, &ones);
-            let sm: [f64; REGION_COUNT] = std::array::from_fn(|r| sm[r].unwrap_or(f64::NAN));
-            reps.study_norm[rep] = normalise_arr(&sm);
-        }
-        reps
-    }
-
-    /// The 95 % interval of region `r` in `values` (one of the per-replicate tables), if any
-    /// replicates were drawn.
-    fn ci(&self, values: &[[f64; REGION_COUNT]], r: usize) -> Option<(f64, f64)> {
-        if self.count == 0 {
-            return None;
-        }
-        ci_of(&values.iter().map(|v| v[r]).collect::<Vec<f64>>())
-    }
-
-    /// The pairs of regions (in ranking order) whose difference in effect is not significant
-    /// (its 95 % interval holds 0): every such pair, and the neighbours in the ranking among them.
-    fn not_significant(&self, ranking: &[usize], names: &[&str]) -> (Vec<RegionPair>, Vec<RegionPair>) {
-        let mut pairs = Vec::new();
-        let mut adjacent = Vec::new();
-        if self.count == 0 {
-            return (pairs, adjacent);
-        }
-        for (i, &a) in ranking.iter().enumerate() {
-            for &c in &ranking[i + 1..] {
-                let d: Vec<f64> = self.effects.iter().map(|v| v[a] - v[c]).collect();
-                if let Some((lo, hi)) = ci_of(&d)
-                    && lo <= 0.0
-                    && hi >= 0.0
-                {
-                    pairs.push((names[a].to_string(), names[c].to_string()));
-                }
-            }
-        }
-        for w in ranking.windows(2) {
-            let pair = (names[w[0]].to_string(), names[w[1]].to_string());
-            if pairs.contains(&pair) {
-                adjacent.push(pair);
-            }
-        }
-        (pairs, adjacent)
-    }
-}
-
 /// The additive model's estimate of every region, with the replicates' intervals.
-fn region_estimates(fit: &Fit, reps: &Replicates, ranking: &[usize], names: &[&str]) -> Vec<RegionEstimate> {
-    let norm = normalise_arr(&fit.effects);
-    (0..REGION_COUNT)
-        .map(|r| {
-            let ok = fit.effects[r].is_finite();
+fn region_estimates(model: &Model, reps: Option<&Replicates>, ranking: &[usize], rank_sets: &[Option<(usize, usize)>; REGION_COUNT], opts: &ImportanceOptions) -> Vec<RegionEstimate> {
+    let effects = model.effects(&model.coef);
+    let norm = normalise(&effects);
+    let norm_reps: Option<Vec<[f64; REGION_COUNT]>> = reps.map(|r| r.effects.iter().map(normalise).collect());
+    let top = reps.map(|r| r.top_k_frequency(opts.top_k));
+    regions::names()
+        .enumerate()
+        .map(|(r, name)| {
+            let ok = effects[r].is_finite();
+            let aliased_with = match &model.status[r] {
+                RegionStatus::Aliased { with } => with.clone(),
+                _ => Vec::new(),
+            };
             RegionEstimate {
-                region: names[r].to_string(),
+                region: name.to_string(),
                 estimable: ok,
-                effect: ok.then_some(fit.effects[r]),
-                ci: if ok { reps.ci(&reps.effects, r) } else { None },
-                normalised: ok.then_some(norm[r]),
-                normalised_ci: if ok { reps.ci(&reps.effects_norm, r) } else { None },
-                p_top_k: (ok && reps.count > 0).then(|| reps.top[r] as f64 / reps.count as f64),
+                not_estimable: model.status[r].reason(),
+                aliased_with,
+                effect: finite(effects[r]),
+                se: model.contrasts[r].as_ref().filter(|_| model.phi.is_finite()).map(|c| model.phi.sqrt() * model.scale(c)),
+                ci: reps.filter(|_| ok).and_then(|reps| reps.effect_interval(model, r, opts.level)),
+                normalised: finite(norm[r]),
+                normalised_ci: norm_reps.as_ref().filter(|_| ok).and_then(|t| Replicates::percentile(t, r, opts.level)),
+                p_top_k: top.filter(|_| ok).map(|t| t[r]),
                 rank: ranking.iter().position(|x| *x == r).map(|p| p + 1),
+                rank_set: rank_sets[r],
             }
         })
         .collect()
+}
+
+/// The pairs not found different, and the neighbours in the ranking among them.
+fn not_different(pairs: &[PairComparison], ranking: &[usize]) -> (Vec<(String, String)>, Vec<(String, String)>) {
+    let names: Vec<&str> = regions::names().collect();
+    let all: Vec<(String, String)> = pairs.iter().filter(|p| !p.different).map(|p| (p.a.clone(), p.b.clone())).collect();
+    let adjacent = ranking.windows(2).map(|w| (names[w[0]].to_string(), names[w[1]].to_string())).filter(|p| all.contains(p)).collect();
+    (all, adjacent)
 }
 
 /// Both estimators with bootstrap intervals.
@@ -499,46 +379,61 @@ pub fn importance(obs: &[Observation], opts: &ImportanceOptions) -> Result<Impor
     if let Some(o) = obs.iter().find(|o| !o.score.is_finite()) {
         return Err(format!("the score of `{}` seed {} is not a finite number", o.config, o.seed));
     }
-    let g = group(obs);
-    let fit = g.fit().ok_or("the additive model could not be fitted")?;
-    let goodness = Goodness::of(obs, &fit);
-    let parameters = fit.columns.len() + 1;
-    let dof = obs.len().saturating_sub(parameters).max(1);
-    let reps = Replicates::draw(&g, &Residuals::of(&g, &fit, parameters), opts);
-
-    let mut study = study_estimator(obs);
-    for r in 0..REGION_COUNT {
-        if study.normalised[r].is_some() {
-            study.normalised_ci[r] = reps.ci(&reps.study_norm, r);
+    let g = groups(obs);
+    let model = Model::fit(&g);
+    let reps = Replicates::draw(&model, opts.bootstrap, opts.seed, |y| study_means(&g.configs, y));
+    let no_intervals = inference::why_no_intervals(&model, opts.bootstrap);
+    let ranking = inference::rank_desc(&model.effects(&model.coef));
+    let (pairs, family) = match &reps {
+        Some(r) => {
+            let (p, f) = inference::compare_pairs(&model, r, &ranking, opts.level);
+            (p, Some(f))
         }
-    }
-    let names: Vec<&str> = regions::names().collect();
-    let ranking = rank_desc(&fit.effects);
-    let (not_sig, not_sig_adjacent) = reps.not_significant(&ranking, &names);
-    let nc = g.configs.len();
+        None => (Vec::new(), None),
+    };
+    let sets = if family.is_some() { inference::rank_sets(&ranking, &pairs) } else { [None; REGION_COUNT] };
+    let (not_sig, not_sig_adjacent) = not_different(&pairs, &ranking);
+    let (grand, r_squared) = goodness(obs, &model);
+    let estimable = model.status.iter().filter(|s| **s == RegionStatus::Estimable).count();
+    let intervals = match (&no_intervals, &reps) {
+        (None, Some(r)) => format!(
+            "studentized residual bootstrap ({} replicates, design held fixed, {} residual degrees of freedom): bootstrap-t intervals of the effects, percentile intervals of the normalised values",
+            r.count(),
+            model.df
+        ),
+        (Some(why), _) => why.clone(),
+        (None, None) => "no residuals to draw from".into(),
+    };
     Ok(Importance {
-        study,
+        study: study_with_intervals(obs, &g, reps.as_ref(), opts),
         additive: AdditiveImportance {
-            regions: region_estimates(&fit, &reps, &ranking, &names),
-            fitted_mean: goodness.grand,
-            residual_sd: (goodness.ss_res / dof as f64).sqrt(),
-            r_squared: if goodness.ss_tot > 0.0 { 1.0 - goodness.ss_res / goodness.ss_tot } else { 0.0 },
+            regions: region_estimates(&model, reps.as_ref(), &ranking, &sets, opts),
+            fitted_mean: grand,
+            residual_sd: model.phi.sqrt(),
+            r_squared,
             runs_used: obs.len(),
-            configs_used: nc,
-            parameters,
-            identified: nc >= parameters,
+            configs_used: g.configs.len(),
+            parameters: model.rank(),
+            residual_df: model.df,
+            estimable,
+            identified: estimable > 0 && model.design.columns.iter().all(|r| model.status[*r] == RegionStatus::Estimable),
+            variance: model.components,
             bootstrap: opts.bootstrap,
             top_k: opts.top_k,
+            intervals,
+            family,
+            pairs,
             not_significant_adjacent: not_sig_adjacent,
             not_significant_pairs: not_sig,
+            warnings: warnings(&model, no_intervals.as_deref()),
         },
     })
 }
 
 /// Every configuration's mean score over its seeds with a 95 % t-interval, best first.
 pub fn config_scores(obs: &[Observation]) -> Vec<ConfigScore> {
-    let g = group(obs);
-    let fit = g.fit();
+    let g = groups(obs);
+    let model = (!g.configs.is_empty()).then(|| Model::fit(&g));
     let mut out: Vec<ConfigScore> = g
         .configs
         .iter()
@@ -551,7 +446,7 @@ pub fn config_scores(obs: &[Observation]) -> Vec<ConfigScore> {
                 runs: s.len(),
                 mean,
                 ci,
-                predicted: fit.as_ref().map(|f| f.predict(*c)),
+                predicted: model.as_ref().and_then(|m| m.predict(*c)),
             }
         })
         .collect();
@@ -562,10 +457,15 @@ pub fn config_scores(obs: &[Observation]) -> Vec<ConfigScore> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::simulate::{self, Noise};
     use tactile_core::design::{generate, DesignConfig};
 
     fn cfg(names: &[&str]) -> TactileConfig {
         TactileConfig::from_names(names.iter().copied()).expect("known")
+    }
+
+    fn obs(list: &[(&[&str], f64)]) -> Vec<Observation> {
+        list.iter().enumerate().map(|(i, (n, s))| Observation { config: cfg(n), seed: i as u64, score: *s }).collect()
     }
 
     /// A hand-computed example of the study's estimator.
@@ -603,36 +503,20 @@ mod tests {
     }
 
     /// Planted effects: the study's 5-of-19 tennis column, scaled to a range of 4.6 successes.
-    pub(crate) fn planted() -> [f64; REGION_COUNT] {
-        let shape = [0.612, 0.0, 0.693, 0.484, 0.610, 0.106, 0.351, 0.833, 0.882, 0.047, 0.471, 0.568, 0.643, 0.672, 0.197, 0.676, 0.813, 0.391, 1.0];
-        std::array::from_fn(|r| shape[r] * 4.6)
-    }
-
-    fn simulate(configs: &[TactileConfig], seeds: u64, beta: &[f64; REGION_COUNT], noise: f64, inter: f64, rng: &mut SplitMix64) -> Vec<Observation> {
-        let mut out = Vec::new();
-        for c in configs {
-            let base = 20.0 + c.indices().iter().map(|r| beta[*r]).sum::<f64>() + inter * rng.normal();
-            for seed in 0..seeds {
-                out.push(Observation { config: *c, seed, score: base + noise * rng.normal() });
-            }
-        }
-        out
-    }
-
-    fn design(count: usize, seed: u64) -> Vec<TactileConfig> {
-        let t: toml::Table = format!("kind = 'subsets'\nk = 5\ncount = {count}\nseed = {seed}").parse().expect("toml");
-        generate(&DesignConfig::from_table(t).expect("design")).expect("generate").into_iter().map(|c| c.config).collect()
+    fn planted() -> [f64; REGION_COUNT] {
+        std::array::from_fn(|r| simulate::STUDY_SHAPE[r] * 4.6)
     }
 
     #[test]
     fn additive_model_recovers_the_planted_ranking() {
         let beta = planted();
         let mut rng = SplitMix64::new(7);
-        let obs = simulate(&design(76, 1), 3, &beta, 0.3, 0.0, &mut rng);
-        let imp = importance(&obs, &ImportanceOptions { bootstrap: 100, top_k: 5, seed: 1 }).expect("fit");
+        let obs = simulate::sweep(&simulate::subsets(5, 76, 1), 3, &beta, Noise { seed_sd: 0.3, config_sd: 0.0, ..Noise::study(0.0) }, &mut rng);
+        let imp = importance(&obs, &ImportanceOptions { bootstrap: 100, top_k: 5, seed: 1, level: 0.95 }).expect("fit");
         let a = &imp.additive;
         assert_eq!(a.runs_used, 228);
         assert!(a.identified);
+        assert_eq!((a.parameters, a.residual_df), (19, 76 - 19), "a constant size loses one rank");
         let mut truth: Vec<usize> = (0..REGION_COUNT).collect();
         truth.sort_by(|x, y| beta[*y].total_cmp(&beta[*x]));
         let mut est: Vec<usize> = (0..REGION_COUNT).collect();
@@ -646,32 +530,90 @@ mod tests {
         // The best region is almost surely in the top 5, the worst almost never.
         assert!(a.regions[truth[0]].p_top_k.unwrap_or(0.0) > 0.9);
         assert!(a.regions[truth[18]].p_top_k.unwrap_or(1.0) < 0.05);
+        // The best region's plausible ranks start at 1; the worst's end at 19.
+        assert_eq!(a.regions[truth[0]].rank_set.map(|s| s.0), Some(1));
+        assert_eq!(a.regions[truth[18]].rank_set.map(|s| s.1), Some(19));
+        let f = a.family.as_ref().expect("pairs compared");
+        assert!(f.any_different && f.pairs == 171 && f.critical > 2.0, "{f:?}");
         // The study's estimator ranks roughly right, too, on this easy case.
         assert!(imp.study.normalised[truth[0]].unwrap_or(0.0) > 0.7);
+        assert!(imp.study.range_p_value.unwrap_or(1.0) < 0.01, "a real range is far beyond noise");
     }
 
     #[test]
-    fn additive_intervals_cover_the_true_effects_at_about_the_nominal_rate() {
-        let beta = planted();
-        let mean_beta = beta.iter().sum::<f64>() / REGION_COUNT as f64;
-        let configs = design(38, 2);
-        let mut rng = SplitMix64::new(11);
-        let (mut covered, mut total) = (0, 0);
-        for sweep in 0..24 {
-            let obs = simulate(&configs, 2, &beta, 1.0, 0.0, &mut rng);
-            let imp = importance(&obs, &ImportanceOptions { bootstrap: 200, top_k: 5, seed: sweep }).expect("fit");
-            for (r, e) in imp.additive.regions.iter().enumerate() {
-                let (lo, hi) = e.ci.expect("interval");
-                total += 1;
-                if lo <= beta[r] - mean_beta && beta[r] - mean_beta <= hi {
-                    covered += 1;
-                }
-            }
-        }
-        let rate = covered as f64 / total as f64;
-        eprintln!("coverage of 95 % intervals: {rate:.3} ({covered}/{total})");
-        // 456 intervals, correlated within a sweep (measured: 0.963).
-        assert!((0.88..=0.99).contains(&rate), "coverage {rate:.3} ({covered}/{total})");
+    fn noise_free_effects_come_back_exactly_from_the_additive_model() {
+        // Without noise the study's estimator still mixes in each region's partners (38
+        // configurations cannot pair every two regions equally often); the additive model
+        // adjusts for them and returns the planted centred effects.
+        let beta = simulate::scaled(simulate::STUDY_SHAPE, 5);
+        let mut rng = SplitMix64::new(0);
+        let obs = simulate::sweep(&simulate::subsets(5, 38, 0), 1, &beta, Noise { seed_sd: 0.0, config_sd: 0.0, ..Noise::study(0.0) }, &mut rng);
+        let e = additive_effects(&obs).expect("estimable");
+        let truth = simulate::centred_truth(&obs, &beta);
+        assert!((0..REGION_COUNT).all(|r| (e[r] - truth[r]).abs() < 1e-9), "{e:?}\n{truth:?}");
+        // An exact fit leaves nothing to draw intervals from, and says so.
+        let imp = importance(&obs, &ImportanceOptions::default()).expect("fit");
+        assert!(imp.additive.family.is_none() && imp.additive.intervals.contains("exactly"), "{}", imp.additive.intervals);
+    }
+
+    #[test]
+    fn intervals_cover_the_true_effects_at_about_the_nominal_rate_in_the_study_setting() {
+        // One seed, configuration noise, heavy tails, a tenth of the runs missing: the study's
+        // setting. The full-size figure (400 sweeps) is the calibration benchmark's.
+        let beta = simulate::scaled(simulate::STUDY_SHAPE, 5);
+        let cov = simulate::effect_coverage(&simulate::subsets(5, 38, 0), 1, &beta, Noise::real(10.0, 0.1), 40, 200, 11);
+        eprintln!("coverage of 95 % intervals: {:.3} ({}/{})", cov.rate(), cov.covered, cov.total);
+        assert!((0.91..=0.985).contains(&cov.rate()), "{cov:?}");
+    }
+
+    #[test]
+    fn without_effects_about_one_sweep_in_twenty_declares_a_pair_different() {
+        // The tennis 5-of-19 design (38 configurations, one seed), no region effect at all: the
+        // family-wise comparison declares some pair different in about 5 % of sweeps.
+        let design = simulate::subsets(5, 38, 0);
+        // The full-size figure (2000 sweeps) is the calibration benchmark's.
+        let f = simulate::family_wise_error(&design, 1, Noise::study(10.0), 200, 200, 3);
+        let rate = 1.0 - f.rate();
+        eprintln!("sweeps declaring a pair different: {rate:.3} ({} of {})", f.total - f.covered, f.total);
+        assert_eq!(f.total, 200);
+        assert!((0.02..=0.09).contains(&rate), "{rate}");
+    }
+
+    #[test]
+    fn regions_that_always_appear_together_are_not_estimable_and_say_with_whom() {
+        // The aliasing fixture: FFdis and MFdis always together (true effects +3 and 0).
+        let mut rng = SplitMix64::new(5);
+        let mut configs: Vec<TactileConfig> = simulate::subsets(5, 38, 2).into_iter().filter(|c| c.contains(0) == c.contains(4)).collect();
+        configs.truncate(30);
+        let mut beta = [0.0; REGION_COUNT];
+        beta[0] = 3.0;
+        let obs = simulate::sweep(&configs, 1, &beta, Noise::study(5.0), &mut rng);
+        let imp = importance(&obs, &ImportanceOptions { bootstrap: 100, ..ImportanceOptions::default() }).expect("fit");
+        let ff = &imp.additive.regions[0];
+        let mf = &imp.additive.regions[4];
+        assert!(!ff.estimable && !mf.estimable);
+        assert_eq!((ff.aliased_with.clone(), mf.aliased_with.clone()), (vec!["MFdis".to_string()], vec!["FFdis".to_string()]));
+        assert!(ff.not_estimable.as_deref().unwrap_or("").contains("aliased with MFdis"), "{ff:?}");
+        assert!(ff.ci.is_none() && ff.p_top_k.is_none() && ff.rank.is_none());
+        assert!(imp.additive.warnings.iter().any(|w| w.contains("FFdis, MFdis cannot be separated")), "{:?}", imp.additive.warnings);
+        assert!(!imp.additive.identified);
+        assert!(imp.additive.regions.iter().filter(|r| r.estimable).count() == 17);
+    }
+
+    #[test]
+    fn too_few_configurations_give_no_intervals_and_say_why() {
+        // Two configurations: saturated, no residual degrees of freedom.
+        let two = obs(&[(&["FFdis", "MFdis"], 3.0), (&["FFdis", "RFdis"], 4.0)]);
+        let imp = importance(&two, &ImportanceOptions::default()).expect("fit");
+        assert_eq!((imp.additive.parameters, imp.additive.residual_df), (2, 0));
+        assert!(imp.additive.family.is_none() && imp.additive.pairs.is_empty());
+        assert!(imp.additive.regions.iter().all(|r| r.ci.is_none()));
+        assert!(imp.additive.warnings.iter().any(|w| w.contains("saturated")), "{:?}", imp.additive.warnings);
+        // One configuration: nothing is estimable, and the warning says so.
+        let one = obs(&[(&["FFdis", "MFdis"], 3.0), (&["FFdis", "MFdis"], 3.5)]);
+        let imp = importance(&one, &ImportanceOptions::default()).expect("fit");
+        assert_eq!(imp.additive.estimable, 0);
+        assert!(imp.additive.warnings.iter().any(|w| w.starts_with("no region effect is estimable")), "{:?}", imp.additive.warnings);
     }
 
     #[test]
@@ -680,13 +622,15 @@ mod tests {
         let configs: Vec<TactileConfig> = generate(&DesignConfig::from_table(t).expect("d")).expect("g").into_iter().map(|c| c.config).collect();
         let mut rng = SplitMix64::new(3);
         // No effects at all: everything is noise, so most pairs are not significant.
-        let obs = simulate(&configs, 1, &[0.0; REGION_COUNT], 1.0, 0.0, &mut rng);
-        let imp = importance(&obs, &ImportanceOptions { bootstrap: 100, top_k: 3, seed: 0 }).expect("fit");
+        let obs = simulate::sweep(&configs, 1, &[0.0; REGION_COUNT], Noise { seed_sd: 1.0, config_sd: 0.0, ..Noise::study(0.0) }, &mut rng);
+        let imp = importance(&obs, &ImportanceOptions { bootstrap: 100, top_k: 3, seed: 0, level: 0.95 }).expect("fit");
         let tips = regions::names().filter(|n| n.ends_with("dis")).count();
         assert_eq!(imp.additive.regions.iter().filter(|r| !r.estimable).count(), tips);
+        assert!(imp.additive.regions.iter().filter(|r| !r.estimable).all(|r| r.not_estimable.as_deref().unwrap_or("").starts_with("in every configuration")));
         assert_eq!(imp.study.normalised.iter().filter(|v| v.is_none()).count(), tips);
-        assert!(imp.additive.not_significant_pairs.len() > 60, "{}", imp.additive.not_significant_pairs.len());
+        assert!(imp.additive.not_significant_pairs.len() > 80, "{}", imp.additive.not_significant_pairs.len());
         assert!(!imp.additive.not_significant_adjacent.is_empty());
+        assert!(imp.study.range_p_value.unwrap_or(0.0) > 0.01, "noise alone: {:?}", imp.study.range_p_value);
         let best = config_scores(&obs);
         assert_eq!(best.len(), 28);
         assert!(best.windows(2).all(|w| w[0].mean >= w[1].mean));

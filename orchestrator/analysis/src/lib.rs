@@ -9,6 +9,9 @@
 
 pub mod curve;
 pub mod importance;
+pub mod inference;
+pub mod model;
+pub mod simulate;
 pub mod stats;
 
 pub use curve::ScoreKind;

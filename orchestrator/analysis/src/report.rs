@@ -825,7 +825,7 @@ pub fn options_from_json(text: &str) -> Result<ReportOptions, String> {
     Ok(ReportOptions {
         window: w.window.unwrap_or(d.window).max(1),
         score,
-        importance: ImportanceOptions { bootstrap: w.bootstrap.unwrap_or(d.importance.bootstrap), top_k, seed: w.seed.unwrap_or(0) },
+        importance: ImportanceOptions { bootstrap: w.bootstrap.unwrap_or(d.importance.bootstrap), top_k, seed: w.seed.unwrap_or(0), level: d.importance.level },
         curves: w.curves.unwrap_or(d.curves),
         best: w.best.unwrap_or(d.best),
     })

@@ -30,9 +30,12 @@ pub struct EstimateArgs {
     /// The k of "probability of being in the top k".
     #[arg(long, default_value_t = 5)]
     pub top_k: usize,
-    /// Seed of the bootstrap.
+    /// Seed of the bootstrap and the permutations.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
+    /// Confidence level of the intervals, the family-wise pair comparisons and the rank sets.
+    #[arg(long, default_value_t = 0.95)]
+    pub level: f64,
 }
 
 impl EstimateArgs {
@@ -41,7 +44,10 @@ impl EstimateArgs {
         if self.top_k == 0 || self.top_k > regions::REGION_COUNT {
             return Err(bad_input(format!("--top-k must be between 1 and {}", regions::REGION_COUNT)));
         }
-        Ok(ImportanceOptions { bootstrap: self.bootstrap, top_k: self.top_k, seed: self.seed })
+        if !(0.5..1.0).contains(&self.level) {
+            return Err(bad_input(format!("--level must be at least 0.5 and below 1, found {}", self.level)));
+        }
+        Ok(ImportanceOptions { bootstrap: self.bootstrap, top_k: self.top_k, seed: self.seed, level: self.level })
     }
 }
 

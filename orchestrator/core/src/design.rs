@@ -13,7 +13,7 @@ use crate::regions::{self, Finger, Group, Latitude, REGION_COUNT};
 use crate::suggest;
 
 /// Designs this build knows.
-pub const DESIGNS: [&str; 5] = ["baselines", "latitude", "subsets", "fixed-plus", "explicit"];
+pub const DESIGNS: [&str; 6] = ["baselines", "latitude", "subsets", "fixed-plus", "explicit", "adaptive"];
 
 /// A design with its parameters.
 #[derive(Debug, Clone, PartialEq)]
@@ -40,6 +40,20 @@ pub enum DesignConfig {
     },
     /// The configurations listed in `configs = [["FFdis", "THdis"], ...]`.
     Explicit(Vec<Vec<String>>),
+    /// Rounds: a pair-balanced first round, then batches chosen from the results so far to
+    /// separate the best `top` regions (`tactile run` carries it round after round).
+    Adaptive(AdaptiveParams),
+}
+
+/// How a k-subset design balances its configurations.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Balance {
+    /// Every region and every pair of regions about equally often, one configuration at a time,
+    /// so a larger `count` keeps every earlier configuration.
+    Pairs,
+    /// Every region about equally often (the earlier generator, kept so plans made with it
+    /// keep their configurations); a larger `count` can change earlier configurations.
+    Regions,
 }
 
 /// Parameters of a balanced k-subset design.
@@ -55,6 +69,41 @@ pub struct SubsetsParams {
     pub families: bool,
     /// Regions to draw from, catalog order.
     pub pool: Vec<usize>,
+    /// What is balanced.
+    pub balance: Balance,
+}
+
+/// Parameters of the adaptive design.
+#[derive(Debug, Clone, PartialEq)]
+pub struct AdaptiveParams {
+    /// Regions per configuration (drawn from the pool; the fixed ones come on top).
+    pub k: usize,
+    /// The size of the best set to find.
+    pub top: usize,
+    /// Configurations of the first round (a pair-balanced `subsets` design).
+    pub initial: usize,
+    /// Configurations per later round.
+    pub batch: usize,
+    /// Most configurations in all, the first round included.
+    pub budget: usize,
+    /// Confidence at which the best set counts as separated.
+    pub confidence: f64,
+    /// Successes by which the found set's summed effect may fall short of the best set's (0:
+    /// the exact set); each region inside may trail one outside by `tolerance / top`.
+    pub tolerance: f64,
+    /// Seed of the first round and of the choices.
+    pub seed: u64,
+    /// Regions to draw from, catalog order (the fixed ones left out).
+    pub pool: Vec<usize>,
+    /// Regions in every configuration.
+    pub fixed: TactileConfig,
+}
+
+impl AdaptiveParams {
+    /// The first round as a `subsets` design.
+    pub fn first_round(&self) -> SubsetsParams {
+        SubsetsParams { k: self.k, count: self.initial, seed: self.seed, families: false, pool: self.pool.clone(), balance: Balance::Pairs }
+    }
 }
 
 /// Default thumb region of the middle row in the `latitude` design: THprox, the thumb's second
@@ -67,6 +116,19 @@ fn take_int(t: &mut toml::Table, key: &str, kind: &str, min: i64) -> Result<Opti
         Some(toml::Value::Integer(v)) if v >= min => Ok(Some(v as usize)),
         Some(v) => Err(format!("design `{kind}`: `{key}` must be an integer of at least {min}, found {v}")),
     }
+}
+
+fn take_float(t: &mut toml::Table, key: &str, kind: &str, range: std::ops::RangeInclusive<f64>) -> Result<Option<f64>, String> {
+    let v = match t.remove(key) {
+        None => return Ok(None),
+        Some(toml::Value::Float(f)) => f,
+        Some(toml::Value::Integer(i)) => i as f64,
+        Some(v) => return Err(format!("design `{kind}`: `{key}` must be a number, found {v}")),
+    };
+    if !range.contains(&v) {
+        return Err(format!("design `{kind}`: `{key}` must be between {} and {}, found {v}", range.start(), range.end()));
+    }
+    Ok(Some(v))
 }
 
 fn take_bool(t: &mut toml::Table, key: &str, kind: &str) -> Result<Option<bool>, String> {
@@ -129,8 +191,14 @@ impl DesignConfig {
                 let k = take_int(&mut t, "k", &kind, 1)?.ok_or_else(|| format!("design `{kind}` needs `k`, the regions drawn per configuration"))?;
                 let count = take_int(&mut t, "count", &kind, 1)?.ok_or_else(|| format!("design `{kind}` needs `count`, the configurations to generate"))?;
                 let seed = take_int(&mut t, "seed", &kind, 0)?.unwrap_or(0) as u64;
-                let families = take_bool(&mut t, "families", &kind)?.unwrap_or(true);
-                let params = SubsetsParams { k, count, seed, families, pool };
+                let families = take_bool(&mut t, "families", &kind)?.unwrap_or(false);
+                let balance = match t.remove("balance") {
+                    None => Balance::Pairs,
+                    Some(toml::Value::String(b)) if b == "pairs" => Balance::Pairs,
+                    Some(toml::Value::String(b)) if b == "regions" => Balance::Regions,
+                    Some(v) => return Err(format!("design `{kind}`: `balance` must be \"pairs\" or \"regions\", found {v}")),
+                };
+                let params = SubsetsParams { k, count, seed, families, pool, balance };
                 if kind == "fixed-plus" { DesignConfig::FixedPlus { fixed, params } } else { DesignConfig::Subsets(params) }
             }
             "explicit" => {
@@ -147,6 +215,7 @@ impl DesignConfig {
                 }
                 DesignConfig::Explicit(out)
             }
+            "adaptive" => DesignConfig::Adaptive(parse_adaptive(&mut t)?),
             other => {
                 return Err(format!("unknown design `{other}`{}; this build has {}", suggest::hint(other, DESIGNS), DESIGNS.join(", ")));
             }
@@ -157,6 +226,43 @@ impl DesignConfig {
         Ok(design)
     }
 }
+
+/// The parameters of an `adaptive` design, checked.
+fn parse_adaptive(t: &mut toml::Table) -> Result<AdaptiveParams, String> {
+    let kind = "adaptive";
+    let fixed = take_regions(t, "fixed", kind)?.unwrap_or(TactileConfig::NONE);
+    let pool_set = take_regions(t, "pool", kind)?.unwrap_or(TactileConfig::from_indices(0..REGION_COUNT));
+    let pool: Vec<usize> = pool_set.indices().into_iter().filter(|i| !fixed.contains(*i)).collect();
+    let n = pool.len();
+    let k = take_int(t, "k", kind, 1)?.ok_or("design `adaptive` needs `k`, the regions drawn per configuration")?;
+    if k >= n {
+        return Err(format!("design `adaptive`: k = {k} leaves nothing to choose among the {n} regions of the pool"));
+    }
+    let top = take_int(t, "top", kind, 1)?.unwrap_or(ADAPTIVE_TOP.min(n - 1));
+    if top >= n {
+        return Err(format!("design `adaptive`: top = {top} must be smaller than the {n} regions of the pool"));
+    }
+    let initial = take_int(t, "initial", kind, 1)?.unwrap_or(n + ADAPTIVE_EXTRA_FIRST);
+    let batch = take_int(t, "batch", kind, 1)?.unwrap_or(ADAPTIVE_BATCH);
+    let budget = take_int(t, "budget", kind, 1)?.unwrap_or(initial + 10 * batch);
+    if budget < initial {
+        return Err(format!("design `adaptive`: budget = {budget} is smaller than the first round (initial = {initial})"));
+    }
+    let confidence = take_float(t, "confidence", kind, 0.5..=0.999)?.unwrap_or(0.9);
+    let tolerance = take_float(t, "tolerance", kind, 0.0..=f64::MAX)?.unwrap_or(0.0);
+    let seed = take_int(t, "seed", kind, 0)?.unwrap_or(0) as u64;
+    let params = AdaptiveParams { k, top, initial, batch, budget, confidence, tolerance, seed, pool, fixed };
+    check_subsets(&params.first_round(), kind)?;
+    Ok(params)
+}
+
+/// The `top` of an adaptive design when the plan gives none: the study's best five.
+pub const ADAPTIVE_TOP: usize = 5;
+/// Configurations of an adaptive design's first round beyond the pool's size, when the plan
+/// gives no `initial` (enough residual degrees of freedom for the first intervals).
+pub const ADAPTIVE_EXTRA_FIRST: usize = 5;
+/// Configurations per later round when the plan gives no `batch`.
+pub const ADAPTIVE_BATCH: usize = 8;
 
 /// The configurations of a design, in a deterministic order.
 pub fn generate(design: &DesignConfig) -> Result<Vec<PlannedConfig>, String> {
@@ -175,11 +281,15 @@ pub fn generate(design: &DesignConfig) -> Result<Vec<PlannedConfig>, String> {
                 pc
             })
             .collect(),
-        DesignConfig::Subsets(p) => balanced_subsets(p, TactileConfig::NONE, "subsets")?
+        DesignConfig::Subsets(p) => subsets(p, TactileConfig::NONE, "subsets")?
             .into_iter()
             .map(|config| PlannedConfig::new(config, None, false))
             .collect(),
-        DesignConfig::FixedPlus { fixed, params } => balanced_subsets(params, *fixed, "fixed-plus")?
+        DesignConfig::FixedPlus { fixed, params } => subsets(params, *fixed, "fixed-plus")?
+            .into_iter()
+            .map(|config| PlannedConfig::new(config, None, false))
+            .collect(),
+        DesignConfig::Adaptive(p) => subsets(&p.first_round(), p.fixed, "adaptive")?
             .into_iter()
             .map(|config| PlannedConfig::new(config, None, false))
             .collect(),
@@ -290,9 +400,27 @@ fn complete(chosen: &mut Vec<usize>, k: usize, pool: &[usize], counts: &[usize],
     }
 }
 
-/// `count` distinct configurations of `fixed` plus `k` regions of `p.pool`, each pool region
-/// appearing about equally often (counts differ by at most one where the design allows it).
-fn balanced_subsets(p: &SubsetsParams, fixed: TactileConfig, kind: &str) -> Result<Vec<TactileConfig>, String> {
+/// The configurations of a k-subset design, balanced as `p.balance` says.
+pub fn subsets(p: &SubsetsParams, fixed: TactileConfig, kind: &str) -> Result<Vec<TactileConfig>, String> {
+    check_subsets(p, kind)?;
+    let out = match p.balance {
+        Balance::Pairs => pair_balanced(p, fixed, kind)?,
+        Balance::Regions => balanced_subsets(p, fixed, kind)?,
+    };
+    let counts = Coverage::of(&out).region;
+    let (lo, hi) = p.pool.iter().fold((usize::MAX, 0), |(lo, hi), &r| (lo.min(counts[r]), hi.max(counts[r])));
+    // Exact balance is possible when count * k is a multiple of n; allow one more step of slack
+    // for the families, which do not always fit the pool evenly.
+    let slack = if p.families { 2 } else { 1 };
+    if hi - lo > slack {
+        return Err(format!("design `{kind}` cannot be balanced with count = {}, k = {}: region counts range from {lo} to {hi}; try another count or families = false", p.count, p.k));
+    }
+    Ok(out)
+}
+
+/// The designs no balance can give: `k` above the pool, more configurations than exist, or too
+/// few to cover every region.
+fn check_subsets(p: &SubsetsParams, kind: &str) -> Result<(), String> {
     let n = p.pool.len();
     if p.k > n {
         return Err(format!("design `{kind}` cannot be balanced: k = {} but only {n} regions are left to draw from", p.k));
@@ -310,6 +438,12 @@ fn balanced_subsets(p: &SubsetsParams, fixed: TactileConfig, kind: &str) -> Resu
             n.div_ceil(p.k)
         ));
     }
+    Ok(())
+}
+
+/// `count` distinct configurations of `fixed` plus `k` regions of `p.pool`, each pool region
+/// appearing about equally often (the earlier generator, `balance = "regions"`).
+fn balanced_subsets(p: &SubsetsParams, fixed: TactileConfig, kind: &str) -> Result<Vec<TactileConfig>, String> {
     let mut rng = SplitMix64::new(p.seed);
     let mut counts = [0usize; REGION_COUNT];
     let mut pairs = [[0usize; REGION_COUNT]; REGION_COUNT];
@@ -329,25 +463,7 @@ fn balanced_subsets(p: &SubsetsParams, fixed: TactileConfig, kind: &str) -> Resu
     // The study's families first (at most half the budget), restricted to the pool, each cut to
     // k at random or completed by balanced draws; in a seeded random order.
     if p.families {
-        // Kinds in turn (phalanx, finger, quadrant, diagonal), shuffled within each kind.
-        let mut by_kind: Vec<Vec<Vec<usize>>> = Vec::new();
-        for (name, idx) in families() {
-            let kind_name = name.split(':').next().unwrap_or("").to_string();
-            let idx: Vec<usize> = idx.into_iter().filter(|i| p.pool.contains(i)).collect();
-            if idx.len() < 2.min(p.k) {
-                continue;
-            }
-            let pos = FAMILY_KINDS.iter().position(|k| *k == kind_name).unwrap_or(0);
-            while by_kind.len() <= pos {
-                by_kind.push(Vec::new());
-            }
-            by_kind[pos].push(idx);
-        }
-        for list in &mut by_kind {
-            rng.shuffle(list);
-        }
-        let longest = by_kind.iter().map(Vec::len).max().unwrap_or(0);
-        let fam: Vec<Vec<usize>> = (0..longest).flat_map(|i| by_kind.iter().filter_map(move |l| l.get(i).cloned())).collect();
+        let fam = family_order(&p.pool, p.k, &mut rng);
         for mut idx in fam.into_iter().take(p.count / 2) {
             rng.shuffle(&mut idx);
             idx.truncate(p.k);
@@ -382,15 +498,175 @@ fn balanced_subsets(p: &SubsetsParams, fixed: TactileConfig, kind: &str) -> Resu
         }
         add(&idx, &mut out, &mut counts, &mut pairs);
     }
+    Ok(out)
+}
 
-    let (lo, hi) = p.pool.iter().fold((usize::MAX, 0), |(lo, hi), &r| (lo.min(counts[r]), hi.max(counts[r])));
-    // Exact balance is possible when count * k is a multiple of n; allow one more step of slack
-    // for the families, which do not always fit the pool evenly.
-    let slack = if p.families { 2 } else { 1 };
-    if hi - lo > slack {
-        return Err(format!("design `{kind}` cannot be balanced with count = {}, k = {}: region counts range from {lo} to {hi}; try another count or families = false", p.count, p.k));
+/// The study's families restricted to `pool` (those with at least two of its regions, or one
+/// when `k = 1`), kinds in turn (phalanx, finger, quadrant, diagonal), shuffled within each kind.
+fn family_order(pool: &[usize], k: usize, rng: &mut SplitMix64) -> Vec<Vec<usize>> {
+    let mut by_kind: Vec<Vec<Vec<usize>>> = Vec::new();
+    for (name, idx) in families() {
+        let kind_name = name.split(':').next().unwrap_or("").to_string();
+        let idx: Vec<usize> = idx.into_iter().filter(|i| pool.contains(i)).collect();
+        if idx.len() < 2.min(k) {
+            continue;
+        }
+        let pos = FAMILY_KINDS.iter().position(|k| *k == kind_name).unwrap_or(0);
+        while by_kind.len() <= pos {
+            by_kind.push(Vec::new());
+        }
+        by_kind[pos].push(idx);
+    }
+    for list in &mut by_kind {
+        rng.shuffle(list);
+    }
+    let longest = by_kind.iter().map(Vec::len).max().unwrap_or(0);
+    (0..longest).flat_map(|i| by_kind.iter().filter_map(move |l| l.get(i).cloned())).collect()
+}
+
+/// How often each pool region and pair has been used so far, and which configurations.
+struct Tally {
+    counts: [usize; REGION_COUNT],
+    pairs: [[usize; REGION_COUNT]; REGION_COUNT],
+    used: std::collections::HashSet<TactileConfig>,
+    /// The fewest and most appearances of a pool region, and how many regions have the fewest.
+    lo: usize,
+    hi: usize,
+    at_lo: usize,
+}
+
+impl Tally {
+    fn new(pool: &[usize]) -> Tally {
+        Tally { counts: [0; REGION_COUNT], pairs: [[0; REGION_COUNT]; REGION_COUNT], used: Default::default(), lo: 0, hi: 0, at_lo: pool.len() }
+    }
+
+    /// The cost of adding the regions `s`: whether it would leave some pool region two or more
+    /// appearances behind another, then how often its pairs were seen, then how often its
+    /// regions were (sums), smaller first.
+    fn cost(&self, s: &[usize]) -> (bool, usize, usize) {
+        let (mut regions, mut at_lo, mut top) = (0, 0, self.hi);
+        for r in s {
+            let c = self.counts[*r];
+            regions += c;
+            at_lo += usize::from(c == self.lo);
+            top = top.max(c + 1);
+        }
+        let lo = if at_lo == self.at_lo { self.lo + 1 } else { self.lo };
+        let mut pairs = 0;
+        for (i, a) in s.iter().enumerate() {
+            for b in &s[i + 1..] {
+                pairs += self.pairs[*a][*b];
+            }
+        }
+        (top > lo + 1, pairs, regions)
+    }
+
+    fn add(&mut self, s: &[usize], config: TactileConfig, pool: &[usize]) {
+        for &a in s {
+            self.counts[a] += 1;
+            for &b in s {
+                if a != b {
+                    self.pairs[a][b] += 1;
+                }
+            }
+        }
+        self.used.insert(config);
+        self.lo = pool.iter().map(|r| self.counts[*r]).min().unwrap_or(0);
+        self.hi = pool.iter().map(|r| self.counts[*r]).max().unwrap_or(0);
+        self.at_lo = pool.iter().filter(|r| self.counts[**r] == self.lo).count();
+    }
+}
+
+/// Above this many k-subsets of the pool, each configuration is chosen among this many drawn
+/// at random instead of among all.
+const EXHAUSTIVE_LIMIT: usize = 50_000;
+
+/// The best unused configuration of `fixed` plus one of `options` (subsets of the pool):
+/// least-seen regions first, then least-seen pairs, then at random.
+fn best_of<'a>(options: impl Iterator<Item = &'a [usize]>, fixed: TactileConfig, tally: &Tally, rng: &mut SplitMix64) -> Option<((bool, usize, usize, u64), Vec<usize>)> {
+    let mut best: Option<((bool, usize, usize, u64), &[usize])> = None;
+    for s in options {
+        let (off, p, r) = tally.cost(s);
+        let key = (off, r, p, rng.next_u64());
+        if best.as_ref().is_none_or(|(b, _)| key < *b) && !tally.used.contains(&TactileConfig::from_indices(s.iter().copied()).union(fixed)) {
+            best = Some((key, s));
+        }
+    }
+    best.map(|(k, s)| (k, s.to_vec()))
+}
+
+/// Pair-balanced configurations, one at a time: each takes the least-seen regions, and among
+/// those the least-seen pairs (every k-subset of the pool is looked at, or
+/// [`EXHAUSTIVE_LIMIT`] drawn at random where there are more). With `families`, every other
+/// configuration (while they last) is a family cut to or completed to `k` the same way. Each
+/// configuration depends only on the seed and the ones before it, so a larger `count` keeps
+/// every earlier configuration.
+fn pair_balanced(p: &SubsetsParams, fixed: TactileConfig, kind: &str) -> Result<Vec<TactileConfig>, String> {
+    let mut rng = SplitMix64::new(p.seed);
+    let mut fams = if p.families { family_order(&p.pool, p.k, &mut rng) } else { Vec::new() };
+    let all = (binomial(p.pool.len(), p.k) <= EXHAUSTIVE_LIMIT as u128).then(|| all_subsets(&p.pool, p.k));
+    let mut tally = Tally::new(&p.pool);
+    let mut out = Vec::with_capacity(p.count);
+    while out.len() < p.count {
+        // Every other configuration is the first waiting family that keeps the regions balanced.
+        let mut pick = None;
+        if out.len() % 2 == 0 {
+            for i in 0..fams.len() {
+                if let Some((key, s)) = family_config(&fams[i], p, fixed, &tally, &mut rng)
+                    && !key.0
+                {
+                    fams.remove(i);
+                    pick = Some(s);
+                    break;
+                }
+            }
+        }
+        let pick = match (pick, &all) {
+            (Some(s), _) => Some(s),
+            (None, Some(all)) => best_of(all.iter().map(Vec::as_slice), fixed, &tally, &mut rng).map(|b| b.1),
+            (None, None) => {
+                let drawn: Vec<Vec<usize>> = (0..EXHAUSTIVE_LIMIT).map(|_| random_subset(&p.pool, p.k, &mut rng)).collect();
+                best_of(drawn.iter().map(Vec::as_slice), fixed, &tally, &mut rng).map(|b| b.1)
+            }
+        };
+        let Some(s) = pick else {
+            return Err(format!("design `{kind}`: ran out of distinct configurations"));
+        };
+        let config = TactileConfig::from_indices(s.iter().copied()).union(fixed);
+        tally.add(&s, config, &p.pool);
+        out.push(config);
     }
     Ok(out)
+}
+
+/// A family as a configuration of `k`: its best `k` members, or all of them completed by the
+/// best other regions of the pool (with its cost); `None` when every such configuration is taken.
+fn family_config(family: &[usize], p: &SubsetsParams, fixed: TactileConfig, tally: &Tally, rng: &mut SplitMix64) -> Option<((bool, usize, usize, u64), Vec<usize>)> {
+    if family.len() >= p.k {
+        return best_of(all_subsets(family, p.k).iter().map(Vec::as_slice), fixed, tally, rng);
+    }
+    let rest: Vec<usize> = p.pool.iter().copied().filter(|r| !family.contains(r)).collect();
+    let options: Vec<Vec<usize>> = all_subsets(&rest, p.k - family.len())
+        .into_iter()
+        .map(|mut s| {
+            s.extend_from_slice(family);
+            s.sort_unstable();
+            s
+        })
+        .collect();
+    best_of(options.iter().map(Vec::as_slice), fixed, tally, rng)
+}
+
+/// `k` regions of `pool` drawn at random, sorted.
+fn random_subset(pool: &[usize], k: usize, rng: &mut SplitMix64) -> Vec<usize> {
+    let mut v = pool.to_vec();
+    for i in 0..k.min(v.len()) {
+        let j = i + rng.below(v.len() - i);
+        v.swap(i, j);
+    }
+    v.truncate(k);
+    v.sort_unstable();
+    v
 }
 
 fn all_subsets(pool: &[usize], k: usize) -> Vec<Vec<usize>> {
@@ -507,8 +783,8 @@ mod tests {
 
     #[test]
     fn subsets_are_balanced_distinct_varied_and_deterministic() {
-        for families in [true, false] {
-            let spec = format!("kind = 'subsets'\nk = 5\ncount = 38\nseed = 3\nfamilies = {families}");
+        for (families, balance) in [(true, "pairs"), (false, "pairs"), (true, "regions"), (false, "regions")] {
+            let spec = format!("kind = 'subsets'\nk = 5\ncount = 38\nseed = 3\nfamilies = {families}\nbalance = '{balance}'");
             let c = configs(&spec);
             assert_eq!(c.len(), 38);
             assert!(c.iter().all(|c| c.len() == 5));
@@ -519,14 +795,80 @@ mod tests {
             let cov = Coverage::of(&c);
             let (lo, hi) = (cov.region.iter().min().copied().unwrap_or(0), cov.region.iter().max().copied().unwrap_or(0));
             // 38 x 5 = 190 = 19 x 10: every region ten times (give or take the families' slack).
-            assert!(hi - lo <= if families { 2 } else { 0 }, "families={families}: {lo}..{hi}\n{}", cov.summary());
+            assert!(hi - lo <= if families { 2 } else { 0 }, "families={families} {balance}: {lo}..{hi}\n{}", cov.summary());
             assert!((0..19).all(|r| cov.partners(r) >= 8), "varied partners\n{}", cov.summary());
             assert_eq!(configs(&spec), c, "deterministic");
             assert_ne!(configs(&spec.replace("seed = 3", "seed = 4")), c, "the seed matters");
+            // The families are there when asked for: many configurations hold a whole family (or
+            // lie inside one), far more than by chance.
+            let fams = super::families();
+            let whole = c.iter().filter(|c| fams.iter().any(|(_, f)| f.iter().all(|r| c.contains(*r)) || c.indices().iter().all(|r| f.contains(r)))).count();
+            assert_eq!(whole >= 10, families, "{families} {balance}: {whole} configurations hold a family");
         }
-        // The families are there: some configuration holds all five fingertips.
+    }
+
+    /// Every pair's count among `c` (each pair once).
+    fn pair_counts(c: &[TactileConfig]) -> Vec<usize> {
+        let cov = Coverage::of(c);
+        (0..19).flat_map(|a| ((a + 1)..19).map(move |b| (a, b))).map(|(a, b)| cov.pair[a][b]).collect()
+    }
+
+    #[test]
+    fn pair_balanced_designs_pair_every_region_evenly_and_extend_without_changing() {
         let c = configs("kind = 'subsets'\nk = 5\ncount = 38");
-        assert!(c.contains(&TactileConfig::from_indices(Group::Fingertips.members())));
+        let pairs = pair_counts(&c);
+        // 380 pair slots over 171 pairs: 2.2 each at best (2 or 3).
+        assert!(pairs.iter().all(|p| (1..=4).contains(p)), "{pairs:?}");
+        assert!(pairs.iter().filter(|p| (2..=3).contains(*p)).count() >= 150, "{pairs:?}");
+        let earlier = pair_counts(&configs("kind = 'subsets'\nk = 5\ncount = 38\nbalance = 'regions'\nfamilies = true"));
+        let var = |v: &[usize]| v.iter().map(|p| (*p as f64 - 380.0 / 171.0).powi(2)).sum::<f64>();
+        assert!(var(&pairs) < var(&earlier) * 0.8, "pairs closer to even than the region-balanced design: {} against {}", var(&pairs), var(&earlier));
+        // A larger count keeps every earlier configuration, in order (also with families).
+        for extra in ["", "\nfamilies = true"] {
+            let short = configs(&format!("kind = 'subsets'\nk = 5\ncount = 38{extra}"));
+            let long = configs(&format!("kind = 'subsets'\nk = 5\ncount = 40{extra}"));
+            assert_eq!(long[..38], short[..], "{extra}");
+        }
+        let short = configs("kind = 'fixed-plus'\nfixed = ['fingertips']\nk = 3\ncount = 28");
+        let long = configs("kind = 'fixed-plus'\nfixed = ['fingertips']\nk = 3\ncount = 42");
+        assert_eq!(long[..28], short[..]);
+    }
+
+    #[test]
+    fn region_balance_reproduces_the_earlier_designs() {
+        // The configurations the generator gave before pair balance (families on by default then).
+        let ids = |s: &str| configs(s).iter().map(|c| c.id()).collect::<Vec<_>>().join(",");
+        assert_eq!(
+            ids("kind = 'subsets'\nk = 5\ncount = 38\nbalance = 'regions'\nfamilies = true"),
+            "t48888,t0f200,t03304,t04852,t02223,t10f00,t2cc00,t08164,t11111,t70088,t000cd,t02194,t24444,t400f0,t00433,t11842,t2000f,t44218,t0a481,t71020,t68102,t03828,t14680,t01548,t40a05,t36020,t18016,t28250,t05182,t42428,t22901,t54041,t00aa2,t09418,t41406,t22890,t0412c,t18241"
+        );
+        assert_eq!(
+            ids("kind = 'fixed-plus'\nfixed = ['fingertips']\nk = 3\ncount = 28\nbalance = 'regions'\nfamilies = true"),
+            "t31155,t111f1,t17311,t11953,t11333,t71119,t111d5,t15913,t51199,t11f11,t1d911,t13195,t1111f,t19133,t59511,t33511,t11539,t39311,t57111,t19159,t15591,t51915,t33131,t11399,t15135,t13951,t31513,t59311"
+        );
+    }
+
+    #[test]
+    fn adaptive_designs_start_with_a_pair_balanced_round_and_check_their_parameters() {
+        let d = DesignConfig::from_table(table("kind = 'adaptive'\nk = 5\ninitial = 24\nbatch = 6\nbudget = 60\nconfidence = 0.9\ntolerance = 0.5")).expect("parses");
+        let DesignConfig::Adaptive(p) = &d else { panic!("{d:?}") };
+        assert_eq!((p.k, p.top, p.initial, p.batch, p.budget, p.pool.len()), (5, 5, 24, 6, 60, 19));
+        let first: Vec<TactileConfig> = generate(&d).expect("first round").into_iter().map(|c| c.config).collect();
+        assert_eq!(first, configs("kind = 'subsets'\nk = 5\ncount = 24"), "the first round is the pair-balanced subsets design");
+        let defaults = DesignConfig::from_table(table("kind = 'adaptive'\nk = 3\npool = ['ff', 'mf', 'rf', 'lf']")).expect("parses");
+        let DesignConfig::Adaptive(p) = &defaults else { panic!() };
+        assert_eq!((p.top, p.initial, p.batch), (ADAPTIVE_TOP, 16 + ADAPTIVE_EXTRA_FIRST, ADAPTIVE_BATCH));
+        for (bad, says) in [
+            ("k = 19", "leaves nothing to choose"),
+            ("k = 5\ntop = 19", "must be smaller"),
+            ("k = 5\ninitial = 30\nbudget = 20", "smaller than the first round"),
+            ("k = 5\nconfidence = 1.5", "between"),
+            ("k = 5\ninitial = 2", "cover only"),
+            ("k = 5\ntolerance = 'big'", "must be a number"),
+        ] {
+            let e = DesignConfig::from_table(table(&format!("kind = 'adaptive'\n{bad}"))).expect_err(bad);
+            assert!(e.contains(says), "{bad}: {e}");
+        }
     }
 
     #[test]
@@ -564,6 +906,7 @@ mod tests {
             ("subsets", "k = 2\ncount = 10\n"),
             ("fixed-plus", "fixed = ['fingertips']\nk = 2\ncount = 7\n"),
             ("explicit", "configs = [['FFdis']]\n"),
+            ("adaptive", "k = 5\n"),
         ];
         for d in crate::plan::REFERENCE.iter().filter(|d| d.table == "design" && d.key != "kind") {
             let value = match d.key {
@@ -571,6 +914,10 @@ mod tests {
                 "thumb_middle" => "'THprox'",
                 "fixed" | "pool" => "['fingertips', 'palm']",
                 "families" | "move_positions" => "false",
+                "balance" => "'regions'",
+                "confidence" => "0.9",
+                "tolerance" => "0.5",
+                "initial" | "budget" => "40",
                 _ => "3",
             };
             let ok = base.iter().any(|(kind, rest)| {

@@ -87,8 +87,11 @@ pub struct Plan {
     pub learner: Map<String, Value>,
     /// Objects.
     pub objects: Vec<ObjectSpec>,
-    /// Configurations, explicit ones first, then those of the designs.
+    /// Configurations, explicit ones first, then those of the designs (an adaptive design's
+    /// first round; later rounds are added with [`Plan::add_round`]).
     pub configs: Vec<PlannedConfig>,
+    /// The adaptive design, if the plan has one.
+    pub adaptive: Option<design::AdaptiveParams>,
     /// Tactile slots of every run.
     pub tactile_slots: usize,
 }
@@ -128,9 +131,9 @@ impl Plan {
             ctx.err(at.or(Some(raw.budget.epochs.span())), e.message)
         })?;
         let objects = parse_objects(&ctx, raw.object)?;
-        let configs = parse_configs(&ctx, raw.config.unwrap_or_default(), raw.design.unwrap_or_default())?;
+        let (configs, adaptive) = parse_configs(&ctx, raw.config.unwrap_or_default(), raw.design.unwrap_or_default(), objects.len())?;
         let tactile_slots = parse_slots(&ctx, &raw.sweep, &configs)?;
-        Ok(Plan { source: file.to_path_buf(), text: text.to_string(), hash: crate::hash::sha256_hex(text.as_bytes()), sweep, slurm, seeds, budget, task, learner, objects, configs, tactile_slots })
+        Ok(Plan { source: file.to_path_buf(), text: text.to_string(), hash: crate::hash::sha256_hex(text.as_bytes()), sweep, slurm, seeds, budget, task, learner, objects, configs, adaptive, tactile_slots })
     }
 
     /// The runs, in queue order: seed by seed (so every configuration gets a first seed early),
@@ -156,6 +159,19 @@ impl Plan {
             }
         }
         runs
+    }
+
+    /// Add the configurations of an adaptive design's later round (those not in the plan yet);
+    /// [`Plan::expand`] then holds their runs too. Returns how many were new.
+    pub fn add_round(&mut self, configs: &[TactileConfig]) -> usize {
+        let mut added = 0;
+        for c in configs {
+            if !self.configs.iter().any(|p| p.config == *c) {
+                self.configs.push(PlannedConfig::new(*c, None, false));
+                added += 1;
+            }
+        }
+        added
     }
 
     /// The task settings of configuration `c`: the sweep's, with the configuration's own on top.
@@ -334,7 +350,9 @@ fn parse_object(ctx: &Ctx, o: &RawObject) -> Result<ObjectSpec, PlanError> {
     Ok(spec)
 }
 
-fn parse_configs(ctx: &Ctx, listed: Vec<raw::RawConfig>, designs: Vec<Spanned<toml::Table>>) -> Result<Vec<PlannedConfig>, PlanError> {
+/// The listed and generated configurations, and the adaptive design if there is one (at most
+/// one, and only on one object: its rounds are chosen from that object's results).
+fn parse_configs(ctx: &Ctx, listed: Vec<raw::RawConfig>, designs: Vec<Spanned<toml::Table>>, objects: usize) -> Result<(Vec<PlannedConfig>, Option<design::AdaptiveParams>), PlanError> {
     let mut configs: Vec<PlannedConfig> = Vec::new();
     let mut seen: Vec<(TactileConfig, Range<usize>)> = Vec::new();
     for c in listed {
@@ -352,9 +370,19 @@ fn parse_configs(ctx: &Ctx, listed: Vec<raw::RawConfig>, designs: Vec<Spanned<to
         let baseline = c.baseline.unwrap_or(false) || config.is_empty() || config == TactileConfig::from_indices(Group::Fingertips.members());
         configs.push(PlannedConfig::new(config, c.label, baseline));
     }
+    let mut adaptive = None;
     for d in designs {
         let span = d.span();
         let dc = DesignConfig::from_table(d.into_inner()).map_err(|m| ctx.err(Some(span.clone()), m))?;
+        if let DesignConfig::Adaptive(p) = &dc {
+            if adaptive.is_some() {
+                return Err(ctx.err(Some(span), "a plan holds at most one `adaptive` design"));
+            }
+            if objects != 1 {
+                return Err(ctx.err(Some(span), format!("an `adaptive` design chooses its rounds from one object's results; this plan has {objects} objects: make one plan per object")));
+            }
+            adaptive = Some(p.clone());
+        }
         for pc in design::generate(&dc).map_err(|m| ctx.err(Some(span.clone()), m))? {
             if !configs.iter().any(|c| c.config == pc.config) {
                 configs.push(pc);
@@ -364,7 +392,7 @@ fn parse_configs(ctx: &Ctx, listed: Vec<raw::RawConfig>, designs: Vec<Spanned<to
     if configs.is_empty() {
         return Err(ctx.err(None, "the plan has no configurations; add [[config]] regions = [...] or a [[design]]"));
     }
-    Ok(configs)
+    Ok((configs, adaptive))
 }
 
 fn parse_slots(ctx: &Ctx, raw: &RawSweep, configs: &[PlannedConfig]) -> Result<usize, PlanError> {
@@ -507,6 +535,24 @@ regions = ["fingertips"]
         assert!(e.message.contains("learner.num_minibatches = 3"), "{}", e.message);
         let e = parse(&GOOD.replace("control_dt = 0.05", "control_dt = 0.05\n\n[learner]\nlstm_unit = 64")).unwrap_err();
         assert!(e.message.contains("did you mean `lstm_units`"), "{}", e.message);
+    }
+
+    #[test]
+    fn adaptive_designs_need_one_object_and_add_rounds() {
+        let with = |objects: &str, designs: &str| parse(&format!("[sweep]\nname = \"a\"\n[budget]\nepochs = 2\n{objects}{designs}"));
+        let one = "[[object]]\nname = \"tennis\"\n";
+        let adaptive = "[[design]]\nkind = \"adaptive\"\nk = 5\n";
+        let mut plan = with(one, adaptive).expect("valid");
+        let p = plan.adaptive.clone().expect("adaptive");
+        assert_eq!(plan.configs.len(), p.initial);
+        let next = [TactileConfig::from_names(["FFdis", "MFdis", "RFdis", "LFdis", "THpalm"]).expect("names")];
+        let added = plan.add_round(&next);
+        assert_eq!(plan.expand().len(), p.initial + added);
+        assert_eq!(plan.add_round(&next), 0, "added once");
+        let e = with(&format!("{one}[[object]]\nname = \"golf\"\n"), adaptive).unwrap_err();
+        assert!(e.message.contains("one object"), "{}", e.message);
+        let e = with(one, &format!("{adaptive}{adaptive}")).unwrap_err();
+        assert!(e.message.contains("at most one"), "{}", e.message);
     }
 
     #[test]

@@ -1,0 +1,233 @@
+//! Uncertainty of the additive model: a studentized residual bootstrap with the design held
+//! fixed, and what it gives: bootstrap-t intervals of every estimable effect, simultaneous
+//! intervals and single-step adjusted p-values for every pair of regions (the maximum of the
+//! pairs' |t| over replicates, Westfall and Young's max-T), the 95 % sets of plausible ranks
+//! those intervals imply, and how often each region is among the top `k` of a replicate.
+//!
+//! A replicate gives every configuration its fitted mean plus a standardised residual drawn
+//! with replacement (`sqrt(w_c) r_c / sqrt(1 - h_c)`, rescaled by its weight), refits the model
+//! and records the centred effects and the residual variance, so each replicate's differences
+//! can be divided by its own standard error. Studentizing carries the few residual degrees of
+//! freedom of a study-sized design (19 for 38 configurations of 5 of 19 regions) into the
+//! intervals, where a percentile bootstrap would act as if the noise were known.
+
+use crate::model::Model;
+use crate::stats;
+use serde::Serialize;
+use tactile_core::regions::REGION_COUNT;
+use tactile_core::rng::SplitMix64;
+
+/// The bootstrap replicates of a fitted model.
+#[derive(Debug, Clone)]
+pub(crate) struct Replicates {
+    /// Centred effects per replicate (NaN where not estimable).
+    pub effects: Vec<[f64; REGION_COUNT]>,
+    /// Residual variance per replicate.
+    pub phi: Vec<f64>,
+    /// Configuration means per replicate, through `keep` (what the caller wants of them).
+    pub kept: Vec<[f64; REGION_COUNT]>,
+}
+
+/// Why a model has no bootstrap intervals.
+pub(crate) fn why_no_intervals(model: &Model, count: usize) -> Option<String> {
+    if count == 0 {
+        return Some("no bootstrap replicates were asked for (--bootstrap 0)".into());
+    }
+    if model.df == 0 {
+        return Some(format!(
+            "the model is saturated ({} configurations, design rank {}): no residual degrees of freedom, so no intervals and no pairwise tests; run more distinct configurations",
+            model.configs.len(),
+            model.rank()
+        ));
+    }
+    let m = stats::mean(&model.means);
+    let spread = model.means.iter().map(|y| (y - m).powi(2)).sum::<f64>() / model.means.len().max(1) as f64;
+    if !(model.phi > 1e-20 * spread.max(f64::MIN_POSITIVE)) {
+        return Some("the configurations fit the additive model exactly (no residual variation): no intervals".into());
+    }
+    None
+}
+
+impl Replicates {
+    /// `count` replicates seeded by `seed`; `keep` maps a replicate's configuration means to
+    /// what the caller records of them (the study's region means). `None` when the model has no
+    /// residual degrees of freedom or variation to draw from.
+    pub fn draw(model: &Model, count: usize, seed: u64, keep: impl Fn(&[f64]) -> [f64; REGION_COUNT]) -> Option<Replicates> {
+        if why_no_intervals(model, count).is_some() {
+            return None;
+        }
+        let fitted = model.fitted(&model.coef);
+        let lev = model.leverages();
+        let mut pool: Vec<f64> = Vec::new();
+        for (((y, f), w), h) in model.means.iter().zip(&fitted).zip(&model.weights).zip(&lev) {
+            if *h < 1.0 - 1e-9 {
+                pool.push(w.sqrt() * (y - f) / (1.0 - h).sqrt());
+            }
+        }
+        if pool.is_empty() {
+            return None;
+        }
+        let centre = stats::mean(&pool);
+        pool.iter_mut().for_each(|u| *u -= centre);
+        let scale: Vec<f64> = model.weights.iter().map(|w| 1.0 / w.sqrt()).collect();
+        let mut rng = SplitMix64::new(seed);
+        let mut reps = Replicates { effects: Vec::with_capacity(count), phi: Vec::with_capacity(count), kept: Vec::with_capacity(count) };
+        let mut y = vec![0.0; fitted.len()];
+        for _ in 0..count {
+            for ((yc, f), s) in y.iter_mut().zip(&fitted).zip(&scale) {
+                *yc = f + s * pool[rng.below(pool.len())];
+            }
+            let coef = model.coef_of(&y);
+            reps.effects.push(model.effects(&coef));
+            reps.phi.push(model.phi_of(&y, &coef));
+            reps.kept.push(keep(&y));
+        }
+        Some(reps)
+    }
+
+    /// Replicates drawn.
+    pub fn count(&self) -> usize {
+        self.effects.len()
+    }
+
+    /// The studentized statistic `(d_b - d) / (sqrt(phi_b) s)` of a contrast of effects
+    /// (`value` of a replicate's effects) with estimate `d` and design factor `s`.
+    fn t(&self, value: impl Fn(&[f64; REGION_COUNT]) -> f64, d: f64, s: f64) -> Vec<f64> {
+        self.effects.iter().zip(&self.phi).map(|(e, phi)| (value(e) - d) / (phi.sqrt() * s)).collect()
+    }
+
+    /// The bootstrap-t interval at `level` of region `r`'s centred effect.
+    pub fn effect_interval(&self, model: &Model, r: usize, level: f64) -> Option<(f64, f64)> {
+        let c = model.contrasts[r].as_ref()?;
+        let s = model.scale(c);
+        let est = model.effects(&model.coef)[r];
+        let t = self.t(|e| e[r], est, s);
+        let (lo, hi) = (stats::quantile(&t, (1.0 - level) / 2.0)?, stats::quantile(&t, 1.0 - (1.0 - level) / 2.0)?);
+        let se = model.phi.sqrt() * s;
+        Some((est - hi * se, est - lo * se))
+    }
+
+    /// The percentile interval at `level` of column `r` of `table` (one row per replicate).
+    pub fn percentile(table: &[[f64; REGION_COUNT]], r: usize, level: f64) -> Option<(f64, f64)> {
+        let v: Vec<f64> = table.iter().map(|row| row[r]).collect();
+        Some((stats::quantile(&v, (1.0 - level) / 2.0)?, stats::quantile(&v, 1.0 - (1.0 - level) / 2.0)?))
+    }
+
+    /// Share of replicates in which each region is among the `k` largest effects.
+    pub fn top_k_frequency(&self, k: usize) -> [f64; REGION_COUNT] {
+        let mut top = [0usize; REGION_COUNT];
+        for e in &self.effects {
+            for r in rank_desc(e).into_iter().take(k) {
+                top[r] += 1;
+            }
+        }
+        std::array::from_fn(|r| top[r] as f64 / self.count().max(1) as f64)
+    }
+}
+
+/// Regions with a finite value, best first (ties by catalog order).
+pub(crate) fn rank_desc(values: &[f64; REGION_COUNT]) -> Vec<usize> {
+    let mut idx: Vec<usize> = (0..REGION_COUNT).filter(|r| values[*r].is_finite()).collect();
+    idx.sort_by(|a, b| values[*b].total_cmp(&values[*a]).then(a.cmp(b)));
+    idx
+}
+
+/// One pair of regions compared with family-wise error control.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct PairComparison {
+    /// The region ranked higher.
+    pub a: String,
+    /// The region ranked lower.
+    pub b: String,
+    /// `effect(a) - effect(b)`.
+    pub difference: f64,
+    /// Simultaneous interval of the difference (every pair's holds at once at the level).
+    pub ci: (f64, f64),
+    /// Single-step max-T adjusted p-value (family-wise over every pair).
+    pub p_adjusted: f64,
+    /// The interval excludes 0: `a` is better than `b` with family-wise control.
+    pub different: bool,
+}
+
+/// How the pairs were compared, and what it found.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct FamilyWise {
+    /// The method, in words.
+    pub method: String,
+    /// Family-wise confidence level.
+    pub level: f64,
+    /// The critical value of the maximum |t| over pairs.
+    pub critical: f64,
+    /// Pairs in the family.
+    pub pairs: usize,
+    /// Some pair is different.
+    pub any_different: bool,
+}
+
+/// Every pair of regions in `ranking` (best first, estimable only) compared at once: the
+/// critical value is the `level` quantile of the replicates' maximum |t| over the pairs.
+pub(crate) fn compare_pairs(model: &Model, reps: &Replicates, ranking: &[usize], level: f64) -> (Vec<PairComparison>, FamilyWise) {
+    let names: Vec<&str> = tactile_core::regions::names().collect();
+    let est = model.effects(&model.coef);
+    let sd = model.phi.sqrt();
+    let mut list: Vec<(usize, usize, f64, f64)> = Vec::new();
+    for (i, &a) in ranking.iter().enumerate() {
+        for &b in &ranking[i + 1..] {
+            if let Some(c) = model.design.difference(a, b) {
+                let s = model.scale(&c);
+                if s > 0.0 {
+                    list.push((a, b, est[a] - est[b], s));
+                }
+            }
+        }
+    }
+    let max_t: Vec<f64> = reps
+        .effects
+        .iter()
+        .zip(&reps.phi)
+        .map(|(e, phi)| list.iter().map(|(a, b, d, s)| ((e[*a] - e[*b] - d) / (phi.sqrt() * s)).abs()).fold(0.0, f64::max))
+        .collect();
+    let critical = stats::quantile(&max_t, level).unwrap_or(f64::INFINITY);
+    let finite = max_t.iter().filter(|v| v.is_finite()).count();
+    let pairs: Vec<PairComparison> = list
+        .iter()
+        .map(|(a, b, d, s)| {
+            let t = (d / (sd * s)).abs();
+            let exceed = max_t.iter().filter(|m| **m >= t).count();
+            let h = critical * sd * s;
+            PairComparison {
+                a: names[*a].to_string(),
+                b: names[*b].to_string(),
+                difference: *d,
+                ci: (d - h, d + h),
+                p_adjusted: (1 + exceed) as f64 / (1 + finite) as f64,
+                different: t > critical,
+            }
+        })
+        .collect();
+    let any_different = pairs.iter().any(|p| p.different);
+    let fw = FamilyWise {
+        method: "studentized residual bootstrap, maximum |t| over every pair (single-step max-T)".into(),
+        level,
+        critical,
+        pairs: pairs.len(),
+        any_different,
+    };
+    (pairs, fw)
+}
+
+/// For every region of `ranking`, the plausible ranks the pair comparisons allow: from one
+/// plus the regions significantly better to the count less the regions significantly worse.
+/// Simultaneous at the pairs' level, since every pair's interval holds at once.
+pub(crate) fn rank_sets(ranking: &[usize], pairs: &[PairComparison]) -> [Option<(usize, usize)>; REGION_COUNT] {
+    let names: Vec<&str> = tactile_core::regions::names().collect();
+    let m = ranking.len();
+    let mut out = [None; REGION_COUNT];
+    for &r in ranking {
+        let n = names[r];
+        let better = pairs.iter().filter(|p| p.different && p.b == n).count();
+        let worse = pairs.iter().filter(|p| p.different && p.a == n).count();
+        out[r] = Some((1 + better, m - worse));
+    }
+    out
+}
