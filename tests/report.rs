@@ -5,7 +5,7 @@
 use crate::util::{run_dirs, tactile, tactile_with_fake_worker, text};
 use std::path::{Path, PathBuf};
 
-/// A sweep with the baselines and 24 5-region configurations (B2 is one of them), two seeds, run by the fake
+/// A sweep with the baselines and 24 pair-balanced 5-region configurations, two seeds, run by the fake
 /// worker; then every finished run gets a `metrics.jsonl` whose curve rises to a level set by
 /// planted region effects (THpalm best, FFmid worst), so the report has something to find.
 fn synthetic_store(dir: &Path, name: &str, faults: &str) -> PathBuf {
@@ -49,8 +49,8 @@ fn report_of_a_synthetic_sweep_has_every_table_figure_and_number() {
     }
     let json: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(rep.join("report.json")).expect("json")).expect("parses");
     let e = &json["experiments"][0];
-    assert_eq!(e["runs_used"], 50, "{e}");
-    assert_eq!(e["runs_planned"], 50);
+    assert_eq!(e["runs_used"], 52, "{e}");
+    assert_eq!(e["runs_planned"], 52);
     assert_eq!(json["partial"], false);
     // The planted best and worst regions come out on top and at the bottom.
     let regions = e["importance"]["additive"]["regions"].as_array().expect("regions");
@@ -125,7 +125,7 @@ fn partial_sweeps_say_what_is_missing_and_empty_ones_are_errors() {
     let store = synthetic_store(dir.path(), "part", "crash:B2");
     let out = tactile().args(["report", "--no-mujoco", "--bootstrap", "20"]).arg(&store).output().expect("report");
     assert!(out.status.success(), "{}", text(&out));
-    assert!(String::from_utf8_lossy(&out.stderr).contains("partial, 48 of 50 runs used (2 missing)"), "{}", text(&out));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("partial, 50 of 52 runs used (2 missing)"), "{}", text(&out));
     let html = std::fs::read_to_string(store.join("report/index.html")).expect("html");
     assert!(html.contains("Partial report") && html.contains("B2 seed 0"), "partial banner");
     let json: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(store.join("report/report.json")).expect("json")).expect("parses");
@@ -192,4 +192,20 @@ fn importance_csv_errors_name_the_line() {
     assert_eq!(out.status.code(), Some(2), "{}", text(&out));
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("s.csv:3: unknown region `FFtip`"), "{err}");
+}
+
+#[test]
+fn importance_with_nothing_estimable_says_why_and_fails() {
+    // Two configurations of regions that always appear together: no centred effect can be told
+    // apart, so there is no ranking to give.
+    let dir = tempfile::tempdir().expect("tmp");
+    let p = dir.path().join("s.csv");
+    std::fs::write(&p, "config,object,seed,score\nFFdis+MFdis,tennis,0,1.5\nFFdis+MFdis,tennis,1,1.7\nTHdis+LFdis,tennis,0,2.5\nTHdis+LFdis,tennis,1,2.1\n").expect("csv");
+    let out = tactile().arg("importance").arg(&p).output().expect("importance");
+    assert_eq!(out.status.code(), Some(1), "{}", text(&out));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("no region effect is estimable for tennis"), "{err}");
+    assert!(err.contains("cannot be separated by this design"), "the aliased regions are named: {err}");
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(stdout.contains("n/e"), "not estimable in the table: {stdout}");
 }

@@ -39,14 +39,17 @@ fn main() {
     println!("effects: the study's tennis profile, scaled so the study's estimator spans 18.4 % of its minimum around a mean score of 25");
     println!();
 
-    println!("coverage of the additive model's 95 % effect intervals ({sweeps} sweeps per row, 19 intervals each)");
-    for (name, noise, gate) in [
-        ("5 % seed noise + 2.5 % configuration noise, normal", Noise::study(5.0), false),
-        ("10 % + 5 %, normal", Noise::study(10.0), false),
-        ("10 % + 5 %, heavy tails (t3), 10 % of runs missing (the study's real setting)", Noise::real(10.0, 0.1), true),
-        ("5 % + 2.5 %, heavy tails (t3), 10 % of runs missing", Noise::real(5.0, 0.1), true),
+    println!("coverage of the additive model's 95 % effect intervals ({sweeps} sweeps per row, 19 intervals each; seed noise 10 % of the mean score, configuration noise 5 %)");
+    // The intervals are studentized, so their coverage does not depend on the noise's scale
+    // (10 % + 5 % and 5 % + 2.5 % give the same figure): the rows vary its shape instead.
+    for (name, seeds, noise, gate) in [
+        ("one seed, normal, nothing missing", 1, Noise::study(10.0), false),
+        ("one seed, heavy tails (t3), nothing missing", 1, Noise { missing: 0.0, ..Noise::real(10.0, 0.0) }, false),
+        ("one seed, normal, 10 % of runs missing", 1, Noise { missing: 0.1, ..Noise::study(10.0) }, false),
+        ("one seed, heavy tails (t3), 10 % of runs missing (the study's real setting)", 1, Noise::real(10.0, 0.1), true),
+        ("three seeds, heavy tails (t3), 10 % of runs missing", 3, Noise::real(10.0, 0.1), true),
     ] {
-        let c = simulate::effect_coverage(&design, 1, &beta, noise, sweeps, BOOTSTRAP, 11);
+        let c = simulate::effect_coverage(&design, seeds, &beta, noise, sweeps, BOOTSTRAP, 11);
         let verdict = if gate { check((0.93..=0.97).contains(&c.rate()), name, &mut failed) } else { "" };
         println!("  {:<82} {:.3} ({}/{}) {verdict}", name, c.rate(), c.covered, c.total);
     }
@@ -57,6 +60,10 @@ fn main() {
     let rate = 1.0 - f.rate();
     let v = check((0.03..=0.07).contains(&rate), "family-wise error", &mut failed);
     println!("no region effects, {null_sweeps} sweeps (10 % + 5 % normal noise): some pair declared different in {rate:.3} of sweeps ({} of {}) {v}", f.total - f.covered, f.total);
+    let f = simulate::family_wise_error(&design, 1, Noise::real(10.0, 0.1), null_sweeps, BOOTSTRAP, 4);
+    let rate = 1.0 - f.rate();
+    let v = check(rate <= 0.07, "family-wise error, heavy tails", &mut failed);
+    println!("  the same with heavy tails (t3) and 10 % of runs missing: {rate:.3} ({} of {}) {v}", f.total - f.covered, f.total);
     println!("  (the study's way, every pair with its own 95 % interval, declares one in most sweeps: see the count of unadjusted pairs below)");
     let (p05, null_range, unadjusted) = null_checks(&design, sweeps);
     let v = check((0.02..=0.08).contains(&p05), "range permutation test", &mut failed);

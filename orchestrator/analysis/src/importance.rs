@@ -386,7 +386,7 @@ pub fn importance(obs: &[Observation], opts: &ImportanceOptions) -> Result<Impor
     let ranking = inference::rank_desc(&model.effects(&model.coef));
     let (pairs, family) = match &reps {
         Some(r) => {
-            let (p, f) = inference::compare_pairs(&model, r, &ranking, opts.level);
+            let (p, f) = inference::compare_pairs(&model, &ranking, opts.level, r.count(), opts.seed);
             (p, Some(f))
         }
         None => (Vec::new(), None),
@@ -572,7 +572,7 @@ mod tests {
         // family-wise comparison declares some pair different in about 5 % of sweeps.
         let design = simulate::subsets(5, 38, 0);
         // The full-size figure (2000 sweeps) is the calibration benchmark's.
-        let f = simulate::family_wise_error(&design, 1, Noise::study(10.0), 200, 200, 3);
+        let f = simulate::family_wise_error(&design, 1, Noise::study(10.0), 200, 400, 3);
         let rate = 1.0 - f.rate();
         eprintln!("sweeps declaring a pair different: {rate:.3} ({} of {})", f.total - f.covered, f.total);
         assert_eq!(f.total, 200);

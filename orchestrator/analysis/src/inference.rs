@@ -1,8 +1,8 @@
 //! Uncertainty of the additive model: a studentized residual bootstrap with the design held
 //! fixed, and what it gives: bootstrap-t intervals of every estimable effect, simultaneous
 //! intervals and single-step adjusted p-values for every pair of regions (the maximum of the
-//! pairs' |t| over replicates, Westfall and Young's max-T), the 95 % sets of plausible ranks
-//! those intervals imply, and how often each region is among the top `k` of a replicate.
+//! pairs' |t| under the model's null, max-T), the 95 % sets of plausible ranks those intervals
+//! imply, and how often each region is among the top `k` of a replicate.
 //!
 //! A replicate gives every configuration its fitted mean plus a standardised residual drawn
 //! with replacement (`sqrt(w_c) r_c / sqrt(1 - h_c)`, rescaled by its weight), refits the model
@@ -165,8 +165,10 @@ pub struct FamilyWise {
 }
 
 /// Every pair of regions in `ranking` (best first, estimable only) compared at once: the
-/// critical value is the `level` quantile of the replicates' maximum |t| over the pairs.
-pub(crate) fn compare_pairs(model: &Model, reps: &Replicates, ranking: &[usize], level: f64) -> (Vec<PairComparison>, FamilyWise) {
+/// critical value is the `level` quantile of the maximum |t| over the pairs under the model's
+/// null distribution ([`null_max_t`], `draws` draws seeded by `seed`), and each pair's adjusted
+/// p-value is the share of draws whose maximum reaches its |t| (single-step max-T).
+pub(crate) fn compare_pairs(model: &Model, ranking: &[usize], level: f64, draws: usize, seed: u64) -> (Vec<PairComparison>, FamilyWise) {
     let names: Vec<&str> = tactile_core::regions::names().collect();
     let est = model.effects(&model.coef);
     let sd = model.phi.sqrt();
@@ -181,12 +183,7 @@ pub(crate) fn compare_pairs(model: &Model, reps: &Replicates, ranking: &[usize],
             }
         }
     }
-    let max_t: Vec<f64> = reps
-        .effects
-        .iter()
-        .zip(&reps.phi)
-        .map(|(e, phi)| list.iter().map(|(a, b, d, s)| ((e[*a] - e[*b] - d) / (phi.sqrt() * s)).abs()).fold(0.0, f64::max))
-        .collect();
+    let max_t = null_max_t(model, &list, draws, seed);
     let critical = stats::quantile(&max_t, level).unwrap_or(f64::INFINITY);
     let finite = max_t.iter().filter(|v| v.is_finite()).count();
     let pairs: Vec<PairComparison> = list
@@ -207,13 +204,43 @@ pub(crate) fn compare_pairs(model: &Model, reps: &Replicates, ranking: &[usize],
         .collect();
     let any_different = pairs.iter().any(|p| p.different);
     let fw = FamilyWise {
-        method: "studentized residual bootstrap, maximum |t| over every pair (single-step max-T)".into(),
+        method: format!("maximum |t| over every pair under the model's null (normal errors with the model's weights and its {} residual degrees of freedom, {} simulated draws): simultaneous intervals and single-step max-T adjusted p-values", model.df, max_t.len()),
         level,
         critical,
         pairs: pairs.len(),
         any_different,
     };
     (pairs, fw)
+}
+
+/// The maximum over the pairs `list` (`(a, b, estimate, design factor)`) of the studentized
+/// difference `|(d_a - d_b) / (sqrt(phi) s)|` in `draws` draws of the model's null: every
+/// configuration mean gets a normal error of variance `1 / w_c` and the model is refitted (the
+/// statistic does not depend on the true effects or the noise's scale). This is the
+/// multivariate t distribution of the pairs' statistics, with the design's correlations and its
+/// residual degrees of freedom, found by simulation. A residual bootstrap does worse here: the
+/// maximum of 171 statistics lives in the far tail, where the few residuals of a study-sized
+/// design (38 configurations, 19 degrees of freedom) have nothing to resample, and the critical
+/// value came out too small (null sweeps declared some pair different about twice as often as
+/// the level allows).
+fn null_max_t(model: &Model, list: &[(usize, usize, f64, f64)], draws: usize, seed: u64) -> Vec<f64> {
+    if list.is_empty() || model.df == 0 {
+        return Vec::new();
+    }
+    let mut rng = SplitMix64::new(seed ^ 0x6d61_785f_7400);
+    let sd: Vec<f64> = model.weights.iter().map(|w| 1.0 / w.sqrt()).collect();
+    let mut y = vec![0.0; sd.len()];
+    (0..draws)
+        .map(|_| {
+            for (yc, s) in y.iter_mut().zip(&sd) {
+                *yc = s * rng.normal();
+            }
+            let coef = model.coef_of(&y);
+            let e = model.effects(&coef);
+            let root = model.phi_of(&y, &coef).sqrt();
+            list.iter().map(|(a, b, _, s)| ((e[*a] - e[*b]) / (root * s)).abs()).fold(0.0, f64::max)
+        })
+        .collect()
 }
 
 /// For every region of `ranking`, the plausible ranks the pair comparisons allow: from one

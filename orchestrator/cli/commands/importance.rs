@@ -1,11 +1,11 @@
 //! `tactile importance`: region importance from a CSV of scores that come from elsewhere (one row
 //! per run: configuration as region names, object, seed, score), one analysis per object.
 
-use crate::failure::bad_input;
+use crate::failure::{bad_input, EXIT_FAILED};
 use anyhow::Result;
 use std::path::PathBuf;
 use std::process::ExitCode;
-use tactile_analysis::importance::{config_scores, importance as estimate, ImportanceOptions, Observation};
+use tactile_analysis::importance::{config_scores, importance as estimate, ConfigScore, Importance, ImportanceOptions, Observation};
 use tactile_analysis::scores_csv;
 use tactile_core::regions;
 
@@ -63,49 +63,79 @@ pub fn importance(args: &ImportanceArgs) -> Result<ExitCode> {
     objects.sort();
     objects.dedup();
     let mut all = Vec::new();
+    let mut nothing = Vec::new();
     for object in &objects {
         let obs: Vec<Observation> = rows.iter().filter(|r| &r.object == object && !r.obs.config.is_empty()).map(|r| r.obs.clone()).collect();
         let imp = estimate(&obs, &opts).map_err(|e| bad_input(format!("{} ({object}): {e}", args.path.display())))?;
         let best = config_scores(&obs);
+        if imp.additive.estimable == 0 {
+            nothing.push(object.clone());
+        }
         if !args.json {
-            println!("object {object}: {} runs, {} configurations", imp.additive.runs_used, imp.additive.configs_used);
-            println!("{:<8} {:>9} {:>6} {:>13}  {:>8} {:>19} {:>7} {:>4}", "region", "mean", "study", "study 95 %", "effect", "95 % interval", "P(top)", "rank");
-            for (i, name) in regions::names().enumerate() {
-                let e = &imp.additive.regions[i];
-                let sci = imp.study.normalised_ci[i].map_or("-".into(), |(a, b)| format!("[{a:.2}, {b:.2}]"));
-                let ci = e.ci.map_or("-".into(), |(a, b)| format!("[{a:.3}, {b:.3}]"));
-                println!(
-                    "{:<8} {:>9} {:>6} {:>13}  {:>8} {:>19} {:>7} {:>4}",
-                    name,
-                    fmt(imp.study.mean_score[i], 3),
-                    fmt(imp.study.normalised[i], 3),
-                    sci,
-                    fmt(e.effect, 3),
-                    ci,
-                    fmt(e.p_top_k, 2),
-                    e.rank.map_or("-".into(), |r| r.to_string())
-                );
-            }
-            println!("study's range: {} % of the minimum", fmt(imp.study.range_pct_of_min, 1));
-            println!(
-                "additive model: R² {:.3}, residual sd {:.3}, {} parameters{}",
-                imp.additive.r_squared,
-                imp.additive.residual_sd,
-                imp.additive.parameters,
-                if imp.additive.identified { "" } else { " (NOT identified: too few distinct configurations)" }
-            );
-            let ns: Vec<String> = imp.additive.not_significant_adjacent.iter().map(|(a, b)| format!("{a}~{b}")).collect();
-            println!("neighbours in the ranking not significantly different: {}", if ns.is_empty() { "none".into() } else { ns.join(", ") });
-            println!("best configurations:");
-            for b in best.iter().take(5) {
-                println!("  {:<40} {:>3} runs  {:>8.3}  {}", b.regions.join("+"), b.runs, b.mean, b.ci.map_or("-".into(), |(a, c)| format!("[{a:.3}, {c:.3}]")));
-            }
-            println!();
+            print_object(object, &imp, &best);
+        }
+        for w in &imp.additive.warnings {
+            eprintln!("tactile importance: warning: {object}: {w}");
         }
         all.push(serde_json::json!({"object": object, "importance": imp, "best": best}));
     }
     if args.json {
         println!("{}", serde_json::to_string_pretty(&serde_json::json!({"file": args.path, "options": opts, "objects": all}))?);
     }
+    if !nothing.is_empty() {
+        eprintln!(
+            "tactile importance: {}: no region effect is estimable for {}: add configurations in which the regions vary independently (a `subsets` design), see docs/analysis.md",
+            args.path.display(),
+            nothing.join(", ")
+        );
+        return Ok(ExitCode::from(EXIT_FAILED));
+    }
     Ok(ExitCode::SUCCESS)
+}
+
+/// One object's estimates as text: the regions, the study's range with its test, the model's
+/// fit and the family-wise comparisons, the best configurations.
+fn print_object(object: &str, imp: &Importance, best: &[ConfigScore]) {
+    let a = &imp.additive;
+    println!("object {object}: {} runs, {} configurations", a.runs_used, a.configs_used);
+    println!("{:<8} {:>9} {:>6} {:>13}  {:>8} {:>19} {:>6} {:>4} {:>7}", "region", "mean", "study", "study 95 %", "effect", "95 % interval", "top-k", "rank", "ranks");
+    for (i, name) in regions::names().enumerate() {
+        let e = &a.regions[i];
+        let sci = imp.study.normalised_ci[i].map_or("-".into(), |(a, b)| format!("[{a:.2}, {b:.2}]"));
+        let ci = e.ci.map_or("-".into(), |(a, b)| format!("[{a:.3}, {b:.3}]"));
+        let ranks = e.rank_set.map_or("-".into(), |(lo, hi)| if lo == hi { lo.to_string() } else { format!("{lo}-{hi}") });
+        let effect = if e.estimable { fmt(e.effect, 3) } else { "n/e".into() };
+        println!(
+            "{:<8} {:>9} {:>6} {:>13}  {:>8} {:>19} {:>6} {:>4} {:>7}",
+            name,
+            fmt(imp.study.mean_score[i], 3),
+            fmt(imp.study.normalised[i], 3),
+            sci,
+            effect,
+            ci,
+            fmt(e.p_top_k, 2),
+            e.rank.map_or("-".into(), |r| r.to_string()),
+            ranks
+        );
+    }
+    println!("(study: the study's estimator, normalised; effect: the additive model's centred effect, n/e = not estimable; top-k: share of bootstrap replicates with the region among the top {}; ranks: the 95 % set of plausible ranks)", a.top_k);
+    let p = imp.study.range_p_value.map_or(String::new(), |p| format!(", permutation p = {p:.3} (noise alone: median {} %)", fmt(imp.study.range_null_median, 1)));
+    let ci = imp.study.range_ci.map_or(String::new(), |(lo, hi)| format!(" [{lo:.1}, {hi:.1}]"));
+    println!("study's range: {} %{ci} of the minimum{p}", fmt(imp.study.range_pct_of_min, 1));
+    println!(
+        "additive model: R² {:.3}, residual sd {:.3}, design rank {} ({} residual degrees of freedom), {} of 19 regions estimable",
+        a.r_squared, a.residual_sd, a.parameters, a.residual_df, a.estimable
+    );
+    match &a.family {
+        Some(f) => {
+            let different = a.pairs.iter().filter(|p| p.different).count();
+            println!("pairs of regions: {different} of {} different at family-wise {:.0} % ({})", f.pairs, f.level * 100.0, f.method);
+        }
+        None => println!("pairs of regions: not compared ({})", a.intervals),
+    }
+    println!("best configurations:");
+    for b in best.iter().take(5) {
+        println!("  {:<40} {:>3} runs  {:>8.3}  {}", b.regions.join("+"), b.runs, b.mean, b.ci.map_or("-".into(), |(a, c)| format!("[{a:.3}, {c:.3}]")));
+    }
+    println!();
 }
