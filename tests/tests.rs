@@ -11,9 +11,11 @@
 //! - `report`: designs, region importance and the report of a sweep.
 //! - `view`: recorded episodes turned into Rerun recordings.
 //! - `bench`: `tactile bench --json` has every figure its documentation lists.
+//! - `adaptive_search`: an adaptive design's rounds chosen, run, kept and resumed.
 
 mod util;
 
+mod adaptive_search;
 mod bench;
 mod plan_check;
 mod report;

@@ -7,6 +7,7 @@
 #![deny(missing_docs)]
 #![cfg_attr(test, allow(clippy::unwrap_used))]
 
+pub mod adaptive;
 pub mod curve;
 pub mod importance;
 pub mod inference;

@@ -1,5 +1,7 @@
-//! `tactile run`: open the store, add the plan's runs, run what is not done, summarise.
+//! `tactile run`: open the store, add the plan's runs, run what is not done (an adaptive
+//! design's rounds one after the other), summarise.
 
+mod adaptive;
 mod slurm;
 
 use super::load_plan;
@@ -19,10 +21,11 @@ use tactile_runner::{Backend, LocalBackend, LocalOptions, Observer, RunnerError,
 use tactile_store::{RunRow, RunStatus, Store, StoreError};
 
 pub fn run(args: &RunArgs) -> Result<ExitCode> {
-    let plan = load_plan(&args.plan, args.epochs, args.num_envs)?;
-    let specs = plan.expand();
+    let mut plan = load_plan(&args.plan, args.epochs, args.num_envs)?;
     let store_dir = plan.store_dir();
     if args.dry_run {
+        adaptive::Rounds::restore(&store_dir, &mut plan, true)?;
+        let specs = plan.expand();
         let text = backend(args, &plan, false)?
             .dry_run(&store_dir, &plan.sweep.name, &specs, args.retry_failed, &mut Notes)
             .map_err(|e| if e.is_bad_input() { bad_input(format!("{}: {e}", args.plan.display())) } else { anyhow::Error::new(e) })?;
@@ -32,6 +35,8 @@ pub fn run(args: &RunArgs) -> Result<ExitCode> {
 
     // The store first: a second orchestrator must be refused before it touches anything.
     let mut store = open_store(&store_dir)?;
+    let mut rounds = adaptive::Rounds::restore(&store_dir, &mut plan, false)?;
+    let specs = plan.expand();
     let mut backend = backend(args, &plan, true)?;
     backend.open(&mut store, &mut Notes).map_err(runner_failure)?;
     print_notes(&mut store);
@@ -39,11 +44,24 @@ pub fn run(args: &RunArgs) -> Result<ExitCode> {
 
     let stop = stop_on_ctrl_c();
     let started = Instant::now();
-    let outcome = {
-        let estimate = crate::progress::EtaEstimate { epoch_s: plan.budget.steps_per_epoch() as f64 / plan.train_steps_per_core_s(), workers: backend.parallelism() };
-        let mut progress = todo.progress(estimate);
-        backend.run(&mut store, todo.queue, &mut progress, &stop).map_err(runner_failure)?
-    };
+    let estimate = crate::progress::EtaEstimate { epoch_s: plan.budget.steps_per_epoch() as f64 / plan.train_steps_per_core_s(), workers: backend.parallelism() };
+    let mut outcome = backend.run(&mut store, todo.queue.clone(), &mut todo.progress(estimate), &stop).map_err(runner_failure)?;
+    // An adaptive design's later rounds, each chosen once the runs before it are finished.
+    while !outcome.interrupted && stop.requests() == 0 && rounds.next(&store, &mut plan)? {
+        let specs = plan.expand();
+        store.apply_plan(&plan, &specs).map_err(|e| match e {
+            StoreError::Incompatible(m) => bad_input(m),
+            other => anyhow::Error::new(other),
+        })?;
+        print_notes(&mut store);
+        let todo = queue(&store)?;
+        let more = backend.run(&mut store, todo.queue.clone(), &mut todo.progress(estimate), &stop).map_err(runner_failure)?;
+        outcome.handoffs.extend(more.handoffs);
+        outcome.finished += more.finished;
+        outcome.failed += more.failed;
+        outcome.cancelled += more.cancelled;
+        outcome.interrupted = more.interrupted;
+    }
 
     let rows = store.index().runs_in_plan()?;
     summary(&rows, started.elapsed(), &store);
@@ -157,6 +175,11 @@ fn prepare(store: &mut Store, plan: &Plan, specs: &[RunSpec], args: &RunArgs, ba
             store.index().set_status(&r.run_id, RunStatus::Pending, None)?;
         }
     }
+    queue(store)
+}
+
+/// The runs of the plan in the store that are not done, said in one line.
+fn queue(store: &Store) -> Result<Todo> {
     let rows = store.index().runs_in_plan()?;
     let earlier_failed = rows.iter().filter(|r| r.status == RunStatus::Failed).count();
     let queue: Vec<String> = rows.iter().filter(|r| matches!(r.status, RunStatus::Pending | RunStatus::Running)).map(|r| r.run_id.clone()).collect();
