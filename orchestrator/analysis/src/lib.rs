@@ -18,6 +18,7 @@ pub mod stats;
 pub use curve::ScoreKind;
 pub use importance::{importance, study_estimator, ImportanceOptions, Observation};
 pub mod figures;
+pub mod plots;
 pub mod report;
 pub mod scores_csv;
 pub mod sweep;
