@@ -1,23 +1,33 @@
-"""Region importance painted onto the MuJoCo Shadow Hand, rendered offscreen.
+"""Values per region painted onto the MuJoCo Shadow Hand, rendered offscreen from the palm side.
 
-Each region's box site (the patch whose contacts the region reports) is coloured by its value
-(0 least, 1 most; the report's viridis-like scale), the hand keeps its own materials, the
-object and target are hidden, and the palm is seen from above as the hand lies open. Regions
-without a value (fixed or not estimable) are drawn dark grey. A colour bar runs along the bottom.
+The hand is drawn in a plain skin tone with its object and target hidden, on a neutral
+background, by a camera that looks at the palm along its normal with the fingers pointing up and
+the whole hand in view. Each region's patch (its box site: the palmar half of the link, where the
+region's contacts are counted) is coloured by its value on the report's viridis scale, 0 to 1;
+regions without a value (not in the configuration, fixed, not estimable) are not drawn, so their
+links keep the skin tone.
 
-``python -m tactile.sim.handpaint --jobs FILE.json`` renders a list of
-``{"values": {"FFdis": 0.4, ...}, "out": "hand.png", "object": "tennis"}`` (what ``tactile
-report`` writes); ``--values JSON --out FILE.png`` renders one. A headless machine needs an
-OpenGL context: ``MUJOCO_GL=osmesa`` (``apt-get install libosmesa6``) or ``MUJOCO_GL=egl``,
-set before MuJoCo is imported (this module sets osmesa when nothing is set).
+Next to each PNG, ``<out>.json`` says where every region's centre is in the image (pixels from
+the top left, ``null`` when it is outside or behind the camera) and what was painted, so that
+``tactile report`` can label the regions and add a labelled colour bar.
+
+``python -m tactile paint-hand --jobs FILE.json`` renders a list of ``{"values": {"FFdis": 0.4,
+...}, "out": "hand.png", "object": "tennis"}`` (what ``tactile report`` writes);
+``--values JSON --out FILE.png`` renders one; ``--run RUN_DIR --out FILE.png`` paints a run's
+mean contact force per region over its recorded episodes (``RUN_DIR/episodes/*.mcap``), scaled
+so that the largest is 1. A headless machine needs an OpenGL context: ``MUJOCO_GL=osmesa``
+(``apt-get install libosmesa6``) or ``MUJOCO_GL=egl``, set before MuJoCo is imported (this
+module sets osmesa when nothing is set).
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import math
 import os
 import sys
+from pathlib import Path
 from typing import Any
 
 if "MUJOCO_GL" not in os.environ and "mujoco" not in sys.modules:
@@ -27,30 +37,55 @@ import mujoco
 import numpy as np
 
 from tactile.shared import core
+from tactile.shared.fsio import atomic_write_bytes
 from tactile.shared.png import write_png
 from tactile.sim import constants as C
 from tactile.sim.scene import ObjectSpec, build_scene
 
-_STOPS = np.array([[68, 1, 84], [59, 82, 139], [33, 145, 140], [94, 201, 98], [253, 231, 37]], dtype=float) / 255.0
-HEADLIGHT = (0.15, 0.1, 0.0)
-"""Ambient, diffuse and specular of the head light."""
-SCENE_LIGHT = (0.2, 0.6, 0.0)
+VIRIDIS = (
+    np.array(
+        [
+            [0x44, 0x01, 0x54],
+            [0x48, 0x28, 0x78],
+            [0x3E, 0x49, 0x89],
+            [0x31, 0x68, 0x8E],
+            [0x26, 0x82, 0x8E],
+            [0x1F, 0x9E, 0x89],
+            [0x35, 0xB7, 0x79],
+            [0x6E, 0xCE, 0x58],
+            [0xB5, 0xDE, 0x2B],
+            [0xFD, 0xE7, 0x25],
+        ],
+        dtype=float,
+    )
+    / 255.0
+)
+"""Viridis at ten evenly spaced points, the same table as the report's figures (``plots.rs``)."""
+SKIN_RGBA = (0.93, 0.80, 0.69, 1.0)
+"""The hand's plain skin tone."""
+BACKGROUND = (244, 244, 242)
+"""The neutral background (RGB), behind the hand where nothing is drawn."""
+HEADLIGHT = (0.35, 0.45, 0.0)
+"""Ambient, diffuse and specular of the head light (from the camera)."""
+SCENE_LIGHT = (0.1, 0.25, 0.0)
 """Ambient, diffuse and specular of the scene's lights: with the head light they add up to about
-one on a patch facing up, so the patches show the colours of the scale."""
-MISSING_RGBA = (0.25, 0.25, 0.25, 1.0)
-LOOK_AHEAD = -0.115
-"""Offset (m, world y) from the palm body's origin (at the wrist) to the middle of the hand."""
-CAMERA_DISTANCE = 0.30
-SITE_GROW = 1.12
-"""Region boxes are drawn slightly larger than the sensing box so that they show through the link."""
+one on a patch facing the camera, so the patches show the colours of the scale."""
+SITE_GROW = 1.03
+"""Region boxes are drawn slightly larger than the sensing box, so that they show on the link."""
+SHOWN_GEOM_GROUPS = (1, 4)
+"""Geom groups drawn: the hand's visual meshes (1) and its collision shapes (4), which close the
+palm (its mesh is an open shell) and are the surfaces whose contacts the regions count."""
+FIT_MARGIN = 1.08
+"""The camera keeps this much room around the hand."""
 
 
 def colour(t: float) -> tuple[float, float, float]:
-    """The report's colour scale at ``t`` in [0, 1] (same stops as the Rust heat map)."""
-    t = min(max(float(t), 0.0), 1.0) * 4.0
-    i = min(int(t), 3)
-    f = t - i
-    c = _STOPS[i] * (1 - f) + _STOPS[i + 1] * f
+    """The report's colour scale (viridis) at ``t`` in [0, 1]."""
+    t = min(max(float(t), 0.0), 1.0) if math.isfinite(float(t)) else 0.0
+    x = t * (len(VIRIDIS) - 1)
+    i = min(int(x), len(VIRIDIS) - 2)
+    f = x - i
+    c = VIRIDIS[i] * (1 - f) + VIRIDIS[i + 1] * f
     return float(c[0]), float(c[1]), float(c[2])
 
 
@@ -69,32 +104,107 @@ def _body_subtree(model: mujoco.MjModel, name: str) -> set[int]:
     return out
 
 
+def hand_bodies(model: mujoco.MjModel) -> set[int]:
+    """The hand's bodies (its mount and everything under it)."""
+    return _body_subtree(model, C.HAND_MOUNT_BODY) or _body_subtree(model, C.PALM_BODY)
+
+
 def paint(model: mujoco.MjModel, values: dict[str, float | None]) -> None:
-    """Colour ``model`` in place: region sites by value, object and target hidden."""
+    """Colour ``model`` in place: the hand in skin tone, region patches by value, everything
+    else (object, target, floor) hidden, the lights evened out."""
     unknown = sorted(set(values) - set(core.region_names()))
     if unknown:
         raise ValueError(f"unknown regions {unknown}; expected {', '.join(core.region_names())}")
-    hidden = _body_subtree(model, C.OBJECT_BODY) | _body_subtree(model, C.TARGET_BODY)
+    hand = hand_bodies(model)
     for g in range(model.ngeom):
-        if model.geom_bodyid[g] in hidden:
+        model.geom_matid[g] = -1
+        if model.geom_bodyid[g] in hand:
+            model.geom_rgba[g] = SKIN_RGBA
+        else:
             model.geom_rgba[g, 3] = 0.0
-            model.geom_matid[g] = -1
-    # A flatter light, so that the patches show the colours of the scale.
     model.vis.headlight.ambient[:] = HEADLIGHT[0]
     model.vis.headlight.diffuse[:] = HEADLIGHT[1]
     model.vis.headlight.specular[:] = HEADLIGHT[2]
     model.light_ambient[:] = SCENE_LIGHT[0]
     model.light_diffuse[:] = SCENE_LIGHT[1]
     model.light_specular[:] = SCENE_LIGHT[2]
+    for s in range(model.nsite):
+        model.site_rgba[s, 3] = 0.0
     for r in core.regions():
         s = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, r.site_name)
         v = values.get(r.name)
-        model.site_rgba[s] = (*colour(v), 1.0) if v is not None else MISSING_RGBA
+        if v is None or not math.isfinite(float(v)):
+            continue
+        model.site_rgba[s] = (*colour(v), 1.0)
         model.site_size[s] = np.asarray(r.half_size) * SITE_GROW
 
 
-def render(values: dict[str, float | None], object_name: str = "tennis", width: int = 800, height: int = 600) -> np.ndarray:
-    """The painted hand as an ``[height, width, 3]`` uint8 image (with a colour bar)."""
+class PalmCamera:
+    """A free camera on the palm's normal, fingers up, framing every hand geom."""
+
+    def __init__(self, model: mujoco.MjModel, data: mujoco.MjData, width: int, height: int) -> None:
+        palm = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, C.PALM_BODY)
+        rot = data.xmat[palm].reshape(3, 3)
+        # The regions' boxes sit on the palm body's -y side (mjcf/regions.toml): that is the
+        # palm's normal; the fingers point along the palm's +z.
+        normal = -rot[:, 1]
+        self.forward = -normal / np.linalg.norm(normal)
+        fingers = rot[:, 2] - np.dot(rot[:, 2], self.forward) * self.forward
+        self.up = fingers / np.linalg.norm(fingers)
+        self.right = np.cross(self.forward, self.up)
+        self.aspect = width / height
+        self.tan_half = math.tan(math.radians(model.vis.global_.fovy) / 2.0)
+        framed = _body_subtree(model, C.PALM_BODY)
+        geoms = [g for g in range(model.ngeom) if model.geom_bodyid[g] in framed and model.geom_rgba[g, 3] > 0]
+        centres = np.array([data.geom_xpos[g] for g in geoms])
+        radii = np.array([model.geom_rbound[g] for g in geoms])
+        self.lookat = 0.5 * (centres.min(axis=0) + centres.max(axis=0))
+        rel = centres - self.lookat
+        half_up = float(np.max(np.abs(rel @ self.up) + radii * 0.6))
+        half_right = float(np.max(np.abs(rel @ self.right) + radii * 0.6))
+        depth = float(np.max(rel @ -self.forward + radii))
+        self.distance = FIT_MARGIN * max(half_up, half_right / self.aspect) / self.tan_half + depth
+        self.position = self.lookat - self.distance * self.forward
+
+    def mjv(self) -> mujoco.MjvCamera:
+        cam = mujoco.MjvCamera()
+        cam.type = mujoco.mjtCamera.mjCAMERA_FREE
+        cam.lookat[:] = self.lookat
+        cam.distance = self.distance
+        f = self.forward
+        cam.elevation = math.degrees(math.asin(max(-1.0, min(1.0, f[2]))))
+        if abs(f[2]) > 0.999:
+            # Straight down (or up): MuJoCo's image up is then the azimuth's direction.
+            cam.elevation = math.copysign(89.99, f[2])
+            cam.azimuth = math.degrees(math.atan2(self.up[1], self.up[0]))
+        else:
+            cam.azimuth = math.degrees(math.atan2(f[1], f[0]))
+        return cam
+
+    def project(self, point: np.ndarray, width: int, height: int, cam_pos: np.ndarray, fwd: np.ndarray, up: np.ndarray) -> tuple[float, float] | None:
+        """Pixel position (from the top left) of a world point, ``None`` if behind the camera or
+        outside the image."""
+        v = np.asarray(point) - cam_pos
+        z = float(v @ fwd)
+        if z <= 1e-9:
+            return None
+        right = np.cross(fwd, up)
+        x = float(v @ right) / z / (self.tan_half * self.aspect)
+        y = float(v @ up) / z / self.tan_half
+        u, w = (x + 1.0) / 2.0 * width, (1.0 - y) / 2.0 * height
+        if not (0.0 <= u < width and 0.0 <= w < height):
+            return None
+        return u, w
+
+
+def render(values: dict[str, float | None], object_name: str = "tennis", width: int = 720, height: int = 800) -> np.ndarray:
+    """The painted hand as an ``[height, width, 3]`` uint8 image."""
+    return render_labelled(values, object_name, width, height)[0]
+
+
+def render_labelled(values: dict[str, float | None], object_name: str = "tennis", width: int = 720, height: int = 800) -> tuple[np.ndarray, dict[str, Any]]:
+    """The painted hand as an ``[height, width, 3]`` uint8 image, and where each region is in
+    it: ``{"size": [w, h], "regions": {name: [u, v] or None}, "values": {...}}``."""
     model, _ = build_scene(ObjectSpec.from_catalog(object_name))
     paint(model, values)
     data = mujoco.MjData(model)
@@ -106,36 +216,92 @@ def render(values: dict[str, float | None], object_name: str = "tennis", width: 
     except Exception as e:  # typically no OpenGL context
         raise RuntimeError(f"offscreen rendering failed ({e}); on a headless machine set MUJOCO_GL=osmesa (apt-get install libosmesa6) or MUJOCO_GL=egl") from e
     opt = mujoco.MjvOption()
+    opt.sitegroup[:] = 0
     opt.sitegroup[C.REGION_SITE_GROUP] = 1
-    cam = mujoco.MjvCamera()
-    palm = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, C.PALM_BODY)
-    cam.lookat[:] = data.xpos[palm] + np.array([0.0, LOOK_AHEAD, 0.02])
-    cam.distance = CAMERA_DISTANCE
-    cam.azimuth = 90.0
-    cam.elevation = -89.0
-    renderer.update_scene(data, camera=cam, scene_option=opt)
-    img = renderer.render().copy()
-    renderer.close()
-    # Colour bar along the bottom.
-    bar_h = max(8, height // 40)
-    x0, x1 = width // 5, width - width // 5
-    for x in range(x0, x1):
-        img[height - 2 * bar_h : height - bar_h, x] = (np.array(colour((x - x0) / max(1, x1 - x0 - 1))) * 255).astype(np.uint8)
-    return img
+    opt.geomgroup[:] = 0
+    for group in SHOWN_GEOM_GROUPS:
+        opt.geomgroup[group] = 1
+    cam = PalmCamera(model, data, width, height)
+    try:
+        renderer.update_scene(data, camera=cam.mjv(), scene_option=opt)
+        for flag in (mujoco.mjtRndFlag.mjRND_SKYBOX, mujoco.mjtRndFlag.mjRND_REFLECTION, mujoco.mjtRndFlag.mjRND_FOG):
+            renderer.scene.flags[flag] = 0
+        img = renderer.render().copy()
+        renderer.enable_depth_rendering()
+        depth = renderer.render().copy()
+        renderer.disable_depth_rendering()
+        # MuJoCo keeps one camera per eye (apart by the model's ipd); a mono image is seen
+        # from their average.
+        eyes = [renderer.scene.camera[i] for i in range(2)]
+        cam_pos = np.mean([np.array(e.pos) for e in eyes], axis=0)
+        fwd, up = np.array(eyes[0].forward), np.array(eyes[0].up)
+    finally:
+        renderer.close()
+    # Nothing drawn there: the neutral background.
+    img[depth >= depth.max() * 0.999] = BACKGROUND
+    where: dict[str, list[float] | None] = {}
+    for r in core.regions():
+        s = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, r.site_name)
+        p = cam.project(data.site_xpos[s], width, height, cam_pos, fwd, up)
+        where[r.name] = None if p is None else [round(p[0], 1), round(p[1], 1)]
+    return img, {"size": [width, height], "regions": where, "values": {r: values.get(r) for r in core.region_names()}}
+
+
+def mean_forces(run_dir: str | Path) -> tuple[dict[str, float | None], int]:
+    """Mean contact-force magnitude (N) per region over every step of a run's recorded episodes
+    (``None`` for regions the configuration does not sense), and the steps averaged."""
+    from tactile.episodes.recording import read_episode
+
+    files = sorted(Path(run_dir, "episodes").glob("*.mcap"))
+    if not files:
+        raise ValueError(f"{run_dir}: no recorded episodes (episodes/*.mcap)")
+    total: dict[str, float] = {}
+    active: dict[str, bool] = {}
+    steps = 0
+    for f in files:
+        for st in read_episode(f)["steps"]:
+            steps += 1
+            for name, a, m in zip(st["region_names"], st["active"], st["force_magnitude"], strict=True):
+                total[name] = total.get(name, 0.0) + float(m)
+                active[name] = active.get(name, False) or bool(a)
+    if steps == 0:
+        raise ValueError(f"{run_dir}: the recorded episodes have no steps")
+    return {n: (total.get(n, 0.0) / steps if active.get(n) else None) for n in core.region_names()}, steps
 
 
 def run_jobs(jobs: list[dict[str, Any]]) -> None:
-    """Render each ``{"values", "out", "object"}`` job."""
+    """Render each ``{"values", "out", "object"}`` job: the PNG and its ``.json`` beside it."""
     for job in jobs:
-        img = render(job["values"], job.get("object", "tennis"))
+        img, where = render_labelled(job["values"], job.get("object", "tennis"))
+        where.update({k: v for k, v in job.items() if k in ("scale", "range", "steps")})
         write_png(str(job["out"]), img)
+        atomic_write_bytes(Path(f"{job['out']}.json"), json.dumps(where, indent=1).encode("utf-8"))
+
+
+def force_job(run_dir: str, out: str) -> dict[str, Any]:
+    """The job that paints a run's mean forces, scaled so that the largest is 1."""
+    forces, steps = mean_forces(run_dir)
+    spec = json.loads(Path(run_dir, "spec.json").read_text(encoding="utf-8")) if Path(run_dir, "spec.json").exists() else {}
+    top = max((v for v in forces.values() if v is not None), default=0.0)
+    values = {n: (v / top if top > 0 else 0.0) if v is not None else None for n, v in forces.items()}
+    obj = spec.get("object", {}).get("name", "tennis") if isinstance(spec.get("object"), dict) else "tennis"
+    return {
+        "values": values,
+        "out": out,
+        "object": obj,
+        "scale": "mean contact force (N) over the recorded episodes",
+        "range": [0.0, top],
+        "steps": steps,
+        "forces": forces,
+    }
 
 
 def main(argv: list[str] | None = None) -> int:
-    p = argparse.ArgumentParser(prog="python -m tactile.sim.handpaint", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p = argparse.ArgumentParser(prog="python -m tactile paint-hand", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--jobs", help="JSON file with a list of jobs")
     p.add_argument("--values", help="JSON object region -> value in [0, 1] (or null)")
-    p.add_argument("--out", help="PNG to write (with --values)")
+    p.add_argument("--run", help="a run folder: paint its mean contact forces")
+    p.add_argument("--out", help="PNG to write (with --values or --run)")
     p.add_argument("--object", default="tennis")
     args = p.parse_args(argv)
     try:
@@ -144,9 +310,13 @@ def main(argv: list[str] | None = None) -> int:
                 run_jobs(json.load(f))
         elif args.values and args.out:
             run_jobs([{"values": json.loads(args.values), "out": args.out, "object": args.object}])
+        elif args.run and args.out:
+            job = force_job(args.run, args.out)
+            run_jobs([{k: v for k, v in job.items() if k != "forces"}])
+            print(json.dumps({"out": args.out, "steps": job["steps"], "mean_force_n": job["forces"]}))
         else:
-            p.error("give --jobs FILE or --values JSON --out FILE.png")
-    except (ValueError, KeyError) as e:
+            p.error("give --jobs FILE, --values JSON --out FILE.png or --run RUN_DIR --out FILE.png")
+    except (ValueError, KeyError, OSError) as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
     except RuntimeError as e:
