@@ -21,7 +21,7 @@
 //! those stops whose set was within 0.5. The ratio is adaptive runs over uniform runs.
 //!
 //! `cargo run --release -p tactile-analysis --example power [-- SIMS [ADAPTIVE_SIMS]]`
-//! (`-- 0 40`: the adaptive comparison alone, 40 simulations per point.)
+//! (200 and 200 by default; `-- 0 40`: the adaptive comparison alone, 40 simulations per point.)
 
 use tactile_analysis::adaptive::{decide_with, SearchOptions, Stop};
 use tactile_analysis::importance::{additive_effects, study_estimator, Observation};
@@ -74,7 +74,7 @@ fn random(count: usize, rng: &mut SplitMix64) -> Vec<TactileConfig> {
 
 fn main() {
     let sims: usize = std::env::args().nth(1).and_then(|s| s.parse().ok()).unwrap_or(200);
-    let adaptive_sims: usize = std::env::args().nth(2).and_then(|s| s.parse().ok()).unwrap_or(100);
+    let adaptive_sims: usize = std::env::args().nth(2).and_then(|s| s.parse().ok()).unwrap_or(200);
     if sims > 0 {
         uniform_table(sims);
         println!();

@@ -718,6 +718,7 @@ fn write_experiment(out: &mut Output<'_>, e: &ExperimentReport, extra: &[ExtraIm
     if let Some(imp) = &e.importance {
         write_importance(out, e, imp, &slug)?;
     }
+    write_selection(out, e, &slug)?;
     if !e.curves.is_empty() {
         let lines: Vec<CurveLine> = e.curves.iter().map(|c| CurveLine { label: format!("{} ({} seeds)", c.label, c.seeds), mean: c.mean.clone(), band: c.band.clone() }).collect();
         let fig = figures::curves(&format!("{}: learning curves, mean and 95 % band over seeds", e.name), &lines);
@@ -734,6 +735,48 @@ fn write_experiment(out: &mut Output<'_>, e: &ExperimentReport, extra: &[ExtraIm
         }
     }
     Ok(())
+}
+
+/// Greedy selection and the Pareto front ([`crate::adaptive::greedy_front`]): the best set of
+/// every size the additive model predicts, fitted on the configuration means, with the sizes the
+/// design identifies predicted and the front of predicted score against sensor count marked.
+fn write_selection(out: &mut Output<'_>, e: &ExperimentReport, slug: &str) -> Result<(), String> {
+    let obs: Vec<Observation> = e
+        .configs
+        .iter()
+        .filter_map(|c| Some(Observation { config: TactileConfig::parse_id(&c.config)?, seed: 0, score: c.score }))
+        .filter(|o| !o.config.is_empty() && o.score.is_finite())
+        .collect();
+    let pool: Vec<usize> = (0..REGION_COUNT).collect();
+    let front = crate::adaptive::greedy_front(&obs, &pool, TactileConfig::NONE);
+    if front.is_empty() {
+        return Ok(());
+    }
+    let rows = front
+        .iter()
+        .map(|s| {
+            vec![
+                s.count.to_string(),
+                s.regions.join(" "),
+                s.predicted.map_or_else(|| "not identified".to_string(), |v| format!("{v:.3}")),
+                s.interval.map_or_else(|| "-".to_string(), |(lo, hi)| format!("[{lo:.3}, {hi:.3}]")),
+                format!("{:+.3}", s.summed_effect),
+                if s.on_front { "yes".to_string() } else { String::new() },
+            ]
+        })
+        .collect();
+    let t = Table {
+        caption: format!(
+            "{}: greedy forward selection, the best set of each size that the additive model (fitted on the {} configuration means) predicts, built region by region from the largest effect; \
+             the predicted score where the configurations identify it (configurations of one size identify predictions of that size only), with a 95 % interval; \
+             the summed centred effect compares sets of one size; Pareto front: no smaller set is predicted to score as high",
+            e.name,
+            obs.len()
+        ),
+        header: ["sensors", "regions, in the order added", "predicted score", "95 % interval", "summed effect", "Pareto front"].map(String::from).to_vec(),
+        rows,
+    };
+    out.table(&format!("selection_{slug}"), &t)
 }
 
 /// The configurations of an experiment as a table for the page.

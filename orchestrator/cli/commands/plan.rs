@@ -54,6 +54,13 @@ pub fn check(path: &Path, as_json: bool, epochs: Option<u64>, num_envs: Option<u
         runs.len(),
         plan.tactile_slots
     );
+    if let Some(a) = &plan.adaptive {
+        let most = (a.budget - a.initial.min(a.budget)) * plan.seeds.len();
+        println!(
+            "  adaptive design: these are its first round's {} configurations; `tactile run` adds rounds of {} chosen from the results until the best {} are found (confidence {}, tolerance {}) or {} configurations are planned: at most {most} more runs",
+            a.initial, a.batch, a.top, a.confidence, a.tolerance, a.budget
+        );
+    }
     println!(
         "  budget per run: {} epochs x {} steps x {} envs = {} env steps; {} in all",
         b.epochs,

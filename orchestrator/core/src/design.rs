@@ -89,7 +89,7 @@ pub struct AdaptiveParams {
     /// Confidence at which the best set counts as separated.
     pub confidence: f64,
     /// Successes by which the found set's summed effect may fall short of the best set's (0:
-    /// the exact set); each region inside may trail one outside by `tolerance / top`.
+    /// the exact set).
     pub tolerance: f64,
     /// Seed of the first round and of the choices.
     pub seed: u64,
