@@ -61,6 +61,9 @@ fn report_of_a_synthetic_sweep_has_every_table_figure_and_number() {
     // B2 reaches B1's final level sooner: a speed-up above 1.
     let b2 = e["configs"].as_array().expect("configs").iter().find(|c| c["label"] == "B2").expect("B2");
     assert!(b2["speedup"].as_f64().expect("speed-up") > 1.0, "{b2}");
+    assert!(b2["speed"]["interval"].as_str().expect("what the interval resamples").starts_with("seeds"), "two seeds each: {b2}");
+    assert!(b2["speed"]["ci"][0].as_f64().expect("lower") <= b2["speedup"].as_f64().expect("point"), "{b2}");
+    assert_eq!(e["importance_design"], true);
     let html = std::fs::read_to_string(rep.join("index.html")).expect("html");
     assert!(html.matches("<svg").count() >= 3, "inline figures");
     assert!(!html.contains("src=\"http"), "self-contained");
@@ -68,7 +71,9 @@ fn report_of_a_synthetic_sweep_has_every_table_figure_and_number() {
     assert!(md.contains("| THpalm | 1.000 |"), "{md}");
     // `tactile importance` on the same scores as a CSV gives the same study estimator.
     let mut csv = String::from("config,object,seed,score\n");
-    for r in e["configs"].as_array().expect("configs") {
+    // Region importance uses the runs of the importance design only (not B1, nor B2 unless the
+    // subsets design generated the fingertips too).
+    for r in e["configs"].as_array().expect("configs").iter().filter(|c| c["role"] == "importance") {
         csv.push_str(&format!("\"{}\",tennis,0,{}\n", r["regions"].as_array().expect("r").iter().map(|v| v.as_str().expect("s")).collect::<Vec<_>>().join("+"), r["score"]));
     }
     let csv_path = dir.path().join("scores.csv");
@@ -208,4 +213,31 @@ fn importance_with_nothing_estimable_says_why_and_fails() {
     assert!(err.contains("cannot be separated by this design"), "the aliased regions are named: {err}");
     let stdout = String::from_utf8_lossy(&out.stdout);
     assert!(stdout.contains("n/e"), "not estimable in the table: {stdout}");
+}
+
+#[test]
+fn missing_metrics_are_reported_and_short_curves_flagged() {
+    let dir = tempfile::tempdir().expect("tmp");
+    let store = synthetic_store(dir.path(), "holes", "");
+    let runs = run_dirs(&store);
+    // One run's curve has a null (a non-finite value the worker wrote as null), another stops after 30 epochs.
+    let (holed, short) = (&runs[3], &runs[4]);
+    let holed_text = std::fs::read_to_string(holed.join("metrics.jsonl")).expect("metrics");
+    let mut lines: Vec<String> = holed_text.lines().map(str::to_string).collect();
+    lines[9] = "{\"epoch\":10,\"consecutive_successes\":null}".into();
+    std::fs::write(holed.join("metrics.jsonl"), lines.join("\n") + "\n").expect("write");
+    let short_text = std::fs::read_to_string(short.join("metrics.jsonl")).expect("metrics");
+    std::fs::write(short.join("metrics.jsonl"), short_text.lines().take(30).map(|l| format!("{l}\n")).collect::<String>()).expect("write");
+    let out = tactile().args(["report", "--no-mujoco", "--bootstrap", "20"]).arg(&store).output().expect("report");
+    assert!(out.status.success(), "{}", text(&out));
+    let json: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(store.join("report/report.json")).expect("json")).expect("parses");
+    let e = &json["experiments"][0];
+    let missing = e["missing"].as_array().expect("missing");
+    assert_eq!(missing.len(), 1, "{missing:?}");
+    let reason = missing[0]["reason"].as_str().expect("reason");
+    assert!(reason.contains("line 10 (epoch 10)") && reason.contains("not read as 0"), "{reason}");
+    let flagged = e["short_curves"].as_array().expect("short curves");
+    assert_eq!(flagged.len(), 1, "{flagged:?}");
+    assert_eq!(flagged[0]["flags"][0]["flag"], "shorter_than_window");
+    assert!(String::from_utf8_lossy(&out.stderr).contains("short curve, 30 epochs, fewer than the 50-epoch smoothing window"), "{}", text(&out));
 }

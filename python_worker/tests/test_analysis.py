@@ -20,7 +20,8 @@ from tactile.shared import analysis, core
 def test_smooth_and_score_match_the_worker_result() -> None:
     curve = [float(i % 7) for i in range(120)]
     summary = core.curve_summary(curve)
-    assert math.isclose(analysis.score(curve, 50, "mean"), summary["score"])
+    assert math.isclose(analysis.score(curve, 50), summary["score"])
+    assert math.isclose(analysis.score(curve, 50, "mean"), summary["auc_per_epoch"])
     assert math.isclose(analysis.score(curve, 50, "final"), summary["smoothed_final"])
     assert math.isclose(analysis.smooth(curve, 50)[-1], summary["smoothed_final"])
     assert analysis.score([], 50) is None

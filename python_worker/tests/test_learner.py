@@ -92,5 +92,6 @@ def test_consecutive_successes_is_the_isaacgym_running_average():
 def test_the_result_summary_is_the_cores():
     sc = core.curve_summary([0.0, 2.0, 4.0])
     assert sc["smoothing_window"] == core.SMOOTHING_WINDOW == 50
-    assert sc["score"] == pytest.approx((0 + 1 + 2) / 3) and sc["smoothed_final"] == 2.0 and sc["final_consecutive_successes"] == 4.0
-    assert sc["auc_per_epoch"] == sc["score"]
+    assert sc["score_kind"] == "tail" and sc["score"] == 4.0  # the last quarter of 3 epochs: the last one
+    assert sc["smoothed_final"] == 2.0 and sc["final_consecutive_successes"] == 4.0
+    assert sc["auc_per_epoch"] == pytest.approx((0 + 1 + 2) / 3)  # the study's mean of the smoothed curve

@@ -7,38 +7,69 @@ use std::path::Path;
 /// The study's moving-average window (epochs).
 pub const DEFAULT_WINDOW: usize = 50;
 
-/// Which number of a smoothed curve is the run's score.
+/// The share of a run's epochs, counted from its end, that [`ScoreKind::Tail`] averages.
+pub const TAIL_SHARE: f64 = 0.25;
+
+/// Which number of a curve is the run's score. Each is a weighted sum of the per-epoch values;
+/// [`weights`] gives the weights.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "lowercase")]
 pub enum ScoreKind {
-    /// The study's: the mean of the smoothed consecutive-successes curve.
+    /// Where training ended: the mean of the raw curve over the last [`TAIL_SHARE`] of the
+    /// epochs (at least one), every epoch of that tail weighted the same and none before it.
     #[default]
+    Tail,
+    /// The study's: the mean of the smoothed curve. It weighs the whole run, early epochs most
+    /// (with the window clipped at the start, epoch 1 counts `H_w` times a middle epoch) and the
+    /// last `w - 1` epochs less than a middle one: a measure of learning over the run, not of
+    /// where it ended.
     Mean,
-    /// The last value of the smoothed curve.
+    /// The last value of the smoothed curve: the mean of the last `w` epochs.
     Final,
-    /// The area under the smoothed curve (sum over epochs, successes x epochs).
+    /// The area under the smoothed curve (sum over epochs, successes x epochs): [`ScoreKind::Mean`]
+    /// times the epochs, so longer runs score more.
     Auc,
 }
 
 impl ScoreKind {
-    /// Parse `mean`, `final` or `auc`.
+    /// Every kind, the default first.
+    pub const ALL: [ScoreKind; 4] = [ScoreKind::Tail, ScoreKind::Mean, ScoreKind::Final, ScoreKind::Auc];
+
+    /// Parse `tail`, `mean`, `final` or `auc`.
     pub fn parse(s: &str) -> Option<ScoreKind> {
-        match s {
-            "mean" => Some(ScoreKind::Mean),
-            "final" => Some(ScoreKind::Final),
-            "auc" => Some(ScoreKind::Auc),
-            _ => None,
-        }
+        ScoreKind::ALL.into_iter().find(|k| k.as_str() == s)
     }
 
     /// Its name.
     pub fn as_str(self) -> &'static str {
         match self {
+            ScoreKind::Tail => "tail",
             ScoreKind::Mean => "mean",
             ScoreKind::Final => "final",
             ScoreKind::Auc => "auc",
         }
     }
+
+    /// The names, for error messages: `` `tail`, `mean`, `final` or `auc` ``.
+    pub fn names() -> String {
+        let n: Vec<String> = ScoreKind::ALL.iter().map(|k| format!("`{}`", k.as_str())).collect();
+        format!("{} or {}", n[..n.len() - 1].join(", "), n[n.len() - 1])
+    }
+
+    /// What the score means, in a sentence.
+    pub fn meaning(self, window: usize) -> String {
+        match self {
+            ScoreKind::Tail => format!("the mean consecutive successes over the last {:.0} % of training (where the run ended; every epoch of that tail weighs the same)", TAIL_SHARE * 100.0),
+            ScoreKind::Mean => format!("the mean of the curve smoothed over {window} epochs (the study's; learning over the whole run, early epochs weighed most)"),
+            ScoreKind::Final => format!("the last value of the curve smoothed over {window} epochs (the mean of the last {window} epochs)"),
+            ScoreKind::Auc => format!("the area under the curve smoothed over {window} epochs (successes x epochs; grows with the run's length)"),
+        }
+    }
+}
+
+/// Epochs in the tail of a curve of `n` epochs ([`TAIL_SHARE`] of them, at least one).
+pub fn tail_len(n: usize) -> usize {
+    (((n as f64) * TAIL_SHARE).round() as usize).clamp(1, n.max(1))
 }
 
 /// Trailing moving average; the window is clipped at the start (the first value is the first
@@ -57,31 +88,96 @@ pub fn moving_average(curve: &[f64], window: usize) -> Vec<f64> {
     out
 }
 
-/// The score of a raw curve: smoothed with `window`, then reduced by `kind`. `None` for an empty curve.
+/// The score of a raw curve: reduced by `kind` (smoothed with `window` for every kind but
+/// [`ScoreKind::Tail`]). `None` for an empty curve.
 pub fn score(curve: &[f64], window: usize, kind: ScoreKind) -> Option<f64> {
     if curve.is_empty() {
         return None;
+    }
+    if kind == ScoreKind::Tail {
+        let tail = &curve[curve.len() - tail_len(curve.len())..];
+        return Some(tail.iter().sum::<f64>() / tail.len() as f64);
     }
     let sm = moving_average(curve, window);
     Some(match kind {
         ScoreKind::Mean => sm.iter().sum::<f64>() / sm.len() as f64,
         ScoreKind::Final => sm[sm.len() - 1],
-        ScoreKind::Auc => sm.iter().sum::<f64>(),
+        _ => sm.iter().sum::<f64>(),
     })
+}
+
+/// The weight of each epoch in the score of a curve of `n` epochs: every score is linear in the
+/// curve, `score = sum_t weights[t] * c_t`.
+pub fn weights(n: usize, window: usize, kind: ScoreKind) -> Vec<f64> {
+    let mut unit = vec![0.0; n];
+    (0..n)
+        .map(|t| {
+            unit[t] = 1.0;
+            let w = score(&unit, window, kind).unwrap_or(0.0);
+            unit[t] = 0.0;
+            w
+        })
+        .collect()
+}
+
+/// What is wrong with the length of a run's curve.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize)]
+#[serde(tag = "flag", rename_all = "snake_case")]
+pub enum CurveFlag {
+    /// Fewer epochs than the moving-average window: every smoothed value averages a clipped
+    /// window, and `final` is the mean of the whole curve.
+    ShorterThanWindow {
+        /// Epochs in the curve.
+        epochs: usize,
+        /// The window.
+        window: usize,
+    },
+    /// Fewer epochs than the plan's budget: the run stopped early (or its metrics were cut), so
+    /// its score is from an earlier stage of training than the others'.
+    ShorterThanPlanned {
+        /// Epochs in the curve.
+        epochs: usize,
+        /// Epochs planned.
+        planned: u64,
+    },
+}
+
+impl std::fmt::Display for CurveFlag {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            CurveFlag::ShorterThanWindow { epochs, window } => write!(f, "{epochs} epochs, fewer than the {window}-epoch smoothing window"),
+            CurveFlag::ShorterThanPlanned { epochs, planned } => write!(f, "{epochs} of {planned} planned epochs"),
+        }
+    }
+}
+
+/// The flags of a curve of `epochs` epochs, smoothed over `window`, of a run planned for
+/// `planned` epochs (0: unknown).
+pub fn flags(epochs: usize, planned: u64, window: usize) -> Vec<CurveFlag> {
+    let mut out = Vec::new();
+    if epochs < window {
+        out.push(CurveFlag::ShorterThanWindow { epochs, window });
+    }
+    if planned > 0 && (epochs as u64) < planned {
+        out.push(CurveFlag::ShorterThanPlanned { epochs, planned });
+    }
+    out
 }
 
 /// What `result.json` records of a run's consecutive-successes curve.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct CurveSummary {
-    /// [`ScoreKind::Mean`] of the curve smoothed with `smoothing_window`.
+    /// The default score ([`ScoreKind::default`]) of the curve.
     pub score: f64,
+    /// Which score `score` is.
+    pub score_kind: ScoreKind,
     /// Moving-average window (epochs).
     pub smoothing_window: usize,
     /// Last raw value.
     pub final_consecutive_successes: f64,
     /// Last smoothed value.
     pub smoothed_final: f64,
-    /// Area under the smoothed curve per epoch.
+    /// Area under the smoothed curve per epoch ([`ScoreKind::Mean`], the study's score).
     pub auc_per_epoch: f64,
 }
 
@@ -91,7 +187,8 @@ pub fn summarize(curve: &[f64], window: usize) -> CurveSummary {
     let sm = moving_average(curve, window);
     let n = sm.len().max(1) as f64;
     CurveSummary {
-        score: score(curve, window, ScoreKind::Mean).unwrap_or(0.0),
+        score: score(curve, window, ScoreKind::default()).unwrap_or(0.0),
+        score_kind: ScoreKind::default(),
         smoothing_window: window,
         final_consecutive_successes: curve.last().copied().unwrap_or(0.0),
         smoothed_final: sm.last().copied().unwrap_or(0.0),
@@ -163,10 +260,13 @@ pub fn read_metrics(path: &Path) -> Result<Vec<f64>, String> {
     parse_metrics(&text).map_err(|e| format!("{}: {e}", path.display()))
 }
 
-/// [`read_metrics`] on text.
+/// [`read_metrics`] on text. An epoch whose `consecutive_successes` is absent, null or not a
+/// number, and epochs missing between the first and the last, are errors that name them: a
+/// missing value is not a zero.
 pub fn parse_metrics(text: &str) -> Result<Vec<f64>, String> {
     let lines: Vec<&str> = text.lines().collect();
     let mut points: Vec<(u64, f64)> = Vec::new();
+    let mut holes: Vec<String> = Vec::new();
     for (i, line) in lines.iter().enumerate() {
         if line.trim().is_empty() {
             continue;
@@ -179,12 +279,26 @@ pub fn parse_metrics(text: &str) -> Result<Vec<f64>, String> {
         let Some(epoch) = v.get("epoch").and_then(serde_json::Value::as_u64) else {
             return Err(format!("line {}: no `epoch`", i + 1));
         };
-        let cs = v.get("consecutive_successes").and_then(serde_json::Value::as_f64).unwrap_or(0.0);
-        if !points.iter().any(|(e, _)| *e == epoch) {
-            points.push((epoch, cs));
+        if points.iter().any(|(e, _)| *e == epoch) {
+            continue;
+        }
+        match v.get("consecutive_successes").and_then(serde_json::Value::as_f64) {
+            Some(cs) => points.push((epoch, cs)),
+            None => holes.push(format!("line {} (epoch {epoch})", i + 1)),
         }
     }
+    if !holes.is_empty() {
+        return Err(format!(
+            "`consecutive_successes` is missing (absent, null or not a number) on {} line(s): {}; the run has no curve (a missing value is not read as 0): rerun it, or repair the file",
+            holes.len(),
+            holes.iter().take(5).cloned().collect::<Vec<_>>().join(", ") + if holes.len() > 5 { ", ..." } else { "" }
+        ));
+    }
     points.sort_by_key(|p| p.0);
+    let gaps: Vec<String> = points.windows(2).filter(|w| w[1].0 > w[0].0 + 1).map(|w| if w[1].0 == w[0].0 + 2 { format!("{}", w[0].0 + 1) } else { format!("{}-{}", w[0].0 + 1, w[1].0 - 1) }).collect();
+    if !gaps.is_empty() {
+        return Err(format!("epochs {} have no line: the curve has holes (a missing epoch is not read as 0); rerun the run, or repair the file", gaps.join(", ")));
+    }
     Ok(points.into_iter().map(|p| p.1).collect())
 }
 
@@ -200,6 +314,56 @@ mod tests {
         assert_eq!(score(&[1.0, 2.0, 3.0, 4.0], 2, ScoreKind::Auc), Some(8.5));
         assert_eq!(epochs_to_reach(&[0.0, 1.0, 2.0], 1.0), Some(2));
         assert_eq!(epochs_to_reach(&[0.0], 1.0), None);
+    }
+
+    #[test]
+    fn the_default_score_does_not_weigh_early_epochs_more_than_late_ones() {
+        // The study's budget: 3000 epochs, window 50.
+        let (n, w) = (3000, 50);
+        let h50: f64 = (1..=w).map(|i| 1.0 / i as f64).sum();
+        let mean = weights(n, w, ScoreKind::Mean);
+        let mid = mean[n / 2];
+        assert!((mean[0] / mid - h50).abs() < 1e-9, "epoch 1 weighs H_50 = {h50:.3} middle epochs under `mean`: {}", mean[0] / mid);
+        assert!((mean[n - 1] / mid - 1.0 / w as f64).abs() < 1e-9, "the last epoch weighs 1/50 of a middle one under `mean`");
+        let d = weights(n, w, ScoreKind::default());
+        assert_eq!(ScoreKind::default(), ScoreKind::Tail);
+        assert!(d[0] <= d[n - 1], "the default weighs epoch 1 ({}) no more than the last epoch ({})", d[0], d[n - 1]);
+        assert_eq!(d[..n - 750].iter().filter(|x| **x != 0.0).count(), 0, "nothing before the last quarter counts");
+        assert!(d[n - 750..].iter().all(|x| (x - 1.0 / 750.0).abs() < 1e-12), "every epoch of the last quarter weighs 1/750");
+        let f = weights(n, w, ScoreKind::Final);
+        assert!(f[0] == 0.0 && (f[n - 1] - 1.0 / w as f64).abs() < 1e-12);
+        for k in ScoreKind::ALL {
+            assert_eq!(ScoreKind::parse(k.as_str()), Some(k), "every kind is selectable by name");
+        }
+        assert_eq!(ScoreKind::names(), "`tail`, `mean`, `final` or `auc`");
+    }
+
+    #[test]
+    fn tail_is_the_mean_of_the_last_quarter() {
+        let c: Vec<f64> = (1..=8).map(f64::from).collect();
+        assert_eq!(score(&c, 50, ScoreKind::Tail), Some(7.5), "the last 2 of 8 epochs");
+        assert_eq!(score(&[3.0], 50, ScoreKind::Tail), Some(3.0), "at least one epoch");
+        assert_eq!(summarize(&c, 50).score, 7.5, "result.json's score is the default");
+        assert_eq!(summarize(&c, 50).score_kind, ScoreKind::Tail);
+    }
+
+    #[test]
+    fn short_curves_are_flagged() {
+        assert_eq!(flags(30, 100, 50), vec![CurveFlag::ShorterThanWindow { epochs: 30, window: 50 }, CurveFlag::ShorterThanPlanned { epochs: 30, planned: 100 }]);
+        assert_eq!(flags(100, 100, 50), vec![]);
+        assert_eq!(flags(120, 0, 50), vec![], "planned unknown");
+        assert_eq!(flags(80, 100, 50)[0].to_string(), "80 of 100 planned epochs");
+    }
+
+    #[test]
+    fn a_missing_metric_is_an_error_not_a_zero() {
+        let null = "{\"epoch\":1,\"consecutive_successes\":1.0}\n{\"epoch\":2,\"consecutive_successes\":null}\n{\"epoch\":3,\"consecutive_successes\":1.0}\n";
+        let e = parse_metrics(null).expect_err("null is missing");
+        assert!(e.contains("line 2 (epoch 2)") && e.contains("not read as 0"), "{e}");
+        let absent = "{\"epoch\":1,\"consecutive_successes\":1.0}\n{\"epoch\":2}\n";
+        assert!(parse_metrics(absent).expect_err("absent").contains("epoch 2"));
+        let gap = "{\"epoch\":1,\"consecutive_successes\":1.0}\n{\"epoch\":4,\"consecutive_successes\":1.0}\n";
+        assert!(parse_metrics(gap).expect_err("a hole").contains("epochs 2-3"));
     }
 
     #[test]

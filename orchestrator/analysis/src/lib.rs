@@ -8,6 +8,7 @@
 #![cfg_attr(test, allow(clippy::unwrap_used))]
 
 pub mod adaptive;
+pub mod claims;
 pub mod curve;
 pub mod importance;
 pub mod inference;

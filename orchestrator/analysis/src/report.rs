@@ -2,11 +2,12 @@
 //! the experiments, and written as Markdown and CSV tables in the study's layouts, SVG and PNG
 //! figures, one self-contained HTML page and a JSON file.
 
-use crate::curve::{self, ScoreKind};
+use crate::claims::{self, Interaction, SpeedOptions, Speedup, Target};
+use crate::curve::{self, CurveFlag, ScoreKind};
 use crate::figures::{self, CurveLine, HeatRegion};
 use crate::importance::{self, ConfigScore, Importance, ImportanceOptions, Observation};
 use crate::stats;
-use crate::sweep::Experiment;
+use crate::sweep::{Experiment, Role};
 use serde::Serialize;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -31,7 +32,7 @@ pub struct ReportOptions {
 
 impl Default for ReportOptions {
     fn default() -> Self {
-        ReportOptions { window: curve::DEFAULT_WINDOW, score: ScoreKind::Mean, importance: ImportanceOptions::default(), curves: vec!["B1".into(), "B2".into()], best: 10 }
+        ReportOptions { window: curve::DEFAULT_WINDOW, score: ScoreKind::default(), importance: ImportanceOptions::default(), curves: vec!["B1".into(), "B2".into()], best: 10 }
     }
 }
 
@@ -111,6 +112,9 @@ pub struct ConfigSummary {
     pub label: String,
     /// Region names.
     pub regions: Vec<String>,
+    /// What the configuration is for (`importance`: one of a subsets, fixed-plus or adaptive
+    /// design, the runs region importance and Table II use).
+    pub role: Role,
     /// Finished runs (seeds) used.
     pub runs: usize,
     /// Mean score over seeds.
@@ -121,12 +125,34 @@ pub struct ConfigSummary {
     pub smoothed_final: f64,
     /// Epochs of the mean curve.
     pub epochs: usize,
-    /// Epochs the mean smoothed curve needs to reach B1's final level.
+    /// Epochs the mean smoothed curve needs to reach B1's final level (the study's measure).
     pub epochs_to_baseline: Option<usize>,
     /// The same as a share of its training.
     pub share_to_baseline: Option<f64>,
-    /// B1's epochs to its own final level divided by this configuration's (the study's "3.2x").
+    /// The study's speed-up: B1's epochs to its own final value divided by this configuration's
+    /// epochs to it. While B1 still rises it first reaches its final value at its last epoch, so
+    /// this is then the run length over `epochs_to_baseline`; on a plateau it is wherever the
+    /// noise first touches the last value.
+    pub speedup_study: Option<f64>,
+    /// The speed-up to 80 % of B1's rise ([`claims`]): B1's epochs to the target over this
+    /// configuration's; `None` when it never reaches it (see `speed.speedup_below`).
     pub speedup: Option<f64>,
+    /// The speed-up in full: epochs to the target, censoring, the bootstrap interval and what it
+    /// resamples.
+    pub speed: Option<Speedup>,
+}
+
+/// A run whose curve is shorter than the smoothing window or than its planned epochs.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ShortCurve {
+    /// Run id.
+    pub run_id: String,
+    /// Configuration label.
+    pub label: String,
+    /// Seed.
+    pub seed: u64,
+    /// What is short.
+    pub flags: Vec<CurveFlag>,
 }
 
 /// A learning curve over seeds.
@@ -165,6 +191,14 @@ pub struct ExperimentReport {
     pub baseline_final: Option<f64>,
     /// Epochs B1 needs to reach it.
     pub baseline_epochs: Option<usize>,
+    /// The speed-up's target on B1's curve (its start, end level and 80 % of the rise).
+    pub speed_target: Option<Target>,
+    /// Runs used whose curves are shorter than the window or than planned.
+    pub short_curves: Vec<ShortCurve>,
+    /// Region importance is estimated on runs of importance designs (`subsets`, `fixed-plus`,
+    /// `adaptive`) only; `false` when the experiment has none (then on every configuration with
+    /// touch, and it has no column in Table II).
+    pub importance_design: bool,
     /// Per configuration, in plan order.
     pub configs: Vec<ConfigSummary>,
     /// Region importance (where at least two configurations with touch finished).
@@ -198,6 +232,19 @@ pub struct Report {
     pub table_best: Table,
     /// Some runs are missing.
     pub partial: bool,
+    /// Per sweep with several objects: does region importance depend on the object?
+    pub interactions: Vec<SweepInteraction>,
+}
+
+/// The object x region interaction test of one sweep, or why there is none.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct SweepInteraction {
+    /// Sweep.
+    pub sweep: String,
+    /// The test.
+    pub test: Option<Interaction>,
+    /// Why it could not be computed.
+    pub problem: Option<String>,
 }
 
 /// A band: lower and upper values per epoch.
@@ -210,6 +257,8 @@ struct Scored {
     seed: u64,
     score: f64,
     smoothed: Option<Vec<f64>>,
+    raw: Option<Vec<f64>>,
+    role: Role,
 }
 
 fn mean_curves(curves: &[&Vec<f64>]) -> (Vec<f64>, Option<Band>) {
@@ -237,6 +286,8 @@ struct Runs {
     missing: Vec<MissingRun>,
     /// Configurations in plan order, with their labels.
     order: Vec<(TactileConfig, String)>,
+    /// Used runs with short curves.
+    short: Vec<ShortCurve>,
 }
 
 impl Runs {
@@ -246,6 +297,7 @@ impl Runs {
         let mut used = Vec::new();
         let mut missing = Vec::new();
         let mut fallback: Vec<String> = Vec::new();
+        let mut short = Vec::new();
         let missing_run = |r: &crate::sweep::RunData, reason: String| MissingRun { run_id: r.run_id.clone(), label: r.label.clone(), seed: r.seed, status: r.status.clone(), reason };
         for r in &e.runs {
             if !r.done {
@@ -256,12 +308,16 @@ impl Runs {
                 Some(c) => {
                     let smoothed = curve::moving_average(c, opts.window);
                     let score = curve::score(c, opts.window, opts.score).unwrap_or(0.0);
-                    used.push(Scored { config: r.config, seed: r.seed, score, smoothed: Some(smoothed) });
+                    let flags = curve::flags(c.len(), r.epochs_total, opts.window);
+                    if !flags.is_empty() {
+                        short.push(ShortCurve { run_id: r.run_id.clone(), label: r.label.clone(), seed: r.seed, flags });
+                    }
+                    used.push(Scored { config: r.config, seed: r.seed, score, smoothed: Some(smoothed), raw: Some(c.clone()), role: r.role });
                 }
                 None => match r.result_score {
-                    Some(score) if opts.score == ScoreKind::Mean && opts.window == curve::DEFAULT_WINDOW => {
+                    Some(score) if r.result_score_kind.as_deref() == Some(opts.score.as_str()) && (opts.score == ScoreKind::Tail || opts.window == curve::DEFAULT_WINDOW) => {
                         fallback.push(format!("{} seed {} ({})", r.label, r.seed, r.problem.clone().unwrap_or_default()));
-                        used.push(Scored { config: r.config, seed: r.seed, score, smoothed: None });
+                        used.push(Scored { config: r.config, seed: r.seed, score, smoothed: None, raw: None, role: r.role });
                     }
                     _ => missing.push(missing_run(r, r.problem.clone().unwrap_or_else(|| "no metrics.jsonl".into()))),
                 },
@@ -274,13 +330,21 @@ impl Runs {
                 fallback.join("; ")
             ));
         }
+        if !short.is_empty() {
+            notes.push(format!(
+                "{} run(s) have curves shorter than the {}-epoch window or than their planned epochs, so their scores are from an earlier stage of training than the others' or average a clipped window: {}",
+                short.len(),
+                opts.window,
+                short.iter().map(|s| format!("{} seed {} ({})", s.label, s.seed, s.flags.iter().map(ToString::to_string).collect::<Vec<_>>().join("; "))).collect::<Vec<_>>().join(", ")
+            ));
+        }
         let mut order: Vec<(TactileConfig, String)> = Vec::new();
         for r in &e.runs {
             if !order.iter().any(|(c, _)| *c == r.config) {
                 order.push((r.config, r.label.clone()));
             }
         }
-        Runs { used, missing, order }
+        Runs { used, missing, order, short }
     }
 
     /// The smoothed curves of configuration `c`.
@@ -303,9 +367,20 @@ impl Runs {
         Some(CurveSummary { label, config: c.id(), seeds: cs.len(), mean, band })
     }
 
-    /// The scores of the runs with touch, for the importance analysis.
-    fn observations(&self) -> Vec<Observation> {
-        self.used.iter().filter(|u| !u.config.is_empty()).map(|u| Observation { config: u.config, seed: u.seed, score: u.score }).collect()
+    /// The raw curves of configuration `c`.
+    fn raw_of(&self, c: TactileConfig) -> Vec<&[f64]> {
+        self.used.iter().filter(|u| u.config == c).filter_map(|u| u.raw.as_deref()).collect()
+    }
+
+    /// The scores of the runs with touch for the importance analysis: those of importance
+    /// designs (and of configurations whose design is not known), or, when there are none, every
+    /// run with touch; and whether they are the former.
+    fn observations(&self) -> (Vec<Observation>, bool) {
+        let of = |keep: &dyn Fn(&Scored) -> bool| -> Vec<Observation> {
+            self.used.iter().filter(|u| !u.config.is_empty() && keep(u)).map(|u| Observation { config: u.config, seed: u.seed, score: u.score }).collect()
+        };
+        let designed = of(&|u| matches!(u.role, Role::Importance | Role::Unknown));
+        if designed.is_empty() { (of(&|_| true), false) } else { (designed, true) }
     }
 }
 
@@ -315,6 +390,7 @@ struct Baseline {
     config: Option<TactileConfig>,
     level: Option<f64>,
     epochs: Option<usize>,
+    target: Option<Target>,
 }
 
 impl Baseline {
@@ -324,11 +400,19 @@ impl Baseline {
             Some(cs) if !cs.is_empty() => {
                 let (m, _) = mean_curves(&cs);
                 let level = m.last().copied();
-                Baseline { config, level, epochs: level.and_then(|l| curve::epochs_to_reach(&m, l)) }
+                let target = claims::target(&m, claims::SPEEDUP_SHARE);
+                if target.is_none() {
+                    notes.push(format!(
+                        "B1's curve does not rise (the mean of its last {:.0} % is not above its first value): the speed-up to {:.0} % of B1's rise is not available",
+                        curve::TAIL_SHARE * 100.0,
+                        claims::SPEEDUP_SHARE * 100.0
+                    ));
+                }
+                Baseline { config, level, epochs: level.and_then(|l| curve::epochs_to_reach(&m, l)), target }
             }
             _ => {
                 notes.push("no finished B1 (no touch) run: convergence speed against the baseline is not available".into());
-                Baseline { config, level: None, epochs: None }
+                Baseline { config, level: None, epochs: None, target: None }
             }
         }
     }
@@ -336,8 +420,10 @@ impl Baseline {
 
 /// Every configuration with a score, in plan order: its score over seeds and its speed to the
 /// baseline's level.
-fn config_summaries(runs: &Runs, baseline: &Baseline) -> Vec<ConfigSummary> {
+fn config_summaries(runs: &Runs, baseline: &Baseline, opts: &ReportOptions) -> Vec<ConfigSummary> {
     let mut configs = Vec::new();
+    let b1_raw = baseline.config.map(|c| runs.raw_of(c)).unwrap_or_default();
+    let speed_opts = SpeedOptions { share: claims::SPEEDUP_SHARE, window: opts.window, bootstrap: opts.importance.bootstrap, seed: opts.importance.seed, level: opts.importance.level };
     for (c, label) in &runs.order {
         let scores: Vec<f64> = runs.used.iter().filter(|u| u.config == *c).map(|u| u.score).collect();
         if scores.is_empty() {
@@ -346,10 +432,12 @@ fn config_summaries(runs: &Runs, baseline: &Baseline) -> Vec<ConfigSummary> {
         let (score, score_ci) = stats::mean_ci(&scores);
         let (m, _) = mean_curves(&runs.curves_of(*c));
         let to_base = baseline.level.and_then(|l| curve::epochs_to_reach(&m, l));
+        let speed = if baseline.target.is_some() && baseline.config != Some(*c) { claims::speedup(&b1_raw, &runs.raw_of(*c), &speed_opts) } else { None };
         configs.push(ConfigSummary {
             config: c.id(),
             label: label.clone(),
             regions: c.names().into_iter().map(str::to_string).collect(),
+            role: runs.used.iter().find(|u| u.config == *c).map_or(Role::Unknown, |u| u.role),
             runs: scores.len(),
             score,
             score_ci,
@@ -357,10 +445,12 @@ fn config_summaries(runs: &Runs, baseline: &Baseline) -> Vec<ConfigSummary> {
             epochs: m.len(),
             epochs_to_baseline: to_base,
             share_to_baseline: to_base.map(|t| t as f64 / m.len().max(1) as f64),
-            speedup: match (baseline.epochs, to_base) {
+            speedup_study: match (baseline.epochs, to_base) {
                 (Some(b), Some(t)) if t > 0 => Some(b as f64 / t as f64),
                 _ => None,
             },
+            speedup: speed.as_ref().and_then(|s| s.speedup),
+            speed,
         });
     }
     configs
@@ -413,20 +503,24 @@ fn coverage(configs: &[TactileConfig]) -> (Vec<usize>, (usize, usize)) {
     (cov.region.to_vec(), (pairs.iter().copied().min().unwrap_or(0), pairs.iter().copied().max().unwrap_or(0)))
 }
 
-fn analyze_experiment(e: &Experiment, opts: &ReportOptions) -> ExperimentReport {
+fn analyze_experiment(e: &Experiment, opts: &ReportOptions) -> (ExperimentReport, Vec<Observation>) {
     let mut notes = Vec::new();
     let runs = Runs::of(e, opts, &mut notes);
     let baseline = Baseline::of(&runs, &mut notes);
-    let configs = config_summaries(&runs, &baseline);
-    let obs = runs.observations();
+    let configs = config_summaries(&runs, &baseline, opts);
+    let (obs, importance_design) = runs.observations();
+    if !importance_design && obs.iter().any(|o| !o.config.is_empty()) {
+        notes.push("no configuration of this experiment comes from an importance design (`subsets`, `fixed-plus`, `adaptive`): region importance below uses every configuration with touch and the experiment has no column in Table II".into());
+    }
     let mut distinct: Vec<TactileConfig> = obs.iter().map(|o| o.config).collect();
     distinct.sort();
     distinct.dedup();
     let importance = region_importance(&obs, distinct.len(), opts, &mut notes);
-    let best: Vec<ConfigScore> = importance::config_scores(&obs).into_iter().take(opts.best).collect();
+    let all_touch: Vec<Observation> = runs.used.iter().filter(|u| !u.config.is_empty()).map(|u| Observation { config: u.config, seed: u.seed, score: u.score }).collect();
+    let best: Vec<ConfigScore> = importance::config_scores(&all_touch).into_iter().take(opts.best).collect();
     let curves = chosen_curves(&runs, opts, &baseline, &best);
     let (coverage, pair_range) = coverage(&distinct);
-    ExperimentReport {
+    let report = ExperimentReport {
         name: e.name.clone(),
         sweep: e.sweep.clone(),
         object: e.object.clone(),
@@ -436,6 +530,9 @@ fn analyze_experiment(e: &Experiment, opts: &ReportOptions) -> ExperimentReport 
         missing: runs.missing,
         baseline_final: baseline.level,
         baseline_epochs: baseline.epochs,
+        speed_target: baseline.target,
+        short_curves: runs.short,
+        importance_design,
         configs,
         importance,
         notes,
@@ -443,7 +540,8 @@ fn analyze_experiment(e: &Experiment, opts: &ReportOptions) -> ExperimentReport 
         curves,
         coverage,
         pair_range,
-    }
+    };
+    (report, if importance_design { obs } else { Vec::new() })
 }
 
 /// What the regions felt, in words (`task.touch`).
@@ -462,7 +560,7 @@ fn f2(v: Option<f64>, digits: usize) -> String {
 
 /// Analyse experiments. A set with no finished run at all is an error.
 pub fn analyze(experiments: &[Experiment], opts: &ReportOptions) -> Result<Report, String> {
-    let reports: Vec<ExperimentReport> = experiments.iter().map(|e| analyze_experiment(e, opts)).collect();
+    let (reports, obs): (Vec<ExperimentReport>, Vec<Vec<Observation>>) = experiments.iter().map(|e| analyze_experiment(e, opts)).unzip();
     if reports.iter().all(|r| r.runs_used == 0) {
         let planned: usize = reports.iter().map(|r| r.runs_planned).sum();
         return Err(format!("no finished runs to analyse ({planned} runs planned, none done with metrics); run the sweep first (`tactile run PLAN`) or check `tactile status`"));
@@ -475,8 +573,27 @@ pub fn analyze(experiments: &[Experiment], opts: &ReportOptions) -> Result<Repor
         table2_additive,
         table_best: best_table(&reports),
         partial: reports.iter().any(|r| !r.missing.is_empty()),
+        interactions: interactions(&reports, &obs, opts),
         experiments: reports,
     })
+}
+
+/// The object x region interaction of every sweep with two or more objects, on the runs of
+/// their importance designs.
+fn interactions(reports: &[ExperimentReport], obs: &[Vec<Observation>], opts: &ReportOptions) -> Vec<SweepInteraction> {
+    let mut sweeps: Vec<&str> = reports.iter().map(|r| r.sweep.as_str()).collect();
+    sweeps.dedup();
+    sweeps
+        .into_iter()
+        .filter_map(|sweep| {
+            let per: Vec<(String, Vec<Observation>)> = reports.iter().zip(obs).filter(|(r, o)| r.sweep == sweep && !o.is_empty()).map(|(r, o)| (r.object.clone(), o.clone())).collect();
+            let objects = reports.iter().filter(|r| r.sweep == sweep).count();
+            (objects >= 2).then(|| match claims::interaction(&per, opts.importance.bootstrap, opts.importance.seed) {
+                Ok(t) => SweepInteraction { sweep: sweep.to_string(), test: Some(t), problem: None },
+                Err(e) => SweepInteraction { sweep: sweep.to_string(), test: None, problem: Some(e) },
+            })
+        })
+        .collect()
 }
 
 /// Table I: the latitude groups, from the experiments of a `latitude` design (configurations
@@ -489,11 +606,16 @@ fn table1(reports: &[ExperimentReport], opts: &ReportOptions) -> Option<Table> {
         rows.iter().map(|(lat, cfg)| latitude_exps.iter().flat_map(|r| r.configs.iter()).find(|c| c.label == lat.as_str() || c.config == cfg.id())).collect();
     let row = |name: &str, cell: &dyn Fn(Option<&ConfigSummary>) -> String| std::iter::once(name.to_string()).chain(cells.iter().map(|c| cell(*c))).collect::<Vec<_>>();
     cells.iter().any(Option::is_some).then(|| Table {
-        caption: format!("Table I: impact of sensor placement latitude (score: {} of the smoothed consecutive-successes curve, window {})", opts.score.as_str(), opts.window),
+        caption: format!(
+            "Table I: impact of sensor placement latitude (score: {}; convergence speed: B1's epochs to {:.0} % of its rise over the row's, < when the row never gets there; epochs to B1's final level: the study's measure)",
+            opts.score.meaning(opts.window),
+            claims::SPEEDUP_SHARE * 100.0
+        ),
         header: ["Exp 1", "distal phalanges", "middle phalanges", "proximal phalanges", "upper palm"].map(String::from).to_vec(),
         rows: vec![
             row("consecutive successes", &|c| f2(c.map(|c| c.score), 2)),
-            row("convergence speed", &|c| c.and_then(|c| c.speedup).map_or("-".into(), |s| format!("{s:.1}x"))),
+            row("convergence speed", &|c| c.and_then(|c| c.speed.as_ref()).map_or("-".into(), |s| s.display().split(" [").next().unwrap_or_default().to_string())),
+            row("convergence speed 95 % interval", &|c| c.and_then(|c| c.speed.as_ref()).and_then(|s| s.ci).map_or("-".into(), |(lo, hi)| format!("[{lo:.1}, {hi:.1}]"))),
             row("epochs to B1's final level", &|c| match c.and_then(|c| c.epochs_to_baseline.zip(c.share_to_baseline)) {
                 Some((e, s)) => format!("{e} ({:.0} %)", s * 100.0),
                 None => "-".into(),
@@ -505,7 +627,7 @@ fn table1(reports: &[ExperimentReport], opts: &ReportOptions) -> Option<Table> {
 /// Table II, one column per experiment with region importance: the study's estimator, and the
 /// additive model with its intervals.
 fn table2(reports: &[ExperimentReport], opts: &ReportOptions) -> (Table, Table) {
-    let with_imp: Vec<(&ExperimentReport, &Importance)> = reports.iter().filter_map(|r| r.importance.as_ref().map(|i| (r, i))).collect();
+    let with_imp: Vec<(&ExperimentReport, &Importance)> = reports.iter().filter(|r| r.importance_design).filter_map(|r| r.importance.as_ref().map(|i| (r, i))).collect();
     let mut header = vec!["region".to_string()];
     header.extend(with_imp.iter().map(|(r, _)| format!("{} ({})", r.sweep, r.object)));
     let mut study = Vec::new();
@@ -526,6 +648,8 @@ fn table2(reports: &[ExperimentReport], opts: &ReportOptions) -> (Table, Table) 
         );
     }
     study.push(std::iter::once("range (% of min)".to_string()).chain(with_imp.iter().map(|(_, i)| f2(i.study.range_pct_of_min, 1))).collect());
+    study.push(std::iter::once("range 95 % interval".to_string()).chain(with_imp.iter().map(|(_, i)| i.study.range_ci.map_or("-".into(), |(lo, hi)| format!("[{lo:.1}, {hi:.1}]")))).collect());
+    study.push(std::iter::once("range permutation p".to_string()).chain(with_imp.iter().map(|(_, i)| f2(i.study.range_p_value, 3))).collect());
     let runs_row: Vec<String> = std::iter::once("runs used".to_string()).chain(with_imp.iter().map(|(_, i)| i.additive.runs_used.to_string())).collect();
     study.push(runs_row.clone());
     additive.push(runs_row);
@@ -676,9 +800,9 @@ fn intro_html(report: &Report, notes: &[String]) -> String {
     let _ = writeln!(html, "<h1>Tactile sweep report</h1>");
     let _ = writeln!(
         html,
-        "<p>Score: <b>{}</b> of the consecutive-successes curve smoothed over {} epochs. Region importance: the study's estimator and an additive model with {} bootstrap replicates (top-k: {}).</p>",
+        "<p>Score: <b>{}</b>, {}. Region importance: the study's estimator and an additive model with {} bootstrap replicates (top-k: {}), on the runs of importance designs (subsets, fixed-plus, adaptive).</p>",
         report.options.score.as_str(),
-        report.options.window,
+        esc(&report.options.score.meaning(report.options.window)),
         report.options.importance.bootstrap,
         report.options.importance.top_k
     );
@@ -693,7 +817,29 @@ fn intro_html(report: &Report, notes: &[String]) -> String {
     for n in notes {
         let _ = writeln!(html, "<p class=\"note\">{}</p>", esc(n));
     }
+    for i in &report.interactions {
+        let _ = writeln!(html, "<p><b>Does importance depend on the object? ({})</b> {}</p>", esc(&i.sweep), esc(&interaction_sentence(i)));
+    }
     html
+}
+
+/// The interaction test of a sweep in words.
+pub fn interaction_sentence(i: &SweepInteraction) -> String {
+    match (&i.test, &i.problem) {
+        (Some(t), _) => format!(
+            "{} objects ({}), {} shared configurations: permutation p = {} ({} permutations of the object labels within each configuration){}; {:.0} % of the region-explained variation is object-specific. The test asks {}.",
+            t.objects.len(),
+            t.objects.join(", "),
+            t.configs_used,
+            f2(t.p_value, 3),
+            t.permutations,
+            t.f.map_or(String::new(), |f| format!(", F = {f:.2}")),
+            t.object_specific_share * 100.0,
+            t.tests
+        ),
+        (None, Some(p)) => format!("not tested: {p}"),
+        _ => "not tested".into(),
+    }
 }
 
 /// One experiment's section: its configurations, coverage, importance with heat maps,
@@ -705,6 +851,19 @@ fn write_experiment(out: &mut Output<'_>, e: &ExperimentReport, extra: &[ExtraIm
         let _ = writeln!(out.html, "<p class=\"note\">{}</p>", esc(n));
     }
     out.html.push_str(&configs_table(e).to_html());
+    if let Some(t) = &e.speed_target {
+        let _ = writeln!(
+            out.html,
+            "<p>Speed-up: B1's mean smoothed curve starts at {:.2} and ends at {:.2} (mean of its last {:.0} %); the target, {:.0} % of that rise, is {:.2}, which B1 reaches at epoch {} of {}. A configuration's speed-up is B1's epochs to the target over its own (&gt; N: never within its N epochs, so the speed-up is below B1's epochs over N); the interval is a percentile bootstrap (see each configuration's interval method in report.json).</p>",
+            t.start,
+            t.end,
+            curve::TAIL_SHARE * 100.0,
+            t.share * 100.0,
+            t.level,
+            t.baseline_epochs,
+            t.epochs
+        );
+    }
     let (lo, hi) = e.coverage.iter().filter(|c| **c > 0).fold((usize::MAX, 0), |(lo, hi), c| (lo.min(*c), hi.max(*c)));
     if hi > 0 {
         let _ = writeln!(
@@ -783,7 +942,7 @@ fn write_selection(out: &mut Output<'_>, e: &ExperimentReport, slug: &str) -> Re
 fn configs_table(e: &ExperimentReport) -> Table {
     Table {
         caption: "Configurations".into(),
-        header: ["configuration", "runs", "score", "95 % interval", "epochs to B1 final", "share", "speed-up"].map(String::from).to_vec(),
+        header: ["configuration", "runs", "score", "95 % interval", "epochs to B1 final", "share", "study's speed-up", "epochs to target", "speed-up [95 %]"].map(String::from).to_vec(),
         rows: e
             .configs
             .iter()
@@ -795,7 +954,9 @@ fn configs_table(e: &ExperimentReport) -> Table {
                     c.score_ci.map_or("-".into(), |(a, b)| format!("[{a:.2}, {b:.2}]")),
                     c.epochs_to_baseline.map_or("-".into(), |v| v.to_string()),
                     c.share_to_baseline.map_or("-".into(), |v| format!("{:.0} %", v * 100.0)),
-                    c.speedup.map_or("-".into(), |v| format!("{v:.1}x")),
+                    c.speedup_study.map_or("-".into(), |v| format!("{v:.1}x")),
+                    c.speed.as_ref().map_or("-".into(), |s| s.epochs_to_target.map_or_else(|| format!("> {}", s.epochs), |e| e.to_string())),
+                    c.speed.as_ref().map_or("-".into(), Speedup::display),
                 ]
             })
             .collect(),
@@ -841,7 +1002,7 @@ fn page_html(body: &str) -> String {
     )
 }
 
-/// Options as JSON (for the Python binding): `{"window": 50, "score": "mean", "bootstrap": 1000,
+/// Options as JSON (for the Python binding): `{"window": 50, "score": "tail", "bootstrap": 1000,
 /// "top_k": 5, "seed": 0, "curves": ["B1", "B2"], "best": 10}`, every key optional.
 pub fn options_from_json(text: &str) -> Result<ReportOptions, String> {
     #[derive(serde::Deserialize)]
@@ -859,7 +1020,7 @@ pub fn options_from_json(text: &str) -> Result<ReportOptions, String> {
     let d = ReportOptions::default();
     let score = match w.score {
         None => d.score,
-        Some(s) => ScoreKind::parse(&s).ok_or_else(|| format!("options: score must be `mean`, `final` or `auc`, found `{s}`"))?,
+        Some(s) => ScoreKind::parse(&s).ok_or_else(|| format!("options: score must be {}, found `{s}`", ScoreKind::names()))?,
     };
     let top_k = w.top_k.unwrap_or(d.importance.top_k);
     if !(1..=REGION_COUNT).contains(&top_k) {

@@ -5,6 +5,7 @@
 
 use crate::curve;
 use std::path::{Path, PathBuf};
+use tactile_core::design::{self, DesignConfig};
 use tactile_core::TactileConfig;
 use tactile_store::{files, RunPaths, RunStatus, Store, StorePaths};
 
@@ -34,6 +35,92 @@ pub struct RunData {
     pub result_score: Option<f64>,
     /// Why the curve is missing.
     pub problem: Option<String>,
+    /// Which score `result_score` is (`result.json`'s `score_kind`; `mean` when it has none).
+    pub result_score_kind: Option<String>,
+    /// What kind of design the configuration comes from.
+    pub role: Role,
+}
+
+/// What a configuration is for, from the designs of the sweep's plan.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Role {
+    /// From a `subsets`, `fixed-plus` or `adaptive` design: region importance is estimated on these.
+    Importance,
+    /// B1 or B2 of a `baselines` design (or no touch).
+    Baseline,
+    /// A row of a `latitude` design.
+    Latitude,
+    /// Listed in the plan (`[[config]]` or an `explicit` design).
+    Listed,
+    /// The plan copy in the store cannot be read: not known.
+    Unknown,
+}
+
+/// The configurations the designs of a plan generate, by role; `None` when the store holds no
+/// readable plan copy. With an `adaptive` design, configurations the plan's designs do not
+/// generate are its later rounds.
+struct Roles {
+    importance: Vec<TactileConfig>,
+    baseline: Vec<TactileConfig>,
+    latitude: Vec<TactileConfig>,
+    adaptive: bool,
+}
+
+impl Roles {
+    fn of(paths: &StorePaths) -> Option<Roles> {
+        let (_, latest) = paths.plan_copies().into_iter().max_by_key(|(rev, _)| *rev)?;
+        Roles::of_plan(&std::fs::read_to_string(latest).ok()?)
+    }
+
+    /// From a plan's text.
+    fn of_plan(text: &str) -> Option<Roles> {
+        let table: toml::Table = toml::from_str(text).ok()?;
+        let mut roles = Roles { importance: Vec::new(), baseline: Vec::new(), latitude: Vec::new(), adaptive: false };
+        for d in table.get("design").and_then(|d| d.as_array()).into_iter().flatten() {
+            let Some(t) = d.as_table() else { continue };
+            let Ok(dc) = DesignConfig::from_table(t.clone()) else { continue };
+            let Ok(configs) = design::generate(&dc) else { continue };
+            let into = match dc {
+                DesignConfig::Baselines => &mut roles.baseline,
+                DesignConfig::Latitude { .. } => &mut roles.latitude,
+                DesignConfig::Subsets(_) | DesignConfig::FixedPlus { .. } => &mut roles.importance,
+                DesignConfig::Adaptive(_) => {
+                    roles.adaptive = true;
+                    &mut roles.importance
+                }
+                _ => continue,
+            };
+            into.extend(configs.into_iter().map(|pc| pc.config));
+        }
+        Some(roles)
+    }
+
+    fn role(&self, c: TactileConfig) -> Role {
+        if self.importance.contains(&c) {
+            Role::Importance
+        } else if c.is_empty() || self.baseline.contains(&c) {
+            Role::Baseline
+        } else if self.latitude.contains(&c) {
+            Role::Latitude
+        } else if self.adaptive {
+            Role::Importance
+        } else {
+            Role::Listed
+        }
+    }
+}
+
+/// The role of a configuration when the plan cannot be read: by its label.
+fn role_by_label(c: TactileConfig, label: &str) -> Role {
+    let latitude = design::latitude_groups(tactile_core::regions::index_of(design::LATITUDE_THUMB_MIDDLE));
+    if c.is_empty() || label == "B1" || label == "B2" {
+        Role::Baseline
+    } else if latitude.iter().any(|(l, cfg)| l.as_str() == label && *cfg == c) {
+        Role::Latitude
+    } else {
+        Role::Unknown
+    }
 }
 
 /// The runs of one sweep on one object.
@@ -102,6 +189,7 @@ pub fn load_store(dir: &Path) -> Result<Vec<Experiment>, String> {
     objects.sort();
     objects.dedup();
     let touch = sweep_touch(&paths, &rows);
+    let roles = Roles::of(&paths);
     let mut out = Vec::new();
     for object in &objects {
         let mut runs = Vec::new();
@@ -110,7 +198,7 @@ pub fn load_store(dir: &Path) -> Result<Vec<Experiment>, String> {
                 .or_else(|| TactileConfig::from_names(r.regions.iter().map(String::as_str)).ok())
                 .ok_or_else(|| format!("{}: run {} has an unknown configuration `{}`", dir.display(), r.run_id, r.config_id))?;
             let rp = paths.run(&r.run_id);
-            let damage = if r.status == RunStatus::Done { result_damage(&rp) } else { None };
+            let (damage, result_score_kind) = if r.status == RunStatus::Done { result_damage(&rp) } else { (None, None) };
             let done = r.status == RunStatus::Done && damage.is_none();
             let (curve, problem) = if let Some(d) = damage {
                 (None, Some(d))
@@ -138,6 +226,8 @@ pub fn load_store(dir: &Path) -> Result<Vec<Experiment>, String> {
                 curve,
                 result_score: r.score,
                 problem,
+                result_score_kind,
+                role: roles.as_ref().map_or_else(|| role_by_label(config, &r.label), |x| x.role(config)),
             });
         }
         let name = if objects.len() > 1 { format!("{sweep}/{object}") } else { sweep.clone() };
@@ -147,18 +237,45 @@ pub fn load_store(dir: &Path) -> Result<Vec<Experiment>, String> {
 }
 
 /// What is wrong with the `result.json` of a run the index has as done, and what to do (one
-/// written by another version of tactile is not wrong: the index has its score).
-fn result_damage(run: &RunPaths) -> Option<String> {
+/// written by another version of tactile is not wrong: the index has its score); and which score
+/// it holds (`mean` where it does not say).
+fn result_damage(run: &RunPaths) -> (Option<String>, Option<String>) {
     let what = match files::read_result(run) {
-        Ok(Some(_)) => return None,
-        Err(d) if d.other_version => return None,
+        Ok(Some(r)) => return (None, Some(r.score_kind.unwrap_or_else(|| "mean".into()))),
+        Err(d) if d.other_version => return (None, None),
         Ok(None) => format!("{} is missing although the index has the run as done", run.result().display()),
         Err(d) => d.to_string(),
     };
-    Some(format!("{what}: the run is left out as unfinished; `tactile run` on the sweep's plan resumes it from its checkpoint"))
+    (Some(format!("{what}: the run is left out as unfinished; `tactile run` on the sweep's plan resumes it from its checkpoint")), None)
 }
 
 /// The problems of runs left out because their `result.json` is damaged or missing.
 pub fn damaged_results(experiments: &[Experiment]) -> Vec<&str> {
     experiments.iter().flat_map(|e| &e.runs).filter(|r| r.status == DAMAGED).filter_map(|r| r.problem.as_deref()).collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn roles_come_from_the_plans_designs() {
+        let plan = "[sweep]\nname = \"s\"\n[budget]\nepochs = 2\n[[object]]\nname = \"tennis\"\n[[config]]\nlabel = \"mine\"\nregions = [\"THpalm\", \"FFmid\"]\n[[design]]\nkind = \"baselines\"\n[[design]]\nkind = \"latitude\"\n[[design]]\nkind = \"subsets\"\nk = 5\ncount = 38\nseed = 0\nfamilies = true\n";
+        let roles = Roles::of_plan(plan).expect("a plan");
+        let b2 = TactileConfig::from_names(["FFdis", "MFdis", "RFdis", "LFdis", "THdis"]).unwrap();
+        assert_eq!((roles.importance.len(), roles.baseline.len(), roles.latitude.len()), (38, 2, 4));
+        assert_eq!(roles.role(roles.importance[5]), Role::Importance);
+        assert_eq!(roles.role(b2), if roles.importance.contains(&b2) { Role::Importance } else { Role::Baseline });
+        let both = Roles { importance: vec![b2], baseline: vec![b2], latitude: vec![], adaptive: false };
+        assert_eq!(both.role(b2), Role::Importance, "B2 that a subsets design also generates is one of its configurations");
+        let adaptive = Roles { importance: vec![], baseline: vec![b2], latitude: vec![], adaptive: true };
+        assert_eq!(adaptive.role(TactileConfig::from_names(["THpalm"]).unwrap()), Role::Importance, "a later adaptive round");
+        assert_eq!(roles.role(TactileConfig::NONE), Role::Baseline);
+        let palm = design::latitude_groups(tactile_core::regions::index_of(design::LATITUDE_THUMB_MIDDLE)).into_iter().find(|(l, _)| l.as_str() == "palm").unwrap().1;
+        assert_eq!(roles.role(palm), if roles.importance.contains(&palm) { Role::Importance } else { Role::Latitude });
+        assert_eq!(roles.role(TactileConfig::from_names(["THpalm", "FFmid"]).unwrap()), Role::Listed);
+        assert_eq!(role_by_label(b2, "B2"), Role::Baseline, "without a plan, by label");
+        assert_eq!(role_by_label(palm, "palm"), Role::Latitude);
+        assert_eq!(role_by_label(TactileConfig::from_names(["THpalm"]).unwrap(), "THpalm"), Role::Unknown);
+    }
 }

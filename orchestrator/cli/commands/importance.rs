@@ -6,7 +6,7 @@ use anyhow::Result;
 use std::path::PathBuf;
 use std::process::ExitCode;
 use tactile_analysis::importance::{config_scores, importance as estimate, ConfigScore, Importance, ImportanceOptions, Observation};
-use tactile_analysis::scores_csv;
+use tactile_analysis::{claims, scores_csv};
 use tactile_core::regions;
 
 /// `tactile importance` arguments.
@@ -64,8 +64,10 @@ pub fn importance(args: &ImportanceArgs) -> Result<ExitCode> {
     objects.dedup();
     let mut all = Vec::new();
     let mut nothing = Vec::new();
+    let mut per_object = Vec::new();
     for object in &objects {
         let obs: Vec<Observation> = rows.iter().filter(|r| &r.object == object && !r.obs.config.is_empty()).map(|r| r.obs.clone()).collect();
+        per_object.push((object.clone(), obs.clone()));
         let imp = estimate(&obs, &opts).map_err(|e| bad_input(format!("{} ({object}): {e}", args.path.display())))?;
         let best = config_scores(&obs);
         if imp.additive.estimable == 0 {
@@ -79,8 +81,28 @@ pub fn importance(args: &ImportanceArgs) -> Result<ExitCode> {
         }
         all.push(serde_json::json!({"object": object, "importance": imp, "best": best}));
     }
+    // With several objects: does region importance depend on the object?
+    let interaction = (objects.len() > 1).then(|| claims::interaction(&per_object, opts.bootstrap, opts.seed));
+    match &interaction {
+        Some(Ok(t)) if !args.json => println!(
+            "does importance depend on the object? {} objects, {} shared configurations: permutation p = {} ({} permutations of the object labels within each configuration); {:.0} % of the region-explained variation is object-specific\n(the test: {})",
+            t.objects.len(),
+            t.configs_used,
+            fmt(t.p_value, 3),
+            t.permutations,
+            t.object_specific_share * 100.0,
+            t.tests
+        ),
+        Some(Err(e)) => eprintln!("tactile importance: warning: {}: {e}", args.path.display()),
+        _ => {}
+    }
     if args.json {
-        println!("{}", serde_json::to_string_pretty(&serde_json::json!({"file": args.path, "options": opts, "objects": all}))?);
+        let interaction = match &interaction {
+            Some(Ok(t)) => serde_json::json!(t),
+            Some(Err(e)) => serde_json::json!({"problem": e}),
+            None => serde_json::Value::Null,
+        };
+        println!("{}", serde_json::to_string_pretty(&serde_json::json!({"file": args.path, "options": opts, "objects": all, "interaction": interaction}))?);
     }
     if !nothing.is_empty() {
         eprintln!(

@@ -25,8 +25,10 @@ pub struct ReportArgs {
     /// Moving-average window of the learning curves (epochs).
     #[arg(long, default_value_t = 50)]
     pub window: usize,
-    /// A run's score: `mean` (the study's: mean of the smoothed curve), `final` or `auc`.
-    #[arg(long, default_value = "mean")]
+    /// A run's score: `tail` (mean over the last quarter of training), `mean` (the study's: mean
+    /// of the smoothed curve, early epochs weighed most), `final` (last smoothed value) or `auc`
+    /// (docs/analysis.md, "Scores and speeds of a run").
+    #[arg(long, default_value = "tail")]
     pub score: String,
     #[command(flatten)]
     pub estimate: EstimateArgs,
@@ -40,7 +42,7 @@ pub struct ReportArgs {
 
 /// Options from the arguments.
 fn options(args: &ReportArgs) -> Result<ReportOptions> {
-    let score = ScoreKind::parse(&args.score).ok_or_else(|| bad_input(format!("--score must be `mean`, `final` or `auc`, found `{}`", args.score)))?;
+    let score = ScoreKind::parse(&args.score).ok_or_else(|| bad_input(format!("--score must be {}, found `{}`", ScoreKind::names(), args.score)))?;
     if args.window == 0 {
         return Err(bad_input("--window must be at least 1"));
     }
@@ -76,6 +78,13 @@ pub fn report(args: &ReportArgs) -> Result<ExitCode> {
         if !e.missing.is_empty() {
             eprintln!("tactile: {}: partial, {} of {} runs used ({} missing)", e.name, e.runs_used, e.runs_planned, e.missing.len());
         }
+        for s in &e.short_curves {
+            let flags: Vec<String> = s.flags.iter().map(ToString::to_string).collect();
+            eprintln!("tactile: warning: {}: {} seed {} ({}): short curve, {}", e.name, s.label, s.seed, s.run_id, flags.join("; "));
+        }
+    }
+    for i in &rep.interactions {
+        eprintln!("tactile: {}: does importance depend on the object? {}", i.sweep, report::interaction_sentence(i));
     }
     let files = report::write(&out, &rep, &extra, &notes).map_err(bad_input)?;
     for f in files.iter().chain(extra.iter().filter_map(|x| x.path.file_name().map(|n| n.to_string_lossy().into_owned())).collect::<Vec<_>>().iter()) {

@@ -40,16 +40,22 @@ pub struct RunResult {
     pub env_steps: u64,
     /// Wall time of training, summed over attempts (s).
     pub wall_s: f64,
-    /// The study's score: the mean of the consecutive-successes curve smoothed by a moving
-    /// average of `smoothing_window` epochs.
+    /// The run's score: the mean consecutive successes over the last quarter of training (kind
+    /// `tail`; docs/analysis.md, "Scores and speeds of a run"). Results written without
+    /// `score_kind` hold the study's score instead: the mean of the curve smoothed over
+    /// `smoothing_window` epochs (kind `mean`, also in `auc_per_epoch`).
     pub score: f64,
+    /// Which score `score` is (`tail`, ...); absent in results that hold the study's `mean`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub score_kind: Option<String>,
     /// Moving-average window (epochs).
     pub smoothing_window: u64,
     /// Consecutive successes at the last epoch (running average, unsmoothed).
     pub final_consecutive_successes: f64,
     /// Last value of the smoothed curve.
     pub smoothed_final: f64,
-    /// Area under the smoothed curve divided by the epochs (equals `score` for a full curve).
+    /// Area under the smoothed curve divided by the epochs: the mean of the smoothed curve, the
+    /// study's score (kind `mean`).
     pub auc_per_epoch: f64,
     /// Hash of the compiled scene XML.
     pub scene_hash: String,

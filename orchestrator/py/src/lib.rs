@@ -245,8 +245,8 @@ mod _core {
         Ok(json(&out))
     }
 
-    /// The `result.json` summary of a consecutive-successes curve (score, window, final and
-    /// smoothed values) with the default window, as JSON.
+    /// The `result.json` summary of a consecutive-successes curve (the default score and its
+    /// kind, window, final and smoothed values) with the default window, as JSON.
     #[pyfunction]
     fn curve_summary_json(values: Vec<f64>) -> String {
         json(&curve::summarize(&values, curve::DEFAULT_WINDOW))
@@ -258,10 +258,15 @@ mod _core {
         curve::moving_average(&values, window)
     }
 
-    /// A curve's score: `kind` is `mean` (the study's), `final` or `auc`; `None` for an empty curve.
+    /// A curve's score: `kind` is `tail` (the default: mean over the last quarter), `mean` (the
+    /// study's), `final` or `auc`; `None` for an empty curve.
     #[pyfunction]
-    fn analysis_score(values: Vec<f64>, window: usize, kind: &str) -> PyResult<Option<f64>> {
-        let k = curve::ScoreKind::parse(kind).ok_or_else(|| value_error(format!("kind must be `mean`, `final` or `auc`, found `{kind}`")))?;
+    #[pyo3(signature = (values, window, kind=None))]
+    fn analysis_score(values: Vec<f64>, window: usize, kind: Option<&str>) -> PyResult<Option<f64>> {
+        let k = match kind {
+            None => curve::ScoreKind::default(),
+            Some(kind) => curve::ScoreKind::parse(kind).ok_or_else(|| value_error(format!("kind must be {}, found `{kind}`", curve::ScoreKind::names())))?,
+        };
         Ok(curve::score(&values, window, k))
     }
 }

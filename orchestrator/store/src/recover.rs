@@ -325,6 +325,7 @@ mod tests {
             env_steps: spec.budget.total_steps(),
             wall_s: 1.0,
             score,
+            score_kind: None,
             smoothing_window: 50,
             final_consecutive_successes: score,
             smoothed_final: score,

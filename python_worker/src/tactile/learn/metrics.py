@@ -33,6 +33,27 @@ def clean(value: Any) -> Any:
     return value
 
 
+def successes_curve(rows: list[dict[str, Any]], source: Path) -> list[float]:
+    """The consecutive-successes curve of ``rows`` (metrics lines in epoch order). An epoch whose
+    value is absent, null (a non-finite number written by :func:`clean`) or not a number is an error
+    that names the epochs: a missing value is not a zero."""
+    missing = []
+    curve = []
+    for r in rows:
+        v = r.get("consecutive_successes")
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+            missing.append(str(r.get("epoch")))
+        else:
+            curve.append(float(v))
+    if missing:
+        shown = ", ".join(missing[:5]) + (", ..." if len(missing) > 5 else "")
+        raise ValueError(
+            f"{source}: consecutive_successes is missing (absent, null or not a number) at {len(missing)} epoch(s): {shown};"
+            " the run's score is not computed from a curve with holes (check the run's log for a non-finite loss or success count)"
+        )
+    return curve
+
+
 class MetricsLog:
     """``metrics.jsonl`` of a run."""
 

@@ -22,7 +22,7 @@ from tactile.learn import checkpoint
 from tactile.learn.evaluate import EVAL_SEED_OFFSET, EpisodeBatch, EpisodeSession, run_episodes
 from tactile.learn.inputs import BadInput, EnvFactory, RunInputs, StopFlag
 from tactile.learn.learner import BatchVecEnv, EpochAbandoned, build_agent, learner_version, seed_everything
-from tactile.learn.metrics import MetricsLog, clean
+from tactile.learn.metrics import MetricsLog, clean, successes_curve
 from tactile.shared import core
 from tactile.shared.fsio import atomic_write_text
 from tactile.shared.protocol_io import Protocol
@@ -325,7 +325,7 @@ class Trainer:
 
     def write_result(self) -> dict[str, Any]:
         rows = self.metrics.read()
-        curve = [float(r["consecutive_successes"]) for r in rows]
+        curve = successes_curve(rows, self.metrics.path)
         result = {
             "schema_version": core.RESULT_SCHEMA_VERSION,
             "run_id": self.spec["run_id"],

@@ -87,8 +87,10 @@ def smooth(values: Sequence[float], window: int = 50) -> np.ndarray:
     return np.asarray(_core.analysis_smooth([float(v) for v in values], int(window)))
 
 
-def score(values: Sequence[float], window: int = 50, kind: str = "mean") -> float | None:
-    """A curve's score: the mean (the study's), final value or area of the smoothed curve."""
+def score(values: Sequence[float], window: int = 50, kind: str | None = None) -> float | None:
+    """A curve's score as the core computes it: ``tail`` (the default: the mean over the last
+    quarter of training), ``mean`` (the study's: mean of the smoothed curve), ``final`` (last
+    smoothed value) or ``auc`` (area under the smoothed curve); see docs/analysis.md."""
     return _core.analysis_score([float(v) for v in values], int(window), kind)
 
 
@@ -146,6 +148,11 @@ def config_table(rep: dict[str, Any]) -> list[dict[str, Any]]:
                     "epochs_to_baseline": c["epochs_to_baseline"],
                     "share_to_baseline": c["share_to_baseline"],
                     "speedup": c["speedup"],
+                    "speedup_lo": c["speed"]["ci"][0] if c["speed"] and c["speed"]["ci"] else None,
+                    "speedup_hi": c["speed"]["ci"][1] if c["speed"] and c["speed"]["ci"] else None,
+                    "speedup_below": c["speed"]["speedup_below"] if c["speed"] else None,
+                    "epochs_to_target": c["speed"]["epochs_to_target"] if c["speed"] else None,
+                    "speedup_study": c["speedup_study"],
                 }
             )
     return rows
