@@ -218,10 +218,10 @@ fn adaptive_search(beta: &[f64; REGION_COUNT], noise: Noise, limit: usize, sim: 
 
 fn adaptive_table(sims: usize) {
     let beta = simulate::scaled(simulate::STUDY_SHAPE, K);
-    let opts = SearchOptions { draws: 400, candidates: 600 };
+    let opts = SearchOptions::default();
     println!("adaptive against uniform: runs for the estimated top 5 to be within {TOLERANCE} successes (summed true effect) of the best five with {:.0} % probability", TARGET * 100.0);
     println!("study effects, {sims} simulated searches per adaptive point; uniform: balanced design, additive model, {sims} sweeps per point, one seed per configuration");
-    println!("adaptive: {} posterior draws and at most {} candidates per pick", opts.draws, opts.candidates);
+    println!("adaptive: {} posterior draws and at most {} candidates per pick (what `tactile run` uses)", opts.draws, opts.candidates);
     println!();
     println!("{:>7} {:>14} {:>15} {:>7} {:>22}   P(uniform) / P(adaptive) along the grid", "noise", "uniform: runs", "adaptive: runs", "ratio", "at stop: runs, within");
     for pct in [5.0, 10.0] {

@@ -450,7 +450,7 @@ pub fn greedy_front(obs: &[Observation], pool: &[usize], fixed: TactileConfig) -
         let interval = predicted.and_then(|m| {
             let z = Design::row_of(&model.design.columns, set);
             let se = (model.phi * model.scale(&z).powi(2)).sqrt();
-            (se.is_finite() && t.is_finite()).then(|| (m - t * se, m + t * se))
+            (se.is_finite() && t.is_finite()).then_some((m - t * se, m + t * se))
         });
         out.push(Selection { count: set.len(), regions: order.clone(), predicted, interval, summed_effect: summed, on_front: false });
     }
