@@ -214,6 +214,47 @@ pub fn speedup(b1: &[&[f64]], c: &[&[f64]], opts: &SpeedOptions) -> Option<Speed
     })
 }
 
+/// The probability of improvement of one configuration over another (rliable's): the chance
+/// that a run of the first, drawn at random, scores above a run of the second.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Improvement {
+    /// `P(X > Y)` over every pair of seeds (ties count one half).
+    pub p: f64,
+    /// Percentile bootstrap interval, seeds resampled within each configuration; `None` when
+    /// either has one seed.
+    pub ci: Option<(f64, f64)>,
+    /// Seeds of the configuration and of the one it is compared with.
+    pub seeds: (usize, usize),
+}
+
+fn p_greater(x: &[f64], y: &[f64]) -> f64 {
+    let s: f64 = x.iter().map(|a| y.iter().map(|b| if a > b { 1.0 } else if a == b { 0.5 } else { 0.0 }).sum::<f64>()).sum();
+    s / (x.len() * y.len()) as f64
+}
+
+/// The probability that a run with scores `x` beats one with scores `y`; `None` when either has
+/// none.
+pub fn improvement(x: &[f64], y: &[f64], bootstrap: usize, seed: u64, level: f64) -> Option<Improvement> {
+    if x.is_empty() || y.is_empty() {
+        return None;
+    }
+    let ci = if x.len() >= 2 && y.len() >= 2 && bootstrap > 0 {
+        let mut rng = SplitMix64::new(seed ^ 0x0070_726f_6269);
+        let draws: Vec<f64> = (0..bootstrap)
+            .map(|_| {
+                let rx: Vec<f64> = (0..x.len()).map(|_| x[rng.below(x.len())]).collect();
+                let ry: Vec<f64> = (0..y.len()).map(|_| y[rng.below(y.len())]).collect();
+                p_greater(&rx, &ry)
+            })
+            .collect();
+        let a = (1.0 - level) / 2.0;
+        stats::quantile(&draws, a).zip(stats::quantile(&draws, 1.0 - a))
+    } else {
+        None
+    };
+    Some(Improvement { p: p_greater(x, y), ci, seeds: (x.len(), y.len()) })
+}
+
 /// The object x region interaction test of one sweep.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Interaction {
@@ -412,6 +453,20 @@ mod tests {
         assert!(lo < 2.6 && hi > 3.2 && lo < hi, "the seeds' times spread from about 2x to 4x: [{lo}, {hi}]");
     }
 
+    #[test]
+    fn probability_of_improvement_counts_pairs_of_seeds() {
+        let p = improvement(&[3.0, 4.0, 5.0], &[1.0, 2.0, 2.5], 200, 0, 0.95).expect("p");
+        assert_eq!((p.p, p.seeds), (1.0, (3, 3)));
+        assert_eq!(p.ci, Some((1.0, 1.0)), "every resample of these seeds has X above Y");
+        let q = improvement(&[1.0, 3.0], &[2.0, 2.0], 200, 0, 0.95).expect("p");
+        assert_eq!(q.p, 0.5);
+        let (lo, hi) = q.ci.expect("two seeds each");
+        assert!(lo == 0.0 && hi == 1.0, "[{lo}, {hi}]");
+        let one = improvement(&[2.0], &[2.0], 200, 0, 0.95).expect("p");
+        assert_eq!((one.p, one.ci), (0.5, None), "ties count one half; one seed gives no interval");
+        assert!(improvement(&[], &[1.0], 10, 0, 0.95).is_none());
+    }
+
     fn objects(betas: [[f64; REGION_COUNT]; 2], rng: &mut SplitMix64) -> Vec<(String, Vec<Observation>)> {
         let configs = simulate::subsets(5, 38, 0);
         betas
@@ -447,8 +502,8 @@ mod tests {
         assert!(interaction(&one[..1], 10, 0).expect_err("one object").contains("two or more objects"));
     }
 
-    /// A run of `config` with a curve rising to `level` with time constant `tau`.
-    fn run(config: TactileConfig, label: &str, seed: u64, role: crate::sweep::Role, level: f64, tau: f64, epochs: usize, planned: u64) -> crate::sweep::RunData {
+    /// A run of `config` planned for 200 epochs with a curve rising to `level` with time constant `tau`.
+    fn run(config: TactileConfig, label: &str, seed: u64, role: crate::sweep::Role, level: f64, tau: f64) -> crate::sweep::RunData {
         crate::sweep::RunData {
             run_id: format!("{label}-{seed}"),
             config,
@@ -456,8 +511,8 @@ mod tests {
             seed,
             done: true,
             status: "done".into(),
-            epochs_total: planned,
-            curve: Some(rise(epochs, level, tau)),
+            epochs_total: 200,
+            curve: Some(rise(200, level, tau)),
             result_score: None,
             problem: None,
             result_score_kind: None,
@@ -473,17 +528,20 @@ mod tests {
     /// follows `beta`.
     fn study_like(sweep: &str, object: &str, beta: &[f64; REGION_COUNT]) -> crate::sweep::Experiment {
         use crate::sweep::Role;
-        let mut runs = vec![run(TactileConfig::NONE, "B1", 0, Role::Baseline, 10.0, 60.0, 200, 200)];
+        let mut runs = vec![run(TactileConfig::NONE, "B1", 0, Role::Baseline, 10.0, 60.0)];
         let b2 = TactileConfig::from_names(["FFdis", "MFdis", "RFdis", "LFdis", "THdis"]).unwrap();
-        runs.push(run(b2, "B2", 0, Role::Baseline, 40.0, 20.0, 200, 200));
+        runs.push(run(b2, "B2", 0, Role::Baseline, 40.0, 20.0));
         for (l, c) in tactile_core::design::latitude_groups(tactile_core::regions::index_of("THprox")) {
-            runs.push(run(c, l.as_str(), 0, Role::Latitude, 50.0, 20.0, 200, 200));
+            if c == b2 {
+                continue; // the distal row is B2
+            }
+            runs.push(run(c, l.as_str(), 0, Role::Latitude, 50.0, 20.0));
         }
         for c in simulate::subsets(5, 24, 3) {
             if c == b2 {
                 continue;
             }
-            runs.push(run(c, &c.to_string(), 0, Role::Importance, simulate::truth(c, beta), 20.0, 200, 200));
+            runs.push(run(c, &c.to_string(), 0, Role::Importance, simulate::truth(c, beta), 20.0));
         }
         experiment(sweep, object, runs)
     }
@@ -520,6 +578,9 @@ mod tests {
         // The speed-up: B2 rises three times faster than B1; the latitude rows too.
         let b2 = t.configs.iter().find(|c| c.label == "B2").unwrap();
         assert!(b2.speed.is_some() && b2.speedup.is_some(), "{b2:?}");
+        let imp = b2.improvement_over_b1.as_ref().expect("against B1");
+        assert_eq!((imp.p, imp.ci, imp.seeds), (1.0, None, (1, 1)), "B2 ends above B1; one seed each gives no interval");
+        assert!(t.configs.iter().find(|c| c.label == "B1").unwrap().improvement_over_b1.is_none(), "B1 is not compared with itself");
         let distal = t.configs.iter().find(|c| c.label == "middle").unwrap();
         let sp = distal.speedup.expect("reached");
         assert!(sp > 1.5, "{distal:?}");

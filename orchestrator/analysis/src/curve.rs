@@ -19,7 +19,8 @@ pub enum ScoreKind {
     /// epochs (at least one), every epoch of that tail weighted the same and none before it.
     #[default]
     Tail,
-    /// The study's: the mean of the smoothed curve. It weighs the whole run, early epochs most
+    /// The earlier default: the mean of the smoothed curve (the study smooths its curves with a
+    /// 50-epoch window but defines no per-run number). It weighs the whole run, early epochs most
     /// (with the window clipped at the start, epoch 1 counts `H_w` times a middle epoch) and the
     /// last `w - 1` epochs less than a middle one: a measure of learning over the run, not of
     /// where it ended.
@@ -60,7 +61,7 @@ impl ScoreKind {
     pub fn meaning(self, window: usize) -> String {
         match self {
             ScoreKind::Tail => format!("the mean consecutive successes over the last {:.0} % of training (where the run ended; every epoch of that tail weighs the same)", TAIL_SHARE * 100.0),
-            ScoreKind::Mean => format!("the mean of the curve smoothed over {window} epochs (the study's; learning over the whole run, early epochs weighed most)"),
+            ScoreKind::Mean => format!("the mean of the curve smoothed over {window} epochs (the earlier default; learning over the whole run, early epochs weighed most)"),
             ScoreKind::Final => format!("the last value of the curve smoothed over {window} epochs (the mean of the last {window} epochs)"),
             ScoreKind::Auc => format!("the area under the curve smoothed over {window} epochs (successes x epochs; grows with the run's length)"),
         }
@@ -177,7 +178,7 @@ pub struct CurveSummary {
     pub final_consecutive_successes: f64,
     /// Last smoothed value.
     pub smoothed_final: f64,
-    /// Area under the smoothed curve per epoch ([`ScoreKind::Mean`], the study's score).
+    /// Area under the smoothed curve per epoch ([`ScoreKind::Mean`], the earlier default score).
     pub auc_per_epoch: f64,
 }
 

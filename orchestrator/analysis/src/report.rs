@@ -2,7 +2,7 @@
 //! the experiments, and written as Markdown and CSV tables in the study's layouts, SVG and PNG
 //! figures, one self-contained HTML page and a JSON file.
 
-use crate::claims::{self, Interaction, SpeedOptions, Speedup, Target};
+use crate::claims::{self, Improvement, Interaction, SpeedOptions, Speedup, Target};
 use crate::curve::{self, CurveFlag, ScoreKind};
 use crate::figures::{self, CurveLine, HeatRegion};
 use crate::importance::{self, ConfigScore, Importance, ImportanceOptions, Observation};
@@ -140,6 +140,9 @@ pub struct ConfigSummary {
     /// The speed-up in full: epochs to the target, censoring, the bootstrap interval and what it
     /// resamples.
     pub speed: Option<Speedup>,
+    /// The probability that a run of this configuration scores above a run of B1 (rliable's
+    /// probability of improvement), with a stratified bootstrap interval over seeds.
+    pub improvement_over_b1: Option<Improvement>,
 }
 
 /// A run whose curve is shorter than the smoothing window or than its planned epochs.
@@ -433,6 +436,8 @@ fn config_summaries(runs: &Runs, baseline: &Baseline, opts: &ReportOptions) -> V
         let (m, _) = mean_curves(&runs.curves_of(*c));
         let to_base = baseline.level.and_then(|l| curve::epochs_to_reach(&m, l));
         let speed = if baseline.target.is_some() && baseline.config != Some(*c) { claims::speedup(&b1_raw, &runs.raw_of(*c), &speed_opts) } else { None };
+        let b1_scores: Vec<f64> = baseline.config.filter(|b| b != c).map(|b| runs.used.iter().filter(|u| u.config == b).map(|u| u.score).collect()).unwrap_or_default();
+        let improvement_over_b1 = claims::improvement(&scores, &b1_scores, opts.importance.bootstrap, opts.importance.seed, opts.importance.level);
         configs.push(ConfigSummary {
             config: c.id(),
             label: label.clone(),
@@ -451,6 +456,7 @@ fn config_summaries(runs: &Runs, baseline: &Baseline, opts: &ReportOptions) -> V
             },
             speedup: speed.as_ref().and_then(|s| s.speedup),
             speed,
+            improvement_over_b1,
         });
     }
     configs
@@ -942,7 +948,7 @@ fn write_selection(out: &mut Output<'_>, e: &ExperimentReport, slug: &str) -> Re
 fn configs_table(e: &ExperimentReport) -> Table {
     Table {
         caption: "Configurations".into(),
-        header: ["configuration", "runs", "score", "95 % interval", "epochs to B1 final", "share", "study's speed-up", "epochs to target", "speed-up [95 %]"].map(String::from).to_vec(),
+        header: ["configuration", "runs", "score", "95 % interval", "epochs to B1 final", "share", "study's speed-up", "epochs to target", "speed-up [95 %]", "P(> B1) [95 %]"].map(String::from).to_vec(),
         rows: e
             .configs
             .iter()
@@ -957,6 +963,10 @@ fn configs_table(e: &ExperimentReport) -> Table {
                     c.speedup_study.map_or("-".into(), |v| format!("{v:.1}x")),
                     c.speed.as_ref().map_or("-".into(), |s| s.epochs_to_target.map_or_else(|| format!("> {}", s.epochs), |e| e.to_string())),
                     c.speed.as_ref().map_or("-".into(), Speedup::display),
+                    c.improvement_over_b1.as_ref().map_or("-".into(), |i| match i.ci {
+                        Some((lo, hi)) => format!("{:.2} [{lo:.2}, {hi:.2}]", i.p),
+                        None => format!("{:.2} (one seed)", i.p),
+                    }),
                 ]
             })
             .collect(),

@@ -25,8 +25,8 @@ pub struct ReportArgs {
     /// Moving-average window of the learning curves (epochs).
     #[arg(long, default_value_t = 50)]
     pub window: usize,
-    /// A run's score: `tail` (mean over the last quarter of training), `mean` (the study's: mean
-    /// of the smoothed curve, early epochs weighed most), `final` (last smoothed value) or `auc`
+    /// A run's score: `tail` (mean over the last quarter of training), `mean` (the earlier default:
+    /// mean of the smoothed curve, early epochs weighed most), `final` (last smoothed value) or `auc`
     /// (docs/analysis.md, "Scores and speeds of a run").
     #[arg(long, default_value = "tail")]
     pub score: String,

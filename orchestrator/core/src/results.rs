@@ -42,10 +42,10 @@ pub struct RunResult {
     pub wall_s: f64,
     /// The run's score: the mean consecutive successes over the last quarter of training (kind
     /// `tail`; docs/analysis.md, "Scores and speeds of a run"). Results written without
-    /// `score_kind` hold the study's score instead: the mean of the curve smoothed over
+    /// `score_kind` hold the earlier default instead: the mean of the curve smoothed over
     /// `smoothing_window` epochs (kind `mean`, also in `auc_per_epoch`).
     pub score: f64,
-    /// Which score `score` is (`tail`, ...); absent in results that hold the study's `mean`.
+    /// Which score `score` is (`tail`, ...); absent in results that hold `mean`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub score_kind: Option<String>,
     /// Moving-average window (epochs).
@@ -55,7 +55,7 @@ pub struct RunResult {
     /// Last value of the smoothed curve.
     pub smoothed_final: f64,
     /// Area under the smoothed curve divided by the epochs: the mean of the smoothed curve, the
-    /// study's score (kind `mean`).
+    /// earlier default score (kind `mean`).
     pub auc_per_epoch: f64,
     /// Hash of the compiled scene XML.
     pub scene_hash: String,

@@ -53,8 +53,8 @@ def report(
     curves: Sequence[str] | None = None,
 ) -> dict[str, Any]:
     """Everything ``tactile report`` computes for a store (or a folder of stores), as a dict
-    (the content of ``report.json``). ``score`` is ``"mean"`` (the study's), ``"final"`` or
-    ``"auc"``. Raises ``ValueError`` for a path that holds no store or no finished runs."""
+    (the content of ``report.json``). ``score`` is ``"tail"`` (the default), ``"mean"``,
+    ``"final"`` or ``"auc"`` (see :func:`score`). Raises ``ValueError`` for a path that holds no store or no finished runs."""
     opts = _options(window=window, score=score, bootstrap=bootstrap, top_k=top_k, seed=seed, curves=list(curves) if curves else None)
     return json.loads(_core.analysis_report_json(str(path), opts))
 
@@ -89,7 +89,7 @@ def smooth(values: Sequence[float], window: int = 50) -> np.ndarray:
 
 def score(values: Sequence[float], window: int = 50, kind: str | None = None) -> float | None:
     """A curve's score as the core computes it: ``tail`` (the default: the mean over the last
-    quarter of training), ``mean`` (the study's: mean of the smoothed curve), ``final`` (last
+    quarter of training), ``mean`` (the earlier default: mean of the smoothed curve), ``final`` (last
     smoothed value) or ``auc`` (area under the smoothed curve); see docs/analysis.md."""
     return _core.analysis_score([float(v) for v in values], int(window), kind)
 
@@ -153,6 +153,7 @@ def config_table(rep: dict[str, Any]) -> list[dict[str, Any]]:
                     "speedup_below": c["speed"]["speedup_below"] if c["speed"] else None,
                     "epochs_to_target": c["speed"]["epochs_to_target"] if c["speed"] else None,
                     "speedup_study": c["speedup_study"],
+                    "p_improvement": c["improvement_over_b1"]["p"] if c["improvement_over_b1"] else None,
                 }
             )
     return rows
