@@ -12,7 +12,9 @@ chosen with the environment variable FAULTS, a comma-separated list of `fault:co
 - `garbage:L`     L prints a line that is not protocol, then goes on
 - `bad_input:L`   L reports bad input and exits 2
 EPOCH_S (default 0.05) is the time per epoch. Every completed run appends one line to
-`completions.log` in its run folder, so tests can count how often a run finished.
+`completions.log` in its run folder, so tests can count how often a run finished. With
+METRICS=1 it also appends each epoch's line to `metrics.jsonl`, as the real worker does (the
+curve rises from 0 to a level set by the configuration).
 
 Checkpoints are laid out as the real worker's: `checkpoints/epoch-NNNNN.pt`, zip archives (as
 `torch.save` writes them; here one JSON member), written atomically, the newest two kept, and a
@@ -136,6 +138,9 @@ def main():
         state["epoch"] = e
         state["curve"].append(cs)
         emit("epoch", epoch=e, env_steps=e * 16, steps_per_s=1000.0, consecutive_successes=cs, episode_return=None)
+        if os.environ.get("METRICS") == "1":
+            with open(os.path.join(run_dir, "metrics.jsonl"), "a") as f:
+                f.write(json.dumps({"epoch": e, "env_steps": e * 16, "consecutive_successes": cs}) + "\n")
         if e % every == 0 or e == epochs:
             name = save_checkpoint(ckpt_dir, state)
             emit("checkpoint", epoch=e, path=f"checkpoints/{name}")

@@ -5,7 +5,8 @@ background, by a camera that looks at the palm along its normal with the fingers
 the whole hand in view. Each region's patch (its box site: the palmar half of the link, where the
 region's contacts are counted) is coloured by its value on the report's viridis scale, 0 to 1;
 regions without a value (not in the configuration, fixed, not estimable) are not drawn, so their
-links keep the skin tone.
+links keep the skin tone. A link with one region is coloured whole (its mesh and its collision
+shape, the surface the region senses); the palm's regions are their boxes on the palm.
 
 Next to each PNG, ``<out>.json`` says where every region's centre is in the image (pixels from
 the top left, ``null`` when it is outside or behind the camera) and what was painted, so that
@@ -130,13 +131,24 @@ def paint(model: mujoco.MjModel, values: dict[str, float | None]) -> None:
     model.light_specular[:] = SCENE_LIGHT[2]
     for s in range(model.nsite):
         model.site_rgba[s, 3] = 0.0
+    per_body: dict[str, int] = {}
     for r in core.regions():
-        s = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, r.site_name)
+        per_body[r.body] = per_body.get(r.body, 0) + 1
+    for r in core.regions():
         v = values.get(r.name)
         if v is None or not math.isfinite(float(v)):
             continue
-        model.site_rgba[s] = (*colour(v), 1.0)
-        model.site_size[s] = np.asarray(r.half_size) * SITE_GROW
+        rgba = (*colour(v), 1.0)
+        b = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, r.body)
+        if per_body[r.body] == 1 and b >= 0:
+            # A link with one region: coloured whole (its mesh and its collision shape, the
+            # surface the region senses).
+            model.geom_rgba[model.geom_bodyid == b] = rgba
+        else:
+            # Several regions on one body (the palm): each its box on the surface.
+            s = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, r.site_name)
+            model.site_rgba[s] = rgba
+            model.site_size[s] = np.asarray(r.half_size) * SITE_GROW
 
 
 class PalmCamera:
@@ -156,14 +168,18 @@ class PalmCamera:
         self.tan_half = math.tan(math.radians(model.vis.global_.fovy) / 2.0)
         framed = _body_subtree(model, C.PALM_BODY)
         geoms = [g for g in range(model.ngeom) if model.geom_bodyid[g] in framed and model.geom_rgba[g, 3] > 0]
-        centres = np.array([data.geom_xpos[g] for g in geoms])
-        radii = np.array([model.geom_rbound[g] for g in geoms])
-        self.lookat = 0.5 * (centres.min(axis=0) + centres.max(axis=0))
-        rel = centres - self.lookat
-        half_up = float(np.max(np.abs(rel @ self.up) + radii * 0.6))
-        half_right = float(np.max(np.abs(rel @ self.right) + radii * 0.6))
-        depth = float(np.max(rel @ -self.forward + radii))
-        self.distance = FIT_MARGIN * max(half_up, half_right / self.aspect) / self.tan_half + depth
+        # The corners of every framed geom's bounding box, in the world.
+        signs = np.array([[x, y, z] for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)], dtype=float)
+        corners = np.concatenate(
+            [data.geom_xpos[g] + (model.geom_aabb[g, :3] + signs * model.geom_aabb[g, 3:]) @ data.geom_xmat[g].reshape(3, 3).T for g in geoms]
+        )
+        along_up, along_right = corners @ self.up, corners @ self.right
+        mid_up, mid_right = (along_up.min() + along_up.max()) / 2, (along_right.min() + along_right.max()) / 2
+        depth_mid = float(np.mean(corners @ self.forward))
+        self.lookat = mid_up * self.up + mid_right * self.right + depth_mid * self.forward
+        half_up, half_right = (along_up.max() - along_up.min()) / 2, (along_right.max() - along_right.min()) / 2
+        near = float(np.max(corners @ -self.forward) + depth_mid)
+        self.distance = FIT_MARGIN * max(half_up, half_right / self.aspect) / self.tan_half + near
         self.position = self.lookat - self.distance * self.forward
 
     def mjv(self) -> mujoco.MjvCamera:
@@ -270,8 +286,11 @@ def mean_forces(run_dir: str | Path) -> tuple[dict[str, float | None], int]:
 
 
 def run_jobs(jobs: list[dict[str, Any]]) -> None:
-    """Render each ``{"values", "out", "object"}`` job: the PNG and its ``.json`` beside it."""
+    """Render each ``{"values", "out", "object"}`` job (or ``{"run", "out"}``: a run's mean
+    forces): the PNG and its ``.json`` beside it."""
     for job in jobs:
+        if "run" in job:  # a run's mean forces
+            job = {k: v for k, v in force_job(str(job["run"]), str(job["out"])).items() if k != "forces"}
         img, where = render_labelled(job["values"], job.get("object", "tennis"))
         where.update({k: v for k, v in job.items() if k in ("scale", "range", "steps")})
         write_png(str(job["out"]), img)
