@@ -1,6 +1,7 @@
 //! An adaptive design carried by `tactile run` round after round with the fake worker
 //! (tests/fault_worker.py): later rounds are chosen from the finished runs, kept in the store's
-//! `rounds.json`, and a killed or repeated `tactile run` plans the same rounds.
+//! `rounds.json`, and a killed or repeated `tactile run` plans the same rounds (a lost or
+//! damaged `rounds.json` too).
 
 use crate::util::{completions, run_dirs, status_json, tactile_with_fake_worker, text, wait_until};
 use std::path::{Path, PathBuf};
@@ -83,6 +84,14 @@ fn adaptive_rounds_are_chosen_run_and_resumed_the_same_way() {
     for r in run_dirs(&store2) {
         assert_eq!(completions(&r), 1, "{} finished exactly once", r.display());
     }
+
+    // rounds.json damaged: set aside, and the rounds chosen again the same way.
+    std::fs::write(store2.join("rounds.json"), "{\"version\": 1, \"rou").expect("tear");
+    let out = tactile_with_fake_worker("").arg("run").arg(&plan2).output().expect("damaged");
+    assert!(out.status.success(), "{}", text(&out));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("set aside as"), "{}", text(&out));
+    assert!(store2.join("rounds.json.damaged").exists());
+    assert_eq!(rounds(&store2), chosen, "{}", text(&out));
 
     // rounds.json lost: chosen again from the finished runs, the same way, nothing run again.
     std::fs::remove_file(store2.join("rounds.json")).expect("remove");
