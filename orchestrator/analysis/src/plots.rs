@@ -183,6 +183,21 @@ impl Svg {
     }
 }
 
+/// `text` in lines of at most about `width` characters, broken at spaces.
+fn wrap(text: &str, width: usize) -> Vec<String> {
+    let mut lines: Vec<String> = Vec::new();
+    for word in text.split(' ') {
+        match lines.last_mut() {
+            Some(l) if l.chars().count() + 1 + word.chars().count() <= width => {
+                l.push(' ');
+                l.push_str(word);
+            }
+            _ => lines.push(word.to_string()),
+        }
+    }
+    lines
+}
+
 /// Up to about `n` round tick values covering `lo..hi` (steps of 1, 2 or 5 times a power of ten).
 pub fn ticks(lo: f64, hi: f64, n: usize) -> Vec<f64> {
     if !(lo.is_finite() && hi.is_finite()) || hi <= lo {
@@ -239,7 +254,8 @@ pub fn curves(p: &CurvePlot) -> String {
     let plot_h = 300.0;
     let bottom = top + plot_h;
     let legend_rows = p.lines.len().max(1) as f64;
-    let h = bottom + 58.0 + 18.0 * legend_rows + 22.0;
+    let note = wrap(&p.band_meaning, 120);
+    let h = bottom + 58.0 + 18.0 * legend_rows + 8.0 + 14.0 * note.len() as f64;
     let mut s = Svg::new(w, h);
     let n = p.lines.iter().map(|l| l.mean.len()).max().unwrap_or(0).max(2);
     let values = p.lines.iter().flat_map(|l| l.mean.iter().chain(l.band.iter().flat_map(|b| b.0.iter().chain(b.1.iter())))).copied().filter(|v| v.is_finite());
@@ -291,7 +307,9 @@ pub fn curves(p: &CurvePlot) -> String {
         };
         s.text(left + 34.0, ly + 1.0, 12.0, Anchor::Start, &format!("{} ({seeds})", l.label));
     }
-    s.text_full(left, h - 10.0, 10.5, Anchor::Start, MUTED, false, false, &p.band_meaning);
+    for (i, line) in note.iter().enumerate() {
+        s.text_full(left, bottom + 62.0 + 18.0 * legend_rows + 14.0 * i as f64, 10.5, Anchor::Start, MUTED, false, false, line);
+    }
     s.finish(&p.title)
 }
 
@@ -370,8 +388,9 @@ fn hand_outline(s: &mut Svg, regions: &[HeatRegion]) {
     s.text_full(lx, ly, 10.5, Anchor::Start, MUTED, false, false, "right hand, palm side");
 }
 
-/// A horizontal colour bar from 0 to 1 with ticks and a caption, its left edge at `x`.
-fn colour_bar(s: &mut Svg, x: f64, y: f64, width: f64, caption: &str) {
+/// A horizontal colour bar from `range.0` to `range.1` with ticks and a caption, its left edge
+/// at `x`.
+fn colour_bar(s: &mut Svg, x: f64, y: f64, width: f64, caption: &str, range: (f64, f64)) {
     let id = "viridis";
     if !s.defs.contains(id) {
         let stops: String = (0..VIRIDIS.len())
@@ -383,10 +402,13 @@ fn colour_bar(s: &mut Svg, x: f64, y: f64, width: f64, caption: &str) {
         let _ = write!(s.defs, "<linearGradient id=\"{id}\" x1=\"0\" y1=\"0\" x2=\"1\" y2=\"0\">{stops}</linearGradient>");
     }
     s.rect(x, y, width, 14.0, &format!("url(#{id})"), " stroke=\"#555555\" stroke-width=\"0.6\"");
-    for t in [0.0, 0.25, 0.5, 0.75, 1.0] {
-        let tx = x + width * t;
+    let span = range.1 - range.0;
+    let tick_values = if span > 0.0 { ticks(range.0, range.1, 5) } else { vec![range.0] };
+    let step = if tick_values.len() > 1 { tick_values[1] - tick_values[0] } else { 1.0 };
+    for t in tick_values {
+        let tx = x + if span > 0.0 { width * (t - range.0) / span } else { 0.0 };
         s.line((tx, y + 14.0), (tx, y + 19.0), INK, 1.0, "");
-        s.text(tx, y + 31.0, 11.0, Anchor::Middle, &tick_label(t, 0.25));
+        s.text(tx, y + 31.0, 11.0, Anchor::Middle, &tick_label(t, step));
     }
     s.text(x + width / 2.0, y + 48.0, 11.5, Anchor::Middle, caption);
 }
@@ -433,7 +455,7 @@ pub fn heat_map(m: &HeatMap) -> String {
             s.text(x, by + 14.0, 8.5, Anchor::Middle, &format!("[{lo:.2}, {hi:.2}]"));
         }
     }
-    colour_bar(&mut s, 120.0, h - 86.0, 400.0, &m.scale);
+    colour_bar(&mut s, 120.0, h - 86.0, 400.0, &m.scale, (0.0, 1.0));
     let nodata = hatch(&mut s);
     s.rect(120.0, h - 26.0, 22.0, 12.0, nodata, " stroke=\"#3a3a3a\" stroke-width=\"0.6\"");
     s.text_full(148.0, h - 16.0, 10.5, Anchor::Start, MUTED, false, false, "no value: fixed in every configuration, absent, or not estimable");
@@ -483,7 +505,8 @@ pub fn ranking(p: &RankPlot) -> String {
     let missing: Vec<&RankRow> = p.rows.iter().filter(|r| r.effect.is_none()).collect();
     let (w, left, right, top, row_h) = (760.0, 84.0, 560.0, 70.0, 22.0);
     let bottom = top + row_h * rows.len().max(1) as f64;
-    let h = bottom + 66.0 + if missing.is_empty() { 0.0 } else { 20.0 } + 18.0;
+    let note = wrap(&p.footnote, 115);
+    let h = bottom + 66.0 + if missing.is_empty() { 0.0 } else { 20.0 } + 14.0 * note.len() as f64;
     let mut s = Svg::new(w, h);
     s.text_full(w / 2.0, 24.0, 15.0, Anchor::Middle, INK, true, false, &p.title);
     let vals = rows.iter().flat_map(|r| [r.effect, r.ci.map(|c| c.0), r.ci.map(|c| c.1)]).flatten().filter(|v| v.is_finite());
@@ -528,7 +551,9 @@ pub fn ranking(p: &RankPlot) -> String {
         s.text_full(left, y, 10.5, Anchor::Start, MUTED, false, false, &format!("not estimable: {}", names.join(", ")));
         y += 20.0;
     }
-    s.text_full(left, y, 10.5, Anchor::Start, MUTED, false, false, &p.footnote);
+    for (i, line) in note.iter().enumerate() {
+        s.text_full(left, y + 14.0 * i as f64, 10.5, Anchor::Start, MUTED, false, false, line);
+    }
     s.finish(&p.title)
 }
 
@@ -542,7 +567,7 @@ pub struct HandLabel {
     pub name: String,
     /// Its centre in the image, pixels from the top left.
     pub at: (f64, f64),
-    /// Its value (`None`: not painted).
+    /// The number shown under its name (`None`: the name only).
     pub value: Option<f64>,
 }
 
@@ -553,8 +578,11 @@ pub struct HandImage {
     pub title: String,
     /// The colour bar's caption.
     pub scale: String,
-    /// Whether the values are 0..1 (a viridis bar) or have no scale (no bar).
+    /// Whether to draw the colour bar.
     pub with_bar: bool,
+    /// The values the bar's ends stand for (0 and 1 for importance; 0 N and the largest mean
+    /// force for forces).
+    pub range: (f64, f64),
     /// The rendered PNG.
     pub png: Vec<u8>,
     /// Its size in pixels.
@@ -581,14 +609,16 @@ pub fn hand_image(m: &HandImage) -> Result<(String, Vec<u8>), PlotError> {
             if l.at.0 < 0.0 || l.at.1 < 0.0 || l.at.0 > iw || l.at.1 > ih {
                 continue;
             }
-            let text = match l.value {
-                Some(v) => format!("{} {v:.2}", l.name),
-                None => l.name.clone(),
-            };
-            s.halo_text(x, y + 4.0, 10.0, Anchor::Middle, l.value.is_some(), &text);
+            match l.value {
+                Some(v) => {
+                    s.halo_text(x, y - 1.0, 10.0, Anchor::Middle, true, &l.name);
+                    s.halo_text(x, y + 10.0, 9.5, Anchor::Middle, false, &format!("{v:.2}"));
+                }
+                None => s.halo_text(x, y + 4.0, 9.0, Anchor::Middle, false, &l.name),
+            }
         }
         if m.with_bar {
-            colour_bar(&mut s, w / 2.0 - 200.0, y0 + ih + 10.0, 400.0, &m.scale);
+            colour_bar(&mut s, w / 2.0 - 200.0, y0 + ih + 10.0, 400.0, &m.scale, m.range);
         }
         s.finish(&m.title)
     };
@@ -678,6 +708,12 @@ mod tests {
     }
 
     #[test]
+    fn long_notes_wrap_at_spaces() {
+        assert_eq!(wrap("aa bb cc dd", 5), vec!["aa bb", "cc dd"]);
+        assert_eq!(wrap("averyveryverylongword x", 5), vec!["averyveryverylongword", "x"]);
+    }
+
+    #[test]
     fn ticks_are_round_and_cover_the_range() {
         assert_eq!(ticks(0.0, 10.0, 5), vec![0.0, 2.0, 4.0, 6.0, 8.0, 10.0]);
         assert_eq!(ticks(1.0, 120.0, 8), vec![20.0, 40.0, 60.0, 80.0, 100.0, 120.0]);
@@ -733,7 +769,7 @@ mod tests {
         }
         let svg = curves(&curve_plot());
         let with_text = pixels(&png(&svg).unwrap());
-        assert_eq!((with_text.width(), with_text.height()), (1520, ((52.0 + 300.0 + 58.0 + 36.0 + 22.0) * 2.0) as u32));
+        assert_eq!((with_text.width(), with_text.height()), (1520, ((52.0 + 300.0 + 58.0 + 36.0 + 8.0 + 14.0) * 2.0) as u32));
         // The x-axis label's area holds dark text pixels; without the text it is white.
         let (x0, y0) = (600, (52 + 300 + 24) * 2);
         assert!(dark_pixels(&with_text, x0, y0, x0 + 300, y0 + 36) > 200);
@@ -805,12 +841,14 @@ mod tests {
             title: "hand".into(),
             scale: "importance".into(),
             with_bar: true,
+            range: (0.0, 2.5),
             png: img.encode_png().unwrap(),
             size: (200, 100),
             labels: vec![HandLabel { name: "THdis".into(), at: (100.0, 50.0), value: Some(0.5) }, HandLabel { name: "out".into(), at: (-5.0, 10.0), value: None }],
         };
         let (svg, png) = hand_image(&m).unwrap();
-        assert!(svg.contains("data:image/png;base64,") && svg.contains(">THdis 0.50<") && !svg.contains(">out<"));
+        assert!(svg.contains("data:image/png;base64,") && svg.contains(">THdis<") && svg.contains(">0.50<") && !svg.contains(">out<"));
+        assert!(svg.contains(">2.5<") && svg.contains(">0.0<"), "the bar's ticks span the range");
         let p = pixels(&png);
         // The picture is there (red away from the label), the label's text is dark over it.
         let c = p.pixel((20 + 10) * 2, (48 + 10) * 2).unwrap();
