@@ -19,6 +19,8 @@ pub mod stats;
 pub use curve::ScoreKind;
 pub use importance::{importance, study_estimator, ImportanceOptions, Observation};
 pub mod figures;
+pub mod headline;
+pub mod page;
 pub mod plots;
 pub mod report;
 pub mod scores_csv;

@@ -1,0 +1,249 @@
+//! The answer of an experiment in a few lines, for the top of the report: does touch help
+//! (B2 against B1, with an interval over seeds), how much faster it learns (the convergence
+//! speed-up with its interval), which regions matter most (with their plausible ranks), and
+//! "not significant at this budget" wherever the intervals say so.
+
+use crate::report::{ConfigSummary, ExperimentReport};
+use crate::stats;
+use serde::Serialize;
+use tactile_core::TactileConfig;
+
+/// How far a sweep has got.
+#[derive(Debug, Clone, Default, PartialEq, Eq, Serialize)]
+pub struct Progress {
+    /// Runs in the plan.
+    pub planned: usize,
+    /// Finished runs used by the analysis.
+    pub used: usize,
+    /// Running now.
+    pub running: usize,
+    /// Waiting to run.
+    pub waiting: usize,
+    /// Failed, damaged or finished without usable metrics.
+    pub failed: usize,
+}
+
+impl Progress {
+    /// Counts of one experiment, from its missing runs' states.
+    pub fn of(e: &ExperimentReport) -> Progress {
+        let mut p = Progress { planned: e.runs_planned, used: e.runs_used, ..Progress::default() };
+        for m in &e.missing {
+            match m.status.as_str() {
+                "running" => p.running += 1,
+                "pending" | "queued" | "waiting" => p.waiting += 1,
+                _ => p.failed += 1,
+            }
+        }
+        p
+    }
+
+    /// The sum over experiments.
+    pub fn total(es: &[ExperimentReport]) -> Progress {
+        es.iter().map(Progress::of).fold(Progress::default(), |a, b| Progress {
+            planned: a.planned + b.planned,
+            used: a.used + b.used,
+            running: a.running + b.running,
+            waiting: a.waiting + b.waiting,
+            failed: a.failed + b.failed,
+        })
+    }
+
+    /// Whether runs are still to come (running or waiting).
+    pub fn in_progress(&self) -> bool {
+        self.running + self.waiting > 0
+    }
+
+    /// `52 of 52 runs done`, `30 of 52 runs done, 2 running, 20 waiting, 0 failed`.
+    pub fn sentence(&self) -> String {
+        let mut s = format!("{} of {} runs done", self.used, self.planned);
+        if self.in_progress() || self.failed > 0 {
+            s += &format!(", {} running, {} waiting, {} failed or unusable", self.running, self.waiting, self.failed);
+        }
+        s
+    }
+}
+
+/// B2 (the fingertips) against B1 (no touch).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct TouchEffect {
+    /// B2's mean score minus B1's.
+    pub difference: f64,
+    /// 95 % Welch interval over seeds (two or more seeds of each).
+    pub ci: Option<(f64, f64)>,
+    /// Seeds of B1 and B2.
+    pub seeds: (usize, usize),
+    /// Whether the interval excludes 0.
+    pub significant: bool,
+    /// In words.
+    pub sentence: String,
+}
+
+/// The headline of one experiment.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Headline {
+    /// Experiment.
+    pub experiment: String,
+    /// Runs done and to come.
+    pub progress: Progress,
+    /// B2 against B1 on the score.
+    pub touch: Option<TouchEffect>,
+    /// B2's convergence speed-up over B1, in words.
+    pub speedup: String,
+    /// The best regions (additive model), in words with their plausible ranks.
+    pub regions: String,
+    /// Whether any two regions differ at the family-wise level.
+    pub regions_significant: bool,
+}
+
+/// A configuration's scores as the headline uses them: the mean over seeds, its 95 %
+/// t-interval (two or more seeds) and the seeds.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Scores {
+    /// Mean score over seeds.
+    pub mean: f64,
+    /// Its 95 % t-interval.
+    pub ci: Option<(f64, f64)>,
+    /// Seeds.
+    pub seeds: usize,
+}
+
+impl Scores {
+    /// Of a configuration's summary.
+    pub fn of(c: &ConfigSummary) -> Scores {
+        Scores { mean: c.score, ci: c.score_ci, seeds: c.runs }
+    }
+
+    /// Of per-seed scores.
+    pub fn from_values(v: &[f64]) -> Scores {
+        let (mean, ci) = stats::mean_ci(v);
+        Scores { mean, ci, seeds: v.len() }
+    }
+
+    /// The variance of the mean (the t-interval's half-width over `t975(n - 1)` is its
+    /// standard error), with two or more seeds.
+    fn var_of_mean(&self) -> Option<f64> {
+        self.ci.filter(|_| self.seeds >= 2).map(|(lo, hi)| ((hi - lo) / 2.0 / stats::t975(self.seeds - 1)).powi(2))
+    }
+}
+
+/// B1 (no touch, or labelled B1) and B2 (labelled B2, or the five fingertips) of an experiment.
+fn baselines(e: &ExperimentReport) -> (Option<&ConfigSummary>, Option<&ConfigSummary>) {
+    let fingertips = TactileConfig::from_names(["FFdis", "MFdis", "RFdis", "LFdis", "THdis"]).ok().map(|c| c.id());
+    let b1 = e.configs.iter().find(|c| c.label == "B1").or_else(|| e.configs.iter().find(|c| c.regions.is_empty()));
+    let b2 = e.configs.iter().find(|c| c.label == "B2").or_else(|| e.configs.iter().find(|c| Some(&c.config) == fingertips.as_ref()));
+    (b1, b2)
+}
+
+/// B2 minus B1 with a 95 % Welch interval when both have two or more seeds.
+pub fn touch_effect(b1: Scores, b2: Scores, score_meaning: &str) -> TouchEffect {
+    let (m1, v1, n1) = (b1.mean, b1.var_of_mean(), b1.seeds);
+    let (m2, v2, n2) = (b2.mean, b2.var_of_mean(), b2.seeds);
+    let d = m2 - m1;
+    let ci = match (v1, v2) {
+        (Some(v1), Some(v2)) => {
+            let df = if v1 + v2 > 0.0 { (v1 + v2).powi(2) / (v1 * v1 / (n1 - 1) as f64 + v2 * v2 / (n2 - 1) as f64) } else { (n1 + n2 - 2) as f64 };
+            let h = stats::t975(df.floor().max(1.0) as usize) * (v1 + v2).sqrt();
+            Some((d - h, d + h))
+        }
+        _ => None,
+    };
+    let significant = ci.is_some_and(|(lo, hi)| lo > 0.0 || hi < 0.0);
+    let sentence = match ci {
+        Some((lo, hi)) => format!(
+            "B2 (fingertips) - B1 (no touch): {d:+.2} [{lo:+.2}, {hi:+.2}] on the score ({score_meaning}; 95 % Welch interval over {n2} and {n1} seeds): {}",
+            if significant { if d > 0.0 { "touch helps at this budget" } else { "touch hurts at this budget" } } else { "not significant at this budget" }
+        ),
+        None => format!(
+            "B2 (fingertips) - B1 (no touch): {d:+.2} on the score ({score_meaning}); not significant at this budget: with {} seed(s) of B2 and {} of B1 there is no interval over seeds, and the difference cannot be told from seed-to-seed variation (add seeds)",
+            n2, n1
+        ),
+    };
+    TouchEffect { difference: d, ci, seeds: (n1, n2), significant, sentence }
+}
+
+/// The speed-up of B2 over B1 in words.
+fn speedup_sentence(b2: Option<&ConfigSummary>, e: &ExperimentReport) -> String {
+    let Some(b2) = b2 else { return "convergence speed-up: no finished B2 run".into() };
+    let Some(s) = &b2.speed else {
+        return match &e.speed_target {
+            None => "convergence speed-up: not available (no finished B1 run, or B1's curve does not rise)".into(),
+            Some(_) => "convergence speed-up: not available for B2 (no curve)".into(),
+        };
+    };
+    let share = e.speed_target.as_ref().map_or(80.0, |t| t.share * 100.0);
+    let verdict = match (s.speedup, s.ci) {
+        (Some(_), Some((lo, _))) if lo > 1.0 => "faster at this budget",
+        (Some(_), Some((_, hi))) if hi < 1.0 => "slower at this budget",
+        (_, Some(_)) => "not significant at this budget",
+        (_, None) => "no interval (not significant at this budget)",
+    };
+    format!("convergence speed-up of B2 over B1 (epochs to {share:.0} % of B1's rise): {} (95 % bootstrap interval, resampling {}): {verdict}", s.display(), s.interval)
+}
+
+/// The best regions in words: the additive model's top `k` with plausible ranks, and whether
+/// the family-wise comparisons separate any two regions.
+fn regions_sentence(e: &ExperimentReport, k: usize) -> (String, bool) {
+    let Some(imp) = &e.importance else {
+        return ("region importance: not available (it needs at least two finished configurations with touch)".into(), false);
+    };
+    let a = &imp.additive;
+    let mut ranked: Vec<_> = a.regions.iter().filter(|r| r.rank.is_some()).collect();
+    ranked.sort_by_key(|r| r.rank);
+    if ranked.is_empty() {
+        return ("region importance: no region effect is estimable with this design".into(), false);
+    }
+    let top: Vec<String> = ranked
+        .iter()
+        .take(k)
+        .map(|r| {
+            let ranks = r.rank_set.map_or(String::new(), |(lo, hi)| if lo == hi { format!(", rank {lo}") } else { format!(", plausible ranks {lo} to {hi}") });
+            let ci = r.ci.map_or(String::new(), |(lo, hi)| format!(" [{lo:+.2}, {hi:+.2}]"));
+            format!("{} ({:+.2}{ci}{ranks})", r.region, r.effect.unwrap_or(f64::NAN))
+        })
+        .collect();
+    let different = a.pairs.iter().filter(|p| p.different).count();
+    let significant = a.family.as_ref().is_some_and(|f| f.any_different);
+    let verdict = match &a.family {
+        Some(f) if f.any_different => format!("{different} of {} pairs of regions differ at a family-wise {:.0} % level", f.pairs, f.level * 100.0),
+        Some(f) => format!("no two regions differ at a family-wise {:.0} % level: the ranking is not significant at this budget", f.level * 100.0),
+        None => "pairs not compared: the ranking is not significant at this budget".into(),
+    };
+    (format!("best regions (additive model, centred effect on the score with its 95 % interval): {}; {verdict}", top.join(", ")), significant)
+}
+
+/// The headline of experiment `e`, with the best `k` regions.
+pub fn of(e: &ExperimentReport, k: usize, score_meaning: &str) -> Headline {
+    let (b1, b2) = baselines(e);
+    let touch = b1.zip(b2).map(|(b1, b2)| touch_effect(Scores::of(b1), Scores::of(b2), score_meaning));
+    let (regions, regions_significant) = regions_sentence(e, k);
+    Headline { experiment: e.name.clone(), progress: Progress::of(e), touch, speedup: speedup_sentence(b2, e), regions, regions_significant }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn touch_effect_is_welch_over_seeds() {
+        let t = touch_effect(Scores::from_values(&[1.0, 1.2, 0.8]), Scores::from_values(&[2.0, 2.3, 1.9, 2.2]), "tail");
+        // By hand: d = 2.1 - 1.0; the variances of the means 0.04 / 3 and 0.1 / 3 / 4.
+        let (v1, v2): (f64, f64) = (0.04 / 3.0, 0.1 / 3.0 / 4.0);
+        let df = (v1 + v2).powi(2) / (v1 * v1 / 2.0 + v2 * v2 / 3.0);
+        let h = stats::t975(df.floor() as usize) * (v1 + v2).sqrt();
+        let (lo, hi) = t.ci.unwrap();
+        assert!((t.difference - 1.1).abs() < 1e-9 && (lo - (1.1 - h)).abs() < 1e-9 && (hi - (1.1 + h)).abs() < 1e-9, "{t:?} {h}");
+        assert!(t.significant && t.sentence.contains("touch helps at this budget"), "{}", t.sentence);
+        let one = touch_effect(Scores::from_values(&[1.0]), Scores::from_values(&[3.0]), "tail");
+        assert!(one.ci.is_none() && !one.significant && one.sentence.contains("not significant at this budget"), "{}", one.sentence);
+        let overlap = touch_effect(Scores::from_values(&[1.0, 3.0]), Scores::from_values(&[1.5, 2.9]), "tail");
+        assert!(!overlap.significant && overlap.sentence.contains("not significant at this budget"), "{}", overlap.sentence);
+    }
+
+    #[test]
+    fn progress_counts_the_runs_to_come() {
+        let p = Progress { planned: 52, used: 30, running: 2, waiting: 20, failed: 0 };
+        assert!(p.in_progress());
+        assert_eq!(p.sentence(), "30 of 52 runs done, 2 running, 20 waiting, 0 failed or unusable");
+        assert_eq!(Progress { planned: 3, used: 3, ..Progress::default() }.sentence(), "3 of 3 runs done");
+    }
+}
