@@ -143,30 +143,47 @@ fn ratio(b1: &[&[f64]], c: &[&[f64]], opts: &SpeedOptions) -> Option<f64> {
     Some(curve::epochs_to_reach(&mean_smoothed(c, opts.window), t.level).map_or(0.0, |e| t.baseline_epochs as f64 / e as f64))
 }
 
-/// A curve resampled by moving blocks of its residuals around a centred moving average of
-/// `window` epochs.
-fn block_resample(c: &[f64], window: usize, rng: &mut SplitMix64) -> Vec<f64> {
-    let n = c.len();
-    let h = window / 2;
-    let trend: Vec<f64> = (0..n)
-        .map(|t| {
-            let (a, b) = (t.saturating_sub(h), (t + h + 1).min(n));
-            c[a..b].iter().sum::<f64>() / (b - a) as f64
-        })
-        .collect();
-    let resid: Vec<f64> = c.iter().zip(&trend).map(|(x, m)| x - m).collect();
-    let block = window.clamp(1, n);
-    let mut out = Vec::with_capacity(n);
-    while out.len() < n {
-        let s = rng.below(n - block + 1);
-        for r in &resid[s..s + block] {
-            if out.len() == n {
-                break;
-            }
-            out.push(trend[out.len()] + r);
+/// A curve split into a centred moving average of `window` epochs and the residuals around it,
+/// for the moving-block bootstrap.
+struct Decomposed {
+    trend: Vec<f64>,
+    resid: Vec<f64>,
+    block: usize,
+}
+
+impl Decomposed {
+    fn of(c: &[f64], window: usize) -> Decomposed {
+        let n = c.len();
+        let h = window / 2;
+        let mut prefix = vec![0.0; n + 1];
+        for (i, x) in c.iter().enumerate() {
+            prefix[i + 1] = prefix[i] + x;
         }
+        let trend: Vec<f64> = (0..n)
+            .map(|t| {
+                let (a, b) = (t.saturating_sub(h), (t + h + 1).min(n));
+                (prefix[b] - prefix[a]) / (b - a) as f64
+            })
+            .collect();
+        let resid = c.iter().zip(&trend).map(|(x, m)| x - m).collect();
+        Decomposed { trend, resid, block: window.clamp(1, n.max(1)) }
     }
-    out
+
+    /// The trend plus residuals drawn in blocks of `window` consecutive epochs.
+    fn resample(&self, rng: &mut SplitMix64) -> Vec<f64> {
+        let n = self.trend.len();
+        let mut out = Vec::with_capacity(n);
+        while out.len() < n {
+            let s = rng.below(n - self.block + 1);
+            for r in &self.resid[s..s + self.block] {
+                if out.len() == n {
+                    break;
+                }
+                out.push(self.trend[out.len()] + r);
+            }
+        }
+        out
+    }
 }
 
 /// The speed-up of the configuration with raw curves `c` (one per seed) against B1's `b1`, with
@@ -181,11 +198,13 @@ pub fn speedup(b1: &[&[f64]], c: &[&[f64]], opts: &SpeedOptions) -> Option<Speed
     let seeds = b1.len() >= 2 && c.len() >= 2;
     let mut rng = SplitMix64::new(opts.seed ^ 0x0073_7065_6564);
     let mut draws = Vec::with_capacity(opts.bootstrap);
+    let (db, dc): (Vec<Decomposed>, Vec<Decomposed>) =
+        if seeds { (Vec::new(), Vec::new()) } else { (b1.iter().map(|x| Decomposed::of(x, opts.window)).collect(), c.iter().map(|x| Decomposed::of(x, opts.window)).collect()) };
     for _ in 0..opts.bootstrap {
         let (rb, rc): (Vec<Vec<f64>>, Vec<Vec<f64>>) = if seeds {
             ((0..b1.len()).map(|_| b1[rng.below(b1.len())].to_vec()).collect(), (0..c.len()).map(|_| c[rng.below(c.len())].to_vec()).collect())
         } else {
-            (b1.iter().map(|x| block_resample(x, opts.window, &mut rng)).collect(), c.iter().map(|x| block_resample(x, opts.window, &mut rng)).collect())
+            (db.iter().map(|d| d.resample(&mut rng)).collect(), dc.iter().map(|d| d.resample(&mut rng)).collect())
         };
         let (rb, rc): (Vec<&[f64]>, Vec<&[f64]>) = (rb.iter().map(Vec::as_slice).collect(), rc.iter().map(Vec::as_slice).collect());
         if let Some(r) = ratio(&rb, &rc, opts) {
@@ -592,5 +611,18 @@ mod tests {
         assert!(i.p_value.unwrap() < 0.05, "{i:?}");
         let text = crate::report::interaction_sentence(&rep.interactions[0]);
         assert!(text.contains("permutation p = 0.010"), "{text}");
+    }
+
+    /// The cost of the speed-up's interval at the study's size (run with `--ignored --nocapture`).
+    #[test]
+    #[ignore]
+    fn speedup_cost() {
+        let b1 = rise(3000, 10.0, 600.0);
+        let t0 = std::time::Instant::now();
+        for i in 0..40 {
+            let c = rise(3000, 10.0, 200.0 + f64::from(i));
+            assert!(speedup(&[&b1], &[&c], &SpeedOptions::default()).and_then(|s| s.ci).is_some());
+        }
+        eprintln!("speed-up with its interval for 40 configurations x 3000 epochs, one seed, 1000 replicates: {:.2} s", t0.elapsed().as_secs_f64());
     }
 }
