@@ -226,7 +226,12 @@ fn sweep_figures(env: &PyEnv, cores: usize, quick: bool) -> Result<SweepFigures>
     eprintln!("tactile bench: sweep: {short_runs} fake runs of 1 epoch on {cores} workers");
     let short = Sweep { runs: short_runs, epochs: 1, budget: "num_envs = 1\ncheckpoint_every = 1", jobs: cores }.run(&work.0.join("short"), fake(0.0))?;
     eprintln!("tactile bench: sweep: {cores} fake runs of {long_run_epochs} epochs");
-    let long = Sweep { runs: cores, epochs: long_run_epochs, budget: "num_envs = 1\ncheckpoint_every = 10", jobs: cores }.run(&work.0.join("long"), fake(0.0))?;
+    // The index takes a run's progress every PROGRESS_EVERY and at checkpoints: a checkpoint
+    // every that many of the quickstart's epochs gives the fake runs as many index writes.
+    let epoch_s = quickstart_run_minutes * 60.0 / long_run_epochs.max(1) as f64;
+    let writes_every = ((tactile_runner::PROGRESS_EVERY.as_secs_f64() / epoch_s).floor() as u64).clamp(1, long_run_epochs.max(1));
+    let long_budget = format!("num_envs = 1\ncheckpoint_every = {writes_every}");
+    let long = Sweep { runs: cores, epochs: long_run_epochs, budget: &long_budget, jobs: cores }.run(&work.0.join("long"), fake(LONG_EPOCH_S))?;
     eprintln!("tactile bench: sweep: {cores} fake runs that say nothing for {:.0} s", window_s + WAIT_SETTLE_S + 2.0);
     let cpu_per_s_waiting = waiting_cpu(&work.0.join("waiting"), fake(window_s + WAIT_SETTLE_S + 2.0), cores, window_s)?;
     let scaling = if quick { None } else { Some(scaling(env, cores, &work.0)?) };
@@ -250,6 +255,11 @@ fn sweep_figures(env: &PyEnv, cores: usize, quick: bool) -> Result<SweepFigures>
         scaling,
     })
 }
+
+/// Seconds per epoch of the fake runs of the quickstart's epochs: long enough that every epoch's
+/// line wakes the orchestrator on its own, as a real run's do (with no pause the lines arrive in
+/// bursts and one wake-up handles many, which measured a quarter of the cost).
+const LONG_EPOCH_S: f64 = 0.02;
 
 /// Seconds between a waiting measurement's start and its sampling window: the store, the plan and
 /// the workers' start (a Python interpreter each, slower on a busy machine) are not waiting.

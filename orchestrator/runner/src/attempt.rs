@@ -3,12 +3,21 @@
 //! what the observer is told are written here once; a backend only says how its attempt ended.
 
 use crate::{worker, Observer, SweepEvent, SweepOutcome};
+use std::time::{Duration, Instant};
 use tactile_core::protocol::{self, WorkerEvent, EXIT_BAD_INPUT, EXIT_INTERRUPTED};
 use tactile_store::index::Index;
 use tactile_store::{AttemptOutcome, RunPaths, RunStatus, Store, StoreError};
 
 /// Bytes of a worker's stderr kept in the index when an attempt does not finish its run.
 const STDERR_TAIL: u64 = 4000;
+
+/// The index takes a run's progress at most this often (and at every checkpoint and at the
+/// attempt's end): each write is a committed, synced transaction, and a worker reports every
+/// epoch. The observer still hears every epoch.
+pub const PROGRESS_EVERY: Duration = Duration::from_secs(10);
+
+/// A progress report not yet in the index: epoch, env steps, consecutive successes, steps/s.
+type Progress = (u64, u64, f64, f64);
 
 /// An attempt being watched.
 #[derive(Debug)]
@@ -25,6 +34,10 @@ pub(crate) struct Attempt {
     error_message: Option<String>,
     /// The worker said `finished`.
     finished_seen: bool,
+    /// When the index last took this attempt's progress.
+    progress_written: Option<Instant>,
+    /// The newest progress the index has not taken yet.
+    progress_pending: Option<Progress>,
 }
 
 /// What happens to a run whose attempt stopped after a checkpoint.
@@ -73,7 +86,16 @@ pub(crate) enum Next {
 impl Attempt {
     /// Attempt `attempt` of `run_id`, whose budget is `epochs`, in `run`.
     pub fn new(run_id: String, attempt: i64, epochs: u64, run: RunPaths) -> Attempt {
-        Attempt { run_id, attempt, epochs, run, error_message: None, finished_seen: false }
+        Attempt { run_id, attempt, epochs, run, error_message: None, finished_seen: false, progress_written: None, progress_pending: None }
+    }
+
+    /// Put the newest progress into the index now, if it has not taken it.
+    fn flush_progress(&mut self, index: &Index) -> Result<(), StoreError> {
+        if let Some((epoch, env_steps, cs, steps_per_s)) = self.progress_pending.take() {
+            index.progress(&self.run_id, epoch, env_steps, cs, steps_per_s)?;
+            self.progress_written = Some(Instant::now());
+        }
+        Ok(())
     }
 
     /// One protocol line of the worker: progress goes into the index, events to the observer,
@@ -85,12 +107,19 @@ impl Attempt {
                 observer.event(&SweepEvent::Started { run_id, attempt: self.attempt, resumed_from_epoch: Some(resumed_from_epoch) });
             }
             Ok(WorkerEvent::Epoch { epoch, env_steps, steps_per_s, consecutive_successes, .. }) => {
-                index.progress(&run_id, epoch, env_steps, consecutive_successes, steps_per_s)?;
+                self.progress_pending = Some((epoch, env_steps, consecutive_successes, steps_per_s));
+                if self.progress_written.is_none_or(|t| t.elapsed() >= PROGRESS_EVERY) || epoch >= self.epochs {
+                    self.flush_progress(index)?;
+                }
                 observer.event(&SweepEvent::Progress { run_id, epoch, epochs: self.epochs, steps_per_s, consecutive_successes });
             }
-            Ok(WorkerEvent::Finished { .. }) => self.finished_seen = true,
+            Ok(WorkerEvent::Finished { .. }) => {
+                self.finished_seen = true;
+                self.flush_progress(index)?;
+            }
             Ok(WorkerEvent::Error { message, .. }) => self.error_message = Some(message),
-            Ok(WorkerEvent::Checkpoint { .. } | WorkerEvent::Episode { .. }) => {}
+            Ok(WorkerEvent::Checkpoint { .. }) => self.flush_progress(index)?,
+            Ok(WorkerEvent::Episode { .. }) => {}
             Err(e) => observer.event(&SweepEvent::Warning { run_id, message: e.to_string() }),
         }
         Ok(())
@@ -129,7 +158,7 @@ impl Attempt {
     /// finishes the run whatever `ending` says (it is only asked for when there is none). A
     /// failure is retried until the run has `max_attempts` failed attempts, bad input never.
     pub fn end(
-        self,
+        mut self,
         store: &Store,
         code: Option<i32>,
         ending: impl FnOnce(&Attempt) -> Ending,
@@ -138,6 +167,7 @@ impl Attempt {
         observer: &mut dyn Observer,
     ) -> Result<Next, StoreError> {
         let index = store.index();
+        self.flush_progress(index)?;
         let run_id = self.run_id.clone();
         if let Some(result) = store.read_result(&run_id) {
             index.end_attempt(&run_id, self.attempt, AttemptOutcome::Finished, code, None, None)?;
@@ -239,6 +269,28 @@ mod tests {
 
     fn crash() -> Ending {
         Ending::Failed { kind: AttemptOutcome::Crashed, message: "exit code 1: boom".into() }
+    }
+
+    #[test]
+    fn progress_reaches_the_index_at_most_every_few_seconds_and_at_checkpoints_and_the_end() {
+        let (_dir, mut store, id) = store();
+        store.index_mut().start_attempt(&id, 1, 1).unwrap();
+        let mut a = Attempt::new(id.clone(), 1, 100, store.paths().run(&id));
+        let mut said = Said::default();
+        let epoch = |n: u64| protocol::encode(&WorkerEvent::Epoch { epoch: n, env_steps: n * 32, steps_per_s: 100.0, consecutive_successes: 0.5, episode_return: None });
+        let done = |store: &Store| store.index().run(&id).unwrap().unwrap().epochs_done;
+        for n in 1..=5 {
+            a.line(store.index(), &epoch(n), &mut said).unwrap();
+        }
+        assert_eq!(done(&store), 1, "the first epoch is written, the next ones within {PROGRESS_EVERY:?} wait");
+        assert_eq!(said.0.iter().filter(|l| l.starts_with("Progress")).count(), 5, "the observer hears every epoch");
+        a.line(store.index(), &protocol::encode(&WorkerEvent::Checkpoint { epoch: 5, path: "checkpoints/epoch-00005.pt".into() }), &mut said).unwrap();
+        assert_eq!(done(&store), 5, "a checkpoint writes the newest progress");
+        a.line(store.index(), &epoch(6), &mut said).unwrap();
+        assert_eq!(done(&store), 5);
+        let mut outcome = SweepOutcome::default();
+        a.end(&store, Some(1), |_| crash(), 2, &mut outcome, &mut said).unwrap();
+        assert_eq!(done(&store), 6, "the attempt's end writes it");
     }
 
     #[test]

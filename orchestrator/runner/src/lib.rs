@@ -12,6 +12,7 @@ pub mod slurm;
 pub mod sys;
 pub mod worker;
 
+pub use attempt::PROGRESS_EVERY;
 pub use local::{LocalBackend, LocalOptions};
 pub use slurm::{SlurmBackend, SlurmOptions};
 
