@@ -241,3 +241,33 @@ fn missing_metrics_are_reported_and_short_curves_flagged() {
     assert_eq!(flagged[0]["flags"][0]["flag"], "shorter_than_window");
     assert!(String::from_utf8_lossy(&out.stderr).contains("short curve, 30 epochs, fewer than the 50-epoch smoothing window"), "{}", text(&out));
 }
+
+#[test]
+fn importance_csv_with_two_objects_tests_whether_importance_depends_on_the_object() {
+    const NAMES: [&str; 19] = ["FFdis", "FFmid", "FFprox", "FFpalm", "MFdis", "MFmid", "MFprox", "MFpalm", "RFdis", "RFmid", "RFprox", "RFpalm", "LFdis", "LFmid", "LFprox", "LFpalm", "THdis", "THprox", "THpalm"];
+    // 57 five-region configurations (five regions spaced 1, 2 or 3 apart around the catalog), the
+    // same on both objects; the golf ball's region effects are the tennis ball's reversed.
+    let mut csv = String::from("config,object,seed,score\n");
+    for stride in 1..=3 {
+        for start in 0..19 {
+            let regions: Vec<usize> = (0..5).map(|j| (start + j * stride) % 19).collect();
+            let config = regions.iter().map(|r| NAMES[*r]).collect::<Vec<_>>().join("+");
+            let noise = ((start * 7 + stride * 3) % 5) as f64 * 0.05;
+            let tennis: f64 = regions.iter().map(|r| *r as f64 * 0.3).sum::<f64>() + noise;
+            let golf: f64 = regions.iter().map(|r| (18 - r) as f64 * 0.3).sum::<f64>() + 2.0 - noise;
+            csv.push_str(&format!("{config},tennis,0,{tennis}\n{config},golf,0,{golf}\n"));
+        }
+    }
+    let dir = tempfile::tempdir().expect("tmp");
+    let p = dir.path().join("two.csv");
+    std::fs::write(&p, csv).expect("csv");
+    let out = tactile().args(["importance", "--json", "--bootstrap", "99"]).arg(&p).output().expect("importance");
+    assert!(out.status.success(), "{}", text(&out));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("json");
+    let i = &v["interaction"];
+    assert_eq!(i["objects"], serde_json::json!(["golf", "tennis"]), "{i}");
+    assert_eq!(i["configs_used"], 57);
+    assert!(i["p_value"].as_f64().expect("p") < 0.05, "opposite effects: {i}");
+    let out = tactile().args(["importance", "--bootstrap", "99"]).arg(&p).output().expect("importance");
+    assert!(String::from_utf8_lossy(&out.stdout).contains("does importance depend on the object? 2 objects, 57 shared configurations: permutation p = 0.010"), "{}", text(&out));
+}
