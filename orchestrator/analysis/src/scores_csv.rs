@@ -3,7 +3,8 @@
 //!
 //! The header names the columns (any order, case-insensitive): `config` (or `configuration`,
 //! `regions`), `object` (optional, default `-`), `seed` (optional, default the row number) and
-//! `score`. A configuration is region or group names separated by `+`, `;`, `|` or spaces
+//! `score`, and optionally `epochs` (the run's curve length) and `planned_epochs` (its budget),
+//! which flag runs whose curves are short ([`short_runs`]). A configuration is region or group names separated by `+`, `;`, `|` or spaces
 //! (commas inside double quotes too); empty or `none` is no touch.
 
 use crate::importance::Observation;
@@ -19,6 +20,25 @@ pub struct ScoreRow {
     pub object: String,
     /// The run.
     pub obs: Observation,
+    /// Epochs its curve has (`epochs` column).
+    pub epochs: Option<u64>,
+    /// Epochs it was planned for (`planned_epochs` column).
+    pub planned: Option<u64>,
+}
+
+/// The rows whose curves are shorter than the smoothing `window` or than their planned epochs,
+/// as warnings that name the line (`scores.csv:3: FFdis+THdis (tennis) seed 0: 30 of 200 planned
+/// epochs`).
+pub fn short_runs(name: &str, rows: &[ScoreRow], window: usize) -> Vec<String> {
+    rows.iter()
+        .filter_map(|r| {
+            let flags = crate::curve::flags(usize::try_from(r.epochs?).unwrap_or(usize::MAX), r.planned.unwrap_or(0), window);
+            (!flags.is_empty()).then(|| {
+                let what: Vec<String> = flags.iter().map(ToString::to_string).collect();
+                format!("{name}:{}: {} ({}) seed {}: {}", r.line, r.obs.config, r.object, r.obs.seed, what.join("; "))
+            })
+        })
+        .collect()
 }
 
 fn split_csv_line(line: &str) -> Vec<String> {
@@ -69,6 +89,14 @@ pub fn parse(name: &str, text: &str) -> Result<Vec<ScoreRow>, String> {
     };
     let oi = find(&["object"]);
     let seedi = find(&["seed"]);
+    let epochsi = find(&["epochs"]);
+    let plannedi = find(&["planned_epochs", "planned"]);
+    let count = |j: Option<usize>, cells: &[String], n: usize, what: &str| -> Result<Option<u64>, String> {
+        match j {
+            Some(j) if !cells[j].is_empty() => cells[j].parse().map(Some).map_err(|_| format!("{name}:{n}: {what} `{}` is not a non-negative integer", cells[j])),
+            _ => Ok(None),
+        }
+    };
     let mut out = Vec::new();
     for (i, line) in lines {
         let n = i + 1;
@@ -86,7 +114,9 @@ pub fn parse(name: &str, text: &str) -> Result<Vec<ScoreRow>, String> {
             None => n as u64,
         };
         let object = oi.map_or_else(|| "-".to_string(), |j| cells[j].clone());
-        out.push(ScoreRow { line: n, object, obs: Observation { config, seed, score } });
+        let epochs = count(epochsi, &cells, n, "epochs")?;
+        let planned = count(plannedi, &cells, n, "planned_epochs")?;
+        out.push(ScoreRow { line: n, object, obs: Observation { config, seed, score }, epochs, planned });
     }
     if out.is_empty() {
         return Err(format!("{name}: no rows after the header"));
@@ -111,5 +141,15 @@ mod tests {
         let e = parse("s.csv", "config,score\nTHdis,abc\n").expect_err("an error");
         assert!(e.contains("s.csv:2: score `abc`"), "{e}");
         assert!(parse("s.csv", "regions\nTHdis\n").expect_err("an error").contains("no `score` column"));
+        assert!(parse("s.csv", "config,score\nTHdis,\n").expect_err("a missing score").contains("s.csv:2: score `` is not a number"), "a missing score is not a 0");
+    }
+
+    #[test]
+    fn short_curves_in_a_csv_are_flagged_with_their_line() {
+        let t = "config,object,seed,score,epochs,planned_epochs\nTHdis+FFdis,tennis,0,12.5,200,200\nTHdis+MFdis,tennis,0,9,30,200\nTHdis,tennis,1,9,,\n";
+        let rows = parse("s.csv", t).expect("parses");
+        assert_eq!((rows[1].epochs, rows[1].planned, rows[2].epochs), (Some(30), Some(200), None));
+        assert_eq!(short_runs("s.csv", &rows, 50), vec!["s.csv:3: MFdis+THdis (tennis) seed 0: 30 epochs, fewer than the 50-epoch smoothing window; 30 of 200 planned epochs".to_string()]);
+        assert!(parse("s.csv", "config,score,epochs\nTHdis,1,many\n").expect_err("an error").contains("s.csv:2: epochs `many`"));
     }
 }
