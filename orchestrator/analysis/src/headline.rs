@@ -177,7 +177,7 @@ fn speedup_sentence(b2: Option<&ConfigSummary>, e: &ExperimentReport) -> String 
         (_, Some(_)) => "not significant at this budget",
         (_, None) => "no interval (not significant at this budget)",
     };
-    format!("convergence speed-up of B2 over B1 (epochs to {share:.0} % of B1's rise): {} (95 % bootstrap interval, resampling {}): {verdict}", s.display(), s.interval)
+    format!("convergence speed-up of B2 over B1 (epochs to {share:.0} % of B1's rise): {} (95 % bootstrap interval; {}): {verdict}", s.display(), s.interval)
 }
 
 /// The best regions in words: the additive model's top `k` with plausible ranks, and whether
@@ -206,7 +206,7 @@ fn regions_sentence(e: &ExperimentReport, k: usize) -> (String, bool) {
     let verdict = match &a.family {
         Some(f) if f.any_different => format!("{different} of {} pairs of regions differ at a family-wise {:.0} % level", f.pairs, f.level * 100.0),
         Some(f) => format!("no two regions differ at a family-wise {:.0} % level: the ranking is not significant at this budget", f.level * 100.0),
-        None => "pairs not compared: the ranking is not significant at this budget".into(),
+        None => format!("pairs of regions not compared ({}): the ranking is not significant at this budget", a.intervals),
     };
     (format!("best regions (additive model, centred effect on the score with its 95 % interval): {}; {verdict}", top.join(", ")), significant)
 }

@@ -225,7 +225,7 @@ a{color:var(--accent)}
 .status.warn{background:#fdecea;border-color:#e0a39a}
 nav.toc{font-size:14px;color:var(--muted);margin-bottom:8px}
 nav.toc a{text-decoration:none}
-.card{display:grid;grid-template-columns:minmax(0,1fr) minmax(0,380px);gap:22px;align-items:start;border:1px solid var(--line);border-radius:10px;padding:14px 20px;margin:16px 0;background:#fff;box-shadow:0 1px 2px rgba(0,0,0,.04)}
+.card{display:grid;grid-template-columns:minmax(0,1fr) minmax(0,440px);gap:22px;align-items:start;border:1px solid var(--line);border-radius:10px;padding:14px 20px;margin:16px 0;background:#fff;box-shadow:0 1px 2px rgba(0,0,0,.04)}
 .card h3{margin-top:6px}
 .card ul{padding-left:20px;margin:6px 0}
 .card li{margin:6px 0}
