@@ -595,12 +595,15 @@ pub struct HandImage {
 /// same figure as PNG (the image drawn first, then the rest of the SVG over it).
 pub fn hand_image(m: &HandImage) -> Result<(String, Vec<u8>), PlotError> {
     let (iw, ih) = (m.size.0 as f64, m.size.1 as f64);
-    let (x0, y0) = (20.0, 48.0);
     let w = iw + 40.0;
+    let title = wrap(&m.title, ((w / 9.5) as usize).max(20));
+    let (x0, y0) = (20.0, 28.0 + 20.0 * title.len() as f64);
     let h = y0 + ih + if m.with_bar { 80.0 } else { 16.0 };
     let overlay = |with_image: bool| {
         let mut s = Svg::new(w, h);
-        s.text_full(w / 2.0, 26.0, 15.0, Anchor::Middle, INK, true, false, &m.title);
+        for (i, line) in title.iter().enumerate() {
+            s.text_full(w / 2.0, 26.0 + 20.0 * i as f64, 15.0, Anchor::Middle, INK, true, false, line);
+        }
         if with_image {
             let _ = writeln!(s.body, "<image x=\"{x0}\" y=\"{y0}\" width=\"{iw}\" height=\"{ih}\" href=\"data:image/png;base64,{}\"/>", base64(&m.png));
         }
