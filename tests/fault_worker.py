@@ -145,7 +145,9 @@ def main():
             name = save_checkpoint(ckpt_dir, state)
             emit("checkpoint", epoch=e, path=f"checkpoints/{name}")
 
-    score = sum(state["curve"]) / len(state["curve"])
+    # The core's default score (`tail`): the mean over the last quarter of the epochs.
+    tail = state["curve"][-max(1, int(len(state["curve"]) * 0.25 + 0.5)) :]
+    score = sum(tail) / len(tail)
     result = {
         "schema_version": 1,
         "run_id": spec["run_id"],
@@ -156,6 +158,7 @@ def main():
         "env_steps": epochs * 16,
         "wall_s": 0.0,
         "score": score,
+        "score_kind": "tail",
         "smoothing_window": 50,
         "final_consecutive_successes": state["curve"][-1],
         "smoothed_final": state["curve"][-1],

@@ -232,6 +232,21 @@ fn missing_metrics_are_reported_and_short_curves_flagged() {
     assert!(out.status.success(), "{}", text(&out));
     let json: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(store.join("report/report.json")).expect("json")).expect("parses");
     let e = &json["experiments"][0];
+    // The holed run's curve is not used; its result.json (of the default score) stands in for it,
+    // with the hole named.
+    assert_eq!(e["missing"].as_array().expect("missing").len(), 0, "{e}");
+    let notes: Vec<&str> = e["notes"].as_array().expect("notes").iter().filter_map(|n| n.as_str()).collect();
+    let note = notes.iter().find(|n| n.contains("no readable metrics.jsonl")).unwrap_or_else(|| panic!("{notes:?}"));
+    assert!(note.contains("line 10 (epoch 10)") && note.contains("not read as 0"), "{note}");
+    // Without a result.json score of that kind the run is missing, with the same reason.
+    let result = holed.join("result.json");
+    let mut r: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&result).expect("result")).expect("json");
+    r["score_kind"] = "mean".into();
+    std::fs::write(&result, r.to_string()).expect("write");
+    let out = tactile().args(["report", "--no-mujoco", "--bootstrap", "20"]).arg(&store).output().expect("report");
+    assert!(out.status.success(), "{}", text(&out));
+    let json: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(store.join("report/report.json")).expect("json")).expect("parses");
+    let e = &json["experiments"][0];
     let missing = e["missing"].as_array().expect("missing");
     assert_eq!(missing.len(), 1, "{missing:?}");
     let reason = missing[0]["reason"].as_str().expect("reason");
