@@ -104,3 +104,11 @@ def test_mean_forces_of_a_run_come_from_its_episodes(tmp_path: Path) -> None:
     assert job["range"][1] == pytest.approx(max(forces["FFdis"], forces["THdis"]))
     with pytest.raises(ValueError, match="no recorded episodes"):
         handpaint.mean_forces(tmp_path)
+    # As a job of `tactile report`: the render and, beside it, the scale in newtons.
+    try:
+        handpaint.run_jobs([{"run": str(run), "out": str(tmp_path / "forces.png")}])
+    except RuntimeError as e:  # no OpenGL context on this machine
+        pytest.skip(f"offscreen rendering unavailable ({e}); install OSMesa: apt-get install libosmesa6")
+    side = json.loads((tmp_path / "forces.png.json").read_text())
+    assert side["range"] == pytest.approx([0.0, job["range"][1]]) and "newton" not in side["scale"] and "(N)" in side["scale"]
+    assert side["values"]["RFmid"] is None and side["values"]["FFdis"] is not None
