@@ -363,8 +363,11 @@ fn region_estimates(model: &Model, reps: Option<&Replicates>, ranking: &[usize],
         .collect()
 }
 
+/// Two regions by name.
+type NamePair = (String, String);
+
 /// The pairs not found different, and the neighbours in the ranking among them.
-fn not_different(pairs: &[PairComparison], ranking: &[usize]) -> (Vec<(String, String)>, Vec<(String, String)>) {
+fn not_different(pairs: &[PairComparison], ranking: &[usize]) -> (Vec<NamePair>, Vec<NamePair>) {
     let names: Vec<&str> = regions::names().collect();
     let all: Vec<(String, String)> = pairs.iter().filter(|p| !p.different).map(|p| (p.a.clone(), p.b.clone())).collect();
     let adjacent = ranking.windows(2).map(|w| (names[w[0]].to_string(), names[w[1]].to_string())).filter(|p| all.contains(p)).collect();

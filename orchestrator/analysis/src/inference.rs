@@ -42,7 +42,7 @@ pub(crate) fn why_no_intervals(model: &Model, count: usize) -> Option<String> {
     }
     let m = stats::mean(&model.means);
     let spread = model.means.iter().map(|y| (y - m).powi(2)).sum::<f64>() / model.means.len().max(1) as f64;
-    if !(model.phi > 1e-20 * spread.max(f64::MIN_POSITIVE)) {
+    if model.phi.is_nan() || model.phi <= 1e-20 * spread.max(f64::MIN_POSITIVE) {
         return Some("the configurations fit the additive model exactly (no residual variation): no intervals".into());
     }
     None

@@ -577,14 +577,18 @@ impl Tally {
     }
 }
 
+/// How a candidate configuration ranks, smaller first: whether it unbalances the regions, how
+/// often its regions were seen, how often its pairs were, and a random tie-break.
+type Rank = (bool, usize, usize, u64);
+
 /// Above this many k-subsets of the pool, each configuration is chosen among this many drawn
 /// at random instead of among all.
 const EXHAUSTIVE_LIMIT: usize = 50_000;
 
 /// The best unused configuration of `fixed` plus one of `options` (subsets of the pool):
 /// least-seen regions first, then least-seen pairs, then at random.
-fn best_of<'a>(options: impl Iterator<Item = &'a [usize]>, fixed: TactileConfig, tally: &Tally, rng: &mut SplitMix64) -> Option<((bool, usize, usize, u64), Vec<usize>)> {
-    let mut best: Option<((bool, usize, usize, u64), &[usize])> = None;
+fn best_of<'a>(options: impl Iterator<Item = &'a [usize]>, fixed: TactileConfig, tally: &Tally, rng: &mut SplitMix64) -> Option<(Rank, Vec<usize>)> {
+    let mut best: Option<(Rank, &[usize])> = None;
     for s in options {
         let (off, p, r) = tally.cost(s);
         let key = (off, r, p, rng.next_u64());
@@ -641,7 +645,7 @@ fn pair_balanced(p: &SubsetsParams, fixed: TactileConfig, kind: &str) -> Result<
 
 /// A family as a configuration of `k`: its best `k` members, or all of them completed by the
 /// best other regions of the pool (with its cost); `None` when every such configuration is taken.
-fn family_config(family: &[usize], p: &SubsetsParams, fixed: TactileConfig, tally: &Tally, rng: &mut SplitMix64) -> Option<((bool, usize, usize, u64), Vec<usize>)> {
+fn family_config(family: &[usize], p: &SubsetsParams, fixed: TactileConfig, tally: &Tally, rng: &mut SplitMix64) -> Option<(Rank, Vec<usize>)> {
     if family.len() >= p.k {
         return best_of(all_subsets(family, p.k).iter().map(Vec::as_slice), fixed, tally, rng);
     }
