@@ -74,7 +74,7 @@ pub fn tail_len(n: usize) -> usize {
 }
 
 /// Trailing moving average; the window is clipped at the start (the first value is the first
-/// point), as in the worker's `metrics.moving_average`.
+/// point). The worker uses this one through the native module.
 pub fn moving_average(curve: &[f64], window: usize) -> Vec<f64> {
     let window = window.max(1);
     let mut out = Vec::with_capacity(curve.len());
