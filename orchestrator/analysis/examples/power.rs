@@ -150,8 +150,9 @@ fn uniform_table(sims: usize) {
 
 /// Shortfall within which a top 5 counts as found, in successes of summed effect.
 const TOLERANCE: f64 = 0.5;
-/// The grid of runs of the adaptive comparison.
-const ADAPTIVE_GRID: [usize; 22] = [24, 32, 40, 48, 56, 64, 80, 96, 112, 128, 160, 192, 224, 256, 320, 384, 448, 512, 640, 768, 1024, 1216];
+/// The grid of runs of the adaptive comparison, the same for both designs: every batch of 8 up
+/// to 128 runs, every 16 up to 512.
+const ADAPTIVE_GRID: [usize; 44] = [24, 32, 40, 48, 56, 64, 72, 80, 88, 96, 104, 112, 120, 128, 144, 160, 176, 192, 208, 224, 240, 256, 272, 288, 304, 320, 336, 352, 368, 384, 400, 416, 432, 448, 464, 480, 496, 512, 576, 640, 768, 896, 1024, 1216];
 
 /// The adaptive design's parameters in the comparison (a plan's `kind = "adaptive"`, `k = 5`,
 /// `tolerance = 0.5`, defaults otherwise).
