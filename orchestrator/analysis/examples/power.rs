@@ -32,44 +32,13 @@ use tactile_core::rng::SplitMix64;
 use tactile_core::regions::REGION_COUNT;
 use tactile_core::TactileConfig;
 
-const MEAN_SCORE: f64 = 25.0;
-const SPREAD: f64 = 0.184;
 const K: usize = 5;
 const TARGET: f64 = 0.9;
 
-fn scaled(shape: [f64; REGION_COUNT]) -> [f64; REGION_COUNT] {
-    // Study means: m_r = M + (1 - c)(beta_r - mean beta), c = (k-1)/(n-1). Choose the scale so
-    // that (max m - min m) / min m = SPREAD.
-    let mean = shape.iter().sum::<f64>() / REGION_COUNT as f64;
-    let min_d = shape.iter().map(|s| s - mean).fold(f64::INFINITY, f64::min);
-    let range = shape.iter().fold(f64::NEG_INFINITY, |a, b| a.max(*b)) - shape.iter().fold(f64::INFINITY, |a, b| a.min(*b));
-    let c = (K - 1) as f64 / (REGION_COUNT - 1) as f64;
-    let u = SPREAD * MEAN_SCORE / (range - SPREAD * min_d);
-    let s = u / (1.0 - c);
-    std::array::from_fn(|r| (shape[r] - mean) * s)
-}
-
-fn top5(v: &[f64; REGION_COUNT]) -> Vec<usize> {
-    let mut idx: Vec<usize> = (0..REGION_COUNT).filter(|r| v[*r].is_finite()).collect();
-    idx.sort_by(|a, b| v[*b].total_cmp(&v[*a]));
-    idx.truncate(5);
-    idx.sort();
-    idx
-}
-
+/// The balanced (pair-balanced `subsets`) design of `count` configurations of `K` regions.
 fn balanced(count: usize) -> Vec<TactileConfig> {
     let t: toml::Table = format!("kind = 'subsets'\nk = {K}\ncount = {count}\nseed = 0").parse().expect("toml");
     generate(&DesignConfig::from_table(t).expect("design")).expect("generate").into_iter().map(|c| c.config).collect()
-}
-
-fn random(count: usize, rng: &mut SplitMix64) -> Vec<TactileConfig> {
-    (0..count)
-        .map(|_| {
-            let mut idx: Vec<usize> = (0..REGION_COUNT).collect();
-            rng.shuffle(&mut idx);
-            TactileConfig::from_indices(idx.into_iter().take(K))
-        })
-        .collect()
 }
 
 fn main() {
@@ -85,20 +54,16 @@ fn main() {
 }
 
 fn uniform_table(sims: usize) {
-    let study_shape = [0.612, 0.0, 0.693, 0.484, 0.610, 0.106, 0.351, 0.833, 0.882, 0.047, 0.471, 0.568, 0.643, 0.672, 0.197, 0.676, 0.813, 0.391, 1.0];
-    let even: [f64; REGION_COUNT] = std::array::from_fn(|r| ((r * 7) % REGION_COUNT) as f64 / (REGION_COUNT - 1) as f64);
     let grid: Vec<usize> = [38, 57, 76, 114, 152, 228, 304, 456, 608, 912, 1216, 1824, 2432, 3648, 4864, 7296, 9728].to_vec();
     println!("power benchmark: {sims} simulated sweeps per point; P = probability that the estimated top 5 is exactly the true top 5");
-    println!("effects scaled so the study's estimator spans {:.1} % of its minimum around a mean score of {MEAN_SCORE}", SPREAD * 100.0);
+    println!("effects scaled so the study's estimator spans {:.1} % of its minimum around a mean score of {}", simulate::STUDY_SPREAD * 100.0, simulate::MEAN_SCORE);
     println!();
     println!("{:<7} {:<9} {:>7} {:>14} {:>14}   P(study) / P(additive) along the grid", "effects", "design", "noise", "study: runs", "additive: runs");
-    for (pname, shape) in [("study", study_shape), ("even", even)] {
-        let beta = scaled(shape);
-        let truth = top5(&beta);
+    for (pname, shape) in [("study", simulate::STUDY_SHAPE), ("even", simulate::even_shape())] {
+        let beta = simulate::scaled(shape, K);
+        let truth = simulate::top(&beta, K);
         for design in ["balanced", "random"] {
             for noise_pct in [5.0, 10.0] {
-                let sigma = MEAN_SCORE * noise_pct / 100.0;
-                let tau = sigma / 2.0;
                 let mut need = [None, None];
                 let mut trace = Vec::new();
                 for &runs in &grid {
@@ -110,22 +75,16 @@ fn uniform_table(sims: usize) {
                     for _ in 0..sims {
                         let configs = match &fixed_design {
                             Some(d) => d.clone(),
-                            None => random(configs_n, &mut rng),
+                            None => simulate::random_subsets(K, configs_n, &mut rng),
                         };
-                        let mut obs = Vec::with_capacity(runs);
-                        for c in &configs {
-                            let base = MEAN_SCORE + c.indices().iter().map(|r| beta[*r]).sum::<f64>() + tau * rng.normal();
-                            for seed in 0..seeds {
-                                obs.push(Observation { config: *c, seed, score: base + sigma * rng.normal() });
-                            }
-                        }
+                        let obs = simulate::sweep(&configs, seeds, &beta, Noise::study(noise_pct), &mut rng);
                         let st = study_estimator(&obs);
                         let sv: [f64; REGION_COUNT] = std::array::from_fn(|r| st.mean_score[r].unwrap_or(f64::NAN));
-                        if top5(&sv) == truth {
+                        if simulate::top(&sv, K) == truth {
                             hits[0] += 1;
                         }
                         if let Some(a) = additive_effects(&obs)
-                            && top5(&a) == truth
+                            && simulate::top(&a, K) == truth
                         {
                             hits[1] += 1;
                         }
