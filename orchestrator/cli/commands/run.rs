@@ -44,6 +44,9 @@ pub fn run(args: &RunArgs) -> Result<ExitCode> {
 
     let stop = stop_on_ctrl_c();
     let started = Instant::now();
+    // The orchestrator's own cost is counted from here: opening the store and setting up the
+    // worker environment are not the runs' cost.
+    let cpu_at_start = tactile_runner::sys::self_cpu_seconds();
     let estimate = crate::progress::EtaEstimate { epoch_s: plan.budget.steps_per_epoch() as f64 / plan.train_steps_per_core_s(), workers: backend.parallelism() };
     let mut outcome = backend.run(&mut store, todo.queue.clone(), &mut todo.progress(estimate), &stop).map_err(runner_failure)?;
     // An adaptive design's later rounds, each chosen once the runs before it are finished.
@@ -65,7 +68,7 @@ pub fn run(args: &RunArgs) -> Result<ExitCode> {
 
     let rows = store.index().runs_in_plan()?;
     summary(&rows, started.elapsed(), &store);
-    print_overhead(&outcome);
+    print_overhead(&outcome, cpu_at_start);
     if outcome.interrupted {
         eprintln!("tactile: {}", backend.resume_hint(stop.requests() > 0, &args.plan, &store_dir));
         return Ok(ExitCode::from(EXIT_INTERRUPTED));
@@ -219,8 +222,8 @@ fn worker_command(setup: bool) -> Result<WorkerCommand> {
 
 /// The orchestrator's own cost: its CPU time per run and the gap between a worker's exit and
 /// the next start (read by `tactile bench sweep`).
-fn print_overhead(outcome: &tactile_runner::SweepOutcome) {
-    let cpu = tactile_runner::sys::self_cpu_seconds();
+fn print_overhead(outcome: &tactile_runner::SweepOutcome, cpu_at_start: f64) {
+    let cpu = tactile_runner::sys::self_cpu_seconds() - cpu_at_start;
     let runs = (outcome.finished + outcome.failed).max(1);
     let h = &outcome.handoffs;
     let (mean, max) = if h.is_empty() {
@@ -229,7 +232,7 @@ fn print_overhead(outcome: &tactile_runner::SweepOutcome) {
         (h.iter().map(Duration::as_secs_f64).sum::<f64>() / h.len() as f64, h.iter().map(Duration::as_secs_f64).fold(0.0, f64::max))
     };
     eprintln!(
-        "overhead: orchestrator CPU {cpu:.3} s for {} runs ({:.1} ms per run); {} worker hand-offs, mean {:.1} ms, max {:.1} ms",
+        "overhead: orchestrator CPU {cpu:.3} s while {} runs ran ({:.1} ms per run; {cpu_at_start:.3} s before, opening the store and checking the environment); {} worker hand-offs, mean {:.1} ms, max {:.1} ms",
         outcome.finished + outcome.failed,
         cpu / runs as f64 * 1e3,
         h.len(),
@@ -287,7 +290,7 @@ fn summary(rows: &[RunRow], elapsed: Duration, store: &Store) {
             eprintln!("{}", compare_baselines(&object, b1, b2));
         }
     }
-    eprintln!("score: mean of the consecutive-successes curve smoothed over 50 epochs; successes: the running mean of");
+    eprintln!("score: {}; successes: the running mean of", tactile_analysis::curve::ScoreKind::default().meaning(tactile_analysis::curve::DEFAULT_WINDOW));
     eprintln!("goals per finished episode over the first tenth and the last fifth of the epochs, with a 95 % interval");
     eprintln!("(batch means within one run; over seeds with several); return: episode return, first and last tenth");
 }
