@@ -99,6 +99,9 @@ def test_mean_forces_of_a_run_come_from_its_episodes(tmp_path: Path) -> None:
     assert forces["FFdis"] == pytest.approx(expected[names.index("FFdis")] / steps, rel=1e-5)
     assert forces["THdis"] == pytest.approx(expected[names.index("THdis")] / steps, rel=1e-5)
     assert all(forces[n] is None for n in names if n not in ("FFdis", "THdis"))
+    with pytest.raises(ValueError, match="spec.json: missing"):
+        handpaint.force_job(str(run), str(tmp_path / "f.png"))
+    (run / "spec.json").write_text(json.dumps({"object": {"name": "tennis"}}))
     job = handpaint.force_job(str(run), str(tmp_path / "f.png"))
     assert max(v for v in job["values"].values() if v is not None) == pytest.approx(1.0)
     assert job["range"][1] == pytest.approx(max(forces["FFdis"], forces["THdis"]))

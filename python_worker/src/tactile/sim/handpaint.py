@@ -40,6 +40,7 @@ import numpy as np
 from tactile.shared import core
 from tactile.shared.fsio import atomic_write_bytes
 from tactile.shared.png import write_png
+from tactile.shared.runfolder import RunPaths
 from tactile.sim import constants as C
 from tactile.sim.scene import ObjectSpec, build_scene
 
@@ -268,7 +269,7 @@ def mean_forces(run_dir: str | Path) -> tuple[dict[str, float | None], int]:
     (``None`` for regions the configuration does not sense), and the steps averaged."""
     from tactile.episodes.recording import read_episode
 
-    files = sorted(Path(run_dir, "episodes").glob("*.mcap"))
+    files = sorted(RunPaths(Path(run_dir)).episodes.glob("*.mcap"))
     if not files:
         raise ValueError(f"{run_dir}: no recorded episodes (episodes/*.mcap)")
     total: dict[str, float] = {}
@@ -300,10 +301,13 @@ def run_jobs(jobs: list[dict[str, Any]]) -> None:
 def force_job(run_dir: str, out: str) -> dict[str, Any]:
     """The job that paints a run's mean forces, scaled so that the largest is 1."""
     forces, steps = mean_forces(run_dir)
-    spec = json.loads(Path(run_dir, "spec.json").read_text(encoding="utf-8")) if Path(run_dir, "spec.json").exists() else {}
+    spec_path = RunPaths(Path(run_dir)).spec
+    if not spec_path.exists():
+        raise ValueError(f"{spec_path}: missing; a run folder made by `tactile run` has one")
+    spec = json.loads(spec_path.read_text(encoding="utf-8"))
     top = max((v for v in forces.values() if v is not None), default=0.0)
     values = {n: (v / top if top > 0 else 0.0) if v is not None else None for n, v in forces.items()}
-    obj = spec.get("object", {}).get("name", "tennis") if isinstance(spec.get("object"), dict) else "tennis"
+    obj = spec["object"]["name"]
     return {
         "values": values,
         "out": out,
