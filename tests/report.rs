@@ -2,8 +2,9 @@
 //! worker, given learning curves with planted region effects; partial and empty sweeps; bad CSVs;
 //! and the HTML page opened in headless Chromium.
 
-use crate::util::{run_dirs, tactile, tactile_with_fake_worker, text};
+use crate::util::{root, run_dirs, tactile, tactile_with_fake_worker, text, wait_until};
 use std::path::{Path, PathBuf};
+use std::time::Duration;
 
 /// A sweep with the baselines and 24 pair-balanced 5-region configurations, two seeds, run by the fake
 /// worker; then every finished run gets a `metrics.jsonl` whose curve rises to a level set by
@@ -41,11 +42,44 @@ fn synthetic_store(dir: &Path, name: &str, faults: &str) -> PathBuf {
 fn report_of_a_synthetic_sweep_has_every_table_figure_and_number() {
     let dir = tempfile::tempdir().expect("tmp");
     let store = synthetic_store(dir.path(), "synth", "");
-    let out = tactile().args(["report", "--no-mujoco", "--bootstrap", "200"]).arg(&store).output().expect("report");
+    // The MuJoCo hand is painted where the worker environment is (CI: always).
+    let worker_env = root().join(".tactile/venv/bin/python").exists();
+    let mut cmd = tactile();
+    cmd.args(["report", "--bootstrap", "200"]);
+    if !worker_env {
+        eprintln!("skipped: the MuJoCo hand in the report, no worker environment (tactile setup)");
+        cmd.arg("--no-mujoco");
+    }
+    let out = cmd.arg(&store).output().expect("report");
     assert!(out.status.success(), "{}", text(&out));
     let rep = store.join("report");
-    for f in ["index.html", "report.json", "table2.md", "table2.csv", "table2_additive.csv", "best_configs.md", "heatmap_synth_study.svg", "heatmap_synth_additive.png", "curves_synth.svg", "curves_synth.png"] {
-        assert!(rep.join(f).exists(), "{f} missing\n{}", text(&out));
+    let fonts = fonts_installed();
+    if !fonts {
+        eprintln!("skipped: the PNG figures, no font installed (apt-get install fonts-dejavu-core)");
+    }
+    for f in ["index.html", "report.json", "table2.md", "table2.csv", "table2_additive.csv", "best_configs.md", "heatmap_synth_study.svg", "heatmap_synth_additive.png", "curves_synth.svg", "curves_synth.png", "ranking_synth.svg", "ranking_synth.png"] {
+        assert!(rep.join(f).exists() || !fonts && f.ends_with(".png"), "{f} missing\n{}", text(&out));
+    }
+    // Every figure's PNG is the SVG with its text, rendered at twice its size.
+    let svg = std::fs::read_to_string(rep.join("curves_synth.svg")).expect("svg");
+    assert!(svg.contains("training epoch") && svg.contains("consecutive successes (moving average of 50 epochs)") && svg.contains("B1 (mean of 2 seeds with band)") && svg.contains("B2 (mean of 2 seeds with band)"), "{svg}");
+    if fonts {
+        let png = std::fs::read(rep.join("curves_synth.png")).expect("png");
+        let width = u32::from_be_bytes([png[16], png[17], png[18], png[19]]);
+        let svg_width: u32 = svg.split("width=\"").nth(1).and_then(|w| w.split('"').next()).and_then(|w| w.parse().ok()).expect("svg width");
+        assert_eq!(width, 2 * svg_width);
+    }
+    let heat = std::fs::read_to_string(rep.join("heatmap_synth_additive.svg")).expect("svg");
+    assert!(heat.contains(">THpalm<") && heat.contains(">1.00<") && heat.contains("0 = least important region, 1 = most"), "names, values, colour bar");
+    let hand_painted = rep.join("hand_synth.png").exists();
+    if worker_env && std::env::var_os("CI").is_some() {
+        assert!(hand_painted, "CI has OSMesa: the MuJoCo hand is in the report\n{}", text(&out));
+    }
+    if hand_painted {
+        let hand = std::fs::read_to_string(rep.join("hand_synth.svg")).expect("hand svg");
+        assert!(hand.contains("data:image/png;base64,") && hand.contains(">THpalm<") && hand.contains("normalised importance"), "labels and colour bar over the render");
+    } else {
+        eprintln!("skipped: the MuJoCo hand was not painted here (no OpenGL): {}", String::from_utf8_lossy(&out.stderr).lines().find(|l| l.contains("MuJoCo")).unwrap_or_default());
     }
     let json: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(rep.join("report.json")).expect("json")).expect("parses");
     let e = &json["experiments"][0];
@@ -65,8 +99,18 @@ fn report_of_a_synthetic_sweep_has_every_table_figure_and_number() {
     assert!(b2["speed"]["ci"][0].as_f64().expect("lower") <= b2["speedup"].as_f64().expect("point"), "{b2}");
     assert_eq!(e["importance_design"], true);
     let html = std::fs::read_to_string(rep.join("index.html")).expect("html");
-    assert!(html.matches("<svg").count() >= 3, "inline figures");
-    assert!(!html.contains("src=\"http"), "self-contained");
+    assert!(html.matches("<svg").count() >= 4, "inline figures");
+    assert!(!html.contains("http://") && !html.contains("https://"), "self-contained: no URL at all");
+    // The answer first: B2 against B1, the speed-up, the best regions; then the tables, then the details.
+    let at = |s: &str| html.find(s).unwrap_or_else(|| panic!("{s} missing from the page"));
+    assert!(at("The answer</h2>") < at("Table II") && at("Table II") < at("Details</h2>"));
+    assert!(at("Does touch help?") < at("Does it learn faster?") && at("Does it learn faster?") < at("Where does touch matter?"));
+    assert!(html.contains("B2 (fingertips) - B1 (no touch)") && html.contains("95 % Welch interval over 2 and 2 seeds"), "the answer says B2 against B1 with its interval");
+    assert!(html.contains("THpalm (+") && html.contains("plausible ranks"), "the best region first, with its plausible ranks");
+    assert!(html.contains("52 of 52 runs done") && html.contains("class=\"sortable\"") && html.contains("@media print"));
+    assert!(html.contains("tactile view ") && html.contains("/runs/"), "every run with its viewer command");
+    assert_eq!(json["headlines"][0]["touch"]["significant"], true, "{}", json["headlines"]);
+    assert!(json["headlines"][0]["regions"].as_str().expect("regions").starts_with("best regions (additive model"), "{}", json["headlines"]);
     let md = std::fs::read_to_string(rep.join("table2.md")).expect("md");
     assert!(md.contains("| THpalm | 1.000 |"), "{md}");
     // `tactile importance` on the same scores as a CSV gives the same study estimator.
@@ -92,6 +136,19 @@ fn report_of_a_synthetic_sweep_has_every_table_figure_and_number() {
     chromium_renders(&rep.join("index.html"), dir.path());
 }
 
+/// Whether a font is installed for the PNG figures (CI installs fonts-dejavu-core).
+fn fonts_installed() -> bool {
+    fn any_font(dir: &Path, depth: usize) -> bool {
+        std::fs::read_dir(dir).is_ok_and(|d| {
+            d.flatten().any(|e| {
+                let p = e.path();
+                if p.is_dir() { depth > 0 && any_font(&p, depth - 1) } else { p.extension().is_some_and(|x| x == "ttf" || x == "otf" || x == "ttc") }
+            })
+        })
+    }
+    any_font(Path::new("/usr/share/fonts"), 4)
+}
+
 fn regions_index(name: &str) -> usize {
     ["FFdis", "FFmid", "FFprox", "FFpalm", "MFdis", "MFmid", "MFprox", "MFpalm", "RFdis", "RFmid", "RFprox", "RFpalm", "LFdis", "LFmid", "LFprox", "LFpalm", "THdis", "THprox", "THpalm"]
         .iter()
@@ -99,29 +156,58 @@ fn regions_index(name: &str) -> usize {
         .expect("region")
 }
 
-/// Open the page in headless Chromium and take a screenshot; skipped (with the reason printed)
-/// where Chromium is not installed (CI: `apt-get install -y chromium`).
+/// Open the page in headless Chromium with the network shut off: every image loads, every figure
+/// has a size, no script error or console message, nothing fetched; the screenshot is kept as
+/// `target/test-artefacts/report.png`. Skipped (with the reason printed) where Chromium is not
+/// installed (CI: `apt-get install -y chromium`).
 fn chromium_renders(html: &Path, tmp: &Path) {
     let Some(bin) = ["chromium", "chromium-browser", "google-chrome"].into_iter().find(|b| std::process::Command::new(b).arg("--version").output().is_ok_and(|o| o.status.success())) else {
         eprintln!("skipped: headless Chromium check, no `chromium` on PATH (apt-get install -y chromium)");
         return;
     };
-    let shot = tmp.join("shot.png");
-    let profile = tmp.join("chromium-profile");
-    let out = std::process::Command::new(bin)
-        .args(["--headless", "--no-sandbox", "--disable-gpu", "--disable-background-networking", "--disable-component-update", "--disable-sync", "--no-first-run", "--hide-scrollbars", "--window-size=1280,2400"])
-        .arg(format!("--user-data-dir={}", profile.display()))
-        .arg(format!("--screenshot={}", shot.display()))
-        .arg(format!("file://{}", html.display()))
-        .output()
-        .expect("chromium");
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert!(out.status.success(), "chromium failed: {err}");
-    assert!(!err.contains("Uncaught") && !err.contains("Failed to load resource"), "{err}");
+    let chromium = |extra: &[String], page: &Path| {
+        let out = std::process::Command::new(bin)
+            .args(["--headless", "--no-sandbox", "--disable-gpu", "--disable-background-networking", "--disable-component-update", "--disable-sync", "--no-first-run", "--hide-scrollbars", "--enable-logging=stderr", "--v=0"])
+            .arg("--host-resolver-rules=MAP * ~NOTFOUND")
+            .arg(format!("--user-data-dir={}", tmp.join("chromium-profile").display()))
+            .args(extra)
+            .arg(format!("file://{}", page.display()))
+            .output()
+            .expect("chromium");
+        let err = String::from_utf8_lossy(&out.stderr).into_owned();
+        assert!(out.status.success(), "chromium failed: {err}");
+        // The page's own console messages and errors (Chromium's own log lines name no file:// source).
+        let console: Vec<&str> = err.lines().filter(|l| l.contains("CONSOLE") || l.contains("Uncaught") || l.contains("Failed to load resource")).collect();
+        assert!(console.is_empty(), "console: {console:?}");
+        String::from_utf8_lossy(&out.stdout).into_owned()
+    };
+    // A copy of the page with a probe that records script errors and, once loaded, what loaded.
+    let text = std::fs::read_to_string(html).expect("html");
+    let probe = "<script>window.__errors=[];window.addEventListener('error',function(e){window.__errors.push(String(e.message||e.type));},true);window.addEventListener('load',function(){var im=Array.prototype.slice.call(document.images);var bad=im.filter(function(i){return !(i.complete&&i.naturalWidth>0);}).length;var sv=Array.prototype.slice.call(document.querySelectorAll('figure svg'));var flat=sv.filter(function(s){var r=s.getBoundingClientRect();return !(r.width>0&&r.height>0);}).length;var p=document.createElement('pre');p.id='probe';p.textContent='images='+im.length+' broken='+bad+' figures='+sv.length+' flat='+flat+' errors='+window.__errors.length+' sortable='+document.querySelectorAll('table.sortable th[tabindex]').length;document.body.appendChild(p);});</script>";
+    let probed = tmp.join("probed.html");
+    std::fs::write(&probed, text.replacen("<head>", &format!("<head>{probe}"), 1)).expect("probe");
+    let dom = chromium(&["--virtual-time-budget=5000".into(), "--dump-dom".into()], &probed);
+    let line = dom.split("<pre id=\"probe\">").nth(1).and_then(|s| s.split("</pre>").next()).unwrap_or_else(|| panic!("the probe did not run: {}", &dom[dom.len().saturating_sub(500)..]));
+    let field = |k: &str| -> usize { line.split(&format!("{k}=")).nth(1).and_then(|v| v.split(' ').next()).and_then(|v| v.parse().ok()).unwrap_or_else(|| panic!("{k} in {line}")) };
+    assert_eq!(field("broken"), 0, "an image did not load: {line}");
+    assert_eq!(field("flat"), 0, "a figure has no size: {line}");
+    assert_eq!(field("errors"), 0, "script errors: {line}");
+    assert!(field("figures") >= 4 && field("sortable") > 0, "{line}");
+    let images = field("images");
+    if text.contains("<img") {
+        assert!(images > 0, "{line}");
+    }
+    // The screenshot, kept for people to look at.
+    let artefacts = std::env::var_os("CARGO_TARGET_DIR").map_or_else(|| root().join("target"), PathBuf::from).join("test-artefacts");
+    std::fs::create_dir_all(&artefacts).expect("artefacts folder");
+    let shot = artefacts.join("report.png");
+    let _ = std::fs::remove_file(&shot);
+    chromium(&["--window-size=1280,2400".into(), format!("--screenshot={}", shot.display())], html);
     let png = std::fs::read(&shot).expect("screenshot written");
     assert_eq!(&png[..8], b"\x89PNG\r\n\x1a\n");
     // A blank page compresses to a few kilobytes; tables, heat maps and curves make it far larger.
     assert!(png.len() > 40_000, "screenshot is only {} bytes: the figures did not render", png.len());
+    eprintln!("report screenshot: {}", shot.display());
 }
 
 #[test]
@@ -285,4 +371,31 @@ fn importance_csv_with_two_objects_tests_whether_importance_depends_on_the_objec
     assert!(i["p_value"].as_f64().expect("p") < 0.05, "opposite effects: {i}");
     let out = tactile().args(["importance", "--bootstrap", "99"]).arg(&p).output().expect("importance");
     assert!(String::from_utf8_lossy(&out.stdout).contains("does importance depend on the object? 2 objects, 57 shared configurations: permutation p = 0.010"), "{}", text(&out));
+}
+
+#[test]
+fn report_of_a_running_sweep_says_how_far_it_is_and_watch_follows_it_to_the_end() {
+    let dir = tempfile::tempdir().expect("tmp");
+    let plan = format!(
+        "[sweep]\nname = \"live\"\nresults_dir = \"{}\"\njobs = 1\nseeds = [0]\n\n[budget]\nepochs = 30\nnum_envs = 2\ncheckpoint_every = 10\n\n[[object]]\nname = \"tennis\"\n\n[[design]]\nkind = \"baselines\"\n\n[[config]]\nlabel = \"palm\"\nregions = [\"palm\"]\n",
+        dir.path().join("results").display()
+    );
+    std::fs::write(dir.path().join("live.toml"), plan).expect("plan");
+    let store = dir.path().join("results/live");
+    let mut run = tactile_with_fake_worker("").env("EPOCH_S", "0.1").env("METRICS", "1").arg("run").arg(dir.path().join("live.toml")).stderr(std::process::Stdio::null()).spawn().expect("spawn");
+    let done = || tactile().args(["status", "--json"]).arg(&store).output().ok().and_then(|o| serde_json::from_slice::<serde_json::Value>(&o.stdout).ok()).map_or(0, |v| v["runs"].as_array().map_or(0, |r| r.iter().filter(|r| r["status"] == "done").count()));
+    wait_until("the first run finishes", Duration::from_secs(60), || store.join("index.sqlite").exists() && done() >= 1);
+    let out = tactile().args(["report", "--no-mujoco", "--bootstrap", "10"]).arg(&store).output().expect("report");
+    assert!(out.status.success(), "a store that is still running gets a report: {}", text(&out));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("of 3 runs done") && err.contains("still running"), "{err}");
+    let html = std::fs::read_to_string(store.join("report/index.html")).expect("html");
+    assert!(html.contains("of 3 runs done") && html.contains("The sweep is still running"), "the page says how far the sweep is");
+    // --watch writes it again as runs finish and stops when none is running or waiting.
+    let watch = tactile().args(["report", "--no-mujoco", "--bootstrap", "10", "--watch", "1"]).arg(&store).output().expect("watch");
+    assert!(watch.status.success(), "{}", text(&watch));
+    assert!(run.wait().expect("run").success());
+    let html = std::fs::read_to_string(store.join("report/index.html")).expect("html");
+    assert!(html.contains("3 of 3 runs done") && !html.contains("http-equiv=\"refresh\""), "the last report is complete and does not reload");
+    assert!(String::from_utf8_lossy(&watch.stderr).contains("3 of 3 runs done"), "{}", text(&watch));
 }

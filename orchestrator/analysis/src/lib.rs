@@ -3,7 +3,8 @@
 //! the report (tables, heat maps, learning curves, one HTML page and a JSON of every number).
 //!
 //! Dependencies run one way: `curve` and `stats` (numbers) → `importance` (estimators) →
-//! `sweep` and `scores_csv` (inputs) → `report` (assembly) → `figures` (SVG and PNG drawings).
+//! `sweep` and `scores_csv` (inputs) → `report` (assembly) → `headline`, `page` (the HTML page)
+//! and `plots` (SVG figures, rendered to PNG by resvg).
 #![deny(missing_docs)]
 #![cfg_attr(test, allow(clippy::unwrap_used))]
 
@@ -18,7 +19,6 @@ pub mod stats;
 
 pub use curve::ScoreKind;
 pub use importance::{importance, study_estimator, ImportanceOptions, Observation};
-pub mod figures;
 pub mod headline;
 pub mod page;
 pub mod plots;

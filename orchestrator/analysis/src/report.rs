@@ -4,7 +4,8 @@
 
 use crate::claims::{self, Improvement, Interaction, SpeedOptions, Speedup, Target};
 use crate::curve::{self, CurveFlag, ScoreKind};
-use crate::figures::{self, CurveLine, HeatRegion};
+use crate::page::{self, PageOptions};
+use crate::plots::{self, CurveLine, CurvePlot, HeatMap, HeatRegion, RankPlot, RankRow};
 use crate::importance::{self, ConfigScore, Importance, ImportanceOptions, Observation};
 use crate::stats;
 use crate::sweep::{Experiment, Role};
@@ -68,19 +69,7 @@ impl Table {
     }
 
     fn to_html(&self) -> String {
-        let mut s = format!("<h3>{}</h3><table><tr>", esc(&self.caption));
-        for h in &self.header {
-            let _ = write!(s, "<th>{}</th>", esc(h));
-        }
-        s.push_str("</tr>");
-        for r in &self.rows {
-            s.push_str("<tr>");
-            for c in r {
-                let _ = write!(s, "<td>{}</td>", esc(c));
-            }
-            s.push_str("</tr>");
-        }
-        s + "</table>\n"
+        page::table(&self.caption, &self.header, &self.rows)
     }
 }
 
@@ -237,6 +226,8 @@ pub struct Report {
     pub partial: bool,
     /// Per sweep with several objects: does region importance depend on the object?
     pub interactions: Vec<SweepInteraction>,
+    /// The answer of each experiment, as the top of the page gives it.
+    pub headlines: Vec<crate::headline::Headline>,
 }
 
 /// The object x region interaction test of one sweep, or why there is none.
@@ -495,6 +486,13 @@ fn chosen_curves(runs: &Runs, opts: &ReportOptions, baseline: &Baseline, best: &
         .filter_map(|want| runs.order.iter().find(|(c, l)| l == want || c.to_string() == *want || c.id() == *want))
         .filter_map(|(c, l)| runs.curve_summary(*c, l.clone()))
         .collect();
+    // B1 and B2 are always drawn (first), where they have curves.
+    for (at, want) in ["B1", "B2"].into_iter().enumerate() {
+        let found = runs.order.iter().find(|(c, l)| l == want || (want == "B1" && c.is_empty()));
+        if let Some(summary) = found.filter(|(c, _)| !curves.iter().any(|s| s.config == c.id())).and_then(|(c, l)| runs.curve_summary(*c, l.clone())) {
+            curves.insert(at.min(curves.len()), summary);
+        }
+    }
     if curves.is_empty() {
         let picks = baseline.config.into_iter().chain(best.first().and_then(|b| TactileConfig::parse_id(&b.config)));
         curves = picks.filter_map(|c| runs.curve_summary(c, runs.label_of(c))).collect();
@@ -580,6 +578,7 @@ pub fn analyze(experiments: &[Experiment], opts: &ReportOptions) -> Result<Repor
         table_best: best_table(&reports),
         partial: reports.iter().any(|r| !r.missing.is_empty()),
         interactions: interactions(&reports, &obs, opts),
+        headlines: reports.iter().map(|e| crate::headline::of(e, opts.importance.top_k, opts.score.as_str())).collect(),
         experiments: reports,
     })
 }
@@ -721,12 +720,18 @@ pub struct ExtraImage {
     pub experiment: String,
     /// Caption.
     pub caption: String,
-    /// The PNG file.
+    /// The rendered PNG (with where its regions are beside it, `PATH.json`).
     pub path: PathBuf,
+    /// The figure's file name without extension (`hand_<experiment>`).
+    pub name: String,
+    /// The colour bar's caption, when the render does not say.
+    pub scale: String,
+    /// Shown beside the experiment's answer.
+    pub lead: bool,
 }
 
 /// File-name prefixes of what a report writes (and [`clean`] removes).
-pub const OUTPUT_PREFIXES: [&str; 8] = ["table1.", "table2.", "table2_additive.", "best_configs.", "heatmap_", "curves_", "hand_", "report.json"];
+pub const OUTPUT_PREFIXES: [&str; 10] = ["table1.", "table2.", "table2_additive.", "best_configs.", "heatmap_", "curves_", "ranking_", "hand_", "forces_", "report.json"];
 
 /// Remove the files an earlier report wrote into `dir` (only those, by name), so that a report
 /// never shows a stale table or figure. `index.html` is replaced by [`write`].
@@ -748,6 +753,12 @@ struct Output<'a> {
     files: Vec<String>,
     /// The page's body so far.
     html: String,
+    /// Per experiment, the figure shown beside its answer.
+    lead: Vec<(String, String)>,
+    /// What could not be made (shown in the details).
+    problems: Vec<String>,
+    /// The curves' moving-average window (epochs).
+    window: usize,
 }
 
 impl Output<'_> {
@@ -768,20 +779,29 @@ impl Output<'_> {
         Ok(())
     }
 
-    /// Write `fig` as `name.svg` and `name.png`, and add it to the page with `caption`.
-    fn figure(&mut self, name: &str, fig: &figures::Figure, caption: &str) -> Result<(), String> {
-        let svg = fig.to_svg();
+    /// Write `svg` as `name.svg` and, rendered by resvg, `name.png`, and add it to the page with
+    /// `caption`; returns the page's HTML of it.
+    fn figure(&mut self, name: &str, svg: &str, caption: &str) -> Result<String, String> {
         self.put(&format!("{name}.svg"), svg.as_bytes())?;
-        self.put(&format!("{name}.png"), &fig.to_png())?;
-        let _ = write!(self.html, "<figure>{svg}<figcaption>{caption}</figcaption></figure>");
-        Ok(())
+        match plots::png(svg) {
+            Ok(png) => self.put(&format!("{name}.png"), &png)?,
+            Err(e) => {
+                if !self.problems.iter().any(|p| p.starts_with("PNG figures")) {
+                    self.problems.push(format!("PNG figures not written: {e}"));
+                }
+            }
+        }
+        let html = page::figure(&page::inline_svg(svg), caption);
+        self.html.push_str(&html);
+        Ok(html)
     }
 }
 
-/// Write the report into `dir` (created); returns the files written, relative to `dir`.
-pub fn write(dir: &Path, report: &Report, extra: &[ExtraImage], notes: &[String]) -> Result<Vec<String>, String> {
+/// Write the report into `dir` (created); returns the files written, relative to `dir`. The page
+/// opens with the answer of every experiment, then the tables and figures, then the details.
+pub fn write(dir: &Path, report: &Report, extra: &[ExtraImage], notes: &[String], opts: &PageOptions) -> Result<Vec<String>, String> {
     std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
-    let mut out = Output { dir, files: Vec::new(), html: intro_html(report, notes) };
+    let mut out = Output { dir, files: Vec::new(), html: String::from("<section id=\"results\"><h2>Tables and figures</h2>\n"), lead: Vec::new(), problems: Vec::new(), window: report.options.window };
     if let Some(t1) = &report.table1 {
         out.table("table1", t1)?;
     } else {
@@ -793,17 +813,28 @@ pub fn write(dir: &Path, report: &Report, extra: &[ExtraImage], notes: &[String]
     for e in &report.experiments {
         write_experiment(&mut out, e, extra)?;
     }
+    out.html.push_str("</section>\n");
     let json = serde_json::to_string_pretty(report).map_err(|e| e.to_string())?;
     out.put("report.json", json.as_bytes())?;
-    let html = page_html(&out.html);
+    let lead = std::mem::take(&mut out.lead);
+    let (mut answer, _) = page::headline_section(report, &|e| lead.iter().find(|(n, _)| *n == e.name).map(|(_, h)| h.clone()));
+    for i in &report.interactions {
+        let _ = writeln!(answer, "<p><b>Does importance depend on the object? ({})</b> {}</p>", esc(&i.sweep), esc(&interaction_sentence(i)));
+    }
+    let mut all_notes = notes.to_vec();
+    all_notes.extend(out.problems.iter().cloned());
+    let details = intro_html(report) + &page::details_section(report, &all_notes, opts);
+    let title = format!("Where touch matters: {}", report.experiments.iter().map(|e| e.sweep.as_str()).fold(Vec::<&str>::new(), |mut v, s| { if !v.contains(&s) { v.push(s) } v }).join(", "));
+    let refresh = opts.refresh_s.filter(|_| crate::headline::Progress::total(&report.experiments).in_progress());
+    let results = std::mem::take(&mut out.html);
+    let html = page::document(&title, &page::status_line(report, opts), &[("answer", "The answer", answer), ("results", "Tables and figures", results), ("details", "Details", details)], refresh);
     out.put("index.html", html.as_bytes())?;
     Ok(out.files)
 }
 
-/// The page's opening: what the scores and the estimators are, the missing runs, the notes.
-fn intro_html(report: &Report, notes: &[String]) -> String {
+/// The missing runs, for the details.
+fn intro_html(report: &Report) -> String {
     let mut html = String::new();
-    let _ = writeln!(html, "<h1>Tactile sweep report</h1>");
     let _ = writeln!(
         html,
         "<p>Score: <b>{}</b>, {}. Region importance: the study's estimator and an additive model with {} bootstrap replicates (top-k: {}), on the runs of importance designs (subsets, fixed-plus, adaptive).</p>",
@@ -819,12 +850,6 @@ fn intro_html(report: &Report, notes: &[String]) -> String {
             let _ = write!(html, "<li>{}: {} of {} runs used; missing: {}</li>", esc(&e.name), e.runs_used, e.runs_planned, esc(&missing));
         }
         html.push_str("</ul></div>");
-    }
-    for n in notes {
-        let _ = writeln!(html, "<p class=\"note\">{}</p>", esc(n));
-    }
-    for i in &report.interactions {
-        let _ = writeln!(html, "<p><b>Does importance depend on the object? ({})</b> {}</p>", esc(&i.sweep), esc(&interaction_sentence(i)));
     }
     html
 }
@@ -852,10 +877,17 @@ pub fn interaction_sentence(i: &SweepInteraction) -> String {
 /// learning curves and the images made elsewhere.
 fn write_experiment(out: &mut Output<'_>, e: &ExperimentReport, extra: &[ExtraImage]) -> Result<(), String> {
     let slug = slug(&e.name);
-    let _ = writeln!(out.html, "<h2>{} (object: {})</h2><p>{} of {} runs used. {}</p>", esc(&e.name), esc(&e.object), e.runs_used, e.runs_planned, esc(&touch_sentence(e.touch.as_deref())));
-    for n in &e.notes {
-        let _ = writeln!(out.html, "<p class=\"note\">{}</p>", esc(n));
-    }
+    let _ = writeln!(
+        out.html,
+        "<h3 id=\"exp-{}\">{} (object: {})</h3><p>{} of {} runs used. {}{}</p>",
+        page::anchor(&e.name),
+        esc(&e.name),
+        esc(&e.object),
+        e.runs_used,
+        e.runs_planned,
+        esc(&touch_sentence(e.touch.as_deref())),
+        if e.notes.is_empty() { String::new() } else { format!(" <a href=\"#details-{}\">Notes on these numbers</a>.", page::anchor(&e.name)) }
+    );
     out.html.push_str(&configs_table(e).to_html());
     if let Some(t) = &e.speed_target {
         let _ = writeln!(
@@ -870,36 +902,67 @@ fn write_experiment(out: &mut Output<'_>, e: &ExperimentReport, extra: &[ExtraIm
             t.epochs
         );
     }
-    let (lo, hi) = e.coverage.iter().filter(|c| **c > 0).fold((usize::MAX, 0), |(lo, hi), c| (lo.min(*c), hi.max(*c)));
-    if hi > 0 {
-        let _ = writeln!(
-            out.html,
-            "<p>Coverage of the finished configurations with touch: each region appears {lo} to {hi} times ({}); each pair of regions appears {} to {} times.</p>",
-            esc(&regions::names().zip(&e.coverage).map(|(n, c)| format!("{n} {c}")).collect::<Vec<_>>().join(", ")),
-            e.pair_range.0,
-            e.pair_range.1
-        );
-    }
     if let Some(imp) = &e.importance {
         write_importance(out, e, imp, &slug)?;
     }
     write_selection(out, e, &slug)?;
     if !e.curves.is_empty() {
-        let lines: Vec<CurveLine> = e.curves.iter().map(|c| CurveLine { label: format!("{} ({} seeds)", c.label, c.seeds), mean: c.mean.clone(), band: c.band.clone() }).collect();
-        let fig = figures::curves(&format!("{}: learning curves, mean and 95 % band over seeds", e.name), &lines);
-        out.figure(&format!("curves_{slug}"), &fig, "Learning curves")?;
+        let lines: Vec<CurveLine> = e.curves.iter().map(|c| CurveLine { label: c.label.clone(), seeds: c.seeds, mean: c.mean.clone(), band: c.band.clone() }).collect();
+        let plot = CurvePlot {
+            title: format!("{}: learning curves", e.name),
+            y_label: format!("consecutive successes (moving average of {} epochs)", out.window),
+            band_meaning: "Lines: the mean over seeds of each run's smoothed curve; bands: its 95 % t-interval over seeds, epoch by epoch (none with one seed).".into(),
+            lines,
+        };
+        out.figure(&format!("curves_{slug}"), &plots::curves(&plot), "Learning curves: the mean over seeds with a 95 % band; B1 (no touch) and B2 (fingertips) are always drawn where they finished.")?;
     }
     for x in extra.iter().filter(|x| x.experiment == e.name) {
-        match std::fs::read(&x.path) {
-            Ok(bytes) => {
-                let _ = write!(out.html, "<figure><img alt=\"{}\" src=\"data:image/png;base64,{}\"><figcaption>{}</figcaption></figure>", esc(&x.caption), figures::base64(&bytes), esc(&x.caption));
+        match hand_figure(out, x) {
+            Ok(html) => {
+                out.html.push_str(&html);
+                if x.lead {
+                    out.lead.retain(|(n, _)| *n != e.name);
+                    out.lead.push((e.name.clone(), html));
+                }
             }
             Err(err) => {
-                let _ = write!(out.html, "<p class=\"note\">{}: {}</p>", esc(&x.caption), esc(&err.to_string()));
+                let _ = write!(out.html, "<p class=\"note\">{}: {}</p>", esc(&x.caption), esc(&err));
             }
         }
     }
     Ok(())
+}
+
+/// A rendered hand (`x.path`, with where its regions are in `x.path` + `.json`) with its labels
+/// and colour bar, written as `x.name.svg` and `x.name.png`; returns its HTML for the page.
+fn hand_figure(out: &mut Output<'_>, x: &ExtraImage) -> Result<String, String> {
+    let png = std::fs::read(&x.path).map_err(|e| e.to_string())?;
+    let side_path = PathBuf::from(format!("{}.json", x.path.display()));
+    let side: serde_json::Value = std::fs::read_to_string(&side_path).ok().and_then(|t| serde_json::from_str(&t).ok()).unwrap_or_default();
+    let size = side["size"].as_array().map(|v| (v[0].as_u64().unwrap_or(0) as u32, v[1].as_u64().unwrap_or(0) as u32)).filter(|s| s.0 > 0 && s.1 > 0);
+    let Some(size) = size else {
+        return Ok(page::figure(&page::png_img(&png, &x.caption), &x.caption));
+    };
+    let range = side["range"].as_array().map_or((0.0, 1.0), |r| (r[0].as_f64().unwrap_or(0.0), r[1].as_f64().unwrap_or(1.0)));
+    let labels = regions::names()
+        .filter_map(|n| {
+            let at = side["regions"][n].as_array()?;
+            let value = side["values"][n].as_f64().map(|v| range.0 + v * (range.1 - range.0));
+            Some(plots::HandLabel { name: n.to_string(), at: (at[0].as_f64()?, at[1].as_f64()?), value })
+        })
+        .collect();
+    let fig = plots::HandImage { title: x.caption.clone(), scale: side["scale"].as_str().unwrap_or(&x.scale).to_string(), with_bar: true, range, png, size, labels };
+    match plots::hand_image(&fig) {
+        Ok((svg, png)) => {
+            out.put(&format!("{}.svg", x.name), svg.as_bytes())?;
+            out.put(&format!("{}.png", x.name), &png)?;
+            Ok(page::figure(&page::png_img(&png, &x.caption), &x.caption))
+        }
+        Err(e) => {
+            out.problems.push(format!("{}: labels not added ({e})", x.caption));
+            Ok(page::figure(&page::png_img(&fig.png, &x.caption), &x.caption))
+        }
+    }
 }
 
 /// Greedy selection and the Pareto front ([`crate::adaptive::greedy_front`]): the best set of
@@ -995,21 +1058,31 @@ fn write_importance(out: &mut Output<'_>, e: &ExperimentReport, imp: &Importance
             .map(|r| vec![r.rank.map_or("-".into(), |v| v.to_string()), r.region.clone(), f2(r.effect, 3), r.ci.map_or("-".into(), |(a, b)| format!("[{a:.3}, {b:.3}]")), f2(r.p_top_k, 2)])
             .collect(),
     };
-    out.html.push_str("<div class=\"row\">");
-    for (additive, tag, title) in [(false, "study", "study's estimator"), (true, "additive", "additive model")] {
-        let fig = figures::heat_map(&format!("{}: {title}", e.name), &heat_regions(imp, additive));
-        out.figure(&format!("heatmap_{slug}_{tag}"), &fig, &format!("Heat map, {title}"))?;
+    out.html.push_str("<div class=\"figs\">");
+    for (additive, tag, title) in [(false, "study", "the study's estimator"), (true, "additive", "the additive model")] {
+        let (interval, scale) = if additive {
+            ("Under each region: its 95 % bootstrap percentile interval on the same scale.", "normalised effect: 0 = least important region, 1 = most (additive model)")
+        } else {
+            ("Under each region: its 95 % bootstrap percentile interval on the same scale.", "normalised mean score of the configurations with the region: 0 = least, 1 = most")
+        };
+        let map = HeatMap { title: format!("{}: region importance, {title}", e.name), scale: scale.into(), interval: interval.into(), regions: heat_regions(imp, additive) };
+        let html = out.figure(&format!("heatmap_{slug}_{tag}"), &plots::heat_map(&map), &format!("Region importance on the hand, {title}; hatched grey: no value."))?;
+        if additive == imp.additive.identified || !out.lead.iter().any(|(n, _)| *n == e.name) {
+            out.lead.retain(|(n, _)| *n != e.name);
+            out.lead.push((e.name.clone(), html));
+        }
     }
+    let rank = RankPlot {
+        title: format!("{}: regions ranked (additive model)", e.name),
+        x_label: "centred effect on the score (consecutive successes)".into(),
+        footnote: format!("Points: centred effects; bars: bootstrap-t 95 % intervals; plausible ranks: simultaneous 95 % set from the family-wise pair comparisons; top-{}: bootstrap frequency.", imp.additive.top_k),
+        top_k: imp.additive.top_k,
+        rows: imp.additive.regions.iter().map(|r| RankRow { name: r.region.clone(), effect: r.effect.filter(|_| r.estimable), ci: r.ci, rank_set: r.rank_set, p_top_k: r.p_top_k, note: r.not_estimable.clone() }).collect(),
+    };
+    out.figure(&format!("ranking_{slug}"), &plots::ranking(&rank), "Regions ranked by the additive model's effect, with intervals and plausible ranks.")?;
     out.html.push_str("</div>");
     out.html.push_str(&ranking.to_html());
     Ok(())
-}
-
-/// The whole page around `body`.
-fn page_html(body: &str) -> String {
-    format!(
-        "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\"><title>Tactile sweep report</title><style>\nbody{{font-family:sans-serif;max-width:1400px;margin:2em auto;color:#222}}table{{border-collapse:collapse;margin:1em 0}}td,th{{border:1px solid #bbb;padding:2px 6px;font-size:13px}}h3{{font-size:15px;margin:1.2em 0 0.3em}}figure{{display:inline-block;margin:8px}}.warn{{background:#fff3cd;padding:8px;border:1px solid #e0c060}}.note{{color:#555;font-style:italic}}img{{max-width:560px}}\n</style></head><body>\n{body}\n</body></html>\n"
-    )
 }
 
 /// Options as JSON (for the Python binding): `{"window": 50, "score": "tail", "bootstrap": 1000,

@@ -9,6 +9,8 @@ use crate::pyenv::PyEnv;
 use anyhow::Result;
 use std::path::{Path, PathBuf};
 use std::process::{Command, ExitCode};
+use tactile_analysis::headline::Progress;
+use tactile_analysis::page::{self, PageOptions};
 use tactile_analysis::report::{self, ExtraImage, ReportOptions};
 use super::importance::EstimateArgs;
 use tactile_analysis::{sweep, ScoreKind};
@@ -38,6 +40,11 @@ pub struct ReportArgs {
     /// Do not paint the MuJoCo hand (no worker environment or OpenGL needed).
     #[arg(long)]
     pub no_mujoco: bool,
+    /// Keep the report fresh while the sweep runs: look every SECONDS (default 60), write the
+    /// report again when a run has finished (the open page reloads itself at the same pace), and
+    /// stop once no run is running or waiting.
+    #[arg(long, value_name = "SECONDS", num_args = 0..=1, default_missing_value = "60")]
+    pub watch: Option<u64>,
 }
 
 /// Options from the arguments.
@@ -49,14 +56,14 @@ fn options(args: &ReportArgs) -> Result<ReportOptions> {
     Ok(ReportOptions { window: args.window, score, importance: args.estimate.options()?, ..ReportOptions::default() })
 }
 
-pub fn report(args: &ReportArgs) -> Result<ExitCode> {
+/// One report of the experiments as they are now; returns how far the sweep has got.
+fn report_once(args: &ReportArgs, experiments: &[sweep::Experiment]) -> Result<Progress> {
     let mut opts = options(args)?;
     opts.curves = args.curves.split(',').map(str::trim).filter(|s| !s.is_empty()).map(str::to_string).collect();
-    let experiments = sweep::load(&args.path).map_err(bad_input)?;
-    for problem in sweep::damaged_results(&experiments) {
+    for problem in sweep::damaged_results(experiments) {
         eprintln!("tactile: warning: {problem}");
     }
-    let rep = report::analyze(&experiments, &opts).map_err(|e| bad_input(format!("{}: {e}", args.path.display())))?;
+    let rep = report::analyze(experiments, &opts).map_err(|e| bad_input(format!("{}: {e}", args.path.display())))?;
     let out = args.out.clone().unwrap_or_else(|| args.path.join("report"));
     std::fs::create_dir_all(&out).map_err(|e| bad_input(format!("{}: {e}", out.display())))?;
     report::clean(&out).map_err(bad_input)?;
@@ -86,12 +93,50 @@ pub fn report(args: &ReportArgs) -> Result<ExitCode> {
     for i in &rep.interactions {
         eprintln!("tactile: {}: does importance depend on the object? {}", i.sweep, report::interaction_sentence(i));
     }
-    let files = report::write(&out, &rep, &extra, &notes).map_err(bad_input)?;
+    let stores = sweep::stores_at(&args.path).map_err(bad_input)?;
+    let page_opts = PageOptions { runs: page::run_links(experiments, &stores), refresh_s: args.watch, source: args.path.display().to_string() };
+    if let Some(Err(e)) = (!args.no_mujoco).then(|| paint_forces(&rep, &page_opts, &out, &mut extra)) {
+        eprintln!("tactile: warning: the mean contact forces of a run are left out: {e}");
+        notes.push(format!("The mean contact forces of a run are not included: {e}"));
+    }
+    let files = report::write(&out, &rep, &extra, &notes, &page_opts).map_err(bad_input)?;
     for f in files.iter().chain(extra.iter().filter_map(|x| x.path.file_name().map(|n| n.to_string_lossy().into_owned())).collect::<Vec<_>>().iter()) {
         println!("{}", out.join(f).display());
     }
+    let progress = Progress::total(&rep.experiments);
+    eprintln!("tactile: {}{}", progress.sentence(), if progress.in_progress() { " (the sweep is still running: this report is a snapshot)" } else { "" });
     eprintln!("tactile: report written to {}", out.join("index.html").display());
-    Ok(ExitCode::SUCCESS)
+    Ok(progress)
+}
+
+pub fn report(args: &ReportArgs) -> Result<ExitCode> {
+    let Some(every) = args.watch else {
+        let experiments = sweep::load(&args.path).map_err(bad_input)?;
+        report_once(args, &experiments)?;
+        return Ok(ExitCode::SUCCESS);
+    };
+    let every = every.max(1);
+    let mut seen: Option<Vec<(String, String)>> = None;
+    loop {
+        let experiments = sweep::load(&args.path).map_err(bad_input)?;
+        // What a new report would differ by: a run's state.
+        let state: Vec<(String, String)> = experiments.iter().flat_map(|e| e.runs.iter().map(|r| (r.run_id.clone(), r.status.clone()))).collect();
+        let running = experiments.iter().flat_map(|e| &e.runs).any(|r| matches!(r.status.as_str(), "running" | "pending"));
+        if seen.as_ref() != Some(&state) {
+            match report_once(args, &experiments) {
+                Ok(p) if !p.in_progress() => return Ok(ExitCode::SUCCESS),
+                Ok(_) => {}
+                // Nothing finished yet: wait for the first run.
+                Err(e) if running => eprintln!("tactile: {e:#}; waiting"),
+                Err(e) => return Err(e),
+            }
+            seen = Some(state);
+        } else if !running {
+            return Ok(ExitCode::SUCCESS);
+        }
+        eprintln!("tactile: watching {}: next look in {every} s (Ctrl-C to stop)", args.path.display());
+        std::thread::sleep(std::time::Duration::from_secs(every));
+    }
 }
 
 /// Paint every experiment's importance (additive model where identified, else the study's
@@ -110,14 +155,53 @@ fn paint_hands(rep: &report::Report, out: &Path) -> Result<Vec<ExtraImage>, Stri
             .into_iter()
             .map(|r| (r.name, r.value.map_or(serde_json::Value::Null, serde_json::Value::from)))
             .collect();
-        let path = out.join(format!("hand_{}.png", report::slug(&e.name)));
+        let name = format!("hand_{}", report::slug(&e.name));
+        let path = out.join(format!("{name}.render.png"));
         let estimator = if additive { "additive model" } else { "study's estimator" };
-        jobs.push(serde_json::json!({"values": values, "out": path, "object": e.object}));
-        images.push(ExtraImage { experiment: e.name.clone(), caption: format!("{}: region importance ({estimator}) painted on the MuJoCo hand", e.name), path });
+        let scale = format!("normalised importance ({estimator}): 0 = least important region, 1 = most; skin: no value");
+        jobs.push(serde_json::json!({"values": values, "out": path, "object": e.object, "scale": scale}));
+        images.push(ExtraImage { experiment: e.name.clone(), caption: format!("{}: region importance ({estimator}) on the MuJoCo hand, palm side", e.name), path, name, scale, lead: true });
     }
     if jobs.is_empty() {
         return Ok(images);
     }
+    run_paint_jobs(&jobs, out)?;
+    Ok(images.into_iter().filter(|i| i.path.exists()).collect())
+}
+
+/// The mean contact forces of one run per experiment on the same view: the first finished run
+/// of the best configuration that has recorded episodes.
+fn paint_forces(rep: &report::Report, page: &PageOptions, out: &Path, extra: &mut Vec<ExtraImage>) -> Result<(), String> {
+    let env = PyEnv::locate();
+    if !env.python().exists() {
+        return Err(format!("no worker environment at {} (run `tactile setup`)", env.venv.display()));
+    }
+    let mut jobs = Vec::new();
+    let mut images = Vec::new();
+    for e in &rep.experiments {
+        let picks = e.best.iter().map(|b| b.config.clone());
+        let Some(run) = picks.into_iter().find_map(|c| page.runs.iter().find(|r| r.experiment == e.name && r.config == c && r.status == "done" && has_episodes(&r.dir))) else { continue };
+        let name = format!("forces_{}", report::slug(&e.name));
+        let path = out.join(format!("{name}.render.png"));
+        jobs.push(serde_json::json!({"run": run.dir, "out": path}));
+        let caption = format!("{}: mean contact force per region of {} seed {} over its recorded episodes, on the MuJoCo hand", e.name, run.label, run.seed);
+        images.push(ExtraImage { experiment: e.name.clone(), caption, path, name, scale: "mean contact force (N)".into(), lead: false });
+    }
+    if jobs.is_empty() {
+        return Ok(());
+    }
+    run_paint_jobs(&jobs, out)?;
+    extra.extend(images.into_iter().filter(|i| i.path.exists()));
+    Ok(())
+}
+
+fn has_episodes(run: &Path) -> bool {
+    std::fs::read_dir(run.join("episodes")).is_ok_and(|d| d.flatten().any(|f| f.path().extension().is_some_and(|x| x == "mcap")))
+}
+
+/// Run `python -m tactile paint-hand` on `jobs` in the worker environment.
+fn run_paint_jobs(jobs: &[serde_json::Value], out: &Path) -> Result<(), String> {
+    let env = PyEnv::locate();
     let job_file = out.join(".handpaint.json");
     std::fs::write(&job_file, serde_json::to_string(&jobs).unwrap_or_default()).map_err(|e| e.to_string())?;
     let mut cmd = Command::new(env.python());
@@ -133,5 +217,5 @@ fn paint_hands(rep: &report::Report, out: &Path) -> Result<Vec<ExtraImage>, Stri
         let tail: Vec<&str> = err.lines().rev().take(3).collect();
         return Err(format!("`python -m tactile paint-hand` failed ({}): {}", output.status, tail.into_iter().rev().collect::<Vec<_>>().join(" / ")));
     }
-    Ok(images.into_iter().filter(|i| i.path.exists()).collect())
+    Ok(())
 }
