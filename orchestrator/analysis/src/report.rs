@@ -464,10 +464,13 @@ fn region_importance(obs: &[Observation], distinct: usize, opts: &ReportOptions,
         Ok(i) => {
             if !i.additive.identified {
                 notes.push(format!(
-                    "the additive model has {} parameters but only {} distinct configurations: its effects are not identified (a latitude or explicit design); read the study's estimator and the configuration scores instead",
-                    i.additive.parameters, i.additive.configs_used
+                    "the additive model is not identified by this design ({} distinct configurations, design rank {}): {} of the varying regions are estimable; read the study's estimator and the configuration scores for the others",
+                    i.additive.configs_used,
+                    i.additive.parameters,
+                    i.additive.estimable
                 ));
             }
+            notes.extend(i.additive.warnings.iter().map(|w| format!("additive model: {w}")));
             Some(i)
         }
         Err(err) => {
@@ -1038,25 +1041,49 @@ fn configs_table(e: &ExperimentReport) -> Table {
 
 /// An experiment's region importance: the fit in a sentence, both heat maps, the ranking.
 fn write_importance(out: &mut Output<'_>, e: &ExperimentReport, imp: &Importance, slug: &str) -> Result<(), String> {
+    let range_ci = imp.study.range_ci.map_or(String::new(), |(lo, hi)| format!(" (bootstrap 95 % interval [{lo:.1}, {hi:.1}])"));
+    let range_p = imp.study.range_p_value.map_or(String::new(), |p| {
+        format!("; permutation p = {p:.3} against no region mattering (noise alone gives a median range of {} %)", f2(imp.study.range_null_median, 1))
+    });
+    let a = &imp.additive;
+    let pairs = match &a.family {
+        Some(f) => format!(
+            "{} of {} pairs of regions different at a family-wise {:.0} % level ({})",
+            a.pairs.iter().filter(|p| p.different).count(),
+            f.pairs,
+            f.level * 100.0,
+            f.method
+        ),
+        None => format!("pairs of regions not compared: {}", a.intervals),
+    };
     let _ = writeln!(
         out.html,
-        "<p>Study's estimator: range {} % of the minimum; additive model: {} runs, {} configurations, R² {:.2}, residual sd {:.3}. Neighbours in the ranking not significantly different: {}.</p>",
+        "<p>Study's estimator: range {} % of the minimum{range_ci}{range_p}. Additive model: {} runs, {} configurations, design rank {} ({} residual degrees of freedom), {} of 19 regions estimable, R² {:.2}, residual sd {:.3}; {}.</p>",
         f2(imp.study.range_pct_of_min, 1),
-        imp.additive.runs_used,
-        imp.additive.configs_used,
-        imp.additive.r_squared,
-        imp.additive.residual_sd,
-        esc(&imp.additive.not_significant_adjacent.iter().map(|(a, b)| format!("{a}~{b}")).collect::<Vec<_>>().join(", "))
+        a.runs_used,
+        a.configs_used,
+        a.parameters,
+        a.residual_df,
+        a.estimable,
+        a.r_squared,
+        a.residual_sd,
+        esc(&pairs)
     );
-    let mut ranked: Vec<&importance::RegionEstimate> = imp.additive.regions.iter().filter(|r| r.rank.is_some()).collect();
+    let mut ranked: Vec<&importance::RegionEstimate> = a.regions.iter().filter(|r| r.rank.is_some()).collect();
     ranked.sort_by_key(|r| r.rank);
+    let ranks = |r: &importance::RegionEstimate| r.rank_set.map_or("-".into(), |(lo, hi)| if lo == hi { lo.to_string() } else { format!("{lo} to {hi}") });
+    let mut rows: Vec<Vec<String>> = ranked
+        .into_iter()
+        .map(|r| vec![r.rank.map_or("-".into(), |v| v.to_string()), r.region.clone(), f2(r.effect, 3), r.ci.map_or("-".into(), |(a, b)| format!("[{a:.3}, {b:.3}]")), ranks(r), f2(r.p_top_k, 2)])
+        .collect();
+    rows.extend(a.regions.iter().filter(|r| r.rank.is_none()).map(|r| vec!["-".into(), r.region.clone(), "not estimable".into(), r.not_estimable.clone().unwrap_or_default(), "-".into(), "-".into()]));
     let ranking = Table {
-        caption: format!("Additive model per region (P(top {}))", imp.additive.top_k),
-        header: ["rank", "region", "effect", "95 % interval", "P(top k)"].map(String::from).to_vec(),
-        rows: ranked
-            .into_iter()
-            .map(|r| vec![r.rank.map_or("-".into(), |v| v.to_string()), r.region.clone(), f2(r.effect, 3), r.ci.map_or("-".into(), |(a, b)| format!("[{a:.3}, {b:.3}]")), f2(r.p_top_k, 2)])
-            .collect(),
+        caption: format!(
+            "Additive model per region: centred effect on the score with its bootstrap-t 95 % interval; plausible ranks: the ranks the family-wise pair comparisons leave open (95 %, simultaneous); top-{} frequency: the share of bootstrap replicates in which the region is among the top {} (a bootstrap frequency, not a posterior probability)",
+            a.top_k, a.top_k
+        ),
+        header: ["rank", "region", "effect", "95 % interval", "plausible ranks", "top-k frequency"].map(String::from).to_vec(),
+        rows,
     };
     out.html.push_str("<div class=\"figs\">");
     for (additive, tag, title) in [(false, "study", "the study's estimator"), (true, "additive", "the additive model")] {
