@@ -171,13 +171,21 @@ fn speedup_sentence(b2: Option<&ConfigSummary>, e: &ExperimentReport) -> String 
         };
     };
     let share = e.speed_target.as_ref().map_or(80.0, |t| t.share * 100.0);
-    let verdict = match (s.speedup, s.ci) {
+    let verdict = speed_verdict(s);
+    format!("convergence speed-up of B2 over B1 (epochs to {share:.0} % of B1's rise): {} (95 % bootstrap interval; {}): {verdict}", s.display(), s.interval)
+}
+
+/// What a speed-up and its interval say. An interval over one seed's epoch blocks says how
+/// noisy these runs' curves are, not how another seed would train: it makes nothing significant.
+fn speed_verdict(s: &crate::claims::Speedup) -> &'static str {
+    let one_seed = !s.interval.starts_with("seeds");
+    match (s.speedup, s.ci) {
+        (_, Some(_)) if one_seed => "not significant at this budget: the interval covers one seed's epoch-to-epoch noise, not seed-to-seed variation (add seeds)",
         (Some(_), Some((lo, _))) if lo > 1.0 => "faster at this budget",
         (Some(_), Some((_, hi))) if hi < 1.0 => "slower at this budget",
         (_, Some(_)) => "not significant at this budget",
         (_, None) => "no interval (not significant at this budget)",
-    };
-    format!("convergence speed-up of B2 over B1 (epochs to {share:.0} % of B1's rise): {} (95 % bootstrap interval; {}): {verdict}", s.display(), s.interval)
+    }
 }
 
 /// The best regions in words: the additive model's top `k` with plausible ranks, and whether
@@ -237,6 +245,24 @@ mod tests {
         assert!(one.ci.is_none() && !one.significant && one.sentence.contains("not significant at this budget"), "{}", one.sentence);
         let overlap = touch_effect(Scores::from_values(&[1.0, 3.0]), Scores::from_values(&[1.5, 2.9]), "tail");
         assert!(!overlap.significant && overlap.sentence.contains("not significant at this budget"), "{}", overlap.sentence);
+    }
+
+    #[test]
+    fn a_speed_up_is_significant_only_over_seeds() {
+        let s = |ci: (f64, f64), interval: &str| crate::claims::Speedup {
+            epochs_to_target: Some(40),
+            epochs: 150,
+            speedup: Some(1.3),
+            speedup_below: None,
+            ci: Some(ci),
+            censored_share: Some(0.0),
+            interval: interval.into(),
+        };
+        assert_eq!(speed_verdict(&s((1.1, 1.6), "seeds resampled within B1 and within the configuration (1000 replicates)")), "faster at this budget");
+        assert_eq!(speed_verdict(&s((0.5, 0.9), "seeds resampled within B1 and within the configuration (1000 replicates)")), "slower at this budget");
+        assert_eq!(speed_verdict(&s((0.9, 1.6), "seeds resampled within B1 and within the configuration (1000 replicates)")), "not significant at this budget");
+        let one = speed_verdict(&s((1.1, 1.6), "epoch blocks of 50 epochs resampled around each curve's trend (1000 replicates): one seed"));
+        assert!(one.starts_with("not significant at this budget") && one.contains("add seeds"), "{one}");
     }
 
     #[test]
