@@ -810,9 +810,13 @@ pub fn write(dir: &Path, report: &Report, extra: &[ExtraImage], notes: &[String]
     } else {
         out.html.push_str("<p class=\"note\">Table I: no experiment holds the latitude groups (design `latitude`).</p>\n");
     }
-    for (name, t) in [("table2", &report.table2), ("table2_additive", &report.table2_additive), ("best_configs", &report.table_best)] {
-        out.table(name, t)?;
+    if report.table2.header.len() > 1 {
+        out.table("table2", &report.table2)?;
+        out.table("table2_additive", &report.table2_additive)?;
+    } else {
+        out.html.push_str("<p class=\"note\">Table II: no experiment has an importance design (`subsets`, `fixed-plus` or `adaptive`), so there is no column to show.</p>\n");
     }
+    out.table("best_configs", &report.table_best)?;
     for e in &report.experiments {
         write_experiment(&mut out, e, extra)?;
     }
