@@ -139,13 +139,19 @@ pub fn report(args: &ReportArgs) -> Result<ExitCode> {
     }
 }
 
-/// Paint every experiment's importance (additive model where identified, else the study's
-/// estimator) onto the MuJoCo hand, one worker process for all.
-fn paint_hands(rep: &report::Report, out: &Path) -> Result<Vec<ExtraImage>, String> {
+/// The worker environment the painting jobs run in, or what to do without one.
+fn worker_env() -> Result<PyEnv, String> {
     let env = PyEnv::locate();
     if !env.python().exists() {
         return Err(format!("no worker environment at {} (run `tactile setup`)", env.venv.display()));
     }
+    Ok(env)
+}
+
+/// Paint every experiment's importance (additive model where identified, else the study's
+/// estimator) onto the MuJoCo hand, one worker process for all.
+fn paint_hands(rep: &report::Report, out: &Path) -> Result<Vec<ExtraImage>, String> {
+    worker_env()?;
     let mut jobs = Vec::new();
     let mut images = Vec::new();
     for e in &rep.experiments {
@@ -172,10 +178,7 @@ fn paint_hands(rep: &report::Report, out: &Path) -> Result<Vec<ExtraImage>, Stri
 /// The mean contact forces of one run per experiment on the same view: the first finished run
 /// of the best configuration that has recorded episodes.
 fn paint_forces(rep: &report::Report, page: &PageOptions, out: &Path, extra: &mut Vec<ExtraImage>) -> Result<(), String> {
-    let env = PyEnv::locate();
-    if !env.python().exists() {
-        return Err(format!("no worker environment at {} (run `tactile setup`)", env.venv.display()));
-    }
+    worker_env()?;
     let mut jobs = Vec::new();
     let mut images = Vec::new();
     for e in &rep.experiments {
