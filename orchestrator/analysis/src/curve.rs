@@ -225,12 +225,7 @@ impl EndLevel {
     /// `other - self` with a 95 % Welch interval (Welch-Satterthwaite degrees of freedom).
     pub fn difference(&self, other: &EndLevel) -> (f64, (f64, f64)) {
         let d = other.mean - self.mean;
-        let (va, vb) = (self.se * self.se, other.se * other.se);
-        let se = (va + vb).sqrt();
-        let df_a = (self.batches - 1) as f64;
-        let df_b = (other.batches - 1) as f64;
-        let df = if va + vb > 0.0 { (va + vb).powi(2) / (va * va / df_a + vb * vb / df_b) } else { df_a + df_b };
-        let h = crate::stats::t975(df.floor().max(1.0) as usize) * se;
+        let h = crate::stats::welch_half_width(self.se * self.se, (self.batches - 1) as f64, other.se * other.se, (other.batches - 1) as f64);
         (d, (d - h, d + h))
     }
 }

@@ -141,8 +141,7 @@ pub fn touch_effect(b1: Scores, b2: Scores, score_meaning: &str) -> TouchEffect 
     let d = m2 - m1;
     let ci = match (v1, v2) {
         (Some(v1), Some(v2)) => {
-            let df = if v1 + v2 > 0.0 { (v1 + v2).powi(2) / (v1 * v1 / (n1 - 1) as f64 + v2 * v2 / (n2 - 1) as f64) } else { (n1 + n2 - 2) as f64 };
-            let h = stats::t975(df.floor().max(1.0) as usize) * (v1 + v2).sqrt();
+            let h = stats::welch_half_width(v1, (n1 - 1) as f64, v2, (n2 - 1) as f64);
             Some((d - h, d + h))
         }
         _ => None,

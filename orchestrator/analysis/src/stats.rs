@@ -192,6 +192,14 @@ pub fn t975(df: usize) -> f64 {
     }
 }
 
+/// Half-width of the 95 % Welch interval of a difference of two means whose variances are `va`
+/// and `vb`, with `df_a` and `df_b` degrees of freedom (Welch-Satterthwaite; their sum when both
+/// variances are 0).
+pub fn welch_half_width(va: f64, df_a: f64, vb: f64, df_b: f64) -> f64 {
+    let df = if va + vb > 0.0 { (va + vb).powi(2) / (va * va / df_a + vb * vb / df_b) } else { df_a + df_b };
+    t975(df.floor().max(1.0) as usize) * (va + vb).sqrt()
+}
+
 /// Mean and 95 % t-interval of `values`; the interval is `None` for fewer than two values.
 pub fn mean_ci(values: &[f64]) -> (f64, Option<(f64, f64)>) {
     let m = mean(values);
