@@ -172,9 +172,7 @@ impl Posterior {
 
 /// The `top` largest of `values` over `pool` (finite only), catalog order.
 fn best_of(values: &[f64; REGION_COUNT], pool: &[usize], top: usize) -> Vec<usize> {
-    let mut idx: Vec<usize> = pool.iter().copied().filter(|r| values[*r].is_finite()).collect();
-    idx.sort_by(|a, b| values[*b].total_cmp(&values[*a]).then(a.cmp(b)));
-    idx.truncate(top);
+    let mut idx: Vec<usize> = crate::inference::rank_desc(values).into_iter().filter(|r| pool.contains(r)).take(top).collect();
     idx.sort_unstable();
     idx
 }

@@ -132,8 +132,7 @@ pub fn random_subsets(k: usize, count: usize, rng: &mut SplitMix64) -> Vec<Tacti
 
 /// The `k` regions with the largest finite values, sorted by index.
 pub fn top(values: &[f64; REGION_COUNT], k: usize) -> Vec<usize> {
-    let mut idx: Vec<usize> = (0..REGION_COUNT).filter(|r| values[*r].is_finite()).collect();
-    idx.sort_by(|a, b| values[*b].total_cmp(&values[*a]).then(a.cmp(b)));
+    let mut idx = crate::inference::rank_desc(values);
     idx.truncate(k);
     idx.sort_unstable();
     idx
