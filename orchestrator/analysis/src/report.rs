@@ -5,7 +5,7 @@
 use crate::claims::{self, Improvement, Interaction, SpeedOptions, Speedup, Target};
 use crate::curve::{self, CurveFlag, ScoreKind};
 use crate::page::{self, PageOptions};
-use crate::plots::{self, CurveLine, CurvePlot, HeatMap, HeatRegion, RankPlot, RankRow};
+use crate::plots::{self, esc, CurveLine, CurvePlot, HeatMap, HeatRegion, RankPlot, RankRow};
 use crate::importance::{self, ConfigScore, Importance, ImportanceOptions, Observation};
 use crate::stats;
 use crate::sweep::{Experiment, Role};
@@ -71,10 +71,6 @@ impl Table {
     fn to_html(&self) -> String {
         page::table(&self.caption, &self.header, &self.rows)
     }
-}
-
-fn esc(s: &str) -> String {
-    s.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;")
 }
 
 /// A run that did not contribute, and why.
