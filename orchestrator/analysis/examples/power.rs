@@ -35,12 +35,6 @@ use tactile_core::TactileConfig;
 const K: usize = 5;
 const TARGET: f64 = 0.9;
 
-/// The balanced (pair-balanced `subsets`) design of `count` configurations of `K` regions.
-fn balanced(count: usize) -> Vec<TactileConfig> {
-    let t: toml::Table = format!("kind = 'subsets'\nk = {K}\ncount = {count}\nseed = 0").parse().expect("toml");
-    generate(&DesignConfig::from_table(t).expect("design")).expect("generate").into_iter().map(|c| c.config).collect()
-}
-
 fn main() {
     let sims: usize = std::env::args().nth(1).and_then(|s| s.parse().ok()).unwrap_or(200);
     let adaptive_sims: usize = std::env::args().nth(2).and_then(|s| s.parse().ok()).unwrap_or(200);
@@ -70,7 +64,7 @@ fn uniform_table(sims: usize) {
                     let configs_n = runs.min(1216);
                     let seeds = runs.div_ceil(configs_n) as u64;
                     let mut rng = SplitMix64::new(runs as u64 * 31 + noise_pct as u64);
-                    let fixed_design = if design == "balanced" { Some(balanced(configs_n)) } else { None };
+                    let fixed_design = if design == "balanced" { Some(simulate::subsets(K, configs_n, 0)) } else { None };
                     let mut hits = [0usize; 2];
                     for _ in 0..sims {
                         let configs = match &fixed_design {
