@@ -111,6 +111,12 @@ pub enum EnvCommand {
         /// Comma-separated region or group names.
         #[arg(long, default_value = "all")]
         regions: String,
+        /// Physics engine (`task.physics`): `mujoco` (MuJoCo's C engine) or `warp` (MuJoCo Warp).
+        #[arg(long, default_value = "mujoco", value_parser = ["mujoco", "warp"])]
+        backend: String,
+        /// Where `--backend warp` runs (`task.device`): `cpu` (Warp's CPU device) or `cuda`.
+        #[arg(long, default_value = "cpu", value_parser = ["cpu", "cuda"])]
+        device: String,
         /// Machine-readable output.
         #[arg(long)]
         json: bool,

@@ -25,7 +25,7 @@ pub fn run(cli: Cli) -> Result<ExitCode> {
             print!("{}", tactile_core::plan::reference_markdown());
             Ok(ExitCode::SUCCESS)
         }
-        Command::Env(EnvCommand::Check { object, regions, json, render }) => envcheck::check(&object, &regions, json, render.as_deref()),
+        Command::Env(EnvCommand::Check { object, regions, backend, device, json, render }) => envcheck::check(&object, &regions, &backend, &device, json, render.as_deref()),
         Command::Report(args) => report::report(&args),
         Command::Importance(args) => importance::importance(&args),
         Command::View(args) => view::view(&args),

@@ -308,6 +308,13 @@ fn cross_check(section: &str, values: &Map<String, Value>) -> Result<(), Setting
                 message: format!("task.control_dt = {} must be a whole multiple of the model timestep {MODEL_TIMESTEP} s", f("control_dt")),
             });
         }
+        let text = |k: &str| values.get(k).and_then(Value::as_str).unwrap_or("");
+        if text("physics") == "warp" && text("touch") == "object" {
+            return Err(SettingError {
+                key: "touch".into(),
+                message: "task.touch = \"object\" reads MuJoCo's contact list on the host and needs task.physics = \"mujoco\"; with \"warp\" use \"skin\" or \"object_native\"".into(),
+            });
+        }
     }
     Ok(())
 }
@@ -399,6 +406,10 @@ const fn range(key: &'static str, min: f64, max: f64, lo: f64, hi: f64, group: &
 pub const OBS_SPACES: &[&str] = &["study", "study_joints", "openai"];
 /// What a region feels (`task.touch`).
 pub const TOUCH_MODES: &[&str] = &["skin", "object", "object_native"];
+/// The physics engine of a run (`task.physics`).
+pub const PHYSICS_BACKENDS: &[&str] = &["mujoco", "warp"];
+/// Where a run computes (`task.device`).
+pub const DEVICES: &[&str] = &["cpu", "cuda"];
 /// Which five points the position block of the observation holds (`task.position_points`).
 pub const POSITION_POINTS: &[&str] = &["fingertips", "tip_sites", "distal", "middle", "proximal", "palm"];
 
@@ -409,6 +420,7 @@ const ACTIONS: &str = "Actions";
 const RESET: &str = "Start and targets";
 const OBS: &str = "Observation and touch";
 const DR: &str = "Domain randomisation (per episode unless stated)";
+const ENGINE: &str = "Physics engine and device";
 
 /// The task (`[task]`). Units: metres, radians, seconds, newtons.
 pub const TASK: Schema = Schema {
@@ -473,6 +485,8 @@ pub const TASK: Schema = Schema {
         num("fingertip_noise_corr_std", 0.0, INF, 0.001, DR, "Fingertip position offset per episode, m (OpenAI T.7 correlated)."),
         num("object_pos_noise_std", 0.0, INF, 0.001, DR, "Object position noise per step, m (OpenAI T.7 uncorrelated)."),
         num("object_pos_noise_corr_std", 0.0, INF, 0.005, DR, "Object position offset per episode, m (OpenAI T.7 correlated)."),
+        choice("physics", PHYSICS_BACKENDS, "mujoco", ENGINE, "The physics engine: `mujoco` = MuJoCo's C engine, one `MjData` per env on the CPU (float64, bit-exact resume); `warp` = MuJoCo Warp, every env in one batched model on `device` (float32; on a GPU not bit-deterministic). Same scene and sensors; `touch = \"object\"` needs `mujoco` (docs/gpu.md)."),
+        choice("device", DEVICES, "cpu", ENGINE, "Where the learner's networks and, with `physics = \"warp\"`, the physics run: `cpu` or `cuda` (the first GPU the run is given; Slurm and the local backend hand each run its own, docs/gpu.md)."),
     ],
 };
 
@@ -527,6 +541,15 @@ mod tests {
 
     fn map(v: Value) -> Map<String, Value> {
         v.as_object().cloned().unwrap_or_default()
+    }
+
+    #[test]
+    fn warp_physics_refuses_host_contact_touch() {
+        let e = TASK.resolve(&map(json!({"physics": "warp", "touch": "object"}))).unwrap_err();
+        assert_eq!(e.key, "touch");
+        assert!(e.message.contains("needs task.physics = \"mujoco\""), "{}", e.message);
+        assert!(TASK.resolve(&map(json!({"physics": "warp", "touch": "skin", "device": "cuda"}))).is_ok());
+        assert!(TASK.resolve(&map(json!({"device": "gpu"}))).unwrap_err().message.contains("`cuda`"));
     }
 
     #[test]

@@ -2,7 +2,7 @@
 
 - ``train --run-dir DIR``: train one run from ``DIR/spec.json`` (progress as JSON lines on stdout).
 - ``evaluate --run-dir DIR [--episodes N] [--record]``: evaluate the latest checkpoint.
-- ``env-check [--object NAME] [--regions LIST] [--json] [--render FILE.png]``: drop the object on
+- ``env-check [--object NAME] [--regions LIST] [--backend mujoco|warp] [--device cpu|cuda] [--json] [--render FILE.png]``: drop the object on
   the open hand and print the region readings.
 - ``hold-region [--object NAME ...]``: measure where objects come to rest on the hand.
 - ``view RUN_DIR ...``: log recorded episodes to the Rerun viewer (what ``tactile view`` runs).
@@ -36,6 +36,8 @@ def _parser() -> argparse.ArgumentParser:
     c.add_argument("--json", action="store_true")
     c.add_argument("--render", metavar="FILE.png")
     c.add_argument("--settle-s", type=float, default=1.0, help="simulated seconds to settle")
+    c.add_argument("--backend", choices=["mujoco", "warp"], default="mujoco", help="physics engine (task.physics)")
+    c.add_argument("--device", choices=["cpu", "cuda"], default="cpu", help="Warp device of --backend warp (task.device)")
 
     h = sub.add_parser("hold-region", help="measure where objects come to rest on the hand (the catalog's hold_region)")
     h.add_argument("--object", nargs="+", default=["tennis"], help="catalog object names")

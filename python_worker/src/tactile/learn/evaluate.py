@@ -100,13 +100,14 @@ def _play_one(model: Any, env: Any, obs: np.ndarray, session: EpisodeSession, ep
     """One episode from ``obs``; ``(summary, next observation)``, or ``None`` when a signal cut it."""
     recorder, path = _open_recorder(session, epoch, index)
     default = model.get_default_rnn_state()
-    rnn = [torch.zeros(s.shape[0], 1, s.shape[2]) for s in default] if default is not None else None
+    dev = next(model.parameters()).device  # the run's task.device
+    rnn = [torch.zeros(s.shape[0], 1, s.shape[2], device=dev) for s in default] if default is not None else None
     ret, length, succ, dropped, finished = 0.0, 0, 0, False, False
     while length < MAX_EVAL_STEPS and not session.stop.set:
         frame = env.frame(0) if recorder is not None else None
-        res = model({"is_train": False, "prev_actions": None, "obs": torch.from_numpy(obs), "rnn_states": rnn})
+        res = model({"is_train": False, "prev_actions": None, "obs": torch.from_numpy(obs).to(dev), "rnn_states": rnn})
         rnn = res["rnn_states"]
-        action = torch.clamp(res["mus"], -1.0, 1.0).numpy()
+        action = torch.clamp(res["mus"], -1.0, 1.0).cpu().numpy()
         r = env.step(action)
         length += 1
         ret += float(r.reward[0])
@@ -162,7 +163,7 @@ def run_evaluate(run_dir: Path, episodes: int, record: bool, proto: Protocol, en
         env = inputs.make_env(env_factory or default_env_factory(), 1, inputs.seed + EVAL_SEED_OFFSET)
         vec = BatchVecEnv(env, privileged=cfg.asymmetric_critic)
         # a batch-1 agent: only the model's weights and normalisers are used
-        agent = build_agent(cfg, vec, num_envs=1, horizon=cfg.seq_length * cfg.num_minibatches, seed=inputs.seed)
+        agent = build_agent(cfg, vec, num_envs=1, horizon=cfg.seq_length * cfg.num_minibatches, seed=inputs.seed, device=inputs.task.device)
         agent.set_weights(st["rl_games"])
         epoch = int(st["epoch"])
         # never overwrite the training run's episodes of this epoch: continue their numbering

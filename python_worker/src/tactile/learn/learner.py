@@ -53,6 +53,7 @@ def rl_games_params(
     vec_env: Any,
     train_dir: str,
     epochs: int = -1,
+    device: str = "cpu",
 ) -> dict[str, Any]:
     """The rl_games ``params`` dict: ``obs -> norm -> Dense+ReLU -> LSTM -> (mu, value)``.
 
@@ -67,7 +68,7 @@ def rl_games_params(
         "env_name": "tactile",
         "env_info": env_info,
         "vec_env": vec_env,
-        "device": "cpu",
+        "device": "cuda:0" if device == "cuda" else "cpu",
         "ppo": True,
         "multi_gpu": False,
         "mixed_precision": False,
@@ -250,6 +251,8 @@ class BatchVecEnv:
         if self.abandon is not None and self.abandon():
             raise EpochAbandoned()
         t0 = time.perf_counter()
+        if hasattr(actions, "detach"):  # a torch tensor, on the GPU with task.device = "cuda"
+            actions = actions.detach().cpu().numpy()
         r = self.env.step(np.asarray(actions, np.float32))
         self.step_time += time.perf_counter() - t0
         self.stats.update(r)
@@ -312,19 +315,22 @@ class _NullWriter:
         pass
 
 
-def build_agent(cfg: LearnerConfig, vec_env: BatchVecEnv, *, num_envs: int, horizon: int, seed: int, epochs: int = -1) -> Any:
+def build_agent(cfg: LearnerConfig, vec_env: BatchVecEnv, *, num_envs: int, horizon: int, seed: int, epochs: int = -1, device: str = "cpu") -> Any:
     """An rl_games ``A2CAgent`` built by rl_games' ``Runner`` and algorithm factory.
 
     Compile off, ``cfg.torch_threads`` threads, rl_games' printing sent to stderr, its
     TensorBoard writer closed (its scratch folder is a temporary directory that is removed).
-    Seeds torch/numpy/python from ``seed`` before the network is initialised.
+    Seeds torch/numpy/python from ``seed`` before the network is initialised. ``device`` is the
+    run's ``task.device``: ``cuda`` puts the networks and rollout buffers on the first GPU.
     """
+    if device == "cuda" and not torch.cuda.is_available():
+        raise RuntimeError("task.device = 'cuda' but torch finds no CUDA device; `tactile doctor` shows what is missing, or set task.device = 'cpu'")
     from rl_games.torch_runner import Runner
 
     scratch = tempfile.TemporaryDirectory(prefix="tactile-rlg-")
     params = rl_games_params(
         cfg, num_envs=num_envs, horizon=horizon, seed=seed, env_info=vec_env.get_env_info(), vec_env=vec_env,
-        train_dir=scratch.name, epochs=epochs,
+        train_dir=scratch.name, epochs=epochs, device=device,
     )
     with contextlib.redirect_stdout(sys.stderr):
         runner = Runner()

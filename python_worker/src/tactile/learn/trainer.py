@@ -78,7 +78,7 @@ class Trainer:
         seed_everything(self.seed)
         self.env = self.inputs.make_env(self.env_factory, self.num_envs, self.seed)
         self.vec = BatchVecEnv(self.env, privileged=self.cfg.asymmetric_critic)
-        self.agent = build_agent(self.cfg, self.vec, num_envs=self.num_envs, horizon=self.horizon, seed=self.seed, epochs=self.epochs)
+        self.agent = build_agent(self.cfg, self.vec, num_envs=self.num_envs, horizon=self.horizon, seed=self.seed, epochs=self.epochs, device=self.inputs.task.device)
         self.agent.init_tensors()
 
     def start_fresh(self) -> None:

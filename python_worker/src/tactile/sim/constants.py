@@ -65,3 +65,9 @@ CONTACT_SENSOR_WIDTH: Final = 10
 
 NUM_ACTIONS: Final = 20
 WRENCH_DIM: Final = 6
+
+ZERO_MARGIN_GEOMS: Final = ("robot0:V_thbase", "robot0:V_thhub")
+"""Two 1 mm collision boxes inside the thumb base that inherit margin 0.0005 from
+``robot0:asset_class``. MuJoCo Warp's ``put_model`` refuses a non-zero margin on a pair that its
+convex collider handles (MULTICCD/NATIVECCD), so the scene sets theirs to 0 for both backends: the
+boxes sit inside the palm and touch nothing (the resting readings are unchanged, docs/gpu.md)."""

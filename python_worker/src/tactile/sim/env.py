@@ -1,6 +1,7 @@
 """The batched tactile Shadow Hand environment (``tactile.sim.batch.BatchEnv``) and its Gymnasium faces.
 
-``make_batch_env`` builds ``TactileBatchEnv``: ``num_envs`` environments sharing one ``MjModel``,
+``make_batch_env`` builds ``TactileBatchEnv`` (or, with ``task.physics = "warp"``, its MuJoCo Warp
+subclass ``tactile.sim.warp_env.WarpBatchEnv``): ``num_envs`` environments sharing one ``MjModel``,
 each with its own ``MjData`` and its own randomised parameters (``tactile.sim.randomize.WorldParams``,
 written into the shared model before the world is stepped), stepped in one call with
 ``actions[N, 20]``. Per-step work outside ``mj_step`` is vectorised across environments with
@@ -82,7 +83,7 @@ class TactileBatchEnv:
         """One model shared by every world; each world's randomised parameters live in ``worlds``."""
         self.randomizer = ModelRandomizer(model, centre_inertia, np.asarray(self.obj.com_offset))
         self.worlds = WorldParams(model, self.num_envs)
-        self.datas = [mujoco.MjData(model) for _ in range(self.num_envs)]
+        self._make_physics(model)
         self._scratch = mujoco.MjData(model)
         """``mj_setConst`` runs on it (it clobbers the data it is given)."""
         self._geometry(model)
@@ -118,6 +119,10 @@ class TactileBatchEnv:
 
     # --------------------------------------------------------------------------------------------
     # Construction helpers.
+
+    def _make_physics(self, model: mujoco.MjModel) -> None:
+        """The worlds' physics state: here one ``MjData`` per world, stepped by MuJoCo's C engine."""
+        self.datas = [mujoco.MjData(model) for _ in range(self.num_envs)]
 
     def _resolve(self, m: mujoco.MjModel) -> None:
         """Every index used per step, resolved once by MJCF name."""
@@ -220,10 +225,20 @@ class TactileBatchEnv:
         self._push_prob[i] = p.push_prob
         self._mass[i] = p.mass
 
+    def _object_quat(self, i: int) -> np.ndarray:
+        """World ``i``'s object orientation now (wxyz, as the physics holds it)."""
+        return np.asarray(self.datas[i].qpos[self.obj_qadr + 3 : self.obj_qadr + 7])
+
+    def _write_goal(self, i: int) -> None:
+        """Put world ``i``'s goal into its physics (the target is a mocap body)."""
+        d = self.datas[i]
+        d.mocap_pos[self.target_mocap] = self.goal_pos[i]
+        d.mocap_quat[self.target_mocap] = self.goal_quat[i]
+
     def _sample_goal(self, i: int) -> None:
         rng, cfg = self.rng, self.cfg
         self.goal_pos[i] = self.goal_centre + rng.uniform(self._goal_lo, self._goal_hi)
-        q = self.datas[i].qpos[self.obj_qadr + 3 : self.obj_qadr + 7]
+        q = self._object_quat(i)
         if cfg.goal_rotation == "near":
             self.goal_quat[i] = quat.near(rng, q / np.linalg.norm(q), cfg.goal_angle_range)
         elif cfg.goal_rotation == "axis":
@@ -231,28 +246,20 @@ class TactileBatchEnv:
             self.goal_quat[i] = quat.about(rng, q / np.linalg.norm(q), axis / np.linalg.norm(axis), cfg.goal_angle_range)
         else:
             self.goal_quat[i] = quat.uniform(rng, 1)[0]
-        d = self.datas[i]
-        d.mocap_pos[self.target_mocap] = self.goal_pos[i]
-        d.mocap_quat[self.target_mocap] = self.goal_quat[i]
-        q = d.qpos[self.obj_qadr + 3 : self.obj_qadr + 7]
-        self.prev_rot_err[i] = float(quat.angle_between(q, self.goal_quat[i]))
+        self._write_goal(i)
+        self.prev_rot_err[i] = float(quat.angle_between(self._object_quat(i), self.goal_quat[i]))
 
     def _reset_one(self, i: int) -> None:
         cfg, rng = self.cfg, self.rng
         self._set_params(i, self.randomizer.sample(cfg, rng))
-        m, d = self.world(i)
-        mujoco.mj_resetData(m, d)
         lo, hi = self.hand_range[:, 0], self.hand_range[:, 1]
         q = np.clip(self.rest_pose + cfg.hand_pose_noise * rng.uniform(lo, hi), lo, hi)
         for k, other, ratio in self.coupled:
             q[k] = np.clip(ratio * q[other], lo[k], hi[k])
-        d.qpos[self.hand_qadr] = q
         pos = self.spawn_pos + rng.uniform(-cfg.object_pos_noise, cfg.object_pos_noise, 3)
         q0 = quat.uniform(rng, 1)[0] if cfg.random_object_rotation else np.array([1.0, 0, 0, 0])
-        d.qpos[self.obj_qadr : self.obj_qadr + 3] = pos
-        d.qpos[self.obj_qadr + 3 : self.obj_qadr + 7] = q0
         self.targets[i] = np.clip(q[self.act_joint], self.ctrl_lo, self.ctrl_hi)
-        d.ctrl[:] = self.targets[i]
+        self._reset_world(i, q, pos, q0)
         self._sample_goal(i)
         self.smoothed_action[i] = 0.0
         self.last_action[i] = 0.0
@@ -267,8 +274,23 @@ class TactileBatchEnv:
         self.goal_steps[i] = 0
         self.episode_steps[i] = 0
         self.push_force[i] = 0.0
-        mujoco.mj_forward(m, d)
-        self._gather(i)
+
+    def _reset_world(self, i: int, hand_q: np.ndarray, obj_pos: np.ndarray, obj_quat: np.ndarray) -> None:
+        """Put world ``i`` at the start of an episode: physics reset, the hand at ``hand_q``, the
+        object at ``obj_pos``/``obj_quat``, the controls at ``targets[i]`` (its parameters are set)."""
+        m, d = self.world(i)
+        mujoco.mj_resetData(m, d)
+        d.qpos[self.hand_qadr] = hand_q
+        d.qpos[self.obj_qadr : self.obj_qadr + 3] = obj_pos
+        d.qpos[self.obj_qadr + 3 : self.obj_qadr + 7] = obj_quat
+        d.ctrl[:] = self.targets[i]
+
+    def _finish_resets(self, idx: np.ndarray) -> None:
+        """The derived quantities (kinematics, sensors) of the worlds ``idx`` just reset, gathered."""
+        for i in idx.tolist():
+            m, d = self.world(i)
+            mujoco.mj_forward(m, d)
+            self._gather(i)
 
     def reset(self, seed: int | None = None) -> np.ndarray:
         """Reset every environment (in index order); ``seed`` re-seeds the batch's generator."""
@@ -276,6 +298,7 @@ class TactileBatchEnv:
             self.rng = np.random.default_rng(seed)
         for i in range(self.num_envs):
             self._reset_one(i)
+        self._finish_resets(np.arange(self.num_envs))
         self.wrench = self._read_wrench(np.arange(self.num_envs))
         return self._observe(np.arange(self.num_envs))
 
@@ -473,6 +496,7 @@ class TactileBatchEnv:
         if len(done_idx):
             for i in done_idx.tolist():
                 self._reset_one(i)
+            self._finish_resets(done_idx)
             self.wrench[done_idx] = self._read_wrench(done_idx)
             obs[done_idx] = self._observe(done_idx)
         return StepResult(
@@ -494,16 +518,11 @@ class TactileBatchEnv:
 
     def get_state(self) -> dict[str, Any]:
         """Everything needed to continue bit-identically (picklable: arrays, dicts, numbers)."""
-        spec = mujoco.mjtState.mjSTATE_INTEGRATION
-        size = mujoco.mj_stateSize(self.model, spec)
-        phys = np.zeros((self.num_envs, size))
-        for i, d in enumerate(self.datas):
-            mujoco.mj_getState(self.model, d, phys[i], spec)
         return {
             "version": STATE_VERSION,
             "num_envs": self.num_envs,
             "obs_dim": self.obs_dim,
-            "physics": phys,
+            "physics": self._physics_state(),
             "params": [p.as_dict() for p in self.params],
             "targets": self.targets.copy(),
             "smoothed_action": self.smoothed_action.copy(),
@@ -528,14 +547,9 @@ class TactileBatchEnv:
             raise ValueError(f"state version {state.get('version')} is not {STATE_VERSION}")
         if state["num_envs"] != self.num_envs or state["obs_dim"] != self.obs_dim:
             raise ValueError("state was saved from a batch with a different num_envs or obs_dim")
-        spec = mujoco.mjtState.mjSTATE_INTEGRATION
-        for i, d in enumerate(self.datas):
+        for i in range(self.num_envs):
             self._set_params(i, EpisodeParams.from_dict(state["params"][i]))
-            m = self.model
-            mujoco.mj_resetData(m, d)
-            mujoco.mj_setState(m, d, np.asarray(state["physics"][i], dtype=np.float64), spec)
-            mujoco.mj_forward(m, d)
-            self._gather(i)
+        self._set_physics_state(np.asarray(state["physics"], dtype=np.float64))
         for key in (
             "targets", "smoothed_action", "last_action", "action_offset", "ft_offset", "obj_offset",
             "goal_pos", "goal_quat", "successes", "goal_steps", "episode_steps", "push_force", "wrench", "prev_rot_err",
@@ -544,12 +558,35 @@ class TactileBatchEnv:
         self.rng = np.random.default_rng()
         self.rng.bit_generator.state = copy.deepcopy(state["rng"])
 
+    def _physics_state(self) -> np.ndarray:
+        """``[N, mj_stateSize(mjSTATE_INTEGRATION)]``: every world's MuJoCo state, in MuJoCo's own
+        layout (the same on every physics backend)."""
+        spec = mujoco.mjtState.mjSTATE_INTEGRATION
+        phys = np.zeros((self.num_envs, mujoco.mj_stateSize(self.model, spec)))
+        for i, d in enumerate(self.datas):
+            mujoco.mj_getState(self.model, d, phys[i], spec)
+        return phys
+
+    def _set_physics_state(self, phys: np.ndarray) -> None:
+        """Every world from ``_physics_state``'s output (parameters already set), forwarded and gathered."""
+        spec = mujoco.mjtState.mjSTATE_INTEGRATION
+        for i in range(self.num_envs):
+            m, d = self.world(i)
+            mujoco.mj_resetData(m, d)
+            mujoco.mj_setState(m, d, phys[i], spec)
+            mujoco.mj_forward(m, d)
+            self._gather(i)
+
     # --------------------------------------------------------------------------------------------
     # Recording.
 
+    def _frame_data(self, index: int) -> mujoco.MjData:
+        """An ``MjData`` holding world ``index`` now, with its kinematics computed."""
+        return self.datas[index]
+
     def frame(self, index: int) -> dict[str, Any]:
         """What a recorder needs of environment ``index`` now (keys in the module doc)."""
-        d = self.datas[index]
+        d = self._frame_data(index)
         sids = self.layout.site_ids
         rq = np.zeros((core.NUM_REGIONS, 4))
         for k, s in enumerate(sids):
@@ -590,8 +627,14 @@ def make_batch_env(
     task: T.TaskConfig | dict[str, Any] | None = None,
 ) -> TactileBatchEnv:
     """Build the batched environment of one run (``object_spec`` is the run spec's ``object``,
-    ``task`` its settings or overrides of the defaults)."""
-    return TactileBatchEnv(object_spec, regions, tactile_slots, num_envs, seed, task)
+    ``task`` its settings or overrides of the defaults): ``TactileBatchEnv`` on MuJoCo's C engine,
+    or ``tactile.sim.warp_env.WarpBatchEnv`` when ``task.physics`` is ``warp``."""
+    cfg = task if isinstance(task, T.TaskConfig) else T.TaskConfig.from_overrides(task)
+    if cfg.physics == "warp":
+        from tactile.sim.warp_env import WarpBatchEnv
+
+        return WarpBatchEnv(object_spec, regions, tactile_slots, num_envs, seed, cfg)
+    return TactileBatchEnv(object_spec, regions, tactile_slots, num_envs, seed, cfg)
 
 
 # ------------------------------------------------------------------------------------------------

@@ -47,11 +47,14 @@ class SettleResult:
     time: float
     model: mujoco.MjModel
     data: mujoco.MjData
+    physics: dict[str, Any]
+    """The engine that stepped it: ``{"backend": "mujoco"}`` or MuJoCo Warp's device and versions."""
 
     def as_json(self) -> dict[str, Any]:
         names = core.region_names()
         return {
             "object": self.object,
+            "physics": self.physics,
             "active_regions": self.regions,
             "time_s": self.time,
             "object_pos": self.object_pos.tolist(),
@@ -86,8 +89,12 @@ def drop_and_settle(
     regions: list[str] | None = None,
     clearance: float = 0.01,
     mode: str = "skin",
+    backend: str = "mujoco",
+    device: str = "cpu",
 ) -> SettleResult:
-    """Drop ``obj`` ``clearance`` above the palm of the open hand and simulate ``settle_s`` seconds."""
+    """Drop ``obj`` ``clearance`` above the palm of the open hand and simulate ``settle_s`` seconds
+    with MuJoCo's C engine (``backend="mujoco"``) or MuJoCo Warp on ``device`` (``"warp"``; the
+    readings are then the device's ``sensordata`` and site frames, copied into the returned data)."""
     spec = obj if isinstance(obj, ObjectSpec) else ObjectSpec.from_dict(obj)
     active = core.resolve_regions(regions if regions is not None else ["all"])
     model, _ = build_scene(spec, object_sensors=mode == "object_native")
@@ -101,7 +108,11 @@ def drop_and_settle(
     # the translucent target would hide the object in renders: park it beside the hand
     data.mocap_pos[0] = data.qpos[jq : jq + 3] + np.array([0.12, 0.0, 0.02])
     nstep = max(1, int(round(settle_s / model.opt.timestep)))
-    mujoco.mj_step(model, data, nstep=nstep)
+    physics: dict[str, Any] = {"backend": "mujoco", "device": "cpu", "mujoco": mujoco.__version__}
+    if backend == "warp":
+        physics = _settle_on_warp(model, data, nstep, device, mode)
+    else:
+        mujoco.mj_step(model, data, nstep=nstep)
     w = read_regions(model, data, layout, mode)
     wf = world_force(w, data.site_xmat[layout.site_ids])
     body = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, C.OBJECT_BODY)
@@ -116,7 +127,34 @@ def drop_and_settle(
         time=float(data.time),
         model=model,
         data=data,
+        physics=physics,
     )
+
+
+def _settle_on_warp(model: mujoco.MjModel, data: mujoco.MjData, nstep: int, device: str, mode: str) -> dict[str, Any]:
+    """Step ``data``'s state ``nstep`` times on MuJoCo Warp; copy the state and the readings back."""
+    from tactile.sim.warp_env import NCONMAX, NJMAX, overflow_names, warp_device
+
+    if mode == "object":
+        raise ValueError("touch mode `object` reads MuJoCo's contact list on the host; with --backend warp use skin or object_native")
+    import mujoco_warp as mjw
+    import warp as wp
+
+    dev = warp_device(device)
+    with wp.ScopedDevice(dev):
+        wm = mjw.put_model(model)
+        wd = mjw.put_data(model, data, nworld=1, nconmax=NCONMAX, njmax=NJMAX)
+        for _ in range(nstep):
+            mjw.step(wm, wd)
+        bits = int(wd.overflow.numpy()[0])
+        if bits:
+            raise RuntimeError(f"MuJoCo Warp overflow ({', '.join(overflow_names(bits))}): contacts were dropped")
+        for f in ("qpos", "qvel", "sensordata", "site_xpos", "xpos"):
+            getattr(data, f)[...] = getattr(wd, f).numpy()[0]
+        data.site_xmat[...] = wd.site_xmat.numpy()[0].reshape(-1, 9)
+        data.time = float(wd.time.numpy()[0])
+        ncon = int(wd.nacon.numpy()[0])
+    return {"backend": "warp", "device": str(dev), "mujoco_warp": mjw.__version__, "warp": wp.config.version, "contacts": ncon}
 
 
 def render_png(model: mujoco.MjModel, data: mujoco.MjData, path: str, width: int = 640, height: int = 480) -> None:
@@ -142,6 +180,9 @@ def render_png(model: mujoco.MjModel, data: mujoco.MjData, path: str, width: int
 
 
 def _print_text(r: SettleResult) -> None:
+    p = r.physics
+    engine = f"MuJoCo Warp {p['mujoco_warp']} (Warp {p['warp']}) on {p['device']}" if p["backend"] == "warp" else f"MuJoCo {p['mujoco']} (C engine, CPU)"
+    print(f"physics: {engine}")
     print(f"object {r.object}: settled {r.time:.2f} s at {np.round(r.object_pos, 4).tolist()}")
     print(f"{'region':8s} {'active':6s} {'Fx':>9s} {'Fy':>9s} {'Fz':>9s} {'|F| N':>9s}")
     for k, name in enumerate(core.region_names()):
@@ -163,8 +204,8 @@ def main(args: Any) -> int:
         print(f"error: {e}", file=sys.stderr)
         return 2
     try:
-        r = drop_and_settle(obj, settle_s=float(args.settle_s), regions=regions)
-    except SceneError as e:
+        r = drop_and_settle(obj, settle_s=float(args.settle_s), regions=regions, backend=args.backend, device=args.device)
+    except (SceneError, RuntimeError) as e:
         print(f"error: {e}", file=sys.stderr)
         return 1
     if args.json:

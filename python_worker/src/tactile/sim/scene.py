@@ -246,6 +246,11 @@ def compose(obj: ObjectSpec, object_sensors: bool = False) -> mujoco.MjSpec:
     add_region_sites(spec)
     add_region_sensors(spec, object_sensors=object_sensors)
     set_object(spec, obj)
+    for name in C.ZERO_MARGIN_GEOMS:
+        geom = spec.geom(name)
+        if geom is None:
+            raise SceneError(f"the hand asset has no geom `{name}`; is gymnasium-robotics 1.4.2 installed?")
+        geom.margin = 0.0
     return spec
 
 

@@ -1,0 +1,324 @@
+"""The tactile batch environment on MuJoCo Warp (``task.physics = "warp"``).
+
+``WarpBatchEnv`` is ``TactileBatchEnv`` with its physics moved onto a Warp device: the same compiled
+scene (same XML, same hash) is put on the device once with ``mujoco_warp.put_model``, all worlds live
+in one ``mujoco_warp.Data`` of ``nworld = num_envs``, and one control step is ``substeps`` calls of
+``mujoco_warp.step`` for every world at once (captured as one CUDA graph on a GPU). Everything else
+(actions, noise, observations, rewards, goals, resets, randomisation draws, state) is the base
+class's code, written once for both backends; only the methods that touch physics are overridden.
+
+Per-world parameters: an episode's parameters are applied to the shared host model and refreshed by
+``mj_setConst`` exactly as on the CPU backend (``tactile.sim.randomize``), and the resulting rows of
+``WORLD_FIELDS`` are copied into batched device fields (``field[world]``), so both backends step
+worlds with the same constants.
+
+Differences from the CPU backend, by design of MuJoCo Warp: float32 arithmetic (``put_model`` raises
+``opt.tolerance`` to at least 1e-6); on a GPU, steps are not bit-deterministic; ``touch = "object"``
+(read from MuJoCo's contact list on the host) is refused, the sensor modes ``skin`` and
+``object_native`` work. Overflow of the contact, constraint or sensor-match buffers is checked after
+every control step and raises ``PhysicsOverflow`` naming the worlds and the buffer.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import Any
+
+import mujoco
+import numpy as np
+
+from tactile.sim import task as T
+from tactile.sim.env import TactileBatchEnv
+from tactile.sim.randomize import WORLD_FIELDS
+from tactile.sim.scene import ObjectSpec
+
+NCONMAX = 64
+"""Contacts allocated per world (``make_data(nconmax=...)``): a resting ball has 2, a grasp about 10."""
+NJMAX = 512
+"""Constraint rows allocated per world: a resting ball has 51 (joint limits, tendon limits, contacts)."""
+
+STATE_FIELDS = ("qpos", "qvel", "act", "qacc_warmstart", "ctrl", "qfrc_applied", "xfrc_applied", "eq_active", "mocap_pos", "mocap_quat", "userdata")
+"""The ``MjData`` arrays of ``mjSTATE_INTEGRATION`` besides ``time`` (and plugin state, which this
+scene has none of): what a checkpoint holds of a world, in MuJoCo's layout on both backends."""
+
+
+class PhysicsOverflow(RuntimeError):
+    """A world ran out of contact, constraint or sensor-match buffer: its physics dropped contacts."""
+
+
+def _import_warp() -> tuple[Any, Any]:
+    try:
+        import mujoco_warp as mjw
+        import warp as wp
+    except ImportError as e:  # pragma: no cover - the pinned environment has both
+        raise RuntimeError(f"task.physics = 'warp' needs mujoco-warp and warp-lang ({e}); run `tactile setup`") from e
+    # Warp prints its start banner on stdout, which is the worker's progress protocol; warp.config
+    # forwards the attribute at run time (its stub does not list it)
+    wp.config.quiet = True  # type: ignore[attr-defined]
+    return wp, mjw
+
+
+def warp_device(name: str) -> Any:
+    """The Warp device of ``task.device`` (``cpu`` or ``cuda``), with a clear error when there is no GPU."""
+    wp, _ = _import_warp()
+    wp.init()
+    if name == "cuda":
+        if not wp.is_cuda_available():
+            raise RuntimeError("task.device = 'cuda' but Warp finds no CUDA device (no GPU or no driver); `tactile doctor` shows what is missing, or set task.device = 'cpu'")
+        return wp.get_device("cuda:0")
+    return wp.get_device("cpu")
+
+
+def batchable_fields() -> set[str]:
+    """The ``mujoco_warp.Model`` fields that take a leading per-world dimension (spec ``("*", ...)``)."""
+    from mujoco_warp._src import types
+
+    return {f.name for f in dataclasses.fields(types.Model) if getattr(f.type, "shape", ())[:1] == ("*",)}
+
+
+def overflow_names(bits: int) -> list[str]:
+    """The names of MuJoCo Warp's ``OverflowType`` flags set in ``bits``."""
+    from mujoco_warp._src.types import OverflowType
+
+    return [f.name or str(f.value) for f in OverflowType if bits & f.value]
+
+
+class WarpBatchEnv(TactileBatchEnv):
+    """``TactileBatchEnv`` stepped by MuJoCo Warp on ``device`` (see the module doc)."""
+
+    def __init__(
+        self,
+        object_spec: dict[str, Any] | ObjectSpec,
+        regions: list[str],
+        tactile_slots: int,
+        num_envs: int,
+        seed: int,
+        task: T.TaskConfig | dict[str, Any] | None = None,
+        nconmax: int = NCONMAX,
+        njmax: int = NJMAX,
+    ) -> None:
+        self._nconmax, self._njmax = int(nconmax), int(njmax)
+        super().__init__(object_spec, regions, tactile_slots, num_envs, seed, task)
+
+    # --------------------------------------------------------------------------------------------
+    # Construction.
+
+    def _make_physics(self, model: mujoco.MjModel) -> None:
+        if self.cfg.touch == "object":
+            raise ValueError("task.touch = 'object' reads MuJoCo's contact list on the host and does not run with task.physics = 'warp'; use 'skin' or 'object_native'")
+        wp, mjw = _import_warp()
+        self.wp, self.mjw = wp, mjw
+        self.device = warp_device(self.cfg.device)
+        n = self.num_envs
+        with wp.ScopedDevice(self.device):
+            self.wm = mjw.put_model(model)
+            self.wd = mjw.make_data(model, nworld=n, nconmax=self._nconmax, njmax=self._njmax)
+            self._batched: list[str] = []
+            for f in WORLD_FIELDS:
+                if f not in batchable_fields():
+                    continue  # not a batched MuJoCo Warp field (dof_M0, actuator_length0: absent; dof_length: shared)
+                arr = getattr(self.wm, f)
+                rows = np.repeat(arr.numpy()[:1], n, axis=0)
+                setattr(self.wm, f, wp.array(rows, dtype=arr.dtype))
+                self._batched.append(f)
+            g = self.wm.opt.gravity
+            self.wm.opt.gravity = wp.array(np.repeat(g.numpy()[:1], n, axis=0), dtype=g.dtype)
+        self._params_dirty = True
+        self._reset_mask = np.zeros(n, dtype=bool)
+        self._reset_qpos = np.zeros((n, model.nq))
+        self._mocap_pos = np.repeat(model.body_pos[model.body_mocapid >= 0][None], n, axis=0)
+        self._mocap_quat = np.repeat(model.body_quat[model.body_mocapid >= 0][None], n, axis=0)
+        self._xfrc = np.zeros((n, model.nbody, 6))
+        self._host = mujoco.MjData(model)
+        """A host ``MjData`` for checkpoints and recorder frames (one world at a time)."""
+        self._graph: Any = None
+
+    # --------------------------------------------------------------------------------------------
+    # Device transfers.
+
+    def _sync_params(self) -> None:
+        """Copy every world's parameters (``worlds``) into the batched device fields."""
+        if not self._params_dirty:
+            return
+        for f in self._batched:
+            getattr(self.wm, f).assign(self.worlds.arrays[f])
+        self.wm.opt.gravity.assign(self.worlds.gravity)
+        self._params_dirty = False
+
+    def _set_params(self, i: int, p: Any) -> None:
+        super()._set_params(i, p)
+        self._params_dirty = True
+
+    def _upload_inputs(self) -> None:
+        """Controls, the pushes on the object and the goals (mocap) of every world."""
+        d = self.wd
+        d.ctrl.assign(self.targets)
+        self._xfrc[:, self.obj_body, 0:3] = self.push_force
+        d.xfrc_applied.assign(self._xfrc)
+        d.mocap_pos.assign(self._mocap_pos)
+        d.mocap_quat.assign(self._mocap_quat)
+
+    def _gather_rows(self, idx: np.ndarray | None = None) -> None:
+        """The arrays the task reads, from the device (all worlds, or the worlds ``idx``)."""
+        d, n = self.wd, self.num_envs
+        rows = slice(None) if idx is None else idx
+        self._qpos[rows] = d.qpos.numpy()[rows]
+        self._qvel[rows] = d.qvel.numpy()[rows]
+        self._xpos[rows] = d.xpos.numpy()[rows]
+        self._sdata[rows] = d.sensordata.numpy()[rows]
+        self._sxpos[rows] = d.site_xpos.numpy()[rows]
+        self._sxmat[rows] = d.site_xmat.numpy().reshape(n, -1, 9)[rows]
+
+    def check_overflow(self) -> None:
+        """Raise ``PhysicsOverflow`` if any world's buffers overflowed (MuJoCo Warp drops contacts then)."""
+        bits = self.wd.overflow.numpy()
+        bad = np.flatnonzero(bits)
+        if len(bad):
+            kinds = sorted({k for b in bits[bad] for k in overflow_names(int(b))})
+            raise PhysicsOverflow(
+                f"MuJoCo Warp overflow ({', '.join(kinds)}) in {len(bad)} of {self.num_envs} worlds (first: {bad[:5].tolist()}): "
+                f"contacts or constraints were dropped; raise nconmax (now {self._nconmax}) or njmax (now {self._njmax}) of WarpBatchEnv, "
+                "or the scene's `contact_sensor_maxmatch` numeric for CONTACT_MATCH"
+            )
+
+    # --------------------------------------------------------------------------------------------
+    # Resets.
+
+    def _object_quat(self, i: int) -> np.ndarray:
+        q = self._reset_qpos[i] if self._reset_mask[i] else self._qpos[i]
+        return np.asarray(q[self.obj_qadr + 3 : self.obj_qadr + 7])
+
+    def _write_goal(self, i: int) -> None:
+        self._mocap_pos[i, self.target_mocap] = self.goal_pos[i]
+        self._mocap_quat[i, self.target_mocap] = self.goal_quat[i]
+
+    def _reset_world(self, i: int, hand_q: np.ndarray, obj_pos: np.ndarray, obj_quat: np.ndarray) -> None:
+        q = self.model.qpos0.copy()
+        q[self.hand_qadr] = hand_q
+        q[self.obj_qadr : self.obj_qadr + 3] = obj_pos
+        q[self.obj_qadr + 3 : self.obj_qadr + 7] = obj_quat
+        self._reset_qpos[i] = q
+        self._reset_mask[i] = True
+
+    def _finish_resets(self, idx: np.ndarray) -> None:
+        wp, mjw, d = self.wp, self.mjw, self.wd
+        with wp.ScopedDevice(self.device):
+            self._sync_params()
+            mjw.reset_data(self.wm, d, reset=wp.array(self._reset_mask, dtype=bool))
+            qpos = d.qpos.numpy()
+            qpos[idx] = self._reset_qpos[idx]
+            d.qpos.assign(qpos)
+            self._upload_inputs()
+            mjw.forward(self.wm, d)
+        self._reset_mask[idx] = False
+        self._gather_rows(idx)
+
+    # --------------------------------------------------------------------------------------------
+    # Stepping.
+
+    def _step_all(self) -> None:
+        """``substeps`` physics steps of every world (one CUDA graph on a GPU)."""
+        wp, mjw = self.wp, self.mjw
+        if not self.device.is_cuda:
+            for _ in range(self.substeps):
+                mjw.step(self.wm, self.wd)
+            return
+        if self._graph is None:
+            with wp.ScopedCapture() as capture:
+                for _ in range(self.substeps):
+                    mjw.step(self.wm, self.wd)
+            self._graph = capture.graph
+        wp.capture_launch(self._graph)
+
+    def _simulate(self) -> None:
+        wp, mjw = self.wp, self.mjw
+        with wp.ScopedDevice(self.device):
+            self._sync_params()
+            self._upload_inputs()
+            if self.cfg.tactile_average:
+                total = np.zeros_like(self.wrench)
+                for _ in range(self.substeps):
+                    mjw.step(self.wm, self.wd)
+                    self._gather_rows()
+                    total += self._read_wrench(np.arange(self.num_envs))
+                self.wrench = total / self.substeps
+            else:
+                self._step_all()
+                self._gather_rows()
+                self.wrench = self._read_wrench(np.arange(self.num_envs))
+        self.check_overflow()
+
+    # --------------------------------------------------------------------------------------------
+    # State and frames (through one host MjData, in MuJoCo's state layout).
+
+    def _physics_state(self) -> np.ndarray:
+        spec = mujoco.mjtState.mjSTATE_INTEGRATION
+        arrays = {f: getattr(self.wd, f).numpy() for f in STATE_FIELDS}
+        times = self.wd.time.numpy()
+        h = self._host
+        phys = np.zeros((self.num_envs, mujoco.mj_stateSize(self.model, spec)))
+        for i in range(self.num_envs):
+            for f, a in arrays.items():
+                getattr(h, f)[...] = a[i].reshape(getattr(h, f).shape)
+            h.time = float(times[i])
+            mujoco.mj_getState(self.model, h, phys[i], spec)
+        return phys
+
+    def _set_physics_state(self, phys: np.ndarray) -> None:
+        spec = mujoco.mjtState.mjSTATE_INTEGRATION
+        h, n = self._host, self.num_envs
+        arrays = {f: np.zeros((n, *np.shape(getattr(h, f)))) for f in STATE_FIELDS}
+        times = np.zeros(n)
+        for i in range(n):
+            mujoco.mj_resetData(self.model, h)
+            mujoco.mj_setState(self.model, h, phys[i], spec)
+            for f in STATE_FIELDS:
+                arrays[f][i] = getattr(h, f)
+            times[i] = h.time
+        wp, mjw, d = self.wp, self.mjw, self.wd
+        with wp.ScopedDevice(self.device):
+            self._sync_params()
+            mjw.reset_data(self.wm, d)
+            for f in STATE_FIELDS:
+                dev = getattr(d, f)
+                dev.assign(arrays[f].reshape(dev.numpy().shape).astype(dev.numpy().dtype))
+            d.time.assign(times)
+            mjw.forward(self.wm, d)
+        self._mocap_pos[:] = arrays["mocap_pos"]
+        self._mocap_quat[:] = arrays["mocap_quat"]
+        self._xfrc[:] = arrays["xfrc_applied"]
+        self._gather_rows()
+
+    def _frame_data(self, index: int) -> mujoco.MjData:
+        m, h = self.worlds.load(index), self._host
+        h.qpos[:] = self._qpos[index]
+        h.qvel[:] = self._qvel[index]
+        h.ctrl[:] = self.targets[index]
+        h.mocap_pos[:] = self._mocap_pos[index]
+        h.mocap_quat[:] = self._mocap_quat[index]
+        h.time = float(self.wd.time.numpy()[index])
+        mujoco.mj_kinematics(m, h)
+        return h
+
+    def world(self, i: int) -> tuple[mujoco.MjModel, mujoco.MjData]:
+        """The shared host model with world ``i``'s parameters and a host copy of its kinematics."""
+        return self.worlds.load(i), self._frame_data(i)
+
+
+def describe(env: WarpBatchEnv) -> dict[str, Any]:
+    """What ``tactile env check --backend warp`` and ``tactile doctor`` print about the device model."""
+    wp = env.wp
+    return {
+        "device": str(env.device),
+        "device_name": env.device.name,
+        "warp": wp.config.version,
+        "mujoco_warp": env.mjw.__version__,
+        "nworld": env.num_envs,
+        "nconmax": env._nconmax,
+        "njmax": env._njmax,
+        "batched_fields": list(env._batched) + ["opt.gravity"],
+        "tolerance": float(env.wm.opt.tolerance.numpy()[0]),
+    }
+
+
+__all__ = ["NCONMAX", "NJMAX", "PhysicsOverflow", "WarpBatchEnv", "describe", "overflow_names", "warp_device"]

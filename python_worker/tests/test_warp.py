@@ -1,0 +1,193 @@
+"""The MuJoCo Warp backend (``task.physics = "warp"``) against MuJoCo's C engine, on Warp's CPU device.
+
+The same kernels run on a GPU; these tests check the model, one physics step from recorded states,
+the resting forces, and the environment's observations, rewards, resume and overflow report. The
+first test in a process compiles MuJoCo Warp's kernels (about 40-100 s on a cold cache, kept under
+the user's Warp cache folder for the next run).
+"""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+import pytest
+
+from tactile.shared import core
+from tactile.sim import constants as C
+from tactile.sim.env import make_batch_env
+from tactile.sim.envcheck import drop_and_settle
+from tactile.sim.scene import ObjectSpec, build_scene, scene_hash
+from tactile.sim.sensors import RegionLayout, read_regions, world_force
+from tactile.sim.warp_env import PhysicsOverflow, WarpBatchEnv, describe
+
+wp = pytest.importorskip("warp")
+mjw = pytest.importorskip("mujoco_warp")
+wp.config.quiet = True
+
+TOL = 5e-4
+"""The issue's and MuJoCo Warp's own tolerance against the C engine (float32 against float64)."""
+
+
+@pytest.mark.parametrize("object_sensors", [False, True], ids=["skin", "object_native"])
+def test_the_scene_goes_on_the_device_for_every_object_and_sensing_mode(object_sensors: bool) -> None:
+    for name in core.object_names():
+        model, xml = build_scene(ObjectSpec.from_catalog(name), object_sensors=object_sensors)
+        wm = mjw.put_model(model)
+        assert wm.nsensordata == model.nsensordata, name
+        assert model.geom(C.ZERO_MARGIN_GEOMS[0]).margin[0] == 0.0
+        # one compiled scene for both backends: the XML round-trips to the same model and hash
+        again = mujoco.MjModel.from_xml_string(xml)
+        assert again.nsensordata == model.nsensordata and scene_hash(xml) == scene_hash(build_scene(ObjectSpec.from_catalog(name), object_sensors)[1])
+
+
+def _recorded_states() -> dict[str, tuple[mujoco.MjModel, mujoco.MjData]]:
+    """Three states stepped by the C engine: the ball at rest on the open hand, the ball grasped by
+    the closing fingers, and the fingers curled onto each other with the ball away."""
+    rest = drop_and_settle({"name": "tennis"}, settle_s=1.0)
+    m = rest.model
+    grasp = mujoco.MjData(m)
+    mujoco.mj_setState(m, grasp, _state(m, rest.data), mujoco.mjtState.mjSTATE_INTEGRATION)
+    grasp.ctrl[:] = np.clip(0.6 * m.actuator_ctrlrange[:, 1], m.actuator_ctrlrange[:, 0], m.actuator_ctrlrange[:, 1])
+    mujoco.mj_step(m, grasp, nstep=150)
+    curl = mujoco.MjData(m)
+    mujoco.mj_resetData(m, curl)
+    q = m.jnt_qposadr[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, C.OBJECT_JOINT)]
+    curl.qpos[q : q + 3] = [1.0, 1.2, 0.6]  # 30 cm beside the hand, in the air
+    curl.ctrl[:] = m.actuator_ctrlrange[:, 1]
+    mujoco.mj_step(m, curl, nstep=400)
+    return {"rest": (m, rest.data), "grasp": (m, grasp), "finger_on_finger": (m, curl)}
+
+
+def _state(m: mujoco.MjModel, d: mujoco.MjData) -> np.ndarray:
+    s = np.zeros(mujoco.mj_stateSize(m, mujoco.mjtState.mjSTATE_INTEGRATION))
+    mujoco.mj_getState(m, d, s, mujoco.mjtState.mjSTATE_INTEGRATION)
+    return s
+
+
+def _hand_hand_contacts(m: mujoco.MjModel, d: mujoco.MjData) -> int:
+    obj = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, C.OBJECT_BODY)
+    return sum(1 for c in d.contact[: d.ncon] if obj not in (m.geom_bodyid[c.geom1], m.geom_bodyid[c.geom2]))
+
+
+@pytest.fixture(scope="module")
+def states() -> dict[str, tuple[mujoco.MjModel, mujoco.MjData]]:
+    return _recorded_states()
+
+
+@pytest.mark.parametrize("which", ["rest", "grasp", "finger_on_finger"])
+def test_one_step_matches_the_c_engine(states: dict[str, tuple[mujoco.MjModel, mujoco.MjData]], which: str) -> None:
+    m, d0 = states[which]
+    if which == "finger_on_finger":
+        assert _hand_hand_contacts(m, d0) > 0, "the curled hand should touch itself"
+    if which != "finger_on_finger":
+        assert d0.ncon > 0
+    wm = mjw.put_model(m)
+    wd = mjw.put_data(m, d0, nworld=1, nconmax=64, njmax=512)
+    c = mujoco.MjData(m)
+    mujoco.mj_setState(m, c, _state(m, d0), mujoco.mjtState.mjSTATE_INTEGRATION)
+    mujoco.mj_step(m, c)
+    mjw.step(wm, wd)
+    assert int(wd.overflow.numpy()[0]) == 0
+    assert int(wd.nacon.numpy()[0]) == c.ncon, f"{which}: contacts {int(wd.nacon.numpy()[0])} vs {c.ncon}"
+    sd = wd.sensordata.numpy()[0]
+    # float32 against float64, relative to the state's largest region force (N; 1 N at least): with
+    # positions about 1 m from the origin float32 resolves 6e-8 m of a penetration of about 1e-4 m,
+    # so a grasp's forces carry about 5e-4 of relative error (docs/gpu.md)
+    L = RegionLayout.from_model(m)
+    scale = max(1.0, float(np.linalg.norm(c.sensordata[L.sensor_rows][:, 1:4], axis=1).max()))
+    np.testing.assert_array_less(np.abs(sd - c.sensordata), TOL * scale)
+    # qacc in the inertia metric (M·qacc, N and N·m): the solver's float32 tolerance (1e-6) leaves
+    # up to about 1e-2 rad/s² on the ball's rotation (inertia 4.7e-5 kg·m²), 5e-7 N·m of torque
+    def mul_m(v: np.ndarray) -> np.ndarray:
+        out = np.zeros(m.nv)
+        mujoco.mj_mulM(m, c, out, np.asarray(v, dtype=np.float64))
+        return out
+
+    dtau = mul_m(wd.qacc.numpy()[0] - c.qacc)
+    np.testing.assert_array_less(np.abs(dtau), TOL * np.maximum(1.0, np.abs(mul_m(c.qacc))))
+    np.testing.assert_array_less(np.abs(wd.qacc.numpy()[0] - c.qacc), 0.05 * np.maximum(1.0, np.abs(c.qacc)))
+    np.testing.assert_allclose(wd.qpos.numpy()[0], c.qpos, atol=1e-6)
+
+
+def test_region_forces_carry_the_ball_at_rest_on_the_device(states: dict[str, tuple[mujoco.MjModel, mujoco.MjData]]) -> None:
+    m, d0 = states["rest"]
+    wm = mjw.put_model(m)
+    wd = mjw.put_data(m, d0, nworld=1, nconmax=64, njmax=512)
+    for _ in range(50):
+        mjw.step(wm, wd)
+    h = mujoco.MjData(m)
+    h.sensordata[:] = wd.sensordata.numpy()[0]
+    h.site_xpos[:] = wd.site_xpos.numpy()[0]
+    h.site_xmat[:] = wd.site_xmat.numpy()[0].reshape(-1, 9)
+    L = RegionLayout.from_model(m)
+    total = world_force(read_regions(m, h, L, "skin"), h.site_xmat[L.site_ids]).sum(axis=0)
+    weight = float(m.body_mass[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, C.OBJECT_BODY)] * 9.81)
+    assert total[2] == pytest.approx(-weight, rel=0.01), total
+    assert np.hypot(total[0], total[1]) < 0.01 * weight
+
+
+@pytest.fixture(scope="module")
+def pair() -> tuple[WarpBatchEnv, object]:
+    task = {"physics": "warp"}
+    w = make_batch_env({"name": "tennis"}, ["all"], 19, 2, 0, task)
+    c = make_batch_env({"name": "tennis"}, ["all"], 19, 2, 0, {})
+    assert isinstance(w, WarpBatchEnv) and not isinstance(c, WarpBatchEnv)
+    return w, c
+
+
+def test_observations_rewards_and_state_mean_the_same_as_on_the_cpu(pair: tuple[WarpBatchEnv, object]) -> None:
+    w, c = pair
+    assert (w.obs_dim, w.state_dim, w.obs_layout, w.state_layout) == (c.obs_dim, c.state_dim, c.obs_layout, c.state_layout)  # type: ignore[attr-defined]
+    ow, oc = w.reset(3), c.reset(3)  # type: ignore[attr-defined]
+    base = w.base_dim
+    # positions, orientations and actions: float32 kinematics of the same state
+    np.testing.assert_allclose(ow[:, :base], oc[:, :base], atol=1e-5)
+    np.testing.assert_allclose(w.privileged_state()[:, : base - 20], c.privileged_state()[:, : base - 20], atol=1e-5)  # type: ignore[attr-defined]
+    # touch: forces of the (self-)contacts at the start pose, through a float32 solver
+    np.testing.assert_allclose(ow[:, base:], oc[:, base:], atol=5e-3)
+    a = np.random.default_rng(1).uniform(-1, 1, (2, C.NUM_ACTIONS)).astype(np.float32)
+    rw, rc = w.step(a), c.step(a)  # type: ignore[attr-defined]
+    np.testing.assert_allclose(rw.obs[:, :base], rc.obs[:, :base], atol=1e-3)
+    np.testing.assert_allclose(rw.reward, rc.reward, atol=1e-3)
+    assert (rw.terminated == rc.terminated).all() and (rw.successes == rc.successes).all()
+    f = w.frame(0)
+    assert f["region_names"] == c.frame(0)["region_names"] and f["region_wrench"].shape == (core.NUM_REGIONS, 6)  # type: ignore[attr-defined]
+
+
+def test_resume_on_the_warp_cpu_device_is_exact(pair: tuple[WarpBatchEnv, object]) -> None:
+    w, _ = pair
+    w.reset(5)
+    a = np.zeros((2, C.NUM_ACTIONS), np.float32)
+    for _ in range(3):
+        w.step(a)
+    saved = w.get_state()
+    first = [w.step(a).obs for _ in range(3)]
+    w.set_state(saved)
+    again = [w.step(a).obs for _ in range(3)]
+    for x, y in zip(first, again, strict=True):
+        np.testing.assert_array_equal(x, y)
+    # the checkpoint is in MuJoCo's layout: the C engine takes it as it is
+    assert saved["physics"].shape[1] == mujoco.mj_stateSize(w.model, mujoco.mjtState.mjSTATE_INTEGRATION)
+    info = describe(w)
+    assert info["device"] == "cpu" and info["nworld"] == 2 and "body_mass" in info["batched_fields"]
+
+
+def test_per_world_parameters_reach_the_device(pair: tuple[WarpBatchEnv, object]) -> None:
+    w, _ = pair
+    w.reset(7)
+    w.step(np.zeros((2, C.NUM_ACTIONS), np.float32))
+    masses = w.wm.body_mass.numpy()[:, w.obj_body]
+    np.testing.assert_allclose(masses, [p.mass for p in w.params], rtol=1e-6)
+    assert masses[0] != masses[1]  # randomised per world (task.randomize_mass is on by default)
+    np.testing.assert_allclose(w.wm.opt.gravity.numpy(), np.array([p.gravity for p in w.params]), rtol=1e-6)
+
+
+def test_a_buffer_overflow_is_reported_not_silent() -> None:
+    env = WarpBatchEnv({"name": "tennis"}, [], 0, 1, 0, {"physics": "warp"}, njmax=4)
+    with pytest.raises(PhysicsOverflow, match="NEFC.*raise nconmax .* or njmax \\(now 4\\)"):
+        env.step(np.zeros((1, C.NUM_ACTIONS), np.float32))
+
+
+def test_touch_read_from_the_host_contact_list_is_refused() -> None:
+    with pytest.raises(ValueError, match="touch"):
+        make_batch_env({"name": "tennis"}, [], 0, 1, 0, {"physics": "warp", "touch": "object"})
