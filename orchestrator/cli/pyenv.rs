@@ -134,19 +134,29 @@ impl PyEnv {
 
     /// `python -m tactile info`, parsed.
     pub fn info(&self) -> Result<serde_json::Value> {
+        self.json_command("info")
+    }
+
+    /// `python -m tactile gpu-info`: torch's CUDA devices, Warp's devices and driver, and a kernel
+    /// compiled on each device (for `tactile doctor`; it takes seconds).
+    pub fn gpu_info(&self) -> Result<serde_json::Value> {
+        self.json_command("gpu-info")
+    }
+
+    fn json_command(&self, command: &str) -> Result<serde_json::Value> {
         let out = Command::new(self.python())
-            .args(["-m", "tactile", "info"])
+            .args(["-m", "tactile", command])
             .output()
-            .with_context(|| format!("running {} -m tactile info", self.python().display()))?;
+            .with_context(|| format!("running {} -m tactile {command}", self.python().display()))?;
         if !out.status.success() {
             return Err(bad_input(format!(
-                "{} -m tactile info failed ({}):\n{}\nhint: run `tactile setup --force`",
+                "{} -m tactile {command} failed ({}):\n{}\nhint: run `tactile setup --force`",
                 self.python().display(),
                 out.status,
                 String::from_utf8_lossy(&out.stderr).trim()
             )));
         }
-        serde_json::from_slice(&out.stdout).context("`python -m tactile info` printed something that is not JSON")
+        serde_json::from_slice(&out.stdout).with_context(|| format!("`python -m tactile {command}` printed something that is not JSON"))
     }
 
     /// The command that trains one run.

@@ -134,7 +134,7 @@ def test_noise_is_added_with_the_requested_spread():
 def _args(**kw):
     import argparse
 
-    base = {"object": "tennis", "regions": "all", "json": False, "render": None, "settle_s": 0.3}
+    base = {"object": "tennis", "regions": "all", "json": False, "render": None, "settle_s": 0.3, "backend": "mujoco", "device": "cpu"}
     return argparse.Namespace(**{**base, **kw})
 
 

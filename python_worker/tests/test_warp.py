@@ -22,7 +22,7 @@ from tactile.sim.warp_env import PhysicsOverflow, WarpBatchEnv, describe
 
 wp = pytest.importorskip("warp")
 mjw = pytest.importorskip("mujoco_warp")
-wp.config.quiet = True
+wp.config.log_level = wp.LOG_WARNING
 
 TOL = 5e-4
 """The issue's and MuJoCo Warp's own tolerance against the C engine (float32 against float64)."""
@@ -191,3 +191,20 @@ def test_a_buffer_overflow_is_reported_not_silent() -> None:
 def test_touch_read_from_the_host_contact_list_is_refused() -> None:
     with pytest.raises(ValueError, match="touch"):
         make_batch_env({"name": "tennis"}, [], 0, 1, 0, {"physics": "warp", "touch": "object"})
+
+
+def test_env_check_on_warp_prints_the_same_report_as_on_the_cpu(capsys: pytest.CaptureFixture[str]) -> None:
+    import json
+
+    from tactile.__main__ import main
+
+    reports = {}
+    for backend in ("mujoco", "warp"):
+        assert main(["env-check", "--json", "--settle-s", "0.6", "--backend", backend]) == 0
+        reports[backend] = json.loads(capsys.readouterr().out)
+    cpu, gpu = reports["mujoco"], reports["warp"]
+    assert cpu.keys() == gpu.keys() and cpu["regions"].keys() == gpu["regions"].keys()
+    assert gpu["engine"]["backend"] == "warp" and gpu["engine"]["device"] == "cpu"
+    assert gpu["total_force_world_N"][2] == pytest.approx(-gpu["weight_N"], rel=0.02)
+    for name, r in cpu["regions"].items():
+        assert gpu["regions"][name]["magnitude_N"] == pytest.approx(r["magnitude_N"], abs=0.02), name

@@ -322,7 +322,7 @@ impl Sweep<'_> {
         let mut store = Store::open(&plan.store_dir())?;
         store.apply_plan(&plan, &specs)?;
         let queue: Vec<String> = specs.iter().map(|s| s.run_id.clone()).collect();
-        let options = LocalOptions { jobs: self.jobs, max_attempts: 1, silence_timeout: Duration::from_secs(600), stop_grace: Duration::from_secs(10), command };
+        let options = LocalOptions { jobs: self.jobs, max_attempts: 1, silence_timeout: Duration::from_secs(600), stop_grace: Duration::from_secs(10), command, gpus: Default::default() };
         let mut observer = Failures::default();
         let (cpu0, t0) = (sys::self_cpu_seconds(), Instant::now());
         let outcome = LocalBackend::new(options).run(&mut store, queue, &mut observer, &StopSignal::default())?;

@@ -54,8 +54,57 @@ pub fn doctor() -> Result<ExitCode> {
             println!("interpreter      PROBLEM: {e}");
         }
     }
+    match env.gpu_info() {
+        Ok(gpu) => ok &= print_gpu(&gpu),
+        Err(e) => {
+            ok = false;
+            println!("GPU check        PROBLEM: {e}");
+        }
+    }
     if !ok && state == EnvState::Stale {
         println!("hint: run `tactile setup` to update the environment");
     }
     Ok(if ok { ExitCode::SUCCESS } else { ExitCode::from(EXIT_FAILED) })
+}
+
+/// The GPU lines of `tactile doctor`; false when a check failed (no GPU at all is not a failure:
+/// `task.device = "cpu"` runs everywhere).
+fn print_gpu(gpu: &serde_json::Value) -> bool {
+    let mut ok = true;
+    let t = &gpu["torch"];
+    if let Some(e) = t["error"].as_str() {
+        ok = false;
+        println!("torch CUDA       PROBLEM: {e}");
+    } else {
+        let names: Vec<&str> = t["devices"].as_array().into_iter().flatten().filter_map(|d| d.as_str()).collect();
+        let build = t["cuda_build"].as_str().unwrap_or("none");
+        if names.is_empty() {
+            println!("torch CUDA       no GPU visible (torch built for CUDA {build}); task.device = \"cuda\" will not run here");
+        } else {
+            println!("torch CUDA       {} (CUDA {build})", names.join(", "));
+        }
+    }
+    let w = &gpu["warp"];
+    if let Some(e) = w["error"].as_str() {
+        ok = false;
+        println!("MuJoCo Warp      PROBLEM: {e}");
+        return ok;
+    }
+    println!(
+        "MuJoCo Warp      {} (Warp {}); CUDA driver {}, toolkit {}",
+        w["mujoco_warp"].as_str().unwrap_or("?"),
+        w["warp"].as_str().unwrap_or("?"),
+        w["cuda_driver"].as_str().unwrap_or("none"),
+        w["cuda_toolkit"].as_str().unwrap_or("none")
+    );
+    if let Some(k) = w["kernels"].as_object() {
+        for (device, result) in k {
+            let r = result.as_str().unwrap_or("?");
+            if !r.starts_with("ok") {
+                ok = false;
+            }
+            println!("  kernel on {device:<9}{}{r}", if r.starts_with("ok") { "" } else { "PROBLEM: " });
+        }
+    }
+    ok
 }

@@ -17,7 +17,7 @@ use std::time::{Duration, Instant};
 use tactile_core::plan::{BackendKind, Plan};
 use tactile_core::spec::RunSpec;
 use tactile_runner::worker::WorkerCommand;
-use tactile_runner::{Backend, LocalBackend, LocalOptions, Observer, RunnerError, SlurmBackend, StopSignal, SweepEvent};
+use tactile_runner::{Backend, GpuShare, LocalBackend, LocalOptions, Observer, RunnerError, SlurmBackend, StopSignal, SweepEvent};
 use tactile_store::{RunRow, RunStatus, Store, StoreError};
 
 pub fn run(args: &RunArgs) -> Result<ExitCode> {
@@ -86,16 +86,49 @@ fn backend(args: &RunArgs, plan: &Plan, setup: bool) -> Result<Box<dyn Backend>>
     Ok(match plan.sweep.backend {
         BackendKind::Local => {
             let jobs = args.jobs.or(Some(plan.sweep.jobs).filter(|j| *j > 0)).unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
+            let gpus = if uses_cuda(plan) { GpuShare { ids: local_gpus()?, runs_per_gpu: plan.sweep.runs_per_gpu } } else { GpuShare::default() };
             Box::new(LocalBackend::new(LocalOptions {
                 jobs,
                 max_attempts: plan.sweep.max_attempts,
                 silence_timeout: Duration::from_secs(plan.sweep.silence_timeout_s),
                 stop_grace: Duration::from_secs(60),
                 command: worker_command(setup)?,
+                gpus,
             }))
         }
         BackendKind::Slurm => Box::new(SlurmBackend::new(slurm::options(args, plan, slurm::worker_command(plan, setup)?))),
     })
+}
+
+/// Does any run of the plan train on `task.device = "cuda"`?
+fn uses_cuda(plan: &Plan) -> bool {
+    let cuda = |t: &serde_json::Map<String, serde_json::Value>| t.get("device").and_then(|v| v.as_str()) == Some("cuda");
+    cuda(&plan.task) || plan.configs.iter().any(|c| cuda(&c.task))
+}
+
+/// The GPUs of this machine that the local backend hands out: `CUDA_VISIBLE_DEVICES` when it is
+/// set, otherwise the indices `nvidia-smi` lists.
+fn local_gpus() -> Result<Vec<String>> {
+    if let Ok(v) = std::env::var("CUDA_VISIBLE_DEVICES") {
+        let ids: Vec<String> = v.split(',').map(str::trim).filter(|s| !s.is_empty()).map(String::from).collect();
+        if ids.is_empty() {
+            return Err(bad_input("the plan trains on task.device = \"cuda\" but CUDA_VISIBLE_DEVICES is empty (no GPU given to this job); set it, or task.device = \"cpu\""));
+        }
+        return Ok(ids);
+    }
+    let out = std::process::Command::new("nvidia-smi").args(["--query-gpu=index", "--format=csv,noheader"]).output();
+    let ids: Vec<String> = match &out {
+        Ok(o) if o.status.success() => String::from_utf8_lossy(&o.stdout).lines().map(str::trim).filter(|s| !s.is_empty()).map(String::from).collect(),
+        _ => Vec::new(),
+    };
+    if ids.is_empty() {
+        let why = match out {
+            Err(e) => format!("nvidia-smi could not run ({e})"),
+            Ok(o) => format!("nvidia-smi found none ({})", String::from_utf8_lossy(&o.stderr).trim()),
+        };
+        return Err(bad_input(format!("the plan trains on task.device = \"cuda\" but this machine shows no GPU: {why}; `tactile doctor` checks the GPU, or set task.device = \"cpu\"")));
+    }
+    Ok(ids)
 }
 
 /// A runner error as the user should see it: their own to fix (exit 2) or a failure.

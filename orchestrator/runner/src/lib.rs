@@ -13,7 +13,7 @@ pub mod sys;
 pub mod worker;
 
 pub use attempt::PROGRESS_EVERY;
-pub use local::{LocalBackend, LocalOptions};
+pub use local::{GpuShare, LocalBackend, LocalOptions};
 pub use slurm::{SlurmBackend, SlurmOptions};
 
 use std::path::Path;

@@ -30,6 +30,51 @@ pub struct LocalOptions {
     pub stop_grace: Duration,
     /// The worker command.
     pub command: WorkerCommand,
+    /// GPUs handed to the workers (empty: none are assigned, the workers see what the
+    /// orchestrator sees).
+    pub gpus: GpuShare,
+}
+
+/// GPUs shared by the workers of a sweep whose runs train on `task.device = "cuda"`: each worker
+/// gets one GPU in `CUDA_VISIBLE_DEVICES`, and a GPU takes at most `runs_per_gpu` workers at once.
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
+pub struct GpuShare {
+    /// The GPU ids as `CUDA_VISIBLE_DEVICES` names them (indices or UUIDs).
+    pub ids: Vec<String>,
+    /// Workers per GPU at once.
+    pub runs_per_gpu: usize,
+}
+
+impl GpuShare {
+    /// Workers the GPUs take at once (0 when no GPUs are assigned).
+    pub fn capacity(&self) -> usize {
+        self.ids.len() * self.runs_per_gpu.max(1)
+    }
+}
+
+/// Which GPU each running worker holds.
+#[derive(Debug)]
+struct GpuSlots {
+    share: GpuShare,
+    used: Vec<usize>,
+}
+
+impl GpuSlots {
+    fn new(share: GpuShare) -> GpuSlots {
+        let used = vec![0; share.ids.len()];
+        GpuSlots { share, used }
+    }
+
+    /// The least-used GPU with room, taken; `None` when all are full.
+    fn take(&mut self) -> Option<usize> {
+        let k = (0..self.used.len()).filter(|&k| self.used[k] < self.share.runs_per_gpu.max(1)).min_by_key(|&k| self.used[k])?;
+        self.used[k] += 1;
+        Some(k)
+    }
+
+    fn give(&mut self, k: usize) {
+        self.used[k] = self.used[k].saturating_sub(1);
+    }
 }
 
 /// How long a worker killed for silence gets between SIGTERM and SIGKILL.
@@ -131,6 +176,8 @@ struct Slot {
     attempt: Attempt,
     worker: Worker,
     events: std::fs::File,
+    /// The GPU (index into the share) the worker holds.
+    gpu: Option<usize>,
 }
 
 /// The state of a local sweep.
@@ -138,6 +185,7 @@ struct Sweep<'a> {
     options: &'a LocalOptions,
     queue: VecDeque<String>,
     slots: HashMap<usize, Slot>,
+    gpus: GpuSlots,
     next_slot: usize,
     tx: mpsc::Sender<Wake>,
     outcome: SweepOutcome,
@@ -152,7 +200,7 @@ pub fn run(store: &mut Store, queue: Vec<String>, options: &LocalOptions, observ
     stop.on_request(move || {
         let _ = wake.send(Wake::Stop);
     });
-    let mut sweep = Sweep { options, queue: queue.into(), slots: HashMap::new(), next_slot: 0, tx, outcome: SweepOutcome::default(), stop_level: 0, freed_at: None };
+    let mut sweep = Sweep { options, queue: queue.into(), slots: HashMap::new(), gpus: GpuSlots::new(options.gpus.clone()), next_slot: 0, tx, outcome: SweepOutcome::default(), stop_level: 0, freed_at: None };
     let tick_every = observer.tick_every();
     let mut next_tick = tick_every.map(|d| Instant::now() + d);
     loop {
@@ -212,7 +260,8 @@ impl Sweep<'_> {
 
     /// Start workers while there is room.
     fn start_workers(&mut self, store: &mut Store, observer: &mut dyn Observer) -> Result<(), RunnerError> {
-        while self.stop_level == 0 && self.slots.len() < self.options.jobs.max(1) {
+        let gpu_limit = if self.options.gpus.ids.is_empty() { usize::MAX } else { self.options.gpus.capacity() };
+        while self.stop_level == 0 && self.slots.len() < self.options.jobs.max(1).min(gpu_limit) {
             let Some(run_id) = self.queue.pop_front() else { break };
             let paths = store.paths().run(&run_id);
             let Some(row) = store.index().run(&run_id)? else { continue };
@@ -226,7 +275,20 @@ impl Sweep<'_> {
             let send = move |pipe| {
                 let _ = tx.send(Wake::Worker(slot, pipe));
             };
-            let worker = Worker::spawn(&self.options.command, paths.root(), &paths.attempt_stderr(attempt), send)?;
+            let gpu = if self.options.gpus.ids.is_empty() { None } else { self.gpus.take() };
+            let mut command = self.options.command.clone();
+            if let Some(k) = gpu {
+                command.env.push(("CUDA_VISIBLE_DEVICES".into(), self.options.gpus.ids[k].clone()));
+            }
+            let worker = match Worker::spawn(&command, paths.root(), &paths.attempt_stderr(attempt), send) {
+                Ok(w) => w,
+                Err(e) => {
+                    if let Some(k) = gpu {
+                        self.gpus.give(k);
+                    }
+                    return Err(e);
+                }
+            };
             if let Some(t) = self.freed_at.take() {
                 self.outcome.handoffs.push(t.elapsed());
             }
@@ -234,7 +296,7 @@ impl Sweep<'_> {
             let events = std::fs::File::create(paths.attempt_events(attempt))
                 .map_err(|e| RunnerError::Io { context: format!("creating {}", paths.attempt_events(attempt).display()), source: e })?;
             observer.event(&SweepEvent::Started { run_id: run_id.clone(), attempt, resumed_from_epoch: None });
-            self.slots.insert(slot, Slot { attempt: Attempt::new(run_id, attempt, row.epochs_total, paths), worker, events });
+            self.slots.insert(slot, Slot { attempt: Attempt::new(run_id, attempt, row.epochs_total, paths), worker, events, gpu });
         }
         Ok(())
     }
@@ -282,6 +344,9 @@ impl Sweep<'_> {
     /// The worker in `slot` exited with `code`: end its attempt.
     fn exited(&mut self, store: &Store, slot: usize, code: Option<i32>, observer: &mut dyn Observer) -> Result<(), RunnerError> {
         let Some(s) = self.slots.remove(&slot) else { return Ok(()) };
+        if let Some(k) = s.gpu {
+            self.gpus.give(k);
+        }
         // Anything else left in the group (children of the worker) goes too.
         sys::signal_group(s.worker.pid, sys::SIGKILL);
         let stopping = self.stop_level > 0;
@@ -300,5 +365,23 @@ impl Sweep<'_> {
         }
         self.freed_at = Some(Instant::now());
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::{GpuShare, GpuSlots};
+
+    #[test]
+    fn workers_spread_over_the_gpus_and_never_exceed_the_share() {
+        let share = GpuShare { ids: vec!["0".into(), "1".into()], runs_per_gpu: 2 };
+        assert_eq!(share.capacity(), 4);
+        let mut g = GpuSlots::new(share);
+        let taken: Vec<usize> = (0..4).filter_map(|_| g.take()).collect();
+        assert_eq!(taken, [0, 1, 0, 1]);
+        assert_eq!(g.take(), None);
+        g.give(1);
+        assert_eq!(g.take(), Some(1));
+        assert_eq!(g.take(), None);
     }
 }

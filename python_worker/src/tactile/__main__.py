@@ -8,6 +8,8 @@
 - ``view RUN_DIR ...``: log recorded episodes to the Rerun viewer (what ``tactile view`` runs).
 - ``paint-hand --jobs FILE.json``: render the hand with regions coloured by value (``tactile report``).
 - ``info``: versions and catalog hash as JSON (used by ``tactile doctor``).
+- ``gpu-info``: torch's CUDA devices, Warp's devices and driver, and a kernel compiled on each, as
+  JSON (``tactile doctor``).
 
 The orchestrator runs only ``python -m tactile <command>``, so modules can move without it knowing.
 """
@@ -49,6 +51,7 @@ def _parser() -> argparse.ArgumentParser:
     sub.add_parser("view", help="log episodes to the Rerun viewer (`tactile view`; arguments: `view --help`)", add_help=False)
     sub.add_parser("paint-hand", help="render the hand with regions coloured by value (`tactile report`)", add_help=False)
     sub.add_parser("info", help="versions and catalog hash as JSON")
+    sub.add_parser("gpu-info", help="GPU, driver, CUDA and Warp as JSON, with a kernel compiled on each device")
     return p
 
 
@@ -80,6 +83,10 @@ def main(argv: list[str] | None = None) -> int:
         from tactile.sim.holdregion import main as hold_region
 
         return hold_region(args)
+    if args.command == "gpu-info":
+        from tactile.shared.info import main_gpu
+
+        return main_gpu()
     if args.command == "info":
         from tactile.shared.info import main as info
 

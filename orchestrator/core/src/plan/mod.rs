@@ -58,6 +58,8 @@ pub struct SweepSettings {
     pub backend: BackendKind,
     /// Workers at once (0: one per core).
     pub jobs: usize,
+    /// Runs that share one GPU at once on the local backend (runs with `task.device = "cuda"`).
+    pub runs_per_gpu: usize,
     /// Attempts per run.
     pub max_attempts: u32,
     /// Silence timeout in seconds.
@@ -236,6 +238,7 @@ fn parse_sweep(ctx: &Ctx, raw: &RawSweep) -> Result<(SweepSettings, Vec<u64>), P
         results_dir: PathBuf::from(raw.results_dir.clone().unwrap_or_else(|| "results".into())),
         backend,
         jobs: positive(ctx, &raw.jobs, 0, "sweep.jobs", 0)? as usize,
+        runs_per_gpu: positive(ctx, &raw.runs_per_gpu, 1, "sweep.runs_per_gpu", 1)? as usize,
         max_attempts: positive(ctx, &raw.max_attempts, 3, "sweep.max_attempts", 1)? as u32,
         silence_timeout_s: positive(ctx, &raw.silence_timeout_s, 900, "sweep.silence_timeout_s", 1)?,
     };

@@ -21,6 +21,8 @@ pub struct SlurmSettings {
     pub time: Option<String>,
     /// Array tasks running at once (`%N`); 0 is no limit.
     pub array_throttle: u64,
+    /// `--gres` of each array task (e.g. `gpu:1`, `shard:1`).
+    pub gres: Option<String>,
     /// More `#SBATCH` options, one per entry (e.g. `--qos=long`).
     pub extra_sbatch: Vec<String>,
     /// Shell lines run in the job before the worker (e.g. `module load python`).
@@ -56,6 +58,23 @@ fn valid_slurm_time(t: &str) -> bool {
     parts.iter().all(|p| num(p)) && (1..=3).contains(&parts.len())
 }
 
+/// Is `g` a `--gres` list: comma-separated `name[:type][:count]`, names and types of letters,
+/// digits, `_` and `-`, the count a positive number?
+fn valid_gres(g: &str) -> bool {
+    let word = |s: &str| !s.is_empty() && s.chars().all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-');
+    !g.is_empty()
+        && g.split(',').all(|item| {
+            let parts: Vec<&str> = item.split(':').collect();
+            let count_ok = |s: &str| s.parse::<u64>().is_ok_and(|n| n > 0);
+            match parts.as_slice() {
+                [name] => word(name),
+                [name, x] => word(name) && (count_ok(x) || word(x)),
+                [name, kind, n] => word(name) && word(kind) && count_ok(n),
+                _ => false,
+            }
+        })
+}
+
 /// Is `m` a memory size as `--mem` takes it (digits and an optional K, M, G or T)?
 fn valid_slurm_mem(m: &str) -> bool {
     let digits = m.trim_end_matches(['K', 'M', 'G', 'T', 'k', 'm', 'g', 't']);
@@ -74,6 +93,12 @@ pub(super) fn parse_slurm(ctx: &Ctx, raw: Option<RawSlurm>) -> Result<SlurmSetti
         }
     };
     let partition = word(&raw.partition, "partition")?;
+    let gres = match &raw.gres {
+        Some(g) if !valid_gres(g.get_ref()) => {
+            return Err(ctx.at(g, format!("slurm.gres `{}` is not a generic resource list; write e.g. \"gpu:1\", \"gpu:a100:2\" or \"shard:1\" (as `sbatch --gres` takes it)", g.get_ref())))
+        }
+        g => g.as_ref().map(|g| g.get_ref().clone()),
+    };
     let account = word(&raw.account, "account")?;
     let mem = match &raw.mem {
         Some(m) if !valid_slurm_mem(m.get_ref()) => return Err(ctx.at(m, format!("slurm.mem `{}` is not a memory size; write e.g. \"4G\" or \"500M\" (as `sbatch --mem` takes it)", m.get_ref()))),
@@ -116,6 +141,7 @@ pub(super) fn parse_slurm(ctx: &Ctx, raw: Option<RawSlurm>) -> Result<SlurmSetti
         mem,
         time,
         array_throttle: positive(ctx, &raw.array_throttle, 0, "slurm.array_throttle", 0)?,
+        gres,
         extra_sbatch,
         setup,
         python,
@@ -125,3 +151,18 @@ pub(super) fn parse_slurm(ctx: &Ctx, raw: Option<RawSlurm>) -> Result<SlurmSetti
     })
 }
 
+
+#[cfg(test)]
+mod tests {
+    use super::valid_gres;
+
+    #[test]
+    fn gres_lists_as_sbatch_takes_them() {
+        for ok in ["gpu:1", "gpu", "gpu:a100:2", "shard:1", "gpu:1,shard:2", "gpu:h100_80g:1"] {
+            assert!(valid_gres(ok), "{ok}");
+        }
+        for bad in ["", "gpu:0", "gpu 1", "gpu:a100:x", "gpu:1:2:3", "gpu:'1'", ",gpu:1"] {
+            assert!(!valid_gres(bad), "{bad}");
+        }
+    }
+}

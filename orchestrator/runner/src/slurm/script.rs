@@ -111,6 +111,9 @@ impl ArrayScript<'_> {
         if let Some(m) = &s.mem {
             let _ = writeln!(out, "#SBATCH --mem={m}");
         }
+        if let Some(g) = &s.gres {
+            let _ = writeln!(out, "#SBATCH --gres={g}");
+        }
         resource_lines(&mut out, s);
         if s.stop_before_limit_s > 0 {
             // Only the batch shell gets it (B:); the script passes it on to the worker.
@@ -213,6 +216,7 @@ mod tests {
             partition: Some("cpu".into()),
             cpus_per_task: 2,
             mem: Some("4G".into()),
+            gres: Some("gpu:a100:1".into()),
             time: Some("01:00:00".into()),
             stop_before_limit_s: 90,
             extra_sbatch: vec!["--qos=long".into()],
@@ -226,6 +230,7 @@ mod tests {
             "#SBATCH --array=0-4%2",
             "#SBATCH --partition=cpu",
             "#SBATCH --mem=4G",
+            "#SBATCH --gres=gpu:a100:1",
             "#SBATCH --time=01:00:00",
             "#SBATCH --cpus-per-task=2",
             "#SBATCH --signal=B:TERM@90",

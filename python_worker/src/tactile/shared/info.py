@@ -11,7 +11,7 @@ import sys
 def versions() -> dict[str, str]:
     """Versions of the packages a result depends on ("missing" where absent)."""
     out = {"python": platform.python_version()}
-    for dist in ["tactile", "mujoco", "gymnasium", "gymnasium-robotics", "torch", "rl-games", "numpy", "mcap"]:
+    for dist in ["tactile", "mujoco", "mujoco-warp", "warp-lang", "gymnasium", "gymnasium-robotics", "torch", "rl-games", "numpy", "mcap"]:
         try:
             out[dist] = importlib.metadata.version(dist)
         except importlib.metadata.PackageNotFoundError:
@@ -35,4 +35,33 @@ def main() -> int:
     except ImportError as e:
         info["mujoco_version"] = f"missing: {e}"
     print(json.dumps(info))
+    return 0
+
+
+def gpu() -> dict[str, object]:
+    """What ``tactile doctor`` reports about GPUs: torch's CUDA view, Warp's devices and driver, and
+    whether a Warp kernel compiles and runs on each device (seconds, or the error)."""
+    out: dict[str, object] = {}
+    try:
+        import torch
+
+        cuda = torch.cuda.is_available()
+        out["torch"] = {
+            "cuda_available": cuda,
+            "cuda_build": torch.version.cuda,
+            "devices": [torch.cuda.get_device_name(i) for i in range(torch.cuda.device_count())] if cuda else [],
+        }
+    except Exception as e:  # a broken torch is reported, not raised: doctor goes on
+        out["torch"] = {"error": str(e)}
+    try:
+        from tactile.sim.warp_env import kernel_check, warp_summary
+
+        out["warp"] = {**warp_summary(), "kernels": kernel_check()}
+    except Exception as e:
+        out["warp"] = {"error": str(e)}
+    return out
+
+
+def main_gpu() -> int:
+    print(json.dumps(gpu()))
     return 0

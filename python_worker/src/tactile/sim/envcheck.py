@@ -47,14 +47,14 @@ class SettleResult:
     time: float
     model: mujoco.MjModel
     data: mujoco.MjData
-    physics: dict[str, Any]
+    engine: dict[str, Any]
     """The engine that stepped it: ``{"backend": "mujoco"}`` or MuJoCo Warp's device and versions."""
 
     def as_json(self) -> dict[str, Any]:
         names = core.region_names()
         return {
             "object": self.object,
-            "physics": self.physics,
+            "engine": self.engine,
             "active_regions": self.regions,
             "time_s": self.time,
             "object_pos": self.object_pos.tolist(),
@@ -108,9 +108,9 @@ def drop_and_settle(
     # the translucent target would hide the object in renders: park it beside the hand
     data.mocap_pos[0] = data.qpos[jq : jq + 3] + np.array([0.12, 0.0, 0.02])
     nstep = max(1, int(round(settle_s / model.opt.timestep)))
-    physics: dict[str, Any] = {"backend": "mujoco", "device": "cpu", "mujoco": mujoco.__version__}
+    engine: dict[str, Any] = {"backend": "mujoco", "device": "cpu", "mujoco": mujoco.__version__}
     if backend == "warp":
-        physics = _settle_on_warp(model, data, nstep, device, mode)
+        engine = _settle_on_warp(model, data, nstep, device, mode)
     else:
         mujoco.mj_step(model, data, nstep=nstep)
     w = read_regions(model, data, layout, mode)
@@ -127,7 +127,7 @@ def drop_and_settle(
         time=float(data.time),
         model=model,
         data=data,
-        physics=physics,
+        engine=engine,
     )
 
 
@@ -180,7 +180,7 @@ def render_png(model: mujoco.MjModel, data: mujoco.MjData, path: str, width: int
 
 
 def _print_text(r: SettleResult) -> None:
-    p = r.physics
+    p = r.engine
     engine = f"MuJoCo Warp {p['mujoco_warp']} (Warp {p['warp']}) on {p['device']}" if p["backend"] == "warp" else f"MuJoCo {p['mujoco']} (C engine, CPU)"
     print(f"physics: {engine}")
     print(f"object {r.object}: settled {r.time:.2f} s at {np.round(r.object_pos, 4).tolist()}")

@@ -52,9 +52,8 @@ def _import_warp() -> tuple[Any, Any]:
         import warp as wp
     except ImportError as e:  # pragma: no cover - the pinned environment has both
         raise RuntimeError(f"task.physics = 'warp' needs mujoco-warp and warp-lang ({e}); run `tactile setup`") from e
-    # Warp prints its start banner on stdout, which is the worker's progress protocol; warp.config
-    # forwards the attribute at run time (its stub does not list it)
-    wp.config.quiet = True  # type: ignore[attr-defined]
+    # Warp logs its start banner and module loads on stdout, which is the worker's progress protocol
+    wp.config.log_level = wp.LOG_WARNING
     return wp, mjw
 
 
@@ -67,6 +66,46 @@ def warp_device(name: str) -> Any:
             raise RuntimeError("task.device = 'cuda' but Warp finds no CUDA device (no GPU or no driver); `tactile doctor` shows what is missing, or set task.device = 'cpu'")
         return wp.get_device("cuda:0")
     return wp.get_device("cpu")
+
+
+def warp_summary() -> dict[str, Any]:
+    """Warp's and MuJoCo Warp's versions, the CUDA driver and toolkit Warp sees, and its devices."""
+    wp, mjw = _import_warp()
+    wp.init()
+    driver = wp.get_cuda_driver_version() if wp.is_cuda_available() else None
+    toolkit = wp.get_cuda_toolkit_version()
+    return {
+        "warp": wp.config.version,
+        "mujoco_warp": mjw.__version__,
+        "cuda_driver": ".".join(map(str, driver)) if driver else None,
+        "cuda_toolkit": ".".join(map(str, toolkit)) if toolkit else None,
+        "devices": [{"name": str(d), "label": d.name} for d in wp.get_devices()],
+    }
+
+
+def kernel_check() -> dict[str, str]:
+    """Compile and run one small Warp kernel on every device: ``{device: "ok (N s)" or the error}``."""
+    import time
+
+    wp, _ = _import_warp()
+
+    @wp.kernel
+    def _axpy(x: wp.array(dtype=float), y: wp.array(dtype=float)):  # type: ignore[valid-type]
+        i = wp.tid()
+        y[i] = 2.0 * x[i] + y[i]
+
+    out: dict[str, str] = {}
+    for d in wp.get_devices():
+        t0 = time.perf_counter()
+        try:
+            x = wp.array(np.arange(4, dtype=np.float32), device=d)
+            y = wp.zeros(4, dtype=float, device=d)
+            wp.launch(_axpy, dim=4, inputs=[x, y], device=d)
+            ok = np.allclose(y.numpy(), 2.0 * np.arange(4))
+            out[str(d)] = f"ok ({time.perf_counter() - t0:.1f} s)" if ok else "ran, wrong result"
+        except Exception as e:
+            out[str(d)] = f"error: {e}"
+    return out
 
 
 def batchable_fields() -> set[str]:
