@@ -6,7 +6,7 @@ use serde_json::Value;
 
 /// Keys that may be null: the GPU backend does not exist yet, and `--quick` skips the real
 /// training runs of the scaling figure.
-const MAY_BE_NULL: &[&str] = &["warp", "sweep.scaling"];
+const MAY_BE_NULL: &[&str] = &["warp", "sweep.scaling", "warp.cuda_driver"];
 
 /// The keys of docs/benchmarks.md's table: the first cell of each row, a dotted path in backticks.
 fn documented_keys() -> Vec<String> {
@@ -69,4 +69,34 @@ fn bench_json_has_every_documented_figure() {
     assert!(v["warnings"].as_array().expect("warnings").iter().any(|w| w.as_str().is_some_and(|w| w.contains("--quick"))), "{v:#}");
     // The raw baseline is the physics the env runs: the env cannot beat it by much, even at tiny sizes.
     assert!(v["env"]["ratio_to_raw"]["median"].as_f64().expect("ratio") < 1.5, "{v:#}");
+}
+
+#[test]
+fn bench_warp_reports_every_documented_figure_and_agrees_with_the_c_engine() {
+    if !real_worker_available() {
+        return;
+    }
+    let keys: Vec<String> = documented_keys().into_iter().filter(|k| k.starts_with("warp.")).collect();
+    assert!(keys.len() >= 10, "{keys:?}");
+    let out = tactile().args(["bench", "warp", "--quick", "--json"]).output().expect("bench warp");
+    assert!(out.status.success(), "{}", text(&out));
+    let v: Value = serde_json::from_slice(&out.stdout).unwrap_or_else(|e| panic!("{e}: {}", text(&out)));
+    for key in &keys {
+        if let Err(e) = lookup(&v, key) {
+            panic!("{e}\n{v:#}");
+        }
+    }
+    let mut missing = Vec::new();
+    undocumented(&v["warp"], "warp", &keys, &mut missing);
+    assert!(missing.is_empty(), "keys in the JSON that docs/benchmarks.md does not document: {missing:?}");
+    let parity = v["warp"]["parity"].as_object().expect("parity");
+    assert_eq!(parity.len(), 3, "{v:#}");
+    for (state, p) in parity {
+        let f = |k: &str| p[k].as_f64().unwrap_or(f64::NAN);
+        assert_eq!(p["contacts_c"], p["contacts_warp"], "{state}: {p}");
+        assert!(f("sensordata_abs") < 5e-4 * f("force_scale").max(1.0), "{state}: {p}");
+        assert!(f("qfrc_abs") < 5e-4 * f("qfrc_scale"), "{state}: {p}");
+    }
+    assert!(v["warp"]["warp_rows"][0]["env_steps_per_s"]["median"].as_f64().is_some_and(|x| x > 0.0), "{v:#}");
+    assert!(text(&out).contains("bench_warp.py"), "the script it ran is named on stderr");
 }

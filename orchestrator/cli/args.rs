@@ -158,6 +158,9 @@ pub enum BenchWhat {
     Train,
     /// The orchestrator's CPU per run and its hand-off latency (and the speed-up on all cores).
     Sweep,
-    /// All of the above.
+    /// Env, physics and training throughput of the MuJoCo Warp backend against the CPU backend,
+    /// and one step against the C engine (not part of `all`; on a GPU when there is one).
+    Warp,
+    /// The env, train and sweep benchmarks.
     All,
 }

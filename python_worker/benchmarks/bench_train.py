@@ -34,7 +34,7 @@ SIZES = {"cpu_default": (256, 256), "study": (1024, 512)}
 """The networks measured: name -> (dense units, LSTM units)."""
 
 
-def make_spec(num_envs: int, horizon: int, epochs: int, dense: int, lstm: int, seed: int) -> dict[str, Any]:
+def make_spec(num_envs: int, horizon: int, epochs: int, dense: int, lstm: int, seed: int, task: dict[str, Any] | None = None) -> dict[str, Any]:
     """The spec of a fingertips run of the tennis ball, built by the Rust core as `tactile run` builds one."""
     from tactile import _core
 
@@ -45,15 +45,16 @@ def make_spec(num_envs: int, horizon: int, epochs: int, dense: int, lstm: int, s
         "object": {"name": "tennis"},
         "seed": seed,
         "budget": {"epochs": epochs, "num_envs": num_envs, "horizon": horizon, "checkpoint_every": 0, "eval_every": 0, "eval_episodes": 0},
-        "task": {},
+        "task": dict(task or {}),
         "learner": {"dense_units": dense, "lstm_units": lstm},
     }
     spec: dict[str, Any] = json.loads(_core.build_spec_json(json.dumps(request)))
     return spec
 
 
-def measure(num_envs: int, horizon: int, epochs: int, warmup: int, dense: int, lstm: int, seed: int) -> dict[str, Any]:
-    """Train one run of the network ``dense`` x ``lstm`` and summarise its epochs' timings."""
+def measure(num_envs: int, horizon: int, epochs: int, warmup: int, dense: int, lstm: int, seed: int, task: dict[str, Any] | None = None) -> dict[str, Any]:
+    """Train one run of the network ``dense`` x ``lstm`` (task settings ``task`` over the defaults)
+    and summarise its epochs' timings."""
     from tactile.learn.inputs import read_spec
     from tactile.learn.trainer import Trainer
     from tactile.shared.protocol_io import Protocol
@@ -62,7 +63,7 @@ def measure(num_envs: int, horizon: int, epochs: int, warmup: int, dense: int, l
 
     with tempfile.TemporaryDirectory(prefix="bench-train-") as d:
         paths = RunPaths(Path(d))
-        paths.spec.write_text(json.dumps(make_spec(num_envs, horizon, epochs, dense, lstm, seed)))
+        paths.spec.write_text(json.dumps(make_spec(num_envs, horizon, epochs, dense, lstm, seed, task)))
         code = Trainer(read_spec(paths), paths, Protocol(io.StringIO()), make_batch_env).run()
         if code != 0:
             raise SystemExit(f"training failed with exit code {code}")

@@ -15,9 +15,9 @@ import pytest
 from tactile.shared import core
 from tactile.sim import constants as C
 from tactile.sim.env import make_batch_env
-from tactile.sim.envcheck import drop_and_settle
 from tactile.sim.scene import ObjectSpec, build_scene, scene_hash
 from tactile.sim.sensors import RegionLayout, read_regions, world_force
+from tactile.sim.warp_check import one_step, recorded_states
 from tactile.sim.warp_env import PhysicsOverflow, WarpBatchEnv, describe
 
 wp = pytest.importorskip("warp")
@@ -40,73 +40,28 @@ def test_the_scene_goes_on_the_device_for_every_object_and_sensing_mode(object_s
         assert again.nsensordata == model.nsensordata and scene_hash(xml) == scene_hash(build_scene(ObjectSpec.from_catalog(name), object_sensors)[1])
 
 
-def _recorded_states() -> dict[str, tuple[mujoco.MjModel, mujoco.MjData]]:
-    """Three states stepped by the C engine: the ball at rest on the open hand, the ball grasped by
-    the closing fingers, and the fingers curled onto each other with the ball away."""
-    rest = drop_and_settle({"name": "tennis"}, settle_s=1.0)
-    m = rest.model
-    grasp = mujoco.MjData(m)
-    mujoco.mj_setState(m, grasp, _state(m, rest.data), mujoco.mjtState.mjSTATE_INTEGRATION)
-    grasp.ctrl[:] = np.clip(0.6 * m.actuator_ctrlrange[:, 1], m.actuator_ctrlrange[:, 0], m.actuator_ctrlrange[:, 1])
-    mujoco.mj_step(m, grasp, nstep=150)
-    curl = mujoco.MjData(m)
-    mujoco.mj_resetData(m, curl)
-    q = m.jnt_qposadr[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, C.OBJECT_JOINT)]
-    curl.qpos[q : q + 3] = [1.0, 1.2, 0.6]  # 30 cm beside the hand, in the air
-    curl.ctrl[:] = m.actuator_ctrlrange[:, 1]
-    mujoco.mj_step(m, curl, nstep=400)
-    return {"rest": (m, rest.data), "grasp": (m, grasp), "finger_on_finger": (m, curl)}
-
-
-def _state(m: mujoco.MjModel, d: mujoco.MjData) -> np.ndarray:
-    s = np.zeros(mujoco.mj_stateSize(m, mujoco.mjtState.mjSTATE_INTEGRATION))
-    mujoco.mj_getState(m, d, s, mujoco.mjtState.mjSTATE_INTEGRATION)
-    return s
-
-
-def _hand_hand_contacts(m: mujoco.MjModel, d: mujoco.MjData) -> int:
-    obj = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, C.OBJECT_BODY)
-    return sum(1 for c in d.contact[: d.ncon] if obj not in (m.geom_bodyid[c.geom1], m.geom_bodyid[c.geom2]))
-
-
 @pytest.fixture(scope="module")
 def states() -> dict[str, tuple[mujoco.MjModel, mujoco.MjData]]:
-    return _recorded_states()
+    return recorded_states()
 
 
 @pytest.mark.parametrize("which", ["rest", "grasp", "finger_on_finger"])
 def test_one_step_matches_the_c_engine(states: dict[str, tuple[mujoco.MjModel, mujoco.MjData]], which: str) -> None:
     m, d0 = states[which]
+    r = one_step(m, d0)
     if which == "finger_on_finger":
-        assert _hand_hand_contacts(m, d0) > 0, "the curled hand should touch itself"
-    if which != "finger_on_finger":
-        assert d0.ncon > 0
-    wm = mjw.put_model(m)
-    wd = mjw.put_data(m, d0, nworld=1, nconmax=64, njmax=512)
-    c = mujoco.MjData(m)
-    mujoco.mj_setState(m, c, _state(m, d0), mujoco.mjtState.mjSTATE_INTEGRATION)
-    mujoco.mj_step(m, c)
-    mjw.step(wm, wd)
-    assert int(wd.overflow.numpy()[0]) == 0
-    assert int(wd.nacon.numpy()[0]) == c.ncon, f"{which}: contacts {int(wd.nacon.numpy()[0])} vs {c.ncon}"
-    sd = wd.sensordata.numpy()[0]
+        assert r["hand_hand_contacts"] > 0, "the curled hand should touch itself"
+    assert r["contacts_c"] > 0 and r["overflow"] == []
+    assert r["contacts_warp"] == r["contacts_c"], r
     # float32 against float64, relative to the state's largest region force (N; 1 N at least): with
     # positions about 1 m from the origin float32 resolves 6e-8 m of a penetration of about 1e-4 m,
     # so a grasp's forces carry about 5e-4 of relative error (docs/gpu.md)
-    L = RegionLayout.from_model(m)
-    scale = max(1.0, float(np.linalg.norm(c.sensordata[L.sensor_rows][:, 1:4], axis=1).max()))
-    np.testing.assert_array_less(np.abs(sd - c.sensordata), TOL * scale)
+    assert r["sensordata_abs"] < TOL * max(1.0, r["force_scale"]), r
     # qacc in the inertia metric (M·qacc, N and N·m): the solver's float32 tolerance (1e-6) leaves
     # up to about 1e-2 rad/s² on the ball's rotation (inertia 4.7e-5 kg·m²), 5e-7 N·m of torque
-    def mul_m(v: np.ndarray) -> np.ndarray:
-        out = np.zeros(m.nv)
-        mujoco.mj_mulM(m, c, out, np.asarray(v, dtype=np.float64))
-        return out
-
-    dtau = mul_m(wd.qacc.numpy()[0] - c.qacc)
-    np.testing.assert_array_less(np.abs(dtau), TOL * np.maximum(1.0, np.abs(mul_m(c.qacc))))
-    np.testing.assert_array_less(np.abs(wd.qacc.numpy()[0] - c.qacc), 0.05 * np.maximum(1.0, np.abs(c.qacc)))
-    np.testing.assert_allclose(wd.qpos.numpy()[0], c.qpos, atol=1e-6)
+    assert r["qfrc_abs"] < TOL * r["qfrc_scale"], r
+    assert r["qacc_abs"] < 0.05, r
+    assert r["qpos_abs"] < 1e-6, r
 
 
 def test_region_forces_carry_the_ball_at_rest_on_the_device(states: dict[str, tuple[mujoco.MjModel, mujoco.MjData]]) -> None:

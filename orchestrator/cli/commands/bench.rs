@@ -35,8 +35,8 @@ struct Bench {
     env: Option<EnvFigures>,
     train: Option<TrainFigures>,
     sweep: Option<SweepFigures>,
-    /// The MuJoCo Warp (GPU) backend's figures: always null, there is no warp backend yet.
-    warp: Option<()>,
+    /// The MuJoCo Warp backend against the CPU backend (`tactile bench warp`).
+    warp: Option<WarpFigures>,
     warnings: Vec<String>,
 }
 
@@ -122,6 +122,70 @@ struct TrainRun {
     update_share: f64,
 }
 
+/// `bench_warp.py`'s figures: the warp backend on its device against the CPU backend.
+#[derive(Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct WarpFigures {
+    device: String,
+    device_name: String,
+    warp: String,
+    mujoco_warp: String,
+    cuda_driver: Option<String>,
+    steps: u64,
+    substeps: u64,
+    /// One physics step from recorded states against the C engine, by state.
+    parity: BTreeMap<String, WarpParity>,
+    cpu: WarpCpu,
+    warp_rows: Vec<WarpRow>,
+    train: Option<WarpTrain>,
+}
+
+#[derive(Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct WarpParity {
+    contacts_c: u64,
+    contacts_warp: u64,
+    overflow: Vec<String>,
+    force_scale: f64,
+    sensordata_abs: f64,
+    qacc_abs: f64,
+    qfrc_abs: f64,
+    qfrc_scale: f64,
+    qpos_abs: f64,
+    hand_hand_contacts: u64,
+}
+
+#[derive(Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct WarpCpu {
+    num_envs: u64,
+    env_steps_per_s: Spread,
+}
+
+#[derive(Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct WarpRow {
+    worlds: u64,
+    build_s: f64,
+    env_steps_per_s: Spread,
+    physics_steps_per_s: Spread,
+    sensors_off_env_steps_per_s: Spread,
+    ratio_to_cpu: f64,
+    sensor_cost: f64,
+    task_share: f64,
+}
+
+#[derive(Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct WarpTrain {
+    dense_units: u64,
+    lstm_units: u64,
+    horizon: u64,
+    warp: TrainRun,
+    cpu: TrainRun,
+    ratio_to_cpu: f64,
+}
+
 /// The orchestrator's own cost, measured in this process on the local backend.
 #[derive(Debug, Serialize)]
 struct SweepFigures {
@@ -170,13 +234,16 @@ pub fn bench(args: &BenchArgs) -> Result<ExitCode> {
     let env_figures = if wants(What::Env) { Some(run_script::<EnvFigures>(&env, "bench_env.py", args.quick)?) } else { None };
     let train = if wants(What::Train) { Some(run_script::<TrainFigures>(&env, "bench_train.py", args.quick)?) } else { None };
     let sweep = if wants(What::Sweep) { Some(sweep_figures(&env, cores, args.quick)?) } else { None };
+    // Not part of `all`: on a machine without a GPU it runs on Warp's CPU device, which measures
+    // only that the backend works.
+    let warp = if args.what == What::Warp { Some(run_script::<WarpFigures>(&env, "bench_warp.py", args.quick)?) } else { None };
 
     let mut versions: BTreeMap<String, String> =
         env.info()?["versions"].as_object().into_iter().flatten().map(|(k, v)| (k.clone(), v.as_str().unwrap_or("?").to_string())).collect();
     versions.insert("tactile (orchestrator)".into(), env!("CARGO_PKG_VERSION").into());
     let machine = Machine { cpu: cpu_model(), cores, os: os_name(), load_start, load_end: load_average(), busy: load_start[0] >= 0.5, versions };
     let warnings = warnings(&machine, env_figures.as_ref(), args.quick);
-    let bench = Bench { schema_version: SCHEMA_VERSION, date: utc_date(started), quick: args.quick, machine, env: env_figures, train, sweep, warp: None, warnings };
+    let bench = Bench { schema_version: SCHEMA_VERSION, date: utc_date(started), quick: args.quick, machine, env: env_figures, train, sweep, warp, warnings };
     if args.json {
         println!("{}", serde_json::to_string_pretty(&bench)?);
     } else {
@@ -446,8 +513,63 @@ fn text(b: &Bench) -> String {
         }
         sections.push(t);
     }
-    sections.push("warp (GPU backend): absent, there is no warp backend yet\n".into());
+    if let Some(w) = &b.warp {
+        sections.push(warp_text(w));
+    }
     sections.join("\n")
+}
+
+fn warp_text(w: &WarpFigures) -> String {
+    use std::fmt::Write as _;
+    let sp = |x: &Spread| format!("{:.0} [{:.0}, {:.0}]", x.median, x.min, x.max);
+    let mut t = format!(
+        "warp: MuJoCo Warp {} (Warp {}) on {} ({}), {} env steps per timing of {} physics steps each; env steps per second, median [min, max]\n",
+        w.mujoco_warp, w.warp, w.device, w.device_name, w.steps, w.substeps
+    );
+    for (state, p) in &w.parity {
+        let _ = writeln!(
+            t,
+            "  one step, {state:<17}contacts {}/{} (C/warp), sensors {:.1e} of {:.2} N, M·qacc {:.1e} of {:.2}, qpos {:.1e}{}",
+            p.contacts_c,
+            p.contacts_warp,
+            p.sensordata_abs,
+            p.force_scale,
+            p.qfrc_abs,
+            p.qfrc_scale,
+            p.qpos_abs,
+            if p.overflow.is_empty() { String::new() } else { format!(", OVERFLOW {}", p.overflow.join(" ")) }
+        );
+    }
+    let _ = writeln!(t, "  {:<34}{}", format!("CPU backend, {} envs", w.cpu.num_envs), sp(&w.cpu.env_steps_per_s));
+    for r in &w.warp_rows {
+        let _ = writeln!(
+            t,
+            "  {:<34}{} = {:.2}x CPU; physics alone {}; sensors off {} (sensors cost {:.0} %); built in {:.0} s",
+            format!("warp, {} worlds", r.worlds),
+            sp(&r.env_steps_per_s),
+            r.ratio_to_cpu,
+            sp(&r.physics_steps_per_s),
+            sp(&r.sensors_off_env_steps_per_s),
+            r.sensor_cost * 100.0,
+            r.build_s
+        );
+    }
+    if let Some(tr) = &w.train {
+        let _ = writeln!(
+            t,
+            "  {:<34}warp {:.0} ({} envs), CPU {:.0} ({} envs): {:.2}x",
+            format!("training (dense {}, LSTM {})", tr.dense_units, tr.lstm_units),
+            tr.warp.train_steps_per_s,
+            tr.warp.env_steps / (tr.horizon * tr.warp.epochs_measured).max(1),
+            tr.cpu.train_steps_per_s,
+            tr.cpu.env_steps / (tr.horizon * tr.cpu.epochs_measured).max(1),
+            tr.ratio_to_cpu
+        );
+    }
+    if w.device == "cpu" {
+        t.push_str("  (Warp's CPU device: one core, generic kernels; these figures show the backend works, not how fast a GPU is)\n");
+    }
+    t
 }
 
 fn round(x: f64, digits: i32) -> f64 {

@@ -68,7 +68,8 @@ fn valid_gres(g: &str) -> bool {
             let count_ok = |s: &str| s.parse::<u64>().is_ok_and(|n| n > 0);
             match parts.as_slice() {
                 [name] => word(name),
-                [name, x] => word(name) && (count_ok(x) || word(x)),
+                [name, x] if x.chars().all(|c| c.is_ascii_digit()) => word(name) && count_ok(x),
+                [name, kind] => word(name) && word(kind),
                 [name, kind, n] => word(name) && word(kind) && count_ok(n),
                 _ => false,
             }
