@@ -102,3 +102,18 @@ fn adaptive_rounds_are_chosen_run_and_resumed_the_same_way() {
         assert_eq!(completions(&r), 1, "{} finished exactly once", r.display());
     }
 }
+
+#[test]
+fn a_run_without_a_curve_is_scored_by_its_workers_score_of_the_same_kind() {
+    // Every run writes its curve but one, whose result.json holds the worker's `tail` score: the
+    // report's default score, so the adaptive model counts it as the report does.
+    let dir = tempfile::tempdir().expect("tmp");
+    let plan = adaptive_plan(dir.path());
+    let out = tactile_with_fake_worker("no_metrics:MFdis+RFdis").arg("run").arg(&plan).env("EPOCH_S", "0.01").env("METRICS", "1").output().expect("run");
+    assert!(out.status.success(), "{}", text(&out));
+    let err = String::from_utf8_lossy(&out.stderr).into_owned();
+    assert!(err.contains("tactile: adaptive round 2 (from 8 scored runs)"), "all 8 first-round runs are scored: {err}");
+    let store = dir.path().join("results/adaptive");
+    let missing = run_dirs(&store).into_iter().filter(|d| !d.join("metrics.jsonl").exists()).count();
+    assert_eq!(missing, 1, "exactly one run has no curve");
+}

@@ -11,6 +11,7 @@ chosen with the environment variable FAULTS, a comma-separated list of `fault:co
 - `hang_once:L`   the first attempt of L goes silent at epoch 2 (until killed)
 - `garbage:L`     L prints a line that is not protocol, then goes on
 - `bad_input:L`   L reports bad input and exits 2
+- `no_metrics:L`  L writes no `metrics.jsonl` even with METRICS=1 (its `result.json` has its score)
 EPOCH_S (default 0.05) is the time per epoch. Every completed run appends one line to
 `completions.log` in its run folder, so tests can count how often a run finished. With
 METRICS=1 it also appends each epoch's line to `metrics.jsonl`, as the real worker does (the
@@ -138,7 +139,7 @@ def main():
         state["epoch"] = e
         state["curve"].append(cs)
         emit("epoch", epoch=e, env_steps=e * 16, steps_per_s=1000.0, consecutive_successes=cs, episode_return=None)
-        if os.environ.get("METRICS") == "1":
+        if os.environ.get("METRICS") == "1" and "no_metrics" not in mine:
             with open(os.path.join(run_dir, "metrics.jsonl"), "a") as f:
                 f.write(json.dumps({"epoch": e, "env_steps": e * 16, "consecutive_successes": cs}) + "\n")
         if e % every == 0 or e == epochs:

@@ -55,7 +55,9 @@ def section(b: dict[str, Any]) -> str:
             f"  {w['jobs']}: {sc['speedup']:.2f}x = {sc['speedup_per_core']:.2f} x cores" + (" (other jobs held the cores)." if m["busy"] else "."),
         ]
     lines += [
-        "- **GPU (MuJoCo Warp)**: there is no warp backend yet; `warp` is null in the JSON.",
+        "- **GPU (MuJoCo Warp)**: `tactile bench warp` measures the warp backend against the CPU backend;",
+        "  it has not been run on a GPU, and on Warp's CPU device it shows only that the backend works",
+        "  (docs/gpu.md).",
         "",
     ]
     return "\n".join(lines)

@@ -89,6 +89,14 @@ pub fn moving_average(curve: &[f64], window: usize) -> Vec<f64> {
     out
 }
 
+/// May a finished run without a readable curve be scored by its worker's `result.json` score?
+/// Only when that is the same number: the worker's score is of `kind` (`result.json`'s
+/// `score_kind`; `mean` where it has none), the same kind as `score`, and, for a score that
+/// depends on the smoothing window, with the worker's window ([`DEFAULT_WINDOW`]).
+pub fn worker_score_stands_in(kind: Option<&str>, score: ScoreKind, window: usize) -> bool {
+    kind.unwrap_or("mean") == score.as_str() && (score == ScoreKind::Tail || window == DEFAULT_WINDOW)
+}
+
 /// The score of a raw curve: reduced by `kind` (smoothed with `window` for every kind but
 /// [`ScoreKind::Tail`]). `None` for an empty curve.
 pub fn score(curve: &[f64], window: usize, kind: ScoreKind) -> Option<f64> {
@@ -301,6 +309,16 @@ pub fn parse_metrics(text: &str) -> Result<Vec<f64>, String> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_workers_score_stands_in_only_where_it_is_the_same_number() {
+        assert!(worker_score_stands_in(Some("tail"), ScoreKind::Tail, DEFAULT_WINDOW));
+        assert!(worker_score_stands_in(Some("tail"), ScoreKind::Tail, 10), "the tail does not depend on the window");
+        assert!(worker_score_stands_in(None, ScoreKind::Mean, DEFAULT_WINDOW), "no score_kind: the earlier default, mean");
+        assert!(!worker_score_stands_in(Some("mean"), ScoreKind::Mean, 10), "mean over another window");
+        assert!(!worker_score_stands_in(Some("tail"), ScoreKind::Mean, DEFAULT_WINDOW));
+        assert!(!worker_score_stands_in(None, ScoreKind::Tail, DEFAULT_WINDOW));
+    }
 
     #[test]
     fn moving_average_matches_the_worker() {

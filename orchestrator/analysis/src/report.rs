@@ -305,7 +305,7 @@ impl Runs {
                     used.push(Scored { config: r.config, seed: r.seed, score, smoothed: Some(smoothed), raw: Some(c.clone()), role: r.role });
                 }
                 None => match r.result_score {
-                    Some(score) if r.result_score_kind.as_deref() == Some(opts.score.as_str()) && (opts.score == ScoreKind::Tail || opts.window == curve::DEFAULT_WINDOW) => {
+                    Some(score) if r.result_score_kind.is_some() && curve::worker_score_stands_in(r.result_score_kind.as_deref(), opts.score, opts.window) => {
                         fallback.push(format!("{} seed {} ({})", r.label, r.seed, r.problem.clone().unwrap_or_default()));
                         used.push(Scored { config: r.config, seed: r.seed, score, smoothed: None, raw: None, role: r.role });
                     }

@@ -11,7 +11,7 @@ use anyhow::{Context, Result};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 use tactile_analysis::adaptive;
-use tactile_analysis::curve::{self, ScoreKind};
+use tactile_analysis::curve;
 use tactile_analysis::{Observation, ReportOptions};
 use tactile_core::design::{generate, AdaptiveParams, DesignConfig};
 use tactile_core::plan::Plan;
@@ -140,13 +140,12 @@ fn round_configs(r: &Round) -> std::result::Result<Vec<TactileConfig>, String> {
 
 /// The finished runs of the plan's object with touch, scored as the report scores them by
 /// default (its score of the consecutive-successes curve in `metrics.jsonl`). A run without a
-/// readable curve keeps the worker's score where that is the same number (the report's default
-/// is the mean of the smoothed curve); when no run has a curve at all, every run is scored by
-/// the worker's score, so that the runs are scored alike.
+/// readable curve keeps the worker's score where that is the same number (the report's rule,
+/// `curve::worker_score_stands_in`); when no run has a curve at all, every run is scored by the
+/// worker's score, so that the runs are scored alike.
 fn observations(store: &Store, plan: &Plan) -> Result<Vec<Observation>> {
     let object = plan.objects.first().map(|o| o.name.clone()).unwrap_or_default();
     let report = ReportOptions::default();
-    let same = report.score == ScoreKind::Mean && report.window == curve::DEFAULT_WINDOW;
     let mut runs = Vec::new();
     for r in store.index().runs_in_plan()?.into_iter().filter(|r| r.status == RunStatus::Done && r.object == object) {
         let Some(config) = TactileConfig::parse_id(&r.config_id) else { continue };
@@ -154,13 +153,15 @@ fn observations(store: &Store, plan: &Plan) -> Result<Vec<Observation>> {
             continue;
         }
         let from_curve = curve::read_metrics(&store.paths().run(&r.run_id).metrics()).ok().and_then(|c| curve::score(&c, report.window, report.score));
-        runs.push((config, r.seed, from_curve, r.score));
+        let kind = store.read_result(&r.run_id).and_then(|res| res.score_kind);
+        let stands_in = curve::worker_score_stands_in(kind.as_deref(), report.score, report.window);
+        runs.push((config, r.seed, from_curve, r.score, stands_in));
     }
     let any_curve = runs.iter().any(|r| r.2.is_some());
     Ok(runs
         .into_iter()
-        .filter_map(|(config, seed, from_curve, worker)| {
-            let score = if any_curve { from_curve.or(worker.filter(|_| same)) } else { worker };
+        .filter_map(|(config, seed, from_curve, worker, stands_in)| {
+            let score = if any_curve { from_curve.or(worker.filter(|_| stands_in)) } else { worker };
             score.map(|score| Observation { config, seed, score })
         })
         .collect())
