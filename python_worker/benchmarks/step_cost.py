@@ -9,12 +9,15 @@ compares them with today's, from one invocation:
 - ``drop``: the ball's height every control step of the first 0.5 s (largest gap to today's, mm);
 - ``grasp``: from rest, the fingers close to 60 % of their range for 1 s: where the ball ends (mm
   from today's) and the summed region force (relative to today's);
-- ``warnings``: MuJoCo's warning counters (instability, bad qacc) over all scenes;
+- ``random``: the tactile env (default task, randomisation on) with 8 envs under random actions
+  for 100 control steps: MuJoCo's warnings, the deepest contact penetration (mm), the drops, and
+  the mean summed region force (N);
+- ``warnings``: MuJoCo's warning counters (instability, bad qacc) over the scripted scenes;
 - ``cost``: CPU seconds per control step (median of ``--repeats``), and its ratio to today's.
 
 A variant ``passes`` when the resting force is within 1 % of m·g, the ball rests within 1 mm of
-today's position, the grasp ends within 5 mm and 10 % of force of today's, and MuJoCo raised no
-warning. A short learning curve is the last check before a step size is offered; this script does
+today's position, the grasp ends within 5 mm and 10 % of force of today's, MuJoCo raised no
+warning, and under random actions no contact sinks deeper than twice today's deepest. A short learning curve is the last check before a step size is offered; this script does
 not train. Prints one JSON object::
 
     python benchmarks/step_cost.py [--repeats 5]
@@ -103,6 +106,32 @@ def run_scenes(dt: float, integrator: int) -> dict[str, Any]:
     }
 
 
+def random_actions(dt: float, integrator: int, envs: int, steps: int) -> dict[str, float]:
+    """The tactile env under random actions with this step size (same seed for every variant)."""
+    from tactile.sim.env import TactileBatchEnv
+
+    env = TactileBatchEnv({"name": "tennis"}, ["all"], 19, envs, 0)
+    env.model.opt.timestep = dt
+    env.model.opt.integrator = integrator
+    env.substeps = int(round(CONTROL_DT / dt))
+    env.reset(0)
+    rng = np.random.default_rng(1)
+    deepest, drops, force = 0.0, 0, []
+    for _ in range(steps):
+        r = env.step(rng.uniform(-1.0, 1.0, (envs, 20)).astype(np.float32))
+        drops += int(r.dropped.sum())
+        force.append(float(np.linalg.norm(env.wrench[..., :3], axis=-1).sum(axis=1).mean()))
+        for d in env.datas:
+            if d.ncon:
+                deepest = max(deepest, float(-min(c.dist for c in d.contact[: d.ncon])))
+    return {
+        "warnings": int(sum(w.number for d in env.datas for w in d.warning)),
+        "deepest_penetration_mm": round(deepest * 1e3, 3),
+        "drops": drops,
+        "mean_region_force_N": round(float(np.mean(force)), 4),
+    }
+
+
 def cost(dt: float, integrator: int, repeats: int, steps: int) -> dict[str, float]:
     """CPU seconds per control step, the ball on the closing hand (contacts on)."""
     times = []
@@ -128,10 +157,10 @@ def main() -> int:
     results = {}
     for name, (dt, integ) in VARIANTS.items():
         log(f"step_cost: {name}")
-        results[name] = (run_scenes(dt, integ), cost(dt, integ, a.repeats, a.steps))
-    ref, ref_cost = results["euler_2ms"]
+        results[name] = (run_scenes(dt, integ), cost(dt, integ, a.repeats, a.steps), random_actions(dt, integ, 8, 100 if not a.quick else 5))
+    ref, ref_cost, ref_random = results["euler_2ms"]
     out: dict[str, Any] = {"control_dt": CONTROL_DT, "reference": "euler_2ms", "variants": {}}
-    for name, (r, c) in results.items():
+    for name, (r, c, rand) in results.items():
         dt, integ = VARIANTS[name]
         rest_mm = float(np.linalg.norm(r["rest_pos"] - ref["rest_pos"]) * 1e3)
         grasp_mm = float(np.linalg.norm(r["grasp_pos"] - ref["grasp_pos"]) * 1e3)
@@ -147,11 +176,13 @@ def main() -> int:
             "grasp_force_N": round(r["grasp_force"], 4),
             "grasp_force_rel_to_reference": round(grasp_rel, 4),
             "warnings": r["warnings"],
+            "random": rand,
             "cpu_s_per_control_step": c,
             "speedup": round(ref_cost["median"] / c["median"], 3),
         }
         row["passes"] = bool(
             abs(row["rest_force_over_weight"] - 1.0) <= 0.01 and rest_mm <= 1.0 and grasp_mm <= 5.0 and grasp_rel <= 0.10 and r["warnings"] == 0
+            and rand["warnings"] == 0 and rand["deepest_penetration_mm"] <= 2.0 * ref_random["deepest_penetration_mm"]
         )
         out["variants"][name] = row
     emit(out)

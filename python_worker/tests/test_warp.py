@@ -8,6 +8,8 @@ the user's Warp cache folder for the next run).
 
 from __future__ import annotations
 
+import os
+
 import mujoco
 import numpy as np
 import pytest
@@ -18,14 +20,17 @@ from tactile.sim.env import make_batch_env
 from tactile.sim.scene import ObjectSpec, build_scene, scene_hash
 from tactile.sim.sensors import RegionLayout, read_regions, world_force
 from tactile.sim.warp_check import one_step, recorded_states
-from tactile.sim.warp_env import PhysicsOverflow, WarpBatchEnv, describe
+from tactile.sim.warp_env import PhysicsOverflow, WarpBatchEnv, describe, warp_device
 
 wp = pytest.importorskip("warp")
 mjw = pytest.importorskip("mujoco_warp")
 wp.config.log_level = wp.LOG_WARNING
 
 TOL = 5e-4
-"""The issue's and MuJoCo Warp's own tolerance against the C engine (float32 against float64)."""
+"""MuJoCo Warp's own tolerance against the C engine (float32 against float64)."""
+DEVICE = os.environ.get("TACTILE_WARP_DEVICE", "cpu")
+"""The Warp device the tests run on: Warp's CPU device by default, ``cuda`` on a GPU machine."""
+WARP = {"physics": "warp", "device": DEVICE}
 
 
 @pytest.mark.parametrize("object_sensors", [False, True], ids=["skin", "object_native"])
@@ -48,7 +53,7 @@ def states() -> dict[str, tuple[mujoco.MjModel, mujoco.MjData]]:
 @pytest.mark.parametrize("which", ["rest", "grasp", "finger_on_finger"])
 def test_one_step_matches_the_c_engine(states: dict[str, tuple[mujoco.MjModel, mujoco.MjData]], which: str) -> None:
     m, d0 = states[which]
-    r = one_step(m, d0)
+    r = one_step(m, d0, DEVICE)
     if which == "finger_on_finger":
         assert r["hand_hand_contacts"] > 0, "the curled hand should touch itself"
     assert r["contacts_c"] > 0 and r["overflow"] == []
@@ -66,10 +71,11 @@ def test_one_step_matches_the_c_engine(states: dict[str, tuple[mujoco.MjModel, m
 
 def test_region_forces_carry_the_ball_at_rest_on_the_device(states: dict[str, tuple[mujoco.MjModel, mujoco.MjData]]) -> None:
     m, d0 = states["rest"]
-    wm = mjw.put_model(m)
-    wd = mjw.put_data(m, d0, nworld=1, nconmax=64, njmax=512)
-    for _ in range(50):
-        mjw.step(wm, wd)
+    with wp.ScopedDevice(warp_device(DEVICE)):
+        wm = mjw.put_model(m)
+        wd = mjw.put_data(m, d0, nworld=1, nconmax=64, njmax=512)
+        for _ in range(50):
+            mjw.step(wm, wd)
     h = mujoco.MjData(m)
     h.sensordata[:] = wd.sensordata.numpy()[0]
     h.site_xpos[:] = wd.site_xpos.numpy()[0]
@@ -83,7 +89,7 @@ def test_region_forces_carry_the_ball_at_rest_on_the_device(states: dict[str, tu
 
 @pytest.fixture(scope="module")
 def pair() -> tuple[WarpBatchEnv, object]:
-    task = {"physics": "warp"}
+    task = WARP
     w = make_batch_env({"name": "tennis"}, ["all"], 19, 2, 0, task)
     c = make_batch_env({"name": "tennis"}, ["all"], 19, 2, 0, {})
     assert isinstance(w, WarpBatchEnv) and not isinstance(c, WarpBatchEnv)
@@ -109,7 +115,7 @@ def test_observations_rewards_and_state_mean_the_same_as_on_the_cpu(pair: tuple[
     assert f["region_names"] == c.frame(0)["region_names"] and f["region_wrench"].shape == (core.NUM_REGIONS, 6)  # type: ignore[attr-defined]
 
 
-def test_resume_on_the_warp_cpu_device_is_exact(pair: tuple[WarpBatchEnv, object]) -> None:
+def test_resume_continues_exactly_on_the_warp_cpu_device(pair: tuple[WarpBatchEnv, object]) -> None:
     w, _ = pair
     w.reset(5)
     a = np.zeros((2, C.NUM_ACTIONS), np.float32)
@@ -120,11 +126,14 @@ def test_resume_on_the_warp_cpu_device_is_exact(pair: tuple[WarpBatchEnv, object
     w.set_state(saved)
     again = [w.step(a).obs for _ in range(3)]
     for x, y in zip(first, again, strict=True):
-        np.testing.assert_array_equal(x, y)
+        if DEVICE == "cpu":
+            np.testing.assert_array_equal(x, y)
+        else:  # a GPU sums contact and sensor terms with atomics, in no fixed order
+            np.testing.assert_allclose(x, y, atol=1e-3)
     # the checkpoint is in MuJoCo's layout: the C engine takes it as it is
     assert saved["physics"].shape[1] == mujoco.mj_stateSize(w.model, mujoco.mjtState.mjSTATE_INTEGRATION)
     info = describe(w)
-    assert info["device"] == "cpu" and info["nworld"] == 2 and "body_mass" in info["batched_fields"]
+    assert info["device"].startswith(DEVICE) and info["nworld"] == 2 and "body_mass" in info["batched_fields"]
 
 
 def test_per_world_parameters_reach_the_device(pair: tuple[WarpBatchEnv, object]) -> None:
@@ -138,14 +147,14 @@ def test_per_world_parameters_reach_the_device(pair: tuple[WarpBatchEnv, object]
 
 
 def test_a_buffer_overflow_is_reported_not_silent() -> None:
-    env = WarpBatchEnv({"name": "tennis"}, [], 0, 1, 0, {"physics": "warp"}, njmax=4)
+    env = WarpBatchEnv({"name": "tennis"}, [], 0, 1, 0, WARP, njmax=4)
     with pytest.raises(PhysicsOverflow, match="NEFC.*raise nconmax .* or njmax \\(now 4\\)"):
         env.step(np.zeros((1, C.NUM_ACTIONS), np.float32))
 
 
 def test_touch_read_from_the_host_contact_list_is_refused() -> None:
     with pytest.raises(ValueError, match="touch"):
-        make_batch_env({"name": "tennis"}, [], 0, 1, 0, {"physics": "warp", "touch": "object"})
+        make_batch_env({"name": "tennis"}, [], 0, 1, 0, {**WARP, "touch": "object"})
 
 
 def test_env_check_on_warp_prints_the_same_report_as_on_the_cpu(capsys: pytest.CaptureFixture[str]) -> None:
@@ -155,11 +164,11 @@ def test_env_check_on_warp_prints_the_same_report_as_on_the_cpu(capsys: pytest.C
 
     reports = {}
     for backend in ("mujoco", "warp"):
-        assert main(["env-check", "--json", "--settle-s", "0.6", "--backend", backend]) == 0
+        assert main(["env-check", "--json", "--settle-s", "0.6", "--backend", backend, "--device", DEVICE]) == 0
         reports[backend] = json.loads(capsys.readouterr().out)
     cpu, gpu = reports["mujoco"], reports["warp"]
     assert cpu.keys() == gpu.keys() and cpu["regions"].keys() == gpu["regions"].keys()
-    assert gpu["engine"]["backend"] == "warp" and gpu["engine"]["device"] == "cpu"
+    assert gpu["engine"]["backend"] == "warp" and gpu["engine"]["device"].startswith(DEVICE)
     assert gpu["total_force_world_N"][2] == pytest.approx(-gpu["weight_N"], rel=0.02)
     for name, r in cpu["regions"].items():
         assert gpu["regions"][name]["magnitude_N"] == pytest.approx(r["magnitude_N"], abs=0.02), name

@@ -237,6 +237,9 @@ pub fn bench(args: &BenchArgs) -> Result<ExitCode> {
     // Not part of `all`: on a machine without a GPU it runs on Warp's CPU device, which measures
     // only that the backend works.
     let warp = if args.what == What::Warp { Some(run_script::<WarpFigures>(&env, "bench_warp.py", args.quick)?) } else { None };
+    if let Some(w) = warp.as_ref().filter(|w| !args.quick && w.device.starts_with("cuda")) {
+        keep_gpu_figure(&env, w, &utc_date(started))?;
+    }
 
     let mut versions: BTreeMap<String, String> =
         env.info()?["versions"].as_object().into_iter().flatten().map(|(k, v)| (k.clone(), v.as_str().unwrap_or("?").to_string())).collect();
@@ -517,6 +520,47 @@ fn text(b: &Bench) -> String {
         sections.push(warp_text(w));
     }
     sections.join("\n")
+}
+
+/// The training figure of a GPU benchmark, kept for `tactile plan check`'s GPU-hour estimate.
+#[derive(Debug, Serialize, Deserialize)]
+pub struct GpuFigure {
+    /// When it was measured (UTC).
+    pub date: String,
+    /// The GPU.
+    pub device_name: String,
+    /// Worlds of the measured run.
+    pub num_envs: u64,
+    /// The network.
+    pub dense_units: u64,
+    /// The network.
+    pub lstm_units: u64,
+    /// Training env steps per second on the warp backend.
+    pub train_steps_per_s: f64,
+}
+
+/// Where the GPU figure is kept: in this machine's worker folder.
+pub fn gpu_figure_path(env: &PyEnv) -> PathBuf {
+    env.root.join(".tactile/bench/warp.json")
+}
+
+fn keep_gpu_figure(env: &PyEnv, w: &WarpFigures, date: &str) -> Result<()> {
+    let Some(t) = &w.train else { return Ok(()) };
+    let fig = GpuFigure {
+        date: date.to_string(),
+        device_name: w.device_name.clone(),
+        num_envs: t.warp.env_steps / (t.horizon * t.warp.epochs_measured).max(1),
+        dense_units: t.dense_units,
+        lstm_units: t.lstm_units,
+        train_steps_per_s: t.warp.train_steps_per_s,
+    };
+    let path = gpu_figure_path(env);
+    if let Some(dir) = path.parent() {
+        std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    }
+    std::fs::write(&path, serde_json::to_string_pretty(&fig)?).with_context(|| format!("writing {}", path.display()))?;
+    eprintln!("tactile bench: kept the GPU training figure in {} for `tactile plan check`", path.display());
+    Ok(())
 }
 
 fn warp_text(w: &WarpFigures) -> String {

@@ -73,6 +73,9 @@ pub fn check(path: &Path, as_json: bool, epochs: Option<u64>, num_envs: Option<u
         "  estimate: {core_hours:.2} core-hours ({:.1} per run) at {rate:.0} env steps/s per core (training with this network on a busy core; a quiet core is about twice as fast; docs/training.md)",
         core_hours / runs.len().max(1) as f64
     );
+    if plan.uses_cuda() {
+        println!("  {}", gpu_estimate(total, runs.len()));
+    }
     println!("  coverage of the configurations with touch:");
     for line in coverage.summary().lines() {
         println!("    {line}");
@@ -82,6 +85,29 @@ pub fn check(path: &Path, as_json: bool, epochs: Option<u64>, num_envs: Option<u
         println!("  {:>4}  {:<28} {:<10} seed {:<3} {}", i + 1, r.config.label, r.object.name, r.seed, r.run_id);
     }
     Ok(ExitCode::SUCCESS)
+}
+
+/// GPU-hours of a cuda plan from the training figure `tactile bench warp` measured on a GPU of
+/// this machine, or why there is none.
+fn gpu_estimate(total_steps: u64, runs: usize) -> String {
+    let path = super::bench::gpu_figure_path(&crate::pyenv::PyEnv::locate());
+    let figure = std::fs::read_to_string(&path).ok().and_then(|t| serde_json::from_str::<super::bench::GpuFigure>(&t).ok());
+    match figure {
+        Some(f) if f.train_steps_per_s > 0.0 => {
+            let hours = total_steps as f64 / f.train_steps_per_s / 3600.0;
+            format!(
+                "GPU estimate: {hours:.2} GPU-hours ({:.2} per run) at {:.0} env steps/s, training measured by `tactile bench warp` on {} on {} ({} worlds, dense {}, LSTM {}); runs sharing a GPU share this rate",
+                hours / runs.max(1) as f64,
+                f.train_steps_per_s,
+                f.device_name,
+                f.date,
+                f.num_envs,
+                f.dense_units,
+                f.lstm_units
+            )
+        }
+        _ => format!("GPU estimate: none: `tactile bench warp` has not measured training on a GPU of this machine (it keeps that figure in {})", path.display()),
+    }
 }
 
 /// `1234567` → `1,234,567`.

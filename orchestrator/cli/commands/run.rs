@@ -86,7 +86,7 @@ fn backend(args: &RunArgs, plan: &Plan, setup: bool) -> Result<Box<dyn Backend>>
     Ok(match plan.sweep.backend {
         BackendKind::Local => {
             let jobs = args.jobs.or(Some(plan.sweep.jobs).filter(|j| *j > 0)).unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
-            let gpus = if uses_cuda(plan) { GpuShare { ids: local_gpus()?, runs_per_gpu: plan.sweep.runs_per_gpu } } else { GpuShare::default() };
+            let gpus = if plan.uses_cuda() { GpuShare { ids: local_gpus()?, runs_per_gpu: plan.sweep.runs_per_gpu } } else { GpuShare::default() };
             Box::new(LocalBackend::new(LocalOptions {
                 jobs,
                 max_attempts: plan.sweep.max_attempts,
@@ -98,12 +98,6 @@ fn backend(args: &RunArgs, plan: &Plan, setup: bool) -> Result<Box<dyn Backend>>
         }
         BackendKind::Slurm => Box::new(SlurmBackend::new(slurm::options(args, plan, slurm::worker_command(plan, setup)?))),
     })
-}
-
-/// Does any run of the plan train on `task.device = "cuda"`?
-fn uses_cuda(plan: &Plan) -> bool {
-    let cuda = |t: &serde_json::Map<String, serde_json::Value>| t.get("device").and_then(|v| v.as_str()) == Some("cuda");
-    cuda(&plan.task) || plan.configs.iter().any(|c| cuda(&c.task))
 }
 
 /// The GPUs of this machine that the local backend hands out: `CUDA_VISIBLE_DEVICES` when it is

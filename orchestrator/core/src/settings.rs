@@ -301,11 +301,12 @@ fn quoted(choices: &[&str]) -> String {
 fn cross_check(section: &str, values: &Map<String, Value>) -> Result<(), SettingError> {
     let f = |k: &str| values.get(k).and_then(Value::as_f64).unwrap_or(0.0);
     if section == "task" {
-        let substeps = f("control_dt") / MODEL_TIMESTEP;
+        let dt = if values.contains_key("physics_dt") { f("physics_dt") } else { MODEL_TIMESTEP };
+        let substeps = f("control_dt") / dt;
         if (substeps - substeps.round()).abs() > 1e-6 || substeps.round() < 1.0 {
             return Err(SettingError {
                 key: "control_dt".into(),
-                message: format!("task.control_dt = {} must be a whole multiple of the model timestep {MODEL_TIMESTEP} s", f("control_dt")),
+                message: format!("task.control_dt = {} must be a whole multiple of the model timestep (task.physics_dt = {dt} s)", f("control_dt")),
             });
         }
         let text = |k: &str| values.get(k).and_then(Value::as_str).unwrap_or("");
@@ -319,8 +320,8 @@ fn cross_check(section: &str, values: &Map<String, Value>) -> Result<(), Setting
     Ok(())
 }
 
-/// Physics timestep of the Gymnasium-Robotics Shadow Hand XML (`<option timestep="0.002">`); the
-/// worker checks it against the compiled model.
+/// Physics timestep of the Gymnasium-Robotics Shadow Hand XML (`<option timestep="0.002">`), the
+/// default of `task.physics_dt`.
 pub const MODEL_TIMESTEP: f64 = 0.002;
 
 /// The learner's split of a rollout of `num_envs × horizon` transitions into minibatches of whole
@@ -408,6 +409,8 @@ pub const OBS_SPACES: &[&str] = &["study", "study_joints", "openai"];
 pub const TOUCH_MODES: &[&str] = &["skin", "object", "object_native"];
 /// The physics engine of a run (`task.physics`).
 pub const PHYSICS_BACKENDS: &[&str] = &["mujoco", "warp"];
+/// MuJoCo integrators a run may use (`task.integrator`).
+pub const INTEGRATORS: &[&str] = &["euler", "implicitfast"];
 /// Where a run computes (`task.device`).
 pub const DEVICES: &[&str] = &["cpu", "cuda"];
 /// Which five points the position block of the observation holds (`task.position_points`).
@@ -426,7 +429,7 @@ const ENGINE: &str = "Physics engine and device";
 pub const TASK: Schema = Schema {
     section: "task",
     settings: &[
-        num("control_dt", 0.002, 1.0, 0.05, TIMING, "Seconds per env step: 20 Hz control (IGE §1.2: controlFrequencyInv 3 at sim dt 1/60); a whole multiple of the model timestep 0.002 s, so 25 physics steps."),
+        num("control_dt", 0.002, 1.0, 0.05, TIMING, "Seconds per env step: 20 Hz control (IGE §1.2: controlFrequencyInv 3 at sim dt 1/60); a whole multiple of `physics_dt` (0.002 s: 25 physics steps)."),
         pos("goal_timeout_s", 8.0, TIMING, "Per-goal time limit, s; the episode is truncated when a goal is not reached in time (IGE §1.2 resetTime 8 s with the timer reset on each success, §1.5; OpenAI 8 s)."),
         int("max_consecutive_successes", 0, 50, TIMING, "The episode ends (terminated) after this many goals; 0 = no limit (IGE §1.2, OpenAI §5.1)."),
         Setting { key: "success_tolerance", kind: Kind::Float { min: 0.0, max: PI, min_open: true }, default: Default::Float(0.1), group: SUCCESS, doc: "Rotation error below which a goal is reached, rad (study: 0.1 rad; IGE §1.4: success is the rotation alone, base ShadowHand.yaml 0.1)." },
@@ -485,6 +488,8 @@ pub const TASK: Schema = Schema {
         num("fingertip_noise_corr_std", 0.0, INF, 0.001, DR, "Fingertip position offset per episode, m (OpenAI T.7 correlated)."),
         num("object_pos_noise_std", 0.0, INF, 0.001, DR, "Object position noise per step, m (OpenAI T.7 uncorrelated)."),
         num("object_pos_noise_corr_std", 0.0, INF, 0.005, DR, "Object position offset per episode, m (OpenAI T.7 correlated)."),
+        Setting { key: "physics_dt", kind: Kind::Float { min: 0.0, max: 0.01, min_open: true }, default: Default::Float(MODEL_TIMESTEP), group: ENGINE, doc: "Seconds per physics step (the scene's `<option timestep>`; Gymnasium-Robotics' 0.002); `control_dt` must be a whole multiple. `python_worker/benchmarks/step_cost.py` compares other steps with this one; docs/gpu.md has what was checked." },
+        choice("integrator", INTEGRATORS, "euler", ENGINE, "MuJoCo's integrator (`<option integrator>`): `euler` (Gymnasium-Robotics') or `implicitfast` (implicit in the velocity-dependent forces, for longer physics steps)."),
         choice("physics", PHYSICS_BACKENDS, "mujoco", ENGINE, "The physics engine: `mujoco` = MuJoCo's C engine, one `MjData` per env on the CPU (float64, bit-exact resume); `warp` = MuJoCo Warp, every env in one batched model on `device` (float32; on a GPU not bit-deterministic). Same scene and sensors; `touch = \"object\"` needs `mujoco` (docs/gpu.md)."),
         choice("device", DEVICES, "cpu", ENGINE, "Where the learner's networks and, with `physics = \"warp\"`, the physics run: `cpu` or `cuda` (the first GPU the run is given; Slurm and the local backend hand each run its own, docs/gpu.md)."),
     ],
@@ -578,6 +583,9 @@ mod tests {
         assert!(e.message.contains("did you mean `skin`"), "{e}");
         let e = TASK.resolve(&map(json!({"control_dt": 0.003}))).unwrap_err();
         assert!(e.message.contains("multiple of the model timestep"), "{e}");
+        let e = TASK.resolve(&map(json!({"physics_dt": 0.004}))).unwrap_err();
+        assert!(e.message.contains("task.physics_dt = 0.004"), "{e}");
+        assert!(TASK.resolve(&map(json!({"physics_dt": 0.005, "integrator": "implicitfast"}))).is_ok());
         let e = TASK.resolve(&map(json!({"goal_angle_range": [0.8, 0.4]}))).unwrap_err();
         assert!(e.message.contains("lo <= hi"), "{e}");
         let e = LEARNER.resolve(&map(json!({"lstm_units": 2.5}))).unwrap_err();

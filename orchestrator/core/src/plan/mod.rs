@@ -192,6 +192,12 @@ impl Plan {
         TRAIN_STEPS_PER_CORE_S * if large { STUDY_NETWORK_FACTOR } else { 1.0 } * if critic { 1.0 } else { NO_CRITIC_FACTOR }
     }
 
+    /// Does any run of the plan train on `task.device = "cuda"`?
+    pub fn uses_cuda(&self) -> bool {
+        let cuda = |t: &Map<String, Value>| t.get("device").and_then(Value::as_str) == Some("cuda");
+        cuda(&self.task) || self.configs.iter().any(|c| cuda(&c.task))
+    }
+
     /// Directory of this sweep's store.
     pub fn store_dir(&self) -> PathBuf {
         self.sweep.results_dir.join(&self.sweep.name)

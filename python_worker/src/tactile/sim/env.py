@@ -74,7 +74,7 @@ class TactileBatchEnv:
         self.state_layout = T.STATE_LAYOUT
         self.state_dim = T.state_dim()
 
-        model, self._xml = build_scene(self.obj, object_sensors=self.cfg.touch == "object_native")
+        model, self._xml = build_scene(self.obj, object_sensors=self.cfg.touch == "object_native", timestep=self.cfg.physics_dt, integrator=self.cfg.integrator)
         self.substeps = self.cfg.substeps(model.opt.timestep)
         self.goal_timeout_steps = self.cfg.goal_timeout_steps()
         self._resolve(model)

@@ -233,8 +233,13 @@ def set_object(spec: mujoco.MjSpec, obj: ObjectSpec) -> None:
             mat.rgba = [1.0, 1.0, 1.0, 0.35]
 
 
-def compose(obj: ObjectSpec, object_sensors: bool = False) -> mujoco.MjSpec:
-    """The edited spec (not compiled)."""
+INTEGRATORS = {"euler": mujoco.mjtIntegrator.mjINT_EULER, "implicitfast": mujoco.mjtIntegrator.mjINT_IMPLICITFAST}
+"""``task.integrator`` names to MuJoCo's integrators."""
+
+
+def compose(obj: ObjectSpec, object_sensors: bool = False, timestep: float | None = None, integrator: str | None = None) -> mujoco.MjSpec:
+    """The edited spec (not compiled); ``timestep`` and ``integrator`` (``task.physics_dt`` and
+    ``task.integrator``) replace the asset's ``<option>`` where given."""
     path = asset_path()
     if not os.path.exists(path):
         raise SceneError(f"hand asset not found at {path}; is gymnasium-robotics installed?")
@@ -246,6 +251,10 @@ def compose(obj: ObjectSpec, object_sensors: bool = False) -> mujoco.MjSpec:
     add_region_sites(spec)
     add_region_sensors(spec, object_sensors=object_sensors)
     set_object(spec, obj)
+    if timestep is not None:
+        spec.option.timestep = timestep
+    if integrator is not None:
+        spec.option.integrator = INTEGRATORS[integrator]
     for name in C.ZERO_MARGIN_GEOMS:
         geom = spec.geom(name)
         if geom is None:
@@ -263,12 +272,13 @@ def compile_spec(spec: mujoco.MjSpec) -> mujoco.MjModel:
 
 
 def build_scene(
-    object_spec: dict[str, Any] | ObjectSpec, object_sensors: bool = False
+    object_spec: dict[str, Any] | ObjectSpec, object_sensors: bool = False, timestep: float | None = None, integrator: str | None = None
 ) -> tuple[mujoco.MjModel, str]:
     """Compose and compile the scene for ``object_spec`` (a run-spec ``object`` dict or an
-    ``ObjectSpec``). Returns ``(model, xml_text)``; the XML loads on its own (absolute asset dirs)."""
+    ``ObjectSpec``), with the asset's physics step and integrator unless ``timestep``/``integrator``
+    are given. Returns ``(model, xml_text)``; the XML loads on its own (absolute asset dirs)."""
     obj = object_spec if isinstance(object_spec, ObjectSpec) else ObjectSpec.from_dict(object_spec)
-    spec = compose(obj, object_sensors=object_sensors)
+    spec = compose(obj, object_sensors=object_sensors, timestep=timestep, integrator=integrator)
     model = compile_spec(spec)
     xml = spec.to_xml()
     return model, xml

@@ -90,7 +90,7 @@ def kernel_check() -> dict[str, str]:
     wp, _ = _import_warp()
 
     @wp.kernel
-    def _axpy(x: wp.array(dtype=float), y: wp.array(dtype=float)):  # type: ignore[valid-type]
+    def _axpy(x: wp.array(dtype=float), y: wp.array(dtype=float)) -> None:  # type: ignore[valid-type]
         i = wp.tid()
         y[i] = 2.0 * x[i] + y[i]
 
