@@ -12,7 +12,8 @@ chosen with the environment variable FAULTS, a comma-separated list of `fault:co
 - `garbage:L`     L prints a line that is not protocol, then goes on
 - `bad_input:L`   L reports bad input and exits 2
 - `no_metrics:L`  L writes no `metrics.jsonl` even with METRICS=1 (its `result.json` has its score)
-EPOCH_S (default 0.05) is the time per epoch. Every completed run appends one line to
+EPOCH_S (default 0.05) is the time per epoch. Every attempt appends `CUDA_VISIBLE_DEVICES` (or `-`)
+and its start and end times to `gpu.log` in its run folder, so tests can see which GPU it was given. Every completed run appends one line to
 `completions.log` in its run folder, so tests can count how often a run finished. With
 METRICS=1 it also appends each epoch's line to `metrics.jsonl`, as the real worker does (the
 curve rises from 0 to a level set by the configuration).
@@ -111,6 +112,7 @@ def main():
         emit("error", message="spec.json: unknown task key `frobnicate`", kind="bad_input")
         return 2
 
+    started_at = time.time()
     ckpt_dir = os.path.join(run_dir, "checkpoints")
     state = load_checkpoint(ckpt_dir)
     emit("started", run_id=spec["run_id"], resumed_from_epoch=state["epoch"], pid=os.getpid())
@@ -168,6 +170,8 @@ def main():
         "versions": {"tactile": "fake", "mujoco": "", "torch": "", "learner": "", "python": ""},
     }
     atomic_write(os.path.join(run_dir, "result.json"), json.dumps(result))
+    with open(os.path.join(run_dir, "gpu.log"), "a") as f:
+        f.write(f"{os.environ.get('CUDA_VISIBLE_DEVICES', '-')} {started_at} {time.time()}\n")
     with open(os.path.join(run_dir, "completions.log"), "a") as f:
         f.write("finished\n")
     emit("finished", score=score, epochs=epochs)

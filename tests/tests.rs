@@ -12,11 +12,13 @@
 //! - `view`: recorded episodes turned into Rerun recordings.
 //! - `bench`: `tactile bench --json` has every figure its documentation lists.
 //! - `adaptive_search`: an adaptive design's rounds chosen, run, kept and resumed.
+//! - `gpu_share`: the local backend's GPUs handed to workers (`sweep.runs_per_gpu`).
 
 mod util;
 
 mod adaptive_search;
 mod bench;
+mod gpu_share;
 mod plan_check;
 mod report;
 mod store_recovery;
