@@ -25,7 +25,9 @@ fn clean_sweep_finishes_every_run_once_and_resume_is_a_no_op() {
     let plan = write_plan(dir.path(), "clean", CONFIGS, "", 3);
     let out = tactile_with_fake_worker("").arg("run").arg(&plan).output().expect("run");
     assert!(out.status.success(), "{}", text(&out));
-    assert!(String::from_utf8_lossy(&out.stdout).contains("configuration"), "summary table on stdout\n{}", text(&out));
+    let table = String::from_utf8_lossy(&out.stdout).into_owned();
+    assert!(table.contains("configuration"), "summary table on stdout\n{}", text(&out));
+    assert!(!table.contains("NaN"), "runs without metrics.jsonl show `-`, not NaN:\n{table}");
     let store = dir.path().join("results/clean");
     let v = status_json(&store);
     assert_eq!(v["counts"]["done"], 4, "{v}");

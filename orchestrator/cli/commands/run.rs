@@ -294,9 +294,10 @@ fn summary(rows: &[RunRow], elapsed: Duration, store: &Store) {
     println!("{:<32} {:<10} {:>7} {:>5} {:>26} {:>20}", "configuration", "object", "score", "seeds", "successes first -> end", "return first -> last");
     for ((label, object), runs) in &table {
         let score = mean(runs.iter().filter_map(|r| r.score));
-        let first = mean(runs.iter().filter_map(|r| r.start));
+        let starts: Vec<f64> = runs.iter().filter_map(|r| r.start).collect();
         let ends: Vec<f64> = runs.iter().filter_map(|r| r.end.as_ref().map(|e| e.mean)).collect();
         let end = match (runs.len(), runs[0].end.as_ref()) {
+            _ if ends.is_empty() => "-".to_string(),
             (1, Some(e)) => {
                 let (lo, hi) = e.interval();
                 format!("{:.2} [{lo:.2}, {hi:.2}]", e.mean)
@@ -310,7 +311,9 @@ fn summary(rows: &[RunRow], elapsed: Duration, store: &Store) {
             let r: Vec<(f64, f64)> = runs.iter().filter_map(|r| r.returns).collect();
             if r.is_empty() { "-".to_string() } else { format!("{:.1} -> {:.1}", mean(r.iter().map(|x| x.0)), mean(r.iter().map(|x| x.1))) }
         };
-        println!("{label:<32} {object:<10} {score:>7.3} {:>5} {:>26} {ret:>20}", runs.len(), format!("{first:.2} -> {end}"));
+        // Runs without a readable metrics.jsonl have no curve to show: `-`, not NaN.
+        let successes = if starts.is_empty() && ends.is_empty() { "-".to_string() } else { format!("{:.2} -> {end}", mean(starts.into_iter())) };
+        println!("{label:<32} {object:<10} {score:>7.3} {:>5} {successes:>26} {ret:>20}", runs.len());
     }
     for object in groups.keys().map(|k| k.1.clone()).collect::<std::collections::BTreeSet<_>>() {
         if let (Some(b1), Some(b2)) = (groups.get(&("B1".to_string(), object.clone())), groups.get(&("B2".to_string(), object.clone()))) {
