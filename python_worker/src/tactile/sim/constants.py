@@ -67,7 +67,8 @@ NUM_ACTIONS: Final = 20
 WRENCH_DIM: Final = 6
 
 ZERO_MARGIN_GEOMS: Final = ("robot0:V_thbase", "robot0:V_thhub")
-"""Two 1 mm collision boxes inside the thumb base that inherit margin 0.0005 from
+"""Two 1 mm collision boxes of the thumb base that inherit margin 0.0005 from
 ``robot0:asset_class``. MuJoCo Warp's ``put_model`` refuses a non-zero margin on a pair that its
-convex collider handles (MULTICCD/NATIVECCD), so the scene sets theirs to 0 for both backends: the
-boxes sit inside the palm and touch nothing (the resting readings are unchanged, docs/gpu.md)."""
+convex collider handles (MULTICCD/NATIVECCD), so the scene sets theirs to 0 for both backends:
+their contacts (a fingertip curled onto the thumb hub) start at touch instead of 0.5 mm before;
+the resting readings are unchanged (docs/gpu.md)."""
