@@ -10,8 +10,8 @@ backend (``TactileBatchEnv``, MuJoCo's C engine, one core) measured in the same 
   env with MuJoCo's sensor stage disabled (what the 19 contact sensors cost).
 - ``parity``: one physics step from three recorded states (rest, grasp, finger on finger) on
   the device against the C engine (``tactile.sim.warp_check.one_step``).
-- ``train``: the worker's training loop (rl_games, the study's network, dense 1024 / LSTM 512
-  when the schema allows it, else the largest allowed) on the warp backend at the largest N, and
+- ``train``: the worker's training loop (rl_games, the study's network, ``bench_train.SIZES["study"]``)
+  on the warp backend at the largest N, and
   on the CPU backend at ``--cpu-envs``, as ``bench_train.py`` measures it.
 
 The first steps of each size are left out (kernel compilation, graph capture). On Warp's CPU
@@ -79,16 +79,6 @@ def warp_env(n: int, device: str, sensors: bool) -> Any:
     return env
 
 
-def network() -> tuple[int, int]:
-    """The study's network (1024, 512), within what the learner schema allows."""
-    from tactile.shared.settings import schema
-
-    limits = {s["key"]: s["kind"].get("max") for s in schema("learner")["settings"]}
-    dense = min(1024, limits.get("dense_units") or 1024)
-    lstm = min(512, limits.get("lstm_units") or 512)
-    return int(dense), int(lstm)
-
-
 def main() -> int:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--device", choices=["cpu", "cuda"], default=None, help="default: cuda when Warp sees a GPU, else cpu")
@@ -112,7 +102,7 @@ def main() -> int:
     if a.quick:
         worlds, a.cpu_envs, a.steps, a.warmup, a.repeats, a.train_epochs, a.horizon = [4], 4, 2, 1, 1, 2, 4
     figures: dict[str, Any] = {"device": str(dev), "device_name": dev.name, **{k: summary[k] for k in ("warp", "mujoco_warp", "cuda_driver")}}
-    figures["steps"], figures["substeps"] = a.steps, None
+    figures["steps"] = a.steps
 
     from tactile.sim.warp_check import one_step, recorded_states
 
@@ -149,7 +139,7 @@ def main() -> int:
     if a.train_epochs > 0:
         import bench_train
 
-        dense, lstm = network()
+        dense, lstm = bench_train.SIZES["study"]
         n = worlds[-1]
         out: dict[str, Any] = {"dense_units": dense, "lstm_units": lstm, "horizon": a.horizon}
         with contextlib.redirect_stdout(sys.stderr):

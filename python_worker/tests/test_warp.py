@@ -20,7 +20,7 @@ from tactile.sim.env import make_batch_env
 from tactile.sim.scene import ObjectSpec, build_scene, scene_hash
 from tactile.sim.sensors import RegionLayout, read_regions, world_force
 from tactile.sim.warp_check import one_step, recorded_states
-from tactile.sim.warp_env import PhysicsOverflow, WarpBatchEnv, describe, warp_device
+from tactile.sim.warp_env import PhysicsOverflow, WarpBatchEnv, describe, step_one_world
 
 wp = pytest.importorskip("warp")
 mjw = pytest.importorskip("mujoco_warp")
@@ -71,11 +71,7 @@ def test_one_step_matches_the_c_engine(states: dict[str, tuple[mujoco.MjModel, m
 
 def test_region_forces_carry_the_ball_at_rest_on_the_device(states: dict[str, tuple[mujoco.MjModel, mujoco.MjData]]) -> None:
     m, d0 = states["rest"]
-    with wp.ScopedDevice(warp_device(DEVICE)):
-        wm = mjw.put_model(m)
-        wd = mjw.put_data(m, d0, nworld=1, nconmax=64, njmax=512)
-        for _ in range(50):
-            mjw.step(wm, wd)
+    wd = step_one_world(m, d0, 50, DEVICE)
     h = mujoco.MjData(m)
     h.sensordata[:] = wd.sensordata.numpy()[0]
     h.site_xpos[:] = wd.site_xpos.numpy()[0]

@@ -186,6 +186,13 @@ struct WarpTrain {
     ratio_to_cpu: f64,
 }
 
+impl WarpTrain {
+    /// The envs of one of its runs: its env steps over the epochs measured and the horizon.
+    fn envs(&self, run: &TrainRun) -> u64 {
+        run.env_steps / (self.horizon * run.epochs_measured).max(1)
+    }
+}
+
 /// The orchestrator's own cost, measured in this process on the local backend.
 #[derive(Debug, Serialize)]
 struct SweepFigures {
@@ -549,7 +556,7 @@ fn keep_gpu_figure(env: &PyEnv, w: &WarpFigures, date: &str) -> Result<()> {
     let fig = GpuFigure {
         date: date.to_string(),
         device_name: w.device_name.clone(),
-        num_envs: t.warp.env_steps / (t.horizon * t.warp.epochs_measured).max(1),
+        num_envs: t.envs(&t.warp),
         dense_units: t.dense_units,
         lstm_units: t.lstm_units,
         train_steps_per_s: t.warp.train_steps_per_s,
@@ -604,9 +611,9 @@ fn warp_text(w: &WarpFigures) -> String {
             "  {:<34}warp {:.0} ({} envs), CPU {:.0} ({} envs): {:.2}x",
             format!("training (dense {}, LSTM {})", tr.dense_units, tr.lstm_units),
             tr.warp.train_steps_per_s,
-            tr.warp.env_steps / (tr.horizon * tr.warp.epochs_measured).max(1),
+            tr.envs(&tr.warp),
             tr.cpu.train_steps_per_s,
-            tr.cpu.env_steps / (tr.horizon * tr.cpu.epochs_measured).max(1),
+            tr.envs(&tr.cpu),
             tr.ratio_to_cpu
         );
     }

@@ -301,7 +301,7 @@ fn quoted(choices: &[&str]) -> String {
 fn cross_check(section: &str, values: &Map<String, Value>) -> Result<(), SettingError> {
     let f = |k: &str| values.get(k).and_then(Value::as_f64).unwrap_or(0.0);
     if section == "task" {
-        let dt = if values.contains_key("physics_dt") { f("physics_dt") } else { MODEL_TIMESTEP };
+        let dt = f("physics_dt");
         let substeps = f("control_dt") / dt;
         if (substeps - substeps.round()).abs() > 1e-6 || substeps.round() < 1.0 {
             return Err(SettingError {

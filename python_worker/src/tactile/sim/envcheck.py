@@ -133,28 +133,21 @@ def drop_and_settle(
 
 def _settle_on_warp(model: mujoco.MjModel, data: mujoco.MjData, nstep: int, device: str, mode: str) -> dict[str, Any]:
     """Step ``data``'s state ``nstep`` times on MuJoCo Warp; copy the state and the readings back."""
-    from tactile.sim.warp_env import NCONMAX, NJMAX, overflow_names, warp_device
+    from tactile.sim.warp_env import overflow_names, step_one_world, warp_device, warp_summary
 
     if mode == "object":
         raise ValueError("touch mode `object` reads MuJoCo's contact list on the host; with --backend warp use skin or object_native")
-    import mujoco_warp as mjw
-    import warp as wp
-
     dev = warp_device(device)
-    with wp.ScopedDevice(dev):
-        wm = mjw.put_model(model)
-        wd = mjw.put_data(model, data, nworld=1, nconmax=NCONMAX, njmax=NJMAX)
-        for _ in range(nstep):
-            mjw.step(wm, wd)
-        bits = int(wd.overflow.numpy()[0])
-        if bits:
-            raise RuntimeError(f"MuJoCo Warp overflow ({', '.join(overflow_names(bits))}): contacts were dropped")
-        for f in ("qpos", "qvel", "sensordata", "site_xpos", "xpos"):
-            getattr(data, f)[...] = getattr(wd, f).numpy()[0]
-        data.site_xmat[...] = wd.site_xmat.numpy()[0].reshape(-1, 9)
-        data.time = float(wd.time.numpy()[0])
-        ncon = int(wd.nacon.numpy()[0])
-    return {"backend": "warp", "device": str(dev), "mujoco_warp": mjw.__version__, "warp": wp.config.version, "contacts": ncon}
+    wd = step_one_world(model, data, nstep, device)
+    bits = int(wd.overflow.numpy()[0])
+    if bits:
+        raise RuntimeError(f"MuJoCo Warp overflow ({', '.join(overflow_names(bits))}): contacts were dropped")
+    for f in ("qpos", "qvel", "sensordata", "site_xpos", "xpos"):
+        getattr(data, f)[...] = getattr(wd, f).numpy()[0]
+    data.site_xmat[...] = wd.site_xmat.numpy()[0].reshape(-1, 9)
+    data.time = float(wd.time.numpy()[0])
+    versions = warp_summary()
+    return {"backend": "warp", "device": str(dev), "mujoco_warp": versions["mujoco_warp"], "warp": versions["warp"], "contacts": int(wd.nacon.numpy()[0])}
 
 
 def render_png(model: mujoco.MjModel, data: mujoco.MjData, path: str, width: int = 640, height: int = 480) -> None:

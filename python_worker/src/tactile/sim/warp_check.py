@@ -17,7 +17,7 @@ import numpy as np
 from tactile.sim import constants as C
 from tactile.sim.envcheck import drop_and_settle
 from tactile.sim.sensors import RegionLayout
-from tactile.sim.warp_env import NCONMAX, NJMAX, overflow_names, warp_device
+from tactile.sim.warp_env import overflow_names, step_one_world
 
 STATE = mujoco.mjtState.mjSTATE_INTEGRATION
 
@@ -61,15 +61,9 @@ def one_step(m: mujoco.MjModel, d0: mujoco.MjData, device: str = "cpu") -> dict[
     ``max |M (qacc_warp - qacc_c)|`` (N, N·m), with ``qfrc_scale = max(1, max |M qacc_c|)``;
     ``qpos_abs``; contacts of each engine; MuJoCo Warp's overflow flags.
     """
-    import mujoco_warp as mjw
-    import warp as wp
-
-    with wp.ScopedDevice(warp_device(device)):
-        wm = mjw.put_model(m)
-        wd = mjw.put_data(m, d0, nworld=1, nconmax=NCONMAX, njmax=NJMAX)
-        mjw.step(wm, wd)
-        w = {f: getattr(wd, f).numpy()[0] for f in ("sensordata", "qacc", "qpos")}
-        contacts_warp, overflow = int(wd.nacon.numpy()[0]), int(wd.overflow.numpy()[0])
+    wd = step_one_world(m, d0, 1, device)
+    w = {f: getattr(wd, f).numpy()[0] for f in ("sensordata", "qacc", "qpos")}
+    contacts_warp, overflow = int(wd.nacon.numpy()[0]), int(wd.overflow.numpy()[0])
     c = mujoco.MjData(m)
     mujoco.mj_setState(m, c, state_of(m, d0), STATE)
     mujoco.mj_step(m, c)

@@ -108,6 +108,18 @@ def kernel_check() -> dict[str, str]:
     return out
 
 
+def step_one_world(model: mujoco.MjModel, data: mujoco.MjData, nstep: int, device: str = "cpu") -> Any:
+    """``data``'s state put on ``device`` as one world (``NCONMAX``, ``NJMAX``) and stepped ``nstep``
+    times by MuJoCo Warp; its ``mujoco_warp.Data`` (overflow flags unchecked: the caller's)."""
+    wp, mjw = _import_warp()
+    with wp.ScopedDevice(warp_device(device)):
+        wm = mjw.put_model(model)
+        wd = mjw.put_data(model, data, nworld=1, nconmax=NCONMAX, njmax=NJMAX)
+        for _ in range(nstep):
+            mjw.step(wm, wd)
+    return wd
+
+
 def batchable_fields() -> set[str]:
     """The ``mujoco_warp.Model`` fields that take a leading per-world dimension (spec ``("*", ...)``)."""
     from mujoco_warp._src import types
@@ -153,8 +165,9 @@ class WarpBatchEnv(TactileBatchEnv):
             self.wm = mjw.put_model(model)
             self.wd = mjw.make_data(model, nworld=n, nconmax=self._nconmax, njmax=self._njmax)
             self._batched: list[str] = []
+            batchable = batchable_fields()
             for f in WORLD_FIELDS:
-                if f not in batchable_fields():
+                if f not in batchable:
                     continue  # not a batched MuJoCo Warp field (dof_M0, actuator_length0: absent; dof_length: shared)
                 arr = getattr(self.wm, f)
                 rows = np.repeat(arr.numpy()[:1], n, axis=0)
@@ -345,7 +358,7 @@ class WarpBatchEnv(TactileBatchEnv):
 
 
 def describe(env: WarpBatchEnv) -> dict[str, Any]:
-    """What ``tactile env check --backend warp`` and ``tactile doctor`` print about the device model."""
+    """The env's device model: device, versions, buffer sizes, the per-world fields, the solver tolerance."""
     wp = env.wp
     return {
         "device": str(env.device),
