@@ -7,7 +7,10 @@ backend (``TactileBatchEnv``, MuJoCo's C engine, one core) measured in the same 
 - ``warp_rows``, one per ``--worlds`` N: ``WarpBatchEnv`` on ``--device`` with N worlds, the same
   task and actions; ``physics_steps_per_s`` times the device physics alone (``substeps`` calls
   of ``mujoco_warp.step`` per env step, no task logic, no host copies), ``sensors_off`` the same
-  env with MuJoCo's sensor stage disabled (what the 19 contact sensors cost).
+  env with MuJoCo's sensor stage disabled (what the 19 contact sensors cost); ``task_steps_per_s``
+  times the task logic alone on the device (torch: actions, noise, wrenches, rewards, observations,
+  the critic's state, no physics), ``host_task_steps_per_s`` the same logic in numpy on the host at
+  the same N (what the task costs when the state comes to the host each step).
 - ``parity``: one physics step from three recorded states (rest, grasp, finger on finger) on
   the device against the C engine (``tactile.sim.warp_check.one_step``).
 - ``train``: the worker's training loop (rl_games, the study's network, ``bench_train.SIZES["study"]``)
@@ -68,6 +71,53 @@ def time_physics(env: Any, steps: int, repeats: int) -> dict[str, Any]:
     return spread(rates, 1)
 
 
+def time_task(env: Any, steps: int, repeats: int, seed: int) -> dict[str, Any]:
+    """Env steps per second of the task logic alone: a step without its physics (actions, noise,
+    region wrenches from the physics arrays, rewards, terminations, observations, the critic's
+    state; the physics does not move, so nothing resets), in the env's namespace (numpy on the CPU
+    backend, torch on the Warp device)."""
+    from tactile.shared.xp import to_host
+    from tactile.sim.env import ALL
+
+    rng = np.random.default_rng(seed)
+    actions = [_actions(rng, env.num_envs) for _ in range(4)]
+
+    def one(k: int) -> None:
+        a = env._apply_actions(actions[k % 4])
+        env.wrench = env._read_wrench(ALL)
+        env.episode_steps += 1
+        r = env._advance_task(a)
+        env.privileged_state()
+        to_host(r.reward[:1])  # waits for the device
+
+    env.reset(seed)
+    one(0)
+    rates = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        for k in range(steps):
+            one(k)
+        rates.append(env.num_envs * steps / (time.perf_counter() - t0))
+    return spread(rates, 1)
+
+
+def task_row(n: int, device: str, steps: int, repeats: int, env: Any = None) -> dict[str, Any]:
+    """The task logic at ``n`` worlds on the device (``env``, or a new warp env) and in numpy on the host."""
+    from tactile.sim.env import TactileBatchEnv
+
+    env = env if env is not None else warp_env(n, device, sensors=True)
+    on_device = time_task(env, steps, repeats, 1)
+    log(f"warp: the same task logic in numpy on the host, {n} envs")
+    host = TactileBatchEnv({"name": "tennis"}, ["all"], 19, n, 0)
+    on_host = time_task(host, steps, repeats, 1)
+    return {
+        "worlds": n,
+        "task_steps_per_s": on_device,
+        "host_task_steps_per_s": on_host,
+        "task_on_device_ratio": round(on_device["median"] / on_host["median"], 3),
+    }
+
+
 def warp_env(n: int, device: str, sensors: bool) -> Any:
     from tactile.sim.warp_env import WarpBatchEnv
 
@@ -90,6 +140,7 @@ def main() -> int:
     p.add_argument("--train-epochs", type=int, default=4, help="training epochs per backend, the first left out (0: no training figure)")
     p.add_argument("--horizon", type=int, default=16)
     p.add_argument("--quick", action="store_true", help="tiny sizes (a check that it runs, not a measurement)")
+    p.add_argument("--task-only", action="store_true", help="only the task logic, device against host, at each --worlds (no physics timing, parity or training)")
     a = p.parse_args()
 
     from tactile.sim.env import TactileBatchEnv
@@ -103,6 +154,10 @@ def main() -> int:
         worlds, a.cpu_envs, a.steps, a.warmup, a.repeats, a.train_epochs, a.horizon = [4], 4, 2, 1, 1, 2, 4
     figures: dict[str, Any] = {"device": str(dev), "device_name": dev.name, **{k: summary[k] for k in ("warp", "mujoco_warp", "cuda_driver")}}
     figures["steps"] = a.steps
+    if a.task_only:
+        figures["task_rows"] = [task_row(n, device, a.steps, a.repeats) for n in worlds]
+        emit(figures)
+        return 0
 
     from tactile.sim.warp_check import one_step, recorded_states
 
@@ -121,6 +176,7 @@ def main() -> int:
         built = time.perf_counter() - t0
         on = time_env(env, a.steps, a.warmup, a.repeats, 1)
         physics = time_physics(env, a.steps, a.repeats)
+        task = task_row(n, device, a.steps, a.repeats, env)
         off_env = warp_env(n, device, sensors=False)
         off = time_env(off_env, a.steps, a.warmup, a.repeats, 1)
         rows.append({
@@ -132,6 +188,7 @@ def main() -> int:
             "ratio_to_cpu": round(on["median"] / base, 3),
             "sensor_cost": round(1.0 - on["median"] / off["median"], 3),
             "task_share": round(1.0 - on["median"] / physics["median"], 3),
+            **{k: v for k, v in task.items() if k != "worlds"},
         })
         del env, off_env
     figures["warp_rows"] = rows

@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from tactile.shared import core
+from tactile.shared.xp import Draws
 from tactile.sim import constants as C
 from tactile.sim.envcheck import drop_and_settle
 from tactile.sim.scene import build_scene
@@ -126,7 +127,7 @@ def test_batched_transform_matches_single_and_world_force():
 
 def test_noise_is_added_with_the_requested_spread():
     w = np.zeros((2000, 19, 6))
-    add_noise(w, np.random.default_rng(1), 0.1, 0.0)
+    add_noise(w, Draws(np.random.default_rng(1)), 0.1, 0.0)
     assert np.std(w[..., :3]) == pytest.approx(0.1, rel=0.02)
     assert not np.any(w[..., 3:])
 

@@ -13,8 +13,10 @@ import os
 import mujoco
 import numpy as np
 import pytest
+import torch
 
 from tactile.shared import core
+from tactile.shared.xp import to_host
 from tactile.sim import constants as C
 from tactile.sim.env import make_batch_env
 from tactile.sim.scene import ObjectSpec, build_scene, scene_hash
@@ -31,6 +33,8 @@ TOL = 5e-4
 DEVICE = os.environ.get("TACTILE_WARP_DEVICE", "cpu")
 """The Warp device the tests run on: Warp's CPU device by default, ``cuda`` on a GPU machine."""
 WARP = {"physics": "warp", "device": DEVICE}
+QUIET = {"obs_noise": False, "action_noise": False, "random_forces": False, "tactile_noise_force": 0.0, "tactile_noise_torque": 0.0}
+"""No per-step noise: the device draws it from its own generator, so only a quiet task compares value for value."""
 
 
 @pytest.mark.parametrize("object_sensors", [False, True], ids=["skin", "object_native"])
@@ -85,9 +89,8 @@ def test_region_forces_carry_the_ball_at_rest_on_the_device(states: dict[str, tu
 
 @pytest.fixture(scope="module")
 def pair() -> tuple[WarpBatchEnv, object]:
-    task = WARP
-    w = make_batch_env({"name": "tennis"}, ["all"], 19, 2, 0, task)
-    c = make_batch_env({"name": "tennis"}, ["all"], 19, 2, 0, {})
+    w = make_batch_env({"name": "tennis"}, ["all"], 19, 2, 0, {**WARP, **QUIET})
+    c = make_batch_env({"name": "tennis"}, ["all"], 19, 2, 0, QUIET)
     assert isinstance(w, WarpBatchEnv) and not isinstance(c, WarpBatchEnv)
     return w, c
 
@@ -96,19 +99,42 @@ def test_observations_rewards_and_state_mean_the_same_as_on_the_cpu(pair: tuple[
     w, c = pair
     assert (w.obs_dim, w.state_dim, w.obs_layout, w.state_layout) == (c.obs_dim, c.state_dim, c.obs_layout, c.state_layout)  # type: ignore[attr-defined]
     ow, oc = w.reset(3), c.reset(3)  # type: ignore[attr-defined]
+    # the task runs on the device: torch tensors there, float32
+    assert isinstance(ow, torch.Tensor) and ow.device.type == DEVICE and ow.dtype == torch.float32
+    ow = to_host(ow)
     base = w.base_dim
     # positions, orientations and actions: float32 kinematics of the same state
     np.testing.assert_allclose(ow[:, :base], oc[:, :base], atol=1e-5)
-    np.testing.assert_allclose(w.privileged_state()[:, : base - 20], c.privileged_state()[:, : base - 20], atol=1e-5)  # type: ignore[attr-defined]
+    np.testing.assert_allclose(to_host(w.privileged_state())[:, : base - 20], c.privileged_state()[:, : base - 20], atol=1e-5)  # type: ignore[attr-defined]
     # touch: forces of the (self-)contacts at the start pose, through a float32 solver
     np.testing.assert_allclose(ow[:, base:], oc[:, base:], atol=5e-3)
     a = np.random.default_rng(1).uniform(-1, 1, (2, C.NUM_ACTIONS)).astype(np.float32)
     rw, rc = w.step(a), c.step(a)  # type: ignore[attr-defined]
-    np.testing.assert_allclose(rw.obs[:, :base], rc.obs[:, :base], atol=1e-3)
-    np.testing.assert_allclose(rw.reward, rc.reward, atol=1e-3)
-    assert (rw.terminated == rc.terminated).all() and (rw.successes == rc.successes).all()
+    assert all(isinstance(x, torch.Tensor) for x in (rw.obs, rw.reward, rw.terminated, *rw.reward_terms.values()))
+    np.testing.assert_allclose(to_host(rw.obs)[:, :base], rc.obs[:, :base], atol=1e-3)
+    np.testing.assert_allclose(to_host(rw.reward), rc.reward, atol=1e-3)
+    for k, v in rc.reward_terms.items():
+        np.testing.assert_allclose(to_host(rw.reward_terms[k]), v, atol=1e-3, err_msg=k)
+    assert (to_host(rw.terminated) == rc.terminated).all() and (to_host(rw.successes) == rc.successes).all()
     f = w.frame(0)
     assert f["region_names"] == c.frame(0)["region_names"] and f["region_wrench"].shape == (core.NUM_REGIONS, 6)  # type: ignore[attr-defined]
+
+
+def test_noise_is_drawn_on_the_device_with_the_configured_spread_and_resumes() -> None:
+    w = make_batch_env({"name": "tennis"}, ["all"], 19, 64, 0, {**WARP, "tactile_noise_force": 0.5, "obs_noise": True})
+    assert w.draws.gen is not None and w.draws.gen.device.type == DEVICE
+    # one state observed twice: the difference is the fresh per-step noise of two draws
+    a, b = to_host(w._observe(slice(None))), to_host(w._observe(slice(None)))
+    force_cols = [w.base_dim + 6 * k + j for k in range(19) for j in range(3)]
+    spread = np.std(a[:, force_cols] - b[:, force_cols]) / np.sqrt(2)
+    assert spread == pytest.approx(0.5 * w.cfg.tactile_force_scale, rel=0.05)
+    ft = np.std(a[:, :15] - b[:, :15]) / np.sqrt(2)
+    assert ft == pytest.approx(w.cfg.fingertip_noise_std, rel=0.1)
+    # the device generator is part of the state: the same draws after a restore
+    saved = w.get_state()
+    first = to_host(w._observe(slice(None)))
+    w.set_state(saved)
+    np.testing.assert_array_equal(to_host(w._observe(slice(None))), first)
 
 
 def test_resume_continues_exactly_on_the_warp_cpu_device(pair: tuple[WarpBatchEnv, object]) -> None:
@@ -121,7 +147,7 @@ def test_resume_continues_exactly_on_the_warp_cpu_device(pair: tuple[WarpBatchEn
     first = [w.step(a).obs for _ in range(3)]
     w.set_state(saved)
     again = [w.step(a).obs for _ in range(3)]
-    for x, y in zip(first, again, strict=True):
+    for x, y in zip(map(to_host, first), map(to_host, again), strict=True):
         if DEVICE == "cpu":
             np.testing.assert_array_equal(x, y)
         else:  # a GPU sums contact and sensor terms with atomics, in no fixed order
@@ -168,3 +194,62 @@ def test_env_check_on_warp_prints_the_same_report_as_on_the_cpu(capsys: pytest.C
     assert gpu["total_force_world_N"][2] == pytest.approx(-gpu["weight_N"], rel=0.02)
     for name, r in cpu["regions"].items():
         assert gpu["regions"][name]["magnitude_N"] == pytest.approx(r["magnitude_N"], abs=0.02), name
+
+
+def test_training_on_the_device_keeps_tensors_there_and_resumes_exactly(tmp_path) -> None:  # type: ignore[no-untyped-def]
+    """rl_games on the warp env: observations, rewards and actions stay torch tensors (no host
+    copy per step), and a run interrupted in its third epoch resumes to the same metrics."""
+    import io
+    import json
+    import signal
+
+    from tactile.learn.learner import BatchVecEnv
+    from tactile.learn.train import run_train
+    from tactile.shared.protocol_io import Protocol
+
+    from dummy_env import make_spec, write_spec
+
+    vec = BatchVecEnv(make_batch_env({"name": "tennis"}, ["FFdis", "THdis"], 5, 2, 0, WARP), privileged=True)
+    first = vec.reset(0)
+    assert isinstance(first["obs"], torch.Tensor) and isinstance(first["states"], torch.Tensor) and vec.on_device
+    obs, reward, done, info = vec.step(torch.zeros((2, C.NUM_ACTIONS), device=first["obs"].device))
+    assert all(isinstance(x, torch.Tensor) for x in (obs["obs"], reward, done, info["time_outs"]))
+    assert reward.dtype == torch.float32 and done.dtype == torch.uint8
+
+    spec = make_spec(epochs=3, num_envs=2, horizon=4, checkpoint_every=1, task={**WARP}, learner={"dense_units": 32, "lstm_units": 16, "num_minibatches": 1, "seq_length": 4})
+    full, cut = tmp_path / "full", tmp_path / "cut"
+    write_spec(full, spec)
+    write_spec(cut, spec)
+
+    def train(run_dir, factory):  # type: ignore[no-untyped-def]
+        return run_train(run_dir, Protocol(io.StringIO()), factory)
+
+    assert train(full, make_batch_env) == 0
+    steps = [0]
+
+    def interrupting(*args, **kw):  # type: ignore[no-untyped-def]
+        env = make_batch_env(*args, **kw)
+        if env.num_envs > 1:
+            step = env.step
+
+            def counted(actions):  # type: ignore[no-untyped-def]
+                steps[0] += 1
+                if steps[0] == 2 * 4 + 2:
+                    os.kill(os.getpid(), signal.SIGINT)
+                return step(actions)
+
+            env.step = counted  # type: ignore[method-assign]
+        return env
+
+    assert train(cut, interrupting) != 0
+    assert train(cut, make_batch_env) == 0
+
+    def rows(run_dir):  # type: ignore[no-untyped-def]
+        timing = ("wall_s", "steps_per_s", "env_time_s", "rollout_time_s", "update_time_s", "epoch_time_s")
+        lines = (run_dir / "metrics.jsonl").read_text().splitlines()
+        return [{k: v for k, v in json.loads(line).items() if k not in timing} for line in lines]
+
+    if DEVICE == "cpu":
+        assert rows(cut) == rows(full)
+    else:
+        assert [r["epoch"] for r in rows(cut)] == [r["epoch"] for r in rows(full)]

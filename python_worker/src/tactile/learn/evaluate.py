@@ -26,6 +26,7 @@ from tactile.learn.metrics import clean
 from tactile.shared import core
 from tactile.shared.protocol_io import Protocol, protocol_stdout
 from tactile.shared.runfolder import RunPaths
+from tactile.shared.xp import to_host
 
 EVAL_SEED_OFFSET = 1_000_003
 """Evaluation envs are seeded ``seed + EVAL_SEED_OFFSET * (epoch + 1)`` (apart from training's)."""
@@ -66,7 +67,7 @@ def run_episodes(agent: Any, env: Any, session: EpisodeSession, batch: EpisodeBa
     out: list[dict[str, Any]] = []
     try:
         with torch.random.fork_rng(devices=[]), torch.no_grad():
-            obs = np.asarray(env.reset(seed=batch.seed), np.float32)
+            obs = np.asarray(to_host(env.reset(seed=batch.seed)), np.float32)
             for index in range(batch.first_index, batch.first_index + batch.count):
                 if session.stop.set:
                     break
@@ -108,7 +109,7 @@ def _play_one(model: Any, env: Any, obs: np.ndarray, session: EpisodeSession, ep
         res = model({"is_train": False, "prev_actions": None, "obs": torch.from_numpy(obs).to(dev), "rnn_states": rnn})
         rnn = res["rnn_states"]
         action = torch.clamp(res["mus"], -1.0, 1.0).cpu().numpy()
-        r = env.step(action)
+        r = env.step(action).host()
         length += 1
         ret += float(r.reward[0])
         succ = int(r.successes[0])

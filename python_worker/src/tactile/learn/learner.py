@@ -14,12 +14,14 @@ import contextlib
 import sys
 import tempfile
 import time
+from dataclasses import replace
 from typing import Any
 
 import numpy as np
 import torch
 
 from tactile.shared.settings import Settings
+from tactile.shared.xp import astype, is_torch, to_host
 from tactile.sim.batch import BatchEnv
 
 CS_AVERAGING = 0.1
@@ -184,7 +186,8 @@ class EpochStats:
         self.finished_dropped = 0
 
     def update(self, r: Any) -> None:
-        """Fold in one ``StepResult``."""
+        """Fold in one ``StepResult`` (numpy or on a device: these few ``[N]`` arrays come to the host)."""
+        r = replace(r, obs=None, extras={}).host()
         n = len(r.reward)
         self.steps += n
         for k, v in r.reward_terms.items():
@@ -231,8 +234,10 @@ class EpochAbandoned(Exception):
 
 
 class BatchVecEnv:
-    """rl_games ``IVecEnv`` over a ``BatchEnv``: numpy in and out, dones = terminated | truncated,
-    ``infos["time_outs"]`` = truncations (for rl_games' value bootstrap)."""
+    """rl_games ``IVecEnv`` over a ``BatchEnv``: dones = terminated | truncated, ``infos["time_outs"]``
+    = truncations (for rl_games' value bootstrap). numpy in and out on the CPU backend; on the warp
+    backend torch tensors on the env's device in and out, which rl_games then keeps there (its
+    ``is_tensor_obses``: actions are not copied to the host)."""
 
     def __init__(self, env: BatchEnv, privileged: bool = False) -> None:
         from rl_games.common.ivecenv import IVecEnv  # noqa: F401  (interface documented there)
@@ -245,23 +250,28 @@ class BatchVecEnv:
         """Seconds spent inside ``env.step`` since the last ``clear``."""
         self.abandon: Any = None
         """Optional ``() -> bool``, asked before each step: true raises ``EpochAbandoned``."""
+        self.on_device = False
+        """The env returns torch tensors (the warp backend): set from its observations."""
 
     # IVecEnv
     def step(self, actions: Any) -> tuple[Any, np.ndarray, np.ndarray, dict[str, Any]]:
         if self.abandon is not None and self.abandon():
             raise EpochAbandoned()
         t0 = time.perf_counter()
-        if hasattr(actions, "detach"):  # a torch tensor, on the GPU with task.device = "cuda"
-            actions = actions.detach().cpu().numpy()
-        r = self.env.step(np.asarray(actions, np.float32))
+        if not is_torch(actions):
+            actions = np.asarray(actions, np.float32)
+        elif not self.on_device:  # rl_games' actions for a numpy env (it copies them itself otherwise)
+            actions = to_host(actions).astype(np.float32)
+        r = self.env.step(actions)
         self.step_time += time.perf_counter() - t0
         self.stats.update(r)
-        done = (np.asarray(r.terminated) | np.asarray(r.truncated)).astype(np.uint8)
-        time_outs = (np.asarray(r.truncated) & ~np.asarray(r.terminated)).astype(np.uint8)
-        return self._obs(r.obs), np.asarray(r.reward, np.float32), done, {"time_outs": time_outs}
+        done = astype(r.terminated | r.truncated, "uint8")
+        time_outs = astype(r.truncated & ~r.terminated, "uint8")
+        return self._obs(r.obs), astype(r.reward, "float32"), done, {"time_outs": time_outs}
 
-    def _obs(self, obs: np.ndarray) -> Any:
-        obs = obs.astype(np.float32, copy=False)
+    def _obs(self, obs: Any) -> Any:
+        obs = astype(obs, "float32")
+        self.on_device = is_torch(obs)
         return {"obs": obs, "states": self.env.privileged_state()} if self.privileged else obs
 
     def reset(self, seed: int | None = None) -> Any:

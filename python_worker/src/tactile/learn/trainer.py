@@ -147,7 +147,8 @@ class Trainer:
                 f"checkpoints in {self.paths.checkpoints} belong to another run or settings; move them away to restart, or restore the matching spec.json"
             )
         a = self.agent
-        self.env.reset(seed=self.seed)
+        # through the adapter, so that rl_games learns whether the env gives tensors (its is_tensor_obses)
+        a.obs_to_tensors(self.vec.reset(seed=self.seed))
         a.set_full_state_weights(st["rl_games"], set_epoch=True)
         c = st["counters"]
         a.epoch_num = c["epoch_num"]

@@ -1,25 +1,33 @@
 """Quaternions in MuJoCo's order (w, x, y, z), batched over leading axes: the one place the worker
-multiplies, compares, draws and applies rotations."""
+multiplies, compares, draws and applies rotations. ``mul``, ``conj``, ``relative`` and
+``angle_between`` take numpy arrays or torch tensors (the task's per-step logic runs on both); the
+rest is numpy."""
 
 from __future__ import annotations
 
 import numpy as np
 
+from tactile.shared.xp import Array, minimum, ns
 
-def mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Hamilton product ``a ⊗ b``."""
+
+def mul(a: Array, b: Array) -> Array:
+    """Hamilton product ``a ⊗ b`` (numpy arrays or torch tensors, see ``tactile.shared.xp``)."""
+    xp = ns(a, b)
     aw, ax, ay, az = a[..., 0], a[..., 1], a[..., 2], a[..., 3]
     bw, bx, by, bz = b[..., 0], b[..., 1], b[..., 2], b[..., 3]
-    out = np.empty(np.broadcast_shapes(a.shape, b.shape))
-    out[..., 0] = aw * bw - ax * bx - ay * by - az * bz
-    out[..., 1] = aw * bx + ax * bw + ay * bz - az * by
-    out[..., 2] = aw * by - ax * bz + ay * bw + az * bx
-    out[..., 3] = aw * bz + ax * by - ay * bx + az * bw
-    return out
+    return xp.stack(
+        [
+            aw * bw - ax * bx - ay * by - az * bz,
+            aw * bx + ax * bw + ay * bz - az * by,
+            aw * by - ax * bz + ay * bw + az * bx,
+            aw * bz + ax * by - ay * bx + az * bw,
+        ],
+        -1,
+    )
 
 
-def conj(q: np.ndarray) -> np.ndarray:
-    return q * np.array([1.0, -1.0, -1.0, -1.0])
+def conj(q: Array) -> Array:
+    return ns(q).concatenate([q[..., 0:1], -q[..., 1:4]], axis=-1)
 
 
 def normalize(q: np.ndarray) -> np.ndarray:
@@ -28,18 +36,19 @@ def normalize(q: np.ndarray) -> np.ndarray:
     return q / np.where(n > 0, n, 1.0)
 
 
-def relative(q_obj: np.ndarray, q_goal: np.ndarray) -> np.ndarray:
+def relative(q_obj: Array, q_goal: Array) -> Array:
     """``q_obj ⊗ conj(q_goal)`` (IsaacGymEnvs' relative orientation, here in wxyz)."""
     return mul(q_obj, conj(q_goal))
 
 
-def angle_between(q_obj: np.ndarray, q_goal: np.ndarray) -> np.ndarray:
+def angle_between(q_obj: Array, q_goal: Array) -> Array:
     """Angle between two orientations in [0, pi], double-cover safe:
     ``2 asin(min(1, |xyz of q_obj ⊗ conj(q_goal)|))`` (IsaacGymEnvs). Inputs need not be unit."""
+    xp = ns(q_obj, q_goal)
     v = relative(q_obj, q_goal)
-    sq = np.square(v)
-    s = np.sqrt((sq[..., 1] + sq[..., 2] + sq[..., 3]) / (sq[..., 0] + sq[..., 1] + sq[..., 2] + sq[..., 3]))
-    return 2.0 * np.arcsin(np.minimum(1.0, s))
+    sq = xp.square(v)
+    s = xp.sqrt((sq[..., 1] + sq[..., 2] + sq[..., 3]) / (sq[..., 0] + sq[..., 1] + sq[..., 2] + sq[..., 3]))
+    return 2.0 * xp.arcsin(minimum(s, 1.0))
 
 
 def from_axis_angle(axis: np.ndarray, angle: np.ndarray) -> np.ndarray:

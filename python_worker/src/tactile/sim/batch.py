@@ -1,7 +1,8 @@
 """The batch-first environment interface that the learner and the recorder rely on.
 
 One object steps ``num_envs`` environments with arrays shaped ``[N, ...]``. Nothing here assumes a
-CPU: a GPU-batched simulator (MuJoCo Warp) can implement the same protocol.
+CPU: the arrays are numpy arrays on the CPU backend and torch tensors on the device of the MuJoCo
+Warp backend (``tactile.shared.xp``); ``StepResult.host()`` and ``xp.to_host`` give numpy copies.
 
 Conventions:
 - ``reset()`` returns observations ``float32[N, obs_dim]``.
@@ -16,10 +17,12 @@ Conventions:
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields, replace
 from typing import Any, Protocol
 
 import numpy as np
+
+from tactile.shared.xp import to_host
 
 
 @dataclass
@@ -48,6 +51,15 @@ class StepResult:
     """``float32[N]``: position error to the goal (m) before any goal change or reset."""
     extras: dict[str, Any] = field(default_factory=dict)
     """Anything else, by name."""
+
+    def host(self) -> StepResult:
+        """The same result as numpy arrays (copied from the device where the env computes on one)."""
+        return replace(
+            self,
+            **{f.name: to_host(getattr(self, f.name)) for f in fields(self) if f.name not in ("reward_terms", "extras")},
+            reward_terms={k: to_host(v) for k, v in self.reward_terms.items()},
+            extras={k: to_host(v) for k, v in self.extras.items()},
+        )
 
 
 class BatchEnv(Protocol):

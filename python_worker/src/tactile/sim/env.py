@@ -29,6 +29,8 @@ import mujoco
 import numpy as np
 
 from tactile.shared import core, quat
+from tactile.shared.xp import Array, Draws, astype, flatnonzero, ns, put_rows, to_host, zeros_as
+from tactile.shared.xp import copy as xcopy
 from tactile.sim import constants as C
 from tactile.sim import task as T
 from tactile.sim.batch import StepResult
@@ -37,6 +39,15 @@ from tactile.sim.scene import ObjectSpec, build_scene, shape_inertia
 from tactile.sim.sensors import RegionLayout, add_noise, python_region_wrench, to_site_frame
 
 STATE_VERSION = 2
+
+TASK_ARRAYS = (
+    "targets", "smoothed_action", "last_action", "action_offset", "ft_offset", "obj_offset",
+    "goal_pos", "goal_quat", "successes", "goal_steps", "episode_steps", "push_force", "wrench", "prev_rot_err",
+)  # fmt: skip
+"""The task's per-env arrays that a checkpoint holds (host copies, whatever the namespace)."""
+
+ALL = slice(None)
+"""Every world, as an index of the task arrays (a view, not a copy)."""
 
 
 def _id(model: mujoco.MjModel, kind: mujoco.mjtObj, name: str) -> int:
@@ -92,29 +103,27 @@ class TactileBatchEnv:
         self.params: list[EpisodeParams] = [self.randomizer.nominal() for _ in range(n)]
         self._push_prob = np.zeros(n)
         self._mass = np.array([p.mass for p in self.params])
-        self.targets = np.zeros((n, C.NUM_ACTIONS))
-        self.smoothed_action = np.zeros((n, C.NUM_ACTIONS))
-        self.last_action = np.zeros((n, C.NUM_ACTIONS))
-        self.action_offset = np.zeros((n, C.NUM_ACTIONS))
-        self.ft_offset = np.zeros((n, 15))
-        self.obj_offset = np.zeros((n, 3))
-        self.goal_pos = np.zeros((n, 3))
-        self.goal_quat = np.tile([1.0, 0.0, 0.0, 0.0], (n, 1))
-        self.prev_rot_err = np.zeros(n)
+        # The task's per-env state, in the backend's namespace (numpy here, torch on a Warp device):
+        # what the per-step logic reads and writes, so that it never leaves the device.
+        z = self._zeros
+        self._push_prob_x = self._to_x(self._push_prob)
+        self._mass_x = self._to_x(self._mass)
+        self.targets = z((n, C.NUM_ACTIONS))
+        self.smoothed_action = z((n, C.NUM_ACTIONS))
+        self.last_action = z((n, C.NUM_ACTIONS))
+        self.action_offset = z((n, C.NUM_ACTIONS))
+        self.ft_offset = z((n, 15))
+        self.obj_offset = z((n, 3))
+        self.goal_pos = z((n, 3))
+        self.goal_quat = self._to_x(np.tile([1.0, 0.0, 0.0, 0.0], (n, 1)))
+        self.prev_rot_err = z((n,))
         """Rotation error to the current goal after the last step (the progress reward's baseline)."""
-        self.successes = np.zeros(n, dtype=np.int64)
-        self.goal_steps = np.zeros(n, dtype=np.int64)
-        self.episode_steps = np.zeros(n, dtype=np.int64)
-        self.push_force = np.zeros((n, 3))
-        # Gathered per step from every MjData (one copy per array per env).
-        self._qpos = np.zeros((n, model.nq))
-        self._qvel = np.zeros((n, model.nv))
-        self._xpos = np.zeros((n, model.nbody, 3))
-        self._sdata = np.zeros((n, model.nsensordata))
-        self._sxpos = np.zeros((n, model.nsite, 3))
-        self._sxmat = np.zeros((n, model.nsite, 9))
-        self.wrench = np.zeros((n, core.NUM_REGIONS, 6))
-        self.rng = np.random.default_rng(seed)
+        self.successes = z((n,), "int64")
+        self.goal_steps = z((n,), "int64")
+        self.episode_steps = z((n,), "int64")
+        self.push_force = z((n, 3))
+        self.wrench = z((n, core.NUM_REGIONS, 6))
+        self._make_views(model)
         self.reset(seed)
 
     # --------------------------------------------------------------------------------------------
@@ -123,6 +132,29 @@ class TactileBatchEnv:
     def _make_physics(self, model: mujoco.MjModel) -> None:
         """The worlds' physics state: here one ``MjData`` per world, stepped by MuJoCo's C engine."""
         self.datas = [mujoco.MjData(model) for _ in range(self.num_envs)]
+
+    def _zeros(self, shape: tuple[int, ...], dtype: str = "float64") -> Array:
+        """Zeros in the namespace the task state lives in (numpy here)."""
+        return np.zeros(shape, dtype=getattr(np, dtype))
+
+    def _to_x(self, a: np.ndarray) -> Array:
+        """A host array in the task state's namespace (a copy)."""
+        return np.array(a, dtype=np.float64 if np.asarray(a).dtype.kind == "f" else np.asarray(a).dtype)
+
+    def _make_views(self, model: mujoco.MjModel) -> None:
+        """The physics arrays the task reads, ``[N, ...]``: here gathered from every ``MjData`` after
+        each step (one copy per array per env)."""
+        n = self.num_envs
+        self._qpos = np.zeros((n, model.nq))
+        self._qvel = np.zeros((n, model.nv))
+        self._xpos = np.zeros((n, model.nbody, 3))
+        self._sdata = np.zeros((n, model.nsensordata))
+        self._sxpos = np.zeros((n, model.nsite, 3))
+        self._sxmat = np.zeros((n, model.nsite, 9))
+
+    def _make_draws(self, seed: int) -> Draws:
+        """Where the per-step noise comes from: here the batch's own generator."""
+        return Draws(self.rng)
 
     def _resolve(self, m: mujoco.MjModel) -> None:
         """Every index used per step, resolved once by MJCF name."""
@@ -202,6 +234,8 @@ class TactileBatchEnv:
         self.obs_origin = self.goal_centre.copy()
         """Positions in the observation are relative to this point (nominal resting position)."""
         self._origin15 = np.tile(self.obs_origin, 5)
+        self._origin_x, self._origin15_x = self._to_x(self.obs_origin), self._to_x(self._origin15)
+        self._ctrl_lo_x, self._ctrl_hi_x = self._to_x(self.ctrl_lo), self._to_x(self.ctrl_hi)
         box = self.cfg.goal_pos_range if self.cfg.goal_pos_range is not None else self.obj.hold_region
         self._goal_lo = np.array([r[0] for r in box])
         self._goal_hi = np.array([r[1] for r in box])
@@ -225,65 +259,84 @@ class TactileBatchEnv:
         self._push_prob[i] = p.push_prob
         self._mass[i] = p.mass
 
-    def _object_quat(self, i: int) -> np.ndarray:
-        """World ``i``'s object orientation now (wxyz, as the physics holds it)."""
-        return np.asarray(self.datas[i].qpos[self.obj_qadr + 3 : self.obj_qadr + 7])
-
-    def _write_goal(self, i: int) -> None:
-        """Put world ``i``'s goal into its physics (the target is a mocap body)."""
-        d = self.datas[i]
-        d.mocap_pos[self.target_mocap] = self.goal_pos[i]
-        d.mocap_quat[self.target_mocap] = self.goal_quat[i]
-
-    def _sample_goal(self, i: int) -> None:
+    def _draw_goal(self, obj_quat: np.ndarray) -> tuple[np.ndarray, np.ndarray, float]:
+        """A new goal for an object at orientation ``obj_quat`` (host draws from the batch's
+        generator): ``(position, orientation, rotation error to it now)``."""
         rng, cfg = self.rng, self.cfg
-        self.goal_pos[i] = self.goal_centre + rng.uniform(self._goal_lo, self._goal_hi)
-        q = self._object_quat(i)
+        pos = self.goal_centre + rng.uniform(self._goal_lo, self._goal_hi)
+        q = np.asarray(obj_quat, dtype=np.float64)
         if cfg.goal_rotation == "near":
-            self.goal_quat[i] = quat.near(rng, q / np.linalg.norm(q), cfg.goal_angle_range)
+            goal = quat.near(rng, q / np.linalg.norm(q), cfg.goal_angle_range)
         elif cfg.goal_rotation == "axis":
             axis = np.asarray(cfg.goal_axis, float)
-            self.goal_quat[i] = quat.about(rng, q / np.linalg.norm(q), axis / np.linalg.norm(axis), cfg.goal_angle_range)
+            goal = quat.about(rng, q / np.linalg.norm(q), axis / np.linalg.norm(axis), cfg.goal_angle_range)
         else:
-            self.goal_quat[i] = quat.uniform(rng, 1)[0]
-        self._write_goal(i)
-        self.prev_rot_err[i] = float(quat.angle_between(self._object_quat(i), self.goal_quat[i]))
+            goal = quat.uniform(rng, 1)[0]
+        return pos, goal, float(quat.angle_between(q, goal))
 
-    def _reset_one(self, i: int) -> None:
-        cfg, rng = self.cfg, self.rng
-        self._set_params(i, self.randomizer.sample(cfg, rng))
+    def _new_goals(self, idx: np.ndarray) -> None:
+        """New goals for the worlds ``idx`` (host indices) from their object orientations now."""
+        q = self.obj_qadr
+        obj_quat = to_host(self._qpos[idx][:, q + 3 : q + 7])
+        drawn = [self._draw_goal(obj_quat[j]) for j in range(len(idx))]
+        put_rows(self.goal_pos, idx, np.array([d[0] for d in drawn]))
+        put_rows(self.goal_quat, idx, np.array([d[1] for d in drawn]))
+        put_rows(self.prev_rot_err, idx, np.array([d[2] for d in drawn]))
+        self._write_goals(idx)
+
+    def _write_goals(self, idx: np.ndarray) -> None:
+        """Put the goals of the worlds ``idx`` into their physics (the target is a mocap body)."""
+        for i in idx.tolist():
+            d = self.datas[i]
+            d.mocap_pos[self.target_mocap] = self.goal_pos[i]
+            d.mocap_quat[self.target_mocap] = self.goal_quat[i]
+
+    def _reset_many(self, idx: np.ndarray) -> None:
+        """Start new episodes in the worlds ``idx`` (host indices): world by world, the parameters,
+        the start pose, the goal and the correlated noise are drawn on the host from the batch's
+        generator, in index order; then each task array gets its rows in one write."""
+        cfg, rng, k = self.cfg, self.rng, len(idx)
         lo, hi = self.hand_range[:, 0], self.hand_range[:, 1]
-        q = np.clip(self.rest_pose + cfg.hand_pose_noise * rng.uniform(lo, hi), lo, hi)
-        for k, other, ratio in self.coupled:
-            q[k] = np.clip(ratio * q[other], lo[k], hi[k])
-        pos = self.spawn_pos + rng.uniform(-cfg.object_pos_noise, cfg.object_pos_noise, 3)
-        q0 = quat.uniform(rng, 1)[0] if cfg.random_object_rotation else np.array([1.0, 0, 0, 0])
-        self.targets[i] = np.clip(q[self.act_joint], self.ctrl_lo, self.ctrl_hi)
-        self._reset_world(i, q, pos, q0)
-        self._sample_goal(i)
-        self.smoothed_action[i] = 0.0
-        self.last_action[i] = 0.0
-        self.action_offset[i] = rng.normal(0.0, cfg.action_noise_corr_std, C.NUM_ACTIONS) if cfg.action_noise else 0.0
-        if cfg.obs_noise:
-            self.ft_offset[i] = rng.normal(0.0, cfg.fingertip_noise_corr_std, 15)
-            self.obj_offset[i] = rng.normal(0.0, cfg.object_pos_noise_corr_std, 3)
-        else:
-            self.ft_offset[i] = 0.0
-            self.obj_offset[i] = 0.0
-        self.successes[i] = 0
-        self.goal_steps[i] = 0
-        self.episode_steps[i] = 0
-        self.push_force[i] = 0.0
+        targets = np.zeros((k, C.NUM_ACTIONS))
+        action_offset = np.zeros((k, C.NUM_ACTIONS))
+        ft_offset, obj_offset = np.zeros((k, 15)), np.zeros((k, 3))
+        goal_pos, goal_quat, prev_err = np.zeros((k, 3)), np.zeros((k, 4)), np.zeros(k)
+        for j, i in enumerate(idx.tolist()):
+            self._set_params(i, self.randomizer.sample(cfg, rng))
+            q = np.clip(self.rest_pose + cfg.hand_pose_noise * rng.uniform(lo, hi), lo, hi)
+            for c, other, ratio in self.coupled:
+                q[c] = np.clip(ratio * q[other], lo[c], hi[c])
+            pos = self.spawn_pos + rng.uniform(-cfg.object_pos_noise, cfg.object_pos_noise, 3)
+            q0 = quat.uniform(rng, 1)[0] if cfg.random_object_rotation else np.array([1.0, 0, 0, 0])
+            targets[j] = np.clip(q[self.act_joint], self.ctrl_lo, self.ctrl_hi)
+            self._reset_world(i, q, pos, q0, targets[j])
+            goal_pos[j], goal_quat[j], prev_err[j] = self._draw_goal(q0)
+            if cfg.action_noise:
+                action_offset[j] = rng.normal(0.0, cfg.action_noise_corr_std, C.NUM_ACTIONS)
+            if cfg.obs_noise:
+                ft_offset[j] = rng.normal(0.0, cfg.fingertip_noise_corr_std, 15)
+                obj_offset[j] = rng.normal(0.0, cfg.object_pos_noise_corr_std, 3)
+        rows: dict[str, np.ndarray | float] = {
+            "targets": targets, "goal_pos": goal_pos, "goal_quat": goal_quat, "prev_rot_err": prev_err,
+            "action_offset": action_offset, "ft_offset": ft_offset, "obj_offset": obj_offset,
+            "smoothed_action": 0.0, "last_action": 0.0, "push_force": 0.0, "successes": 0, "goal_steps": 0, "episode_steps": 0,
+        }  # fmt: skip
+        for name, value in rows.items():
+            dst = getattr(self, name)
+            put_rows(dst, idx, np.broadcast_to(value, (k, *dst.shape[1:])).copy())
+        put_rows(self._push_prob_x, idx, self._push_prob[idx])
+        put_rows(self._mass_x, idx, self._mass[idx])
+        self._write_goals(idx)
 
-    def _reset_world(self, i: int, hand_q: np.ndarray, obj_pos: np.ndarray, obj_quat: np.ndarray) -> None:
+    def _reset_world(self, i: int, hand_q: np.ndarray, obj_pos: np.ndarray, obj_quat: np.ndarray, ctrl: np.ndarray) -> None:
         """Put world ``i`` at the start of an episode: physics reset, the hand at ``hand_q``, the
-        object at ``obj_pos``/``obj_quat``, the controls at ``targets[i]`` (its parameters are set)."""
+        object at ``obj_pos``/``obj_quat``, the controls at ``ctrl`` (its parameters are set)."""
         m, d = self.world(i)
         mujoco.mj_resetData(m, d)
         d.qpos[self.hand_qadr] = hand_q
         d.qpos[self.obj_qadr : self.obj_qadr + 3] = obj_pos
         d.qpos[self.obj_qadr + 3 : self.obj_qadr + 7] = obj_quat
-        d.ctrl[:] = self.targets[i]
+        d.ctrl[:] = ctrl
 
     def _finish_resets(self, idx: np.ndarray) -> None:
         """The derived quantities (kinematics, sensors) of the worlds ``idx`` just reset, gathered."""
@@ -296,11 +349,12 @@ class TactileBatchEnv:
         """Reset every environment (in index order); ``seed`` re-seeds the batch's generator."""
         if seed is not None:
             self.rng = np.random.default_rng(seed)
-        for i in range(self.num_envs):
-            self._reset_one(i)
-        self._finish_resets(np.arange(self.num_envs))
-        self.wrench = self._read_wrench(np.arange(self.num_envs))
-        return self._observe(np.arange(self.num_envs))
+            self.draws = self._make_draws(seed)
+        everyone = np.arange(self.num_envs)
+        self._reset_many(everyone)
+        self._finish_resets(everyone)
+        self.wrench = self._read_wrench(ALL)
+        return self._observe(ALL)
 
     # --------------------------------------------------------------------------------------------
     # Stepping.
@@ -314,8 +368,9 @@ class TactileBatchEnv:
         self._sxpos[i] = d.site_xpos
         self._sxmat[i] = d.site_xmat
 
-    def _read_wrench(self, idx: np.ndarray) -> np.ndarray:
-        """``[len(idx), 19, 6]`` region wrenches of the environments ``idx`` from the gathered data."""
+    def _read_wrench(self, idx: Any) -> Array:
+        """``[len(idx), 19, 6]`` region wrenches of the environments ``idx`` (``ALL`` or indices)
+        from the gathered data."""
         L = self.layout
         mode = self.cfg.touch
         sx = self._sxpos[idx][:, L.site_ids]
@@ -324,20 +379,23 @@ class TactileBatchEnv:
             return to_site_frame(self._sdata[idx][:, L.sensor_rows], sx, sm, 1.0)
         if mode == "object_native":
             return to_site_frame(self._sdata[idx][:, L.object_sensor_rows], sx, sm, -1.0)
-        return np.stack([python_region_wrench(*self.world(int(i)), L, L.object_body) for i in idx])
+        rows = np.arange(self.num_envs)[idx]
+        return np.stack([python_region_wrench(*self.world(int(i)), L, L.object_body) for i in rows])
 
-    def _observe(self, idx: np.ndarray) -> np.ndarray:
-        """Observations ``float32[len(idx), obs_dim]`` of the environments ``idx`` (with noise)."""
-        cfg, n = self.cfg, len(idx)
+    def _observe(self, idx: Any) -> Array:
+        """Observations ``float32[len(idx), obs_dim]`` of the environments ``idx`` (``ALL`` or
+        indices), with noise."""
+        cfg = self.cfg
         qpos = self._qpos[idx]
-        o = self.obs_origin
+        n = qpos.shape[0]
+        o = self._origin_x
         points = self._xpos if self.point_source == "body" else self._sxpos
-        ft = points[idx][:, self.point_ids].reshape(n, 15) - self._origin15
+        ft = points[idx][:, self.point_ids].reshape(n, 15) - self._origin15_x
         obj_pos = qpos[:, self.obj_qadr : self.obj_qadr + 3] - o
         obj_quat = qpos[:, self.obj_qadr + 3 : self.obj_qadr + 7]
         if cfg.obs_noise:
-            ft = ft + self.ft_offset[idx] + self.rng.normal(0.0, cfg.fingertip_noise_std, (n, 15))
-            obj_pos = obj_pos + self.obj_offset[idx] + self.rng.normal(0.0, cfg.object_pos_noise_std, (n, 3))
+            ft = ft + self.ft_offset[idx] + self.draws.normal(cfg.fingertip_noise_std, (n, 15))
+            obj_pos = obj_pos + self.obj_offset[idx] + self.draws.normal(cfg.object_pos_noise_std, (n, 3))
         goal_pos = self.goal_pos[idx] - o
         rel = quat.relative(obj_quat, self.goal_quat[idx])
         blocks = {
@@ -352,32 +410,32 @@ class TactileBatchEnv:
         if cfg.obs_space == "study_joints":
             blocks["joint_pos"] = qpos[:, self.hand_qadr]
             blocks["joint_vel"] = self._qvel[idx][:, self.hand_dadr] * cfg.joint_vel_scale
-        obs = np.zeros((n, self.obs_dim), dtype=np.float32)
+        obs = zeros_as(qpos, (n, self.obs_dim), "float32")
         col = 0
         for name, width in self.obs_layout[: len(self.obs_layout) - self.tactile_slots]:
             obs[:, col : col + width] = blocks[name]
             col += width
         k = len(self.active_idx)
         if k:
-            tac = self.wrench[idx][:, self.active_idx].copy()
-            add_noise(tac, self.rng, cfg.tactile_noise_force, cfg.tactile_noise_torque)
+            tac = self.wrench[idx][:, self.active_idx]
+            add_noise(tac, self.draws, cfg.tactile_noise_force, cfg.tactile_noise_torque)
             tac[..., 0:3] *= cfg.tactile_force_scale
             tac[..., 3:6] *= cfg.tactile_torque_scale
             obs[:, col : col + 6 * k] = tac.reshape(n, 6 * k)
         if cfg.clip_obs > 0:
-            np.clip(obs, -cfg.clip_obs, cfg.clip_obs, out=obs)
+            obs = obs.clip(-cfg.clip_obs, cfg.clip_obs)
         return obs
 
-    def privileged_state(self) -> np.ndarray:
+    def privileged_state(self) -> Array:
         """The critic's input ``float32[N, state_dim]`` now (``tactile.sim.task.STATE_LAYOUT``): clean
         (no observation noise), and the same for every configuration of a sweep (all 19 regions)."""
-        cfg, n, o = self.cfg, self.num_envs, self.obs_origin
+        cfg, n, o = self.cfg, self.num_envs, self._origin_x
         qpos, qvel = self._qpos, self._qvel
         q = self.obj_qadr
         obj_pos = qpos[:, q : q + 3] - o
         obj_quat = qpos[:, q + 3 : q + 7]
         goal_pos = self.goal_pos - o
-        wrench = self.wrench.copy()
+        wrench = xcopy(self.wrench)
         wrench[..., 0:3] *= cfg.tactile_force_scale
         wrench[..., 3:6] *= cfg.tactile_torque_scale
         blocks = {
@@ -391,13 +449,13 @@ class TactileBatchEnv:
             "target_quat": self.goal_quat,
             "object_minus_target": obj_pos - goal_pos,
             "relative_quat": quat.relative(obj_quat, self.goal_quat),
-            "fingertip_pos": self._xpos[:, self.fingertip_ids].reshape(n, 15) - self._origin15,
+            "fingertip_pos": self._xpos[:, self.fingertip_ids].reshape(n, 15) - self._origin15_x,
             "last_action": self.last_action,
             "region_wrench": wrench.reshape(n, 6 * core.NUM_REGIONS),
         }
-        out = np.concatenate([blocks[name] for name, _ in self.state_layout], axis=1).astype(np.float32)
+        out = astype(ns(qpos).concatenate([blocks[name] for name, _ in self.state_layout], axis=1), "float32")
         if cfg.clip_obs > 0:
-            np.clip(out, -cfg.clip_obs, cfg.clip_obs, out=out)
+            out = out.clip(-cfg.clip_obs, cfg.clip_obs)
         return out
 
     def step(self, actions: np.ndarray) -> StepResult:
@@ -408,29 +466,33 @@ class TactileBatchEnv:
         self.episode_steps += 1
         return self._advance_task(a)
 
-    def _apply_actions(self, actions: np.ndarray) -> np.ndarray:
+    def _apply_actions(self, actions: Any) -> Array:
         """Noise, clipping and smoothing of the actions, the new joint targets, the random pushes;
         returns the applied actions."""
-        cfg, n, rng = self.cfg, self.num_envs, self.rng
-        a = np.asarray(actions, dtype=np.float64)
-        if a.shape != (n, C.NUM_ACTIONS):
-            raise ValueError(f"actions must have shape ({n}, {C.NUM_ACTIONS}), got {a.shape}")
-        if not np.all(np.isfinite(a)):
+        cfg, n, dr = self.cfg, self.num_envs, self.draws
+        a = self._actions_in(actions)
+        if tuple(a.shape) != (n, C.NUM_ACTIONS):
+            raise ValueError(f"actions must have shape ({n}, {C.NUM_ACTIONS}), got {tuple(a.shape)}")
+        if not bool(ns(a).isfinite(a).all()):
             raise ValueError("actions contain NaN or inf")
         if cfg.action_noise:
-            a = a + self.action_offset + rng.normal(0.0, cfg.action_noise_std, a.shape)
-        a = np.clip(a, -1.0, 1.0)
+            a = a + self.action_offset + dr.normal(cfg.action_noise_std, tuple(a.shape))
+        a = a.clip(-1.0, 1.0)
         if cfg.action_ema < 1.0:
             a = cfg.action_ema * a + (1.0 - cfg.action_ema) * self.smoothed_action
         self.smoothed_action = a
-        self.last_action = a.copy()
-        self.targets = np.clip(self.targets + cfg.action_scale * a, self.ctrl_lo, self.ctrl_hi)
+        self.last_action = xcopy(a)
+        self.targets = ns(a).clip(self.targets + cfg.action_scale * a, self._ctrl_lo_x, self._ctrl_hi_x)
         if cfg.random_forces:
             self.push_force *= cfg.force_decay ** (cfg.control_dt / cfg.force_decay_interval)
-            new = rng.random(n) < self._push_prob
-            kicks = rng.normal(0.0, 1.0, (n, 3))
-            self.push_force[new] = kicks[new] * self._mass[new, None] * cfg.force_scale
+            new = dr.random(n) < self._push_prob_x
+            kicks = dr.normal(1.0, (n, 3))
+            self.push_force[new] = kicks[new] * self._mass_x[new, None] * cfg.force_scale
         return a
+
+    def _actions_in(self, actions: Any) -> Array:
+        """The policy's actions in the task's namespace (float64 numpy here)."""
+        return np.asarray(to_host(actions), dtype=np.float64)
 
     def _simulate(self) -> None:
         """The physics of one control step, world by world (the only per-env Python loop), then the
@@ -445,7 +507,7 @@ class TactileBatchEnv:
             else:
                 mujoco.mj_step(m, d, nstep=self.substeps)
             self._gather(i)
-        self.wrench = averaged if averaged is not None else self._read_wrench(np.arange(self.num_envs))
+        self.wrench = averaged if averaged is not None else self._read_wrench(ALL)
 
     def _step_averaging(self, m: mujoco.MjModel, d: mujoco.MjData) -> np.ndarray:
         """One world's control step one physics step at a time; its region wrenches averaged over
@@ -466,10 +528,11 @@ class TactileBatchEnv:
             raw[j], sx[j], sm[j] = d.sensordata[rows], d.site_xpos[L.site_ids], d.site_xmat[L.site_ids]
         return to_site_frame(raw, sx, sm, 1.0 if touch == "skin" else -1.0).sum(axis=0) / k
 
-    def _advance_task(self, a: np.ndarray) -> StepResult:
+    def _advance_task(self, a: Array) -> StepResult:
         """Errors, success, drops and timeouts, the reward terms, new goals, and the same-step
-        auto-reset of finished episodes (vectorised but for the resets)."""
-        cfg, n = self.cfg, self.num_envs
+        auto-reset of finished episodes (vectorised in the task's namespace; the draws of new goals
+        and episodes on the host, world by world)."""
+        cfg = self.cfg
         obj_pos = self._qpos[:, self.obj_qadr : self.obj_qadr + 3]
         obj_quat = self._qpos[:, self.obj_qadr + 3 : self.obj_qadr + 7]
         pos_err, rot_err = T.goal_errors(obj_pos, obj_quat, self.goal_pos, self.goal_quat)
@@ -482,23 +545,24 @@ class TactileBatchEnv:
         self.successes += reached
         self.goal_steps += 1
         self.goal_steps[reached] = 0
-        for i in np.flatnonzero(reached).tolist():
-            self._sample_goal(i)
-        max_hit = (self.successes >= cfg.max_consecutive_successes) if cfg.max_consecutive_successes > 0 else np.zeros(n, bool)
+        reached_idx = flatnonzero(reached)
+        if len(reached_idx):
+            self._new_goals(reached_idx)
+        max_hit = (self.successes >= cfg.max_consecutive_successes) if cfg.max_consecutive_successes > 0 else zeros_as(reached, (self.num_envs,), "bool")
         terminated = dropped | max_hit
         truncated = timed_out & ~terminated
         done = terminated | truncated
-        successes = self.successes.copy()
-        episode_length = self.episode_steps.copy()
-        obs = self._observe(np.arange(n))
-        final_obs = obs.copy()
-        done_idx = np.flatnonzero(done)
+        successes = xcopy(self.successes)
+        episode_length = xcopy(self.episode_steps)
+        obs = self._observe(ALL)
+        final_obs = xcopy(obs)
+        done_idx = flatnonzero(done)
         if len(done_idx):
-            for i in done_idx.tolist():
-                self._reset_one(i)
+            self._reset_many(done_idx)
             self._finish_resets(done_idx)
-            self.wrench[done_idx] = self._read_wrench(done_idx)
-            obs[done_idx] = self._observe(done_idx)
+            rows = self._rows(done_idx)
+            self.wrench[rows] = self._read_wrench(rows)
+            obs[rows] = self._observe(rows)
         return StepResult(
             obs=obs,
             reward=reward,
@@ -508,10 +572,14 @@ class TactileBatchEnv:
             successes=successes,
             goal_reached=reached,
             dropped=dropped,
-            rot_error=rot_err.astype(np.float32),
-            pos_error=pos_err.astype(np.float32),
+            rot_error=astype(rot_err, "float32"),
+            pos_error=astype(pos_err, "float32"),
             extras={"final_obs": final_obs, "done": done, "episode_length": episode_length},
         )
+
+    def _rows(self, idx: np.ndarray) -> Any:
+        """Host indices as an index of the task arrays (the same array here)."""
+        return idx
 
     # --------------------------------------------------------------------------------------------
     # State.
@@ -524,21 +592,9 @@ class TactileBatchEnv:
             "obs_dim": self.obs_dim,
             "physics": self._physics_state(),
             "params": [p.as_dict() for p in self.params],
-            "targets": self.targets.copy(),
-            "smoothed_action": self.smoothed_action.copy(),
-            "last_action": self.last_action.copy(),
-            "action_offset": self.action_offset.copy(),
-            "ft_offset": self.ft_offset.copy(),
-            "obj_offset": self.obj_offset.copy(),
-            "goal_pos": self.goal_pos.copy(),
-            "goal_quat": self.goal_quat.copy(),
-            "successes": self.successes.copy(),
-            "goal_steps": self.goal_steps.copy(),
-            "episode_steps": self.episode_steps.copy(),
-            "push_force": self.push_force.copy(),
-            "wrench": self.wrench.copy(),
-            "prev_rot_err": self.prev_rot_err.copy(),
+            **{key: np.array(to_host(getattr(self, key)), copy=True) for key in TASK_ARRAYS},
             "rng": copy.deepcopy(self.rng.bit_generator.state),
+            "draws": self.draws.get_state(),
         }
 
     def set_state(self, state: dict[str, Any]) -> None:
@@ -550,13 +606,14 @@ class TactileBatchEnv:
         for i in range(self.num_envs):
             self._set_params(i, EpisodeParams.from_dict(state["params"][i]))
         self._set_physics_state(np.asarray(state["physics"], dtype=np.float64))
-        for key in (
-            "targets", "smoothed_action", "last_action", "action_offset", "ft_offset", "obj_offset",
-            "goal_pos", "goal_quat", "successes", "goal_steps", "episode_steps", "push_force", "wrench", "prev_rot_err",
-        ):  # fmt: skip
-            setattr(self, key, np.array(state[key], copy=True))
+        for key in TASK_ARRAYS:
+            setattr(self, key, self._to_x(np.array(state[key], copy=True)))
+        self._push_prob_x, self._mass_x = self._to_x(self._push_prob), self._to_x(self._mass)
         self.rng = np.random.default_rng()
         self.rng.bit_generator.state = copy.deepcopy(state["rng"])
+        self.draws = self._make_draws(0)
+        if state.get("draws") is not None:
+            self.draws.set_state(state["draws"])
 
     def _physics_state(self) -> np.ndarray:
         """``[N, mj_stateSize(mjSTATE_INTEGRATION)]``: every world's MuJoCo state, in MuJoCo's own
@@ -600,11 +657,11 @@ class TactileBatchEnv:
             "ctrl": d.ctrl.copy(),
             "object_pos": d.qpos[q : q + 3].copy(),
             "object_quat": d.qpos[q + 3 : q + 7].copy(),
-            "target_pos": self.goal_pos[index].copy(),
-            "target_quat": self.goal_quat[index].copy(),
+            "target_pos": np.array(to_host(self.goal_pos[index]), dtype=np.float64),
+            "target_quat": np.array(to_host(self.goal_quat[index]), dtype=np.float64),
             "region_names": list(self.region_names),
             "active": self.active_mask.copy(),
-            "region_wrench": self.wrench[index].copy(),
+            "region_wrench": np.array(to_host(self.wrench[index]), dtype=np.float64),
             "region_pos": d.site_xpos[sids].copy(),
             "region_quat": rq,
             "body_names": list(self.body_names),
@@ -683,10 +740,10 @@ class TactileVectorEnv(gymnasium.vector.VectorEnv):
         self.action_space = gymnasium.vector.utils.batch_space(self.single_action_space, num_envs)
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None) -> tuple[np.ndarray, dict[str, Any]]:
-        return self.batch.reset(seed), {}
+        return to_host(self.batch.reset(seed)), {}
 
     def step(self, actions: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
-        r = self.batch.step(actions)
+        r = self.batch.step(actions).host()
         done = r.terminated | r.truncated
         infos: dict[str, Any] = {
             "successes": r.successes,
@@ -727,12 +784,12 @@ class ShadowHandReorientEnv(gymnasium.Env):
         self._np_random = self.batch.rng
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None) -> tuple[np.ndarray, dict[str, Any]]:
-        obs = self.batch.reset(seed)
+        obs = to_host(self.batch.reset(seed))
         self._np_random = self.batch.rng
         return obs[0], {}
 
     def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
-        r = self.batch.step(np.asarray(action, dtype=np.float64).reshape(1, -1))
+        r = self.batch.step(np.asarray(action, dtype=np.float64).reshape(1, -1)).host()
         done = bool(r.terminated[0] or r.truncated[0])
         obs = r.extras["final_obs"][0] if done else r.obs[0]
         info = {

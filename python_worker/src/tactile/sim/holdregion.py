@@ -16,6 +16,7 @@ from typing import Any
 
 import numpy as np
 
+from tactile.shared.xp import to_host
 from tactile.sim.env import make_batch_env
 
 SETTLE = {"random_forces": False, "action_noise": False}
@@ -47,10 +48,10 @@ def measure(object_name: str, drops: int = 128, settle_s: float = 3.0, seed: int
     env = make_batch_env({"name": object_name}, [], 0, drops, seed, {**SETTLE, **(task or {})})
     fell = np.zeros(drops, bool)
     for _ in range(max(1, int(round(settle_s / env.cfg.control_dt)))):
-        r = env.step(np.zeros((drops, env.action_dim)))
+        r = env.step(np.zeros((drops, env.action_dim))).host()
         fell |= r.dropped | r.terminated | r.truncated
     q = env.obj_qadr
-    rest = env._qpos[:, q : q + 3] - env.goal_centre
+    rest = to_host(env._qpos)[:, q : q + 3] - env.goal_centre
     return RestPositions(object_name, rest[~fell], int(fell.sum()), drops)
 
 

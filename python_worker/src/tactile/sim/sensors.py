@@ -29,6 +29,7 @@ import mujoco
 import numpy as np
 
 from tactile.shared import core
+from tactile.shared.xp import Array, Draws, ns
 from tactile.sim import constants as C
 
 
@@ -85,28 +86,27 @@ class RegionLayout:
         )
 
 
-def to_site_frame(raw: np.ndarray, site_xpos: np.ndarray, site_xmat: np.ndarray, sign: float = 1.0) -> np.ndarray:
+def to_site_frame(raw: Array, site_xpos: Array, site_xmat: Array, sign: float = 1.0) -> Array:
     """Contact-sensor rows to region wrenches.
 
     ``raw``: ``[..., 19, 10]`` (found, force, torque about the centroid, centroid), world frame.
     ``site_xpos``: ``[..., 19, 3]``; ``site_xmat``: ``[..., 19, 9]`` or ``[..., 19, 3, 3]``.
     Returns ``[..., 19, 6]``: ``[R^T f, R^T (t + (p - c) x f)]`` times ``sign`` (+1 for geom-mode
-    sensors, which report the force on the hand; -1 for object-mode ones).
+    sensors, which report the force on the hand; -1 for object-mode ones). numpy arrays or torch tensors.
     """
+    xp = ns(raw)
     f = raw[..., 1:4]
     t = raw[..., 4:7]
     r = raw[..., 7:10] - site_xpos
     # Zero-contact rows have f = 0 and pos = 0: r is then -c but r x 0 = 0, so no masking needed.
     # r x f written out (np.cross is slow on small arrays)
-    tc = np.empty_like(t)
+    tc = xp.empty_like(t)
     tc[..., 0] = t[..., 0] + r[..., 1] * f[..., 2] - r[..., 2] * f[..., 1]
     tc[..., 1] = t[..., 1] + r[..., 2] * f[..., 0] - r[..., 0] * f[..., 2]
     tc[..., 2] = t[..., 2] + r[..., 0] * f[..., 1] - r[..., 1] * f[..., 0]
     R = site_xmat.reshape(*site_xmat.shape[:-1], 3, 3) if site_xmat.shape[-1] == 9 else site_xmat
-    out = np.empty(raw.shape[:-1] + (6,), dtype=np.float64)
     # R^T v for row-major R: v @ R
-    out[..., 0:3] = np.einsum("...i,...ij->...j", f, R)
-    out[..., 3:6] = np.einsum("...i,...ij->...j", tc, R)
+    out = xp.concatenate([xp.einsum("...i,...ij->...j", f, R), xp.einsum("...i,...ij->...j", tc, R)], axis=-1)
     if sign != 1.0:
         out *= sign
     return out
@@ -171,12 +171,12 @@ def python_region_wrench(
     return out
 
 
-def add_noise(wrench: np.ndarray, rng: np.random.Generator, force_std: float, torque_std: float) -> np.ndarray:
+def add_noise(wrench: Array, draws: Draws, force_std: float, torque_std: float) -> Array:
     """Zero-mean Gaussian noise on ``[..., 19, 6]`` wrenches (forces in N, torques in N m), in place."""
     if force_std > 0:
-        wrench[..., 0:3] += rng.normal(0.0, force_std, wrench[..., 0:3].shape)
+        wrench[..., 0:3] += draws.normal(force_std, tuple(wrench[..., 0:3].shape))
     if torque_std > 0:
-        wrench[..., 3:6] += rng.normal(0.0, torque_std, wrench[..., 3:6].shape)
+        wrench[..., 3:6] += draws.normal(torque_std, tuple(wrench[..., 3:6].shape))
     return wrench
 
 

@@ -4,16 +4,17 @@ reward, success and termination logic, and the observation layout.
 One task, one file (MuJoCo Playground style). ``TaskConfig`` is the task's settings as the Rust
 core declares them (``orchestrator/core/src/settings.rs``, every default with its source);
 ``TaskConfig.from_overrides`` is how runs change them (unknown keys and wrong types are errors,
-raised by the core). The functions below are pure numpy over a batch ``[N, ...]`` so that the batch
-env (and a GPU port) share them. "IGE" = IsaacGymEnvs, the study's code base.
+raised by the core). The functions below are pure functions over a batch ``[N, ...]`` of numpy arrays
+or torch tensors (``tactile.shared.xp``), so that both physics backends compute the task with the
+same code: numpy on the CPU backend, torch on the Warp device. "IGE" = IsaacGymEnvs, the study's
+code base.
 """
 
 from __future__ import annotations
 
-import numpy as np
-
 from tactile.shared import quat
 from tactile.shared.settings import Settings
+from tactile.shared.xp import Array, astype, ns
 
 
 class TaskConfig(Settings):
@@ -37,17 +38,17 @@ class TaskConfig(Settings):
 # Reward, success, termination.
 
 
-def goal_errors(obj_pos: np.ndarray, obj_quat: np.ndarray, goal_pos: np.ndarray, goal_quat: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def goal_errors(obj_pos: Array, obj_quat: Array, goal_pos: Array, goal_quat: Array) -> tuple[Array, Array]:
     """``(pos_error [N], rot_error [N])``."""
-    return np.linalg.norm(obj_pos - goal_pos, axis=-1), quat.angle_between(obj_quat, goal_quat)
+    return ns(obj_pos).linalg.norm(obj_pos - goal_pos, axis=-1), quat.angle_between(obj_quat, goal_quat)
 
 
-def is_dropped(cfg: TaskConfig, obj_pos: np.ndarray, pos_error: np.ndarray, palm_z: float) -> np.ndarray:
+def is_dropped(cfg: TaskConfig, obj_pos: Array, pos_error: Array, palm_z: float) -> Array:
     """Object too far from the target or too low under the palm surface."""
     return (pos_error >= cfg.fall_distance) | (obj_pos[..., 2] < palm_z - cfg.drop_below_palm)
 
 
-def is_success(cfg: TaskConfig, pos_error: np.ndarray, rot_error: np.ndarray, dropped: np.ndarray) -> np.ndarray:
+def is_success(cfg: TaskConfig, pos_error: Array, rot_error: Array, dropped: Array) -> Array:
     """The goal is reached: rotation within tolerance (and position, when a position tolerance is
     set), and not dropped."""
     ok = (rot_error < cfg.success_tolerance) & ~dropped
@@ -58,38 +59,40 @@ def is_success(cfg: TaskConfig, pos_error: np.ndarray, rot_error: np.ndarray, dr
 
 def reward_terms(
     cfg: TaskConfig,
-    pos_error: np.ndarray,
-    rot_error: np.ndarray,
-    prev_rot_error: np.ndarray,
-    actions: np.ndarray,
-    goal_reached: np.ndarray,
-    dropped: np.ndarray,
-    timed_out: np.ndarray,
-) -> dict[str, np.ndarray]:
+    pos_error: Array,
+    rot_error: Array,
+    prev_rot_error: Array,
+    actions: Array,
+    goal_reached: Array,
+    dropped: Array,
+    timed_out: Array,
+) -> dict[str, Array]:
     """Each term of ``R = -alpha d - beta r - gamma |a|^2 + S - F`` (plus IGE's timeout penalty),
     already scaled, ``float32[N]`` each. They sum to the reward."""
+    xp = ns(rot_error)
     if cfg.rot_reward_form == "linear":
         rot = -cfg.rot_reward_scale * rot_error
     elif cfg.rot_reward_form == "inverse":
-        rot = cfg.rot_reward_scale / (np.abs(rot_error) + cfg.rot_eps)
+        rot = cfg.rot_reward_scale / (xp.abs(rot_error) + cfg.rot_eps)
     else:  # progress: the rotation error this step removed (potential-based, OpenAI 2018)
         rot = cfg.rot_reward_scale * (prev_rot_error - rot_error)
     terms = {
         "distance": -cfg.dist_reward_scale * pos_error,
         "rotation": rot,
-        "action": -cfg.action_penalty_scale * np.sum(np.square(actions), axis=-1),
-        "success": cfg.success_bonus * goal_reached.astype(np.float64),
-        "fall": -cfg.fall_penalty * dropped.astype(np.float64),
-        "timeout": -cfg.timeout_penalty * timed_out.astype(np.float64),
+        "action": -cfg.action_penalty_scale * xp.sum(xp.square(actions), axis=-1),
+        "success": cfg.success_bonus * astype(goal_reached, "float64"),
+        "fall": -cfg.fall_penalty * astype(dropped, "float64"),
+        "timeout": -cfg.timeout_penalty * astype(timed_out, "float64"),
     }
-    return {k: v.astype(np.float32) for k, v in terms.items()}
+    return {k: astype(v, "float32") for k, v in terms.items()}
 
 
-def total_reward(terms: dict[str, np.ndarray]) -> np.ndarray:
-    out = np.zeros_like(next(iter(terms.values())))
+def total_reward(terms: dict[str, Array]) -> Array:
+    first = next(iter(terms.values()))
+    out = ns(first).zeros_like(first)
     for v in terms.values():
         out = out + v
-    return out.astype(np.float32)
+    return astype(out, "float32")
 
 
 # ------------------------------------------------------------------------------------------------

@@ -3,9 +3,17 @@
 ``WarpBatchEnv`` is ``TactileBatchEnv`` with its physics moved onto a Warp device: the same compiled
 scene (same XML, same hash) is put on the device once with ``mujoco_warp.put_model``, all worlds live
 in one ``mujoco_warp.Data`` of ``nworld = num_envs``, and one control step is ``substeps`` calls of
-``mujoco_warp.step`` for every world at once (captured as one CUDA graph on a GPU). Everything else
-(actions, noise, observations, rewards, goals, resets, randomisation draws, state) is the base
-class's code, written once for both backends; only the methods that touch physics are overridden.
+``mujoco_warp.step`` for every world at once (captured as one CUDA graph on a GPU).
+
+The task runs on the device too, with the base class's code: the task arrays (targets, goals,
+counters, offsets, wrenches) are torch tensors on the Warp device, the physics arrays the task reads
+(``qpos``, ``qvel``, ``xpos``, ``sensordata``, ``site_xpos``, ``site_xmat``) are zero-copy torch views
+of the ``mujoco_warp.Data`` (``wp.to_torch``), and the per-step logic (actions, noise, observations,
+rewards, terminations) is the same functions over the ``tactile.shared.xp`` namespace, in float32.
+``step`` returns torch tensors on the device, which rl_games keeps there. Per-step noise comes from
+a ``torch.Generator`` on the device (its state is in checkpoints). What stays on the host, per
+finished episode only: the draws of the new episode's parameters, start pose and goal (the batch's
+numpy generator), and ``mj_setConst`` of its parameters (MuJoCo's C engine).
 
 Per-world parameters: an episode's parameters are applied to the shared host model and refreshed by
 ``mj_setConst`` exactly as on the CPU backend (``tactile.sim.randomize``), and the resulting rows of
@@ -27,8 +35,9 @@ from typing import Any
 import mujoco
 import numpy as np
 
+from tactile.shared.xp import Draws, to_host
 from tactile.sim import task as T
-from tactile.sim.env import TactileBatchEnv
+from tactile.sim.env import ALL, TactileBatchEnv
 from tactile.sim.randomize import WORLD_FIELDS
 from tactile.sim.scene import ObjectSpec
 
@@ -178,12 +187,51 @@ class WarpBatchEnv(TactileBatchEnv):
         self._params_dirty = True
         self._reset_mask = np.zeros(n, dtype=bool)
         self._reset_qpos = np.zeros((n, model.nq))
-        self._mocap_pos = np.repeat(model.body_pos[model.body_mocapid >= 0][None], n, axis=0)
-        self._mocap_quat = np.repeat(model.body_quat[model.body_mocapid >= 0][None], n, axis=0)
-        self._xfrc = np.zeros((n, model.nbody, 6))
         self._host = mujoco.MjData(model)
         """A host ``MjData`` for checkpoints and recorder frames (one world at a time)."""
         self._graph: Any = None
+        import torch
+
+        self.torch = torch
+        self.torch_device = wp.device_to_torch(self.device)
+        if self.device.is_cuda:
+            # one stream: torch's work (the task, the learner) and Warp's kernels in one order
+            torch.cuda.set_stream(wp.stream_to_torch(self.device.stream))
+
+    # --------------------------------------------------------------------------------------------
+    # The task's namespace: torch on the Warp device.
+
+    def _zeros(self, shape: tuple[int, ...], dtype: str = "float64") -> Any:
+        torch = self.torch
+        return torch.zeros(shape, dtype=torch.float32 if dtype == "float64" else getattr(torch, dtype), device=self.torch_device)
+
+    def _to_x(self, a: np.ndarray) -> Any:
+        a = np.asarray(a)
+        t = self.torch.as_tensor(a, device=self.torch_device)
+        return t.to(self.torch.float32) if a.dtype.kind == "f" else t.clone()
+
+    def _make_views(self, model: mujoco.MjModel) -> None:
+        """Zero-copy torch views of the device arrays the task reads and writes."""
+        wp, d, n = self.wp, self.wd, self.num_envs
+        self._qpos = wp.to_torch(d.qpos)
+        self._qvel = wp.to_torch(d.qvel)
+        self._xpos = wp.to_torch(d.xpos)
+        self._sdata = wp.to_torch(d.sensordata)
+        self._sxpos = wp.to_torch(d.site_xpos)
+        self._sxmat = wp.to_torch(d.site_xmat).reshape(n, model.nsite, 9)
+        self._ctrl = wp.to_torch(d.ctrl)
+        self._xfrc = wp.to_torch(d.xfrc_applied)
+        self._mocap_pos = wp.to_torch(d.mocap_pos)
+        self._mocap_quat = wp.to_torch(d.mocap_quat)
+
+    def _make_draws(self, seed: int) -> Draws:
+        return Draws(device=self.torch_device, seed=seed)
+
+    def _actions_in(self, actions: Any) -> Any:
+        return self.torch.as_tensor(actions, device=self.torch_device).to(self.torch.float32)
+
+    def _rows(self, idx: np.ndarray) -> Any:
+        return self.torch.as_tensor(idx, device=self.torch_device)
 
     # --------------------------------------------------------------------------------------------
     # Device transfers.
@@ -202,24 +250,11 @@ class WarpBatchEnv(TactileBatchEnv):
         self._params_dirty = True
 
     def _upload_inputs(self) -> None:
-        """Controls, the pushes on the object and the goals (mocap) of every world."""
-        d = self.wd
-        d.ctrl.assign(self.targets)
+        """Controls, the pushes on the object and the goals (mocap) of every world, on the device."""
+        self._ctrl.copy_(self.targets)
         self._xfrc[:, self.obj_body, 0:3] = self.push_force
-        d.xfrc_applied.assign(self._xfrc)
-        d.mocap_pos.assign(self._mocap_pos)
-        d.mocap_quat.assign(self._mocap_quat)
-
-    def _gather_rows(self, idx: np.ndarray | None = None) -> None:
-        """The arrays the task reads, from the device (all worlds, or the worlds ``idx``)."""
-        d, n = self.wd, self.num_envs
-        rows = slice(None) if idx is None else idx
-        self._qpos[rows] = d.qpos.numpy()[rows]
-        self._qvel[rows] = d.qvel.numpy()[rows]
-        self._xpos[rows] = d.xpos.numpy()[rows]
-        self._sdata[rows] = d.sensordata.numpy()[rows]
-        self._sxpos[rows] = d.site_xpos.numpy()[rows]
-        self._sxmat[rows] = d.site_xmat.numpy().reshape(n, -1, 9)[rows]
+        self._mocap_pos[:, self.target_mocap] = self.goal_pos
+        self._mocap_quat[:, self.target_mocap] = self.goal_quat
 
     def check_overflow(self) -> None:
         """Raise ``PhysicsOverflow`` if any world's buffers overflowed (MuJoCo Warp drops contacts then)."""
@@ -236,15 +271,10 @@ class WarpBatchEnv(TactileBatchEnv):
     # --------------------------------------------------------------------------------------------
     # Resets.
 
-    def _object_quat(self, i: int) -> np.ndarray:
-        q = self._reset_qpos[i] if self._reset_mask[i] else self._qpos[i]
-        return np.asarray(q[self.obj_qadr + 3 : self.obj_qadr + 7])
+    def _write_goals(self, idx: np.ndarray) -> None:
+        """Nothing here: the goals reach the mocap bodies with every upload (``_upload_inputs``)."""
 
-    def _write_goal(self, i: int) -> None:
-        self._mocap_pos[i, self.target_mocap] = self.goal_pos[i]
-        self._mocap_quat[i, self.target_mocap] = self.goal_quat[i]
-
-    def _reset_world(self, i: int, hand_q: np.ndarray, obj_pos: np.ndarray, obj_quat: np.ndarray) -> None:
+    def _reset_world(self, i: int, hand_q: np.ndarray, obj_pos: np.ndarray, obj_quat: np.ndarray, ctrl: np.ndarray) -> None:
         q = self.model.qpos0.copy()
         q[self.hand_qadr] = hand_q
         q[self.obj_qadr : self.obj_qadr + 3] = obj_pos
@@ -257,13 +287,10 @@ class WarpBatchEnv(TactileBatchEnv):
         with wp.ScopedDevice(self.device):
             self._sync_params()
             mjw.reset_data(self.wm, d, reset=wp.array(self._reset_mask, dtype=bool))
-            qpos = d.qpos.numpy()
-            qpos[idx] = self._reset_qpos[idx]
-            d.qpos.assign(qpos)
+            self._qpos[self._rows(idx)] = self._to_x(self._reset_qpos[idx])
             self._upload_inputs()
             mjw.forward(self.wm, d)
         self._reset_mask[idx] = False
-        self._gather_rows(idx)
 
     # --------------------------------------------------------------------------------------------
     # Stepping.
@@ -288,16 +315,14 @@ class WarpBatchEnv(TactileBatchEnv):
             self._sync_params()
             self._upload_inputs()
             if self.cfg.tactile_average:
-                total = np.zeros_like(self.wrench)
+                total = self.torch.zeros_like(self.wrench)
                 for _ in range(self.substeps):
                     mjw.step(self.wm, self.wd)
-                    self._gather_rows()
-                    total += self._read_wrench(np.arange(self.num_envs))
+                    total += self._read_wrench(ALL)
                 self.wrench = total / self.substeps
             else:
                 self._step_all()
-                self._gather_rows()
-                self.wrench = self._read_wrench(np.arange(self.num_envs))
+                self.wrench = self._read_wrench(ALL)
         self.check_overflow()
 
     # --------------------------------------------------------------------------------------------
@@ -336,18 +361,14 @@ class WarpBatchEnv(TactileBatchEnv):
                 dev.assign(arrays[f].reshape(dev.numpy().shape).astype(dev.numpy().dtype))
             d.time.assign(times)
             mjw.forward(self.wm, d)
-        self._mocap_pos[:] = arrays["mocap_pos"]
-        self._mocap_quat[:] = arrays["mocap_quat"]
-        self._xfrc[:] = arrays["xfrc_applied"]
-        self._gather_rows()
 
     def _frame_data(self, index: int) -> mujoco.MjData:
         m, h = self.worlds.load(index), self._host
-        h.qpos[:] = self._qpos[index]
-        h.qvel[:] = self._qvel[index]
-        h.ctrl[:] = self.targets[index]
-        h.mocap_pos[:] = self._mocap_pos[index]
-        h.mocap_quat[:] = self._mocap_quat[index]
+        h.qpos[:] = to_host(self._qpos[index])
+        h.qvel[:] = to_host(self._qvel[index])
+        h.ctrl[:] = to_host(self.targets[index])
+        h.mocap_pos[:] = to_host(self._mocap_pos[index])
+        h.mocap_quat[:] = to_host(self._mocap_quat[index])
         h.time = float(self.wd.time.numpy()[index])
         mujoco.mj_kinematics(m, h)
         return h
