@@ -101,20 +101,40 @@ def time_task(env: Any, steps: int, repeats: int, seed: int) -> dict[str, Any]:
     return spread(rates, 1)
 
 
+def time_resets(env: Any, repeats: int) -> float:
+    """Milliseconds per world of starting new episodes in ``min(64, N)`` worlds at once (the draws,
+    ``mj_setConst`` of each, the writes, and the physics reset and forward pass), median of ``repeats``."""
+    from tactile.shared.xp import to_host
+
+    idx = np.arange(min(64, env.num_envs))
+    times = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        env._reset_many(idx)
+        env._finish_resets(idx)
+        to_host(env._qpos[:1])  # waits for the device
+        times.append((time.perf_counter() - t0) / len(idx) * 1e3)
+    return round(float(np.median(times)), 3)
+
+
 def task_row(n: int, device: str, steps: int, repeats: int, env: Any = None) -> dict[str, Any]:
     """The task logic at ``n`` worlds on the device (``env``, or a new warp env) and in numpy on the host."""
     from tactile.sim.env import TactileBatchEnv
 
     env = env if env is not None else warp_env(n, device, sensors=True)
     on_device = time_task(env, steps, repeats, 1)
+    reset_device = time_resets(env, repeats)
     log(f"warp: the same task logic in numpy on the host, {n} envs")
     host = TactileBatchEnv({"name": "tennis"}, ["all"], 19, n, 0)
     on_host = time_task(host, steps, repeats, 1)
+    reset_host = time_resets(host, repeats)
     return {
         "worlds": n,
         "task_steps_per_s": on_device,
         "host_task_steps_per_s": on_host,
         "task_on_device_ratio": round(on_device["median"] / on_host["median"], 3),
+        "reset_ms_per_world": reset_device,
+        "host_reset_ms_per_world": reset_host,
     }
 
 
@@ -150,6 +170,9 @@ def main() -> int:
     device = a.device or ("cuda" if any(d["name"].startswith("cuda") for d in summary["devices"]) else "cpu")
     dev = warp_device(device)
     worlds = [int(w) for w in (a.worlds or ("1024,4096,8192" if device == "cuda" else "16,64")).split(",")]
+    import torch
+
+    torch.set_num_threads(1)  # one core for each side, as bench_train measures the learner
     if a.quick:
         worlds, a.cpu_envs, a.steps, a.warmup, a.repeats, a.train_epochs, a.horizon = [4], 4, 2, 1, 1, 2, 4
     figures: dict[str, Any] = {"device": str(dev), "device_name": dev.name, **{k: summary[k] for k in ("warp", "mujoco_warp", "cuda_driver")}}

@@ -162,10 +162,20 @@ def test_per_world_parameters_reach_the_device(pair: tuple[WarpBatchEnv, object]
     w, _ = pair
     w.reset(7)
     w.step(np.zeros((2, C.NUM_ACTIONS), np.float32))
-    masses = w.wm.body_mass.numpy()[:, w.obj_body]
+    masses = w.wm.body_mass.numpy()[:, w.obj_body].copy()
     np.testing.assert_allclose(masses, [p.mass for p in w.params], rtol=1e-6)
     assert masses[0] != masses[1]  # randomised per world (task.randomize_mass is on by default)
     np.testing.assert_allclose(w.wm.opt.gravity.numpy(), np.array([p.gravity for p in w.params]), rtol=1e-6)
+    # a world that starts a new episode: its row of every batched field, and no other, is copied
+    before = {f: getattr(w.wm, f).numpy().copy() for f in w._batched}
+    w._reset_many(np.array([1]))
+    w._finish_resets(np.array([1]))
+    assert not w._dirty
+    np.testing.assert_allclose(w.wm.body_mass.numpy()[:, w.obj_body], [p.mass for p in w.params], rtol=1e-6)
+    assert w.wm.body_mass.numpy()[1, w.obj_body] != masses[1]
+    for f in w._batched:
+        np.testing.assert_array_equal(getattr(w.wm, f).numpy()[0], before[f][0], err_msg=f)
+        np.testing.assert_allclose(getattr(w.wm, f).numpy()[1], w.worlds.arrays[f][1].reshape(before[f][1].shape), rtol=1e-6, atol=1e-7, err_msg=f)
 
 
 def test_a_buffer_overflow_is_reported_not_silent() -> None:

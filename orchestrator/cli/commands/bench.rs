@@ -173,6 +173,13 @@ struct WarpRow {
     ratio_to_cpu: f64,
     sensor_cost: f64,
     task_share: f64,
+    /// The task logic alone on the device (torch), and the same logic in numpy on the host at the same N.
+    task_steps_per_s: Spread,
+    host_task_steps_per_s: Spread,
+    task_on_device_ratio: f64,
+    /// Milliseconds per world of starting new episodes in up to 64 worlds at once, warp env and CPU env.
+    reset_ms_per_world: f64,
+    host_reset_ms_per_world: f64,
 }
 
 #[derive(Debug, Serialize, Deserialize)]
@@ -603,6 +610,16 @@ fn warp_text(w: &WarpFigures) -> String {
             sp(&r.sensors_off_env_steps_per_s),
             r.sensor_cost * 100.0,
             r.build_s
+        );
+        let _ = writeln!(
+            t,
+            "  {:<34}{} on the device, {} in numpy on the host ({:.2}x); a reset {:.2} ms per world ({:.2} on the CPU backend)",
+            "  task logic alone",
+            sp(&r.task_steps_per_s),
+            sp(&r.host_task_steps_per_s),
+            r.task_on_device_ratio,
+            r.reset_ms_per_world,
+            r.host_reset_ms_per_world
         );
     }
     if let Some(tr) = &w.train {

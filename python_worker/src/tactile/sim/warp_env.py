@@ -184,7 +184,8 @@ class WarpBatchEnv(TactileBatchEnv):
                 self._batched.append(f)
             g = self.wm.opt.gravity
             self.wm.opt.gravity = wp.array(np.repeat(g.numpy()[:1], n, axis=0), dtype=g.dtype)
-        self._params_dirty = True
+        self._dirty: set[int] = set(range(n))
+        """Worlds whose parameters the device does not hold yet."""
         self._reset_mask = np.zeros(n, dtype=bool)
         self._reset_qpos = np.zeros((n, model.nq))
         self._host = mujoco.MjData(model)
@@ -237,17 +238,21 @@ class WarpBatchEnv(TactileBatchEnv):
     # Device transfers.
 
     def _sync_params(self) -> None:
-        """Copy every world's parameters (``worlds``) into the batched device fields."""
-        if not self._params_dirty:
+        """Copy the parameters of the worlds that changed since the last call (``worlds``, rows
+        ``_dirty``) into the batched device fields: one copy per field of just those rows."""
+        if not self._dirty:
             return
-        for f in self._batched:
-            getattr(self.wm, f).assign(self.worlds.arrays[f])
-        self.wm.opt.gravity.assign(self.worlds.gravity)
-        self._params_dirty = False
+        rows = np.array(sorted(self._dirty))
+        index = self._rows(rows)
+        targets = [(getattr(self.wm, f), self.worlds.arrays[f]) for f in self._batched] + [(self.wm.opt.gravity, self.worlds.gravity)]
+        for dev, host in targets:
+            view = self.wp.to_torch(dev)
+            view[index] = self.torch.as_tensor(host[rows], device=self.torch_device).to(view.dtype).reshape(view[index].shape)
+        self._dirty.clear()
 
     def _set_params(self, i: int, p: Any) -> None:
         super()._set_params(i, p)
-        self._params_dirty = True
+        self._dirty.add(i)
 
     def _upload_inputs(self) -> None:
         """Controls, the pushes on the object and the goals (mocap) of every world, on the device."""
