@@ -115,3 +115,15 @@ fn shipped_plans_are_valid() {
         assert!(out.status.success(), "{}: {}", p.display(), text(&out));
     }
 }
+
+#[test]
+fn a_warp_plan_on_the_cpu_device_is_told_its_estimate_is_the_c_engines() {
+    let warp_cpu = GOOD.replace("[[object]]\nname = \"tennis\"", "[task]\nphysics = \"warp\"\n\n[[object]]\nname = \"tennis\"");
+    let out = check(&warp_cpu);
+    assert!(out.status.success(), "{}", text(&out));
+    assert!(text(&out).contains("Warp's CPU device runs MuJoCo Warp's generic kernels"), "{}", text(&out));
+    let out = check(GOOD);
+    assert!(!text(&out).contains("Warp's CPU device"), "{}", text(&out));
+    let on_gpu = warp_cpu.replace("physics = \"warp\"", "physics = \"warp\"\ndevice = \"cuda\"");
+    assert!(!text(&check(&on_gpu)).contains("Warp's CPU device"), "{}", text(&check(&on_gpu)));
+}

@@ -178,6 +178,15 @@ def test_per_world_parameters_reach_the_device(pair: tuple[WarpBatchEnv, object]
         np.testing.assert_allclose(getattr(w.wm, f).numpy()[1], w.worlds.arrays[f][1].reshape(before[f][1].shape), rtol=1e-6, atol=1e-7, err_msg=f)
 
 
+def test_the_one_field_shared_across_worlds_is_unused_by_this_scene(pair: tuple[WarpBatchEnv, object]) -> None:
+    """MuJoCo Warp does not batch ``dof_length``, which ``mj_setConst`` changes with a randomised
+    centre of mass (the ball's rotational dofs, 0.035 to about 0.04 m). MuJoCo (Warp) reads it only
+    to weight velocities for island sleeping: with sleeping off, sharing it changes nothing."""
+    w, _ = pair
+    assert "dof_length" not in w._batched
+    assert not w.model.opt.enableflags & mujoco.mjtEnableBit.mjENBL_SLEEP
+
+
 def test_a_buffer_overflow_is_reported_not_silent() -> None:
     env = WarpBatchEnv({"name": "tennis"}, [], 0, 1, 0, WARP, njmax=4)
     with pytest.raises(PhysicsOverflow, match="NEFC.*raise nconmax .* or njmax \\(now 4\\)"):

@@ -76,6 +76,11 @@ pub fn check(path: &Path, as_json: bool, epochs: Option<u64>, num_envs: Option<u
     if plan.uses_cuda() {
         println!("  {}", gpu_estimate(total, runs.len()));
     }
+    if plan.uses_warp_on_cpu() {
+        println!(
+            "  note: physics = \"warp\" on Warp's CPU device runs MuJoCo Warp's generic kernels on one core, several times slower than the C engine this estimate is for (`tactile bench warp` measures both; docs/gpu.md): use physics = \"mujoco\" on a CPU, or device = \"cuda\""
+        );
+    }
     println!("  coverage of the configurations with touch:");
     for line in coverage.summary().lines() {
         println!("    {line}");

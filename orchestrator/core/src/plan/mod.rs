@@ -198,6 +198,17 @@ impl Plan {
         cuda(&self.task) || self.configs.iter().any(|c| cuda(&c.task))
     }
 
+    /// Whether a run of the plan steps MuJoCo Warp on Warp's CPU device (`physics = "warp"` with
+    /// `device` not `cuda`, a configuration's settings over the plan's).
+    pub fn uses_warp_on_cpu(&self) -> bool {
+        let get = |c: &Map<String, Value>, k: &str| c.get(k).or_else(|| self.task.get(k)).and_then(Value::as_str).map(str::to_string);
+        let on_cpu = |c: &Map<String, Value>| get(c, "physics").as_deref() == Some("warp") && get(c, "device").as_deref() != Some("cuda");
+        if self.configs.is_empty() {
+            return on_cpu(&Map::new());
+        }
+        self.configs.iter().any(|c| on_cpu(&c.task))
+    }
+
     /// Directory of this sweep's store.
     pub fn store_dir(&self) -> PathBuf {
         self.sweep.results_dir.join(&self.sweep.name)

@@ -177,7 +177,7 @@ class WarpBatchEnv(TactileBatchEnv):
             batchable = batchable_fields()
             for f in WORLD_FIELDS:
                 if f not in batchable:
-                    continue  # not a batched MuJoCo Warp field (dof_M0, actuator_length0: absent; dof_length: shared)
+                    continue  # not batched by MuJoCo Warp (dof_M0, actuator_length0: absent; dof_length: shared, read only for sleeping, which is off)
                 arr = getattr(self.wm, f)
                 rows = np.repeat(arr.numpy()[:1], n, axis=0)
                 setattr(self.wm, f, wp.array(rows, dtype=arr.dtype))
