@@ -205,3 +205,15 @@ def test_a_torn_newest_checkpoint_falls_back_to_the_previous(tmp_path):
     path, state = checkpoint.load_latest(d)
     assert path == checkpoint.path_for(d, 4) and state == {"epoch": 4}
     assert not list(d.glob(".*tmp*"))
+
+
+def test_evaluate_works_when_the_critic_splits_the_batch_differently(tmp_path):
+    # one actor minibatch, two critic minibatches: the batch-1 evaluation agent's horizon must split
+    # into whole sequences for both (rl_games asserts it when it builds the critic)
+    from dummy_env import FAST_LEARNER
+
+    write_spec(tmp_path, make_spec(epochs=1, checkpoint_every=1, learner={**FAST_LEARNER, "num_minibatches": 1, "critic_minibatches": 2}))
+    assert train(tmp_path)[0] == 0
+    out = io.StringIO()
+    assert run_evaluate(tmp_path, 1, False, Protocol(out), make_dummy_batch_env) == 0
+    assert protocol_lines(out.getvalue())[-1]["episodes"] == 1

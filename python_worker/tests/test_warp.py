@@ -272,3 +272,10 @@ def test_training_on_the_device_keeps_tensors_there_and_resumes_exactly(tmp_path
         assert rows(cut) == rows(full)
     else:
         assert [r["epoch"] for r in rows(cut)] == [r["epoch"] for r in rows(full)]
+
+    # evaluation on the warp env: the policy's episode played and recorded from the device's state
+    from tactile.learn.evaluate import run_evaluate
+    from tactile.shared.runfolder import RunPaths
+
+    assert run_evaluate(full, 1, True, Protocol(io.StringIO()), make_batch_env) == 0
+    assert len(list(RunPaths(full).episodes.glob("*.mcap"))) == 1

@@ -9,6 +9,7 @@ announced with one ``episode`` protocol line.
 from __future__ import annotations
 
 import json
+import math
 import random
 import sys
 from dataclasses import dataclass
@@ -163,8 +164,10 @@ def run_evaluate(run_dir: Path, episodes: int, record: bool, proto: Protocol, en
         torch.set_num_threads(cfg.torch_threads)
         env = inputs.make_env(env_factory or default_env_factory(), 1, inputs.seed + EVAL_SEED_OFFSET)
         vec = BatchVecEnv(env, privileged=cfg.asymmetric_critic)
-        # a batch-1 agent: only the model's weights and normalisers are used
-        agent = build_agent(cfg, vec, num_envs=1, horizon=cfg.seq_length * cfg.num_minibatches, seed=inputs.seed, device=inputs.task.device)
+        # a batch-1 agent: only the model's weights and normalisers are used; its horizon splits into
+        # whole sequences for the actor's and the critic's minibatches alike (rl_games asserts both)
+        horizon = cfg.seq_length * math.lcm(cfg.num_minibatches, cfg.critic_minibatches)
+        agent = build_agent(cfg, vec, num_envs=1, horizon=horizon, seed=inputs.seed, device=inputs.task.device)
         agent.set_weights(st["rl_games"])
         epoch = int(st["epoch"])
         # never overwrite the training run's episodes of this epoch: continue their numbering
