@@ -277,5 +277,7 @@ def test_training_on_the_device_keeps_tensors_there_and_resumes_exactly(tmp_path
     from tactile.learn.evaluate import run_evaluate
     from tactile.shared.runfolder import RunPaths
 
+    before = set(RunPaths(full).episodes.glob("*.mcap"))  # the run's own final evaluation
     assert run_evaluate(full, 1, True, Protocol(io.StringIO()), make_batch_env) == 0
-    assert len(list(RunPaths(full).episodes.glob("*.mcap"))) == 1
+    added = set(RunPaths(full).episodes.glob("*.mcap")) - before
+    assert len(added) == 1 and next(iter(added)).stat().st_size > 0
