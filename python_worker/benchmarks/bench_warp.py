@@ -72,32 +72,36 @@ def time_physics(env: Any, steps: int, repeats: int) -> dict[str, Any]:
 
 
 def time_task(env: Any, steps: int, repeats: int, seed: int) -> dict[str, Any]:
-    """Env steps per second of the task logic alone: a step without its physics (actions, noise,
-    region wrenches from the physics arrays, rewards, terminations, observations, the critic's
-    state; the physics does not move, so nothing resets), in the env's namespace (numpy on the CPU
-    backend, torch on the Warp device)."""
+    """Env steps per second of the task logic alone: ``env.step`` with its physics left out (actions,
+    noise, region wrenches from the physics arrays, rewards, terminations, observations) plus the
+    critic's state; the physics does not move, so nothing resets. In the env's namespace (numpy on
+    the CPU backend, torch on the Warp device)."""
     from tactile.shared.xp import to_host
     from tactile.sim.env import ALL
 
     rng = np.random.default_rng(seed)
     actions = [_actions(rng, env.num_envs) for _ in range(4)]
 
-    def one(k: int) -> None:
-        a = env._apply_actions(actions[k % 4])
+    def no_physics() -> None:
         env.wrench = env._read_wrench(ALL)
-        env.episode_steps += 1
-        r = env._advance_task(a)
+
+    def one(k: int) -> None:
+        r = env.step(actions[k % 4])
         env.privileged_state()
         to_host(r.reward[:1])  # waits for the device
 
     env.reset(seed)
-    one(0)
-    rates = []
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        for k in range(steps):
-            one(k)
-        rates.append(env.num_envs * steps / (time.perf_counter() - t0))
+    env._simulate = no_physics  # this instance only
+    try:
+        one(0)
+        rates = []
+        for _ in range(repeats):
+            t0 = time.perf_counter()
+            for k in range(steps):
+                one(k)
+            rates.append(env.num_envs * steps / (time.perf_counter() - t0))
+    finally:
+        del env._simulate
     return spread(rates, 1)
 
 

@@ -101,13 +101,12 @@ class TactileBatchEnv:
 
         n = self.num_envs
         self.params: list[EpisodeParams] = [self.randomizer.nominal() for _ in range(n)]
-        self._push_prob = np.zeros(n)
-        self._mass = np.array([p.mass for p in self.params])
         # The task's per-env state, in the backend's namespace (numpy here, torch on a Warp device):
         # what the per-step logic reads and writes, so that it never leaves the device.
         z = self._zeros
-        self._push_prob_x = self._to_x(self._push_prob)
-        self._mass_x = self._to_x(self._mass)
+        self._push_prob = z((n,))
+        self._mass = z((n,))
+        """Each world's push probability and object mass (its episode's ``params``, set with them)."""
         self.targets = z((n, C.NUM_ACTIONS))
         self.smoothed_action = z((n, C.NUM_ACTIONS))
         self.last_action = z((n, C.NUM_ACTIONS))
@@ -256,8 +255,6 @@ class TactileBatchEnv:
         self.params[i] = p
         self.randomizer.apply(self.model, self._scratch, p)
         self.worlds.store(i)
-        self._push_prob[i] = p.push_prob
-        self._mass[i] = p.mass
 
     def _draw_goal(self, obj_quat: np.ndarray) -> tuple[np.ndarray, np.ndarray, float]:
         """A new goal for an object at orientation ``obj_quat`` (host draws from the batch's
@@ -321,12 +318,15 @@ class TactileBatchEnv:
             "action_offset": action_offset, "ft_offset": ft_offset, "obj_offset": obj_offset,
             "smoothed_action": 0.0, "last_action": 0.0, "push_force": 0.0, "successes": 0, "goal_steps": 0, "episode_steps": 0,
         }  # fmt: skip
+        rows.update(self._param_rows(idx))
         for name, value in rows.items():
             dst = getattr(self, name)
             put_rows(dst, idx, np.broadcast_to(value, (k, *dst.shape[1:])).copy())
-        put_rows(self._push_prob_x, idx, self._push_prob[idx])
-        put_rows(self._mass_x, idx, self._mass[idx])
         self._write_goals(idx)
+
+    def _param_rows(self, idx: np.ndarray) -> dict[str, np.ndarray]:
+        """The rows of the task arrays that the worlds' episode parameters (``params``) set."""
+        return {"_push_prob": np.array([self.params[i].push_prob for i in idx]), "_mass": np.array([self.params[i].mass for i in idx])}
 
     def _reset_world(self, i: int, hand_q: np.ndarray, obj_pos: np.ndarray, obj_quat: np.ndarray, ctrl: np.ndarray) -> None:
         """Put world ``i`` at the start of an episode: physics reset, the hand at ``hand_q``, the
@@ -485,9 +485,9 @@ class TactileBatchEnv:
         self.targets = ns(a).clip(self.targets + cfg.action_scale * a, self._ctrl_lo_x, self._ctrl_hi_x)
         if cfg.random_forces:
             self.push_force *= cfg.force_decay ** (cfg.control_dt / cfg.force_decay_interval)
-            new = dr.random(n) < self._push_prob_x
+            new = dr.random(n) < self._push_prob
             kicks = dr.normal(1.0, (n, 3))
-            self.push_force[new] = kicks[new] * self._mass_x[new, None] * cfg.force_scale
+            self.push_force[new] = kicks[new] * self._mass[new, None] * cfg.force_scale
         return a
 
     def _actions_in(self, actions: Any) -> Array:
@@ -608,7 +608,9 @@ class TactileBatchEnv:
         self._set_physics_state(np.asarray(state["physics"], dtype=np.float64))
         for key in TASK_ARRAYS:
             setattr(self, key, self._to_x(np.array(state[key], copy=True)))
-        self._push_prob_x, self._mass_x = self._to_x(self._push_prob), self._to_x(self._mass)
+        everyone = np.arange(self.num_envs)
+        for name, value in self._param_rows(everyone).items():
+            put_rows(getattr(self, name), everyone, value)
         self.rng = np.random.default_rng()
         self.rng.bit_generator.state = copy.deepcopy(state["rng"])
         self.draws = self._make_draws(0)

@@ -35,7 +35,7 @@ from typing import Any
 import mujoco
 import numpy as np
 
-from tactile.shared.xp import Draws, to_host
+from tactile.shared.xp import Draws, put_rows, to_host
 from tactile.sim import task as T
 from tactile.sim.env import ALL, TactileBatchEnv
 from tactile.sim.randomize import WORLD_FIELDS
@@ -243,11 +243,10 @@ class WarpBatchEnv(TactileBatchEnv):
         if not self._dirty:
             return
         rows = np.array(sorted(self._dirty))
-        index = self._rows(rows)
         targets = [(getattr(self.wm, f), self.worlds.arrays[f]) for f in self._batched] + [(self.wm.opt.gravity, self.worlds.gravity)]
         for dev, host in targets:
             view = self.wp.to_torch(dev)
-            view[index] = self.torch.as_tensor(host[rows], device=self.torch_device).to(view.dtype).reshape(view[index].shape)
+            put_rows(view, rows, host[rows].reshape(len(rows), *view.shape[1:]))
         self._dirty.clear()
 
     def _set_params(self, i: int, p: Any) -> None:
@@ -292,7 +291,7 @@ class WarpBatchEnv(TactileBatchEnv):
         with wp.ScopedDevice(self.device):
             self._sync_params()
             mjw.reset_data(self.wm, d, reset=wp.array(self._reset_mask, dtype=bool))
-            self._qpos[self._rows(idx)] = self._to_x(self._reset_qpos[idx])
+            put_rows(self._qpos, idx, self._reset_qpos[idx])
             self._upload_inputs()
             mjw.forward(self.wm, d)
         self._reset_mask[idx] = False
