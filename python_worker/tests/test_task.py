@@ -77,10 +77,10 @@ def test_reward_terms_on_hand_built_states():
     np.testing.assert_array_equal(reached, [False, True, False])
     a = np.full((3, 20), 0.5)
     prev = rot + 0.1
-    terms = T.reward_terms(c, pos, rot, prev, a, reached, dropped, np.array([True, False, False]))
+    terms = T.reward_terms(c, pos, rot, pos, prev, a, reached, dropped, np.array([True, False, False]))
     assert set(terms) == {"distance", "rotation", "action", "success", "fall", "timeout"}
     np.testing.assert_allclose(terms["distance"], -10 * pos, rtol=1e-6)
-    lin = T.reward_terms(c.replace(rot_reward_form="linear"), pos, rot, prev, a, reached, dropped, ~reached)
+    lin = T.reward_terms(c.replace(rot_reward_form="linear"), pos, rot, pos, prev, a, reached, dropped, ~reached)
     np.testing.assert_allclose(lin["rotation"], -rot, rtol=1e-6)
     np.testing.assert_allclose(terms["action"], -0.0002 * 20 * 0.25, rtol=1e-6)
     np.testing.assert_allclose(terms["success"], [0, 250, 0])
@@ -88,10 +88,13 @@ def test_reward_terms_on_hand_built_states():
     np.testing.assert_allclose(terms["timeout"], [-25, 0, 0])
     total = T.total_reward(terms)
     np.testing.assert_allclose(total, sum(terms.values()), rtol=1e-6)
-    inv = T.reward_terms(c.replace(rot_reward_form="inverse"), pos, rot, prev, a, reached, dropped, ~reached)
+    inv = T.reward_terms(c.replace(rot_reward_form="inverse"), pos, rot, pos, prev, a, reached, dropped, ~reached)
     np.testing.assert_allclose(inv["rotation"], 1.0 / (rot + 0.1), rtol=1e-6)
-    prog = T.reward_terms(c.replace(rot_reward_form="progress", rot_reward_scale=50.0), pos, rot, prev, a, reached, dropped, ~reached)
+    prog = T.reward_terms(c.replace(rot_reward_form="progress", rot_reward_scale=50.0), pos, rot, pos, prev, a, reached, dropped, ~reached)
     np.testing.assert_allclose(prog["rotation"], 50.0 * 0.1, rtol=1e-5)
+    np.testing.assert_allclose(prog["distance"], -10 * pos, rtol=1e-6)  # the distance stays linear
+    both = T.reward_terms(c.replace(rot_reward_form="progress", dist_reward_form="progress"), pos, rot, pos + 0.01, prev, a, reached, dropped, ~reached)
+    np.testing.assert_allclose(both["distance"], 10 * 0.01, rtol=1e-4)  # 1 cm closer: +α·0.01
 
 
 def test_success_is_the_rotation_alone_unless_a_position_tolerance_is_set():

@@ -41,8 +41,9 @@ def test_quaternion_products_and_angles_agree() -> None:
 
 
 @pytest.mark.parametrize("form", ["linear", "inverse", "progress"])
-def test_rewards_successes_and_drops_agree(form: str) -> None:
-    cfg = T.TaskConfig.from_overrides({"rot_reward_form": form, "position_tolerance": 0.02})
+@pytest.mark.parametrize("dist_form", ["linear", "progress"])
+def test_rewards_successes_and_drops_agree(form: str, dist_form: str) -> None:
+    cfg = T.TaskConfig.from_overrides({"rot_reward_form": form, "dist_reward_form": dist_form, "position_tolerance": 0.02})
     rng = np.random.default_rng(1)
     n = 256
     obj_pos = rng.normal(0, 0.05, (n, 3))
@@ -57,7 +58,7 @@ def test_rewards_successes_and_drops_agree(form: str) -> None:
         pos_err, rot_err = T.goal_errors(op, oq, gp, gq)
         dropped = T.is_dropped(cfg, op, pos_err, -0.02)
         reached = T.is_success(cfg, pos_err, rot_err, dropped)
-        terms = T.reward_terms(cfg, pos_err, rot_err, extra[0], extra[1], reached, dropped, extra[2])
+        terms = T.reward_terms(cfg, pos_err, rot_err, 0.5 * pos_err, extra[0], extra[1], reached, dropped, extra[2])
         out[name] = {"dropped": dropped, "reached": reached, "reward": T.total_reward(terms), **terms}
     for k, v in out["np"].items():
         np.testing.assert_allclose(to_host(out["torch"][k]), v, atol=1e-5, err_msg=k)

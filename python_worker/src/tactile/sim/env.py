@@ -38,11 +38,12 @@ from tactile.sim.randomize import EpisodeParams, ModelRandomizer, WorldParams
 from tactile.sim.scene import ObjectSpec, build_scene, shape_inertia
 from tactile.sim.sensors import RegionLayout, add_noise, python_region_wrench, to_site_frame
 
-STATE_VERSION = 2
+STATE_VERSION = 3
 
 TASK_ARRAYS = (
-    "targets", "smoothed_action", "last_action", "action_offset", "ft_offset", "obj_offset",
-    "goal_pos", "goal_quat", "successes", "goal_steps", "episode_steps", "push_force", "wrench", "prev_rot_err",
+    "targets", "ctrl_targets", "smoothed_action", "last_action", "action_offset", "ft_offset", "obj_offset",
+    "goal_pos", "goal_quat", "successes", "goal_steps", "episode_steps", "push_force", "wrench",
+    "prev_rot_err", "prev_pos_err",
 )  # fmt: skip
 """The task's per-env arrays that a checkpoint holds (host copies, whatever the namespace)."""
 
@@ -108,6 +109,10 @@ class TactileBatchEnv:
         self._mass = z((n,))
         """Each world's push probability and object mass (its episode's ``params``, set with them)."""
         self.targets = z((n, C.NUM_ACTIONS))
+        """The commanded joint targets: where the policy's actions have put them."""
+        self.ctrl_targets = z((n, C.NUM_ACTIONS))
+        """The joint targets the actuators get this step: the commanded ones with the action noise
+        (``action_noise_mode = "target"``; the same as ``targets`` under ``"integrated"``)."""
         self.smoothed_action = z((n, C.NUM_ACTIONS))
         self.last_action = z((n, C.NUM_ACTIONS))
         self.action_offset = z((n, C.NUM_ACTIONS))
@@ -117,6 +122,8 @@ class TactileBatchEnv:
         self.goal_quat = self._to_x(np.tile([1.0, 0.0, 0.0, 0.0], (n, 1)))
         self.prev_rot_err = z((n,))
         """Rotation error to the current goal after the last step (the progress reward's baseline)."""
+        self.prev_pos_err = z((n,))
+        """Position error to the current goal after the last step (the same for the distance)."""
         self.successes = z((n,), "int64")
         self.goal_steps = z((n,), "int64")
         self.episode_steps = z((n,), "int64")
@@ -274,11 +281,14 @@ class TactileBatchEnv:
     def _new_goals(self, idx: np.ndarray) -> None:
         """New goals for the worlds ``idx`` (host indices) from their object orientations now."""
         q = self.obj_qadr
-        obj_quat = to_host(self._qpos[idx][:, q + 3 : q + 7])
+        rows = to_host(self._qpos[idx])
+        obj_pos, obj_quat = rows[:, q : q + 3], rows[:, q + 3 : q + 7]
         drawn = [self._draw_goal(obj_quat[j]) for j in range(len(idx))]
-        put_rows(self.goal_pos, idx, np.array([d[0] for d in drawn]))
+        goal_pos = np.array([d[0] for d in drawn])
+        put_rows(self.goal_pos, idx, goal_pos)
         put_rows(self.goal_quat, idx, np.array([d[1] for d in drawn]))
         put_rows(self.prev_rot_err, idx, np.array([d[2] for d in drawn]))
+        put_rows(self.prev_pos_err, idx, np.linalg.norm(obj_pos - goal_pos, axis=-1))
         self._write_goals(idx)
 
     def _write_goals(self, idx: np.ndarray) -> None:
@@ -297,7 +307,7 @@ class TactileBatchEnv:
         targets = np.zeros((k, C.NUM_ACTIONS))
         action_offset = np.zeros((k, C.NUM_ACTIONS))
         ft_offset, obj_offset = np.zeros((k, 15)), np.zeros((k, 3))
-        goal_pos, goal_quat, prev_err = np.zeros((k, 3)), np.zeros((k, 4)), np.zeros(k)
+        goal_pos, goal_quat, prev_err, prev_pos = np.zeros((k, 3)), np.zeros((k, 4)), np.zeros(k), np.zeros(k)
         for j, i in enumerate(idx.tolist()):
             self._set_params(i, self.randomizer.sample(cfg, rng))
             q = np.clip(self.rest_pose + cfg.hand_pose_noise * rng.uniform(lo, hi), lo, hi)
@@ -308,13 +318,15 @@ class TactileBatchEnv:
             targets[j] = np.clip(q[self.act_joint], self.ctrl_lo, self.ctrl_hi)
             self._reset_world(i, q, pos, q0, targets[j])
             goal_pos[j], goal_quat[j], prev_err[j] = self._draw_goal(q0)
+            prev_pos[j] = float(np.linalg.norm(pos - goal_pos[j]))
             if cfg.action_noise:
                 action_offset[j] = rng.normal(0.0, cfg.action_noise_corr_std, C.NUM_ACTIONS)
             if cfg.obs_noise:
                 ft_offset[j] = rng.normal(0.0, cfg.fingertip_noise_corr_std, 15)
                 obj_offset[j] = rng.normal(0.0, cfg.object_pos_noise_corr_std, 3)
         rows: dict[str, np.ndarray | float] = {
-            "targets": targets, "goal_pos": goal_pos, "goal_quat": goal_quat, "prev_rot_err": prev_err,
+            "targets": targets, "ctrl_targets": targets, "goal_pos": goal_pos, "goal_quat": goal_quat,
+            "prev_rot_err": prev_err, "prev_pos_err": prev_pos,
             "action_offset": action_offset, "ft_offset": ft_offset, "obj_offset": obj_offset,
             "smoothed_action": 0.0, "last_action": 0.0, "push_force": 0.0, "successes": 0, "goal_steps": 0, "episode_steps": 0,
         }  # fmt: skip
@@ -468,21 +480,33 @@ class TactileBatchEnv:
 
     def _apply_actions(self, actions: Any) -> Array:
         """Noise, clipping and smoothing of the actions, the new joint targets, the random pushes;
-        returns the applied actions."""
+        returns the policy's actions as the task applied them (clipped and smoothed; the action
+        noise is in them under ``action_noise_mode = "integrated"``, in ``ctrl_targets`` only under
+        ``"target"``)."""
         cfg, n, dr = self.cfg, self.num_envs, self.draws
         a = self._actions_in(actions)
         if tuple(a.shape) != (n, C.NUM_ACTIONS):
             raise ValueError(f"actions must have shape ({n}, {C.NUM_ACTIONS}), got {tuple(a.shape)}")
         if not bool(ns(a).isfinite(a).all()):
             raise ValueError("actions contain NaN or inf")
-        if cfg.action_noise:
-            a = a + self.action_offset + dr.normal(cfg.action_noise_std, tuple(a.shape))
+        draw = dr.normal(cfg.action_noise_std, tuple(a.shape)) if cfg.action_noise else None
+        integrated = cfg.action_noise_mode == "integrated"
+        noise = None
+        if draw is not None and integrated:
+            a = a + self.action_offset + draw
+        elif draw is not None:
+            noise = self.action_offset + draw
         a = a.clip(-1.0, 1.0)
         if cfg.action_ema < 1.0:
             a = cfg.action_ema * a + (1.0 - cfg.action_ema) * self.smoothed_action
         self.smoothed_action = a
         self.last_action = xcopy(a)
-        self.targets = ns(a).clip(self.targets + cfg.action_scale * a, self._ctrl_lo_x, self._ctrl_hi_x)
+        lo, hi = self._ctrl_lo_x, self._ctrl_hi_x
+        self.targets = ns(a).clip(self.targets + cfg.action_scale * a, lo, hi)
+        if noise is None:
+            self.ctrl_targets = self.targets
+        else:  # the noise perturbs this step's applied targets only; it does not accumulate
+            self.ctrl_targets = ns(a).clip(self.targets + cfg.action_scale * noise, lo, hi)
         if cfg.random_forces:
             self.push_force *= cfg.force_decay ** (cfg.control_dt / cfg.force_decay_interval)
             new = dr.random(n) < self._push_prob
@@ -500,7 +524,7 @@ class TactileBatchEnv:
         averaged = np.zeros((self.num_envs, core.NUM_REGIONS, 6)) if self.cfg.tactile_average else None
         for i in range(self.num_envs):
             m, d = self.world(i)
-            d.ctrl[:] = self.targets[i]
+            d.ctrl[:] = self.ctrl_targets[i]
             d.xfrc_applied[self.obj_body, 0:3] = self.push_force[i]
             if averaged is not None:
                 averaged[i] = self._step_averaging(m, d)
@@ -539,9 +563,10 @@ class TactileBatchEnv:
         dropped = T.is_dropped(cfg, obj_pos, pos_err, self.palm_z)
         reached = T.is_success(cfg, pos_err, rot_err, dropped)
         timed_out = (self.goal_steps + 1 >= self.goal_timeout_steps) & ~reached & ~dropped
-        terms = T.reward_terms(cfg, pos_err, rot_err, self.prev_rot_err, a, reached, dropped, timed_out)
+        terms = T.reward_terms(cfg, pos_err, rot_err, self.prev_pos_err, self.prev_rot_err, a, reached, dropped, timed_out)
         reward = T.total_reward(terms)
         self.prev_rot_err[:] = rot_err
+        self.prev_pos_err[:] = pos_err
         self.successes += reached
         self.goal_steps += 1
         self.goal_steps[reached] = 0

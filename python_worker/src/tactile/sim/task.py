@@ -61,6 +61,7 @@ def reward_terms(
     cfg: TaskConfig,
     pos_error: Array,
     rot_error: Array,
+    prev_pos_error: Array,
     prev_rot_error: Array,
     actions: Array,
     goal_reached: Array,
@@ -68,16 +69,29 @@ def reward_terms(
     timed_out: Array,
 ) -> dict[str, Array]:
     """Each term of ``R = -alpha d - beta r - gamma |a|^2 + S - F`` (plus IGE's timeout penalty),
-    already scaled, ``float32[N]`` each. They sum to the reward."""
+    already scaled, ``float32[N]`` each. They sum to the reward. ``prev_*_error`` are the errors to
+    the same goal after the previous step (the baselines of the ``progress`` forms).
+
+    ``actions`` are the policy's actions as the task applies them (clipped and smoothed, without
+    the action noise). What each form pays for dropping, holding and turning is computed by
+    ``tactile.sim.incentives``."""
     xp = ns(rot_error)
     if cfg.rot_reward_form == "linear":
         rot = -cfg.rot_reward_scale * rot_error
     elif cfg.rot_reward_form == "inverse":
         rot = cfg.rot_reward_scale / (xp.abs(rot_error) + cfg.rot_eps)
-    else:  # progress: the rotation error this step removed (potential-based, OpenAI 2018)
+    elif cfg.rot_reward_form == "progress":  # the rotation error this step removed (OpenAI 2018)
         rot = cfg.rot_reward_scale * (prev_rot_error - rot_error)
+    else:
+        raise ValueError(f"task.rot_reward_form `{cfg.rot_reward_form}` is not linear, inverse or progress")
+    if cfg.dist_reward_form == "linear":
+        dist = -cfg.dist_reward_scale * pos_error
+    elif cfg.dist_reward_form == "progress":  # the position error this step removed
+        dist = cfg.dist_reward_scale * (prev_pos_error - pos_error)
+    else:
+        raise ValueError(f"task.dist_reward_form `{cfg.dist_reward_form}` is not linear or progress")
     terms = {
-        "distance": -cfg.dist_reward_scale * pos_error,
+        "distance": dist,
         "rotation": rot,
         "action": -cfg.action_penalty_scale * xp.sum(xp.square(actions), axis=-1),
         "success": cfg.success_bonus * astype(goal_reached, "float64"),

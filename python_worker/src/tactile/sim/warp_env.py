@@ -255,7 +255,7 @@ class WarpBatchEnv(TactileBatchEnv):
 
     def _upload_inputs(self) -> None:
         """Controls, the pushes on the object and the goals (mocap) of every world, on the device."""
-        self._ctrl.copy_(self.targets)
+        self._ctrl.copy_(self.ctrl_targets)
         self._xfrc[:, self.obj_body, 0:3] = self.push_force
         self._mocap_pos[:, self.target_mocap] = self.goal_pos
         self._mocap_quat[:, self.target_mocap] = self.goal_quat
@@ -370,7 +370,7 @@ class WarpBatchEnv(TactileBatchEnv):
         m, h = self.worlds.load(index), self._host
         h.qpos[:] = to_host(self._qpos[index])
         h.qvel[:] = to_host(self._qvel[index])
-        h.ctrl[:] = to_host(self.targets[index])
+        h.ctrl[:] = to_host(self.ctrl_targets[index])
         h.mocap_pos[:] = to_host(self._mocap_pos[index])
         h.mocap_quat[:] = to_host(self._mocap_quat[index])
         h.time = float(self.wd.time.numpy()[index])
