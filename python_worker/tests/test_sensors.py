@@ -10,6 +10,7 @@ import pytest
 from tactile.shared import core
 from tactile.shared.xp import Draws
 from tactile.sim import constants as C
+from tactile.sim.env import make_batch_env
 from tactile.sim.envcheck import drop_and_settle
 from tactile.sim.scene import build_scene
 from tactile.sim.sensors import RegionLayout, add_noise, python_region_wrench, read_regions, to_site_frame, world_force
@@ -169,3 +170,27 @@ def test_env_check_render_writes_a_png(tmp_path):
     assert r.returncode == 0, r.stderr
     data = png.read_bytes()
     assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) > 10_000
+
+
+@pytest.mark.parametrize("obj", ["golf", "tennis"])
+def test_resting_readings_stand_above_the_default_tactile_noise_and_exploring_forces_under_the_clip(obj: str) -> None:
+    # The lightest catalog object (the 10.8 g golf ball) must be felt through the noise at rest,
+    # and the observation's clip must hold the forces of an exploring hand (docs/environment.md).
+    from tactile.sim.task import TaskConfig
+
+    cfg = TaskConfig()
+    env = make_batch_env({"name": obj}, ["all"], core.NUM_REGIONS, 4, 0, {"tactile_noise_force": 0.0, "tactile_noise_torque": 0.0})
+    rest = []
+    for t in range(40):
+        env.step(np.zeros((4, env.action_dim)))
+        if t >= 20:
+            rest.append(np.linalg.norm(np.asarray(env.wrench)[:, :, :3], axis=-1))
+    touching = np.array(rest)[np.array(rest) > 1e-3]
+    noise = float(np.mean(np.linalg.norm(np.random.default_rng(0).normal(0.0, cfg.tactile_noise_force, (4000, 3)), axis=1)))
+    assert np.median(touching) > 2 * noise, (np.median(touching), noise)
+    rng = np.random.default_rng(0)
+    peak = 0.0
+    for _ in range(40):
+        env.step(rng.uniform(-1.0, 1.0, (4, env.action_dim)))
+        peak = max(peak, float(np.linalg.norm(np.asarray(env.wrench)[:, :, :3], axis=-1).max()))
+    assert peak < cfg.clip_obs / cfg.tactile_force_scale, (peak, cfg.clip_obs / cfg.tactile_force_scale)
