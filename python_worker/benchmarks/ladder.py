@@ -7,7 +7,8 @@ the lowest and highest seed. Beside it, the same number for two policies that do
 the store's own task settings (read from a run's ``spec.json``) with the same envs per worker: the
 zero action (hold still) and the untrained policy's exploration (Gaussian actions with the learner's
 initial standard deviation, ``exp(sigma_init)``). A rung learns when its curve rises clearly above
-both.
+both. Beside each curve, the share of finished episodes that ended in a drop (a rising return with
+a rising drop rate is a policy that learned to drop, not to hold).
 
     .tactile/venv/bin/python python_worker/benchmarks/ladder.py results/ladder-spin [...] [--markdown]
 """
@@ -53,29 +54,33 @@ def runs_of(store: Path) -> list[tuple[dict[str, Any], list[dict[str, Any]]]]:
     return out
 
 
-def binned(rows: list[dict[str, Any]], width: int) -> list[float | None]:
-    """Mean consecutive successes of the episodes finished in each bin of ``width`` epochs."""
+def binned(rows: list[dict[str, Any]], width: int, key: str = "consecutive_successes_mean") -> list[float | None]:
+    """The mean of ``key`` (by default the consecutive successes; ``drop_rate`` for the share of
+    episodes that ended in a drop) over the episodes finished in each bin of ``width`` epochs."""
     bins: dict[int, list[float]] = defaultdict(list)
     for r in rows:
         n = r.get("episodes_finished") or 0
-        if n and r.get("consecutive_successes_mean") is not None:
-            bins[(int(r["epoch"]) - 1) // width] += [float(r["consecutive_successes_mean"])] * int(n)
+        if n and r.get(key) is not None:
+            bins[(int(r["epoch"]) - 1) // width] += [float(r[key])] * int(n)
     last = (max(int(r["epoch"]) for r in rows) - 1) // width if rows else -1
     return [float(np.mean(bins[b])) if bins[b] else None for b in range(last + 1)]
 
 
-def control(spec: dict[str, Any], policy: str, std: float, steps: int) -> float:
-    """Mean successes per finished episode of ``policy`` on the spec's task."""
+def control(spec: dict[str, Any], policy: str, std: float, steps: int) -> tuple[float, float]:
+    """Mean successes per finished episode of ``policy`` on the spec's task, and the share of those
+    episodes that ended in a drop."""
     n = int(spec["budget"]["num_envs"])
     env = make_batch_env(spec["object"], list(spec["config"]["regions"]), int(spec["tactile_slots"]), n, 10_007, spec["task"])
     rng = np.random.default_rng(0)
     succ: list[int] = []
+    drops: list[bool] = []
     for _ in range(steps):
         a = np.clip(rng.normal(0.0, std, (n, env.action_dim)), -1, 1) if policy == "random" else np.zeros((n, env.action_dim))
         r = env.step(a)
         done = r.terminated | r.truncated
         succ += [int(s) for s in r.successes[done]]
-    return float(np.mean(succ)) if succ else float("nan")
+        drops += [bool(x) for x in r.dropped[done]]
+    return (float(np.mean(succ)), float(np.mean(drops))) if succ else (float("nan"), float("nan"))
 
 
 def main() -> int:
@@ -93,14 +98,16 @@ def main() -> int:
             continue
         spec = runs[0][0]
         std = math.exp(float(spec["learner"]["sigma_init"]))
-        zero = control(spec, "zero", 0.0, a.control_steps)
-        rand = control(spec, "random", std, a.control_steps)
+        zero, zero_drops = control(spec, "zero", 0.0, a.control_steps)
+        rand, rand_drops = control(spec, "random", std, a.control_steps)
         by_config: dict[str, list[list[float | None]]] = defaultdict(list)
+        drops_by_config: dict[str, list[list[float | None]]] = defaultdict(list)
         for s, rows in runs:
             by_config[s["config"]["label"]].append(binned(rows, a.bin))
+            drops_by_config[s["config"]["label"]].append(binned(rows, a.bin, "drop_rate"))
         b = spec["budget"]
         print(f"\n{store.name}: {len(runs)} runs, {b['num_envs']} envs x horizon {b['horizon']} = {b['num_envs'] * b['horizon']} env steps per epoch; "
-              f"controls on the same task: zero action {zero:.2f}, exploration (std {std:.2f}) {rand:.2f}")
+              f"controls on the same task: zero action {zero:.2f} (drops {zero_drops:.2f}), exploration (std {std:.2f}) {rand:.2f} (drops {rand_drops:.2f})")
         for label, curves in by_config.items():
             width = max(len(c) for c in curves)
             header = [f"{k * a.bin + 1}-{(k + 1) * a.bin}" for k in range(width)]
@@ -109,13 +116,16 @@ def main() -> int:
                 vals = [c[k] for c in curves if k < len(c) and c[k] is not None]
                 cells.append(f"{np.mean(vals):.2f} [{min(vals):.2f}, {max(vals):.2f}]" if len(vals) > 1 else (f"{vals[0]:.2f}" if vals else "-"))
             seeds = len(curves)
+            drops = [float(np.mean([c[k] for c in drops_by_config[label] if k < len(c) and c[k] is not None] or [float("nan")])) for k in range(width)]
             if a.markdown:
                 print(f"\n{label} ({seeds} seed{'s' if seeds > 1 else ''}), consecutive successes per epoch bin (mean [min, max] over seeds):\n")
                 print("| epochs | " + " | ".join(header) + " |")
                 print("|---|" + "---|" * width)
                 print(f"| {label} | " + " | ".join(cells) + " |")
+                print("| drop rate | " + " | ".join(f"{d:.2f}" for d in drops) + " |")
             else:
                 print(f"  {label} ({seeds} seeds): " + "  ".join(f"{h}: {c}" for h, c in zip(header, cells)))
+                print("  drop rate (mean over seeds): " + "  ".join(f"{h}: {d:.2f}" for h, d in zip(header, drops)))
     print(f"\n(consecutive successes = goals reached per finished episode; window {a.bin} epochs; core {core.SMOOTHING_WINDOW}-epoch smoothing is not applied here)")
     return 0
 
