@@ -50,7 +50,8 @@ def test_observation_layout_and_tactile_slots(regions, slots, dim):
         active = core.resolve_regions(regions)
         idx = [core.region_names().index(n) for n in active]
         tac = r.obs[:, 52:].reshape(1, slots, 6)
-        expected = env.wrench[:, idx] * np.array([1, 1, 1, 100, 100, 100.0])
+        fs, ts = env.cfg.tactile_force_scale, env.cfg.tactile_torque_scale
+        expected = env.wrench[:, idx] * np.array([fs, fs, fs, ts, ts, ts])
         np.testing.assert_allclose(tac[:, : len(idx)], np.clip(expected, -10, 10), rtol=1e-5, atol=1e-6)
         assert not np.any(tac[:, len(idx) :])
         assert np.abs(env.wrench[0]).sum() > 0, "the resting ball should be felt"
