@@ -187,7 +187,7 @@ def main() -> int:
     ref = runs["1 ms euler (reference)"]
     base = runs["2 ms euler (default)"]["cpu"]
     rows = {name: compare(ref, r, base) for name, r in runs.items()}
-    for name, r in rows.items():
+    for r in rows.values():
         r["within_tolerance"] = within(r, rows[NOISE])
     exact = runs["2 ms euler (default)"]["exact"]
     if args.json:
