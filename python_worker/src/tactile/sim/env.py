@@ -489,13 +489,13 @@ class TactileBatchEnv:
             raise ValueError(f"actions must have shape ({n}, {C.NUM_ACTIONS}), got {tuple(a.shape)}")
         if not bool(ns(a).isfinite(a).all()):
             raise ValueError("actions contain NaN or inf")
-        draw = dr.normal(cfg.action_noise_std, tuple(a.shape)) if cfg.action_noise else None
-        integrated = cfg.action_noise_mode == "integrated"
         noise = None
-        if draw is not None and integrated:
-            a = a + self.action_offset + draw
-        elif draw is not None:
-            noise = self.action_offset + draw
+        if cfg.action_noise:
+            draw = dr.normal(cfg.action_noise_std, tuple(a.shape))
+            if cfg.action_noise_mode == "integrated":
+                a = a + self.action_offset + draw
+            else:
+                noise = self.action_offset + draw
         a = a.clip(-1.0, 1.0)
         if cfg.action_ema < 1.0:
             a = cfg.action_ema * a + (1.0 - cfg.action_ema) * self.smoothed_action

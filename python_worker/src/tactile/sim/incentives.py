@@ -37,6 +37,7 @@ from typing import Any
 import numpy as np
 
 from tactile.shared.settings import resolve
+from tactile.sim import constants as C
 from tactile.sim import task as T
 from tactile.sim.env import make_batch_env
 
@@ -102,7 +103,7 @@ def _rewards(
     timed_out: np.ndarray,
 ) -> np.ndarray:
     """The env's reward for a sequence of steps (``reward_terms`` over a batch of steps)."""
-    actions = np.full((len(pos), 20), action)
+    actions = np.full((len(pos), C.NUM_ACTIONS), action)
     terms = T.reward_terms(cfg, pos, rot, prev_pos, prev_rot, actions, reached, dropped, timed_out)
     return np.asarray(T.total_reward(terms), dtype=np.float64)
 
