@@ -399,3 +399,106 @@ fn report_of_a_running_sweep_says_how_far_it_is_and_watch_follows_it_to_the_end(
     assert!(html.contains("3 of 3 runs done") && !html.contains("http-equiv=\"refresh\""), "the last report is complete and does not reload");
     assert!(String::from_utf8_lossy(&watch.stderr).contains("3 of 3 runs done"), "{}", text(&watch));
 }
+
+/// A sweep with B1, B2 and three regimes, four seeds, run by the fake worker; every run's curve
+/// rises to B1's level `10 + n_s` (a seed effect both configurations share) or B2's `10 + n_s +
+/// gains[regime] + e`, so the report has a planted gain per regime to find.
+fn regime_store(dir: &Path, name: &str, gains: [f64; 3]) -> PathBuf {
+    let plan = format!(
+        "[sweep]\nname = \"{name}\"\nresults_dir = \"{}\"\njobs = 2\nmax_attempts = 1\nseeds = [0, 1, 2, 3]\n\n[budget]\nepochs = 2\nnum_envs = 2\ncheckpoint_every = 1\n\n[[object]]\nname = \"tennis\"\n\n[[design]]\nkind = \"baselines\"\n\n[[regime]]\nlabel = \"clear\"\n\n[[regime]]\nlabel = \"noisy\"\ntask = {{ object_pos_noise_std = 0.01 }}\n\n[[regime]]\nlabel = \"blind\"\ntask = {{ obs_space = \"blind\" }}\n",
+        dir.join("results").display()
+    );
+    let path = dir.join(format!("{name}.toml"));
+    std::fs::write(&path, plan).expect("plan");
+    let out = tactile_with_fake_worker("").env("EPOCH_S", "0.0").arg("run").arg(&path).output().expect("run");
+    assert!(out.status.success(), "{}", text(&out));
+    let store = dir.join("results").join(name);
+    let seed_effect = [0.8, -0.6, 0.3, -0.5];
+    let extra = [0.1, -0.1, 0.05, -0.05];
+    for run in run_dirs(&store) {
+        let spec: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(run.join("spec.json")).expect("spec")).expect("json");
+        let regime = ["clear", "noisy", "blind"].iter().position(|g| spec["regime"] == *g).expect("every run has its regime");
+        let seed = spec["seed"].as_u64().expect("seed") as usize;
+        let touch = !spec["config"]["regions"].as_array().expect("regions").is_empty();
+        let level = 10.0 + seed_effect[seed] + if touch { gains[regime] + extra[(seed + regime) % 4] } else { 0.0 };
+        let lines: String = (1..=120).map(|e| format!("{{\"epoch\":{e},\"env_steps\":{},\"consecutive_successes\":{},\"episode_return\":0.0}}\n", e * 32, level * (1.0 - (-(e as f64) / 10.0).exp()))).collect();
+        std::fs::write(run.join("metrics.jsonl"), lines).expect("metrics");
+    }
+    store
+}
+
+#[test]
+fn a_regime_sweep_answers_whether_the_touch_gain_grows_as_vision_degrades() {
+    let dir = tempfile::tempdir().expect("tmp");
+    let store = regime_store(dir.path(), "regimes", [0.0, 1.0, 2.0]);
+    let out = tactile().args(["report", "--no-mujoco", "--bootstrap", "200"]).arg(&store).output().expect("report");
+    assert!(out.status.success(), "{}", text(&out));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("touch across regimes") && err.contains("the gain grows along the regimes"), "{err}");
+    let rep = store.join("report");
+    let json: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(rep.join("report.json")).expect("json")).expect("parses");
+    let names: Vec<&str> = json["experiments"].as_array().expect("experiments").iter().map(|e| e["name"].as_str().expect("name")).collect();
+    assert_eq!(names, ["regimes/clear", "regimes/noisy", "regimes/blind"], "one experiment per regime, in plan order");
+    let t = &json["regimes"][0];
+    assert_eq!(t["label"], "B2");
+    let rows = t["rows"].as_array().expect("rows");
+    assert_eq!(rows.len(), 3);
+    // Paired by seed the shared seed effect cancels: each gain is the planted one plus the mean of
+    // four of `extra`, which is 0.
+    for (row, want) in rows.iter().zip([0.0, 1.0, 2.0]) {
+        let gain = row["paired"]["mean"].as_f64().expect("gain");
+        assert!((gain - want).abs() < 0.02, "{row}");
+        assert_eq!(row["paired_seeds"].as_array().expect("seeds").len(), 4);
+        let (plo, phi) = (row["paired"]["ci"][0].as_f64().unwrap(), row["paired"]["ci"][1].as_f64().unwrap());
+        let (wlo, whi) = (row["welch"][1][0].as_f64().unwrap(), row["welch"][1][1].as_f64().unwrap());
+        assert!(phi - plo < (whi - wlo) / 3.0, "pairing removes the seed effect: {row}");
+    }
+    let slope = t["trend"]["slope"].as_f64().expect("slope");
+    assert!((slope - 1.0).abs() < 0.02, "{t}");
+    assert!(t["trend"]["ci"][0].as_f64().unwrap() > 0.5 && t["trend"]["test"]["p_value"].as_f64().unwrap() < 0.01, "{t}");
+    for f in ["touch_regimes.csv", "touch_regimes.md", "touch_trend.csv", "regimes_regimes_tennis_B2.svg"] {
+        assert!(rep.join(f).exists(), "{f} missing: {:?}", std::fs::read_dir(&rep).unwrap().flatten().map(|e| e.file_name()).collect::<Vec<_>>());
+    }
+    let csv = std::fs::read_to_string(rep.join("touch_regimes.csv")).expect("csv");
+    assert_eq!(csv.lines().count(), 1 + 3, "{csv}");
+    assert!(csv.lines().nth(3).unwrap().starts_with("regimes,tennis,B2,blind,"), "{csv}");
+    let html = std::fs::read_to_string(rep.join("index.html")).expect("html");
+    assert!(html.contains("Touch across regimes (regimes, B2)"), "the answer leads with the comparison across regimes");
+
+    // No planted interaction: the same gain everywhere is not a trend.
+    let flat = regime_store(dir.path(), "flat", [1.0, 1.0, 1.0]);
+    let out = tactile().args(["report", "--no-mujoco", "--bootstrap", "200"]).arg(&flat).output().expect("report");
+    assert!(out.status.success(), "{}", text(&out));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("not told apart from none"), "{}", text(&out));
+
+    // The pilot's noise sizes a plan: B2 - B1 with one seed (the study's design) against four.
+    let study = dir.path().join("one-seed.toml");
+    std::fs::write(&study, "[sweep]\nname = \"one\"\nseeds = [0]\n\n[budget]\nepochs = 2\n\n[[object]]\nname = \"tennis\"\n\n[[design]]\nkind = \"baselines\"\n\n[[design]]\nkind = \"subsets\"\nk = 5\ncount = 24\n").expect("plan");
+    let out = tactile().args(["plan", "check", "--json", "--effect", "0.5", "--pilot"]).arg(&store).arg(&study).output().expect("check");
+    assert!(out.status.success(), "{}", text(&out));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("json");
+    let p = &v["power"];
+    // The pooled seed sd, by hand: B1 cells have sd(seed_effect); B2 cells sd(seed_effect + extra
+    // in the regime's order); pooled over the six cells of 4 seeds.
+    let sd = |v: &[f64]| {
+        let m = v.iter().sum::<f64>() / v.len() as f64;
+        (v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (v.len() - 1) as f64).sqrt()
+    };
+    let s = [0.8, -0.6, 0.3, -0.5];
+    let e = [0.1, -0.1, 0.05, -0.05];
+    let mut ss = 3.0 * 3.0 * sd(&s).powi(2);
+    for g in 0..3 {
+        let v: Vec<f64> = (0..4).map(|k| s[k] + e[(k + g) % 4]).collect();
+        ss += 3.0 * sd(&v).powi(2);
+    }
+    let sigma = (ss / 18.0).sqrt();
+    let got = p["pilot"]["sigma"].as_f64().expect("sigma");
+    assert!((got - sigma).abs() < 1e-3, "sigma {got} against {sigma} by hand: {p}");
+    let one = p["two_configs"]["unpaired"].as_f64().expect("mde");
+    assert!((one - (1.959_964 + 0.841_621) * sigma * 2f64.sqrt()).abs() < 1e-2, "{p}");
+    assert!(p["two_configs"]["paired"].as_f64().unwrap() < one / 3.0, "paired differences cancel the seed effect");
+    assert!(p["needs"]["seeds_unpaired"].as_u64().unwrap() > p["needs"]["seeds_paired"].as_u64().unwrap());
+    assert_eq!(p["regions"]["estimable"], 19);
+    let text_out = tactile().args(["plan", "check", "--pilot"]).arg(dir.path().join("nowhere")).arg(&study).output().expect("check");
+    assert_eq!(text_out.status.code(), Some(2), "a missing pilot store is bad input: {}", text(&text_out));
+}

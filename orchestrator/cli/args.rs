@@ -95,6 +95,13 @@ pub enum PlanCommand {
         /// Scale the budget down (as `tactile run --num-envs`).
         #[arg(long)]
         num_envs: Option<u64>,
+        /// A finished pilot store (`results/<sweep>`): from its seed-to-seed variation, the smallest
+        /// B2 - B1 difference and region effect this plan detects (80 % power, two-sided 5 %)
+        #[arg(long, value_name = "STORE")]
+        pilot: Option<PathBuf>,
+        /// With `--pilot`: a difference on the score to size the seeds for
+        #[arg(long, requires = "pilot", value_name = "SCORE")]
+        effect: Option<f64>,
     },
     /// Print the plan reference (every field, its type, default and meaning) as Markdown.
     Reference,

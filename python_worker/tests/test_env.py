@@ -59,6 +59,23 @@ def test_observation_layout_and_tactile_slots(regions, slots, dim):
         np.testing.assert_array_equal(f["active"], np.isin(core.region_names(), active))
 
 
+def test_blind_observation_holds_no_object_pose():
+    """``obs_space = "blind"``: the study's fingertips, target position and last action, and nothing
+    that moves with the object: moving the ball leaves the observation as it is."""
+    study = make_batch_env(TENNIS, ["fingertips"], 5, 1, 0, QUIET)
+    blind = make_batch_env(TENNIS, ["fingertips"], 5, 1, 0, {**QUIET, "obs_space": "blind"})
+    s, b = study.reset(), blind.reset()
+    assert blind.obs_dim == 38 + 30 and b.shape == (1, 68)
+    np.testing.assert_array_equal(b[:, :15], s[:, :15])  # fingertips
+    np.testing.assert_array_equal(b[:, 15:18], s[:, 22:25])  # target position
+    np.testing.assert_array_equal(b[:, 18:38], s[:, 32:52])  # last action
+    q = blind.obj_qadr
+    before = blind._observe(slice(None)).copy()
+    blind._qpos[0, q : q + 3] += 0.01
+    blind._qpos[0, q + 3 : q + 7] = [0.0, 1.0, 0.0, 0.0]
+    np.testing.assert_array_equal(blind._observe(slice(None))[:, :38], before[:, :38])
+
+
 def test_reset_pose_is_open_and_object_above_palm():
     env = make_batch_env(TENNIS, [], 0, 3, 1, {})
     for i in range(3):

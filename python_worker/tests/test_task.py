@@ -124,5 +124,7 @@ def test_observation_sizes(slots, dim):
     assert T.obs_dim("study", slots) == dim
     assert T.obs_dim("study_joints", slots) == dim + 48
     assert T.obs_dim("openai", slots) == dim - 10
+    assert T.obs_dim("blind", slots) == dim - 14
+    assert not {"object_pos", "object_quat", "relative_quat", "object_minus_target"} & {n for n, _ in T.base_layout("blind")}
     names = [n for n, _ in T.obs_layout("study", slots)]
     assert names[:7] == ["fingertip_pos", "object_pos", "object_quat", "target_pos", "object_minus_target", "relative_quat", "last_action"]

@@ -540,7 +540,7 @@ mod tests {
     }
 
     fn experiment(sweep: &str, object: &str, runs: Vec<crate::sweep::RunData>) -> crate::sweep::Experiment {
-        crate::sweep::Experiment { name: format!("{sweep}/{object}"), sweep: sweep.into(), object: object.into(), runs, touch: None }
+        crate::sweep::Experiment { name: format!("{sweep}/{object}"), sweep: sweep.into(), object: object.into(), runs, touch: None, regime: None }
     }
 
     /// B1, B2 (a baseline), the four latitude rows, and 24 subsets configurations whose level

@@ -4,7 +4,9 @@
 //!
 //! Dependencies run one way: `curve` and `stats` (numbers) → `importance` (estimators) →
 //! `sweep` and `scores_csv` (inputs) → `report` (assembly) → `headline`, `page` (the HTML page)
-//! and `plots` (SVG figures, rendered to PNG by resvg).
+//! and `plots` (SVG figures, rendered to PNG by resvg); `regimes` (touch across observation
+//! regimes) reads the report's per-experiment summaries, and `power` (detectable effects from a
+//! pilot store) scores a pilot through `report`.
 #![deny(missing_docs)]
 #![cfg_attr(test, allow(clippy::unwrap_used))]
 
@@ -14,6 +16,7 @@ pub mod curve;
 pub mod importance;
 pub mod inference;
 pub mod model;
+pub mod power;
 pub mod simulate;
 pub mod stats;
 
@@ -22,6 +25,7 @@ pub use importance::{importance, study_estimator, ImportanceOptions, Observation
 pub mod headline;
 pub mod page;
 pub mod plots;
+pub mod regimes;
 pub mod report;
 pub mod scores_csv;
 pub mod sweep;

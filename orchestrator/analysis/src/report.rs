@@ -128,6 +128,19 @@ pub struct ConfigSummary {
     /// The probability that a run of this configuration scores above a run of B1 (rliable's
     /// probability of improvement), with a stratified bootstrap interval over seeds.
     pub improvement_over_b1: Option<Improvement>,
+    /// Every finished run's score, by seed (what `score` and its interval are computed from).
+    pub seed_scores: Vec<SeedScore>,
+}
+
+/// One run's score.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct SeedScore {
+    /// Seed.
+    pub seed: u64,
+    /// Score.
+    pub score: f64,
+    /// Run id.
+    pub run_id: String,
 }
 
 /// A run whose curve is shorter than the smoothing window or than its planned epochs.
@@ -167,6 +180,8 @@ pub struct ExperimentReport {
     pub sweep: String,
     /// Object.
     pub object: String,
+    /// The plan's `[[regime]]` of these runs (`None` in plans without regimes).
+    pub regime: Option<String>,
     /// What the regions felt (`task.touch`).
     pub touch: Option<String>,
     /// Runs in the plan.
@@ -224,6 +239,9 @@ pub struct Report {
     pub interactions: Vec<SweepInteraction>,
     /// The answer of each experiment, as the top of the page gives it.
     pub headlines: Vec<crate::headline::Headline>,
+    /// Per sweep with `[[regime]]` tables: each configuration's gain over B1 in every regime and
+    /// whether it changes along them ([`crate::regimes`]).
+    pub regimes: Vec<crate::regimes::TouchAcrossRegimes>,
 }
 
 /// The object x region interaction test of one sweep, or why there is none.
@@ -243,6 +261,7 @@ type Band = (Vec<f64>, Vec<f64>);
 /// A finished run with its score: configuration, seed, score and smoothed curve (none when
 /// its score is the worker's, for want of a readable `metrics.jsonl`).
 struct Scored {
+    run_id: String,
     config: TactileConfig,
     seed: u64,
     score: f64,
@@ -302,12 +321,12 @@ impl Runs {
                     if !flags.is_empty() {
                         short.push(ShortCurve { run_id: r.run_id.clone(), label: r.label.clone(), seed: r.seed, flags });
                     }
-                    used.push(Scored { config: r.config, seed: r.seed, score, smoothed: Some(smoothed), raw: Some(c.clone()), role: r.role });
+                    used.push(Scored { run_id: r.run_id.clone(), config: r.config, seed: r.seed, score, smoothed: Some(smoothed), raw: Some(c.clone()), role: r.role });
                 }
                 None => match r.result_score {
                     Some(score) if r.result_score_kind.is_some() && curve::worker_score_stands_in(r.result_score_kind.as_deref(), opts.score, opts.window) => {
                         fallback.push(format!("{} seed {} ({})", r.label, r.seed, r.problem.clone().unwrap_or_default()));
-                        used.push(Scored { config: r.config, seed: r.seed, score, smoothed: None, raw: None, role: r.role });
+                        used.push(Scored { run_id: r.run_id.clone(), config: r.config, seed: r.seed, score, smoothed: None, raw: None, role: r.role });
                     }
                     _ => missing.push(missing_run(r, r.problem.clone().unwrap_or_else(|| "no metrics.jsonl".into()))),
                 },
@@ -444,6 +463,7 @@ fn config_summaries(runs: &Runs, baseline: &Baseline, opts: &ReportOptions) -> V
             speedup: speed.as_ref().and_then(|s| s.speedup),
             speed,
             improvement_over_b1,
+            seed_scores: runs.used.iter().filter(|u| u.config == *c).map(|u| SeedScore { seed: u.seed, score: u.score, run_id: u.run_id.clone() }).collect(),
         });
     }
     configs
@@ -527,6 +547,7 @@ fn analyze_experiment(e: &Experiment, opts: &ReportOptions) -> (ExperimentReport
         name: e.name.clone(),
         sweep: e.sweep.clone(),
         object: e.object.clone(),
+        regime: e.regime.clone(),
         touch: e.touch.clone(),
         runs_planned: e.runs.len(),
         runs_used: runs.used.len(),
@@ -578,6 +599,7 @@ pub fn analyze(experiments: &[Experiment], opts: &ReportOptions) -> Result<Repor
         partial: reports.iter().any(|r| !r.missing.is_empty()),
         interactions: interactions(&reports, &obs, opts),
         headlines: reports.iter().map(|e| crate::headline::of(e, opts.importance.top_k, opts.score.as_str())).collect(),
+        regimes: crate::regimes::across(&reports, opts.importance.bootstrap, opts.importance.seed),
         experiments: reports,
     })
 }
@@ -585,16 +607,21 @@ pub fn analyze(experiments: &[Experiment], opts: &ReportOptions) -> Result<Repor
 /// The object x region interaction of every sweep with two or more objects, on the runs of
 /// their importance designs.
 fn interactions(reports: &[ExperimentReport], obs: &[Vec<Observation>], opts: &ReportOptions) -> Vec<SweepInteraction> {
-    let mut sweeps: Vec<&str> = reports.iter().map(|r| r.sweep.as_str()).collect();
-    sweeps.dedup();
-    sweeps
-        .into_iter()
-        .filter_map(|sweep| {
-            let per: Vec<(String, Vec<Observation>)> = reports.iter().zip(obs).filter(|(r, o)| r.sweep == sweep && !o.is_empty()).map(|(r, o)| (r.object.clone(), o.clone())).collect();
-            let objects = reports.iter().filter(|r| r.sweep == sweep).count();
+    let mut keys: Vec<(&str, Option<&str>)> = Vec::new();
+    for r in reports {
+        if !keys.contains(&(r.sweep.as_str(), r.regime.as_deref())) {
+            keys.push((r.sweep.as_str(), r.regime.as_deref()));
+        }
+    }
+    keys.into_iter()
+        .filter_map(|(sweep, regime)| {
+            let here = |r: &ExperimentReport| r.sweep == sweep && r.regime.as_deref() == regime;
+            let per: Vec<(String, Vec<Observation>)> = reports.iter().zip(obs).filter(|(r, o)| here(r) && !o.is_empty()).map(|(r, o)| (r.object.clone(), o.clone())).collect();
+            let objects = reports.iter().filter(|r| here(r)).count();
+            let name = regime.map_or_else(|| sweep.to_string(), |g| format!("{sweep}/{g}"));
             (objects >= 2).then(|| match claims::interaction(&per, opts.importance.bootstrap, opts.importance.seed) {
-                Ok(t) => SweepInteraction { sweep: sweep.to_string(), test: Some(t), problem: None },
-                Err(e) => SweepInteraction { sweep: sweep.to_string(), test: None, problem: Some(e) },
+                Ok(t) => SweepInteraction { sweep: name.clone(), test: Some(t), problem: None },
+                Err(e) => SweepInteraction { sweep: name.clone(), test: None, problem: Some(e) },
             })
         })
         .collect()
@@ -730,7 +757,7 @@ pub struct ExtraImage {
 }
 
 /// File-name prefixes of what a report writes (and [`clean`] removes).
-pub const OUTPUT_PREFIXES: [&str; 10] = ["table1.", "table2.", "table2_additive.", "best_configs.", "heatmap_", "curves_", "ranking_", "hand_", "forces_", "report.json"];
+pub const OUTPUT_PREFIXES: [&str; 13] = ["table1.", "table2.", "table2_additive.", "best_configs.", "heatmap_", "curves_", "ranking_", "hand_", "forces_", "report.json", "touch_regimes.", "touch_trend.", "regimes_"];
 
 /// Remove the files an earlier report wrote into `dir` (only those, by name), so that a report
 /// never shows a stale table or figure. `index.html` is replaced by [`write`].
@@ -813,6 +840,18 @@ pub fn write(dir: &Path, report: &Report, extra: &[ExtraImage], notes: &[String]
         out.html.push_str("<p class=\"note\">Table II: no experiment has an importance design (`subsets`, `fixed-plus` or `adaptive`), so there is no column to show.</p>\n");
     }
     out.table("best_configs", &report.table_best)?;
+    let mut regime_lead = String::new();
+    if !report.regimes.is_empty() {
+        out.html.push_str("<h3 id=\"regimes\">Touch across regimes</h3>\n");
+        out.table("touch_regimes", &crate::regimes::table(&report.regimes))?;
+        out.table("touch_trend", &crate::regimes::trend_table(&report.regimes))?;
+        for t in &report.regimes {
+            let svg = plots::ranking(&crate::regimes::forest(t, &report.options.score.meaning(report.options.window)));
+            let name = format!("regimes_{}", slug(&format!("{}_{}_{}", t.sweep, t.object, t.label)));
+            let html = out.figure(&name, &svg, &format!("{} - B1 in every regime, paired by seed", t.label))?;
+            let _ = writeln!(regime_lead, "<p><b>Touch across regimes ({}, {})</b> {}</p>{html}", esc(&t.sweep), esc(&t.label), esc(&t.sentence));
+        }
+    }
     for e in &report.experiments {
         write_experiment(&mut out, e, extra)?;
     }
@@ -820,7 +859,8 @@ pub fn write(dir: &Path, report: &Report, extra: &[ExtraImage], notes: &[String]
     let json = serde_json::to_string_pretty(report).map_err(|e| e.to_string())?;
     out.put("report.json", json.as_bytes())?;
     let lead = std::mem::take(&mut out.lead);
-    let (mut answer, _) = page::headline_section(report, &|e| lead.iter().find(|(n, _)| *n == e.name).map(|(_, h)| h.clone()));
+    let (headlines, _) = page::headline_section(report, &|e| lead.iter().find(|(n, _)| *n == e.name).map(|(_, h)| h.clone()));
+    let mut answer = regime_lead + &headlines;
     for i in &report.interactions {
         let _ = writeln!(answer, "<p><b>Does importance depend on the object? ({})</b> {}</p>", esc(&i.sweep), esc(&interaction_sentence(i)));
     }

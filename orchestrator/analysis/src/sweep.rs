@@ -137,6 +137,41 @@ pub struct Experiment {
     /// What the regions felt (`task.touch` of the runs' specs: `skin`, `object`, ...), when a
     /// run's spec says.
     pub touch: Option<String>,
+    /// The plan's `[[regime]]` these runs ran under (`None` in plans without regimes).
+    pub regime: Option<String>,
+}
+
+/// The regime of each run (its `spec.json`'s `regime`; `None` without one or without a readable
+/// spec), and the plan's regime labels in plan order (those of the latest plan copy, then any
+/// other a run names, sorted).
+fn run_regimes(paths: &StorePaths, rows: &[tactile_store::RunRow]) -> (Vec<Option<String>>, Vec<Option<String>>) {
+    let of = |r: &tactile_store::RunRow| -> Option<String> {
+        let text = std::fs::read_to_string(paths.run(&r.run_id).spec()).ok()?;
+        tactile_core::RunSpec::from_json(&text).ok()?.regime
+    };
+    let per_run: Vec<Option<String>> = rows.iter().map(of).collect();
+    let mut order: Vec<Option<String>> = paths
+        .plan_copies()
+        .into_iter()
+        .max_by_key(|(rev, _)| *rev)
+        .and_then(|(_, latest)| std::fs::read_to_string(latest).ok())
+        .map(|text| regime_labels(&text).into_iter().map(Some).collect())
+        .unwrap_or_default();
+    let mut others: Vec<Option<String>> = per_run.iter().filter(|g| !order.contains(g)).cloned().collect();
+    others.sort();
+    others.dedup();
+    order.extend(others);
+    order.retain(|g| per_run.contains(g));
+    if order.is_empty() {
+        order.push(None);
+    }
+    (per_run, order)
+}
+
+/// The `[[regime]]` labels of a plan's text, in order.
+pub fn regime_labels(text: &str) -> Vec<String> {
+    let Ok(table) = toml::from_str::<toml::Table>(text) else { return Vec::new() };
+    table.get("regime").and_then(|r| r.as_array()).into_iter().flatten().filter_map(|r| r.get("label")?.as_str().map(str::to_string)).collect()
 }
 
 /// `task.touch` of the first run whose `spec.json` reads (every run of a sweep shares it).
@@ -190,10 +225,11 @@ pub fn load_store(dir: &Path) -> Result<Vec<Experiment>, String> {
     objects.dedup();
     let touch = sweep_touch(&paths, &rows);
     let roles = Roles::of(&paths);
+    let (run_regime, regimes) = run_regimes(&paths, &rows);
     let mut out = Vec::new();
-    for object in &objects {
+    for (object, regime) in objects.iter().flat_map(|o| regimes.iter().map(move |g| (o, g))) {
         let mut runs = Vec::new();
-        for r in rows.iter().filter(|r| &r.object == object) {
+        for r in rows.iter().zip(&run_regime).filter(|(r, g)| &r.object == object && *g == regime).map(|(r, _)| r) {
             let config = TactileConfig::parse_id(&r.config_id)
                 .or_else(|| TactileConfig::from_names(r.regions.iter().map(String::as_str)).ok())
                 .ok_or_else(|| format!("{}: run {} has an unknown configuration `{}`", dir.display(), r.run_id, r.config_id))?;
@@ -230,8 +266,14 @@ pub fn load_store(dir: &Path) -> Result<Vec<Experiment>, String> {
                 role: roles.as_ref().map_or_else(|| role_by_label(config, &r.label), |x| x.role(config)),
             });
         }
-        let name = if objects.len() > 1 { format!("{sweep}/{object}") } else { sweep.clone() };
-        out.push(Experiment { name, sweep: sweep.clone(), object: object.clone(), runs, touch: touch.clone() });
+        if runs.is_empty() {
+            continue;
+        }
+        let mut name = if objects.len() > 1 { format!("{sweep}/{object}") } else { sweep.clone() };
+        if let Some(g) = regime {
+            name = format!("{name}/{g}");
+        }
+        out.push(Experiment { name, sweep: sweep.clone(), object: object.clone(), runs, touch: touch.clone(), regime: regime.clone() });
     }
     Ok(out)
 }
@@ -277,5 +319,13 @@ mod tests {
         assert_eq!(role_by_label(b2, "B2"), Role::Baseline, "without a plan, by label");
         assert_eq!(role_by_label(palm, "palm"), Role::Latitude);
         assert_eq!(role_by_label(TactileConfig::from_names(["THpalm"]).unwrap(), "THpalm"), Role::Unknown);
+    }
+
+    #[test]
+    fn regime_labels_keep_plan_order() {
+        let plan = "[sweep]\nname = \"s\"\n[[regime]]\nlabel = \"study\"\n[[regime]]\nlabel = \"blind\"\ntask = { obs_space = \"blind\" }\n[[regime]]\nlabel = \"noisy\"\n";
+        assert_eq!(regime_labels(plan), ["study", "blind", "noisy"]);
+        assert!(regime_labels("[sweep]\nname = \"s\"\n").is_empty());
+        assert!(regime_labels("not toml [").is_empty());
     }
 }

@@ -20,7 +20,7 @@ pub fn run(cli: Cli) -> Result<ExitCode> {
     match cli.command {
         Command::Run(args) => run::run(&args),
         Command::Status(args) => status::status(&args),
-        Command::Plan(PlanCommand::Check { plan, json, epochs, num_envs }) => plan::check(&plan, json, epochs, num_envs),
+        Command::Plan(PlanCommand::Check { plan, json, epochs, num_envs, pilot, effect }) => plan::check(&plan, json, epochs, num_envs, pilot.as_deref(), effect),
         Command::Plan(PlanCommand::Reference) => {
             print!("{}", tactile_core::plan::reference_markdown());
             Ok(ExitCode::SUCCESS)

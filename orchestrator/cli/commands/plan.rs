@@ -7,8 +7,12 @@ use std::path::Path;
 use std::process::ExitCode;
 use tactile_core::design::Coverage;
 
-pub fn check(path: &Path, as_json: bool, epochs: Option<u64>, num_envs: Option<u64>) -> Result<ExitCode> {
+pub fn check(path: &Path, as_json: bool, epochs: Option<u64>, num_envs: Option<u64>, pilot: Option<&Path>, effect: Option<f64>) -> Result<ExitCode> {
     let plan = load_plan(path, epochs, num_envs)?;
+    let power = match pilot {
+        Some(store) => Some(power_of(&plan, store, effect)?),
+        None => None,
+    };
     let runs = plan.expand();
     let per_run = plan.budget.total_steps();
     let total = per_run * runs.len() as u64;
@@ -22,7 +26,8 @@ pub fn check(path: &Path, as_json: bool, epochs: Option<u64>, num_envs: Option<u
             "plan": path,
             "sweep": plan.sweep.name,
             "store": plan.store_dir(),
-            "counts": {"configs": plan.configs.len(), "objects": plan.objects.len(), "seeds": plan.seeds.len(), "runs": runs.len()},
+            "counts": {"configs": plan.configs.len(), "objects": plan.objects.len(), "regimes": plan.regimes.len().max(1), "seeds": plan.seeds.len(), "runs": runs.len()},
+            "regimes": plan.regimes.iter().map(|r| json!({"label": r.label, "task": r.task})).collect::<Vec<_>>(),
             "tactile_slots": plan.tactile_slots,
             "budget": plan.budget,
             "env_steps_per_run": per_run,
@@ -36,9 +41,10 @@ pub fn check(path: &Path, as_json: bool, epochs: Option<u64>, num_envs: Option<u
                 })).collect::<Vec<_>>(),
                 "pairs": coverage.pair,
             },
+            "power": power.as_ref().map(|p| &p.json),
             "runs": runs.iter().map(|r| json!({
                 "run_id": r.run_id, "config_id": r.config.id, "label": r.config.label,
-                "regions": r.config.regions, "object": r.object.name, "seed": r.seed,
+                "regions": r.config.regions, "object": r.object.name, "seed": r.seed, "regime": r.regime,
             })).collect::<Vec<_>>(),
         });
         println!("{}", serde_json::to_string_pretty(&out)?);
@@ -46,14 +52,19 @@ pub fn check(path: &Path, as_json: bool, epochs: Option<u64>, num_envs: Option<u
     }
     let b = &plan.budget;
     println!("plan {}: sweep `{}` stored in {}", path.display(), plan.sweep.name, plan.store_dir().display());
+    let regimes = if plan.regimes.is_empty() { String::new() } else { format!(" x {} regime(s)", plan.regimes.len()) };
     println!(
-        "  {} configuration(s) x {} object(s) x {} seed(s) = {} runs; {} tactile slots",
+        "  {} configuration(s) x {} object(s){regimes} x {} seed(s) = {} runs; {} tactile slots",
         plan.configs.len(),
         plan.objects.len(),
         plan.seeds.len(),
         runs.len(),
         plan.tactile_slots
     );
+    for r in &plan.regimes {
+        let set: Vec<String> = r.task.iter().map(|(k, v)| format!("{k} = {v}")).collect();
+        println!("    regime {:<12} {}", r.label, if set.is_empty() { "the plan's [task] as it is".to_string() } else { set.join(", ") });
+    }
     if let Some(a) = &plan.adaptive {
         let most = (a.budget - a.initial.min(a.budget)) * plan.seeds.len();
         println!(
@@ -73,6 +84,13 @@ pub fn check(path: &Path, as_json: bool, epochs: Option<u64>, num_envs: Option<u
         "  estimate: {core_hours:.2} core-hours ({:.1} per run) at {rate:.0} env steps/s per core (training with this network on a busy core; a quiet core is about twice as fast; docs/training.md)",
         core_hours / runs.len().max(1) as f64
     );
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let rounds = runs.len().div_ceil(cores);
+    println!(
+        "  on this machine's {cores} core(s), one run per core: {rounds} round(s) of {:.1} h, about {:.1} h wall at that rate",
+        per_run as f64 / rate / 3600.0,
+        rounds as f64 * per_run as f64 / rate / 3600.0
+    );
     if plan.uses_cuda() {
         println!("  {}", gpu_estimate(total, runs.len()));
     }
@@ -85,9 +103,15 @@ pub fn check(path: &Path, as_json: bool, epochs: Option<u64>, num_envs: Option<u
     for line in coverage.summary().lines() {
         println!("    {line}");
     }
+    if let Some(p) = &power {
+        for line in &p.lines {
+            println!("  {line}");
+        }
+    }
     println!("  runs, in queue order:");
     for (i, r) in runs.iter().enumerate() {
-        println!("  {:>4}  {:<28} {:<10} seed {:<3} {}", i + 1, r.config.label, r.object.name, r.seed, r.run_id);
+        let regime = r.regime.as_deref().map_or_else(String::new, |g| format!("{g:<10} "));
+        println!("  {:>4}  {:<28} {:<10} {regime}seed {:<3} {}", i + 1, r.config.label, r.object.name, r.seed, r.run_id);
     }
     Ok(ExitCode::SUCCESS)
 }
@@ -126,4 +150,71 @@ pub fn thousands(n: u64) -> String {
         out.push(c);
     }
     out
+}
+
+/// What `--pilot` adds: lines for the console and the JSON.
+struct PowerOut {
+    lines: Vec<String>,
+    json: serde_json::Value,
+}
+
+/// The detectable effects of `plan` at the noise of the pilot store `store`.
+fn power_of(plan: &tactile_core::Plan, store: &Path, effect: Option<f64>) -> Result<PowerOut> {
+    use tactile_analysis::power;
+    let bad = crate::failure::bad_input;
+    let experiments = tactile_analysis::sweep::load(store).map_err(bad)?;
+    let opts = tactile_analysis::ReportOptions { importance: tactile_analysis::ImportanceOptions { bootstrap: 0, ..Default::default() }, ..Default::default() };
+    let p = power::pilot(&experiments, &store.display().to_string(), &opts).map_err(bad)?;
+    let n = plan.seeds.len();
+    let (unpaired, paired) = power::two_configs(&p, n);
+    let configs: Vec<tactile_core::TactileConfig> = plan.configs.iter().map(|c| c.config).collect();
+    let regions = power::regions(&p, &configs, n);
+    let share = |v: f64| if p.mean_score > 0.0 { format!(" ({:.0} % of the pilot's mean score {:.2})", 100.0 * v / p.mean_score, p.mean_score) } else { String::new() };
+    let mut lines = vec![
+        format!(
+            "power, from the pilot {} ({} runs): seed-to-seed sd of the score {:.3} (pooled over {} cells with two or more seeds, {} df; cells {:.3} to {:.3}){}",
+            p.source, p.runs, p.sigma, p.cells, p.df, p.cell_sd_range.0, p.cell_sd_range.1,
+            p.sigma_paired.map_or_else(String::new, |(s, df)| format!("; sd of differences to B1 paired by seed {s:.3} ({df} df)"))
+        ),
+        format!(
+            "  with {n} seed(s) per configuration, the smallest difference of two configurations (B2 - B1) found with 80 % power at a two-sided 5 % level: {unpaired:.3}{} unpaired{}",
+            share(unpaired),
+            paired.map_or_else(String::new, |d| format!(", {d:.3}{} paired by seed", share(d)))
+        ),
+    ];
+    if n == 1 {
+        lines.push("  (one seed per configuration: the plan has no seed-to-seed variance of its own, so these take the pilot's as known; its own runs could not test anything)".into());
+    }
+    match regions.effect {
+        Some((lo, med, hi)) => lines.push(format!(
+            "  region effects (additive model on the plan's {} configurations with touch x {n} seed(s), {} of 19 regions estimable, {} residual df): smallest detectable effect {med:.3}{} for the median region ({lo:.3} to {hi:.3}); difference of two regions' effects {:.3} (median pair); the study's estimator (a region's mean score) tells two regions apart from {:.3} (median pair), if the additive model holds exactly",
+            configs.iter().filter(|c| !c.is_empty()).count(),
+            regions.estimable,
+            regions.df,
+            share(med),
+            regions.pair_difference.unwrap_or(f64::NAN),
+            regions.study_pair_difference.unwrap_or(f64::NAN)
+        )),
+        None => lines.push(format!(
+            "  region effects: the plan's configurations with touch identify no region's effect ({} estimable){}",
+            regions.estimable,
+            regions.study_pair_difference.map_or_else(String::new, |d| format!("; the study's estimator tells two regions apart from {d:.3} (median pair)"))
+        )),
+    }
+    let mut needs = serde_json::Value::Null;
+    if let Some(e) = effect {
+        let (u, d) = power::seeds_for(&p, e, 1000);
+        let r = power::seeds_for_regions(&p, &configs, e, 1000);
+        let say = |v: Option<usize>| v.map_or_else(|| "more than 1000".to_string(), |n| n.to_string());
+        lines.push(format!(
+            "  a difference of {e} between two configurations needs {} seed(s) per configuration unpaired{}; a median region effect of {e} in this design needs {}",
+            say(u),
+            if p.sigma_paired.is_some() { format!(", {} paired by seed", say(d)) } else { String::new() },
+            say(r)
+        ));
+        needs = serde_json::json!({"effect": e, "seeds_unpaired": u, "seeds_paired": d, "seeds_regions": r});
+    }
+    lines.push("  (80 % power of a two-sided 5 % test by the normal approximation; the pilot's variance is that of its own budget and task: scale with care; docs/analysis.md, Power)".into());
+    let json = serde_json::json!({"pilot": p, "seeds": n, "two_configs": {"unpaired": unpaired, "paired": paired}, "regions": regions, "needs": needs});
+    Ok(PowerOut { lines, json })
 }

@@ -93,6 +93,9 @@ fn report_once(args: &ReportArgs, experiments: &[sweep::Experiment]) -> Result<P
     for i in &rep.interactions {
         eprintln!("tactile: {}: does importance depend on the object? {}", i.sweep, report::interaction_sentence(i));
     }
+    for t in &rep.regimes {
+        eprintln!("tactile: {}: touch across regimes: {}", t.sweep, t.sentence);
+    }
     let stores = sweep::stores_at(&args.path).map_err(bad_input)?;
     let page_opts = PageOptions { runs: page::run_links(experiments, &stores), refresh_s: args.watch, source: args.path.display().to_string() };
     if let Some(Err(e)) = (!args.no_mujoco).then(|| paint_forces(&rep, &page_opts, &out, &mut extra)) {

@@ -277,22 +277,27 @@ fn summary(rows: &[RunRow], elapsed: Duration, store: &Store) {
     if done.is_empty() {
         return;
     }
-    // Per (configuration, object): the score and where the curves started and ended, over seeds.
-    let mut groups: BTreeMap<(String, String), Vec<RunEnd>> = BTreeMap::new();
+    // Per (configuration, object, regime): the score and where the curves started and ended, over seeds.
+    let regime_of = |r: &RunRow| -> String {
+        std::fs::read_to_string(store.paths().run(&r.run_id).spec()).ok().and_then(|t| tactile_core::RunSpec::from_json(&t).ok()).and_then(|s| s.regime).unwrap_or_default()
+    };
+    let mut groups: BTreeMap<(String, String, String), Vec<RunEnd>> = BTreeMap::new();
     for r in &done {
         let metrics = store.paths().run(&r.run_id).metrics();
         let curve = tactile_analysis::curve::read_metrics(&metrics).unwrap_or_default();
-        groups.entry((r.label.clone(), r.object.clone())).or_default().push(RunEnd {
+        groups.entry((r.label.clone(), r.object.clone(), regime_of(r))).or_default().push(RunEnd {
             score: r.score,
             start: start_level(&curve),
             end: tactile_analysis::curve::end_level(&curve, END_SHARE, END_BATCHES),
             returns: first_last_return(&metrics),
         });
     }
+    let with_regimes = groups.keys().any(|k| !k.2.is_empty());
     let mut table: Vec<_> = groups.iter().collect();
-    table.sort_by(|a, b| mean(b.1.iter().filter_map(|r| r.score)).total_cmp(&mean(a.1.iter().filter_map(|r| r.score))));
-    println!("{:<32} {:<10} {:>7} {:>5} {:>26} {:>20}", "configuration", "object", "score", "seeds", "successes first -> end", "return first -> last");
-    for ((label, object), runs) in &table {
+    table.sort_by(|a, b| a.0 .2.cmp(&b.0 .2).then(mean(b.1.iter().filter_map(|r| r.score)).total_cmp(&mean(a.1.iter().filter_map(|r| r.score)))));
+    let regime_head = if with_regimes { format!(" {:<10}", "regime") } else { String::new() };
+    println!("{:<32} {:<10}{regime_head} {:>7} {:>5} {:>26} {:>20}", "configuration", "object", "score", "seeds", "successes first -> end", "return first -> last");
+    for ((label, object, regime), runs) in &table {
         let score = mean(runs.iter().filter_map(|r| r.score));
         let starts: Vec<f64> = runs.iter().filter_map(|r| r.start).collect();
         let ends: Vec<f64> = runs.iter().filter_map(|r| r.end.as_ref().map(|e| e.mean)).collect();
@@ -313,11 +318,13 @@ fn summary(rows: &[RunRow], elapsed: Duration, store: &Store) {
         };
         // Runs without a readable metrics.jsonl have no curve to show: `-`, not NaN.
         let successes = if starts.is_empty() && ends.is_empty() { "-".to_string() } else { format!("{:.2} -> {end}", mean(starts.into_iter())) };
-        println!("{label:<32} {object:<10} {score:>7.3} {:>5} {successes:>26} {ret:>20}", runs.len());
+        let regime = if with_regimes { format!(" {regime:<10}") } else { String::new() };
+        println!("{label:<32} {object:<10}{regime} {score:>7.3} {:>5} {successes:>26} {ret:>20}", runs.len());
     }
-    for object in groups.keys().map(|k| k.1.clone()).collect::<std::collections::BTreeSet<_>>() {
-        if let (Some(b1), Some(b2)) = (groups.get(&("B1".to_string(), object.clone())), groups.get(&("B2".to_string(), object.clone()))) {
-            eprintln!("{}", compare_baselines(&object, b1, b2));
+    for (object, regime) in groups.keys().map(|k| (k.1.clone(), k.2.clone())).collect::<std::collections::BTreeSet<_>>() {
+        if let (Some(b1), Some(b2)) = (groups.get(&("B1".to_string(), object.clone(), regime.clone())), groups.get(&("B2".to_string(), object.clone(), regime.clone()))) {
+            let place = if regime.is_empty() { object.clone() } else { format!("{object}, regime {regime}") };
+            eprintln!("{}", compare_baselines(&place, b1, b2));
         }
     }
     eprintln!("score: {}; successes: the running mean of", tactile_analysis::curve::ScoreKind::default().meaning(tactile_analysis::curve::DEFAULT_WINDOW));

@@ -24,6 +24,6 @@ pub mod suggest;
 
 pub use config::TactileConfig;
 pub use objects::{ObjectKind, ObjectShape};
-pub use plan::{Plan, PlanError};
+pub use plan::{Plan, PlanError, Regime};
 pub use regions::{Finger, Latitude, Region};
 pub use spec::RunSpec;

@@ -145,6 +145,10 @@ pub struct RunSpec {
     pub task: serde_json::Map<String, serde_json::Value>,
     /// Every learner setting ([`crate::settings::LEARNER`]), resolved.
     pub learner: serde_json::Map<String, serde_json::Value>,
+    /// The plan's `[[regime]]` this run belongs to (absent in plans without regimes). Not part of
+    /// the id: the regime's settings are in `task`, and two regimes of a plan never set the same.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub regime: Option<String>,
 }
 
 #[derive(Serialize)]
@@ -199,7 +203,7 @@ impl RunSpec {
     /// A run with its content id.
     #[allow(clippy::too_many_arguments)]
     pub fn new(sweep: &str, config: ConfigRecord, tactile_slots: usize, object: ObjectSpec, seed: u64, budget: Budget, task: serde_json::Map<String, serde_json::Value>, learner: serde_json::Map<String, serde_json::Value>) -> RunSpec {
-        let mut spec = RunSpec { schema_version: SPEC_SCHEMA_VERSION, run_id: String::new(), sweep: sweep.into(), config, tactile_slots, object, seed, budget, task, learner };
+        let mut spec = RunSpec { schema_version: SPEC_SCHEMA_VERSION, run_id: String::new(), sweep: sweep.into(), config, tactile_slots, object, seed, budget, task, learner, regime: None };
         spec.run_id = spec.content_id();
         spec
     }
@@ -297,6 +301,7 @@ pub(crate) mod tests {
             budget: Budget { epochs: 4, num_envs: 8, horizon: 16, checkpoint_every: 2, eval_every: 0, eval_episodes: 1 },
             task: settings::TASK.defaults(),
             learner: settings::LEARNER.defaults(),
+            regime: None,
         };
         spec.run_id = spec.content_id();
         spec
@@ -325,5 +330,12 @@ pub(crate) mod tests {
         assert_ne!(a.content_id(), b.content_id());
         assert!(a.run_id.starts_with("t"));
         assert!(a.run_id.contains("-tennis-s3-"));
+        b = a.clone();
+        b.regime = Some("blind".into());
+        assert_eq!(a.content_id(), b.content_id(), "a regime is told apart by its task settings, not its label");
+        let text = b.to_json();
+        assert!(text.contains("\"regime\": \"blind\""), "{text}");
+        assert_eq!(RunSpec::from_json(&text).expect("valid").regime.as_deref(), Some("blind"));
+        assert!(!a.to_json().contains("regime"), "specs of plans without regimes keep their form");
     }
 }

@@ -20,7 +20,7 @@ use crate::settings::{self, Schema};
 use crate::spec::{Budget, ObjectSpec, RunSpec, DEFAULT_BUDGET};
 use crate::suggest;
 use error::Ctx;
-use raw::{RawBudget, RawObject, RawPlan, RawSettings, RawSweep};
+use raw::{RawBudget, RawObject, RawPlan, RawRegime, RawSettings, RawSweep};
 use serde_json::{Map, Value};
 use std::ops::Range;
 use std::path::{Path, PathBuf};
@@ -66,6 +66,16 @@ pub struct SweepSettings {
     pub silence_timeout_s: u64,
 }
 
+/// An observation regime of a plan (`[[regime]]`): task settings every configuration also runs
+/// under.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Regime {
+    /// Label.
+    pub label: String,
+    /// Task settings over the sweep's (only those the regime sets).
+    pub task: Map<String, Value>,
+}
+
 /// A validated plan.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Plan {
@@ -94,6 +104,8 @@ pub struct Plan {
     pub configs: Vec<PlannedConfig>,
     /// The adaptive design, if the plan has one.
     pub adaptive: Option<design::AdaptiveParams>,
+    /// Observation regimes in plan order (empty: the sweep's `[task]` alone).
+    pub regimes: Vec<Regime>,
     /// Tactile slots of every run.
     pub tactile_slots: usize,
 }
@@ -135,28 +147,37 @@ impl Plan {
         let objects = parse_objects(&ctx, raw.object)?;
         let (configs, adaptive) = parse_configs(&ctx, raw.config.unwrap_or_default(), raw.design.unwrap_or_default(), objects.len())?;
         let tactile_slots = parse_slots(&ctx, &raw.sweep, &configs)?;
-        Ok(Plan { source: file.to_path_buf(), text: text.to_string(), hash: crate::hash::sha256_hex(text.as_bytes()), sweep, slurm, seeds, budget, task, learner, objects, configs, adaptive, tactile_slots })
+        let regimes = parse_regimes(&ctx, raw.regime.unwrap_or_default(), &task)?;
+        if adaptive.is_some() && !regimes.is_empty() {
+            return Err(ctx.err(None, "an `adaptive` design chooses its rounds from one set of results; a plan with [[regime]] tables cannot hold one: make one plan per regime"));
+        }
+        Ok(Plan { source: file.to_path_buf(), text: text.to_string(), hash: crate::hash::sha256_hex(text.as_bytes()), sweep, slurm, seeds, budget, task, learner, objects, configs, adaptive, regimes, tactile_slots })
     }
 
     /// The runs, in queue order: seed by seed (so every configuration gets a first seed early),
-    /// within a seed object by object, baselines first.
+    /// within a seed object by object, then regime by regime, baselines first.
     pub fn expand(&self) -> Vec<RunSpec> {
         let mut ordered: Vec<&PlannedConfig> = self.configs.iter().filter(|c| c.baseline).collect();
         ordered.extend(self.configs.iter().filter(|c| !c.baseline));
+        let regimes: Vec<Option<&Regime>> = if self.regimes.is_empty() { vec![None] } else { self.regimes.iter().map(Some).collect() };
         let mut runs = Vec::new();
         for &seed in &self.seeds {
             for object in &self.objects {
-                for c in &ordered {
-                    runs.push(RunSpec::new(
-                        &self.sweep.name,
-                        ConfigRecord::new(c.config, c.label.as_deref()),
-                        self.tactile_slots,
-                        object.clone(),
-                        seed,
-                        self.budget.clone(),
-                        self.config_task(c),
-                        self.learner.clone(),
-                    ));
+                for regime in &regimes {
+                    for c in &ordered {
+                        let mut spec = RunSpec::new(
+                            &self.sweep.name,
+                            ConfigRecord::new(c.config, c.label.as_deref()),
+                            self.tactile_slots,
+                            object.clone(),
+                            seed,
+                            self.budget.clone(),
+                            self.config_task(*regime, c),
+                            self.learner.clone(),
+                        );
+                        spec.regime = regime.map(|r| r.label.clone());
+                        runs.push(spec);
+                    }
                 }
             }
         }
@@ -176,9 +197,13 @@ impl Plan {
         added
     }
 
-    /// The task settings of configuration `c`: the sweep's, with the configuration's own on top.
-    fn config_task(&self, c: &PlannedConfig) -> Map<String, Value> {
+    /// The task settings of configuration `c` under `regime`: the sweep's, the regime's over them,
+    /// the configuration's own on top.
+    fn config_task(&self, regime: Option<&Regime>, c: &PlannedConfig) -> Map<String, Value> {
         let mut task = self.task.clone();
+        if let Some(r) = regime {
+            task.extend(r.task.clone());
+        }
         task.extend(c.task.clone());
         task
     }
@@ -195,7 +220,7 @@ impl Plan {
     /// Does any run of the plan train on `task.device = "cuda"`?
     pub fn uses_cuda(&self) -> bool {
         let cuda = |t: &Map<String, Value>| t.get("device").and_then(Value::as_str) == Some("cuda");
-        cuda(&self.task) || self.configs.iter().any(|c| cuda(&c.task))
+        cuda(&self.task) || self.configs.iter().any(|c| cuda(&c.task)) || self.regimes.iter().any(|r| cuda(&r.task))
     }
 
     /// Whether a run of the plan steps MuJoCo Warp on Warp's CPU device (`physics = "warp"` with
@@ -415,6 +440,40 @@ fn parse_configs(ctx: &Ctx, listed: Vec<raw::RawConfig>, designs: Vec<Spanned<to
     Ok((configs, adaptive))
 }
 
+/// The `[[regime]]` tables: labels unique and well formed, every setting checked as in `[task]`
+/// (at its key or value), each regime's settings over `task` resolved together, no two regimes the
+/// same.
+fn parse_regimes(ctx: &Ctx, raw: Vec<RawRegime>, task: &Map<String, Value>) -> Result<Vec<Regime>, PlanError> {
+    let mut out: Vec<(Regime, Range<usize>)> = Vec::new();
+    for r in raw {
+        let label = r.label.get_ref().clone();
+        if label.is_empty() || !label.chars().all(|c| c.is_ascii_alphanumeric() || "-_.".contains(c)) {
+            return Err(ctx.at(&r.label, format!("regime label `{label}` must be letters, digits, `-`, `_` or `.`")));
+        }
+        let line_of = |span: &Range<usize>| ctx.err(Some(span.clone()), "").line.unwrap_or(0);
+        if let Some((_, first)) = out.iter().find(|(x, _)| x.label == label) {
+            return Err(ctx.at(&r.label, format!("regime `{label}` is listed twice (first on line {})", line_of(first))));
+        }
+        let mut overrides = Map::new();
+        for (key, value) in r.task.iter().flatten() {
+            let json = serde_json::to_value(value.get_ref()).map_err(|e| ctx.at(value, format!("regime `{label}`: task.{}: {e}", key.get_ref())))?;
+            let checked = settings::TASK.check(key.get_ref(), &json).map_err(|e| {
+                let at = if settings::TASK.find(key.get_ref()).is_some() { value.span() } else { key.span() };
+                ctx.err(Some(at), format!("regime `{label}`: {}", e.message))
+            })?;
+            overrides.insert(key.get_ref().clone(), checked);
+        }
+        let mut merged = task.clone();
+        merged.extend(overrides.clone());
+        settings::TASK.resolve(&merged).map_err(|e| ctx.at(&r.label, format!("regime `{label}`: {}", e.message)))?;
+        if let Some((twin, first)) = out.iter().find(|(x, _)| x.task == overrides) {
+            return Err(ctx.at(&r.label, format!("regime `{label}` sets the same task values as regime `{}` (line {}): the two would be the same runs", twin.label, line_of(first))));
+        }
+        out.push((Regime { label, task: overrides }, r.label.span()));
+    }
+    Ok(out.into_iter().map(|(r, _)| r).collect())
+}
+
 fn parse_slots(ctx: &Ctx, raw: &RawSweep, configs: &[PlannedConfig]) -> Result<usize, PlanError> {
     let largest = configs.iter().map(|c| c.config.len()).max().unwrap_or(0);
     Ok(match &raw.tactile_slots {
@@ -497,13 +556,43 @@ regions = ["fingertips"]
     }
 
     #[test]
+    fn regimes_multiply_the_runs_and_are_checked() {
+        let with = |r: &str| parse(&format!("{GOOD}\n{r}"));
+        let p = with("[[regime]]\nlabel = \"study\"\n\n[[regime]]\nlabel = \"blind\"\ntask = { obs_space = \"blind\" }\n").expect("valid");
+        let runs = p.expand();
+        assert_eq!(runs.len(), 2 * 3 * 2, "seeds x configurations x regimes");
+        let blind: Vec<_> = runs.iter().filter(|r| r.regime.as_deref() == Some("blind")).collect();
+        assert_eq!(blind.len(), 6);
+        assert!(blind.iter().all(|r| r.task["obs_space"] == "blind" && r.task["control_dt"] == 0.05), "the regime's settings over the sweep's");
+        assert!(runs.iter().filter(|r| r.regime.as_deref() == Some("study")).all(|r| r.task["obs_space"] == "study"));
+        let ids: std::collections::BTreeSet<_> = runs.iter().map(|r| r.run_id.clone()).collect();
+        assert_eq!(ids.len(), runs.len(), "every run has its own id");
+        assert_eq!((runs[0].seed, runs[0].regime.as_deref(), runs[3].regime.as_deref()), (0, Some("study"), Some("blind")), "seed by seed, regime by regime");
+        let bad = [
+            ("[[regime]]\nlabel = \"a b\"\n", "regime label `a b`"),
+            ("[[regime]]\nlabel = \"x\"\n[[regime]]\nlabel = \"x\"\ntask = { clip_obs = 5.0 }\n", "listed twice"),
+            ("[[regime]]\nlabel = \"x\"\ntask = { obs_spac = \"blind\" }\n", "did you mean `obs_space`"),
+            ("[[regime]]\nlabel = \"x\"\ntask = { obs_space = \"dark\" }\n", "regime `x`"),
+            ("[[regime]]\nlabel = \"x\"\n[[regime]]\nlabel = \"y\"\n", "sets the same task values as regime `x`"),
+            ("[[regime]]\nlabel = \"x\"\ncolour = 1\n", "unknown field `colour`"),
+        ];
+        for (text, want) in bad {
+            let e = with(text).unwrap_err();
+            assert!(e.message.contains(want), "{text}: {}", e.message);
+            assert!(e.line.is_some(), "{text}: no line in {e}");
+        }
+        assert!(parse(GOOD).expect("valid").expand().iter().all(|r| r.regime.is_none()));
+    }
+
+    #[test]
     fn reference_lists_exactly_the_fields_the_parser_accepts() {
         // serde's unknown-field error lists the fields a table accepts.
-        let tables = [("sweep", "[sweep]"), ("budget", "[budget]"), ("object", "[[object]]"), ("config", "[[config]]")];
+        let tables = [("sweep", "[sweep]"), ("budget", "[budget]"), ("object", "[[object]]"), ("config", "[[config]]"), ("regime", "[[regime]]")];
         for (table, header) in tables {
-            let text = GOOD.replacen(header, &format!("{header}\nzzz = 1"), 1);
+            let base = if table == "regime" { format!("{GOOD}\n[[regime]]\nlabel = \"x\"\n") } else { GOOD.to_string() };
+            let text = base.replacen(header, &format!("{header}\nzzz = 1"), 1);
             let e = parse(&text).unwrap_err();
-            let expected = e.message.split("expected one of").nth(1).unwrap_or(&e.message).to_string();
+            let expected = e.message.split("expected").nth(1).unwrap_or(&e.message).to_string();
             let mut accepted: Vec<&str> = expected.split('`').skip(1).step_by(2).collect();
             accepted.sort();
             let mut documented: Vec<&str> = REFERENCE.iter().filter(|d| d.table == table).map(|d| d.key).collect();

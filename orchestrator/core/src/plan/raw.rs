@@ -55,6 +55,15 @@ pub(super) struct RawConfig {
     pub(super) baseline: Option<bool>,
 }
 
+/// `[[regime]]`: one observation regime (task settings over `[task]`) every configuration runs
+/// under.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(super) struct RawRegime {
+    pub(super) label: Spanned<String>,
+    pub(super) task: Option<RawSettings>,
+}
+
 /// `[slurm]`: resources and settings of the Slurm backend.
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -84,5 +93,6 @@ pub(super) struct RawPlan {
     pub(super) learner: Option<RawSettings>,
     pub(super) object: Option<Vec<RawObject>>,
     pub(super) config: Option<Vec<RawConfig>>,
+    pub(super) regime: Option<Vec<RawRegime>>,
     pub(super) design: Option<Vec<Spanned<toml::Table>>>,
 }

@@ -7,7 +7,7 @@ use crate::settings;
 /// One documented plan field.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct FieldDoc {
-    /// Table (`sweep`, `budget`, `object`, `config`, `design`, `task`, `learner`).
+    /// Table (`sweep`, `budget`, `object`, `config`, `regime`, `design`, `task`, `learner`).
     pub table: &'static str,
     /// Key.
     pub key: &'static str,
@@ -49,6 +49,8 @@ pub const REFERENCE: &[FieldDoc] = &[
     f("config", "label", "string", "region names", "Label shown in tables, e.g. `B1`."),
     f("config", "regions", "array of strings", "required", "Region names (`FFdis`, ..., `THpalm`) or groups (`fingertips`, `distal`, `middle`, `proximal`, `palm`, `thumb`, `ff`, `mf`, `rf`, `lf`, `all`); `[]` is no touch."),
     f("config", "baseline", "boolean", "false", "Run it first. No touch and fingertips-only are baselines anyway."),
+    f("regime", "label", "string", "required", "Name of the regime (letters, digits, `-`, `_`, `.`), e.g. `study`, `noisy`, `blind`. With `[[regime]]` tables every configuration, object and seed runs once under each regime, so a sweep compares touch across observation regimes; list them in the order the question reads (e.g. vision poorer in steps): the report tests whether the touch gain changes along that order (docs/analysis.md, Touch across regimes)."),
+    f("regime", "task", "table", "{}", "Task settings of this regime over `[task]` (any `[task]` key, checked as there), e.g. `task = { obs_space = \"blind\" }`; a configuration's own settings (the latitude design's) go on top. Two regimes may not set the same values; one may set none (the plan's `[task]` as it is)."),
     f("design", "kind", "string", "required", "A generator of configurations: `baselines` (B1 no touch, B2 the five fingertips), `latitude` (the study's four rows of five regions), `subsets` (`count` pair-balanced configurations of `k` regions), `fixed-plus` (`fixed` regions plus `k` of the others), `explicit` (`configs = [[\"FFdis\", \"THdis\"], ...]`) or `adaptive` (rounds: a pair-balanced first round, then batches chosen from the results to find the best `top` regions; `tactile run` carries it round after round). `tactile report` prints how often each region and pair appears (docs/analysis.md)."),
     f("design", "configs", "array of arrays of strings", "required by `explicit`", "`explicit`: the configurations, each a list of region or group names."),
     f("design", "thumb_middle", "string", "\"THprox\"", "`latitude`: the thumb region of the middle row. The thumb has three regions for four rows: THdis joins the distal row, THprox the proximal row and, by default, also the middle row (it is the thumb's second bone from the tip, as the middle phalanx is for the fingers), THpalm the palm row. `\"none\"` leaves the middle row at four regions."),
@@ -94,7 +96,7 @@ pub fn reference_markdown() -> String {
         if d.table != table {
             table = d.table;
             let header = match table {
-                "object" | "config" | "design" => format!("[[{table}]]"),
+                "object" | "config" | "regime" | "design" => format!("[[{table}]]"),
                 _ => format!("[{table}]"),
             };
             out.push_str(&format!("\n## `{header}`\n\n| key | type | default | meaning |\n|---|---|---|---|\n"));

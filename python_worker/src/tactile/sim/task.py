@@ -117,6 +117,9 @@ def base_layout(obs_space: str) -> list[tuple[str, int]]:
     """Named blocks of the base observation, in order."""
     if obs_space == "openai":
         return [("fingertip_pos", 15), ("object_pos", 3), ("relative_quat", 4), ("last_action", 20)]
+    if obs_space == "blind":
+        # No object pose at all: only touch and the hand's own state say where the object is.
+        return [("fingertip_pos", 15), ("target_pos", 3), ("last_action", 20)]
     blocks = [
         ("fingertip_pos", 15),
         ("object_pos", 3),
