@@ -427,6 +427,17 @@ fn regime_store(dir: &Path, name: &str, gains: [f64; 3]) -> PathBuf {
     store
 }
 
+fn copy_tree(from: &Path, to: &Path) {
+    std::fs::create_dir_all(to).expect("mkdir");
+    for e in std::fs::read_dir(from).expect("read dir").flatten() {
+        if e.path().is_dir() {
+            copy_tree(&e.path(), &to.join(e.file_name()));
+        } else {
+            std::fs::copy(e.path(), to.join(e.file_name())).expect("copy");
+        }
+    }
+}
+
 #[test]
 fn a_regime_sweep_answers_whether_the_touch_gain_grows_as_vision_degrades() {
     let dir = tempfile::tempdir().expect("tmp");
@@ -464,6 +475,23 @@ fn a_regime_sweep_answers_whether_the_touch_gain_grows_as_vision_degrades() {
     assert!(csv.lines().nth(3).unwrap().starts_with("regimes,tennis,B2,blind,"), "{csv}");
     let html = std::fs::read_to_string(rep.join("index.html")).expect("html");
     assert!(html.contains("Touch across regimes (regimes, B2)"), "the answer leads with the comparison across regimes");
+
+    // Published as docs/results/<plan>/store holds it (plan copies and each run's spec.json,
+    // result.json and metrics.jsonl; no index, no checkpoints), the report rebuilds the same numbers.
+    let published = dir.path().join("published");
+    copy_tree(&store.join("plans"), &published.join("plans"));
+    for run in run_dirs(&store) {
+        let to = published.join("runs").join(run.file_name().expect("name"));
+        std::fs::create_dir_all(&to).expect("mkdir");
+        for f in ["spec.json", "result.json", "metrics.jsonl"] {
+            std::fs::copy(run.join(f), to.join(f)).expect("copy");
+        }
+    }
+    let out = tactile().args(["report", "--no-mujoco", "--bootstrap", "200"]).arg(&published).output().expect("report");
+    assert!(out.status.success(), "{}", text(&out));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("no index: rebuilding it from the run folders"), "{}", text(&out));
+    let again: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(published.join("report/report.json")).expect("json")).expect("parses");
+    assert_eq!(again["regimes"], json["regimes"], "the published runs give the same answer");
 
     // No planted interaction: the same gain everywhere is not a trend.
     let flat = regime_store(dir.path(), "flat", [1.0, 1.0, 1.0]);
