@@ -127,3 +127,16 @@ fn a_warp_plan_on_the_cpu_device_is_told_its_estimate_is_the_c_engines() {
     let on_gpu = warp_cpu.replace("physics = \"warp\"", "physics = \"warp\"\ndevice = \"cuda\"");
     assert!(!text(&check(&on_gpu)).contains("Warp's CPU device"), "{}", text(&check(&on_gpu)));
 }
+
+#[test]
+fn a_closed_stdout_ends_a_printing_command_quietly() {
+    // `tactile plan reference | head -0`: the reader is gone before the first line.
+    for args in [vec!["plan", "reference"], vec!["plan", "check", "sweeps/claims/touch-regimes.toml"]] {
+        let mut child = tactile().args(&args).current_dir(crate::util::root()).stdout(std::process::Stdio::piped()).stderr(std::process::Stdio::piped()).spawn().expect("spawn");
+        drop(child.stdout.take());
+        let out = child.wait_with_output().expect("wait");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(!err.contains("panicked") && !err.contains("Broken pipe"), "{args:?}: {err}");
+        assert_ne!(out.status.code(), Some(101), "{args:?}: a panic's exit code");
+    }
+}

@@ -105,7 +105,7 @@ fn report_of_a_synthetic_sweep_has_every_table_figure_and_number() {
     let at = |s: &str| html.find(s).unwrap_or_else(|| panic!("{s} missing from the page"));
     assert!(at("The answer</h2>") < at("Table II") && at("Table II") < at("Details</h2>"));
     assert!(at("Does touch help?") < at("Does it learn faster?") && at("Does it learn faster?") < at("Where does touch matter?"));
-    assert!(html.contains("B2 (fingertips) - B1 (no touch)") && html.contains("95 % Welch interval over 2 and 2 seeds"), "the answer says B2 against B1 with its interval");
+    assert!(html.contains("B2 (fingertips) - B1 (no touch)") && html.contains("95 % t-interval of the differences paired by seed, over 2 seeds"), "the answer says B2 against B1 with its interval, paired by seed");
     assert!(html.contains("THpalm (+") && html.contains("plausible ranks"), "the best region first, with its plausible ranks");
     assert!(html.contains("52 of 52 runs done") && html.contains("class=\"sortable\"") && html.contains("@media print"));
     assert!(html.contains("tactile view ") && html.contains("/runs/"), "every run with its viewer command");

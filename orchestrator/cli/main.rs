@@ -16,6 +16,9 @@ use std::process::ExitCode;
 
 fn main() -> ExitCode {
     let cli = args::Cli::parse();
+    if !matches!(cli.command, args::Command::Run(_)) {
+        tactile_runner::sys::quiet_on_closed_stdout();
+    }
     match commands::run(cli) {
         Ok(code) => code,
         Err(err) => failure::report(&err),

@@ -68,10 +68,13 @@ impl Progress {
 pub struct TouchEffect {
     /// B2's mean score minus B1's.
     pub difference: f64,
-    /// 95 % Welch interval over seeds (two or more seeds of each).
+    /// 95 % interval over seeds: paired by seed where B1 and B2 share two or more seeds (a
+    /// t-interval of the per-seed differences), else Welch's (two or more seeds of each).
     pub ci: Option<(f64, f64)>,
     /// Seeds of B1 and B2.
     pub seeds: (usize, usize),
+    /// The seeds the difference is paired over (empty: unpaired).
+    pub paired_seeds: Vec<u64>,
     /// Whether the interval excludes 0.
     pub significant: bool,
     /// In words.
@@ -157,7 +160,26 @@ pub fn touch_effect(b1: Scores, b2: Scores, score_meaning: &str) -> TouchEffect 
             n2, n1
         ),
     };
-    TouchEffect { difference: d, ci, seeds: (n1, n2), significant, sentence }
+    TouchEffect { difference: d, ci, seeds: (n1, n2), significant, sentence, paired_seeds: Vec::new() }
+}
+
+/// B2 minus B1 paired by seed: `pairs` holds (seed, B1's score, B2's score) for the seeds both
+/// finished (two or more); the difference is the mean of the per-seed differences with its 95 %
+/// t-interval. The plans run the same seeds in every configuration, so a seed's shared network
+/// initialisation and environment draws cancel (docs/analysis.md, "Variance you can buy down").
+pub fn touch_effect_paired(pairs: &[(u64, f64, f64)], seeds: (usize, usize), score_meaning: &str) -> TouchEffect {
+    let d: Vec<f64> = pairs.iter().map(|(_, b1, b2)| b2 - b1).collect();
+    let (mean, ci) = stats::mean_ci(&d);
+    let significant = ci.is_some_and(|(lo, hi)| lo > 0.0 || hi < 0.0);
+    let sentence = match ci {
+        Some((lo, hi)) => format!(
+            "B2 (fingertips) - B1 (no touch): {mean:+.2} [{lo:+.2}, {hi:+.2}] on the score ({score_meaning}; 95 % t-interval of the differences paired by seed, over {} seeds): {}",
+            d.len(),
+            if significant { if mean > 0.0 { "touch helps at this budget" } else { "touch hurts at this budget" } } else { "not significant at this budget" }
+        ),
+        None => format!("B2 (fingertips) - B1 (no touch): {mean:+.2} on the score ({score_meaning}); not significant at this budget: one paired seed (add seeds)"),
+    };
+    TouchEffect { difference: mean, ci, seeds, significant, sentence, paired_seeds: pairs.iter().map(|p| p.0).collect() }
 }
 
 /// The speed-up of B2 over B1 in words.
@@ -221,7 +243,14 @@ fn regions_sentence(e: &ExperimentReport, k: usize) -> (String, bool) {
 /// The headline of experiment `e`, with the best `k` regions.
 pub fn of(e: &ExperimentReport, k: usize, score_meaning: &str) -> Headline {
     let (b1, b2) = baselines(e);
-    let touch = b1.zip(b2).map(|(b1, b2)| touch_effect(Scores::of(b1), Scores::of(b2), score_meaning));
+    let touch = b1.zip(b2).map(|(b1, b2)| {
+        let pairs: Vec<(u64, f64, f64)> = b2.seed_scores.iter().filter_map(|x| b1.seed_scores.iter().find(|y| y.seed == x.seed).map(|y| (x.seed, y.score, x.score))).collect();
+        if pairs.len() >= 2 {
+            touch_effect_paired(&pairs, (b1.runs, b2.runs), score_meaning)
+        } else {
+            touch_effect(Scores::of(b1), Scores::of(b2), score_meaning)
+        }
+    });
     let (regions, regions_significant) = regions_sentence(e, k);
     Headline { experiment: e.name.clone(), progress: Progress::of(e), touch, speedup: speedup_sentence(b2, e), regions, regions_significant }
 }
@@ -244,6 +273,20 @@ mod tests {
         assert!(one.ci.is_none() && !one.significant && one.sentence.contains("not significant at this budget"), "{}", one.sentence);
         let overlap = touch_effect(Scores::from_values(&[1.0, 3.0]), Scores::from_values(&[1.5, 2.9]), "tail");
         assert!(!overlap.significant && overlap.sentence.contains("not significant at this budget"), "{}", overlap.sentence);
+    }
+
+    #[test]
+    fn paired_differences_cancel_what_a_seed_shares() {
+        // B1 and B2 share a large seed effect; B2 is 1 higher on every seed but one.
+        let pairs = [(0, 5.0, 6.0), (1, 1.0, 2.0), (2, 9.0, 10.1), (3, 3.0, 3.9)];
+        let t = touch_effect_paired(&pairs, (4, 4), "tail");
+        let (lo, hi) = t.ci.unwrap();
+        assert!((t.difference - 1.0).abs() < 1e-9 && lo > 0.8 && hi < 1.2 && t.significant, "{t:?}");
+        assert_eq!(t.paired_seeds, [0, 1, 2, 3]);
+        assert!(t.sentence.contains("paired by seed, over 4 seeds") && t.sentence.contains("touch helps"), "{}", t.sentence);
+        // Unpaired, the seed effect swamps it.
+        let w = touch_effect(Scores::from_values(&[5.0, 1.0, 9.0, 3.0]), Scores::from_values(&[6.0, 2.0, 10.1, 3.9]), "tail");
+        assert!(!w.significant && w.paired_seeds.is_empty(), "{w:?}");
     }
 
     #[test]

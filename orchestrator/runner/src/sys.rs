@@ -28,6 +28,18 @@ pub fn self_cpu_seconds() -> f64 {
     }
 }
 
+/// Let a closed stdout end this process quietly, as a Unix filter does (`tactile plan check PLAN |
+/// head -1`): SIGPIPE's default action instead of Rust's ignored SIGPIPE, under which `println!`
+/// panics with a backtrace. Only for commands that print: `tactile run` keeps SIGPIPE ignored,
+/// since it writes to its workers' pipes, where a closed pipe is a worker gone and must be handled,
+/// not the orchestrator's death.
+pub fn quiet_on_closed_stdout() {
+    // SAFETY: signal() with SIG_DFL installs no handler; it is called once, before any thread.
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
+    }
+}
+
 /// SIGTERM.
 pub const SIGTERM: i32 = libc::SIGTERM;
 /// SIGKILL.
