@@ -10,6 +10,7 @@ chosen with the environment variable FAULTS, a comma-separated list of `fault:co
 - `crash:L`       every attempt of L crashes
 - `hang_once:L`   the first attempt of L goes silent at epoch 2 (until killed)
 - `garbage:L`     L prints a line that is not protocol, then goes on
+- `not_utf8:L`    L prints a line of bytes that are not UTF-8, then goes on
 - `bad_input:L`   L reports bad input and exits 2
 - `no_metrics:L`  L writes no `metrics.jsonl` even with METRICS=1 (its `result.json` has its score)
 EPOCH_S (default 0.05) is the time per epoch. Every attempt appends `CUDA_VISIBLE_DEVICES` (or `-`)
@@ -136,6 +137,10 @@ def main():
                 time.sleep(1)
         if "garbage" in mine and e == 1:
             print("hello from a print() left in the worker", flush=True)
+        if "not_utf8" in mine and e == 1:
+            sys.stdout.flush()
+            sys.stdout.buffer.write(b"\xff\xfe latin-1 caf\xe9 from a C library\n")
+            sys.stdout.buffer.flush()
         time.sleep(epoch_s)
         cs = round(base * e, 6)
         state["epoch"] = e

@@ -94,6 +94,19 @@ fn silent_worker_is_killed_and_retried() {
     assert_eq!(v["counts"]["done"], 2, "{v}");
 }
 
+#[test]
+fn a_worker_line_that_is_not_utf8_is_a_warning_not_a_failure() {
+    let dir = tempfile::tempdir().expect("tmp");
+    let plan = write_plan(dir.path(), "bytes", &CONFIGS[..2], "", 3);
+    let out = tactile_with_fake_worker("not_utf8:B2").arg("run").arg(&plan).output().expect("run");
+    assert!(out.status.success(), "{}", text(&out));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("unreadable worker line") && err.contains("\\xff\\xfe latin-1 caf\\xe9"), "the bytes are escaped in the warning: {err}");
+    let v = status_json(&dir.path().join("results/bytes"));
+    assert_eq!(v["counts"]["done"], 2, "{v}");
+    assert!(v["runs"].as_array().expect("runs").iter().all(|r| r["attempts"] == 1), "no retry: {v}");
+}
+
 fn done_count(store: &Path) -> usize {
     run_dirs(store).iter().filter(|r| r.join("result.json").exists()).count()
 }

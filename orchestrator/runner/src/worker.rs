@@ -91,8 +91,20 @@ impl Worker {
 
 fn forward(mut child: Child, stdout: Option<std::process::ChildStdout>, send: &impl Fn(Pipe)) {
     if let Some(out) = stdout {
-        for line in BufReader::new(out).lines() {
-            let Ok(line) = line else { break };
+        let mut reader = BufReader::new(out);
+        let mut buf = Vec::new();
+        loop {
+            buf.clear();
+            match reader.read_until(b'\n', &mut buf) {
+                Ok(0) | Err(_) => break,
+                Ok(_) => {}
+            }
+            while buf.last().is_some_and(|b| *b == b'\n' || *b == b'\r') {
+                buf.pop();
+            }
+            // A line that is not UTF-8 is no protocol event: it goes on, bytes escaped, to be
+            // logged as a warning; the worker is not cut off for it.
+            let line = String::from_utf8(buf.clone()).unwrap_or_else(|_| buf.escape_ascii().to_string());
             // If the runner is gone, `send` goes nowhere; keep reading so the worker never blocks.
             send(Pipe::Line(line));
         }
