@@ -530,3 +530,46 @@ fn a_regime_sweep_answers_whether_the_touch_gain_grows_as_vision_degrades() {
     let text_out = tactile().args(["plan", "check", "--pilot"]).arg(dir.path().join("nowhere")).arg(&study).output().expect("check");
     assert_eq!(text_out.status.code(), Some(2), "a missing pilot store is bad input: {}", text(&text_out));
 }
+
+#[test]
+fn a_report_into_a_users_folder_replaces_only_its_own_files() {
+    let dir = tempfile::tempdir().expect("tmp");
+    let store = regime_store(dir.path(), "mine", [0.0, 1.0, 2.0]);
+    let out = dir.path().join("paper");
+    std::fs::create_dir_all(&out).expect("mkdir");
+    // The user's own files, some with names a report could have written.
+    for (name, body) in [("heatmap_draft.svg", "<svg/>"), ("curves_by_hand.png", "png"), ("notes.txt", "mine"), ("report.json.bak", "{}")] {
+        std::fs::write(out.join(name), body).expect("write");
+    }
+    let report = |out: &Path| tactile().args(["report", "--no-mujoco", "--bootstrap", "50", "--out"]).arg(out).arg(&store).output().expect("report");
+    for round in 0..2 {
+        let o = report(&out);
+        assert!(o.status.success(), "round {round}: {}", text(&o));
+        for (name, body) in [("heatmap_draft.svg", "<svg/>"), ("curves_by_hand.png", "png"), ("notes.txt", "mine"), ("report.json.bak", "{}")] {
+            assert_eq!(std::fs::read_to_string(out.join(name)).expect("kept"), body, "round {round}: {name} is the user's");
+        }
+        assert!(out.join("index.html").exists() && out.join("touch_regimes.csv").exists());
+        let manifest: Vec<String> = serde_json::from_str(&std::fs::read_to_string(out.join(".tactile-report.json")).expect("manifest")).expect("list");
+        assert!(manifest.contains(&"index.html".to_string()) && !manifest.contains(&"notes.txt".to_string()), "{manifest:?}");
+    }
+    // A file of the user's where the report would write one of its own: an error naming it, and
+    // nothing of the user's is touched.
+    let other = dir.path().join("other");
+    std::fs::create_dir_all(&other).expect("mkdir");
+    std::fs::write(other.join("index.html"), "my page").expect("write");
+    let o = report(&other);
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("index.html exists and is not a file an earlier report wrote"), "{err}");
+    assert_eq!(std::fs::read_to_string(other.join("index.html")).expect("kept"), "my page");
+    // A clash halfway (the user's best_configs.md) stops the report there; once the user moves
+    // the file, the next report replaces what the stopped one wrote.
+    std::fs::remove_file(other.join("index.html")).expect("rm");
+    std::fs::write(other.join("best_configs.md"), "my table").expect("write");
+    let o = report(&other);
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    assert_eq!(std::fs::read_to_string(other.join("best_configs.md")).expect("kept"), "my table");
+    std::fs::rename(other.join("best_configs.md"), dir.path().join("moved.md")).expect("mv");
+    let o = report(&other);
+    assert!(o.status.success(), "{}", text(&o));
+}

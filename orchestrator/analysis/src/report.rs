@@ -756,18 +756,58 @@ pub struct ExtraImage {
     pub lead: bool,
 }
 
-/// File-name prefixes of what a report writes (and [`clean`] removes).
-pub const OUTPUT_PREFIXES: [&str; 13] = ["table1.", "table2.", "table2_additive.", "best_configs.", "heatmap_", "curves_", "ranking_", "hand_", "forces_", "report.json", "touch_regimes.", "touch_trend.", "regimes_"];
+/// File-name prefixes of what a report writes: in a folder without a manifest that the report
+/// owns (the default `STORE/report` of earlier versions), [`clean`] takes these for its own.
+pub const OUTPUT_PREFIXES: [&str; 14] = ["table1.", "table2.", "table2_additive.", "best_configs.", "heatmap_", "curves_", "ranking_", "hand_", "forces_", "report.json", "touch_regimes.", "touch_trend.", "regimes_", "index.html"];
 
-/// Remove the files an earlier report wrote into `dir` (only those, by name), so that a report
-/// never shows a stale table or figure. `index.html` is replaced by [`write`].
-pub fn clean(dir: &Path) -> Result<(), String> {
-    let Ok(entries) = std::fs::read_dir(dir) else { return Ok(()) };
-    for e in entries.flatten() {
-        let name = e.file_name().to_string_lossy().into_owned();
-        if e.path().is_file() && OUTPUT_PREFIXES.iter().any(|p| name.starts_with(p)) {
-            std::fs::remove_file(e.path()).map_err(|err| format!("{}: {err}", e.path().display()))?;
+/// The manifest a report leaves in its folder: the names of every file it wrote, so that the next
+/// report replaces those and nothing else.
+pub const MANIFEST: &str = ".tactile-report.json";
+
+/// The files an earlier report wrote into `dir`: its manifest's list; without a manifest, in a
+/// folder the report owns (`owned`: the default `STORE/report`), the files its prefixes name;
+/// else none.
+pub fn previous_outputs(dir: &Path, owned: bool) -> Result<Vec<String>, String> {
+    let manifest = dir.join(MANIFEST);
+    match std::fs::read_to_string(&manifest) {
+        Ok(text) => serde_json::from_str::<Vec<String>>(&text).map_err(|e| format!("{}: not a report manifest ({e}): remove it, or choose another --out", manifest.display())),
+        Err(_) if !owned => Ok(Vec::new()),
+        Err(_) => {
+            let Ok(entries) = std::fs::read_dir(dir) else { return Ok(Vec::new()) };
+            Ok(entries
+                .flatten()
+                .filter(|e| e.path().is_file())
+                .map(|e| e.file_name().to_string_lossy().into_owned())
+                .filter(|n| OUTPUT_PREFIXES.iter().any(|p| n.starts_with(p)))
+                .collect())
         }
+    }
+}
+
+/// Remove what an earlier report wrote into `dir` ([`previous_outputs`]), so that a report never
+/// shows a stale table or figure; a file it did not write is never touched.
+pub fn clean(dir: &Path, owned: bool) -> Result<(), String> {
+    for name in previous_outputs(dir, owned)? {
+        // A manifest names files, never paths: a name with a separator is not ours to remove.
+        if name.contains('/') || name.contains('\\') || name == ".." {
+            continue;
+        }
+        let p = dir.join(&name);
+        if p.is_file() {
+            std::fs::remove_file(&p).map_err(|err| format!("{}: {err}", p.display()))?;
+        }
+    }
+    let _ = std::fs::remove_file(dir.join(MANIFEST));
+    Ok(())
+}
+
+/// An error naming `path` if it exists: after [`clean`], a file there is someone else's.
+pub fn refuse_clash(path: &Path) -> Result<(), String> {
+    if path.exists() {
+        return Err(format!(
+            "{} exists and is not a file an earlier report wrote (no report manifest lists it): a report replaces only its own files; move it, or choose another --out",
+            path.display()
+        ));
     }
     Ok(())
 }
@@ -788,9 +828,13 @@ struct Output<'a> {
 }
 
 impl Output<'_> {
-    /// Write `name` (atomically: a temporary file renamed over it).
+    /// Write `name` (atomically: a temporary file renamed over it); a file of that name this
+    /// report did not write is an error.
     fn put(&mut self, name: &str, bytes: &[u8]) -> Result<(), String> {
         let p = self.dir.join(name);
+        if !self.files.iter().any(|f| f == name) {
+            refuse_clash(&p)?;
+        }
         let tmp = self.dir.join(format!(".{name}.tmp"));
         std::fs::write(&tmp, bytes).and_then(|_| std::fs::rename(&tmp, &p)).map_err(|e| format!("{}: {e}", p.display()))?;
         self.files.push(name.to_string());
@@ -827,7 +871,28 @@ impl Output<'_> {
 /// opens with the answer of every experiment, then the tables and figures, then the details.
 pub fn write(dir: &Path, report: &Report, extra: &[ExtraImage], notes: &[String], opts: &PageOptions) -> Result<Vec<String>, String> {
     std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
+    for name in ["index.html", "report.json"] {
+        refuse_clash(&dir.join(name))?;
+    }
     let mut out = Output { dir, files: Vec::new(), html: String::from("<section id=\"results\"><h2>Tables and figures</h2>\n"), lead: Vec::new(), problems: Vec::new(), window: report.options.window };
+    let written = write_into(&mut out, report, extra, notes, opts);
+    // The manifest lists what was written even when a clash stopped the report halfway, so that
+    // the next report replaces those files and only those.
+    let mut manifest = out.files.clone();
+    if written.is_ok() {
+        for x in extra {
+            if let Some(n) = x.path.file_name().map(|n| n.to_string_lossy().into_owned()) {
+                manifest.push(format!("{n}.json"));
+                manifest.push(n);
+            }
+        }
+    }
+    let text = serde_json::to_string_pretty(&manifest).map_err(|e| e.to_string())?;
+    std::fs::write(dir.join(MANIFEST), text).map_err(|e| format!("{}: {e}", dir.join(MANIFEST).display()))?;
+    written.map(|_| out.files)
+}
+
+fn write_into(out: &mut Output<'_>, report: &Report, extra: &[ExtraImage], notes: &[String], opts: &PageOptions) -> Result<(), String> {
     if let Some(t1) = &report.table1 {
         out.table("table1", t1)?;
     } else {
@@ -853,7 +918,7 @@ pub fn write(dir: &Path, report: &Report, extra: &[ExtraImage], notes: &[String]
         }
     }
     for e in &report.experiments {
-        write_experiment(&mut out, e, extra)?;
+        write_experiment(out, e, extra)?;
     }
     out.html.push_str("</section>\n");
     let json = serde_json::to_string_pretty(report).map_err(|e| e.to_string())?;
@@ -872,7 +937,7 @@ pub fn write(dir: &Path, report: &Report, extra: &[ExtraImage], notes: &[String]
     let results = std::mem::take(&mut out.html);
     let html = page::document(&title, &page::status_line(report, opts), &[("answer", "The answer", answer), ("results", "Tables and figures", results), ("details", "Details", details)], refresh);
     out.put("index.html", html.as_bytes())?;
-    Ok(out.files)
+    Ok(())
 }
 
 /// The missing runs, for the details.

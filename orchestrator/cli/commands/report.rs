@@ -66,7 +66,17 @@ fn report_once(args: &ReportArgs, experiments: &[sweep::Experiment]) -> Result<P
     let rep = report::analyze(experiments, &opts).map_err(|e| bad_input(format!("{}: {e}", args.path.display())))?;
     let out = args.out.clone().unwrap_or_else(|| args.path.join("report"));
     std::fs::create_dir_all(&out).map_err(|e| bad_input(format!("{}: {e}", out.display())))?;
-    report::clean(&out).map_err(bad_input)?;
+    report::clean(&out, args.out.is_none()).map_err(bad_input)?;
+    // The images painted in the worker environment land beside the report's own files: a foreign
+    // file of one of their names stops the report before anything is written.
+    if !args.no_mujoco {
+        for e in &rep.experiments {
+            for prefix in ["hand_", "forces_"] {
+                let base = out.join(format!("{prefix}{}.render.png", report::slug(&e.name)));
+                report::refuse_clash(&base).and_then(|_| report::refuse_clash(&base.with_extension("png.json"))).map_err(bad_input)?;
+            }
+        }
+    }
 
     let mut notes = Vec::new();
     let mut extra = Vec::new();
