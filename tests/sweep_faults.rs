@@ -153,6 +153,24 @@ fn second_orchestrator_on_the_same_store_is_refused() {
 }
 
 #[test]
+fn a_deleted_lock_file_lets_no_second_orchestrator_in() {
+    let dir = tempfile::tempdir().expect("tmp");
+    let plan = write_plan(dir.path(), "unlocked", &CONFIGS[..2], "", 40);
+    let store = dir.path().join("results/unlocked");
+    let mut first = tactile_with_fake_worker("").arg("run").arg(&plan).env("EPOCH_S", "0.05").stderr(std::process::Stdio::null()).spawn().expect("spawn");
+    wait_until("the store", Duration::from_secs(30), || store.join("index.sqlite").exists() && store.join(".lock").exists());
+    std::fs::remove_file(store.join(".lock")).expect("the user deletes the lock file");
+    let out = tactile_with_fake_worker("").arg("run").arg(&plan).output().expect("second");
+    let still_running = first.try_wait().expect("poll").is_none();
+    first.kill().expect("kill");
+    first.wait().expect("reap");
+    assert_eq!(out.status.code(), Some(2), "{}", text(&out));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("in use by another `tactile` process") && err.contains(&format!("held by pid {}", first.id())), "the holder is named: {err}");
+    assert!(still_running, "the first orchestrator was left alone");
+}
+
+#[test]
 fn ctrl_c_checkpoints_workers_and_the_next_run_resumes_them() {
     let dir = tempfile::tempdir().expect("tmp");
     let plan = write_plan(dir.path(), "sigint", &CONFIGS[..2], "", 30);

@@ -145,7 +145,7 @@ impl Observer for Notes {
 fn open_store(dir: &std::path::Path) -> Result<Store> {
     let mut store = match Store::open(dir) {
         Ok(s) => s,
-        Err(e @ (StoreError::Locked(_) | StoreError::Incompatible(_))) => return Err(bad_input(e.to_string())),
+        Err(e @ (StoreError::Locked(..) | StoreError::Incompatible(_))) => return Err(bad_input(e.to_string())),
         Err(e) => return Err(e).with_context(|| format!("opening the store {}", dir.display())),
     };
     print_notes(&mut store);

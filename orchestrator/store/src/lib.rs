@@ -52,9 +52,10 @@ pub enum StoreError {
         /// What failed.
         cause: String,
     },
-    /// Another orchestrator holds the store.
-    #[error("{0} is in use by another `tactile` process (it holds the lock); wait for it to finish, or stop it first")]
-    Locked(PathBuf),
+    /// Another orchestrator holds the store (the store, and who holds it where the holder recorded
+    /// itself).
+    #[error("{} is in use by another `tactile` process ({}); wait for it to finish, or stop it first", .0.display(), .1)]
+    Locked(PathBuf, String),
     /// The store belongs to another sweep or a newer schema.
     #[error("{0}")]
     Incompatible(String),
@@ -124,6 +125,17 @@ pub struct Store {
     index: index::Index,
     notes: Vec<String>,
     _lock: File,
+    _dir_lock: File,
+}
+
+/// Who holds a store, as [`Store::open`] records it in the `.lock` file.
+fn holder(paths: &StorePaths) -> String {
+    let from_file = std::fs::read_to_string(paths.lock()).ok().map(|t| t.trim().to_string()).filter(|t| !t.is_empty());
+    let from_index = || index::Index::open_read_only(&paths.db()).ok()?.meta("holder").ok().flatten();
+    match from_file.or_else(from_index) {
+        Some(who) => format!("held by {who}"),
+        None => "it holds the lock".into(),
+    }
 }
 
 impl Store {
@@ -137,7 +149,16 @@ impl Store {
         let paths = StorePaths::new(dir);
         fsutil::create_dir_all(paths.root())?;
         fsutil::create_dir_all(&paths.runs_dir())?;
-        let lock = File::options()
+        // The exclusion rests on the store folder itself, which cannot vanish while the store is
+        // in use: a deleted `.lock` (a common reflex with a lock that "looks stale") lets no second
+        // orchestrator in. `.lock` is locked too (what earlier versions lock) and names the holder.
+        let dir_lock = File::open(paths.root()).map_err(|e| StoreError::Io { path: paths.root().to_path_buf(), source: e })?;
+        match dir_lock.try_lock() {
+            Ok(()) => {}
+            Err(std::fs::TryLockError::WouldBlock) => return Err(StoreError::Locked(paths.root().to_path_buf(), holder(&paths))),
+            Err(std::fs::TryLockError::Error(e)) => return Err(StoreError::Io { path: paths.root().to_path_buf(), source: e }),
+        }
+        let mut lock = File::options()
             .create(true)
             .truncate(false)
             .write(true)
@@ -145,17 +166,26 @@ impl Store {
             .map_err(|e| StoreError::Io { path: paths.lock(), source: e })?;
         match lock.try_lock() {
             Ok(()) => {}
-            Err(std::fs::TryLockError::WouldBlock) => return Err(StoreError::Locked(paths.root().to_path_buf())),
+            Err(std::fs::TryLockError::WouldBlock) => return Err(StoreError::Locked(paths.root().to_path_buf(), holder(&paths))),
             Err(std::fs::TryLockError::Error(e)) => return Err(StoreError::Io { path: paths.lock(), source: e }),
+        }
+        let host = std::fs::read_to_string("/proc/sys/kernel/hostname").map_or_else(|_| "this host".to_string(), |h| h.trim().to_string());
+        let since = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map_or(0, |d| d.as_secs());
+        let who = format!("pid {} on {host} since unix time {since}", std::process::id());
+        {
+            use std::io::Write as _;
+            let _ = lock.set_len(0).and_then(|_| writeln!(lock, "{who}"));
         }
         let mut notes = Vec::new();
         let (mut index, rebuilt) = recover::open_index(&paths, &mut notes)?;
+        // Who holds the store, for a refused second orchestrator even when `.lock` was deleted.
+        let _ = index.set_meta("holder", &who);
         recover::sync(&mut index, &paths, &mut notes)?;
         recover::check_files(&mut index, &paths, &mut notes)?;
         if rebuilt {
             notes.push(recover::summary(&index)?);
         }
-        Ok(Store { paths, index, notes, _lock: lock })
+        Ok(Store { paths, index, notes, _lock: lock, _dir_lock: dir_lock })
     }
 
     /// Open an existing store read-only, without the lock (for `status` while a sweep runs).
@@ -313,7 +343,12 @@ regions = ["THdis"]
     fn second_open_is_refused_while_the_first_lives() {
         let dir = tempfile::tempdir().expect("tmp");
         let first = Store::open(dir.path()).expect("open");
-        assert!(matches!(Store::open(dir.path()), Err(StoreError::Locked(_))));
+        assert!(matches!(Store::open(dir.path()), Err(StoreError::Locked(..))));
+        std::fs::remove_file(dir.path().join(".lock")).expect("rm");
+        match Store::open(dir.path()) {
+            Err(StoreError::Locked(_, who)) => assert!(who.contains("it holds the lock") || who.contains("pid"), "{who}"),
+            other => panic!("a deleted .lock let a second store in: {:?}", other.is_ok()),
+        }
         drop(first);
         Store::open(dir.path()).expect("lock released");
     }
