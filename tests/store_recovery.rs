@@ -284,3 +284,37 @@ fn full_disk_is_a_clear_error_that_loses_no_finished_run() {
     let out = verify(&store);
     assert!(out.status.success(), "{}", text(&out));
 }
+
+#[test]
+fn a_spec_edited_after_the_run_was_made_is_damage_and_the_plans_run_trains_again() {
+    let dir = tempfile::tempdir().expect("tmp");
+    let plan = write_plan(dir.path(), "edited", &CONFIGS[..2], "", 6);
+    let store = dir.path().join("results/edited");
+    let out = tactile_with_fake_worker("").arg("run").arg(&plan).env("EPOCH_S", "0.0").output().expect("run");
+    assert!(out.status.success(), "{}", text(&out));
+    // Someone shortens one run's training by hand: epochs 6 -> 2, the id left as it was.
+    let run = run_dirs(&store).into_iter().next().expect("a run");
+    let mut spec: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(run.join("spec.json")).expect("spec")).expect("json");
+    spec["budget"]["epochs"] = 2.into();
+    std::fs::write(run.join("spec.json"), serde_json::to_string_pretty(&spec).expect("json")).expect("write");
+
+    let verify = tactile().args(["status", "--verify"]).arg(&store).output().expect("verify");
+    assert_ne!(verify.status.code(), Some(0), "the store is not sound: {}", text(&verify));
+    assert!(text(&verify).contains("does not hash to its run_id"), "{}", text(&verify));
+    let rep = tactile().args(["report", "--no-mujoco", "--bootstrap", "20"]).arg(&store).output().expect("report");
+    assert!(rep.status.success(), "{}", text(&rep));
+    assert!(String::from_utf8_lossy(&rep.stderr).contains("does not hash to its run_id"), "the report names the damage: {}", text(&rep));
+
+    let out = tactile_with_fake_worker("").arg("run").arg(&plan).env("EPOCH_S", "0.0").output().expect("run again");
+    assert!(out.status.success(), "{}", text(&out));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("set aside") && err.contains("wrote the plan's spec of the run again") && err.contains("trains again from the start"), "{err}");
+    let spec: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(run.join("spec.json")).expect("spec")).expect("json");
+    assert_eq!(spec["budget"]["epochs"], 6, "the plan's spec is back");
+    let result: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(run.join("result.json")).expect("result")).expect("json");
+    assert_eq!(result["epochs"], 6);
+    assert_eq!(completions(&run), 2, "trained again under the plan's spec");
+    assert!(run.join("spec.json.damaged").exists() && run.join("result.json.damaged").exists(), "nothing is deleted");
+    let verify = tactile().args(["status", "--verify"]).arg(&store).output().expect("verify");
+    assert_eq!(verify.status.code(), Some(0), "{}", text(&verify));
+}

@@ -282,6 +282,11 @@ pub fn load_store(dir: &Path) -> Result<Vec<Experiment>, String> {
 /// written by another version of tactile is not wrong: the index has its score); and which score
 /// it holds (`mean` where it does not say).
 fn result_damage(run: &RunPaths) -> (Option<String>, Option<String>) {
+    if let Err(d) = files::read_spec(run)
+        && !d.other_version
+    {
+        return (Some(format!("{d}: the run is left out as damaged; `tactile run` on the sweep's plan sets the spec aside and runs the plan's run again")), None);
+    }
     let what = match files::read_result(run) {
         Ok(Some(r)) => return (None, Some(r.score_kind.unwrap_or_else(|| "mean".into()))),
         Err(d) if d.other_version => return (None, None),

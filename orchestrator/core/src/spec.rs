@@ -273,6 +273,13 @@ impl RunSpec {
             schema.check_complete(values).map_err(|e| format!("spec.json: {e}"))?;
         }
         settings::check_budget(&spec.learner, spec.budget.num_envs, spec.budget.horizon).map_err(|e| format!("spec.json: {e}"))?;
+        let id = spec.content_id();
+        if spec.run_id != id {
+            return Err(format!(
+                "spec.json: its content does not hash to its run_id `{}` (it hashes to `{id}`): it was edited after `tactile run` wrote it; `tactile run` on the plan writes the plan's spec again",
+                spec.run_id
+            ));
+        }
         Ok(spec)
     }
 
@@ -318,6 +325,11 @@ pub(crate) mod tests {
         let mut v: serde_json::Value = serde_json::from_str(&spec.to_json()).expect("json");
         v["surprise"] = 1.into();
         assert!(RunSpec::from_json(&v.to_string()).unwrap_err().contains("surprise"));
+        // An edited spec (fewer epochs) no longer hashes to its id.
+        let mut edited: serde_json::Value = serde_json::from_str(&spec.to_json()).expect("json");
+        edited["budget"]["epochs"] = 2.into();
+        let e = RunSpec::from_json(&edited.to_string()).unwrap_err();
+        assert!(e.contains("does not hash to its run_id") && e.contains("edited"), "{e}");
     }
 
     #[test]

@@ -262,6 +262,7 @@ impl Store {
             fsutil::create_dir_all(run.root())?;
             // The spec is content-addressed: a readable one is this spec, so only a missing or
             // damaged one is written (the damaged one is kept aside).
+            let mut requeue = false;
             match files::read_spec(&run) {
                 Ok(Some(_)) => {}
                 Ok(None) => fsutil::write_atomic(&run.spec(), spec.to_json().as_bytes())?,
@@ -269,12 +270,25 @@ impl Store {
                     let kept = fsutil::set_aside(&damage.path, if damage.other_version { "other-version" } else { recover::DAMAGED })?;
                     fsutil::write_atomic(&run.spec(), spec.to_json().as_bytes())?;
                     self.notes.push(format!("{damage}: set aside as {}; wrote the plan's spec of the run again", kept.display()));
+                    if !damage.other_version {
+                        // What the run made under a damaged or edited spec is not the plan's run.
+                        for made in [run.result(), run.checkpoints()] {
+                            if made.exists() {
+                                let aside = fsutil::set_aside(&made, recover::DAMAGED)?;
+                                self.notes.push(format!("{}: made under that spec, so not the plan's run: set aside as {}; the run trains again from the start", made.display(), aside.display()));
+                                requeue = true;
+                            }
+                        }
+                    }
                 }
             }
             if !known.contains(&spec.run_id) {
                 added.push(spec.run_id.clone());
             }
             self.index.upsert_run(spec, revision, pos as i64)?;
+            if requeue {
+                self.index.set_status(&spec.run_id, RunStatus::Pending, None)?;
+            }
         }
         let mut dropped: Vec<String> = known.into_iter().filter(|id| !wanted.contains(id.as_str())).collect();
         dropped.sort();
