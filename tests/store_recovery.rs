@@ -318,3 +318,54 @@ fn a_spec_edited_after_the_run_was_made_is_damage_and_the_plans_run_trains_again
     let verify = tactile().args(["status", "--verify"]).arg(&store).output().expect("verify");
     assert_eq!(verify.status.code(), Some(0), "{}", text(&verify));
 }
+
+#[test]
+fn a_lost_index_and_a_lost_spec_keep_a_finished_run_finished_and_no_log_is_overwritten() {
+    let dir = tempfile::tempdir().expect("tmp");
+    let plan = write_plan(dir.path(), "nospec", &CONFIGS[..3], "", 4);
+    let store = dir.path().join("results/nospec");
+    let out = tactile_with_fake_worker("").arg("run").arg(&plan).env("EPOCH_S", "0.0").output().expect("run");
+    assert!(out.status.success(), "{}", text(&out));
+    let dirs = run_dirs(&store);
+    // Index gone; one run's spec gone, another's torn.
+    std::fs::remove_file(store.join("index.sqlite")).expect("rm index");
+    std::fs::remove_file(dirs[0].join("spec.json")).expect("rm spec");
+    std::fs::write(dirs[1].join("spec.json"), "{\"schema_version\": 2, \"run_").expect("tear spec");
+    // The third has neither its spec nor its result any more: it must run again, as attempt 2.
+    std::fs::remove_file(store.join("index.sqlite-wal")).ok();
+    std::fs::remove_file(dirs[2].join("spec.json")).expect("rm spec");
+    std::fs::remove_file(dirs[2].join("result.json")).expect("rm result");
+    std::fs::remove_dir_all(dirs[2].join("checkpoints")).expect("rm checkpoints");
+    let first_log = std::fs::read_to_string(dirs[2].join("logs/attempt-1.events.jsonl")).expect("log");
+    let out = tactile_with_fake_worker("").arg("run").arg(&plan).env("EPOCH_S", "0.0").output().expect("run again");
+    assert!(out.status.success(), "{}", text(&out));
+    assert_eq!(completions(&dirs[0]), 1, "a finished run with a lost spec is not relaunched: {}", text(&out));
+    assert_eq!(completions(&dirs[1]), 1, "nor one with a torn spec: {}", text(&out));
+    assert_eq!(completions(&dirs[2]), 2);
+    assert_eq!(std::fs::read_to_string(dirs[2].join("logs/attempt-1.events.jsonl")).expect("log"), first_log, "attempt 1's log is kept");
+    assert!(dirs[2].join("logs/attempt-2.events.jsonl").exists(), "the new attempt is number 2");
+    let v = status_json(&store);
+    assert_eq!(v["counts"]["done"], 3, "{v}");
+}
+
+#[test]
+fn a_run_that_gave_up_stays_failed_when_the_index_is_rebuilt() {
+    let dir = tempfile::tempdir().expect("tmp");
+    let plan = write_plan(dir.path(), "gaveup", &CONFIGS[..2], "", 4);
+    let store = dir.path().join("results/gaveup");
+    let out = tactile_with_fake_worker("crash:B2").arg("run").arg(&plan).env("EPOCH_S", "0.0").output().expect("run");
+    assert_eq!(out.status.code(), Some(1), "{}", text(&out));
+    let b2 = run_dirs(&store).into_iter().find(|d| d.file_name().is_some_and(|n| n.to_string_lossy().starts_with("t11111"))).expect("B2's folder");
+    assert!(b2.join("logs/attempt-2.stderr").exists() && !b2.join("logs/attempt-3.stderr").exists());
+    std::fs::remove_file(store.join("index.sqlite")).expect("rm index");
+    let out = tactile_with_fake_worker("crash:B2").arg("run").arg(&plan).env("EPOCH_S", "0.0").output().expect("run again");
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("failed: it gave up after attempt 2"), "{err}");
+    assert!(!b2.join("logs/attempt-3.stderr").exists(), "not retried: {err}");
+    let v = status_json(&store);
+    assert_eq!(v["counts"]["failed"], 1, "{v}");
+    let out = tactile_with_fake_worker("").args(["run", "--retry-failed"]).arg(&plan).env("EPOCH_S", "0.0").output().expect("retry");
+    assert!(out.status.success(), "{}", text(&out));
+    assert!(b2.join("logs/attempt-3.stderr").exists(), "--retry-failed tries it again");
+    assert_eq!(status_json(&store)["counts"]["done"], 2);
+}

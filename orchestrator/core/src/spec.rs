@@ -5,6 +5,10 @@ use crate::objects::{ObjectKind, ObjectShape};
 use crate::settings;
 use serde::{Deserialize, Serialize};
 
+/// The start of the error of a `spec.json` whose content does not hash to its run id (edited
+/// after it was written), as opposed to one that does not parse.
+pub const EDITED_SPEC: &str = "spec.json: its content does not hash to its run_id";
+
 /// Version of the `spec.json` schema. Bump on any incompatible change.
 pub const SPEC_SCHEMA_VERSION: u32 = 2;
 
@@ -276,7 +280,7 @@ impl RunSpec {
         let id = spec.content_id();
         if spec.run_id != id {
             return Err(format!(
-                "spec.json: its content does not hash to its run_id `{}` (it hashes to `{id}`): it was edited after `tactile run` wrote it; `tactile run` on the plan writes the plan's spec again",
+                "{EDITED_SPEC} `{}` (it hashes to `{id}`): it was edited after `tactile run` wrote it; `tactile run` on the plan writes the plan's spec again",
                 spec.run_id
             ));
         }

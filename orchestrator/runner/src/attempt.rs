@@ -210,6 +210,9 @@ impl Attempt {
                         format!("{message} (gave up after {failed_attempts} failed attempts; stderr in {})", log.display())
                     };
                     index.set_status(&run_id, RunStatus::Failed, Some(&why))?;
+                    // Beside the attempt's logs, so that an index rebuilt from the folders keeps the
+                    // run failed instead of retrying it `max_attempts` more times.
+                    let _ = std::fs::create_dir_all(self.run.logs()).and_then(|_| std::fs::write(self.run.attempt_gave_up(self.attempt), &why));
                     outcome.failed += 1;
                     observer.event(&SweepEvent::Failed { run_id, message: why });
                     Ok(Next::GaveUp)

@@ -268,7 +268,8 @@ impl Sweep<'_> {
             if row.status == RunStatus::Done {
                 continue;
             }
-            let attempt = store.index().next_attempt(&run_id)?;
+            // One more than any attempt the index or the run's logs know: no log is overwritten.
+            let attempt = store.index().next_attempt(&run_id)?.max(paths.logged_attempts().last().map_or(1, |n| n + 1));
             let slot = self.next_slot;
             self.next_slot += 1;
             let tx = self.tx.clone();

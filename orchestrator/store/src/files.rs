@@ -23,11 +23,14 @@ pub struct Damage {
     /// `schema_version`): nothing is wrong with it, this build just cannot read it, so it is
     /// kept as it is rather than treated as damaged.
     pub other_version: bool,
+    /// A `spec.json` that parses but does not hash to its run id: edited after it was written,
+    /// so what was made under it is not the plan's run.
+    pub edited: bool,
 }
 
 impl Damage {
     fn new(path: &Path, problem: impl Into<String>) -> Damage {
-        Damage { path: path.to_path_buf(), problem: problem.into(), other_version: false }
+        Damage { path: path.to_path_buf(), problem: problem.into(), other_version: false, edited: false }
     }
 }
 
@@ -72,7 +75,7 @@ pub fn read_spec(run: &RunPaths) -> Result<Option<RunSpec>, Damage> {
     let path = run.spec();
     let Some(text) = read_text(&path)? else { return Ok(None) };
     check_version(&path, &text, SPEC_SCHEMA_VERSION)?;
-    let spec = RunSpec::from_json(&text).map_err(|e| problem(&path, e))?;
+    let spec = RunSpec::from_json(&text).map_err(|e| Damage { edited: e.starts_with(tactile_core::spec::EDITED_SPEC), ..problem(&path, e) })?;
     if spec.run_id != run.run_id() {
         return Err(Damage::new(&path, format!("its run_id `{}` is not this folder's run", spec.run_id)));
     }

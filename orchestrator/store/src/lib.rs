@@ -263,14 +263,22 @@ impl Store {
             // The spec is content-addressed: a readable one is this spec, so only a missing or
             // damaged one is written (the damaged one is kept aside).
             let mut requeue = false;
+            // A folder with files but no readable spec (its index lost too) is a run of this plan
+            // that the rebuilt index left out: once its spec is back, it is recovered from its
+            // files (a valid result keeps it finished, its logs give its attempts).
+            let mut recover_folder = false;
             match files::read_spec(&run) {
                 Ok(Some(_)) => {}
-                Ok(None) => fsutil::write_atomic(&run.spec(), spec.to_json().as_bytes())?,
+                Ok(None) => {
+                    fsutil::write_atomic(&run.spec(), spec.to_json().as_bytes())?;
+                    recover_folder = !known.contains(&spec.run_id);
+                }
                 Err(damage) => {
                     let kept = fsutil::set_aside(&damage.path, if damage.other_version { "other-version" } else { recover::DAMAGED })?;
                     fsutil::write_atomic(&run.spec(), spec.to_json().as_bytes())?;
                     self.notes.push(format!("{damage}: set aside as {}; wrote the plan's spec of the run again", kept.display()));
-                    if !damage.other_version {
+                    recover_folder = !known.contains(&spec.run_id) && !damage.edited;
+                    if damage.edited {
                         // What the run made under a damaged or edited spec is not the plan's run.
                         for made in [run.result(), run.checkpoints()] {
                             if made.exists() {
@@ -281,6 +289,9 @@ impl Store {
                         }
                     }
                 }
+            }
+            if recover_folder && (run.result().exists() || !run.logged_attempts().is_empty()) {
+                recover::add_run(&self.index, &run, revision, &mut self.notes)?;
             }
             if !known.contains(&spec.run_id) {
                 added.push(spec.run_id.clone());

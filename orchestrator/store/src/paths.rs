@@ -166,6 +166,12 @@ impl RunPaths {
         self.logs().join(format!("attempt-{n}.events.jsonl"))
     }
 
+    /// Written when the run gave up after attempt `n` (the reason): a rebuilt index keeps the run
+    /// failed.
+    pub fn attempt_gave_up(&self, n: i64) -> PathBuf {
+        self.logs().join(format!("attempt-{n}.gave-up"))
+    }
+
     /// The attempt numbers that have a log (stderr or protocol lines), in order.
     pub fn logged_attempts(&self) -> Vec<i64> {
         let number = |name: &str| -> Option<i64> {

@@ -149,7 +149,7 @@ fn record_attempts(ix: &Index, run: &RunPaths, known: &HashSet<i64>) -> Result<L
 /// A run folder the index lacks: its spec makes the run, its logs the attempts, its result (or
 /// checkpoints) the state, by the rules of the whole store. Folders without a readable spec are
 /// left out, with a note.
-fn add_run(ix: &Index, run: &RunPaths, revision: i64, notes: &mut Vec<String>) -> Result<()> {
+pub(crate) fn add_run(ix: &Index, run: &RunPaths, revision: i64, notes: &mut Vec<String>) -> Result<()> {
     let spec = match files::read_spec(run) {
         Ok(Some(spec)) => spec,
         Ok(None) => {
@@ -184,6 +184,12 @@ fn add_run(ix: &Index, run: &RunPaths, revision: i64, notes: &mut Vec<String>) -
         }
         Err(damage) if damage.other_version => keep_finished_elsewhere(ix, &id, &damage)?,
         Err(_) => "unfinished: its result.json is damaged (below)".to_string(),
+        Ok(None) if logged.open.is_none() && logged.numbers.last().is_some_and(|n| run.attempt_gave_up(*n).exists()) => {
+            let n = logged.numbers.last().copied().unwrap_or(0);
+            let why = std::fs::read_to_string(run.attempt_gave_up(n)).unwrap_or_default();
+            ix.set_status(&id, RunStatus::Failed, Some(why.trim()))?;
+            format!("failed: it gave up after attempt {n} ({}); `tactile run --retry-failed` tries it again", why.trim())
+        }
         Ok(None) => match (&logged.open, &logged.latest) {
             (Some(pid), _) => {
                 ix.set_status(&id, RunStatus::Running, None)?;
