@@ -369,3 +369,39 @@ fn a_run_that_gave_up_stays_failed_when_the_index_is_rebuilt() {
     assert!(b2.join("logs/attempt-3.stderr").exists(), "--retry-failed tries it again");
     assert_eq!(status_json(&store)["counts"]["done"], 2);
 }
+
+fn copy_tree(from: &Path, to: &Path) {
+    std::fs::create_dir_all(to).expect("mkdir");
+    for e in std::fs::read_dir(from).expect("read dir").flatten() {
+        if e.path().is_dir() {
+            copy_tree(&e.path(), &to.join(e.file_name()));
+        } else {
+            std::fs::copy(e.path(), to.join(e.file_name())).expect("copy");
+        }
+    }
+}
+
+#[test]
+fn a_store_on_a_read_only_mount_can_be_read() {
+    let dir = tempfile::tempdir().expect("tmp");
+    let plan = write_plan(dir.path(), "ro", &CONFIGS[..2], "", 4);
+    let out = tactile_with_fake_worker("").arg("run").arg(&plan).env("EPOCH_S", "0.0").env("METRICS", "1").output().expect("run");
+    assert!(out.status.success(), "{}", text(&out));
+    let Some(mount) = small_tmpfs("a_store_on_a_read_only_mount_can_be_read", "64m") else { return };
+    let store = mount.path().join("ro");
+    copy_tree(&dir.path().join("results/ro"), &store);
+    let remount = std::process::Command::new("mount").args(["-o", "remount,ro"]).arg(mount.path()).status().expect("mount");
+    assert!(remount.success(), "remount read-only");
+    assert!(std::fs::write(store.join("probe"), "x").is_err(), "the mount is read-only");
+
+    let status = tactile().args(["status", "--json"]).arg(&store).output().expect("status");
+    assert!(status.status.success(), "{}", text(&status));
+    let v: serde_json::Value = serde_json::from_slice(&status.stdout).expect("json");
+    assert_eq!(v["counts"]["done"], 2, "{v}");
+    let verify = tactile().args(["status", "--verify"]).arg(&store).output().expect("verify");
+    assert_eq!(verify.status.code(), Some(0), "a healthy index on a read-only mount is not damaged: {}", text(&verify));
+    let elsewhere = dir.path().join("rep");
+    let rep = tactile().args(["report", "--no-mujoco", "--bootstrap", "20", "--out"]).arg(&elsewhere).arg(&store).output().expect("report");
+    assert!(rep.status.success(), "{}", text(&rep));
+    assert!(elsewhere.join("index.html").exists());
+}

@@ -197,6 +197,28 @@ pub struct Index {
     path: PathBuf,
 }
 
+/// Can files be created beside `path`?
+fn folder_writable(path: &Path) -> bool {
+    let dir = path.parent().unwrap_or(Path::new("."));
+    let probe = dir.join(format!(".write-probe-{}", std::process::id()));
+    let ok = std::fs::File::create(&probe).is_ok();
+    let _ = std::fs::remove_file(&probe);
+    ok
+}
+
+/// `path` percent-encoded for an SQLite `file:` URI.
+fn uri_path(path: &Path) -> String {
+    let mut out = String::new();
+    for b in path.to_string_lossy().bytes() {
+        if b.is_ascii_alphanumeric() || b"/-_.~".contains(&b) {
+            out.push(b as char);
+        } else {
+            out.push_str(&format!("%{b:02X}"));
+        }
+    }
+    out
+}
+
 fn now() -> f64 {
     SystemTime::now().duration_since(UNIX_EPOCH).map_or(0.0, |d| d.as_secs_f64())
 }
@@ -232,12 +254,31 @@ impl Index {
         Ok(index)
     }
 
-    /// Open read-only.
+    /// Open read-only. Reading needs no write access: where SQLite cannot create its shared-memory
+    /// file beside the index (a read-only mount, a folder of someone else's), the index is opened
+    /// as immutable, which is exact when no write-ahead log is pending (`tactile` leaves none when
+    /// it closes the index); a pending one is an error that says what to do.
     pub fn open_read_only(path: &Path) -> Result<Index> {
         let db = |source| StoreError::Db { path: path.to_path_buf(), source };
         let conn = Connection::open_with_flags(path, OpenFlags::SQLITE_OPEN_READ_ONLY).map_err(db)?;
         conn.busy_timeout(std::time::Duration::from_secs(10)).map_err(db)?;
-        Ok(Index { conn, path: path.to_path_buf() })
+        match conn.query_row("PRAGMA schema_version", [], |r| r.get::<_, i64>(0)) {
+            Err(rusqlite::Error::SqliteFailure(e, _)) if e.code == rusqlite::ErrorCode::CannotOpen && !folder_writable(path) => {
+                drop(conn);
+                let wal = PathBuf::from(format!("{}-wal", path.display()));
+                if std::fs::metadata(&wal).is_ok_and(|m| m.len() > 0) {
+                    return Err(StoreError::Incompatible(format!(
+                        "{}: the index has a write-ahead log ({}) that cannot be applied where the store cannot be written; open the store once where it can be (`tactile status` there), or copy it to a writable place",
+                        path.display(),
+                        wal.display()
+                    )));
+                }
+                let uri = format!("file:{}?immutable=1", uri_path(path));
+                let conn = Connection::open_with_flags(&uri, OpenFlags::SQLITE_OPEN_READ_ONLY | OpenFlags::SQLITE_OPEN_URI).map_err(db)?;
+                Ok(Index { conn, path: path.to_path_buf() })
+            }
+            _ => Ok(Index { conn, path: path.to_path_buf() }),
+        }
     }
 
     fn db(&self) -> impl FnOnce(rusqlite::Error) -> StoreError + '_ {
