@@ -283,6 +283,19 @@ fn importance_csv_errors_name_the_line() {
     assert_eq!(out.status.code(), Some(2), "{}", text(&out));
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("s.csv:3: unknown region `FFtip`"), "{err}");
+    // A spreadsheet's byte-order mark before the header, and a row pasted twice and one in
+    // conflict: read, and both named.
+    let mut csv = String::from("\u{feff}config,object,seed,score\n");
+    for (i, c) in ["THdis+FFdis", "THdis+MFdis", "FFdis+MFdis", "THdis+RFdis", "FFdis+RFdis", "MFdis+RFdis"].iter().enumerate() {
+        csv += &format!("{c},tennis,0,{}\n", 1.0 + i as f64);
+    }
+    csv += "THdis+FFdis,tennis,0,1\nTHdis+MFdis,tennis,0,9\n";
+    std::fs::write(&p, csv).expect("csv");
+    let out = tactile().arg("importance").arg(&p).output().expect("importance");
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!err.contains("no `config` column"), "the BOM is skipped: {err}");
+    assert!(err.contains("s.csv:8: FFdis+THdis (tennis) seed 0 repeats line 2"), "{err}");
+    assert!(err.contains("s.csv:9: MFdis+THdis (tennis) seed 0 conflicts with line 3"), "{err}");
 }
 
 #[test]

@@ -73,8 +73,27 @@ pub fn parse_config(cell: &str) -> Result<TactileConfig, String> {
     Ok(TactileConfig::from_indices(idx))
 }
 
-/// Parse a scores CSV; errors name the line (`name:LINE: ...`).
+/// Rows that describe the same run (configuration, object and seed) twice, as warnings naming
+/// both lines: the same score twice (a pasted duplicate, which weighs the run double) or two
+/// scores (a conflict: which one is the run's?).
+pub fn duplicates(name: &str, rows: &[ScoreRow]) -> Vec<String> {
+    let mut out = Vec::new();
+    for (i, a) in rows.iter().enumerate() {
+        if let Some(b) = rows[..i].iter().find(|b| b.obs.config == a.obs.config && b.object == a.object && b.obs.seed == a.obs.seed) {
+            let what = if b.obs.score == a.obs.score { "repeats" } else { "conflicts with" };
+            out.push(format!(
+                "{name}:{}: {} ({}) seed {} {what} line {} (score {} against {}): both rows are used; remove the one that is not the run's",
+                a.line, a.obs.config, a.object, a.obs.seed, b.line, a.obs.score, b.obs.score
+            ));
+        }
+    }
+    out
+}
+
+/// Parse a scores CSV; errors name the line (`name:LINE: ...`). A UTF-8 byte-order mark (as
+/// spreadsheet programs write) is skipped.
 pub fn parse(name: &str, text: &str) -> Result<Vec<ScoreRow>, String> {
+    let text = text.strip_prefix('\u{feff}').unwrap_or(text);
     let mut lines = text.lines().enumerate().filter(|(_, l)| !l.trim().is_empty() && !l.trim_start().starts_with('#'));
     let Some((hl, header)) = lines.next() else {
         return Err(format!("{name}: empty file; expected a header `config,object,seed,score`"));
@@ -142,6 +161,15 @@ mod tests {
         assert!(e.contains("s.csv:2: score `abc`"), "{e}");
         assert!(parse("s.csv", "regions\nTHdis\n").expect_err("an error").contains("no `score` column"));
         assert!(parse("s.csv", "config,score\nTHdis,\n").expect_err("a missing score").contains("s.csv:2: score `` is not a number"), "a missing score is not a 0");
+    }
+
+    #[test]
+    fn a_byte_order_mark_is_skipped_and_duplicate_rows_are_named() {
+        let rows = parse("s.csv", "\u{feff}config,seed,score\nTHdis,0,1\nTHdis,0,1\nTHdis,0,2.5\nFFdis,0,3\n").expect("a BOM is not part of the header");
+        let w = duplicates("s.csv", &rows);
+        assert_eq!(w.len(), 2, "{w:?}");
+        assert!(w[0].starts_with("s.csv:3: THdis (-) seed 0 repeats line 2"), "{}", w[0]);
+        assert!(w[1].starts_with("s.csv:4: THdis (-) seed 0 conflicts with line 2"), "{}", w[1]);
     }
 
     #[test]

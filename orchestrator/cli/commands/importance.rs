@@ -59,6 +59,9 @@ pub fn importance(args: &ImportanceArgs) -> Result<ExitCode> {
     let text = std::fs::read_to_string(&args.path).map_err(|e| bad_input(format!("{}: {e}", args.path.display())))?;
     let rows = scores_csv::parse(&args.path.display().to_string(), &text).map_err(bad_input)?;
     let opts = args.estimate.options()?;
+    for w in scores_csv::duplicates(&args.path.display().to_string(), &rows) {
+        eprintln!("tactile: warning: {w}");
+    }
     for w in scores_csv::short_runs(&args.path.display().to_string(), &rows, tactile_analysis::curve::DEFAULT_WINDOW) {
         eprintln!("tactile importance: warning: short curve: {w}");
     }
