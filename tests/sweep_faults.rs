@@ -236,3 +236,12 @@ fn waiting_orchestrator_sleeps_until_a_worker_speaks_or_its_silence_deadline() {
     assert!(String::from_utf8_lossy(&out.stderr).contains("no output for 5 s"), "the silence deadline still ends the attempt: {}", text(&out));
     assert_eq!(status_json(&store)["counts"]["done"], 1);
 }
+
+#[test]
+fn a_missing_worker_program_is_bad_input() {
+    let dir = tempfile::tempdir().expect("tmp");
+    let plan = write_plan(dir.path(), "noworker", &CONFIGS[..1], "", 2);
+    let out = crate::util::tactile().env("TACTILE_WORKER", "/nonexistent/worker.py").arg("run").arg(&plan).output().expect("run");
+    assert_eq!(out.status.code(), Some(2), "a missing file is exit 2: {}", text(&out));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("check the program exists"), "{}", text(&out));
+}

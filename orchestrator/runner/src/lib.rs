@@ -35,7 +35,7 @@ pub enum RunnerError {
     #[error("{0}")]
     Refused(String),
     /// The worker program could not be started at all.
-    #[error("could not start the worker `{program}`: {source}")]
+    #[error("could not start the worker `{program}`: {source}; check the program exists and is executable (`TACTILE_WORKER`, or `tactile setup` for the worker environment)")]
     Spawn {
         /// The program.
         program: String,
@@ -57,6 +57,7 @@ impl RunnerError {
     /// the other backend) rather than a failure of the machine?
     pub fn is_bad_input(&self) -> bool {
         matches!(self, RunnerError::Refused(_) | RunnerError::Slurm(slurm::SlurmError::NotFound { .. } | slurm::SlurmError::Rejected { .. }))
+            || matches!(self, RunnerError::Spawn { source, .. } if matches!(source.kind(), std::io::ErrorKind::NotFound | std::io::ErrorKind::PermissionDenied))
     }
 }
 
