@@ -11,6 +11,7 @@ chosen with the environment variable FAULTS, a comma-separated list of `fault:co
 - `hang_once:L`   the first attempt of L goes silent at epoch 2 (until killed)
 - `garbage:L`     L prints a line that is not protocol, then goes on
 - `not_utf8:L`    L prints a line of bytes that are not UTF-8, then goes on
+- `exit0:L`       L exits 0 at epoch 2 without writing a result
 - `bad_input:L`   L reports bad input and exits 2
 - `no_metrics:L`  L writes no `metrics.jsonl` even with METRICS=1 (its `result.json` has its score)
 EPOCH_S (default 0.05) is the time per epoch. Every attempt appends `CUDA_VISIBLE_DEVICES` (or `-`)
@@ -132,6 +133,8 @@ def main():
         if e == 2 and attempt == 1 and "crash_once" in mine or e == 2 and "crash" in mine:
             sys.stderr.write("Traceback (most recent call last):\nRuntimeError: simulated crash at epoch 2\n")
             return 1
+        if e == 2 and "exit0" in mine:
+            return 0
         if e == 2 and attempt == 1 and "hang_once" in mine:
             while True:
                 time.sleep(1)

@@ -245,3 +245,13 @@ fn a_missing_worker_program_is_bad_input() {
     assert_eq!(out.status.code(), Some(2), "a missing file is exit 2: {}", text(&out));
     assert!(String::from_utf8_lossy(&out.stderr).contains("check the program exists"), "{}", text(&out));
 }
+
+#[test]
+fn a_worker_that_exits_0_without_a_result_is_explained() {
+    let dir = tempfile::tempdir().expect("tmp");
+    let plan = write_plan(dir.path(), "exit0", &CONFIGS[..1], "", 4);
+    let out = tactile_with_fake_worker("exit0:B1").arg("run").arg(&plan).output().expect("run");
+    assert_eq!(out.status.code(), Some(1), "{}", text(&out));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("exit code 0 without a result.json: the worker stopped as if done but wrote no result"), "{err}");
+}

@@ -146,6 +146,12 @@ impl Attempt {
             _ if self.finished_seen && self.error_message.is_none() => {
                 Ending::Failed { kind: AttemptOutcome::Crashed, message: format!("{exit} after `finished` but without a valid result.json") }
             }
+            Some(0) if self.error_message.is_none() => Ending::Failed {
+                kind: AttemptOutcome::Crashed,
+                message: self.detail(&format!(
+                    "{exit} without a result.json: the worker stopped as if done but wrote no result (is TACTILE_WORKER a program that speaks the worker protocol, or did something in it call exit(0)?)"
+                )),
+            },
             _ => Ending::Failed { kind: AttemptOutcome::Crashed, message: self.detail(exit) },
         }
     }
