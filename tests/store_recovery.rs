@@ -405,3 +405,28 @@ fn a_store_on_a_read_only_mount_can_be_read() {
     assert!(rep.status.success(), "{}", text(&rep));
     assert!(elsewhere.join("index.html").exists());
 }
+
+#[test]
+fn a_torn_last_metrics_line_is_one_rule_for_verify_and_report() {
+    let dir = tempfile::tempdir().expect("tmp");
+    let plan = write_plan(dir.path(), "tornline", &CONFIGS[..2], "", 4);
+    let store = dir.path().join("results/tornline");
+    let out = tactile_with_fake_worker("").arg("run").arg(&plan).env("EPOCH_S", "0.0").env("METRICS", "1").output().expect("run");
+    assert!(out.status.success(), "{}", text(&out));
+    let run = run_dirs(&store).into_iter().next().expect("a run");
+    let mut metrics = std::fs::read_to_string(run.join("metrics.jsonl")).expect("metrics");
+    metrics.push_str("{\"epoch\": 5, \"consec");
+    std::fs::write(run.join("metrics.jsonl"), metrics).expect("tear");
+    let verify = tactile().args(["status", "--verify"]).arg(&store).output().expect("verify");
+    assert_eq!(verify.status.code(), Some(0), "a torn last line is no damage: {}", text(&verify));
+    assert!(text(&verify).contains("its last line (5) is torn"), "but it is said: {}", text(&verify));
+    let rep = tactile().args(["report", "--no-mujoco", "--bootstrap", "20"]).arg(&store).output().expect("report");
+    assert!(rep.status.success(), "{}", text(&rep));
+    assert!(String::from_utf8_lossy(&rep.stderr).contains("the last line (5) of metrics.jsonl is torn"), "the report says the same: {}", text(&rep));
+    // A torn line that is not the last is damage for both.
+    let mut broken = std::fs::read_to_string(run.join("metrics.jsonl")).expect("metrics");
+    broken = broken.replacen("{\"epoch\":", "{\"epo", 1);
+    std::fs::write(run.join("metrics.jsonl"), broken).expect("break");
+    let verify = tactile().args(["status", "--verify"]).arg(&store).output().expect("verify");
+    assert_ne!(verify.status.code(), Some(0), "{}", text(&verify));
+}

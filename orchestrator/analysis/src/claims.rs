@@ -536,6 +536,7 @@ mod tests {
             problem: None,
             result_score_kind: None,
             role,
+            torn_metrics_line: None,
         }
     }
 

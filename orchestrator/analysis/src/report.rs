@@ -332,6 +332,14 @@ impl Runs {
                 },
             }
         }
+        let torn: Vec<String> = e.runs.iter().filter_map(|r| r.torn_metrics_line.map(|l| format!("{} seed {} (line {l})", r.label, r.seed))).collect();
+        if !torn.is_empty() {
+            notes.push(format!(
+                "{} run(s) have a torn last line in metrics.jsonl (a worker killed while writing it), left out of their curves: {}",
+                torn.len(),
+                torn.join(", ")
+            ));
+        }
         if !fallback.is_empty() {
             notes.push(format!(
                 "{} finished run(s) have no readable metrics.jsonl: their scores are the worker's result.json scores and they have no curves: {}",

@@ -39,6 +39,8 @@ pub struct RunData {
     pub result_score_kind: Option<String>,
     /// What kind of design the configuration comes from.
     pub role: Role,
+    /// The number of a torn last line of `metrics.jsonl`, left out of the curve.
+    pub torn_metrics_line: Option<usize>,
 }
 
 /// What a configuration is for, from the designs of the sweep's plan.
@@ -264,6 +266,7 @@ pub fn load_store(dir: &Path) -> Result<Vec<Experiment>, String> {
                 problem,
                 result_score_kind,
                 role: roles.as_ref().map_or_else(|| role_by_label(config, &r.label), |x| x.role(config)),
+                torn_metrics_line: if done { std::fs::read_to_string(rp.metrics()).ok().and_then(|t| files::torn_last_line(&t)) } else { None },
             });
         }
         if runs.is_empty() {

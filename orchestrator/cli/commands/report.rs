@@ -63,6 +63,11 @@ fn report_once(args: &ReportArgs, experiments: &[sweep::Experiment]) -> Result<P
     for problem in sweep::damaged_results(experiments) {
         eprintln!("tactile: warning: {problem}");
     }
+    for (e, r) in experiments.iter().flat_map(|e| e.runs.iter().map(move |r| (e, r))) {
+        if let Some(line) = r.torn_metrics_line {
+            eprintln!("tactile: warning: {}: {} seed {} ({}): the last line ({line}) of metrics.jsonl is torn (a worker killed while writing it): left out of the curve", e.name, r.label, r.seed, r.run_id);
+        }
+    }
     let rep = report::analyze(experiments, &opts).map_err(|e| bad_input(format!("{}: {e}", args.path.display())))?;
     let out = args.out.clone().unwrap_or_else(|| args.path.join("report"));
     std::fs::create_dir_all(&out).map_err(|e| bad_input(format!("{}: {e}", out.display())))?;

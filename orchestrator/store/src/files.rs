@@ -105,17 +105,27 @@ pub fn resume_epoch(run: &RunPaths) -> u64 {
     run.checkpoint_files().iter().rev().find(|(_, p)| check_checkpoint(p, Depth::Structure).is_ok()).map_or(0, |(e, _)| *e)
 }
 
-/// Every line of `metrics.jsonl` is a JSON object (the report reads the curves from it); `Ok`
-/// when there is no file.
-pub fn check_metrics(run: &RunPaths) -> Result<(), Damage> {
+/// Every line of `metrics.jsonl` but a torn last one is a JSON object (the report reads the
+/// curves from it); `Ok` when there is no file. Returns the number of a torn last line: what a
+/// worker killed while writing leaves, which the report leaves out of the curve (the one rule
+/// `--verify` and the report share: [`torn_last_line`]).
+pub fn check_metrics(run: &RunPaths) -> Result<Option<usize>, Damage> {
     let path = run.metrics();
-    let Some(text) = read_text(&path)? else { return Ok(()) };
+    let Some(text) = read_text(&path)? else { return Ok(None) };
+    let torn = torn_last_line(&text);
     for (i, line) in text.lines().enumerate().filter(|(_, l)| !l.trim().is_empty()) {
-        if !serde_json::from_str::<serde_json::Value>(line).is_ok_and(|v| v.is_object()) {
+        if Some(i + 1) != torn && !serde_json::from_str::<serde_json::Value>(line).is_ok_and(|v| v.is_object()) {
             return Err(Damage::new(&path, format!("line {} is not a JSON object", i + 1)));
         }
     }
-    Ok(())
+    Ok(torn)
+}
+
+/// The 1-based number of the last line of a JSON-lines text when it is not a JSON object (torn
+/// by a writer that was killed), else `None`.
+pub fn torn_last_line(text: &str) -> Option<usize> {
+    let (i, last) = text.lines().enumerate().filter(|(_, l)| !l.trim().is_empty()).last()?;
+    (!serde_json::from_str::<serde_json::Value>(last).is_ok_and(|v| v.is_object())).then_some(i + 1)
 }
 
 /// What an attempt's protocol log (`logs/attempt-N.events.jsonl`) tells about it.

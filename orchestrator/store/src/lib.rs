@@ -67,8 +67,15 @@ pub type Result<T, E = StoreError> = std::result::Result<T, E>;
 /// What to do when the disk is full.
 const FULL_HINT: &str = "; free some space and run the same command again (finished runs are kept)";
 
+/// What to do about a damaged index, said wherever SQLite reports one (also mid-sweep).
+const DAMAGED_INDEX_HINT: &str = ": the index is damaged; nothing in the run folders is lost: stop tactile, then run `tactile run PLAN` again, which sets the index aside and rebuilds it from the run folders (`tactile status --verify STORE` lists what they hold)";
+
 fn db_hint(e: &rusqlite::Error) -> &'static str {
-    if e.sqlite_error_code() == Some(rusqlite::ErrorCode::DiskFull) { FULL_HINT } else { "" }
+    match e.sqlite_error_code() {
+        Some(rusqlite::ErrorCode::DiskFull) => FULL_HINT,
+        Some(rusqlite::ErrorCode::NotADatabase | rusqlite::ErrorCode::DatabaseCorrupt) => DAMAGED_INDEX_HINT,
+        _ => "",
+    }
 }
 
 fn io_hint(e: &std::io::Error) -> &'static str {
@@ -362,6 +369,18 @@ regions = ["THdis"]
         let p = Plan::parse(Path::new("p.toml"), text).expect("plan");
         let specs = p.expand();
         (p, specs)
+    }
+
+    #[test]
+    fn a_damaged_index_says_what_to_do() {
+        let dir = tempfile::tempdir().expect("tmp");
+        let db = dir.path().join("index.sqlite");
+        std::fs::write(&db, vec![7u8; 8192]).expect("garbage");
+        let conn = rusqlite::Connection::open(&db).expect("open");
+        let source = conn.query_row("SELECT 1 FROM sqlite_master", [], |r| r.get::<_, i64>(0)).expect_err("not a database");
+        let e = StoreError::Db { path: db, source };
+        assert!(e.is_unreadable(), "{e}");
+        assert!(e.to_string().contains("rebuilds it from the run folders"), "{e}");
     }
 
     #[test]

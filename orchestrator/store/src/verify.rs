@@ -153,8 +153,12 @@ fn check_run(run: &RunPaths, row: Option<&RunRow>, indexed: bool, v: &mut Verifi
             v.damaged(d, fix);
         }
     }
-    if finished && let Err(d) = files::check_metrics(run) {
-        v.damaged(d, "the report scores this run from its result.json and draws no curve for it; to get the curve back, move the run folder away and run it again");
+    if finished {
+        match files::check_metrics(run) {
+            Err(d) => v.damaged(d, "the report scores this run from its result.json and draws no curve for it; to get the curve back, move the run folder away and run it again"),
+            Ok(Some(line)) => v.note(&run.metrics(), format!("its last line ({line}) is torn (a worker killed while writing it)"), "the report leaves that line out of the curve and says so; nothing to do"),
+            Ok(None) => {}
+        }
     }
     set_aside_files(run.root(), v);
     set_aside_files(&run.checkpoints(), v);
