@@ -212,7 +212,9 @@ mod tests {
         let r = run(dir.path());
         check_metrics(&r).expect("no file is fine");
         std::fs::write(r.metrics(), "{\"epoch\": 1}\n{\"epoch\": 2}\n{\"epo").expect("write");
-        assert_eq!(check_metrics(&r).unwrap_err().problem, "line 3 is not a JSON object");
+        assert_eq!(check_metrics(&r).expect("a torn last line is what a killed writer leaves"), Some(3));
+        std::fs::write(r.metrics(), "{\"epoch\": 1}\n{\"epo\n{\"epoch\": 3}\n").expect("write");
+        assert_eq!(check_metrics(&r).unwrap_err().problem, "line 2 is not a JSON object");
     }
 
     #[test]
