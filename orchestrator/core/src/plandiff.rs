@@ -3,7 +3,8 @@
 use std::collections::BTreeSet;
 
 /// Dotted keys whose values differ between two plan texts, as `key: old -> new` lines
-/// (`(none)` where a side lacks the key). Arrays of tables are compared as whole values.
+/// (`(none)` where a side lacks the key), in full. Arrays of tables (`[[config]]`, `[[design]]`)
+/// are compared entry by entry (`config[2]: ...`).
 pub fn diff(old: &str, new: &str) -> Vec<String> {
     let (Ok(a), Ok(b)) = (old.parse::<toml::Table>(), new.parse::<toml::Table>()) else {
         return vec!["(the earlier plan no longer parses; compare the copies in plans/)".into()];
@@ -20,6 +21,14 @@ fn walk(prefix: &str, a: &toml::Table, b: &toml::Table, out: &mut Vec<String>) {
         match (a.get(k), b.get(k)) {
             (Some(toml::Value::Table(x)), Some(toml::Value::Table(y))) => walk(&key, x, y, out),
             (x, y) if x == y => {}
+            (Some(toml::Value::Array(x)), Some(toml::Value::Array(y))) if x.iter().chain(y).all(toml::Value::is_table) => {
+                for i in 0..x.len().max(y.len()) {
+                    match (x.get(i), y.get(i)) {
+                        (a, b) if a == b => {}
+                        (a, b) => out.push(format!("{key}[{}]: {} -> {}", i + 1, show(a), show(b))),
+                    }
+                }
+            }
             (x, y) => out.push(format!("{key}: {} -> {}", show(x), show(y))),
         }
     }
@@ -28,10 +37,7 @@ fn walk(prefix: &str, a: &toml::Table, b: &toml::Table, out: &mut Vec<String>) {
 fn show(v: Option<&toml::Value>) -> String {
     match v {
         None => "(none)".into(),
-        Some(v) => {
-            let s = v.to_string();
-            if s.chars().count() > 80 { format!("{}…", s.chars().take(79).collect::<String>()) } else { s }
-        }
+        Some(v) => v.to_string(),
     }
 }
 
@@ -45,5 +51,12 @@ mod tests {
         let new = "[sweep]\nname = 'a'\nseeds = [0, 1]\n[budget]\nepochs = 40\n";
         assert_eq!(diff(old, new), ["budget.epochs: 20 -> 40", "budget.num_envs: 8 -> (none)", "sweep.seeds: (none) -> [0, 1]"]);
         assert!(diff(old, old).is_empty());
+        // Arrays of tables entry by entry, in full however long.
+        let long: String = (0..30).map(|i| format!("\"R{i}\"")).collect::<Vec<_>>().join(", ");
+        let a = "[[config]]\nlabel = 'B1'\nregions = []\n".to_string();
+        let b = format!("{a}[[config]]\nlabel = 'many'\nregions = [{long}]\n");
+        let d = diff(&a, &b);
+        assert_eq!(d.len(), 1, "{d:?}");
+        assert!(d[0].starts_with("config[2]: (none) -> ") && d[0].contains("\"R29\""), "{d:?}");
     }
 }
