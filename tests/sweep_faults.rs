@@ -206,7 +206,7 @@ fn changed_plan_adds_runs_and_says_so() {
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("the plan changed since the last run: 2 run(s) added"), "{err}");
     assert!(err.contains("2 done, 2 to run"), "{err}");
-    assert!(err.contains("changed config:"), "the changed key is named: {err}");
+    assert!(err.contains("changed config[3]: (none) -> { label = \"A\", regions = [\"THdis\"] }"), "the changed entry is named in full: {err}");
     assert!(dir.path().join("results/grow/plans/plan-002.toml").exists());
 }
 
