@@ -68,3 +68,39 @@ fn tiny_real_sweep_trains_two_configurations() {
         assert!(!compressions.is_empty() && compressions.iter().all(|c| c == "zstd"), "{compressions:?}");
     }
 }
+
+#[test]
+fn kill_9_of_tactile_leaves_the_real_worker_checkpointing_its_last_epoch() {
+    if !real_worker_available() {
+        return;
+    }
+    let dir = tempfile::tempdir().expect("tmp");
+    let plan = dir.path().join("k9.toml");
+    std::fs::write(
+        &plan,
+        format!(
+            "[sweep]\nname = \"k9\"\nresults_dir = \"{}\"\njobs = 1\n\n[budget]\nepochs = 40\nnum_envs = 4\nhorizon = 8\ncheckpoint_every = 40\neval_episodes = 0\n\n[learner]\ndense_units = 32\nlstm_units = 32\n\n[[object]]\nname = \"tennis\"\n\n[[config]]\nlabel = \"B1\"\nregions = []\n",
+            dir.path().join("results").display()
+        ),
+    )
+    .expect("plan");
+    let mut child = tactile().arg("run").arg(&plan).stdout(std::process::Stdio::null()).stderr(std::process::Stdio::null()).spawn().expect("spawn");
+    let store = dir.path().join("results/k9");
+    let lines = |r: &Path| std::fs::read_to_string(r.join("metrics.jsonl")).map_or(0, |t| t.lines().count());
+    crate::util::wait_until("two epochs", std::time::Duration::from_secs(180), || store.join("runs").is_dir() && run_dirs(&store).first().is_some_and(|r| lines(r) >= 2));
+    // Between two checkpoints (the next is at epoch 40): the orchestrator dies without a word.
+    assert!(std::process::Command::new("kill").args(["-9", &child.id().to_string()]).status().expect("kill").success());
+    child.wait().expect("reap");
+    let run = run_dirs(&store).remove(0);
+    crate::util::wait_until("the worker's checkpoint", std::time::Duration::from_secs(120), || !crate::util::checkpoints(&run).is_empty());
+    let saved = crate::util::checkpoints(&run);
+    let stderr = std::fs::read_to_string(run.join("logs/attempt-1.stderr")).expect("stderr");
+    assert!(!stderr.contains("Traceback"), "no crash: {stderr}");
+    assert!(stderr.contains("received SIGTERM") || stderr.contains("end of stdout is closed"), "{stderr}");
+    let name = saved.last().and_then(|p| p.file_name()).map(|n| n.to_string_lossy().into_owned()).expect("a checkpoint");
+    let epoch: u64 = name.trim_start_matches("epoch-").trim_end_matches(".pt").parse().expect("epoch");
+    assert!(epoch >= 2 && epoch < 40, "the last finished epoch, not a scheduled checkpoint: {name}");
+    let out = tactile().arg("run").arg(&plan).output().expect("resume");
+    assert!(out.status.success(), "{}", text(&out));
+    assert!(String::from_utf8_lossy(&out.stderr).contains(&format!("after epoch {epoch}")), "{}", text(&out));
+}

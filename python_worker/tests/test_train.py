@@ -217,3 +217,35 @@ def test_evaluate_works_when_the_critic_splits_the_batch_differently(tmp_path):
     out = io.StringIO()
     assert run_evaluate(tmp_path, 1, False, Protocol(out), make_dummy_batch_env) == 0
     assert protocol_lines(out.getvalue())[-1]["episodes"] == 1
+
+
+def test_a_closed_stdout_checkpoints_the_last_epoch_and_exits_interrupted(tmp_path):
+    """The orchestrator killed (``kill -9 tactile``) in epoch 2: the worker's stdout pipe loses its
+    reader. The worker drops its protocol lines, stops after the epoch and checkpoints it (with
+    ``checkpoint_every`` far away), then exits 3; run again, it resumes from there."""
+    spec = make_spec(epochs=8, checkpoint_every=100)
+    write_spec(tmp_path, spec)
+    r, w = os.pipe()
+    stream = io.TextIOWrapper(os.fdopen(w, "wb", buffering=0), encoding="utf-8", line_buffering=True, write_through=True)
+
+    class ReaderGone(DummyBatchEnv):
+        """Closes the pipe's read end in the middle of epoch 2 (16 steps per epoch)."""
+
+        steps = 0
+
+        def step(self, actions):
+            ReaderGone.steps += 1
+            if ReaderGone.steps == 16 + 5:
+                os.close(r)
+            return super().step(actions)
+
+    def factory(**kw):
+        return ReaderGone(num_envs=kw["num_envs"], seed=kw["seed"]) if kw["num_envs"] > 1 else make_dummy_batch_env(**kw)
+
+    code = run_train(tmp_path, Protocol(stream), factory)
+    assert code == core.EXIT_INTERRUPTED
+    saved = sorted(p.name for p in (tmp_path / "checkpoints").glob("epoch-*.pt"))
+    assert saved == ["epoch-00002.pt"], saved
+    assert len(metrics(tmp_path)) == 2
+    code, lines = train(tmp_path)
+    assert code == 0 and lines[0]["resumed_from_epoch"] == 2

@@ -96,11 +96,23 @@ def default_env_factory() -> EnvFactory:
 
 
 class StopFlag:
-    """Set by SIGTERM/SIGINT; the loop checks it at epoch boundaries and inside evaluations."""
+    """Set by SIGTERM/SIGINT, or by a closed stdout (the orchestrator gone); the loop checks it
+    at epoch boundaries and inside evaluations."""
 
     def __init__(self) -> None:
         self.signum: int | None = None
+        self.orchestrator_gone = False
         self._old: dict[int, Any] = {}
+
+    def lost_stdout(self) -> None:
+        """The orchestrator's end of stdout closed."""
+        self.orchestrator_gone = True
+
+    def reason(self) -> str:
+        """What stopped the run, in words."""
+        if self.signum is not None:
+            return signal.Signals(self.signum).name
+        return "a closed stdout (the orchestrator is gone)" if self.orchestrator_gone else "signal"
 
     def install(self) -> None:
         for s in (signal.SIGTERM, signal.SIGINT):
@@ -117,7 +129,7 @@ class StopFlag:
 
     @property
     def set(self) -> bool:
-        return self.signum is not None
+        return self.signum is not None or self.orchestrator_gone
 
 
 def guarded(proto: Protocol, stop: StopFlag, command: Callable[[], int]) -> int:

@@ -17,6 +17,7 @@ def run_train(run_dir: Path, proto: Protocol, env_factory: EnvFactory | None = N
     """The train command without the stdout plumbing (tests call it with a dummy env)."""
     paths = RunPaths(Path(run_dir))
     stop = StopFlag()
+    proto.on_closed = stop.lost_stdout
 
     def train() -> int:
         inputs = read_spec(paths)

@@ -10,7 +10,6 @@ import json
 import os
 import platform
 import random
-import signal
 import sys
 import time
 from typing import Any
@@ -249,7 +248,7 @@ class Trainer:
     def interrupted(self, last_saved: int) -> int:
         if last_saved != self.epoch:
             self.save_checkpoint()
-        name = signal.Signals(self.stop.signum).name if self.stop.signum else "signal"
+        name = self.stop.reason()
         saved = "its checkpoint is written" if self.epoch > 0 else "nothing was trained yet"
         self.proto.emit(
             "error",

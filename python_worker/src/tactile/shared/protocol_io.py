@@ -11,29 +11,46 @@ import contextlib
 import io
 import os
 import sys
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from typing import Any, TextIO
 
 from tactile.shared import core
 
 
 class Protocol:
-    """Writes protocol events (checked by ``core.encode_event``) as flushed lines."""
+    """Writes protocol events (checked by ``core.encode_event``) as flushed lines.
 
-    def __init__(self, stream: TextIO) -> None:
+    A closed stdout means the orchestrator is gone (killed, or its machine lost): the line is
+    dropped, ``closed`` is set and ``on_closed`` is called once, so the trainer stops after the
+    epoch and checkpoints it instead of dying of ``BrokenPipeError`` (tactile run resumes it)."""
+
+    def __init__(self, stream: TextIO, on_closed: Callable[[], None] | None = None) -> None:
         self._out = stream
+        self.closed = False
+        self.on_closed = on_closed
+
+    def _write(self, line: str) -> None:
+        if self.closed:
+            return
+        try:
+            self._out.write(line + "\n")
+            self._out.flush()
+        except (BrokenPipeError, ConnectionResetError, ValueError) as e:
+            # ValueError: the stream object itself was closed.
+            self.closed = True
+            print(f"the orchestrator's end of stdout is closed ({type(e).__name__}): stopping after this epoch", file=sys.stderr)
+            if self.on_closed is not None:
+                self.on_closed()
 
     def emit(self, event: str, **fields: Any) -> str:
         """Encode, write and flush one event line; returns the line."""
         line = core.encode_event(event, **fields)
-        self._out.write(line + "\n")
-        self._out.flush()
+        self._write(line)
         return line
 
     def write_json(self, text: str) -> None:
         """A non-event JSON line (the ``evaluate`` summary)."""
-        self._out.write(text + "\n")
-        self._out.flush()
+        self._write(text)
 
 
 @contextlib.contextmanager
@@ -55,4 +72,5 @@ def protocol_stdout() -> Iterator[Protocol]:
         sys.stdout = saved_stdout
         sys.stderr.flush()
         os.dup2(real_fd, 1)
-        stream.close()
+        with contextlib.suppress(OSError, ValueError):  # a closed pipe: nothing more to say
+            stream.close()
