@@ -140,3 +140,17 @@ fn a_closed_stdout_ends_a_printing_command_quietly() {
         assert_ne!(out.status.code(), Some(101), "{args:?}: a panic's exit code");
     }
 }
+
+#[test]
+fn setup_refuses_to_rebuild_an_environment_a_running_sweep_uses() {
+    // A running `tactile run` holds the environment's lock shared; here the test holds it.
+    let dir = tempfile::tempdir().expect("tmp");
+    let venv = dir.path().join("venv");
+    let lock = std::fs::File::create(venv.with_extension("lock")).expect("lock file");
+    lock.lock_shared().expect("shared lock");
+    let out = tactile().env("TACTILE_VENV", &venv).args(["setup", "--force"]).output().expect("setup");
+    assert_eq!(out.status.code(), Some(2), "{}", text(&out));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("is in use by a running `tactile run`"), "{}", text(&out));
+    assert!(!venv.exists(), "nothing was touched");
+    drop(lock);
+}

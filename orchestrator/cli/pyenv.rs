@@ -80,6 +80,26 @@ impl PyEnv {
         Ok(if have.trim() == self.expected_stamp()? { EnvState::Current } else { EnvState::Stale })
     }
 
+    /// The lock file of the environment: `tactile run` holds it shared while its workers may
+    /// start, `setup` takes it exclusively before changing anything.
+    fn lock_file(&self) -> Result<std::fs::File> {
+        let path = self.venv.with_extension("lock");
+        if let Some(dir) = path.parent() {
+            std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+        }
+        std::fs::File::options().create(true).truncate(false).write(true).open(&path).with_context(|| format!("opening {}", path.display()))
+    }
+
+    /// Keep the environment from being rebuilt while this process lives (its workers import the
+    /// package as they start): a shared lock, held until exit. Waits while a setup runs.
+    pub fn hold_while_running(&self) -> Result<()> {
+        static HELD: std::sync::OnceLock<std::fs::File> = std::sync::OnceLock::new();
+        let f = self.lock_file()?;
+        f.lock_shared().with_context(|| format!("locking {}", self.venv.with_extension("lock").display()))?;
+        let _ = HELD.set(f);
+        Ok(())
+    }
+
     /// Set up the environment unless it is current.
     pub fn ensure(&self) -> Result<()> {
         match self.state()? {
@@ -97,6 +117,17 @@ impl PyEnv {
         if !force && self.state()? == EnvState::Current {
             eprintln!("tactile: worker environment {} is up to date", self.venv.display());
             return Ok(());
+        }
+        let lock = self.lock_file()?;
+        match lock.try_lock() {
+            Ok(()) => {}
+            Err(std::fs::TryLockError::WouldBlock) => {
+                return Err(bad_input(format!(
+                    "the worker environment {} is in use by a running `tactile run`: rebuilding it now would break the workers it starts meanwhile; wait for that sweep to finish (or stop it with Ctrl-C; it resumes), then run this again",
+                    self.venv.display()
+                )));
+            }
+            Err(std::fs::TryLockError::Error(e)) => return Err(anyhow::Error::new(e).context(format!("locking {}", self.venv.with_extension("lock").display()))),
         }
         let base = base_python()?;
         if !self.uv().exists() {

@@ -244,6 +244,7 @@ fn worker_command(setup: bool) -> Result<WorkerCommand> {
     if setup {
         env.ensure()?;
     }
+    env.hold_while_running()?;
     Ok(env.worker_command())
 }
 
