@@ -166,7 +166,7 @@ FAST_LEARNER = {"dense_units": 32, "lstm_units": 32}
 
 
 def make_spec(
-    run_id: str | None = "test-run",
+    run_id: str | None = None,
     *,
     epochs: int = 4,
     num_envs: int = 4,
@@ -179,7 +179,8 @@ def make_spec(
     task: dict | None = None,
     regions: tuple[str, ...] = ("FFdis", "THdis"),
 ) -> dict:
-    """A valid spec.json payload, built by the Rust core as the orchestrator builds one."""
+    """A valid spec.json payload, built by the Rust core as the orchestrator builds one (its
+    ``run_id`` the content's; another ``run_id`` makes a spec the core refuses as edited)."""
     import json
 
     from tactile import _core

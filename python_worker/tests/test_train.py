@@ -6,6 +6,7 @@ import io
 import json
 import os
 import signal
+import zipfile
 
 import pytest
 import torch
@@ -205,6 +206,30 @@ def test_a_torn_newest_checkpoint_falls_back_to_the_previous(tmp_path):
     path, state = checkpoint.load_latest(d)
     assert path == checkpoint.path_for(d, 4) and state == {"epoch": 4}
     assert not list(d.glob(".*tmp*"))
+
+
+def test_a_flipped_byte_in_a_checkpoint_falls_back_with_a_warning_naming_it(tmp_path, capsys):
+    """``torch.load`` reads a flipped bit in tensor data without complaint (100 became
+    100.00049); the zip CRC-32 recorded when the checkpoint was written does not match."""
+    d = tmp_path / "checkpoints"
+    checkpoint.save(d, 2, {"epoch": 2, "w": torch.full((256,), 100.0)})
+    checkpoint.save(d, 4, {"epoch": 4, "w": torch.full((256,), 100.0)})
+    newest = checkpoint.path_for(d, 4)
+    data = bytearray(newest.read_bytes())
+    with zipfile.ZipFile(newest) as z:
+        info = next(i for i in z.infolist() if i.filename.endswith("/data/0"))
+    # The entry's bytes start after its local header: 30 bytes, then the name and the local extra
+    # field, whose lengths the header holds (torch pads the local extra field for alignment).
+    h = info.header_offset
+    start = h + 30 + int.from_bytes(data[h + 26 : h + 28], "little") + int.from_bytes(data[h + 28 : h + 30], "little")
+    data[start + 2] ^= 0x01
+    newest.write_bytes(bytes(data))
+    assert torch.load(newest, weights_only=False)["w"][0].item() != 100.0, "torch.load takes the flipped value"
+    assert checkpoint.damage(newest) is not None and checkpoint.damage(checkpoint.path_for(d, 2)) is None
+    path, state = checkpoint.load_latest(d)
+    assert path == checkpoint.path_for(d, 2) and state["epoch"] == 2
+    err = capsys.readouterr().err
+    assert str(newest) in err and "CRC-32" in err, err
 
 
 def test_evaluate_works_when_the_critic_splits_the_batch_differently(tmp_path):

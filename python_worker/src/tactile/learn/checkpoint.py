@@ -9,6 +9,7 @@ from __future__ import annotations
 import os
 import re
 import sys
+import zipfile
 from pathlib import Path
 from typing import Any
 
@@ -63,11 +64,29 @@ def load(path: Path) -> dict[str, Any]:
     return torch.load(path, map_location="cpu", weights_only=False)
 
 
+def damage(path: Path) -> str | None:
+    """What is wrong with a checkpoint file, or ``None``: ``torch.save`` writes a zip archive
+    whose every entry carries the CRC-32 of its bytes, recorded when it was written; every entry
+    is read back and checked against it (``torch.load`` does not check, and would resume from a
+    flipped bit in a tensor)."""
+    try:
+        with zipfile.ZipFile(path) as z:
+            bad = z.testzip()
+    except (OSError, zipfile.BadZipFile, EOFError, RuntimeError, ValueError) as e:
+        return f"not a whole checkpoint archive ({e})"
+    return None if bad is None else f"its entry {bad} does not match the CRC-32 recorded when it was written (changed bytes)"
+
+
 def load_latest(directory: Path) -> tuple[Path, dict[str, Any]] | None:
-    """The newest readable checkpoint (a corrupt newest one falls back to the previous)."""
+    """The newest whole checkpoint: one whose bytes fail their recorded checksums, or that does
+    not load, falls back to the previous one, with a warning naming the file."""
     for _, p in reversed(list_checkpoints(directory)):
+        wrong = damage(p)
+        if wrong is not None:
+            print(f"warning: checkpoint {p}: {wrong}; resuming from the one before", file=sys.stderr)
+            continue
         try:
             return p, load(p)
-        except Exception as e:  # a torn or foreign file: try the older one
-            print(f"warning: cannot read checkpoint {p}: {e}", file=sys.stderr)
+        except Exception as e:  # a foreign file: try the older one
+            print(f"warning: cannot read checkpoint {p}: {e}; resuming from the one before", file=sys.stderr)
     return None
