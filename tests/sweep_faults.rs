@@ -255,3 +255,50 @@ fn a_worker_that_exits_0_without_a_result_is_explained() {
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("exit code 0 without a result.json: the worker stopped as if done but wrote no result"), "{err}");
 }
+
+#[test]
+fn a_larger_configuration_added_later_does_not_silently_rerun_every_run() {
+    let dir = tempfile::tempdir().expect("tmp");
+    let plan = write_plan(dir.path(), "grow5", &[("B1", ""), ("A", "\"THdis\"")], "", 2);
+    let out = tactile_with_fake_worker("").arg("run").arg(&plan).env("EPOCH_S", "0.0").output().expect("run");
+    assert!(out.status.success(), "{}", text(&out));
+    // B2 has five regions: the automatic slot count would go from 1 to 5.
+    let plan = write_plan(dir.path(), "grow5", &[("B1", ""), ("A", "\"THdis\""), ("B2", "\"fingertips\"")], "", 2);
+    let out = tactile_with_fake_worker("").arg("run").arg(&plan).env("EPOCH_S", "0.0").output().expect("run");
+    assert_eq!(out.status.code(), Some(2), "{}", text(&out));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("observe 5 tactile slots, but the store's finished runs observe 1") && err.contains("`tactile_slots = 5` in [sweep]"), "{err}");
+    assert_eq!(status_json(&dir.path().join("results/grow5"))["counts"]["done"], 2, "nothing ran");
+    // Said deliberately, it goes on.
+    let plan = write_plan(dir.path(), "grow5", &[("B1", ""), ("A", "\"THdis\""), ("B2", "\"fingertips\"")], "tactile_slots = 5", 2);
+    let out = tactile_with_fake_worker("").arg("run").arg(&plan).env("EPOCH_S", "0.0").output().expect("run");
+    assert!(out.status.success(), "{}", text(&out));
+}
+
+#[test]
+fn a_harmless_plan_edit_keeps_the_finished_runs() {
+    let dir = tempfile::tempdir().expect("tmp");
+    let plan = write_plan(dir.path(), "harmless", &CONFIGS[..3], "", 4);
+    let out = tactile_with_fake_worker("").arg("run").arg(&plan).env("EPOCH_S", "0.0").output().expect("run");
+    assert!(out.status.success(), "{}", text(&out));
+    let store = dir.path().join("results/harmless");
+    // When the runs checkpoint, and a label: what they learn is the same.
+    let text_ = std::fs::read_to_string(&plan).expect("plan").replace("checkpoint_every = 1", "checkpoint_every = 2").replace("label = \"A\"", "label = \"thumb tip\"");
+    std::fs::write(&plan, text_).expect("edit");
+    let out = tactile_with_fake_worker("").arg("run").arg(&plan).env("EPOCH_S", "0.0").output().expect("run again");
+    assert!(out.status.success(), "{}", text(&out));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("3 run(s) of this plan differ from earlier runs of the store only in when they checkpoint"), "{err}");
+    assert!(err.contains("0 run(s) added"), "{err}");
+    for r in run_dirs(&store) {
+        assert_eq!(completions(&r), 1, "{} ran again: {err}", r.display());
+    }
+    let v = status_json(&store);
+    assert_eq!(v["counts"]["done"], 3, "{v}");
+    assert!(v["runs"].as_array().expect("runs").iter().any(|r| r["label"] == "thumb tip"), "the new label is shown: {v}");
+    // What they learn changes: new runs.
+    let text_ = std::fs::read_to_string(&plan).expect("plan").replace("epochs = 4", "epochs = 5");
+    std::fs::write(&plan, text_).expect("edit");
+    let out = tactile_with_fake_worker("").arg("run").arg(&plan).env("EPOCH_S", "0.0").output().expect("run again");
+    assert!(String::from_utf8_lossy(&out.stderr).contains("3 run(s) added"), "{}", text(&out));
+}

@@ -182,7 +182,28 @@ impl Todo {
 
 /// Put the plan into the store, say what changed since its last revision, reopen failed runs on
 /// `--retry-failed`, and queue what is not done. `backend` is added to the first line.
+/// A plan whose tactile slots follow its largest configuration, run on a store whose finished
+/// runs observe another number of them, would change every run's network and id and train them
+/// all again: refused, with the ways on.
+fn refuse_silent_slot_change(store: &Store, plan: &Plan) -> Result<()> {
+    if plan.tactile_slots_set {
+        return Ok(());
+    }
+    let done = store.index().runs()?.into_iter().filter(|r| r.status == RunStatus::Done);
+    let earlier = done.filter_map(|r| tactile_store::files::read_spec(&store.paths().run(&r.run_id)).ok().flatten()).map(|s| s.tactile_slots).next();
+    match earlier {
+        Some(m) if m != plan.tactile_slots => Err(bad_input(format!(
+            "{}: this plan's largest configuration has {k} regions, so its runs would observe {k} tactile slots, but the store's finished runs observe {m}: every run's network and id would change and every run would train again. \
+             To run the new configurations beside the finished runs, make them a sweep of their own (another `sweep.name`); to train everything again at {k} slots, say so with `tactile_slots = {k}` in [sweep]; a plan that may grow can set `tactile_slots = 19` from the start",
+            plan.source.display(),
+            k = plan.tactile_slots
+        ))),
+        _ => Ok(()),
+    }
+}
+
 fn prepare(store: &mut Store, plan: &Plan, specs: &[RunSpec], args: &RunArgs, backend: &str) -> Result<Todo> {
+    refuse_silent_slot_change(store, plan)?;
     let previous_plan = store.index().latest_plan_text()?;
     let change = store.apply_plan(plan, specs).map_err(|e| match e {
         StoreError::Incompatible(m) => bad_input(m),

@@ -135,6 +135,21 @@ pub struct Store {
     _dir_lock: File,
 }
 
+/// Do two specs train the same run? Equal but for `budget.checkpoint_every` (when it saves, not
+/// what it learns), the label, the regime's name, the sweep's name and the id.
+fn computes_the_same(a: &RunSpec, b: &RunSpec) -> bool {
+    let norm = |s: &RunSpec| {
+        let mut s = s.clone();
+        s.run_id.clear();
+        s.sweep.clear();
+        s.regime = None;
+        s.config.label.clear();
+        s.budget.checkpoint_every = 0;
+        s
+    };
+    norm(a) == norm(b)
+}
+
 /// Who holds a store, as [`Store::open`] records it in the `.lock` file.
 fn holder(paths: &StorePaths) -> String {
     let from_file = std::fs::read_to_string(paths.lock()).ok().map(|t| t.trim().to_string()).filter(|t| !t.is_empty());
@@ -262,6 +277,7 @@ impl Store {
             previous.as_ref().map_or(1, |(r, _)| *r)
         };
         let known: std::collections::HashSet<String> = self.index.run_ids()?.into_iter().collect();
+        let specs = self.adopt_equivalent_runs(specs, &known)?;
         let wanted: std::collections::HashSet<&str> = specs.iter().map(|s| s.run_id.as_str()).collect();
         let mut added = Vec::new();
         for (pos, spec) in specs.iter().enumerate() {
@@ -312,6 +328,47 @@ impl Store {
         dropped.sort();
         self.index.set_in_plan(&specs.iter().map(|s| s.run_id.clone()).collect::<Vec<_>>())?;
         Ok(PlanChange { revision, changed: changed && previous.is_some(), added: if previous.is_some() { added } else { Vec::new() }, dropped })
+    }
+
+    /// The planned runs, each replaced by an earlier run of the store that computes the same
+    /// (its spec equal but for when it checkpoints, its label, its regime's name and the sweep's
+    /// name): a harmless edit of the plan (`checkpoint_every`, a label) keeps the finished runs
+    /// instead of training them all again under new ids.
+    fn adopt_equivalent_runs(&mut self, specs: &[RunSpec], known: &std::collections::HashSet<String>) -> Result<Vec<RunSpec>> {
+        let planned: std::collections::HashSet<&str> = specs.iter().map(|s| s.run_id.as_str()).collect();
+        let mut earlier: Vec<RunSpec> = Vec::new();
+        for id in known.iter().filter(|id| !planned.contains(id.as_str())) {
+            if let Ok(Some(spec)) = files::read_spec(&self.paths.run(id)) {
+                earlier.push(spec);
+            }
+        }
+        if earlier.is_empty() {
+            return Ok(specs.to_vec());
+        }
+        let mut adopted = 0;
+        let out: Vec<RunSpec> = specs
+            .iter()
+            .map(|s| {
+                if known.contains(&s.run_id) {
+                    return s.clone();
+                }
+                match earlier.iter().position(|e| computes_the_same(e, s)) {
+                    Some(i) => {
+                        adopted += 1;
+                        let mut e = earlier.swap_remove(i);
+                        e.config.label = s.config.label.clone();
+                        e
+                    }
+                    None => s.clone(),
+                }
+            })
+            .collect();
+        if adopted > 0 {
+            self.notes.push(format!(
+                "{adopted} run(s) of this plan differ from earlier runs of the store only in when they checkpoint (or their labels): the earlier runs are kept, with their ids, results and checkpoints"
+            ));
+        }
+        Ok(out)
     }
 
     /// Bring the index in line with the run folders after a crash, once no worker of an earlier

@@ -108,6 +108,8 @@ pub struct Plan {
     pub regimes: Vec<Regime>,
     /// Tactile slots of every run.
     pub tactile_slots: usize,
+    /// Whether `sweep.tactile_slots` sets them (else they follow the largest configuration).
+    pub tactile_slots_set: bool,
 }
 
 pub(crate) fn positive(ctx: &Ctx, v: &Option<Spanned<i64>>, default: i64, what: &str, min: i64) -> Result<u64, PlanError> {
@@ -147,11 +149,12 @@ impl Plan {
         let objects = parse_objects(&ctx, raw.object)?;
         let (configs, adaptive) = parse_configs(&ctx, raw.config.unwrap_or_default(), raw.design.unwrap_or_default(), objects.len())?;
         let tactile_slots = parse_slots(&ctx, &raw.sweep, &configs)?;
+        let tactile_slots_set = raw.sweep.tactile_slots.as_ref().is_some_and(|s| *s.get_ref() != 0);
         let regimes = parse_regimes(&ctx, raw.regime.unwrap_or_default(), &task)?;
         if adaptive.is_some() && !regimes.is_empty() {
             return Err(ctx.err(None, "an `adaptive` design chooses its rounds from one set of results; a plan with [[regime]] tables cannot hold one: make one plan per regime"));
         }
-        Ok(Plan { source: file.to_path_buf(), text: text.to_string(), hash: crate::hash::sha256_hex(text.as_bytes()), sweep, slurm, seeds, budget, task, learner, objects, configs, adaptive, regimes, tactile_slots })
+        Ok(Plan { source: file.to_path_buf(), text: text.to_string(), hash: crate::hash::sha256_hex(text.as_bytes()), sweep, slurm, seeds, budget, task, learner, objects, configs, adaptive, regimes, tactile_slots, tactile_slots_set })
     }
 
     /// The runs, in queue order: seed by seed (so every configuration gets a first seed early),
