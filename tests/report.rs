@@ -455,6 +455,9 @@ fn copy_tree(from: &Path, to: &Path) {
 fn a_regime_sweep_answers_whether_the_touch_gain_grows_as_vision_degrades() {
     let dir = tempfile::tempdir().expect("tmp");
     let store = regime_store(dir.path(), "regimes", [0.0, 1.0, 2.0]);
+    let status = crate::util::status_json(&store);
+    let regimes: Vec<&str> = status["runs"].as_array().expect("runs").iter().map(|r| r["regime"].as_str().expect("a regime")).collect();
+    assert_eq!(regimes.iter().filter(|g| **g == "blind").count(), 8, "status says each run's regime: {regimes:?}");
     let out = tactile().args(["report", "--no-mujoco", "--bootstrap", "200"]).arg(&store).output().expect("report");
     assert!(out.status.success(), "{}", text(&out));
     let err = String::from_utf8_lossy(&out.stderr);

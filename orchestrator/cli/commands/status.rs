@@ -22,8 +22,17 @@ pub fn status(args: &StatusArgs) -> Result<ExitCode> {
     let count = |s: RunStatus| runs.iter().filter(|r| r.status == s).count();
     let (done, running, pending, failed) = (count(RunStatus::Done), count(RunStatus::Running), count(RunStatus::Pending), count(RunStatus::Failed));
     let tasks = slurm_tasks(&index)?;
+    // The `[[regime]]` of each run, from its spec (plans without regimes have none).
+    let paths = tactile_store::StorePaths::new(&args.dir);
+    let regimes: Vec<Option<String>> = runs.iter().map(|r| tactile_store::files::read_spec(&paths.run(&r.run_id)).ok().flatten().and_then(|s| s.regime)).collect();
+    let with_regimes = regimes.iter().any(Option::is_some);
     if args.json {
         let mut runs_json = serde_json::to_value(&runs)?;
+        if with_regimes && let Some(list) = runs_json.as_array_mut() {
+            for (r, g) in list.iter_mut().zip(&regimes) {
+                r["regime"] = g.clone().map_or(serde_json::Value::Null, serde_json::Value::from);
+            }
+        }
         if !tasks.is_empty()
             && let Some(list) = runs_json.as_array_mut()
         {
@@ -54,13 +63,15 @@ pub fn status(args: &StatusArgs) -> Result<ExitCode> {
     if !tasks.is_empty() {
         return print_with_slurm(&runs, &tasks);
     }
-    println!("  {:<8} {:<26} {:<10} {:>4} {:>11} {:>8} {:>8} {:>3}  run", "state", "config", "object", "seed", "epochs", "cons.s.", "score", "att");
-    for r in &runs {
+    let regime_head = if with_regimes { format!(" {:<10}", "regime") } else { String::new() };
+    println!("  {:<8} {:<26} {:<10}{regime_head} {:>4} {:>11} {:>8} {:>8} {:>3}  run", "state", "config", "object", "seed", "epochs", "cons.s.", "score", "att");
+    for (r, g) in runs.iter().zip(&regimes) {
+        let regime = if with_regimes { format!(" {:<10}", g.as_deref().unwrap_or("-")) } else { String::new() };
         let status = serde_json::to_value(r.status)?.as_str().unwrap_or("").to_string();
         let cs = r.consecutive_successes.map_or("-".to_string(), |v| format!("{v:.2}"));
         let score = r.score.map_or("-".to_string(), |v| format!("{v:.3}"));
         println!(
-            "  {:<8} {:<26} {:<10} {:>4} {:>5}/{:<5} {:>8} {:>8} {:>3}  {}",
+            "  {:<8} {:<26} {:<10}{regime} {:>4} {:>5}/{:<5} {:>8} {:>8} {:>3}  {}",
             status,
             truncate(&r.label, 26),
             r.object,
