@@ -43,3 +43,19 @@ pub fn load_plan(path: &std::path::Path, epochs: Option<u64>, num_envs: Option<u
         .map_err(|e| crate::failure::bad_input(format!("{}: --num-envs {}: {e}", path.display(), num_envs.unwrap_or_default())))?;
     Ok(plan)
 }
+
+/// A published store (run folders and plan copies, as `docs/results/<plan>/store` holds them)
+/// has no index: rebuild it from the run folders, as `tactile run` would, and say so.
+pub(crate) fn rebuild_missing_index(path: &std::path::Path) -> Result<()> {
+    let paths = tactile_store::StorePaths::new(path);
+    if paths.db().exists() || paths.run_folders().is_empty() || paths.plan_copies().is_empty() {
+        return Ok(());
+    }
+    eprintln!("tactile: {} has run folders and plan copies but no index: rebuilding it from the run folders", path.display());
+    let mut store = tactile_store::Store::open(path).map_err(|e| crate::failure::bad_input(format!("{}: cannot rebuild the index: {e}", path.display())))?;
+    for note in store.take_notes() {
+        eprintln!("tactile: {note}");
+    }
+    Ok(())
+}
+

@@ -162,6 +162,7 @@ struct PowerOut {
 fn power_of(plan: &tactile_core::Plan, store: &Path, effect: Option<f64>) -> Result<PowerOut> {
     use tactile_analysis::power;
     let bad = crate::failure::bad_input;
+    super::rebuild_missing_index(store)?;
     let experiments = tactile_analysis::sweep::load(store).map_err(bad)?;
     let opts = tactile_analysis::ReportOptions { importance: tactile_analysis::ImportanceOptions { bootstrap: 0, ..Default::default() }, ..Default::default() };
     let p = power::pilot(&experiments, &store.display().to_string(), &opts).map_err(bad)?;

@@ -127,23 +127,8 @@ fn report_once(args: &ReportArgs, experiments: &[sweep::Experiment]) -> Result<P
     Ok(progress)
 }
 
-/// A published store (run folders and plan copies, as `docs/results/<plan>/store` holds them)
-/// has no index: rebuild it from the run folders, as `tactile run` would, and say so.
-fn rebuild_missing_index(path: &Path) -> Result<()> {
-    let paths = tactile_store::StorePaths::new(path);
-    if paths.db().exists() || paths.run_folders().is_empty() || paths.plan_copies().is_empty() {
-        return Ok(());
-    }
-    eprintln!("tactile: {} has run folders and plan copies but no index: rebuilding it from the run folders", path.display());
-    let mut store = tactile_store::Store::open(path).map_err(|e| bad_input(format!("{}: cannot rebuild the index: {e}", path.display())))?;
-    for note in store.take_notes() {
-        eprintln!("tactile: {note}");
-    }
-    Ok(())
-}
-
 pub fn report(args: &ReportArgs) -> Result<ExitCode> {
-    rebuild_missing_index(&args.path)?;
+    super::rebuild_missing_index(&args.path)?;
     let Some(every) = args.watch else {
         let experiments = sweep::load(&args.path).map_err(bad_input)?;
         report_once(args, &experiments)?;
