@@ -308,6 +308,7 @@ fn summary(rows: &[RunRow], elapsed: Duration, store: &Store) {
         let metrics = store.paths().run(&r.run_id).metrics();
         let curve = tactile_analysis::curve::read_metrics(&metrics).unwrap_or_default();
         groups.entry((r.label.clone(), r.object.clone(), regime_of(r))).or_default().push(RunEnd {
+            seed: r.seed,
             score: r.score,
             start: start_level(&curve),
             end: tactile_analysis::curve::end_level(&curve, END_SHARE, END_BATCHES),
@@ -360,6 +361,7 @@ const END_BATCHES: usize = 5;
 
 /// What the summary shows of one finished run.
 struct RunEnd {
+    seed: u64,
     score: Option<f64>,
     start: Option<f64>,
     end: Option<tactile_analysis::curve::EndLevel>,
@@ -376,31 +378,24 @@ fn start_level(curve: &[f64]) -> Option<f64> {
     (!curve.is_empty()).then(|| tactile_analysis::stats::mean(&curve[..curve.len().div_ceil(10)]))
 }
 
-/// B2 against B1 at the end of training, said plainly: with several seeds a Welch interval over
-/// seeds; with one seed each, the interval of these two runs' ends and why it cannot separate the
-/// configurations.
+/// B2 against B1 on the plan's score, the one answer the report gives too: paired by seed where
+/// they share two or more seeds, else Welch's interval over seeds, else no interval and why.
 fn compare_baselines(object: &str, b1: &[RunEnd], b2: &[RunEnd]) -> String {
-    let ends = |g: &[RunEnd]| g.iter().filter_map(|r| r.end.as_ref().map(|e| e.mean)).collect::<Vec<_>>();
-    let (e1, e2) = (ends(b1), ends(b2));
-    if e1.len() >= 2 && e2.len() >= 2 {
-        let (m1, m2) = (tactile_analysis::stats::mean(&e1), tactile_analysis::stats::mean(&e2));
-        let (v1, v2) = (tactile_analysis::stats::sd(&e1).powi(2) / e1.len() as f64, tactile_analysis::stats::sd(&e2).powi(2) / e2.len() as f64);
-        let df = if v1 + v2 > 0.0 { (v1 + v2).powi(2) / (v1 * v1 / (e1.len() - 1) as f64 + v2 * v2 / (e2.len() - 1) as f64) } else { (e1.len() + e2.len() - 2) as f64 };
-        let h = tactile_analysis::stats::t975(df.floor().max(1.0) as usize) * (v1 + v2).sqrt();
-        let d = m2 - m1;
-        let verdict = if d - h > 0.0 || d + h < 0.0 { "different at this budget" } else { "not significant at this budget" };
-        return format!("B2 - B1 ({object}, end of training, over {} and {} seeds): {d:+.2} [{:+.2}, {:+.2}]: {verdict}", e1.len(), e2.len(), d - h, d + h);
+    use tactile_analysis::headline::{touch_effect, touch_effect_paired, Scores};
+    let scores = |g: &[RunEnd]| g.iter().filter_map(|r| r.score.map(|s| (r.seed, s))).collect::<Vec<_>>();
+    let (s1, s2) = (scores(b1), scores(b2));
+    if s1.is_empty() || s2.is_empty() {
+        return format!("B2 - B1 ({object}): no scores to compare");
     }
-    match (b1.first().and_then(|r| r.end.as_ref()), b2.first().and_then(|r| r.end.as_ref())) {
-        (Some(a), Some(b)) => {
-            let (d, (lo, hi)) = a.difference(b);
-            format!(
-                "B2 - B1 ({object}, end of training): {d:+.2} [{lo:+.2}, {hi:+.2}] between these two runs; not significant at this budget: \
-                 with one seed per configuration the difference cannot be told from seed-to-seed variation (add seeds)"
-            )
-        }
-        _ => format!("B2 - B1 ({object}): the runs are too short to compare their ends"),
-    }
+    let meaning = tactile_analysis::curve::ScoreKind::default().as_str();
+    let pairs: Vec<(u64, f64, f64)> = s2.iter().filter_map(|(seed, y)| s1.iter().find(|(s, _)| s == seed).map(|(_, x)| (*seed, *x, *y))).collect();
+    let effect = if pairs.len() >= 2 {
+        touch_effect_paired(&pairs, (s1.len(), s2.len()), meaning)
+    } else {
+        let values = |v: &[(u64, f64)]| v.iter().map(|p| p.1).collect::<Vec<_>>();
+        touch_effect(Scores::from_values(&values(&s1)), Scores::from_values(&values(&s2)), meaning)
+    };
+    format!("{object}: {}", effect.sentence)
 }
 
 /// Mean episode return over the first and the last tenth of a run's epochs (from metrics.jsonl).
