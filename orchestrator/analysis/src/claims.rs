@@ -115,15 +115,19 @@ pub struct Speedup {
 }
 
 impl Speedup {
-    /// `2.1x [1.4, 3.0]`, `< 0.8x` (censored), with the interval where there is one.
+    /// `2.1x [1.4, 3.0]`; a configuration that never reaches the target `> 150 epochs (< 0.8x)`,
+    /// with an interval only where some replicate reached it; `(one seed)` after an interval that
+    /// covers one seed's epoch-to-epoch noise only.
     pub fn display(&self) -> String {
         let point = match (self.speedup, self.speedup_below) {
             (Some(s), _) => format!("{s:.1}x"),
-            (None, Some(b)) => format!("< {b:.1}x"),
+            (None, Some(b)) => format!("> {} epochs (< {b:.1}x)", self.epochs),
             _ => "-".into(),
         };
+        let one_seed = if self.interval.starts_with("seeds") { "" } else { " (one seed)" };
         match self.ci {
-            Some((lo, hi)) => format!("{point} [{lo:.1}, {hi:.1}]"),
+            Some((_, hi)) if self.speedup.is_none() && hi <= 0.0 => point,
+            Some((lo, hi)) => format!("{point} [{lo:.1}, {hi:.1}]{one_seed}"),
             None => point,
         }
     }
@@ -456,7 +460,7 @@ mod tests {
         let s = speedup(&[&b1], &[&never], &opts()).expect("speed-up");
         assert_eq!((s.epochs_to_target, s.speedup), (None, None));
         let below = s.speedup_below.expect("a bound");
-        assert!(s.display().starts_with(&format!("< {below:.1}x")), "{}", s.display());
+        assert_eq!(s.display(), format!("> 300 epochs (< {below:.1}x)"), "never reached: no [0.0, 0.0] interval");
         assert_eq!(s.censored_share, Some(1.0));
         assert!(target(&[3.0; 50], 0.8).is_none(), "a B1 that does not rise gives no target");
     }

@@ -646,7 +646,7 @@ fn table1(reports: &[ExperimentReport], opts: &ReportOptions) -> Option<Table> {
     let row = |name: &str, cell: &dyn Fn(Option<&ConfigSummary>) -> String| std::iter::once(name.to_string()).chain(cells.iter().map(|c| cell(*c))).collect::<Vec<_>>();
     cells.iter().any(Option::is_some).then(|| Table {
         caption: format!(
-            "Table I: impact of sensor placement latitude (score: {}; convergence speed: B1's epochs to {:.0} % of its rise over the row's, < when the row never gets there; epochs to B1's final level: the study's measure)",
+            "Table I: impact of sensor placement latitude (score: {}; convergence speed: B1's epochs to {:.0} % of its rise over the row's, > N epochs when the row never gets there in its N; epochs to B1's final level: the study's measure)",
             opts.score.meaning(opts.window),
             claims::SPEEDUP_SHARE * 100.0
         ),
