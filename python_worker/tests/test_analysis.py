@@ -106,3 +106,33 @@ def test_handpaint_renders_a_png(tmp_path: Path) -> None:
     out = tmp_path / "hand.png"
     handpaint.write_png(str(out), img)
     assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_from_tactile_import_analysis_loads_a_stores_runs_and_curves(tmp_path):
+    """The documented call: ``from tactile import analysis; analysis.runs_table(store)``."""
+    import json
+
+    from dummy_env import make_spec
+
+    from tactile import analysis as top
+
+    store = tmp_path / "store"
+    for seed, level in [(0, 2.0), (1, 3.0)]:
+        spec = make_spec(seed=seed, epochs=3)
+        run = store / "runs" / spec["run_id"]
+        run.mkdir(parents=True)
+        (run / "spec.json").write_text(json.dumps(spec))
+        (run / "result.json").write_text(json.dumps({"score": level, "score_kind": "tail"}))
+        lines = [json.dumps({"epoch": e, "consecutive_successes": level * e / 3}) for e in (1, 2, 3)]
+        (run / "metrics.jsonl").write_text("\n".join(lines) + "\n" + '{"epoch": 4, "consec')
+    rows = top.runs_table(store, frame="rows")
+    assert len(rows) == 6, "three epochs per run; the torn last line is left out"
+    assert {r["seed"] for r in rows} == {0, 1} and all(r["label"] == "FFdis+THdis" for r in rows)
+    assert [r["consecutive_successes"] for r in rows if r["seed"] == 1] == [1.0, 2.0, 3.0]
+    runs = top.runs_table(store, metrics=False, frame="rows")
+    assert sorted(r["score"] for r in runs) == [2.0, 3.0]
+    assert top.report is analysis.report, "the report's functions are the same ones"
+    with pytest.raises(FileNotFoundError, match="not a sweep store"):
+        top.runs_table(tmp_path / "nowhere")
+    with pytest.raises(ValueError, match="frame must be"):
+        top.runs_table(store, frame="excel")
