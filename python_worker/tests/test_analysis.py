@@ -112,9 +112,9 @@ def test_from_tactile_import_analysis_loads_a_stores_runs_and_curves(tmp_path):
     """The documented call: ``from tactile import analysis; analysis.runs_table(store)``."""
     import json
 
-    from dummy_env import make_spec
-
     from tactile import analysis as top
+
+    from dummy_env import make_spec
 
     store = tmp_path / "store"
     for seed, level in [(0, 2.0), (1, 3.0)]:
