@@ -102,6 +102,7 @@ fn a_worker_line_that_is_not_utf8_is_a_warning_not_a_failure() {
     assert!(out.status.success(), "{}", text(&out));
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("unreadable worker line") && err.contains("\\xff\\xfe latin-1 caf\\xe9"), "the bytes are escaped in the warning: {err}");
+    assert!(err.contains("the analysis, tables and figures: `tactile report"), "a finished sweep names its report: {err}");
     let v = status_json(&dir.path().join("results/bytes"));
     assert_eq!(v["counts"]["done"], 2, "{v}");
     assert!(v["runs"].as_array().expect("runs").iter().all(|r| r["attempts"] == 1), "no retry: {v}");

@@ -73,6 +73,9 @@ pub fn run(args: &RunArgs) -> Result<ExitCode> {
         eprintln!("tactile: {}", backend.resume_hint(stop.requests() > 0, &args.plan, &store_dir));
         return Ok(ExitCode::from(EXIT_INTERRUPTED));
     }
+    if rows.iter().any(|r| r.status == RunStatus::Done) {
+        eprintln!("tactile: the analysis, tables and figures: `tactile report {}`", store_dir.display());
+    }
     if rows.iter().any(|r| r.status == RunStatus::Failed) {
         eprintln!("tactile: some runs failed; see `tactile status {}`", store_dir.display());
         return Ok(ExitCode::from(EXIT_FAILED));

@@ -136,7 +136,7 @@ impl Plan {
     /// Validate a plan text; `file` is only used in messages.
     pub fn parse(file: &Path, text: &str) -> Result<Plan, PlanError> {
         let ctx = Ctx { file, text };
-        let raw: RawPlan = toml::from_str(text).map_err(|e| ctx.err(e.span(), e.message().trim().to_string()))?;
+        let raw: RawPlan = toml::from_str(text).map_err(|e| ctx.err(e.span(), with_did_you_mean(e.message().trim())))?;
         let (sweep, seeds) = parse_sweep(&ctx, &raw.sweep)?;
         let slurm = slurm::parse_slurm(&ctx, raw.slurm)?;
         let budget = parse_budget(&ctx, &raw.budget)?;
@@ -443,6 +443,17 @@ fn parse_configs(ctx: &Ctx, listed: Vec<raw::RawConfig>, designs: Vec<Spanned<to
     Ok((configs, adaptive))
 }
 
+/// serde's "unknown field `x`, expected one of `a`, `b`" with the closest expected field named.
+fn with_did_you_mean(message: &str) -> String {
+    let Some(rest) = message.strip_prefix("unknown field `") else { return message.to_string() };
+    let Some((word, expected)) = rest.split_once('`') else { return message.to_string() };
+    let fields: Vec<&str> = expected.split('`').skip(1).step_by(2).collect();
+    match suggest::did_you_mean(word, fields.iter().copied()) {
+        Some(c) => format!("{message} (did you mean `{c}`?)"),
+        None => message.to_string(),
+    }
+}
+
 /// The `[[regime]]` tables: labels unique and well formed, every setting checked as in `[task]`
 /// (at its key or value), each regime's settings over `task` resolved together, no two regimes the
 /// same.
@@ -556,6 +567,13 @@ regions = ["fingertips"]
         assert!(e.message.contains("budget.epochs must be at least 1"), "{}", e.message);
         let e = parse(&GOOD.replace("regions = []", "regions = [\"fingertips\"]")).unwrap_err();
         assert!(e.message.contains("listed twice"), "{}", e.message);
+    }
+
+    #[test]
+    fn a_misspelt_table_key_gets_a_did_you_mean() {
+        let e = parse(&GOOD.replace("num_envs = 8", "num_env = 8")).unwrap_err();
+        assert!(e.message.contains("unknown field `num_env`") && e.message.contains("(did you mean `num_envs`?)"), "{}", e.message);
+        assert_eq!(e.line, Some(8), "{e}");
     }
 
     #[test]
