@@ -483,7 +483,7 @@ fn a_regime_sweep_answers_whether_the_touch_gain_grows_as_vision_degrades() {
     let slope = t["trend"]["slope"].as_f64().expect("slope");
     assert!((slope - 1.0).abs() < 0.02, "{t}");
     assert!(t["trend"]["ci"][0].as_f64().unwrap() > 0.5 && t["trend"]["test"]["p_value"].as_f64().unwrap() < 0.01, "{t}");
-    for f in ["touch_regimes.csv", "touch_regimes.md", "touch_trend.csv", "regimes_regimes_tennis_B2.svg"] {
+    for f in ["touch_regimes.csv", "touch_regimes.md", "touch_regimes.tex", "touch_trend.csv", "regimes_regimes_tennis_B2.svg"] {
         assert!(rep.join(f).exists(), "{f} missing: {:?}", std::fs::read_dir(&rep).unwrap().flatten().map(|e| e.file_name()).collect::<Vec<_>>());
     }
     let csv = std::fs::read_to_string(rep.join("touch_regimes.csv")).expect("csv");

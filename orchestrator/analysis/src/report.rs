@@ -68,6 +68,36 @@ impl Table {
         s
     }
 
+    /// As a LaTeX `table` with booktabs rules (`\usepackage{booktabs}`), every cell escaped.
+    pub fn to_latex(&self) -> String {
+        fn esc(s: &str) -> String {
+            let mut out = String::new();
+            for c in s.chars() {
+                match c {
+                    '\\' => out.push_str("\\textbackslash{}"),
+                    '&' | '%' | '$' | '#' | '_' | '{' | '}' => {
+                        out.push('\\');
+                        out.push(c);
+                    }
+                    '~' => out.push_str("\\textasciitilde{}"),
+                    '^' => out.push_str("\\textasciicircum{}"),
+                    c => out.push(c),
+                }
+            }
+            out
+        }
+        let cols = "l".to_string() + &"r".repeat(self.header.len().saturating_sub(1));
+        let row = |cells: &[String]| cells.iter().map(|c| esc(c)).collect::<Vec<_>>().join(" & ") + " \\\\\n";
+        let mut s = format!("\\begin{{table}}[t]\n\\centering\n\\caption{{{}}}\n\\begin{{tabular}}{{{cols}}}\n\\toprule\n", esc(&self.caption));
+        s += &row(&self.header);
+        s += "\\midrule\n";
+        for r in &self.rows {
+            s += &row(r);
+        }
+        s += "\\bottomrule\n\\end{tabular}\n\\end{table}\n";
+        s
+    }
+
     fn to_html(&self) -> String {
         page::table(&self.caption, &self.header, &self.rows)
     }
@@ -849,10 +879,11 @@ impl Output<'_> {
         Ok(())
     }
 
-    /// Write `t` as `name.md` and `name.csv`, and add it to the page.
+    /// Write `t` as `name.md`, `name.csv` and `name.tex` (booktabs), and add it to the page.
     fn table(&mut self, name: &str, t: &Table) -> Result<(), String> {
         self.put(&format!("{name}.md"), t.to_markdown().as_bytes())?;
         self.put(&format!("{name}.csv"), t.to_csv().as_bytes())?;
+        self.put(&format!("{name}.tex"), t.to_latex().as_bytes())?;
         self.html.push_str(&t.to_html());
         Ok(())
     }
@@ -1256,4 +1287,18 @@ pub fn options_from_json(text: &str) -> Result<ReportOptions, String> {
         curves: w.curves.unwrap_or(d.curves),
         best: w.best.unwrap_or(d.best),
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_table_as_booktabs_latex_escapes_its_cells() {
+        let t = Table { caption: "Table II: 18.4 % of the min".into(), header: vec!["region".into(), "B2_score".into()], rows: vec![vec!["THdis & co".into(), "1.00 [0.9, 1.1]".into()]] };
+        let tex = t.to_latex();
+        assert!(tex.contains("\\begin{tabular}{lr}") && tex.contains("\\toprule") && tex.contains("\\midrule") && tex.contains("\\bottomrule"), "{tex}");
+        assert!(tex.contains("region & B2\\_score \\\\") && tex.contains("THdis \\& co & 1.00 [0.9, 1.1] \\\\"), "{tex}");
+        assert!(tex.contains("\\caption{Table II: 18.4 \\% of the min}"), "{tex}");
+    }
 }
