@@ -589,3 +589,21 @@ fn a_report_into_a_users_folder_replaces_only_its_own_files() {
     let o = report(&other);
     assert!(o.status.success(), "{}", text(&o));
 }
+
+#[test]
+fn a_design_that_identifies_no_region_draws_no_heat_map() {
+    // The quickstart's design: B1, B2 and one 5-region configuration, one seed.
+    let dir = tempfile::tempdir().expect("tmp");
+    let plan = crate::util::write_plan(dir.path(), "thin", &[("B1", ""), ("B2", "\"fingertips\""), ("best", "\"THdis\", \"THprox\", \"THpalm\", \"RFdis\", \"MFdis\"")], "", 3);
+    let out = tactile_with_fake_worker("").env("EPOCH_S", "0.0").env("METRICS", "1").arg("run").arg(&plan).output().expect("run");
+    assert!(out.status.success(), "{}", text(&out));
+    let store = dir.path().join("results/thin");
+    let out = tactile().args(["report", "--no-mujoco", "--bootstrap", "50"]).arg(&store).output().expect("report");
+    assert!(out.status.success(), "{}", text(&out));
+    let rep = store.join("report");
+    let names: Vec<String> = std::fs::read_dir(&rep).expect("report dir").flatten().map(|e| e.file_name().to_string_lossy().into_owned()).collect();
+    assert!(!names.iter().any(|n| n.starts_with("heatmap_") || n.starts_with("ranking_")), "no heat map or ranking from two configurations: {names:?}");
+    let html = std::fs::read_to_string(rep.join("index.html")).expect("html");
+    assert!(html.contains("rest on one or two configurations each") && html.contains("FFdis (1)") && html.contains("THpalm (1)"), "the warning names each region's count");
+    assert!(!html.contains("residual sd NaN") && !html.contains("% of the minimum"), "no statistic of a saturated model");
+}

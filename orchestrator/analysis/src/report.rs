@@ -1184,7 +1184,51 @@ fn configs_table(e: &ExperimentReport) -> Table {
 }
 
 /// An experiment's region importance: the fit in a sentence, both heat maps, the ranking.
+/// The fewest configurations a region's value of the study's estimator may rest on for it to be
+/// drawn on the hand: with one or two, a region's "importance" is one or two runs' scores.
+pub const STUDY_MIN_CONFIGS: usize = 3;
+
+/// Which pictures of region importance the design supports: the study's estimator when every
+/// region with a value rests on [`STUDY_MIN_CONFIGS`] or more configurations, the additive model
+/// when it can estimate some region's effect.
+pub fn pictures_supported(imp: &Importance) -> (bool, bool) {
+    let counts = &imp.study.configs_per_region;
+    let study = imp.study.mean_score.iter().zip(counts).filter(|(v, _)| v.is_some()).all(|(_, n)| *n >= STUDY_MIN_CONFIGS) && imp.study.mean_score.iter().any(Option::is_some);
+    (study, imp.additive.estimable > 0)
+}
+
+/// The regions whose study value rests on one or two configurations, as `FFdis (1), ...`.
+fn thin_regions(imp: &Importance) -> Vec<String> {
+    let names = regions::regions();
+    imp.study
+        .mean_score
+        .iter()
+        .zip(&imp.study.configs_per_region)
+        .enumerate()
+        .filter(|(_, (v, n))| v.is_some() && **n < STUDY_MIN_CONFIGS)
+        .map(|(i, (_, n))| format!("{} ({n})", names[i].name))
+        .collect()
+}
+
 fn write_importance(out: &mut Output<'_>, e: &ExperimentReport, imp: &Importance, slug: &str) -> Result<(), String> {
+    let (study_ok, additive_ok) = pictures_supported(imp);
+    let thin = thin_regions(imp);
+    if !thin.is_empty() {
+        let _ = writeln!(
+            out.html,
+            "<div class=\"warn\">The study's estimator: {} of the regions with a value rest on one or two configurations each ({}): their values are one or two runs' scores, not a region's importance{}.</div>",
+            thin.len(),
+            esc(&thin.join(", ")),
+            if study_ok { "" } else { ", so the study's estimator is not drawn on the hand" }
+        );
+    }
+    if !additive_ok {
+        let _ = writeln!(
+            out.html,
+            "<p class=\"note\">The additive model estimates no region's effect with this design ({} configurations with touch): no heat map or ranking of it is drawn, and no statistic of it is given.</p>",
+            imp.additive.configs_used
+        );
+    }
     let range_ci = imp.study.range_ci.map_or(String::new(), |(lo, hi)| format!(" (bootstrap 95 % interval [{lo:.1}, {hi:.1}])"));
     let range_p = imp.study.range_p_value.map_or(String::new(), |p| {
         format!("; permutation p = {p:.3} against no region mattering (noise alone gives a median range of {} %)", f2(imp.study.range_null_median, 1))
@@ -1200,19 +1244,24 @@ fn write_importance(out: &mut Output<'_>, e: &ExperimentReport, imp: &Importance
         ),
         None => format!("pairs of regions not compared: {}", a.intervals),
     };
-    let _ = writeln!(
-        out.html,
-        "<p>Study's estimator: range {} % of the minimum{range_ci}{range_p}. Additive model: {} runs, {} configurations, design rank {} ({} residual degrees of freedom), {} of 19 regions estimable, R² {:.2}, residual sd {:.3}; {}.</p>",
-        f2(imp.study.range_pct_of_min, 1),
-        a.runs_used,
-        a.configs_used,
-        a.parameters,
-        a.residual_df,
-        a.estimable,
-        a.r_squared,
-        a.residual_sd,
-        esc(&pairs)
-    );
+    let study_line = if study_ok {
+        format!("Study's estimator: range {} % of the minimum{range_ci}{range_p}. ", f2(imp.study.range_pct_of_min, 1))
+    } else {
+        String::new()
+    };
+    let fit = if a.residual_df > 0 && a.residual_sd.is_finite() { format!(", R² {:.2}, residual sd {:.3}", a.r_squared, a.residual_sd) } else { ": saturated (no residual to estimate noise from)".to_string() };
+    if additive_ok || study_ok {
+        let _ = writeln!(
+            out.html,
+            "<p>{study_line}Additive model: {} runs, {} configurations, design rank {} ({} residual degrees of freedom), {} of 19 regions estimable{fit}; {}.</p>",
+            a.runs_used,
+            a.configs_used,
+            a.parameters,
+            a.residual_df,
+            a.estimable,
+            esc(&pairs)
+        );
+    }
     let mut ranked: Vec<&importance::RegionEstimate> = a.regions.iter().filter(|r| r.rank.is_some()).collect();
     ranked.sort_by_key(|r| r.rank);
     let ranks = |r: &importance::RegionEstimate| r.rank_set.map_or("-".into(), |(lo, hi)| if lo == hi { lo.to_string() } else { format!("{lo} to {hi}") });
@@ -1231,6 +1280,9 @@ fn write_importance(out: &mut Output<'_>, e: &ExperimentReport, imp: &Importance
     };
     out.html.push_str("<div class=\"figs\">");
     for (additive, tag, title) in [(false, "study", "the study's estimator"), (true, "additive", "the additive model")] {
+        if (additive && !additive_ok) || (!additive && !study_ok) {
+            continue;
+        }
         let (interval, scale) = if additive {
             ("Under each region: its 95 % bootstrap percentile interval on the same scale.", "normalised effect: 0 = least important region, 1 = most (additive model)")
         } else {
@@ -1250,9 +1302,13 @@ fn write_importance(out: &mut Output<'_>, e: &ExperimentReport, imp: &Importance
         top_k: imp.additive.top_k,
         rows: imp.additive.regions.iter().map(|r| RankRow { name: r.region.clone(), effect: r.effect.filter(|_| r.estimable), ci: r.ci, rank_set: r.rank_set, p_top_k: r.p_top_k, note: r.not_estimable.clone() }).collect(),
     };
-    out.figure(&format!("ranking_{slug}"), &plots::ranking(&rank), "Regions ranked by the additive model's effect, with intervals and plausible ranks.")?;
+    if additive_ok {
+        out.figure(&format!("ranking_{slug}"), &plots::ranking(&rank), "Regions ranked by the additive model's effect, with intervals and plausible ranks.")?;
+    }
     out.html.push_str("</div>");
-    out.html.push_str(&ranking.to_html());
+    if additive_ok {
+        out.html.push_str(&ranking.to_html());
+    }
     Ok(())
 }
 

@@ -175,7 +175,11 @@ fn paint_hands(rep: &report::Report, out: &Path) -> Result<Vec<ExtraImage>, Stri
     let mut images = Vec::new();
     for e in &rep.experiments {
         let Some(imp) = &e.importance else { continue };
-        let additive = imp.additive.identified;
+        let (study_ok, additive_ok) = report::pictures_supported(imp);
+        if !(study_ok || additive_ok) {
+            continue; // the design supports no picture of region importance
+        }
+        let additive = imp.additive.identified || !study_ok;
         let values: serde_json::Map<String, serde_json::Value> = report::heat_regions(imp, additive)
             .into_iter()
             .map(|r| (r.name, r.value.map_or(serde_json::Value::Null, serde_json::Value::from)))
