@@ -606,4 +606,6 @@ fn a_design_that_identifies_no_region_draws_no_heat_map() {
     let html = std::fs::read_to_string(rep.join("index.html")).expect("html");
     assert!(html.contains("rest on one or two configurations each") && html.contains("FFdis (1)") && html.contains("THpalm (1)"), "the warning names each region's count");
     assert!(!html.contains("residual sd NaN") && !html.contains("% of the minimum"), "no statistic of a saturated model");
+    let curves = std::fs::read_to_string(rep.join("curves_thin.svg")).expect("curves");
+    assert!(curves.contains("best (") && curves.contains("B1 (") && curves.contains("B2 ("), "every configuration of a small experiment is drawn: {curves}");
 }

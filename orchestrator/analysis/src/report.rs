@@ -554,8 +554,24 @@ fn chosen_curves(runs: &Runs, opts: &ReportOptions, baseline: &Baseline, best: &
         let picks = baseline.config.into_iter().chain(best.first().and_then(|b| TactileConfig::parse_id(&b.config)));
         curves = picks.filter_map(|c| runs.curve_summary(c, runs.label_of(c))).collect();
     }
+    // The best configuration is always in; an experiment of a few configurations shows them all.
+    let mut more: Vec<TactileConfig> = best.first().and_then(|b| TactileConfig::parse_id(&b.config)).into_iter().collect();
+    if runs.order.len() <= MAX_CURVES {
+        more.extend(runs.order.iter().map(|(c, _)| *c));
+    }
+    for c in more {
+        if curves.len() < MAX_CURVES.max(opts.curves.len() + 2)
+            && !curves.iter().any(|s| s.config == c.id())
+            && let Some(summary) = runs.curve_summary(c, runs.label_of(c))
+        {
+            curves.push(summary);
+        }
+    }
     curves
 }
+
+/// Learning curves drawn in one experiment's figure at most (beyond the ones asked for).
+const MAX_CURVES: usize = 6;
 
 /// How often each region appears among `configs`, and the least and most frequent pair count.
 fn coverage(configs: &[TactileConfig]) -> (Vec<usize>, (usize, usize)) {
