@@ -609,3 +609,19 @@ fn a_design_that_identifies_no_region_draws_no_heat_map() {
     let curves = std::fs::read_to_string(rep.join("curves_thin.svg")).expect("curves");
     assert!(curves.contains("best (") && curves.contains("B1 (") && curves.contains("B2 ("), "every configuration of a small experiment is drawn: {curves}");
 }
+
+#[test]
+fn two_stores_of_one_sweep_name_never_share_a_figure() {
+    let dir = tempfile::tempdir().expect("tmp");
+    let plan = crate::util::write_plan(dir.path(), "twin", &[("B1", ""), ("B2", "\"fingertips\"")], "", 3);
+    let out = tactile_with_fake_worker("").env("EPOCH_S", "0.0").env("METRICS", "1").arg("run").arg(&plan).output().expect("run");
+    assert!(out.status.success(), "{}", text(&out));
+    copy_tree(&dir.path().join("results/twin"), &dir.path().join("results/twin-copy"));
+    let out = tactile().args(["report", "--no-mujoco", "--bootstrap", "20"]).arg(dir.path().join("results")).output().expect("report");
+    assert!(out.status.success(), "{}", text(&out));
+    let json: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.path().join("results/report/report.json")).expect("json")).expect("parses");
+    let names: Vec<&str> = json["experiments"].as_array().expect("experiments").iter().map(|e| e["name"].as_str().expect("name")).collect();
+    assert_eq!(names, ["twin", "twin (twin-copy)"]);
+    let rep = dir.path().join("results/report");
+    assert!(rep.join("curves_twin.svg").exists() && rep.join("curves_twin__twin-copy_.svg").exists(), "{:?}", std::fs::read_dir(&rep).unwrap().flatten().map(|e| e.file_name()).collect::<Vec<_>>());
+}

@@ -772,10 +772,7 @@ fn best_table(reports: &[ExperimentReport]) -> Table {
     }
 }
 
-/// A file-name-safe form of an experiment name.
-pub fn slug(name: &str) -> String {
-    name.chars().map(|c| if c.is_ascii_alphanumeric() || c == '-' || c == '_' { c } else { '_' }).collect()
-}
+pub use crate::sweep::slug;
 
 /// Heat-map regions of an experiment: `additive` picks the model, else the study's estimator.
 pub fn heat_regions(imp: &Importance, additive: bool) -> Vec<HeatRegion> {

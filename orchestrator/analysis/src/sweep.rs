@@ -185,6 +185,11 @@ fn sweep_touch(paths: &StorePaths, rows: &[tactile_store::RunRow]) -> Option<Str
     })
 }
 
+/// A file-name-safe form of an experiment name.
+pub fn slug(name: &str) -> String {
+    name.chars().map(|c| if c.is_ascii_alphanumeric() || c == '-' || c == '_' { c } else { '_' }).collect()
+}
+
 /// Is `dir` a sweep store?
 pub fn is_store(dir: &Path) -> bool {
     StorePaths::new(dir).db().exists()
@@ -209,9 +214,25 @@ pub fn stores_at(path: &Path) -> Result<Vec<PathBuf>, String> {
 
 /// Load every experiment under `path`.
 pub fn load(path: &Path) -> Result<Vec<Experiment>, String> {
-    let mut out = Vec::new();
+    let mut out: Vec<Experiment> = Vec::new();
     for dir in stores_at(path)? {
-        out.extend(load_store(&dir)?);
+        let folder = dir.file_name().map_or_else(String::new, |n| n.to_string_lossy().into_owned());
+        for mut e in load_store(&dir)? {
+            // Two stores of one sweep name (a copy beside the original) never share a name, and
+            // so never a figure file or a place on the page.
+            let taken = |name: &str, out: &[Experiment]| out.iter().any(|x| x.name == name || slug(&x.name) == slug(name));
+            if taken(&e.name, &out) {
+                let base = format!("{} ({folder})", e.name);
+                let mut name = base.clone();
+                let mut n = 2;
+                while taken(&name, &out) {
+                    name = format!("{base} {n}");
+                    n += 1;
+                }
+                e.name = name;
+            }
+            out.push(e);
+        }
     }
     Ok(out)
 }
