@@ -152,6 +152,24 @@ pub fn names() -> impl Iterator<Item = &'static str> {
     regions().iter().map(|r| r.name.as_str())
 }
 
+/// The region a misspelt name most likely means when it names a finger and a part of it in other
+/// words (`FFtip`, `thumb_base`, `MFmiddle`): the finger's region of that part; else the finger's
+/// region closest in spelling. `None` when the name names no finger.
+fn region_meant(name: &str) -> Option<String> {
+    let lower = name.to_ascii_lowercase();
+    let fingers = [("ff", "FF"), ("mf", "MF"), ("rf", "RF"), ("lf", "LF"), ("th", "TH"), ("thumb", "TH"), ("index", "FF"), ("middle", "MF"), ("ring", "RF"), ("little", "LF")];
+    let (code, rest) = fingers.iter().filter(|(p, _)| lower.starts_with(p)).max_by_key(|(p, _)| p.len()).map(|(p, c)| (*c, lower[p.len()..].trim_start_matches(['_', '-', ' ']).to_string()))?;
+    let parts = [("tip", "dis"), ("dist", "dis"), ("distal", "dis"), ("mid", "mid"), ("middle", "mid"), ("prox", "prox"), ("proximal", "prox"), ("base", "prox"), ("palm", "palm")];
+    if let Some((_, part)) = parts.iter().find(|(w, _)| rest == *w || rest.starts_with(w)) {
+        let candidate = format!("{code}{part}");
+        if index_of(&candidate).is_some() {
+            return Some(candidate);
+        }
+    }
+    let of_finger: Vec<&str> = names().filter(|n| n.starts_with(code)).collect();
+    crate::suggest::did_you_mean(name, of_finger).map(str::to_string)
+}
+
 /// Resolve one region-or-group name into indices, with a suggestion when it is unknown.
 pub fn resolve_name(name: &str) -> Result<Vec<usize>, String> {
     if let Some(i) = index_of(name) {
@@ -160,7 +178,10 @@ pub fn resolve_name(name: &str) -> Result<Vec<usize>, String> {
     if let Some(g) = Group::parse(name) {
         return Ok(g.members());
     }
-    let hint = crate::suggest::hint(name, names().chain(Group::NAMES));
+    let hint = match region_meant(name) {
+        Some(r) => format!(" (did you mean `{r}`?)"),
+        None => crate::suggest::hint(name, names().chain(Group::NAMES)),
+    };
     Err(format!(
         "unknown region `{name}`{hint}; expected a region ({}) or a group ({})",
         names().collect::<Vec<_>>().join(", "),
@@ -236,6 +257,16 @@ impl fmt::Display for Finger {
 
 #[cfg(test)]
 mod tests {
+    #[test]
+    fn a_finger_and_a_part_in_other_words_suggest_the_region() {
+        for (typo, meant) in [("FFtip", "FFdis"), ("thumb_base", "THprox"), ("MFmiddle", "MFmid"), ("THdist", "THdis"), ("ffdis", "FFdis"), ("LFpal", "LFpalm")] {
+            let e = resolve_name(typo).unwrap_err();
+            assert!(e.contains(&format!("(did you mean `{meant}`?)")), "{typo}: {e}");
+        }
+        assert!(!resolve_name("banana").unwrap_err().contains("did you mean"));
+        assert!(resolve_name("fingertip").unwrap_err().contains("did you mean `fingertips`"), "a group is still suggested");
+    }
+
     use super::*;
 
     #[test]
