@@ -103,8 +103,10 @@ def main() -> int:
         by_config: dict[str, list[list[float | None]]] = defaultdict(list)
         drops_by_config: dict[str, list[list[float | None]]] = defaultdict(list)
         for s, rows in runs:
-            by_config[s["config"]["label"]].append(binned(rows, a.bin))
-            drops_by_config[s["config"]["label"]].append(binned(rows, a.bin, "drop_rate"))
+            # A plan with [[regime]] tables: one curve per regime and configuration.
+            label = f"{s['config']['label']} ({s['regime']})" if s.get("regime") else s["config"]["label"]
+            by_config[label].append(binned(rows, a.bin))
+            drops_by_config[label].append(binned(rows, a.bin, "drop_rate"))
         b = spec["budget"]
         print(f"\n{store.name}: {len(runs)} runs, {b['num_envs']} envs x horizon {b['horizon']} = {b['num_envs'] * b['horizon']} env steps per epoch; "
               f"controls on the same task: zero action {zero:.2f} (drops {zero_drops:.2f}), exploration (std {std:.2f}) {rand:.2f} (drops {rand_drops:.2f})")
