@@ -191,7 +191,12 @@ pub fn regions(p: &Pilot, configs: &[TactileConfig], n: usize) -> RegionPower {
                 continue;
             }
             let both = touched.iter().filter(|c| c.contains(r) && c.contains(q)).count() as f64 * n as f64;
-            study.push(k_study * (1.0 / mr + 1.0 / mq - 2.0 * both / (mr * mq)).max(0.0).sqrt());
+            let var = 1.0 / mr + 1.0 / mq - 2.0 * both / (mr * mq);
+            // Two regions in exactly the same configurations have the same value whatever their
+            // effects: no difference between them can be detected.
+            if var > 1e-12 {
+                study.push(k_study * var.sqrt());
+            }
         }
     }
     RegionPower {
@@ -255,6 +260,11 @@ mod tests {
         // The study's estimator here is the same difference.
         let s = r1.study_pair_difference.unwrap();
         assert!((s - multiplier(18) * 2f64.sqrt()).abs() < 1e-9, "{s}");
+        // Regions that always appear together cannot be told apart by the study's estimator.
+        let together = regions(&p, &[TactileConfig::from_indices([0, 1]), TactileConfig::from_indices([0, 1, 2])], 1);
+        assert!(together.study_pair_difference.is_some_and(|d| d > 0.0), "{together:?}");
+        let same = regions(&p, &[TactileConfig::from_indices([0, 1]), TactileConfig::from_indices([0, 1, 2, 3])], 1);
+        assert!(same.study_pair_difference.is_some_and(|d| d > 0.0) , "only pairs with different memberships count: {same:?}");
         // A region in no configuration is not estimable.
         let some = regions(&p, &singles[..10], 1);
         assert_eq!(some.estimable, 0, "with regions left out, no region's centred effect is (the mean of the 19 is not)");
