@@ -625,3 +625,25 @@ fn two_stores_of_one_sweep_name_never_share_a_figure() {
     let rep = dir.path().join("results/report");
     assert!(rep.join("curves_twin.svg").exists() && rep.join("curves_twin__twin-copy_.svg").exists(), "{:?}", std::fs::read_dir(&rep).unwrap().flatten().map(|e| e.file_name()).collect::<Vec<_>>());
 }
+
+#[test]
+fn the_published_touch_regimes_report_is_what_its_runs_give() {
+    // docs/results/touch-regimes holds the report and the runs it came from; the answer the README
+    // quotes must come back from those runs.
+    let published = root().join("docs/results/touch-regimes");
+    let dir = tempfile::tempdir().expect("tmp");
+    let store = dir.path().join("store");
+    copy_tree(&published.join("store/plans"), &store.join("plans"));
+    for run in std::fs::read_dir(published.join("store/runs")).expect("runs").flatten() {
+        copy_tree(&run.path(), &store.join("runs").join(run.file_name()));
+    }
+    let out = tactile().args(["report", "--no-mujoco", "--curves", "B1,B2,all19", "--out"]).arg(dir.path().join("rep")).arg(&store).output().expect("report");
+    assert!(out.status.success(), "{}", text(&out));
+    let read = |p: &Path| -> serde_json::Value { serde_json::from_str(&std::fs::read_to_string(p).expect("report.json")).expect("json") };
+    let (ours, theirs) = (read(&dir.path().join("rep/report.json")), read(&published.join("report.json")));
+    assert_eq!(ours["regimes"], theirs["regimes"], "the comparison across regimes");
+    assert_eq!(ours["headlines"], theirs["headlines"], "every regime's answer");
+    let gains: Vec<f64> = ours["regimes"][0]["rows"].as_array().expect("rows").iter().map(|r| r["paired"]["mean"].as_f64().expect("gain")).collect();
+    let rounded: Vec<String> = gains.iter().map(|g| format!("{g:+.2}")).collect();
+    assert_eq!(rounded, ["-0.68", "-0.38", "-0.15"], "the README quotes these");
+}
