@@ -400,6 +400,7 @@ fn a_store_on_a_read_only_mount_can_be_read() {
     assert_eq!(v["counts"]["done"], 2, "{v}");
     let verify = tactile().args(["status", "--verify"]).arg(&store).output().expect("verify");
     assert_eq!(verify.status.code(), Some(0), "a healthy index on a read-only mount is not damaged: {}", text(&verify));
+    assert!(text(&verify).contains("cannot be written here"), "--verify tells a read-only store from a damaged one: {}", text(&verify));
     let elsewhere = dir.path().join("rep");
     let rep = tactile().args(["report", "--no-mujoco", "--bootstrap", "20", "--out"]).arg(&elsewhere).arg(&store).output().expect("report");
     assert!(rep.status.success(), "{}", text(&rep));
