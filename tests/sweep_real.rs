@@ -52,6 +52,12 @@ fn tiny_real_sweep_trains_two_configurations() {
         }
         let metrics = std::fs::read_to_string(r.join("metrics.jsonl")).expect("metrics");
         assert_eq!(metrics.lines().count(), 3, "one line per epoch");
+        // TensorBoard event files beside them, one folder per run named by label, object and seed.
+        let tb: Vec<_> = std::fs::read_dir(r.join("tensorboard")).expect("tensorboard/").flatten().map(|e| e.path()).collect();
+        assert_eq!(tb.len(), 1, "{tb:?}");
+        let name = tb[0].file_name().expect("name").to_string_lossy().into_owned();
+        assert!(name.ends_with("_tennis_s0") && (name.starts_with("B1") || name.starts_with("B2")), "{name}");
+        assert!(std::fs::read_dir(&tb[0]).expect("events").flatten().any(|e| e.file_name().to_string_lossy().starts_with("events.out.tfevents.")), "{}", tb[0].display());
         let result: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(r.join("result.json")).expect("result")).expect("json");
         assert_eq!(result["epochs"], 3);
         assert_eq!(result["env_steps"], 3 * 8 * 4);

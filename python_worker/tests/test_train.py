@@ -274,3 +274,44 @@ def test_a_closed_stdout_checkpoints_the_last_epoch_and_exits_interrupted(tmp_pa
     assert len(metrics(tmp_path)) == 2
     code, lines = train(tmp_path)
     assert code == 0 and lines[0]["resumed_from_epoch"] == 2
+
+
+def test_tensorboard_events_mirror_the_metrics_and_a_resume_purges_what_it_redoes(tmp_path):
+    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+    def steps(run_dir):
+        [name] = [p for p in (run_dir / "tensorboard").iterdir() if p.is_dir()]
+        ea = EventAccumulator(str(name), size_guidance={"scalars": 0})
+        ea.Reload()
+        return name.name, [(e.step, e.value) for e in ea.Scalars("consecutive_successes")]
+
+    spec = make_spec(epochs=6, checkpoint_every=2, eval_episodes=0)
+    full, cut = tmp_path / "full", tmp_path / "cut"
+    write_spec(full, spec)
+    write_spec(cut, spec)
+    assert train(full)[0] == 0
+    name, events = steps(full)
+    assert name == "FFdis_THdis_tennis_s3", "tagged by configuration, object and seed"
+    rows = metrics(full)
+    assert [s for s, _ in events] == [1, 2, 3, 4, 5, 6]
+    assert [round(v, 5) for _, v in events] == [round(r["consecutive_successes"], 5) for r in rows]
+
+    class SignalAfter(DummyBatchEnv):
+        """SIGINT in epoch 4 (16 steps per epoch): epoch 4 is finished, then the run stops."""
+
+        steps = 0
+
+        def step(self, actions):
+            SignalAfter.steps += 1
+            if SignalAfter.steps == 3 * 16 + 5:
+                os.kill(os.getpid(), signal.SIGINT)
+            return super().step(actions)
+
+    def factory(**kw):
+        return SignalAfter(num_envs=kw["num_envs"], seed=kw["seed"]) if kw["num_envs"] > 1 else make_dummy_batch_env(**kw)
+
+    assert train(cut, factory)[0] == core.EXIT_INTERRUPTED
+    assert train(cut)[0] == 0
+    _, resumed = steps(cut)
+    assert [s for s, _ in resumed] == [1, 2, 3, 4, 5, 6], "no epoch twice after the resume"
+    assert [round(v, 5) for _, v in resumed] == [round(v, 5) for _, v in events], "the same curve as the uninterrupted run"

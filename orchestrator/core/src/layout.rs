@@ -17,6 +17,9 @@ pub const EVALS: &str = "eval.jsonl";
 pub const SCENE: &str = "scene.xml";
 /// Per-attempt logs of the orchestrator.
 pub const LOGS: &str = "logs";
+/// TensorBoard event files of the run's metrics (`tensorboard --logdir results/<sweep>` shows
+/// every run of a sweep, each under `<label>_<object>_s<seed>`).
+pub const TENSORBOARD: &str = "tensorboard";
 
 /// Checkpoint files in [`CHECKPOINTS`] are `epoch-NNNNN.pt` (the epoch, at least five digits):
 /// `torch.save` files, which are zip archives.
@@ -52,7 +55,7 @@ pub fn parse_episode_file(name: &str) -> Option<(u64, u64)> {
 }
 
 /// Every name, by role.
-pub const RUN_FILES: [(&str, &str); 8] = [
+pub const RUN_FILES: [(&str, &str); 9] = [
     ("spec", SPEC),
     ("result", RESULT),
     ("metrics", METRICS),
@@ -61,6 +64,7 @@ pub const RUN_FILES: [(&str, &str); 8] = [
     ("evals", EVALS),
     ("scene", SCENE),
     ("logs", LOGS),
+    ("tensorboard", TENSORBOARD),
 ];
 
 #[cfg(test)]

@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 import torch
 
-from tactile.learn import checkpoint
+from tactile.learn import checkpoint, tboard
 from tactile.learn.evaluate import EVAL_SEED_OFFSET, EpisodeBatch, EpisodeSession, run_episodes
 from tactile.learn.inputs import BadInput, EnvFactory, RunInputs, StopFlag
 from tactile.learn.learner import BatchVecEnv, EpochAbandoned, build_agent, learner_version, seed_everything
@@ -65,6 +65,7 @@ class Trainer:
         self.eval_episodes = int(b["eval_episodes"])
         self.seed = int(spec["seed"])
         self.metrics = MetricsLog(paths.metrics)
+        self.tb: tboard.TensorBoardLog | None = None
         self.wall_s = 0.0
         self.epoch = 0
         self._eval_env: Any = None
@@ -204,8 +205,17 @@ class Trainer:
             self.start_fresh()
         self.write_scene()
         self.proto.emit("started", run_id=self.spec["run_id"], resumed_from_epoch=self.epoch, pid=os.getpid())
+        # events after this epoch (an earlier attempt's, redone now) are purged, as metrics.jsonl's lines are
+        name = tboard.run_name(self.spec["config"]["label"], self.spec["object"]["name"], self.seed)
+        self.tb = tboard.TensorBoardLog(self.paths.tensorboard, name, self.epoch)
+        try:
+            return self._train(found is not None)
+        finally:
+            self.tb.close()
 
-        last_saved = self.epoch if found is not None else 0
+    def _train(self, resumed: bool) -> int:
+        """The epochs from here to the budget (or a signal), the last evaluation and the result."""
+        last_saved = self.epoch if resumed else 0
         # a signal during a rollout abandons the epoch when the last completed one is on disk
         # (or nothing was trained yet); otherwise the epoch is finished and checkpointed
         self.vec.abandon = lambda: self.stop.set and last_saved == self.epoch
@@ -290,6 +300,8 @@ class Trainer:
             "epoch_time_s": dt,
         }
         self.metrics.append(rec)
+        if self.tb is not None:
+            self.tb.append(rec)
         self.proto.emit(
             "epoch",
             epoch=self.epoch,

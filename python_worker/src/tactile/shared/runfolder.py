@@ -39,6 +39,10 @@ class RunPaths:
         return self.root / core.run_layout()["result"]
 
     @property
+    def tensorboard(self) -> Path:
+        return self.root / core.run_layout()["tensorboard"]
+
+    @property
     def scene(self) -> Path:
         return self.root / core.run_layout()["scene"]
 
