@@ -2,7 +2,7 @@
 //! worker, given learning curves with planted region effects; partial and empty sweeps; bad CSVs;
 //! and the HTML page opened in headless Chromium.
 
-use crate::util::{root, run_dirs, tactile, tactile_with_fake_worker, text, wait_until};
+use crate::util::{copy_tree, root, run_dirs, tactile, tactile_with_fake_worker, text, wait_until};
 use std::path::{Path, PathBuf};
 use std::time::Duration;
 
@@ -438,17 +438,6 @@ fn regime_store(dir: &Path, name: &str, gains: [f64; 3]) -> PathBuf {
         std::fs::write(run.join("metrics.jsonl"), lines).expect("metrics");
     }
     store
-}
-
-fn copy_tree(from: &Path, to: &Path) {
-    std::fs::create_dir_all(to).expect("mkdir");
-    for e in std::fs::read_dir(from).expect("read dir").flatten() {
-        if e.path().is_dir() {
-            copy_tree(&e.path(), &to.join(e.file_name()));
-        } else {
-            std::fs::copy(e.path(), to.join(e.file_name())).expect("copy");
-        }
-    }
 }
 
 #[test]

@@ -3,7 +3,7 @@
 //! a torn `result.json` or checkpoint is reported with its path and its run resumes; a full disk
 //! is a clear error that loses nothing; `tactile status --verify` lists what is wrong.
 
-use crate::util::{checkpoints, completions, fill_disk, run_dirs, small_tmpfs, status_json, tactile, tactile_with_fake_worker, text, wait_until, write_plan};
+use crate::util::{copy_tree, checkpoints, completions, fill_disk, run_dirs, small_tmpfs, status_json, tactile, tactile_with_fake_worker, text, wait_until, write_plan};
 use std::path::{Path, PathBuf};
 use std::process::Output;
 use std::time::Duration;
@@ -368,17 +368,6 @@ fn a_run_that_gave_up_stays_failed_when_the_index_is_rebuilt() {
     assert!(out.status.success(), "{}", text(&out));
     assert!(b2.join("logs/attempt-3.stderr").exists(), "--retry-failed tries it again");
     assert_eq!(status_json(&store)["counts"]["done"], 2);
-}
-
-fn copy_tree(from: &Path, to: &Path) {
-    std::fs::create_dir_all(to).expect("mkdir");
-    for e in std::fs::read_dir(from).expect("read dir").flatten() {
-        if e.path().is_dir() {
-            copy_tree(&e.path(), &to.join(e.file_name()));
-        } else {
-            std::fs::copy(e.path(), to.join(e.file_name())).expect("copy");
-        }
-    }
 }
 
 #[test]

@@ -164,3 +164,15 @@ pub fn fill_disk(dir: &Path) -> PathBuf {
     }
     path
 }
+
+/// Copy the folder `from` to `to`, files and sub-folders.
+pub fn copy_tree(from: &Path, to: &Path) {
+    std::fs::create_dir_all(to).expect("mkdir");
+    for e in std::fs::read_dir(from).expect("read dir").flatten() {
+        if e.path().is_dir() {
+            copy_tree(&e.path(), &to.join(e.file_name()));
+        } else {
+            std::fs::copy(e.path(), to.join(e.file_name())).expect("copy");
+        }
+    }
+}

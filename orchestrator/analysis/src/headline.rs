@@ -132,7 +132,7 @@ impl Scores {
 /// B1 (no touch, or labelled B1) and B2 (labelled B2, or the five fingertips) of an experiment.
 fn baselines(e: &ExperimentReport) -> (Option<&ConfigSummary>, Option<&ConfigSummary>) {
     let fingertips = TactileConfig::from_names(["FFdis", "MFdis", "RFdis", "LFdis", "THdis"]).ok().map(|c| c.id());
-    let b1 = e.configs.iter().find(|c| c.label == "B1").or_else(|| e.configs.iter().find(|c| c.regions.is_empty()));
+    let b1 = e.b1();
     let b2 = e.configs.iter().find(|c| c.label == "B2").or_else(|| e.configs.iter().find(|c| Some(&c.config) == fingertips.as_ref()));
     (b1, b2)
 }
@@ -244,7 +244,7 @@ fn regions_sentence(e: &ExperimentReport, k: usize) -> (String, bool) {
 pub fn of(e: &ExperimentReport, k: usize, score_meaning: &str) -> Headline {
     let (b1, b2) = baselines(e);
     let touch = b1.zip(b2).map(|(b1, b2)| {
-        let pairs: Vec<(u64, f64, f64)> = b2.seed_scores.iter().filter_map(|x| b1.seed_scores.iter().find(|y| y.seed == x.seed).map(|y| (x.seed, y.score, x.score))).collect();
+        let pairs = b2.paired_with(b1);
         if pairs.len() >= 2 {
             touch_effect_paired(&pairs, (b1.runs, b2.runs), score_meaning)
         } else {

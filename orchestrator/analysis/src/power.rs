@@ -85,10 +85,9 @@ pub fn pilot(experiments: &[Experiment], source: &str, opts: &ReportOptions) -> 
     };
     let mut diffs: Vec<Vec<f64>> = Vec::new();
     for e in &rep.experiments {
-        let Some(b1) = e.configs.iter().find(|c| c.label == "B1" || c.regions.is_empty()) else { continue };
+        let Some(b1) = e.b1() else { continue };
         for c in e.configs.iter().filter(|c| c.config != b1.config) {
-            let d: Vec<f64> = c.seed_scores.iter().filter_map(|x| b1.seed_scores.iter().find(|y| y.seed == x.seed).map(|y| x.score - y.score)).collect();
-            diffs.push(d);
+            diffs.push(c.paired_with(b1).iter().map(|(_, y, x)| x - y).collect());
         }
     }
     let all: Vec<f64> = cells.iter().flatten().copied().collect();

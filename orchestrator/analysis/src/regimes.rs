@@ -109,10 +109,6 @@ pub struct TouchAcrossRegimes {
     pub sentence: String,
 }
 
-fn b1_of(e: &ExperimentReport) -> Option<&ConfigSummary> {
-    e.configs.iter().find(|c| c.label == "B1").or_else(|| e.configs.iter().find(|c| c.regions.is_empty()))
-}
-
 fn correlation(a: &[f64], b: &[f64]) -> Option<f64> {
     if a.len() < 3 {
         return None;
@@ -126,15 +122,9 @@ fn correlation(a: &[f64], b: &[f64]) -> Option<f64> {
 fn row(regime: &str, b1: &ConfigSummary, c: &ConfigSummary) -> (RegimeGain, Vec<f64>) {
     let scores = |s: &ConfigSummary| s.seed_scores.iter().map(|x| x.score).collect::<Vec<f64>>();
     let (vb, vc) = (scores(b1), scores(c));
-    let mut seeds = Vec::new();
-    let (mut pa, mut pb) = (Vec::new(), Vec::new());
-    for x in &c.seed_scores {
-        if let Some(y) = b1.seed_scores.iter().find(|y| y.seed == x.seed) {
-            seeds.push(x.seed);
-            pa.push(x.score);
-            pb.push(y.score);
-        }
-    }
+    let pairs = c.paired_with(b1);
+    let seeds: Vec<u64> = pairs.iter().map(|p| p.0).collect();
+    let (pb, pa): (Vec<f64>, Vec<f64>) = pairs.iter().map(|p| (p.1, p.2)).unzip();
     let d: Vec<f64> = pa.iter().zip(&pb).map(|(a, b)| a - b).collect();
     let welch = (vb.len() >= 2 && vc.len() >= 2).then(|| {
         let var = |v: &[f64]| stats::sd(v).powi(2) / v.len() as f64;
@@ -265,7 +255,7 @@ pub fn across(reports: &[ExperimentReport], permutations: usize, seed: u64) -> V
             let mut rows = Vec::new();
             let mut per = Vec::new();
             for e in &exps {
-                let (Some(b1), Some(c)) = (b1_of(e), e.configs.iter().find(|c| c.config == id)) else { continue };
+                let (Some(b1), Some(c)) = (e.b1(), e.configs.iter().find(|c| c.config == id)) else { continue };
                 let (r, d) = row(e.regime.as_deref().unwrap_or_default(), b1, c);
                 rows.push(r);
                 per.push(d);
@@ -282,9 +272,13 @@ pub fn across(reports: &[ExperimentReport], permutations: usize, seed: u64) -> V
     out
 }
 
+/// A number for a CSV cell (4 decimals), empty when there is none.
+fn num(v: Option<f64>) -> String {
+    v.filter(|x| x.is_finite()).map_or_else(String::new, |x| format!("{x:.4}"))
+}
+
 /// Every row of every comparison as one table (numbers in their own columns, for CSV).
 pub fn table(all: &[TouchAcrossRegimes]) -> crate::report::Table {
-    let num = |v: Option<f64>| v.filter(|x| x.is_finite()).map_or_else(String::new, |x| format!("{x:.4}"));
     let lo = |ci: Option<(f64, f64)>| num(ci.map(|c| c.0));
     let hi = |ci: Option<(f64, f64)>| num(ci.map(|c| c.1));
     let mut rows = Vec::new();
@@ -337,7 +331,6 @@ pub fn table(all: &[TouchAcrossRegimes]) -> crate::report::Table {
 
 /// The trend tests as one table.
 pub fn trend_table(all: &[TouchAcrossRegimes]) -> crate::report::Table {
-    let num = |v: Option<f64>| v.filter(|x| x.is_finite()).map_or_else(String::new, |x| format!("{x:.4}"));
     let rows = all
         .iter()
         .map(|t| {

@@ -162,6 +162,14 @@ pub struct ConfigSummary {
     pub seed_scores: Vec<SeedScore>,
 }
 
+impl ConfigSummary {
+    /// `(seed, other's score, this one's score)` for the seeds both finished, in this one's order:
+    /// the pairs a comparison paired by seed is computed from.
+    pub fn paired_with(&self, other: &ConfigSummary) -> Vec<(u64, f64, f64)> {
+        self.seed_scores.iter().filter_map(|x| other.seed_scores.iter().find(|y| y.seed == x.seed).map(|y| (x.seed, y.score, x.score))).collect()
+    }
+}
+
 /// One run's score.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct SeedScore {
@@ -246,6 +254,13 @@ pub struct ExperimentReport {
     pub coverage: Vec<usize>,
     /// Least and most frequent pair count.
     pub pair_range: (usize, usize),
+}
+
+impl ExperimentReport {
+    /// B1: the configuration labelled B1, else the one without touch.
+    pub fn b1(&self) -> Option<&ConfigSummary> {
+        self.configs.iter().find(|c| c.label == "B1").or_else(|| self.configs.iter().find(|c| c.regions.is_empty()))
+    }
 }
 
 /// The whole report.

@@ -76,8 +76,8 @@ fn report_once(args: &ReportArgs, experiments: &[sweep::Experiment]) -> Result<P
     // file of one of their names stops the report before anything is written.
     if !args.no_mujoco {
         for e in &rep.experiments {
-            for prefix in ["hand_", "forces_"] {
-                let base = out.join(format!("{prefix}{}.render.png", report::slug(&e.name)));
+            for kind in ["hand", "forces"] {
+                let (_, base) = painted(kind, e, &out);
                 report::refuse_clash(&base).and_then(|_| report::refuse_clash(&base.with_extension("png.json"))).map_err(bad_input)?;
             }
         }
@@ -158,6 +158,14 @@ pub fn report(args: &ReportArgs) -> Result<ExitCode> {
     }
 }
 
+/// The name of an image painted in the worker environment (`hand` or `forces`) for experiment
+/// `e`, and the render's path in `out`.
+fn painted(kind: &str, e: &report::ExperimentReport, out: &Path) -> (String, PathBuf) {
+    let name = format!("{kind}_{}", report::slug(&e.name));
+    let path = out.join(format!("{name}.render.png"));
+    (name, path)
+}
+
 /// The worker environment the painting jobs run in, or what to do without one.
 fn worker_env() -> Result<PyEnv, String> {
     let env = PyEnv::locate();
@@ -184,8 +192,7 @@ fn paint_hands(rep: &report::Report, out: &Path) -> Result<Vec<ExtraImage>, Stri
             .into_iter()
             .map(|r| (r.name, r.value.map_or(serde_json::Value::Null, serde_json::Value::from)))
             .collect();
-        let name = format!("hand_{}", report::slug(&e.name));
-        let path = out.join(format!("{name}.render.png"));
+        let (name, path) = painted("hand", e, out);
         let estimator = if additive { "additive model" } else { "study's estimator" };
         let scale = format!("normalised importance ({estimator}): 0 = least important region, 1 = most; skin: no value");
         jobs.push(serde_json::json!({"values": values, "out": path, "object": e.object, "scale": scale}));
@@ -207,8 +214,7 @@ fn paint_forces(rep: &report::Report, page: &PageOptions, out: &Path, extra: &mu
     for e in &rep.experiments {
         let picks = e.best.iter().map(|b| b.config.clone());
         let Some(run) = picks.into_iter().find_map(|c| page.runs.iter().find(|r| r.experiment == e.name && r.config == c && r.status == "done" && has_episodes(&r.dir))) else { continue };
-        let name = format!("forces_{}", report::slug(&e.name));
-        let path = out.join(format!("{name}.render.png"));
+        let (name, path) = painted("forces", e, out);
         jobs.push(serde_json::json!({"run": run.dir, "out": path}));
         let caption = format!("{}: mean contact force per region of {} seed {} over its recorded episodes, on the MuJoCo hand", e.name, run.label, run.seed);
         images.push(ExtraImage { experiment: e.name.clone(), caption, path, name, scale: "mean contact force (N)".into(), lead: false });

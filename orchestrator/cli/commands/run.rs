@@ -304,7 +304,7 @@ fn summary(rows: &[RunRow], elapsed: Duration, store: &Store) {
     }
     // Per (configuration, object, regime): the score and where the curves started and ended, over seeds.
     let regime_of = |r: &RunRow| -> String {
-        std::fs::read_to_string(store.paths().run(&r.run_id).spec()).ok().and_then(|t| tactile_core::RunSpec::from_json(&t).ok()).and_then(|s| s.regime).unwrap_or_default()
+        tactile_store::files::read_spec(&store.paths().run(&r.run_id)).ok().flatten().and_then(|s| s.regime).unwrap_or_default()
     };
     let mut groups: BTreeMap<(String, String, String), Vec<RunEnd>> = BTreeMap::new();
     for r in &done {

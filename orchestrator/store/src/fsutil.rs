@@ -55,6 +55,14 @@ pub fn rename(from: &Path, to: &Path) -> Result<()> {
     Ok(())
 }
 
+/// Can files be created in `dir`? (A probe file is created and removed.)
+pub fn writable(dir: &Path) -> bool {
+    let probe = dir.join(format!(".write-probe-{}", std::process::id()));
+    let ok = std::fs::File::create(&probe).is_ok();
+    let _ = std::fs::remove_file(&probe);
+    ok
+}
+
 /// Is the file system of `dir` out of space? (A probe of 64 KiB written there fails with "no
 /// space left"; the probe is removed.)
 pub fn no_space_left(dir: &Path) -> bool {

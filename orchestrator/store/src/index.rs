@@ -197,15 +197,6 @@ pub struct Index {
     path: PathBuf,
 }
 
-/// Can files be created beside `path`?
-fn folder_writable(path: &Path) -> bool {
-    let dir = path.parent().unwrap_or(Path::new("."));
-    let probe = dir.join(format!(".write-probe-{}", std::process::id()));
-    let ok = std::fs::File::create(&probe).is_ok();
-    let _ = std::fs::remove_file(&probe);
-    ok
-}
-
 /// `path` percent-encoded for an SQLite `file:` URI.
 fn uri_path(path: &Path) -> String {
     let mut out = String::new();
@@ -263,7 +254,7 @@ impl Index {
         let conn = Connection::open_with_flags(path, OpenFlags::SQLITE_OPEN_READ_ONLY).map_err(db)?;
         conn.busy_timeout(std::time::Duration::from_secs(10)).map_err(db)?;
         match conn.query_row("PRAGMA schema_version", [], |r| r.get::<_, i64>(0)) {
-            Err(rusqlite::Error::SqliteFailure(e, _)) if e.code == rusqlite::ErrorCode::CannotOpen && !folder_writable(path) => {
+            Err(rusqlite::Error::SqliteFailure(e, _)) if e.code == rusqlite::ErrorCode::CannotOpen && !crate::fsutil::writable(path.parent().unwrap_or(Path::new("."))) => {
                 drop(conn);
                 let wal = PathBuf::from(format!("{}-wal", path.display()));
                 if std::fs::metadata(&wal).is_ok_and(|m| m.len() > 0) {

@@ -75,10 +75,7 @@ pub fn verify(dir: &Path) -> Result<Verification> {
         return Err(StoreError::Incompatible(format!("{} is not a sweep store (no index, no run folders); pass the folder `tactile run` created", dir.display())));
     }
     let mut v = Verification { run_folders: folders.len(), ..Verification::default() };
-    let probe = paths.root().join(format!(".write-probe-{}", std::process::id()));
-    if std::fs::File::create(&probe).is_ok() {
-        let _ = std::fs::remove_file(&probe);
-    } else {
+    if !crate::fsutil::writable(paths.root()) {
         v.note(paths.root(), "the store's folder cannot be written here (a read-only mount, or another user's files): it is read as it is, which is no damage", "to run or resume the sweep, copy the store where it can be written");
     }
     let rows = index_rows(&paths, &mut v);
