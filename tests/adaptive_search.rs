@@ -26,8 +26,12 @@ fn rounds(store: &Path) -> serde_json::Value {
 
 fn scores(store: &Path) -> Vec<(String, f64)> {
     let v = status_json(store);
-    let mut out: Vec<(String, f64)> =
-        v["runs"].as_array().expect("runs").iter().map(|r| (r["run_id"].as_str().expect("id").to_string(), r["score"].as_f64().unwrap_or(f64::NAN))).collect();
+    let mut out: Vec<(String, f64)> = v["runs"]
+        .as_array()
+        .expect("runs")
+        .iter()
+        .map(|r| (r["run_id"].as_str().expect("id").to_string(), r["score"].as_f64().unwrap_or(f64::NAN)))
+        .collect();
     out.sort_by(|a, b| a.0.cmp(&b.0));
     out
 }
@@ -41,16 +45,25 @@ fn adaptive_rounds_are_chosen_run_and_resumed_the_same_way() {
     let out = tactile_with_fake_worker("").arg("run").arg(&plan).env("EPOCH_S", "0.01").output().expect("run");
     assert!(out.status.success(), "{}", text(&out));
     let err = String::from_utf8_lossy(&out.stderr).into_owned();
-    assert!(err.contains("tactile: adaptive round 2 (from 8 scored runs): 3 configurations: P(best 2 = "), "a second round is chosen and said: {err}");
+    assert!(
+        err.contains("tactile: adaptive round 2 (from 8 scored runs): 3 configurations: P(best 2 = "),
+        "a second round is chosen and said: {err}"
+    );
     assert!(err.contains("adaptive search after round"), "and why it stopped: {err}");
     assert!(!err.contains("the plan changed"), "a round is not a plan change: {err}");
     let chosen = rounds(&store);
-    let later: usize = chosen.as_array().expect("rounds").iter().map(|r| r["configs"].as_array().expect("configs").len()).sum();
+    let later: usize =
+        chosen.as_array().expect("rounds").iter().map(|r| r["configs"].as_array().expect("configs").len()).sum();
     assert!(later >= 3, "{chosen}");
     let v = status_json(&store);
     assert_eq!(v["counts"]["done"], 8 + later as u64, "every round's runs are done: {v}");
     assert!(8 + later <= 14, "the budget of 14 configurations holds: {chosen}");
-    let mut configs: Vec<String> = v["runs"].as_array().expect("runs").iter().map(|r| r["config_id"].as_str().expect("config").to_string()).collect();
+    let mut configs: Vec<String> = v["runs"]
+        .as_array()
+        .expect("runs")
+        .iter()
+        .map(|r| r["config_id"].as_str().expect("config").to_string())
+        .collect();
     configs.sort();
     configs.dedup();
     assert_eq!(configs.len(), 8 + later, "the rounds hold new configurations only");
@@ -67,7 +80,13 @@ fn adaptive_rounds_are_chosen_run_and_resumed_the_same_way() {
     let dir = tempfile::tempdir().expect("tmp");
     let plan2 = adaptive_plan(dir.path());
     let store2 = dir.path().join("results/adaptive");
-    let mut child = tactile_with_fake_worker("").arg("run").arg(&plan2).env("EPOCH_S", "0.3").stderr(std::process::Stdio::null()).spawn().expect("spawn");
+    let mut child = tactile_with_fake_worker("")
+        .arg("run")
+        .arg(&plan2)
+        .env("EPOCH_S", "0.3")
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .expect("spawn");
     wait_until("a second round", Duration::from_secs(120), || store2.join("rounds.json").exists());
     std::thread::sleep(Duration::from_millis(400));
     child.kill().expect("kill -9");
@@ -78,7 +97,11 @@ fn adaptive_rounds_are_chosen_run_and_resumed_the_same_way() {
     assert!(out.status.success(), "{}", text(&out));
     let err = String::from_utf8_lossy(&out.stderr).into_owned();
     assert!(err.contains("later round(s) of"), "the kept rounds are restored: {err}");
-    assert_eq!(rounds(&store2).as_array().expect("rounds")[..killed.as_array().expect("rounds").len()], killed.as_array().expect("rounds")[..], "kept rounds unchanged");
+    assert_eq!(
+        rounds(&store2).as_array().expect("rounds")[..killed.as_array().expect("rounds").len()],
+        killed.as_array().expect("rounds")[..],
+        "kept rounds unchanged"
+    );
     assert_eq!(rounds(&store2), chosen, "the same rounds as the uninterrupted search");
     assert_eq!(scores(&store2), scores(&store), "the same runs and results");
     for r in run_dirs(&store2) {
@@ -109,7 +132,13 @@ fn a_run_without_a_curve_is_scored_by_its_workers_score_of_the_same_kind() {
     // report's default score, so the adaptive model counts it as the report does.
     let dir = tempfile::tempdir().expect("tmp");
     let plan = adaptive_plan(dir.path());
-    let out = tactile_with_fake_worker("no_metrics:MFdis+RFdis").arg("run").arg(&plan).env("EPOCH_S", "0.01").env("METRICS", "1").output().expect("run");
+    let out = tactile_with_fake_worker("no_metrics:MFdis+RFdis")
+        .arg("run")
+        .arg(&plan)
+        .env("EPOCH_S", "0.01")
+        .env("METRICS", "1")
+        .output()
+        .expect("run");
     assert!(out.status.success(), "{}", text(&out));
     let err = String::from_utf8_lossy(&out.stderr).into_owned();
     assert!(err.contains("tactile: adaptive round 2 (from 8 scored runs)"), "all 8 first-round runs are scored: {err}");

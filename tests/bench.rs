@@ -11,7 +11,11 @@ const MAY_BE_NULL: &[&str] = &["warp", "sweep.scaling", "warp.cuda_driver"];
 /// The keys of docs/benchmarks.md's table: the first cell of each row, a dotted path in backticks.
 fn documented_keys() -> Vec<String> {
     let doc = std::fs::read_to_string(root().join("docs/benchmarks.md")).expect("docs/benchmarks.md");
-    doc.lines().filter_map(|l| l.strip_prefix("| `")).filter_map(|l| l.split_once("` |")).map(|(key, _)| key.to_string()).collect()
+    doc.lines()
+        .filter_map(|l| l.strip_prefix("| `"))
+        .filter_map(|l| l.split_once("` |"))
+        .map(|(key, _)| key.to_string())
+        .collect()
 }
 
 /// The value at a dotted `path`: `Ok(None)` where a key allowed to be null is null on the way.
@@ -20,7 +24,9 @@ fn lookup<'a>(v: &'a Value, path: &str) -> Result<Option<&'a Value>, String> {
     let mut walked = Vec::new();
     for part in path.split('.') {
         walked.push(part);
-        here = here.get(part).ok_or_else(|| format!("`{path}` is documented but `{}` is not in the JSON", walked.join(".")))?;
+        here = here
+            .get(part)
+            .ok_or_else(|| format!("`{path}` is documented but `{}` is not in the JSON", walked.join(".")))?;
         if here.is_null() && MAY_BE_NULL.contains(&walked.join(".").as_str()) {
             return Ok(None);
         }
@@ -66,7 +72,10 @@ fn bench_json_has_every_documented_figure() {
     assert!(missing.is_empty(), "keys in the JSON that docs/benchmarks.md does not document: {missing:?}");
     assert_eq!(v["quick"], true);
     assert_eq!(v["machine"]["load_start"].as_array().map(Vec::len), Some(3));
-    assert!(v["warnings"].as_array().expect("warnings").iter().any(|w| w.as_str().is_some_and(|w| w.contains("--quick"))), "{v:#}");
+    assert!(
+        v["warnings"].as_array().expect("warnings").iter().any(|w| w.as_str().is_some_and(|w| w.contains("--quick"))),
+        "{v:#}"
+    );
     // The raw baseline is the physics the env runs: the env cannot beat it by much, even at tiny sizes.
     assert!(v["env"]["ratio_to_raw"]["median"].as_f64().expect("ratio") < 1.5, "{v:#}");
 }

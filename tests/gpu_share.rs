@@ -4,7 +4,14 @@
 
 use crate::util::{run_dirs, tactile_with_fake_worker, text, write_plan};
 
-const CONFIGS: &[(&str, &str)] = &[("A", "\"FFdis\""), ("B", "\"MFdis\""), ("C", "\"RFdis\""), ("D", "\"LFdis\""), ("E", "\"THdis\""), ("F", "\"THpalm\"")];
+const CONFIGS: &[(&str, &str)] = &[
+    ("A", "\"FFdis\""),
+    ("B", "\"MFdis\""),
+    ("C", "\"RFdis\""),
+    ("D", "\"LFdis\""),
+    ("E", "\"THdis\""),
+    ("F", "\"THpalm\""),
+];
 
 /// `(gpu, start, end)` of every attempt of a store's runs.
 fn attempts(store: &std::path::Path) -> Vec<(String, f64, f64)> {
@@ -22,7 +29,14 @@ fn attempts(store: &std::path::Path) -> Vec<(String, f64, f64)> {
 fn workers_get_one_gpu_each_and_share_it_as_the_plan_says() {
     let dir = tempfile::tempdir().expect("tmp");
     let plan = write_plan(dir.path(), "gpus", CONFIGS, "runs_per_gpu = 1\n\n[task]\ndevice = \"cuda\"", 4);
-    let out = tactile_with_fake_worker("").arg("run").arg(&plan).args(["--jobs", "4"]).env("CUDA_VISIBLE_DEVICES", "3,7").env("EPOCH_S", "0.15").output().expect("run");
+    let out = tactile_with_fake_worker("")
+        .arg("run")
+        .arg(&plan)
+        .args(["--jobs", "4"])
+        .env("CUDA_VISIBLE_DEVICES", "3,7")
+        .env("EPOCH_S", "0.15")
+        .output()
+        .expect("run");
     assert!(out.status.success(), "{}", text(&out));
     let a = attempts(&dir.path().join("results/gpus"));
     assert_eq!(a.len(), CONFIGS.len(), "{a:?}");

@@ -49,7 +49,13 @@ fn good_plan_expands_with_counts_and_estimates() {
     assert!(v["core_hours"].as_f64().expect("f64") > 0.0);
     // Coverage of the two configurations with touch (B2 and THdis+MFpalm+palm): THdis is in both.
     assert_eq!(v["coverage"]["configs"], 2);
-    let thdis = v["coverage"]["regions"].as_array().expect("regions").iter().find(|r| r["region"] == "THdis").expect("THdis").clone();
+    let thdis = v["coverage"]["regions"]
+        .as_array()
+        .expect("regions")
+        .iter()
+        .find(|r| r["region"] == "THdis")
+        .expect("THdis")
+        .clone();
     assert_eq!(thdis["count"], 2);
     assert_eq!(thdis["partners"], 4 + 5, "the other fingertips and the five palm regions");
     // Human output says the same.
@@ -69,10 +75,22 @@ fn broken_plans_name_the_place_and_the_fix() {
         ("wrong type", "epochs = 10", "epochs = \"ten\"", "invalid type: string \"ten\", expected i64", 6),
         ("impossible budget", "epochs = 10", "epochs = 0", "budget.epochs must be at least 1", 6),
         ("duplicate seed", "seeds = [0, 1]", "seeds = [0, 0]", "seed 0 is listed twice", 3),
-        ("duplicate config", "\"THdis\", \"MFpalm\", \"palm\"]", "\"THdis\"]\n\n[[config]]\nregions = [\"THdis\"]", "configuration `THdis` is listed twice (first on line 20)", 23),
+        (
+            "duplicate config",
+            "\"THdis\", \"MFpalm\", \"palm\"]",
+            "\"THdis\"]\n\n[[config]]\nregions = [\"THdis\"]",
+            "configuration `THdis` is listed twice (first on line 20)",
+            23,
+        ),
         ("unknown design", "\"baselines\"", "\"baseline\"", "did you mean `baselines`?", 16),
         ("bad mass", "mass = 0.05", "mass = -1.0", "object.mass must be between 0 and 5 kg", 14),
-        ("bad backend", "seeds = [0, 1]", "seeds = [0, 1]\nbackend = \"slurmm\"", "unknown backend `slurmm` (did you mean `slurm`?)", 4),
+        (
+            "bad backend",
+            "seeds = [0, 1]",
+            "seeds = [0, 1]\nbackend = \"slurmm\"",
+            "unknown backend `slurmm` (did you mean `slurm`?)",
+            4,
+        ),
         ("not TOML", "[budget]", "[budget", "unclosed table, expected `]`", 5),
     ];
     for (what, from, to, expected, line) in cases {
@@ -98,7 +116,11 @@ fn docs_plan_md_is_the_generated_reference() {
     let out = tactile().args(["plan", "reference"]).output().expect("run");
     assert!(out.status.success(), "{}", text(&out));
     let docs = std::fs::read_to_string(crate::util::root().join("docs/plan.md")).expect("docs/plan.md");
-    assert_eq!(docs, String::from_utf8_lossy(&out.stdout), "docs/plan.md is stale: regenerate it with `cargo run -- plan reference > docs/plan.md`");
+    assert_eq!(
+        docs,
+        String::from_utf8_lossy(&out.stdout),
+        "docs/plan.md is stale: regenerate it with `cargo run -- plan reference > docs/plan.md`"
+    );
 }
 
 #[test]
@@ -118,7 +140,8 @@ fn shipped_plans_are_valid() {
 
 #[test]
 fn a_warp_plan_on_the_cpu_device_is_told_its_estimate_is_the_c_engines() {
-    let warp_cpu = GOOD.replace("[[object]]\nname = \"tennis\"", "[task]\nphysics = \"warp\"\n\n[[object]]\nname = \"tennis\"");
+    let warp_cpu =
+        GOOD.replace("[[object]]\nname = \"tennis\"", "[task]\nphysics = \"warp\"\n\n[[object]]\nname = \"tennis\"");
     let out = check(&warp_cpu);
     assert!(out.status.success(), "{}", text(&out));
     assert!(text(&out).contains("Warp's CPU device runs MuJoCo Warp's generic kernels"), "{}", text(&out));
@@ -132,7 +155,13 @@ fn a_warp_plan_on_the_cpu_device_is_told_its_estimate_is_the_c_engines() {
 fn a_closed_stdout_ends_a_printing_command_quietly() {
     // `tactile plan reference | head -0`: the reader is gone before the first line.
     for args in [vec!["plan", "reference"], vec!["plan", "check", "sweeps/claims/touch-regimes.toml"]] {
-        let mut child = tactile().args(&args).current_dir(crate::util::root()).stdout(std::process::Stdio::piped()).stderr(std::process::Stdio::piped()).spawn().expect("spawn");
+        let mut child = tactile()
+            .args(&args)
+            .current_dir(crate::util::root())
+            .stdout(std::process::Stdio::piped())
+            .stderr(std::process::Stdio::piped())
+            .spawn()
+            .expect("spawn");
         drop(child.stdout.take());
         let out = child.wait_with_output().expect("wait");
         let err = String::from_utf8_lossy(&out.stderr);

@@ -23,15 +23,31 @@ fn synthetic_store(dir: &Path, name: &str, faults: &str) -> PathBuf {
         if !run.join("result.json").exists() {
             continue;
         }
-        let spec: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(run.join("spec.json")).expect("spec")).expect("json");
-        let regions: Vec<String> = spec["config"]["regions"].as_array().expect("regions").iter().map(|r| r.as_str().expect("name").to_string()).collect();
+        let spec: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(run.join("spec.json")).expect("spec")).expect("json");
+        let regions: Vec<String> = spec["config"]["regions"]
+            .as_array()
+            .expect("regions")
+            .iter()
+            .map(|r| r.as_str().expect("name").to_string())
+            .collect();
         let seed = spec["seed"].as_u64().expect("seed") as f64;
-        let effect: f64 = regions.iter().map(|r| match r.as_str() { "THpalm" => 3.0, "FFmid" => -2.0, _ => 0.0 }).sum();
+        let effect: f64 = regions
+            .iter()
+            .map(|r| match r.as_str() {
+                "THpalm" => 3.0,
+                "FFmid" => -2.0,
+                _ => 0.0,
+            })
+            .sum();
         let level = if regions.is_empty() { 10.0 } else { 20.0 + effect + 0.2 * seed };
         let mut lines = String::new();
         for e in 1..=120 {
             let v = level * (1.0 - (-(e as f64) / if regions.is_empty() { 60.0 } else { 20.0 }).exp());
-            lines.push_str(&format!("{{\"epoch\":{e},\"env_steps\":{},\"consecutive_successes\":{v},\"episode_return\":0.0}}\n", e * 32));
+            lines.push_str(&format!(
+                "{{\"epoch\":{e},\"env_steps\":{},\"consecutive_successes\":{v},\"episode_return\":0.0}}\n",
+                e * 32
+            ));
         }
         std::fs::write(run.join("metrics.jsonl"), lines).expect("metrics");
     }
@@ -57,31 +73,67 @@ fn report_of_a_synthetic_sweep_has_every_table_figure_and_number() {
     if !fonts {
         eprintln!("skipped: the PNG figures, no font installed (apt-get install fonts-dejavu-core)");
     }
-    for f in ["index.html", "report.json", "table2.md", "table2.csv", "table2_additive.csv", "best_configs.md", "heatmap_synth_study.svg", "heatmap_synth_additive.png", "curves_synth.svg", "curves_synth.png", "ranking_synth.svg", "ranking_synth.png"] {
+    for f in [
+        "index.html",
+        "report.json",
+        "table2.md",
+        "table2.csv",
+        "table2_additive.csv",
+        "best_configs.md",
+        "heatmap_synth_study.svg",
+        "heatmap_synth_additive.png",
+        "curves_synth.svg",
+        "curves_synth.png",
+        "ranking_synth.svg",
+        "ranking_synth.png",
+    ] {
         assert!(rep.join(f).exists() || !fonts && f.ends_with(".png"), "{f} missing\n{}", text(&out));
     }
     // Every figure's PNG is the SVG with its text, rendered at twice its size.
     let svg = std::fs::read_to_string(rep.join("curves_synth.svg")).expect("svg");
-    assert!(svg.contains("training epoch") && svg.contains("consecutive successes (moving average of 50 epochs)") && svg.contains("B1 (mean of 2 seeds with band)") && svg.contains("B2 (mean of 2 seeds with band)"), "{svg}");
+    assert!(
+        svg.contains("training epoch")
+            && svg.contains("consecutive successes (moving average of 50 epochs)")
+            && svg.contains("B1 (mean of 2 seeds with band)")
+            && svg.contains("B2 (mean of 2 seeds with band)"),
+        "{svg}"
+    );
     if fonts {
         let png = std::fs::read(rep.join("curves_synth.png")).expect("png");
         let width = u32::from_be_bytes([png[16], png[17], png[18], png[19]]);
-        let svg_width: u32 = svg.split("width=\"").nth(1).and_then(|w| w.split('"').next()).and_then(|w| w.parse().ok()).expect("svg width");
+        let svg_width: u32 = svg
+            .split("width=\"")
+            .nth(1)
+            .and_then(|w| w.split('"').next())
+            .and_then(|w| w.parse().ok())
+            .expect("svg width");
         assert_eq!(width, 2 * svg_width);
     }
     let heat = std::fs::read_to_string(rep.join("heatmap_synth_additive.svg")).expect("svg");
-    assert!(heat.contains(">THpalm<") && heat.contains(">1.00<") && heat.contains("0 = least important region, 1 = most"), "names, values, colour bar");
+    assert!(
+        heat.contains(">THpalm<") && heat.contains(">1.00<") && heat.contains("0 = least important region, 1 = most"),
+        "names, values, colour bar"
+    );
     let hand_painted = rep.join("hand_synth.png").exists();
     if worker_env && std::env::var_os("CI").is_some() {
         assert!(hand_painted, "CI has OSMesa: the MuJoCo hand is in the report\n{}", text(&out));
     }
     if hand_painted {
         let hand = std::fs::read_to_string(rep.join("hand_synth.svg")).expect("hand svg");
-        assert!(hand.contains("data:image/png;base64,") && hand.contains(">THpalm<") && hand.contains("normalised importance"), "labels and colour bar over the render");
+        assert!(
+            hand.contains("data:image/png;base64,")
+                && hand.contains(">THpalm<")
+                && hand.contains("normalised importance"),
+            "labels and colour bar over the render"
+        );
     } else {
-        eprintln!("skipped: the MuJoCo hand was not painted here (no OpenGL): {}", String::from_utf8_lossy(&out.stderr).lines().find(|l| l.contains("MuJoCo")).unwrap_or_default());
+        eprintln!(
+            "skipped: the MuJoCo hand was not painted here (no OpenGL): {}",
+            String::from_utf8_lossy(&out.stderr).lines().find(|l| l.contains("MuJoCo")).unwrap_or_default()
+        );
     }
-    let json: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(rep.join("report.json")).expect("json")).expect("parses");
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(rep.join("report.json")).expect("json")).expect("parses");
     let e = &json["experiments"][0];
     assert_eq!(e["runs_used"], 52, "{e}");
     assert_eq!(e["runs_planned"], 52);
@@ -95,7 +147,10 @@ fn report_of_a_synthetic_sweep_has_every_table_figure_and_number() {
     // B2 reaches B1's final level sooner: a speed-up above 1.
     let b2 = e["configs"].as_array().expect("configs").iter().find(|c| c["label"] == "B2").expect("B2");
     assert!(b2["speedup"].as_f64().expect("speed-up") > 1.0, "{b2}");
-    assert!(b2["speed"]["interval"].as_str().expect("what the interval resamples").starts_with("seeds"), "two seeds each: {b2}");
+    assert!(
+        b2["speed"]["interval"].as_str().expect("what the interval resamples").starts_with("seeds"),
+        "two seeds each: {b2}"
+    );
     assert!(b2["speed"]["ci"][0].as_f64().expect("lower") <= b2["speedup"].as_f64().expect("point"), "{b2}");
     assert_eq!(e["importance_design"], true);
     let html = std::fs::read_to_string(rep.join("index.html")).expect("html");
@@ -104,13 +159,29 @@ fn report_of_a_synthetic_sweep_has_every_table_figure_and_number() {
     // The answer first: B2 against B1, the speed-up, the best regions; then the tables, then the details.
     let at = |s: &str| html.find(s).unwrap_or_else(|| panic!("{s} missing from the page"));
     assert!(at("The answer</h2>") < at("Table II") && at("Table II") < at("Details</h2>"));
-    assert!(at("Does touch help?") < at("Does it learn faster?") && at("Does it learn faster?") < at("Where does touch matter?"));
-    assert!(html.contains("B2 (fingertips) - B1 (no touch)") && html.contains("95 % t-interval of the differences paired by seed, over 2 seeds"), "the answer says B2 against B1 with its interval, paired by seed");
-    assert!(html.contains("THpalm (+") && html.contains("plausible ranks"), "the best region first, with its plausible ranks");
-    assert!(html.contains("52 of 52 runs done") && html.contains("class=\"sortable\"") && html.contains("@media print"));
+    assert!(
+        at("Does touch help?") < at("Does it learn faster?")
+            && at("Does it learn faster?") < at("Where does touch matter?")
+    );
+    assert!(
+        html.contains("B2 (fingertips) - B1 (no touch)")
+            && html.contains("95 % t-interval of the differences paired by seed, over 2 seeds"),
+        "the answer says B2 against B1 with its interval, paired by seed"
+    );
+    assert!(
+        html.contains("THpalm (+") && html.contains("plausible ranks"),
+        "the best region first, with its plausible ranks"
+    );
+    assert!(
+        html.contains("52 of 52 runs done") && html.contains("class=\"sortable\"") && html.contains("@media print")
+    );
     assert!(html.contains("tactile view ") && html.contains("/runs/"), "every run with its viewer command");
     assert_eq!(json["headlines"][0]["touch"]["significant"], true, "{}", json["headlines"]);
-    assert!(json["headlines"][0]["regions"].as_str().expect("regions").starts_with("best regions (additive model"), "{}", json["headlines"]);
+    assert!(
+        json["headlines"][0]["regions"].as_str().expect("regions").starts_with("best regions (additive model"),
+        "{}",
+        json["headlines"]
+    );
     let md = std::fs::read_to_string(rep.join("table2.md")).expect("md");
     assert!(md.contains("| THpalm | 1.000 |"), "{md}");
     // `tactile importance` on the same scores as a CSV gives the same study estimator.
@@ -118,11 +189,16 @@ fn report_of_a_synthetic_sweep_has_every_table_figure_and_number() {
     // Region importance uses the runs of the importance design only (not B1, nor B2 unless the
     // subsets design generated the fingertips too).
     for r in e["configs"].as_array().expect("configs").iter().filter(|c| c["role"] == "importance") {
-        csv.push_str(&format!("\"{}\",tennis,0,{}\n", r["regions"].as_array().expect("r").iter().map(|v| v.as_str().expect("s")).collect::<Vec<_>>().join("+"), r["score"]));
+        csv.push_str(&format!(
+            "\"{}\",tennis,0,{}\n",
+            r["regions"].as_array().expect("r").iter().map(|v| v.as_str().expect("s")).collect::<Vec<_>>().join("+"),
+            r["score"]
+        ));
     }
     let csv_path = dir.path().join("scores.csv");
     std::fs::write(&csv_path, csv).expect("csv");
-    let out = tactile().args(["importance", "--json", "--bootstrap", "50"]).arg(&csv_path).output().expect("importance");
+    let out =
+        tactile().args(["importance", "--json", "--bootstrap", "50"]).arg(&csv_path).output().expect("importance");
     assert!(out.status.success(), "{}", text(&out));
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("json");
     let a = &v["objects"][0]["importance"]["study"]["normalised"];
@@ -142,7 +218,11 @@ fn fonts_installed() -> bool {
         std::fs::read_dir(dir).is_ok_and(|d| {
             d.flatten().any(|e| {
                 let p = e.path();
-                if p.is_dir() { depth > 0 && any_font(&p, depth - 1) } else { p.extension().is_some_and(|x| x == "ttf" || x == "otf" || x == "ttc") }
+                if p.is_dir() {
+                    depth > 0 && any_font(&p, depth - 1)
+                } else {
+                    p.extension().is_some_and(|x| x == "ttf" || x == "otf" || x == "ttc")
+                }
             })
         })
     }
@@ -150,10 +230,13 @@ fn fonts_installed() -> bool {
 }
 
 fn regions_index(name: &str) -> usize {
-    ["FFdis", "FFmid", "FFprox", "FFpalm", "MFdis", "MFmid", "MFprox", "MFpalm", "RFdis", "RFmid", "RFprox", "RFpalm", "LFdis", "LFmid", "LFprox", "LFpalm", "THdis", "THprox", "THpalm"]
-        .iter()
-        .position(|n| *n == name)
-        .expect("region")
+    [
+        "FFdis", "FFmid", "FFprox", "FFpalm", "MFdis", "MFmid", "MFprox", "MFpalm", "RFdis", "RFmid", "RFprox",
+        "RFpalm", "LFdis", "LFmid", "LFprox", "LFpalm", "THdis", "THprox", "THpalm",
+    ]
+    .iter()
+    .position(|n| *n == name)
+    .expect("region")
 }
 
 /// Open the page in headless Chromium with the network shut off: every image loads, every figure
@@ -161,13 +244,27 @@ fn regions_index(name: &str) -> usize {
 /// `target/test-artefacts/report.png`. Skipped (with the reason printed) where Chromium is not
 /// installed (CI: `apt-get install -y chromium`).
 fn chromium_renders(html: &Path, tmp: &Path) {
-    let Some(bin) = ["chromium", "chromium-browser", "google-chrome"].into_iter().find(|b| std::process::Command::new(b).arg("--version").output().is_ok_and(|o| o.status.success())) else {
+    let Some(bin) = ["chromium", "chromium-browser", "google-chrome"]
+        .into_iter()
+        .find(|b| std::process::Command::new(b).arg("--version").output().is_ok_and(|o| o.status.success()))
+    else {
         eprintln!("skipped: headless Chromium check, no `chromium` on PATH (apt-get install -y chromium)");
         return;
     };
     let chromium = |extra: &[String], page: &Path| {
         let out = std::process::Command::new(bin)
-            .args(["--headless", "--no-sandbox", "--disable-gpu", "--disable-background-networking", "--disable-component-update", "--disable-sync", "--no-first-run", "--hide-scrollbars", "--enable-logging=stderr", "--v=0"])
+            .args([
+                "--headless",
+                "--no-sandbox",
+                "--disable-gpu",
+                "--disable-background-networking",
+                "--disable-component-update",
+                "--disable-sync",
+                "--no-first-run",
+                "--hide-scrollbars",
+                "--enable-logging=stderr",
+                "--v=0",
+            ])
             .arg("--host-resolver-rules=MAP * ~NOTFOUND")
             .arg(format!("--user-data-dir={}", tmp.join("chromium-profile").display()))
             .args(extra)
@@ -177,7 +274,10 @@ fn chromium_renders(html: &Path, tmp: &Path) {
         let err = String::from_utf8_lossy(&out.stderr).into_owned();
         assert!(out.status.success(), "chromium failed: {err}");
         // The page's own console messages and errors (Chromium's own log lines name no file:// source).
-        let console: Vec<&str> = err.lines().filter(|l| l.contains("CONSOLE") || l.contains("Uncaught") || l.contains("Failed to load resource")).collect();
+        let console: Vec<&str> = err
+            .lines()
+            .filter(|l| l.contains("CONSOLE") || l.contains("Uncaught") || l.contains("Failed to load resource"))
+            .collect();
         assert!(console.is_empty(), "console: {console:?}");
         String::from_utf8_lossy(&out.stdout).into_owned()
     };
@@ -187,8 +287,18 @@ fn chromium_renders(html: &Path, tmp: &Path) {
     let probed = tmp.join("probed.html");
     std::fs::write(&probed, text.replacen("<head>", &format!("<head>{probe}"), 1)).expect("probe");
     let dom = chromium(&["--virtual-time-budget=5000".into(), "--dump-dom".into()], &probed);
-    let line = dom.split("<pre id=\"probe\">").nth(1).and_then(|s| s.split("</pre>").next()).unwrap_or_else(|| panic!("the probe did not run: {}", &dom[dom.len().saturating_sub(500)..]));
-    let field = |k: &str| -> usize { line.split(&format!("{k}=")).nth(1).and_then(|v| v.split(' ').next()).and_then(|v| v.parse().ok()).unwrap_or_else(|| panic!("{k} in {line}")) };
+    let line = dom
+        .split("<pre id=\"probe\">")
+        .nth(1)
+        .and_then(|s| s.split("</pre>").next())
+        .unwrap_or_else(|| panic!("the probe did not run: {}", &dom[dom.len().saturating_sub(500)..]));
+    let field = |k: &str| -> usize {
+        line.split(&format!("{k}="))
+            .nth(1)
+            .and_then(|v| v.split(' ').next())
+            .and_then(|v| v.parse().ok())
+            .unwrap_or_else(|| panic!("{k} in {line}"))
+    };
     assert_eq!(field("broken"), 0, "an image did not load: {line}");
     assert_eq!(field("flat"), 0, "a figure has no size: {line}");
     assert_eq!(field("errors"), 0, "script errors: {line}");
@@ -198,7 +308,9 @@ fn chromium_renders(html: &Path, tmp: &Path) {
         assert!(images > 0, "{line}");
     }
     // The screenshot, kept for people to look at.
-    let artefacts = std::env::var_os("CARGO_TARGET_DIR").map_or_else(|| root().join("target"), PathBuf::from).join("test-artefacts");
+    let artefacts = std::env::var_os("CARGO_TARGET_DIR")
+        .map_or_else(|| root().join("target"), PathBuf::from)
+        .join("test-artefacts");
     std::fs::create_dir_all(&artefacts).expect("artefacts folder");
     let shot = artefacts.join("report.png");
     let _ = std::fs::remove_file(&shot);
@@ -219,7 +331,9 @@ fn partial_sweeps_say_what_is_missing_and_empty_ones_are_errors() {
     assert!(String::from_utf8_lossy(&out.stderr).contains("partial, 50 of 52 runs used (2 missing)"), "{}", text(&out));
     let html = std::fs::read_to_string(store.join("report/index.html")).expect("html");
     assert!(html.contains("Partial report") && html.contains("B2 seed 0"), "partial banner");
-    let json: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(store.join("report/report.json")).expect("json")).expect("parses");
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(store.join("report/report.json")).expect("json"))
+            .expect("parses");
     assert_eq!(json["partial"], true);
     assert_eq!(json["experiments"][0]["missing"].as_array().expect("missing").len(), 2);
 
@@ -229,7 +343,12 @@ fn partial_sweeps_say_what_is_missing_and_empty_ones_are_errors() {
         dir.path().join("results").display()
     );
     std::fs::write(dir.path().join("none.toml"), plan).expect("plan");
-    let _ = tactile_with_fake_worker("crash:B1").env("EPOCH_S", "0.0").arg("run").arg(dir.path().join("none.toml")).output().expect("run");
+    let _ = tactile_with_fake_worker("crash:B1")
+        .env("EPOCH_S", "0.0")
+        .arg("run")
+        .arg(dir.path().join("none.toml"))
+        .output()
+        .expect("run");
     let out = tactile().args(["report", "--no-mujoco"]).arg(dir.path().join("results/none")).output().expect("report");
     assert_eq!(out.status.code(), Some(2), "{}", text(&out));
     assert!(String::from_utf8_lossy(&out.stderr).contains("no finished runs"), "{}", text(&out));
@@ -245,12 +364,18 @@ fn latitude_sweep_gives_table_one_with_speed_ups() {
         dir.path().join("results").display()
     );
     std::fs::write(dir.path().join("lat.toml"), plan).expect("plan");
-    let out = tactile_with_fake_worker("").env("EPOCH_S", "0.0").arg("run").arg(dir.path().join("lat.toml")).output().expect("run");
+    let out = tactile_with_fake_worker("")
+        .env("EPOCH_S", "0.0")
+        .arg("run")
+        .arg(dir.path().join("lat.toml"))
+        .output()
+        .expect("run");
     assert!(out.status.success(), "{}", text(&out));
     let store = dir.path().join("results/lat");
     // B1 levels off at 10 after 200 epochs; the rows reach it sooner, the fingertips fastest.
     for run in run_dirs(&store) {
-        let spec: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(run.join("spec.json")).expect("spec")).expect("json");
+        let spec: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(run.join("spec.json")).expect("spec")).expect("json");
         let tau = match spec["config"]["label"].as_str().expect("label") {
             "B1" => 100.0,
             "B2" => 10.0,
@@ -259,14 +384,25 @@ fn latitude_sweep_gives_table_one_with_speed_ups() {
             _ => 15.0,
         };
         let level = if tau == 100.0 { 10.0 } else { 14.0 };
-        let lines: String = (1..=300).map(|e| format!("{{\"epoch\":{e},\"consecutive_successes\":{}}}\n", level * (1.0 - (-(e as f64) / tau).exp()))).collect();
+        let lines: String = (1..=300)
+            .map(|e| {
+                format!("{{\"epoch\":{e},\"consecutive_successes\":{}}}\n", level * (1.0 - (-(e as f64) / tau).exp()))
+            })
+            .collect();
         std::fs::write(run.join("metrics.jsonl"), lines).expect("metrics");
     }
     let out = tactile().args(["report", "--no-mujoco", "--bootstrap", "10"]).arg(&store).output().expect("report");
     assert!(out.status.success(), "{}", text(&out));
     let t1 = std::fs::read_to_string(store.join("report/table1.md")).expect("table1");
     assert!(t1.contains("| Exp 1 | distal phalanges | middle phalanges | proximal phalanges | upper palm |"), "{t1}");
-    let speed: Vec<f64> = t1.lines().find(|l| l.starts_with("| convergence speed")).expect("row").split('|').filter_map(|c| c.trim().strip_suffix('x')).map(|v| v.parse().expect("number")).collect();
+    let speed: Vec<f64> = t1
+        .lines()
+        .find(|l| l.starts_with("| convergence speed"))
+        .expect("row")
+        .split('|')
+        .filter_map(|c| c.trim().strip_suffix('x'))
+        .map(|v| v.parse().expect("number"))
+        .collect();
     assert_eq!(speed.len(), 4, "{t1}");
     assert!(speed[0] > speed[1] && speed[1] > speed[2] && speed[2] > 1.0, "{t1}");
     // The additive model cannot separate four disjoint rows: said, not hidden.
@@ -286,7 +422,9 @@ fn importance_csv_errors_name_the_line() {
     // A spreadsheet's byte-order mark before the header, and a row pasted twice and one in
     // conflict: read, and both named.
     let mut csv = String::from("\u{feff}config,object,seed,score\n");
-    for (i, c) in ["THdis+FFdis", "THdis+MFdis", "FFdis+MFdis", "THdis+RFdis", "FFdis+RFdis", "MFdis+RFdis"].iter().enumerate() {
+    for (i, c) in
+        ["THdis+FFdis", "THdis+MFdis", "FFdis+MFdis", "THdis+RFdis", "FFdis+RFdis", "MFdis+RFdis"].iter().enumerate()
+    {
         csv += &format!("{c},tennis,0,{}\n", 1.0 + i as f64);
     }
     csv += "THdis+FFdis,tennis,0,1\nTHdis+MFdis,tennis,0,9\n";
@@ -326,10 +464,16 @@ fn missing_metrics_are_reported_and_short_curves_flagged() {
     lines[9] = "{\"epoch\":10,\"consecutive_successes\":null}".into();
     std::fs::write(holed.join("metrics.jsonl"), lines.join("\n") + "\n").expect("write");
     let short_text = std::fs::read_to_string(short.join("metrics.jsonl")).expect("metrics");
-    std::fs::write(short.join("metrics.jsonl"), short_text.lines().take(30).map(|l| format!("{l}\n")).collect::<String>()).expect("write");
+    std::fs::write(
+        short.join("metrics.jsonl"),
+        short_text.lines().take(30).map(|l| format!("{l}\n")).collect::<String>(),
+    )
+    .expect("write");
     let out = tactile().args(["report", "--no-mujoco", "--bootstrap", "20"]).arg(&store).output().expect("report");
     assert!(out.status.success(), "{}", text(&out));
-    let json: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(store.join("report/report.json")).expect("json")).expect("parses");
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(store.join("report/report.json")).expect("json"))
+            .expect("parses");
     let e = &json["experiments"][0];
     // The holed run's curve is not used; its result.json (of the default score) stands in for it,
     // with the hole named.
@@ -339,12 +483,15 @@ fn missing_metrics_are_reported_and_short_curves_flagged() {
     assert!(note.contains("line 10 (epoch 10)") && note.contains("not read as 0"), "{note}");
     // Without a result.json score of that kind the run is missing, with the same reason.
     let result = holed.join("result.json");
-    let mut r: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&result).expect("result")).expect("json");
+    let mut r: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&result).expect("result")).expect("json");
     r["score_kind"] = "mean".into();
     std::fs::write(&result, r.to_string()).expect("write");
     let out = tactile().args(["report", "--no-mujoco", "--bootstrap", "20"]).arg(&store).output().expect("report");
     assert!(out.status.success(), "{}", text(&out));
-    let json: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(store.join("report/report.json")).expect("json")).expect("parses");
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(store.join("report/report.json")).expect("json"))
+            .expect("parses");
     let e = &json["experiments"][0];
     let missing = e["missing"].as_array().expect("missing");
     assert_eq!(missing.len(), 1, "{missing:?}");
@@ -353,12 +500,20 @@ fn missing_metrics_are_reported_and_short_curves_flagged() {
     let flagged = e["short_curves"].as_array().expect("short curves");
     assert_eq!(flagged.len(), 1, "{flagged:?}");
     assert_eq!(flagged[0]["flags"][0]["flag"], "shorter_than_window");
-    assert!(String::from_utf8_lossy(&out.stderr).contains("short curve, 30 epochs, fewer than the 50-epoch smoothing window"), "{}", text(&out));
+    assert!(
+        String::from_utf8_lossy(&out.stderr)
+            .contains("short curve, 30 epochs, fewer than the 50-epoch smoothing window"),
+        "{}",
+        text(&out)
+    );
 }
 
 #[test]
 fn importance_csv_with_two_objects_tests_whether_importance_depends_on_the_object() {
-    const NAMES: [&str; 19] = ["FFdis", "FFmid", "FFprox", "FFpalm", "MFdis", "MFmid", "MFprox", "MFpalm", "RFdis", "RFmid", "RFprox", "RFpalm", "LFdis", "LFmid", "LFprox", "LFpalm", "THdis", "THprox", "THpalm"];
+    const NAMES: [&str; 19] = [
+        "FFdis", "FFmid", "FFprox", "FFpalm", "MFdis", "MFmid", "MFprox", "MFpalm", "RFdis", "RFmid", "RFprox",
+        "RFpalm", "LFdis", "LFmid", "LFprox", "LFpalm", "THdis", "THprox", "THpalm",
+    ];
     // 57 five-region configurations (five regions spaced 1, 2 or 3 apart around the catalog), the
     // same on both objects; the golf ball's region effects are the tennis ball's reversed.
     let mut csv = String::from("config,object,seed,score\n");
@@ -383,7 +538,13 @@ fn importance_csv_with_two_objects_tests_whether_importance_depends_on_the_objec
     assert_eq!(i["configs_used"], 57);
     assert!(i["p_value"].as_f64().expect("p") < 0.05, "opposite effects: {i}");
     let out = tactile().args(["importance", "--bootstrap", "99"]).arg(&p).output().expect("importance");
-    assert!(String::from_utf8_lossy(&out.stdout).contains("does importance depend on the object? 2 objects, 57 shared configurations: permutation p = 0.010"), "{}", text(&out));
+    assert!(
+        String::from_utf8_lossy(&out.stdout).contains(
+            "does importance depend on the object? 2 objects, 57 shared configurations: permutation p = 0.010"
+        ),
+        "{}",
+        text(&out)
+    );
 }
 
 #[test]
@@ -395,21 +556,48 @@ fn report_of_a_running_sweep_says_how_far_it_is_and_watch_follows_it_to_the_end(
     );
     std::fs::write(dir.path().join("live.toml"), plan).expect("plan");
     let store = dir.path().join("results/live");
-    let mut run = tactile_with_fake_worker("").env("EPOCH_S", "0.1").env("METRICS", "1").arg("run").arg(dir.path().join("live.toml")).stderr(std::process::Stdio::null()).spawn().expect("spawn");
-    let done = || tactile().args(["status", "--json"]).arg(&store).output().ok().and_then(|o| serde_json::from_slice::<serde_json::Value>(&o.stdout).ok()).map_or(0, |v| v["runs"].as_array().map_or(0, |r| r.iter().filter(|r| r["status"] == "done").count()));
-    wait_until("the first run finishes", Duration::from_secs(60), || store.join("index.sqlite").exists() && done() >= 1);
+    let mut run = tactile_with_fake_worker("")
+        .env("EPOCH_S", "0.1")
+        .env("METRICS", "1")
+        .arg("run")
+        .arg(dir.path().join("live.toml"))
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .expect("spawn");
+    let done = || {
+        tactile()
+            .args(["status", "--json"])
+            .arg(&store)
+            .output()
+            .ok()
+            .and_then(|o| serde_json::from_slice::<serde_json::Value>(&o.stdout).ok())
+            .map_or(0, |v| v["runs"].as_array().map_or(0, |r| r.iter().filter(|r| r["status"] == "done").count()))
+    };
+    wait_until("the first run finishes", Duration::from_secs(60), || {
+        store.join("index.sqlite").exists() && done() >= 1
+    });
     let out = tactile().args(["report", "--no-mujoco", "--bootstrap", "10"]).arg(&store).output().expect("report");
     assert!(out.status.success(), "a store that is still running gets a report: {}", text(&out));
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("of 3 runs done") && err.contains("still running"), "{err}");
     let html = std::fs::read_to_string(store.join("report/index.html")).expect("html");
-    assert!(html.contains("of 3 runs done") && html.contains("The sweep is still running"), "the page says how far the sweep is");
+    assert!(
+        html.contains("of 3 runs done") && html.contains("The sweep is still running"),
+        "the page says how far the sweep is"
+    );
     // --watch writes it again as runs finish and stops when none is running or waiting.
-    let watch = tactile().args(["report", "--no-mujoco", "--bootstrap", "10", "--watch", "1"]).arg(&store).output().expect("watch");
+    let watch = tactile()
+        .args(["report", "--no-mujoco", "--bootstrap", "10", "--watch", "1"])
+        .arg(&store)
+        .output()
+        .expect("watch");
     assert!(watch.status.success(), "{}", text(&watch));
     assert!(run.wait().expect("run").success());
     let html = std::fs::read_to_string(store.join("report/index.html")).expect("html");
-    assert!(html.contains("3 of 3 runs done") && !html.contains("http-equiv=\"refresh\""), "the last report is complete and does not reload");
+    assert!(
+        html.contains("3 of 3 runs done") && !html.contains("http-equiv=\"refresh\""),
+        "the last report is complete and does not reload"
+    );
     assert!(String::from_utf8_lossy(&watch.stderr).contains("3 of 3 runs done"), "{}", text(&watch));
 }
 
@@ -429,12 +617,22 @@ fn regime_store(dir: &Path, name: &str, gains: [f64; 3]) -> PathBuf {
     let seed_effect = [0.8, -0.6, 0.3, -0.5];
     let extra = [0.1, -0.1, 0.05, -0.05];
     for run in run_dirs(&store) {
-        let spec: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(run.join("spec.json")).expect("spec")).expect("json");
-        let regime = ["clear", "noisy", "blind"].iter().position(|g| spec["regime"] == *g).expect("every run has its regime");
+        let spec: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(run.join("spec.json")).expect("spec")).expect("json");
+        let regime =
+            ["clear", "noisy", "blind"].iter().position(|g| spec["regime"] == *g).expect("every run has its regime");
         let seed = spec["seed"].as_u64().expect("seed") as usize;
         let touch = !spec["config"]["regions"].as_array().expect("regions").is_empty();
         let level = 10.0 + seed_effect[seed] + if touch { gains[regime] + extra[(seed + regime) % 4] } else { 0.0 };
-        let lines: String = (1..=120).map(|e| format!("{{\"epoch\":{e},\"env_steps\":{},\"consecutive_successes\":{},\"episode_return\":0.0}}\n", e * 32, level * (1.0 - (-(e as f64) / 10.0).exp()))).collect();
+        let lines: String = (1..=120)
+            .map(|e| {
+                format!(
+                    "{{\"epoch\":{e},\"env_steps\":{},\"consecutive_successes\":{},\"episode_return\":0.0}}\n",
+                    e * 32,
+                    level * (1.0 - (-(e as f64) / 10.0).exp())
+                )
+            })
+            .collect();
         std::fs::write(run.join("metrics.jsonl"), lines).expect("metrics");
     }
     store
@@ -445,15 +643,22 @@ fn a_regime_sweep_answers_whether_the_touch_gain_grows_as_vision_degrades() {
     let dir = tempfile::tempdir().expect("tmp");
     let store = regime_store(dir.path(), "regimes", [0.0, 1.0, 2.0]);
     let status = crate::util::status_json(&store);
-    let regimes: Vec<&str> = status["runs"].as_array().expect("runs").iter().map(|r| r["regime"].as_str().expect("a regime")).collect();
+    let regimes: Vec<&str> =
+        status["runs"].as_array().expect("runs").iter().map(|r| r["regime"].as_str().expect("a regime")).collect();
     assert_eq!(regimes.iter().filter(|g| **g == "blind").count(), 8, "status says each run's regime: {regimes:?}");
     let out = tactile().args(["report", "--no-mujoco", "--bootstrap", "200"]).arg(&store).output().expect("report");
     assert!(out.status.success(), "{}", text(&out));
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("touch across regimes") && err.contains("the gain grows along the regimes"), "{err}");
     let rep = store.join("report");
-    let json: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(rep.join("report.json")).expect("json")).expect("parses");
-    let names: Vec<&str> = json["experiments"].as_array().expect("experiments").iter().map(|e| e["name"].as_str().expect("name")).collect();
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(rep.join("report.json")).expect("json")).expect("parses");
+    let names: Vec<&str> = json["experiments"]
+        .as_array()
+        .expect("experiments")
+        .iter()
+        .map(|e| e["name"].as_str().expect("name"))
+        .collect();
     assert_eq!(names, ["regimes/clear", "regimes/noisy", "regimes/blind"], "one experiment per regime, in plan order");
     let t = &json["regimes"][0];
     assert_eq!(t["label"], "B2");
@@ -471,9 +676,22 @@ fn a_regime_sweep_answers_whether_the_touch_gain_grows_as_vision_degrades() {
     }
     let slope = t["trend"]["slope"].as_f64().expect("slope");
     assert!((slope - 1.0).abs() < 0.02, "{t}");
-    assert!(t["trend"]["ci"][0].as_f64().unwrap() > 0.5 && t["trend"]["test"]["p_value"].as_f64().unwrap() < 0.01, "{t}");
-    for f in ["touch_regimes.csv", "touch_regimes.md", "touch_regimes.tex", "touch_trend.csv", "regimes_regimes_tennis_B2.svg"] {
-        assert!(rep.join(f).exists(), "{f} missing: {:?}", std::fs::read_dir(&rep).unwrap().flatten().map(|e| e.file_name()).collect::<Vec<_>>());
+    assert!(
+        t["trend"]["ci"][0].as_f64().unwrap() > 0.5 && t["trend"]["test"]["p_value"].as_f64().unwrap() < 0.01,
+        "{t}"
+    );
+    for f in [
+        "touch_regimes.csv",
+        "touch_regimes.md",
+        "touch_regimes.tex",
+        "touch_trend.csv",
+        "regimes_regimes_tennis_B2.svg",
+    ] {
+        assert!(
+            rep.join(f).exists(),
+            "{f} missing: {:?}",
+            std::fs::read_dir(&rep).unwrap().flatten().map(|e| e.file_name()).collect::<Vec<_>>()
+        );
     }
     let csv = std::fs::read_to_string(rep.join("touch_regimes.csv")).expect("csv");
     assert_eq!(csv.lines().count(), 1 + 3, "{csv}");
@@ -494,8 +712,14 @@ fn a_regime_sweep_answers_whether_the_touch_gain_grows_as_vision_degrades() {
     }
     let out = tactile().args(["report", "--no-mujoco", "--bootstrap", "200"]).arg(&published).output().expect("report");
     assert!(out.status.success(), "{}", text(&out));
-    assert!(String::from_utf8_lossy(&out.stderr).contains("no index: rebuilding it from the run folders"), "{}", text(&out));
-    let again: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(published.join("report/report.json")).expect("json")).expect("parses");
+    assert!(
+        String::from_utf8_lossy(&out.stderr).contains("no index: rebuilding it from the run folders"),
+        "{}",
+        text(&out)
+    );
+    let again: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(published.join("report/report.json")).expect("json"))
+            .expect("parses");
     assert_eq!(again["regimes"], json["regimes"], "the published runs give the same answer");
 
     // No planted interaction: the same gain everywhere is not a trend.
@@ -507,7 +731,12 @@ fn a_regime_sweep_answers_whether_the_touch_gain_grows_as_vision_degrades() {
     // The pilot's noise sizes a plan: B2 - B1 with one seed (the study's design) against four.
     let study = dir.path().join("one-seed.toml");
     std::fs::write(&study, "[sweep]\nname = \"one\"\nseeds = [0]\n\n[budget]\nepochs = 2\n\n[[object]]\nname = \"tennis\"\n\n[[design]]\nkind = \"baselines\"\n\n[[design]]\nkind = \"subsets\"\nk = 5\ncount = 24\n").expect("plan");
-    let out = tactile().args(["plan", "check", "--json", "--effect", "0.5", "--pilot"]).arg(&store).arg(&study).output().expect("check");
+    let out = tactile()
+        .args(["plan", "check", "--json", "--effect", "0.5", "--pilot"])
+        .arg(&store)
+        .arg(&study)
+        .output()
+        .expect("check");
     assert!(out.status.success(), "{}", text(&out));
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("json");
     let p = &v["power"];
@@ -532,7 +761,12 @@ fn a_regime_sweep_answers_whether_the_touch_gain_grows_as_vision_degrades() {
     assert!(p["two_configs"]["paired"].as_f64().unwrap() < one / 3.0, "paired differences cancel the seed effect");
     assert!(p["needs"]["seeds_unpaired"].as_u64().unwrap() > p["needs"]["seeds_paired"].as_u64().unwrap());
     assert_eq!(p["regions"]["estimable"], 19);
-    let text_out = tactile().args(["plan", "check", "--pilot"]).arg(dir.path().join("nowhere")).arg(&study).output().expect("check");
+    let text_out = tactile()
+        .args(["plan", "check", "--pilot"])
+        .arg(dir.path().join("nowhere"))
+        .arg(&study)
+        .output()
+        .expect("check");
     assert_eq!(text_out.status.code(), Some(2), "a missing pilot store is bad input: {}", text(&text_out));
 }
 
@@ -543,19 +777,45 @@ fn a_report_into_a_users_folder_replaces_only_its_own_files() {
     let out = dir.path().join("paper");
     std::fs::create_dir_all(&out).expect("mkdir");
     // The user's own files, some with names a report could have written.
-    for (name, body) in [("heatmap_draft.svg", "<svg/>"), ("curves_by_hand.png", "png"), ("notes.txt", "mine"), ("report.json.bak", "{}")] {
+    for (name, body) in [
+        ("heatmap_draft.svg", "<svg/>"),
+        ("curves_by_hand.png", "png"),
+        ("notes.txt", "mine"),
+        ("report.json.bak", "{}"),
+    ] {
         std::fs::write(out.join(name), body).expect("write");
     }
-    let report = |out: &Path| tactile().args(["report", "--no-mujoco", "--bootstrap", "50", "--out"]).arg(out).arg(&store).output().expect("report");
+    let report = |out: &Path| {
+        tactile()
+            .args(["report", "--no-mujoco", "--bootstrap", "50", "--out"])
+            .arg(out)
+            .arg(&store)
+            .output()
+            .expect("report")
+    };
     for round in 0..2 {
         let o = report(&out);
         assert!(o.status.success(), "round {round}: {}", text(&o));
-        for (name, body) in [("heatmap_draft.svg", "<svg/>"), ("curves_by_hand.png", "png"), ("notes.txt", "mine"), ("report.json.bak", "{}")] {
-            assert_eq!(std::fs::read_to_string(out.join(name)).expect("kept"), body, "round {round}: {name} is the user's");
+        for (name, body) in [
+            ("heatmap_draft.svg", "<svg/>"),
+            ("curves_by_hand.png", "png"),
+            ("notes.txt", "mine"),
+            ("report.json.bak", "{}"),
+        ] {
+            assert_eq!(
+                std::fs::read_to_string(out.join(name)).expect("kept"),
+                body,
+                "round {round}: {name} is the user's"
+            );
         }
         assert!(out.join("index.html").exists() && out.join("touch_regimes.csv").exists());
-        let manifest: Vec<String> = serde_json::from_str(&std::fs::read_to_string(out.join(".tactile-report.json")).expect("manifest")).expect("list");
-        assert!(manifest.contains(&"index.html".to_string()) && !manifest.contains(&"notes.txt".to_string()), "{manifest:?}");
+        let manifest: Vec<String> =
+            serde_json::from_str(&std::fs::read_to_string(out.join(".tactile-report.json")).expect("manifest"))
+                .expect("list");
+        assert!(
+            manifest.contains(&"index.html".to_string()) && !manifest.contains(&"notes.txt".to_string()),
+            "{manifest:?}"
+        );
     }
     // A file of the user's where the report would write one of its own: an error naming it, and
     // nothing of the user's is touched.
@@ -583,36 +843,87 @@ fn a_report_into_a_users_folder_replaces_only_its_own_files() {
 fn a_design_that_identifies_no_region_draws_no_heat_map() {
     // The quickstart's design: B1, B2 and one 5-region configuration, one seed.
     let dir = tempfile::tempdir().expect("tmp");
-    let plan = crate::util::write_plan(dir.path(), "thin", &[("B1", ""), ("B2", "\"fingertips\""), ("best", "\"THdis\", \"THprox\", \"THpalm\", \"RFdis\", \"MFdis\"")], "", 3);
-    let out = tactile_with_fake_worker("").env("EPOCH_S", "0.0").env("METRICS", "1").arg("run").arg(&plan).output().expect("run");
+    let plan = crate::util::write_plan(
+        dir.path(),
+        "thin",
+        &[("B1", ""), ("B2", "\"fingertips\""), ("best", "\"THdis\", \"THprox\", \"THpalm\", \"RFdis\", \"MFdis\"")],
+        "",
+        3,
+    );
+    let out = tactile_with_fake_worker("")
+        .env("EPOCH_S", "0.0")
+        .env("METRICS", "1")
+        .arg("run")
+        .arg(&plan)
+        .output()
+        .expect("run");
     assert!(out.status.success(), "{}", text(&out));
     let store = dir.path().join("results/thin");
     let out = tactile().args(["report", "--no-mujoco", "--bootstrap", "50"]).arg(&store).output().expect("report");
     assert!(out.status.success(), "{}", text(&out));
     let rep = store.join("report");
-    let names: Vec<String> = std::fs::read_dir(&rep).expect("report dir").flatten().map(|e| e.file_name().to_string_lossy().into_owned()).collect();
-    assert!(!names.iter().any(|n| n.starts_with("heatmap_") || n.starts_with("ranking_")), "no heat map or ranking from two configurations: {names:?}");
+    let names: Vec<String> = std::fs::read_dir(&rep)
+        .expect("report dir")
+        .flatten()
+        .map(|e| e.file_name().to_string_lossy().into_owned())
+        .collect();
+    assert!(
+        !names.iter().any(|n| n.starts_with("heatmap_") || n.starts_with("ranking_")),
+        "no heat map or ranking from two configurations: {names:?}"
+    );
     let html = std::fs::read_to_string(rep.join("index.html")).expect("html");
-    assert!(html.contains("rest on one or two configurations each") && html.contains("FFdis (1)") && html.contains("THpalm (1)"), "the warning names each region's count");
-    assert!(!html.contains("residual sd NaN") && !html.contains("% of the minimum"), "no statistic of a saturated model");
+    assert!(
+        html.contains("rest on one or two configurations each")
+            && html.contains("FFdis (1)")
+            && html.contains("THpalm (1)"),
+        "the warning names each region's count"
+    );
+    assert!(
+        !html.contains("residual sd NaN") && !html.contains("% of the minimum"),
+        "no statistic of a saturated model"
+    );
     let curves = std::fs::read_to_string(rep.join("curves_thin.svg")).expect("curves");
-    assert!(curves.contains("best (") && curves.contains("B1 (") && curves.contains("B2 ("), "every configuration of a small experiment is drawn: {curves}");
+    assert!(
+        curves.contains("best (") && curves.contains("B1 (") && curves.contains("B2 ("),
+        "every configuration of a small experiment is drawn: {curves}"
+    );
 }
 
 #[test]
 fn two_stores_of_one_sweep_name_never_share_a_figure() {
     let dir = tempfile::tempdir().expect("tmp");
     let plan = crate::util::write_plan(dir.path(), "twin", &[("B1", ""), ("B2", "\"fingertips\"")], "", 3);
-    let out = tactile_with_fake_worker("").env("EPOCH_S", "0.0").env("METRICS", "1").arg("run").arg(&plan).output().expect("run");
+    let out = tactile_with_fake_worker("")
+        .env("EPOCH_S", "0.0")
+        .env("METRICS", "1")
+        .arg("run")
+        .arg(&plan)
+        .output()
+        .expect("run");
     assert!(out.status.success(), "{}", text(&out));
     copy_tree(&dir.path().join("results/twin"), &dir.path().join("results/twin-copy"));
-    let out = tactile().args(["report", "--no-mujoco", "--bootstrap", "20"]).arg(dir.path().join("results")).output().expect("report");
+    let out = tactile()
+        .args(["report", "--no-mujoco", "--bootstrap", "20"])
+        .arg(dir.path().join("results"))
+        .output()
+        .expect("report");
     assert!(out.status.success(), "{}", text(&out));
-    let json: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.path().join("results/report/report.json")).expect("json")).expect("parses");
-    let names: Vec<&str> = json["experiments"].as_array().expect("experiments").iter().map(|e| e["name"].as_str().expect("name")).collect();
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.path().join("results/report/report.json")).expect("json"))
+            .expect("parses");
+    let names: Vec<&str> = json["experiments"]
+        .as_array()
+        .expect("experiments")
+        .iter()
+        .map(|e| e["name"].as_str().expect("name"))
+        .collect();
     assert_eq!(names, ["twin", "twin (twin-copy)"]);
     let rep = dir.path().join("results/report");
-    assert!(rep.join("curves_twin.svg").exists() && rep.join("curves_twin__twin-copy_.svg").exists(), "{:?}", std::fs::read_dir(&rep).unwrap().flatten().map(|e| e.file_name()).collect::<Vec<_>>());
+    assert!(
+        rep.join("curves_twin.svg").exists() && rep.join("curves_twin__twin-copy_.svg").exists(),
+        "{:?}",
+        std::fs::read_dir(&rep).unwrap().flatten().map(|e| e.file_name()).collect::<Vec<_>>()
+    );
 }
 
 #[test]
@@ -626,13 +937,25 @@ fn the_published_touch_regimes_report_is_what_its_runs_give() {
     for run in std::fs::read_dir(published.join("store/runs")).expect("runs").flatten() {
         copy_tree(&run.path(), &store.join("runs").join(run.file_name()));
     }
-    let out = tactile().args(["report", "--no-mujoco", "--curves", "B1,B2,all19", "--out"]).arg(dir.path().join("rep")).arg(&store).output().expect("report");
+    let out = tactile()
+        .args(["report", "--no-mujoco", "--curves", "B1,B2,all19", "--out"])
+        .arg(dir.path().join("rep"))
+        .arg(&store)
+        .output()
+        .expect("report");
     assert!(out.status.success(), "{}", text(&out));
-    let read = |p: &Path| -> serde_json::Value { serde_json::from_str(&std::fs::read_to_string(p).expect("report.json")).expect("json") };
+    let read = |p: &Path| -> serde_json::Value {
+        serde_json::from_str(&std::fs::read_to_string(p).expect("report.json")).expect("json")
+    };
     let (ours, theirs) = (read(&dir.path().join("rep/report.json")), read(&published.join("report.json")));
     assert_eq!(ours["regimes"], theirs["regimes"], "the comparison across regimes");
     assert_eq!(ours["headlines"], theirs["headlines"], "every regime's answer");
-    let gains: Vec<f64> = ours["regimes"][0]["rows"].as_array().expect("rows").iter().map(|r| r["paired"]["mean"].as_f64().expect("gain")).collect();
+    let gains: Vec<f64> = ours["regimes"][0]["rows"]
+        .as_array()
+        .expect("rows")
+        .iter()
+        .map(|r| r["paired"]["mean"].as_f64().expect("gain"))
+        .collect();
     let rounded: Vec<String> = gains.iter().map(|g| format!("{g:+.2}")).collect();
     assert_eq!(rounded, ["-0.68", "-0.38", "-0.15"], "the README quotes these");
 }

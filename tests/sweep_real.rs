@@ -53,16 +53,30 @@ fn tiny_real_sweep_trains_two_configurations() {
         let metrics = std::fs::read_to_string(r.join("metrics.jsonl")).expect("metrics");
         assert_eq!(metrics.lines().count(), 3, "one line per epoch");
         // TensorBoard event files beside them, one folder per run named by label, object and seed.
-        let tb: Vec<_> = std::fs::read_dir(r.join("tensorboard")).expect("tensorboard/").flatten().map(|e| e.path()).collect();
+        let tb: Vec<_> =
+            std::fs::read_dir(r.join("tensorboard")).expect("tensorboard/").flatten().map(|e| e.path()).collect();
         assert_eq!(tb.len(), 1, "{tb:?}");
         let name = tb[0].file_name().expect("name").to_string_lossy().into_owned();
         assert!(name.ends_with("_tennis_s0") && (name.starts_with("B1") || name.starts_with("B2")), "{name}");
-        assert!(std::fs::read_dir(&tb[0]).expect("events").flatten().any(|e| e.file_name().to_string_lossy().starts_with("events.out.tfevents.")), "{}", tb[0].display());
-        let result: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(r.join("result.json")).expect("result")).expect("json");
+        assert!(
+            std::fs::read_dir(&tb[0])
+                .expect("events")
+                .flatten()
+                .any(|e| e.file_name().to_string_lossy().starts_with("events.out.tfevents.")),
+            "{}",
+            tb[0].display()
+        );
+        let result: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(r.join("result.json")).expect("result")).expect("json");
         assert_eq!(result["epochs"], 3);
         assert_eq!(result["env_steps"], 3 * 8 * 4);
         // The evaluation episode at the end, read back by another MCAP implementation.
-        let episodes: Vec<_> = std::fs::read_dir(r.join("episodes")).expect("episodes/").flatten().map(|e| e.path()).filter(|p| p.extension().is_some_and(|e| e == "mcap")).collect();
+        let episodes: Vec<_> = std::fs::read_dir(r.join("episodes"))
+            .expect("episodes/")
+            .flatten()
+            .map(|e| e.path())
+            .filter(|p| p.extension().is_some_and(|e| e == "mcap"))
+            .collect();
         assert_eq!(episodes.len(), 1, "{}", r.display());
         let (counts, metadata, compressions) = read_episode(&episodes[0]);
         let steps = counts["/episode/step"];
@@ -90,20 +104,31 @@ fn kill_9_of_tactile_leaves_the_real_worker_checkpointing_its_last_epoch() {
         ),
     )
     .expect("plan");
-    let mut child = tactile().arg("run").arg(&plan).stdout(std::process::Stdio::null()).stderr(std::process::Stdio::null()).spawn().expect("spawn");
+    let mut child = tactile()
+        .arg("run")
+        .arg(&plan)
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .expect("spawn");
     let store = dir.path().join("results/k9");
     let lines = |r: &Path| std::fs::read_to_string(r.join("metrics.jsonl")).map_or(0, |t| t.lines().count());
-    crate::util::wait_until("two epochs", std::time::Duration::from_secs(180), || store.join("runs").is_dir() && run_dirs(&store).first().is_some_and(|r| lines(r) >= 2));
+    crate::util::wait_until("two epochs", std::time::Duration::from_secs(180), || {
+        store.join("runs").is_dir() && run_dirs(&store).first().is_some_and(|r| lines(r) >= 2)
+    });
     // Between two checkpoints (the next is at epoch 40): the orchestrator dies without a word.
     assert!(std::process::Command::new("kill").args(["-9", &child.id().to_string()]).status().expect("kill").success());
     child.wait().expect("reap");
     let run = run_dirs(&store).remove(0);
-    crate::util::wait_until("the worker's checkpoint", std::time::Duration::from_secs(120), || !crate::util::checkpoints(&run).is_empty());
+    crate::util::wait_until("the worker's checkpoint", std::time::Duration::from_secs(120), || {
+        !crate::util::checkpoints(&run).is_empty()
+    });
     let saved = crate::util::checkpoints(&run);
     let stderr = std::fs::read_to_string(run.join("logs/attempt-1.stderr")).expect("stderr");
     assert!(!stderr.contains("Traceback"), "no crash: {stderr}");
     assert!(stderr.contains("received SIGTERM") || stderr.contains("end of stdout is closed"), "{stderr}");
-    let name = saved.last().and_then(|p| p.file_name()).map(|n| n.to_string_lossy().into_owned()).expect("a checkpoint");
+    let name =
+        saved.last().and_then(|p| p.file_name()).map(|n| n.to_string_lossy().into_owned()).expect("a checkpoint");
     let epoch: u64 = name.trim_start_matches("epoch-").trim_end_matches(".pt").parse().expect("epoch");
     assert!(epoch >= 2 && epoch < 40, "the last finished epoch, not a scheduled checkpoint: {name}");
     let out = tactile().arg("run").arg(&plan).output().expect("resume");

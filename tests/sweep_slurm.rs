@@ -4,8 +4,11 @@
 //! checkpoint; an orchestrator killed mid-sweep reattaches without submitting twice; `tactile
 //! cancel`; the dry run; bad input (no `sbatch`, an unknown partition).
 
-use crate::util::slurm::{cluster, Cluster};
-use crate::util::{completions, run_dirs, status_json, tactile, tactile_with_fake_worker, text, wait_for_checkpoints, wait_until, write_plan};
+use crate::util::slurm::{Cluster, cluster};
+use crate::util::{
+    completions, run_dirs, status_json, tactile, tactile_with_fake_worker, text, wait_for_checkpoints, wait_until,
+    write_plan,
+};
 use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::time::Duration;
@@ -46,7 +49,11 @@ fn wait_for_job_id(c: &Cluster, store: &Path, label: &str) -> String {
     let mut job = String::new();
     wait_until("the job id", Duration::from_secs(30), || {
         job = try_status(c, store)
-            .and_then(|v| v["runs"].as_array()?.iter().find(|r| r["label"] == label)?["slurm"]["job_id"].as_str().map(str::to_string))
+            .and_then(|v| {
+                v["runs"].as_array()?.iter().find(|r| r["label"] == label)?["slurm"]["job_id"]
+                    .as_str()
+                    .map(str::to_string)
+            })
             .unwrap_or_default();
         !job.is_empty()
     });
@@ -54,7 +61,12 @@ fn wait_for_job_id(c: &Cluster, store: &Path, label: &str) -> String {
 }
 
 fn run_of<'a>(v: &'a serde_json::Value, label: &str) -> &'a serde_json::Value {
-    v["runs"].as_array().expect("runs").iter().find(|r| r["label"] == label).unwrap_or_else(|| panic!("no run {label} in {v}"))
+    v["runs"]
+        .as_array()
+        .expect("runs")
+        .iter()
+        .find(|r| r["label"] == label)
+        .unwrap_or_else(|| panic!("no run {label} in {v}"))
 }
 
 fn array_submissions(v: &serde_json::Value) -> usize {
@@ -65,7 +77,13 @@ fn array_submissions(v: &serde_json::Value) -> usize {
 fn slurm_sweep_completes_and_a_failing_task_is_retried() {
     let Some(c) = cluster("slurm_sweep_completes_and_a_failing_task_is_retried") else { return };
     let dir = tempfile::tempdir().expect("tmp");
-    let plan = slurm_plan(dir.path(), "slurm-ok", CONFIGS, "report_after = true\ncpus_per_task = 1\nmem = \"100M\"\ntime = \"10\"", 3);
+    let plan = slurm_plan(
+        dir.path(),
+        "slurm-ok",
+        CONFIGS,
+        "report_after = true\ncpus_per_task = 1\nmem = \"100M\"\ntime = \"10\"",
+        3,
+    );
     let out = sweep(c, "crash_once:A").arg("run").arg(&plan).output().expect("run");
     assert!(out.status.success(), "{}", text(&out));
     let err = String::from_utf8_lossy(&out.stderr);
@@ -86,7 +104,10 @@ fn slurm_sweep_completes_and_a_failing_task_is_retried() {
     for r in run_dirs(&store) {
         assert_eq!(completions(&r), 1, "{} finished exactly once", r.display());
     }
-    let stderr = std::fs::read_to_string(store.join("runs").join(a["run_id"].as_str().expect("id")).join("logs/attempt-1.stderr")).expect("stderr kept");
+    let stderr = std::fs::read_to_string(
+        store.join("runs").join(a["run_id"].as_str().expect("id")).join("logs/attempt-1.stderr"),
+    )
+    .expect("stderr kept");
     assert!(stderr.contains("simulated crash"), "{stderr}");
     // The text status shows the job ids beside the run states.
     let out = tactile().env("SLURM_CONF", &c.conf).arg("status").arg(&store).output().expect("status");
@@ -105,7 +126,13 @@ fn scancel_of_a_running_job_then_run_resumes_it_from_its_checkpoint() {
     let dir = tempfile::tempdir().expect("tmp");
     let plan = slurm_plan(dir.path(), "slurm-scancel", &CONFIGS[..1], "", 30);
     let store = dir.path().join("results/slurm-scancel");
-    let child = sweep(c, "").arg("run").arg(&plan).env("EPOCH_S", "0.1").stderr(std::process::Stdio::piped()).spawn().expect("spawn");
+    let child = sweep(c, "")
+        .arg("run")
+        .arg(&plan)
+        .env("EPOCH_S", "0.1")
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .expect("spawn");
     wait_for_checkpoints(&store, 1, Duration::from_secs(60));
     let job = wait_for_job_id(c, &store, "B1");
     let out = c.command("scancel").arg(&job).output().expect("scancel");
@@ -121,7 +148,10 @@ fn scancel_of_a_running_job_then_run_resumes_it_from_its_checkpoint() {
     let run = &run_dirs(&store)[0];
     assert_eq!(completions(run), 1);
     let events = std::fs::read_to_string(run.join("logs/attempt-2.events.jsonl")).expect("events of attempt 2");
-    assert!(!events.contains("\"resumed_from_epoch\": 0") && events.contains("resumed_from_epoch"), "attempt 2 resumed from a checkpoint: {events}");
+    assert!(
+        !events.contains("\"resumed_from_epoch\": 0") && events.contains("resumed_from_epoch"),
+        "attempt 2 resumed from a checkpoint: {events}"
+    );
 }
 
 #[test]
@@ -130,9 +160,16 @@ fn killed_orchestrator_reattaches_without_submitting_twice() {
     let dir = tempfile::tempdir().expect("tmp");
     let plan = slurm_plan(dir.path(), "slurm-k9", CONFIGS, "", 20);
     let store = dir.path().join("results/slurm-k9");
-    let mut child = sweep(c, "").arg("run").arg(&plan).env("EPOCH_S", "0.1").stderr(std::process::Stdio::null()).spawn().expect("spawn");
+    let mut child = sweep(c, "")
+        .arg("run")
+        .arg(&plan)
+        .env("EPOCH_S", "0.1")
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .expect("spawn");
     wait_until("a running task", Duration::from_secs(60), || {
-        try_status(c, &store).is_some_and(|v| v["runs"].as_array().is_some_and(|rs| rs.iter().any(|r| r["slurm"]["state"] == "RUNNING")))
+        try_status(c, &store)
+            .is_some_and(|v| v["runs"].as_array().is_some_and(|rs| rs.iter().any(|r| r["slurm"]["state"] == "RUNNING")))
     });
     child.kill().expect("kill -9");
     child.wait().expect("reap");
@@ -155,8 +192,16 @@ fn tactile_cancel_cancels_the_sweeps_jobs() {
     let dir = tempfile::tempdir().expect("tmp");
     let plan = slurm_plan(dir.path(), "slurm-cancel", &CONFIGS[..2], "", 100);
     let store = dir.path().join("results/slurm-cancel");
-    let child = sweep(c, "").arg("run").arg(&plan).env("EPOCH_S", "0.1").stderr(std::process::Stdio::piped()).spawn().expect("spawn");
-    wait_until("a submission", Duration::from_secs(60), || try_status(c, &store).is_some_and(|v| array_submissions(&v) == 1));
+    let child = sweep(c, "")
+        .arg("run")
+        .arg(&plan)
+        .env("EPOCH_S", "0.1")
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .expect("spawn");
+    wait_until("a submission", Duration::from_secs(60), || {
+        try_status(c, &store).is_some_and(|v| array_submissions(&v) == 1)
+    });
     let out = tactile().env("SLURM_CONF", &c.conf).arg("cancel").arg(&store).output().expect("cancel");
     assert!(out.status.success(), "{}", text(&out));
     assert!(String::from_utf8_lossy(&out.stderr).contains("cancelled Slurm job"), "{}", text(&out));
@@ -172,11 +217,26 @@ fn tactile_cancel_cancels_the_sweeps_jobs() {
 fn dry_run_prints_the_sbatch_script_and_writes_nothing() {
     // No cluster needed: the dry run talks to no Slurm.
     let dir = tempfile::tempdir().expect("tmp");
-    let plan = slurm_plan(dir.path(), "slurm-dry", CONFIGS, "partition = \"cpu\"\narray_throttle = 2\ntime = \"02:00:00\"\nextra_sbatch = [\"--qos=long\"]\nreport_after = true", 3);
+    let plan = slurm_plan(
+        dir.path(),
+        "slurm-dry",
+        CONFIGS,
+        "partition = \"cpu\"\narray_throttle = 2\ntime = \"02:00:00\"\nextra_sbatch = [\"--qos=long\"]\nreport_after = true",
+        3,
+    );
     let out = tactile_with_fake_worker("").args(["run", "--dry-run"]).arg(&plan).output().expect("dry run");
     assert!(out.status.success(), "{}", text(&out));
     let script = String::from_utf8_lossy(&out.stdout);
-    for want in ["#SBATCH --array=0-2%2", "#SBATCH --partition=cpu", "#SBATCH --time=02:00:00", "#SBATCH --qos=long", "#SBATCH --signal=B:TERM@120", "fault_worker.py", "--dependency=afterany:", " report "] {
+    for want in [
+        "#SBATCH --array=0-2%2",
+        "#SBATCH --partition=cpu",
+        "#SBATCH --time=02:00:00",
+        "#SBATCH --qos=long",
+        "#SBATCH --signal=B:TERM@120",
+        "fault_worker.py",
+        "--dependency=afterany:",
+        " report ",
+    ] {
         assert!(script.contains(want), "{want} missing:\n{script}");
     }
     assert!(!dir.path().join("results").exists(), "a dry run writes nothing");
@@ -201,7 +261,10 @@ fn unknown_partition_shows_slurms_message_and_what_to_change() {
     assert_eq!(out.status.code(), Some(2), "{}", text(&out));
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.to_lowercase().contains("invalid partition"), "Slurm's own message: {err}");
-    assert!(err.contains("set `partition` in the plan's [slurm] table") && err.contains("debug"), "what to change: {err}");
+    assert!(
+        err.contains("set `partition` in the plan's [slurm] table") && err.contains("debug"),
+        "what to change: {err}"
+    );
     // Nothing was recorded as submitted: the runs are still pending and the next try starts clean.
     let v = status_json(&dir.path().join("results/slurm-part"));
     assert_eq!(v["counts"]["pending"], 3, "{v}");
@@ -216,7 +279,13 @@ fn sigterm_to_the_batch_shell_checkpoints_and_the_run_is_resubmitted() {
     let dir = tempfile::tempdir().expect("tmp");
     let plan = slurm_plan(dir.path(), "slurm-term", &CONFIGS[..1], "time = \"10\"", 30);
     let store = dir.path().join("results/slurm-term");
-    let child = sweep(c, "").arg("run").arg(&plan).env("EPOCH_S", "0.1").stderr(std::process::Stdio::piped()).spawn().expect("spawn");
+    let child = sweep(c, "")
+        .arg("run")
+        .arg(&plan)
+        .env("EPOCH_S", "0.1")
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .expect("spawn");
     wait_for_checkpoints(&store, 1, Duration::from_secs(60));
     let job = wait_for_job_id(c, &store, "B1");
     let out = c.command("scancel").args(["--batch", "--signal=TERM"]).arg(&job).output().expect("scancel --signal");
@@ -226,7 +295,11 @@ fn sigterm_to_the_batch_shell_checkpoints_and_the_run_is_resubmitted() {
     assert!(String::from_utf8_lossy(&out.stderr).contains("stopped after a checkpoint"), "{}", text(&out));
     let v = status(c, &store);
     let run = run_of(&v, "B1");
-    assert_eq!((run["attempts"].as_u64(), run["failed_attempts"].as_u64()), (Some(2), Some(0)), "an interruption is not a failure: {run}");
+    assert_eq!(
+        (run["attempts"].as_u64(), run["failed_attempts"].as_u64()),
+        (Some(2), Some(0)),
+        "an interruption is not a failure: {run}"
+    );
     let folder = &run_dirs(&store)[0];
     assert_eq!(completions(folder), 1);
     let events = std::fs::read_to_string(folder.join("logs/attempt-2.events.jsonl")).expect("events of attempt 2");

@@ -53,7 +53,12 @@ fn make_run(dir: &Path, steps: usize) -> usize {
 }
 
 fn rerun_cli(args: &[&std::ffi::OsStr]) -> std::process::Output {
-    Command::new(venv().join("bin/rerun")).args(args).env("CI", "1").env_remove("FORCE_RERUN_ANALYTICS").output().expect("rerun")
+    Command::new(venv().join("bin/rerun"))
+        .args(args)
+        .env("CI", "1")
+        .env_remove("FORCE_RERUN_ANALYTICS")
+        .output()
+        .expect("rerun")
 }
 
 /// `entity@Archetype:component` -> rows over all chunks, from `rerun rrd print -v`.
@@ -61,7 +66,11 @@ fn chunk_rows(print: &str) -> HashMap<String, usize> {
     let mut rows = HashMap::new();
     for line in print.lines() {
         let Some(rest) = line.strip_prefix("Chunk(") else { continue };
-        let Some(n) = rest.split(" with ").nth(1).and_then(|s| s.split(' ').next()).and_then(|s| s.parse::<usize>().ok()) else { continue };
+        let Some(n) =
+            rest.split(" with ").nth(1).and_then(|s| s.split(' ').next()).and_then(|s| s.parse::<usize>().ok())
+        else {
+            continue;
+        };
         let Some(cols) = line.split("data columns: [").nth(1).and_then(|s| s.strip_suffix(']')) else { continue };
         for c in cols.split(' ') {
             *rows.entry(c.to_string()).or_insert(0) += n;
@@ -129,7 +138,8 @@ fn save_writes_a_recording_with_the_hand_regions_and_forces_per_step() {
     }
     // Hand bodies with meshes: forearm, wrist, palm, 4 x 4 finger links (knuckle, proximal,
     // middle, distal), the little finger's metacarpal and 5 thumb links.
-    let bodies = rows.keys().filter(|k| k.starts_with("/world/hand/") && k.ends_with("@Mesh3D:vertex_positions")).count();
+    let bodies =
+        rows.keys().filter(|k| k.starts_with("/world/hand/") && k.ends_with("@Mesh3D:vertex_positions")).count();
     assert_eq!(bodies, 25, "hand bodies with meshes: {rows:?}");
 }
 
@@ -145,7 +155,13 @@ fn bad_input_says_what_to_do() {
     std::fs::write(empty.join("spec.json"), "{}").expect("spec");
     let out = tactile().arg("view").arg(&empty).arg("--save").arg(dir.path().join("x.rrd")).output().expect("view");
     assert_eq!(out.status.code(), Some(2), "{}", text(&out));
-    assert!(stderr(&out).contains("no recorded episodes") && stderr(&out).contains("evaluate --run-dir") && stderr(&out).contains("--record"), "{}", text(&out));
+    assert!(
+        stderr(&out).contains("no recorded episodes")
+            && stderr(&out).contains("evaluate --run-dir")
+            && stderr(&out).contains("--record"),
+        "{}",
+        text(&out)
+    );
 
     // A damaged episode file: what is wrong and how to get a good one.
     let good = dir.path().join("good");
@@ -155,14 +171,16 @@ fn bad_input_says_what_to_do() {
     std::fs::copy(good.join("spec.json"), damaged.join("spec.json")).expect("copy");
     let ep = std::fs::read_dir(good.join("episodes")).expect("episodes").flatten().next().expect("an episode").path();
     let bytes = std::fs::read(&ep).expect("read");
-    std::fs::write(damaged.join("episodes").join(ep.file_name().expect("name")), &bytes[..bytes.len() / 2]).expect("write");
+    std::fs::write(damaged.join("episodes").join(ep.file_name().expect("name")), &bytes[..bytes.len() / 2])
+        .expect("write");
     let out = tactile().arg("view").arg(&damaged).arg("--save").arg(dir.path().join("y.rrd")).output().expect("view");
     assert_eq!(out.status.code(), Some(2), "{}", text(&out));
     assert!(stderr(&out).contains("damaged") && stderr(&out).contains("--record"), "{}", text(&out));
     assert!(!dir.path().join("y.rrd").exists());
 
     // No display and no --save: use --save.
-    let out = tactile().arg("view").arg(&good).env_remove("DISPLAY").env_remove("WAYLAND_DISPLAY").output().expect("view");
+    let out =
+        tactile().arg("view").arg(&good).env_remove("DISPLAY").env_remove("WAYLAND_DISPLAY").output().expect("view");
     assert_eq!(out.status.code(), Some(2), "{}", text(&out));
     assert!(stderr(&out).contains("--save FILE.rrd"), "{}", text(&out));
 
@@ -196,7 +214,8 @@ fn sweep_store_lists_its_runs_and_views_the_chosen_one() {
     }
     let steps = make_run(&runs[0], 6);
     let rrd = dir.path().join("picked.rrd");
-    let out = tactile().arg("view").arg(&store).args(["--run", &ids[0]]).arg("--save").arg(&rrd).output().expect("view");
+    let out =
+        tactile().arg("view").arg(&store).args(["--run", &ids[0]]).arg("--save").arg(&rrd).output().expect("view");
     assert!(out.status.success(), "{}", text(&out));
     let print = rerun_cli(&["rrd".as_ref(), "print".as_ref(), "-v".as_ref(), rrd.as_os_str()]);
     let rows = chunk_rows(&String::from_utf8_lossy(&print.stdout));
@@ -208,7 +227,10 @@ fn sweep_store_lists_its_runs_and_views_the_chosen_one() {
     assert!(out.status.success(), "{}", text(&out));
     let print = rerun_cli(&["rrd".as_ref(), "print".as_ref(), "-v".as_ref(), curves.as_os_str()]);
     let rows = chunk_rows(&String::from_utf8_lossy(&print.stdout));
-    let cs: Vec<_> = rows.iter().filter(|(k, _)| k.starts_with("/curves/consecutive_successes/") && k.ends_with("@Scalars:scalars")).collect();
+    let cs: Vec<_> = rows
+        .iter()
+        .filter(|(k, _)| k.starts_with("/curves/consecutive_successes/") && k.ends_with("@Scalars:scalars"))
+        .collect();
     assert_eq!(cs.len(), 1, "{rows:?}");
     assert_eq!(*cs[0].1, 5, "{rows:?}");
 }

@@ -44,7 +44,13 @@ pub struct EtaEstimate {
 impl Progress {
     /// Progress for `total` runs (`done` already finished); `labels` names runs for people;
     /// `remaining` holds the epochs each unfinished run still has to go.
-    pub fn new(total: usize, done: usize, labels: HashMap<String, String>, remaining: HashMap<String, u64>, estimate: EtaEstimate) -> Progress {
+    pub fn new(
+        total: usize,
+        done: usize,
+        labels: HashMap<String, String>,
+        remaining: HashMap<String, u64>,
+        estimate: EtaEstimate,
+    ) -> Progress {
         let tty = std::io::stderr().is_terminal();
         let (multi, overall) = if tty {
             let multi = MultiProgress::with_draw_target(ProgressDrawTarget::stderr());
@@ -92,7 +98,11 @@ impl Progress {
                 (*n >= 1 && dt >= 5.0).then(|| *n as f64 / dt)
             })
             .collect();
-        let per_worker = if measured.is_empty() { 1.0 / self.estimate.epoch_s.max(1e-9) } else { measured.iter().sum::<f64>() / measured.len() as f64 };
+        let per_worker = if measured.is_empty() {
+            1.0 / self.estimate.epoch_s.max(1e-9)
+        } else {
+            measured.iter().sum::<f64>() / measured.len() as f64
+        };
         let busy = self.remaining_epochs.len().min(self.estimate.workers.max(1)).max(1);
         format!("ETA {}", human_duration(left as f64 / (per_worker * busy as f64)))
     }
@@ -127,7 +137,10 @@ impl Observer for Progress {
                     None => {
                         let bar = self.multi.as_ref().map(|m| {
                             let b = m.add(ProgressBar::new_spinner());
-                            b.set_style(ProgressStyle::with_template("  {prefix} {msg}").unwrap_or_else(|_| ProgressStyle::default_spinner()));
+                            b.set_style(
+                                ProgressStyle::with_template("  {prefix} {msg}")
+                                    .unwrap_or_else(|_| ProgressStyle::default_spinner()),
+                            );
                             b.set_prefix(label.clone());
                             b.set_message("starting");
                             b
@@ -146,7 +159,9 @@ impl Observer for Progress {
                 if let Some(left) = self.remaining_epochs.get_mut(run_id) {
                     *left = epochs.saturating_sub(*epoch);
                 }
-                let text = format!("epoch {epoch}/{epochs}  {steps_per_s:.0} steps/s  consecutive successes {consecutive_successes:.2}");
+                let text = format!(
+                    "epoch {epoch}/{epochs}  {steps_per_s:.0} steps/s  consecutive successes {consecutive_successes:.2}"
+                );
                 let eta = self.eta();
                 let summary = format!("[{}/{} done, {} failed, {eta}]", self.done, self.total, self.failed);
                 if let Some(line) = self.lines.get_mut(run_id) {
@@ -168,7 +183,12 @@ impl Observer for Progress {
                 if let Some(o) = &self.overall {
                     o.set_position(self.done as u64);
                 }
-                self.say(&format!("finished {}  score {score:.3}  [{}/{} done]", self.label(run_id), self.done, self.total));
+                self.say(&format!(
+                    "finished {}  score {score:.3}  [{}/{} done]",
+                    self.label(run_id),
+                    self.done,
+                    self.total
+                ));
             }
             SweepEvent::Retry { run_id, message } => {
                 self.end_line(run_id);

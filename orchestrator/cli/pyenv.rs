@@ -13,7 +13,14 @@ use std::process::Command;
 pub const UV_VERSION: &str = "0.13.14";
 
 /// Files whose content decides the environment (a change triggers an update).
-const STAMP_INPUTS: [&str; 6] = ["python_worker/requirements.txt", "python_worker/pyproject.toml", "orchestrator/py", "orchestrator/core", "mjcf", "Cargo.lock"];
+const STAMP_INPUTS: [&str; 6] = [
+    "python_worker/requirements.txt",
+    "python_worker/pyproject.toml",
+    "orchestrator/py",
+    "orchestrator/core",
+    "mjcf",
+    "Cargo.lock",
+];
 
 /// Where the environment lives.
 pub struct PyEnv {
@@ -41,7 +48,10 @@ impl PyEnv {
     }
 
     fn tools(&self) -> PathBuf {
-        self.venv.with_file_name(format!("{}-tools", self.venv.file_name().map_or("venv".into(), |n| n.to_string_lossy().into_owned())))
+        self.venv.with_file_name(format!(
+            "{}-tools",
+            self.venv.file_name().map_or("venv".into(), |n| n.to_string_lossy().into_owned())
+        ))
     }
 
     fn uv(&self) -> PathBuf {
@@ -87,7 +97,12 @@ impl PyEnv {
         if let Some(dir) = path.parent() {
             std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
         }
-        std::fs::File::options().create(true).truncate(false).write(true).open(&path).with_context(|| format!("opening {}", path.display()))
+        std::fs::File::options()
+            .create(true)
+            .truncate(false)
+            .write(true)
+            .open(&path)
+            .with_context(|| format!("opening {}", path.display()))
     }
 
     /// Keep the environment from being rebuilt while this process lives (its workers import the
@@ -127,21 +142,42 @@ impl PyEnv {
                     self.venv.display()
                 )));
             }
-            Err(std::fs::TryLockError::Error(e)) => return Err(anyhow::Error::new(e).context(format!("locking {}", self.venv.with_extension("lock").display()))),
+            Err(std::fs::TryLockError::Error(e)) => {
+                return Err(
+                    anyhow::Error::new(e).context(format!("locking {}", self.venv.with_extension("lock").display()))
+                );
+            }
         }
         let base = base_python()?;
         if !self.uv().exists() {
             step("installing uv (the environment installer)");
-            run(Command::new(&base).args(["-m", "venv"]).arg(self.tools()), "creating the installer's venv", "on Debian or Ubuntu, `apt-get install python3-venv`")?;
             run(
-                Command::new(self.tools().join("bin/python")).args(["-m", "pip", "install", "--quiet", &format!("uv=={UV_VERSION}")]),
+                Command::new(&base).args(["-m", "venv"]).arg(self.tools()),
+                "creating the installer's venv",
+                "on Debian or Ubuntu, `apt-get install python3-venv`",
+            )?;
+            run(
+                Command::new(self.tools().join("bin/python")).args([
+                    "-m",
+                    "pip",
+                    "install",
+                    "--quiet",
+                    &format!("uv=={UV_VERSION}"),
+                ]),
                 "installing uv with pip",
                 "check that PyPI is reachable (pip's index settings apply)",
             )?;
         }
         if force || !self.python().exists() {
             step(&format!("creating {}", self.venv.display()));
-            run(Command::new(self.uv()).args(["venv", "--quiet", "--allow-existing", "--python"]).arg(&base).arg(&self.venv), "creating the virtual environment", "")?;
+            run(
+                Command::new(self.uv())
+                    .args(["venv", "--quiet", "--allow-existing", "--python"])
+                    .arg(&base)
+                    .arg(&self.venv),
+                "creating the virtual environment",
+                "",
+            )?;
         }
         let requirements = self.root.join("python_worker/requirements.txt");
         step("installing the pinned requirements (torch alone is about 3 GB to download the first time)");
@@ -152,7 +188,11 @@ impl PyEnv {
         )?;
         step("building the native module and installing the worker package");
         run(
-            Command::new(self.uv()).args(["pip", "install", "--no-deps", "--python"]).arg(self.python()).arg("-e").arg(self.root.join("python_worker")),
+            Command::new(self.uv())
+                .args(["pip", "install", "--no-deps", "--python"])
+                .arg(self.python())
+                .arg("-e")
+                .arg(self.root.join("python_worker")),
             "building python_worker (maturin compiles orchestrator/py)",
             "the Rust toolchain must be on the PATH",
         )?;
@@ -187,7 +227,8 @@ impl PyEnv {
                 String::from_utf8_lossy(&out.stderr).trim()
             )));
         }
-        serde_json::from_slice(&out.stdout).with_context(|| format!("`python -m tactile {command}` printed something that is not JSON"))
+        serde_json::from_slice(&out.stdout)
+            .with_context(|| format!("`python -m tactile {command}` printed something that is not JSON"))
     }
 
     /// The command that trains one run.
@@ -235,11 +276,15 @@ impl EnvState {
 pub fn check_native(info: &serde_json::Value) -> Result<()> {
     let native = &info["native"];
     if let Some(e) = native.get("error") {
-        return Err(bad_input(format!("the native module `tactile._core` does not load: {e}\nhint: run `tactile setup --force`")));
+        return Err(bad_input(format!(
+            "the native module `tactile._core` does not load: {e}\nhint: run `tactile setup --force`"
+        )));
     }
     let want_hash = tactile_core::hash::catalog_hash();
     let protocol = native["protocol"].as_u64().unwrap_or(0);
-    if native["catalog_hash"].as_str() != Some(want_hash.as_str()) || protocol != u64::from(tactile_core::protocol::PROTOCOL_VERSION) {
+    if native["catalog_hash"].as_str() != Some(want_hash.as_str())
+        || protocol != u64::from(tactile_core::protocol::PROTOCOL_VERSION)
+    {
         return Err(bad_input(format!(
             "the native module was built from other sources than this `tactile` (catalog {} vs {}, protocol {protocol} vs {})\nhint: run `tactile setup --force`",
             native["catalog_hash"].as_str().unwrap_or("?").chars().take(12).collect::<String>(),
@@ -258,7 +303,9 @@ pub fn base_python() -> Result<PathBuf> {
     };
     let mut tried = Vec::new();
     for c in &candidates {
-        let out = Command::new(c).args(["-c", "import sys; print(sys.version_info[0], sys.version_info[1]); print(sys.executable)"]).output();
+        let out = Command::new(c)
+            .args(["-c", "import sys; print(sys.version_info[0], sys.version_info[1]); print(sys.executable)"])
+            .output();
         match out {
             Ok(o) if o.status.success() => {
                 let text = String::from_utf8_lossy(&o.stdout).into_owned();
@@ -268,7 +315,10 @@ pub fn base_python() -> Result<PathBuf> {
                 if version.len() == 2 && (version[0], version[1]) >= (3, 11) {
                     return Ok(PathBuf::from(exe));
                 }
-                tried.push(format!("{c} is Python {}", version.iter().map(u32::to_string).collect::<Vec<_>>().join(".")));
+                tried.push(format!(
+                    "{c} is Python {}",
+                    version.iter().map(u32::to_string).collect::<Vec<_>>().join(".")
+                ));
             }
             Ok(o) => tried.push(format!("{c} failed: {}", String::from_utf8_lossy(&o.stderr).trim())),
             Err(e) => tried.push(format!("{c}: {e}")),

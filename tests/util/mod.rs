@@ -30,7 +30,12 @@ pub fn tactile_with_fake_worker(faults: &str) -> Command {
 
 /// Output as text, for messages.
 pub fn text(o: &Output) -> String {
-    format!("status: {}\nstdout:\n{}\nstderr:\n{}", o.status, String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr))
+    format!(
+        "status: {}\nstdout:\n{}\nstderr:\n{}",
+        o.status,
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr)
+    )
 }
 
 /// A plan for the fake worker, stored under `dir`: `configs` are `(label, regions)`.
@@ -56,7 +61,8 @@ pub fn status_json(store: &Path) -> serde_json::Value {
 
 /// Every run folder of a store.
 pub fn run_dirs(store: &Path) -> Vec<PathBuf> {
-    let mut v: Vec<PathBuf> = std::fs::read_dir(store.join("runs")).expect("runs").map(|e| e.expect("entry").path()).collect();
+    let mut v: Vec<PathBuf> =
+        std::fs::read_dir(store.join("runs")).expect("runs").map(|e| e.expect("entry").path()).collect();
     v.sort();
     v
 }
@@ -107,7 +113,9 @@ pub fn checkpoints(run: &Path) -> Vec<PathBuf> {
     let Ok(entries) = std::fs::read_dir(run.join("checkpoints")) else { return Vec::new() };
     let mut v: Vec<PathBuf> = entries
         .filter_map(|e| e.ok().map(|e| e.path()))
-        .filter(|p| p.file_name().and_then(|n| n.to_str()).is_some_and(|n| n.starts_with("epoch-") && n.ends_with(".pt")))
+        .filter(|p| {
+            p.file_name().and_then(|n| n.to_str()).is_some_and(|n| n.starts_with("epoch-") && n.ends_with(".pt"))
+        })
         .collect();
     v.sort();
     v
@@ -136,7 +144,8 @@ impl Drop for Tmpfs {
 /// set; CI runs as root) a tmpfs that cannot be mounted is a failure, never a silent pass.
 pub fn small_tmpfs(test: &str, size: &str) -> Option<Tmpfs> {
     let dir = tempfile::tempdir().expect("tmp");
-    let out = Command::new("mount").args(["-t", "tmpfs", "-o", &format!("size={size}"), "tmpfs"]).arg(dir.path()).output();
+    let out =
+        Command::new("mount").args(["-t", "tmpfs", "-o", &format!("size={size}"), "tmpfs"]).arg(dir.path()).output();
     let why = match out {
         Ok(o) if o.status.success() => return Some(Tmpfs { dir }),
         Ok(o) => String::from_utf8_lossy(&o.stderr).trim().to_string(),
@@ -144,7 +153,10 @@ pub fn small_tmpfs(test: &str, size: &str) -> Option<Tmpfs> {
     };
     assert!(std::env::var_os("CI").is_none(), "CI is set but {test} could not mount a tmpfs: {why}");
     use std::io::Write;
-    let _ = writeln!(std::io::stderr(), "SKIPPED {test}: cannot mount a tmpfs here ({why}); run the tests as root to cover a full disk");
+    let _ = writeln!(
+        std::io::stderr(),
+        "SKIPPED {test}: cannot mount a tmpfs here ({why}); run the tests as root to cover a full disk"
+    );
     None
 }
 

@@ -32,13 +32,19 @@ static CLUSTER: OnceLock<Result<Cluster, String>> = OnceLock::new();
 fn installed() -> Result<(), String> {
     for p in ["/usr/sbin/slurmctld", "/usr/sbin/slurmd", "/usr/sbin/munged"] {
         if !Path::new(p).exists() {
-            return Err(format!("{p} is missing; install Slurm with `tests/slurm/cluster.sh install` (as root: apt-get install slurmctld slurmd slurm-client munge)"));
+            return Err(format!(
+                "{p} is missing; install Slurm with `tests/slurm/cluster.sh install` (as root: apt-get install slurmctld slurmd slurm-client munge)"
+            ));
         }
     }
     if Command::new("sbatch").arg("--version").output().is_err() {
         return Err("`sbatch` is not on the PATH; install Slurm with `tests/slurm/cluster.sh install`".into());
     }
-    let uid = Command::new("id").arg("-u").output().map(|o| String::from_utf8_lossy(&o.stdout).trim().to_string()).unwrap_or_default();
+    let uid = Command::new("id")
+        .arg("-u")
+        .output()
+        .map(|o| String::from_utf8_lossy(&o.stdout).trim().to_string())
+        .unwrap_or_default();
     if uid != "0" {
         return Err("the test cluster runs its daemons as root, and these tests do not run as root".into());
     }
@@ -88,7 +94,10 @@ pub fn cluster(test: &str) -> Option<&'static Cluster> {
     match CLUSTER.get_or_init(start) {
         Ok(c) => Some(c),
         Err(why) => {
-            assert!(std::env::var("TACTILE_REQUIRE_SLURM").as_deref() != Ok("1"), "TACTILE_REQUIRE_SLURM=1 but there is no Slurm to test against: {why}");
+            assert!(
+                std::env::var("TACTILE_REQUIRE_SLURM").as_deref() != Ok("1"),
+                "TACTILE_REQUIRE_SLURM=1 but there is no Slurm to test against: {why}"
+            );
             use std::io::Write;
             let _ = writeln!(std::io::stderr(), "SKIPPED {test}: no Slurm to test against: {why}");
             None

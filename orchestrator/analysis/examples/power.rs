@@ -23,14 +23,14 @@
 //! `cargo run --release -p tactile-analysis --example power [-- SIMS [ADAPTIVE_SIMS]]`
 //! (200 and 200 by default; `-- 0 40`: the adaptive comparison alone, 40 simulations per point.)
 
-use tactile_analysis::adaptive::{decide_with, SearchOptions, Stop};
-use tactile_analysis::importance::{additive_effects, study_estimator, Observation};
+use tactile_analysis::adaptive::{SearchOptions, Stop, decide_with};
+use tactile_analysis::importance::{Observation, additive_effects, study_estimator};
 use tactile_analysis::simulate::{self, Noise};
-use tactile_core::design::AdaptiveParams;
-use tactile_core::design::{generate, DesignConfig};
-use tactile_core::rng::SplitMix64;
-use tactile_core::regions::REGION_COUNT;
 use tactile_core::TactileConfig;
+use tactile_core::design::AdaptiveParams;
+use tactile_core::design::{DesignConfig, generate};
+use tactile_core::regions::REGION_COUNT;
+use tactile_core::rng::SplitMix64;
 
 const K: usize = 5;
 const TARGET: f64 = 0.9;
@@ -48,11 +48,21 @@ fn main() {
 }
 
 fn uniform_table(sims: usize) {
-    let grid: Vec<usize> = [38, 57, 76, 114, 152, 228, 304, 456, 608, 912, 1216, 1824, 2432, 3648, 4864, 7296, 9728].to_vec();
-    println!("power benchmark: {sims} simulated sweeps per point; P = probability that the estimated top 5 is exactly the true top 5");
-    println!("effects scaled so the study's estimator spans {:.1} % of its minimum around a mean score of {}", simulate::STUDY_SPREAD * 100.0, simulate::MEAN_SCORE);
+    let grid: Vec<usize> =
+        [38, 57, 76, 114, 152, 228, 304, 456, 608, 912, 1216, 1824, 2432, 3648, 4864, 7296, 9728].to_vec();
+    println!(
+        "power benchmark: {sims} simulated sweeps per point; P = probability that the estimated top 5 is exactly the true top 5"
+    );
+    println!(
+        "effects scaled so the study's estimator spans {:.1} % of its minimum around a mean score of {}",
+        simulate::STUDY_SPREAD * 100.0,
+        simulate::MEAN_SCORE
+    );
     println!();
-    println!("{:<7} {:<9} {:>7} {:>14} {:>14}   P(study) / P(additive) along the grid", "effects", "design", "noise", "study: runs", "additive: runs");
+    println!(
+        "{:<7} {:<9} {:>7} {:>14} {:>14}   P(study) / P(additive) along the grid",
+        "effects", "design", "noise", "study: runs", "additive: runs"
+    );
     for (pname, shape) in [("study", simulate::STUDY_SHAPE), ("even", simulate::even_shape())] {
         let beta = simulate::scaled(shape, K);
         let truth = simulate::top(&beta, K);
@@ -64,7 +74,8 @@ fn uniform_table(sims: usize) {
                     let configs_n = runs.min(1216);
                     let seeds = runs.div_ceil(configs_n) as u64;
                     let mut rng = SplitMix64::new(runs as u64 * 31 + noise_pct as u64);
-                    let fixed_design = if design == "balanced" { Some(simulate::subsets(K, configs_n, 0)) } else { None };
+                    let fixed_design =
+                        if design == "balanced" { Some(simulate::subsets(K, configs_n, 0)) } else { None };
                     let mut hits = [0usize; 2];
                     for _ in 0..sims {
                         let configs = match &fixed_design {
@@ -94,8 +105,17 @@ fn uniform_table(sims: usize) {
                         break;
                     }
                 }
-                let show = |n: Option<usize>| n.map_or_else(|| format!("> {}", grid[grid.len() - 1]), |v| v.to_string());
-                println!("{:<7} {:<9} {:>6}% {:>14} {:>14}   {}", pname, design, noise_pct, show(need[0]), show(need[1]), trace.join(" "));
+                let show =
+                    |n: Option<usize>| n.map_or_else(|| format!("> {}", grid[grid.len() - 1]), |v| v.to_string());
+                println!(
+                    "{:<7} {:<9} {:>6}% {:>14} {:>14}   {}",
+                    pname,
+                    design,
+                    noise_pct,
+                    show(need[0]),
+                    show(need[1]),
+                    trace.join(" ")
+                );
             }
         }
     }
@@ -105,12 +125,16 @@ fn uniform_table(sims: usize) {
 const TOLERANCE: f64 = 0.5;
 /// The grid of runs of the adaptive comparison, the same for both designs: every batch of 8 up
 /// to 128 runs, every 16 up to 512.
-const ADAPTIVE_GRID: [usize; 44] = [24, 32, 40, 48, 56, 64, 72, 80, 88, 96, 104, 112, 120, 128, 144, 160, 176, 192, 208, 224, 240, 256, 272, 288, 304, 320, 336, 352, 368, 384, 400, 416, 432, 448, 464, 480, 496, 512, 576, 640, 768, 896, 1024, 1216];
+const ADAPTIVE_GRID: [usize; 44] = [
+    24, 32, 40, 48, 56, 64, 72, 80, 88, 96, 104, 112, 120, 128, 144, 160, 176, 192, 208, 224, 240, 256, 272, 288, 304,
+    320, 336, 352, 368, 384, 400, 416, 432, 448, 464, 480, 496, 512, 576, 640, 768, 896, 1024, 1216,
+];
 
 /// The adaptive design's parameters in the comparison (a plan's `kind = "adaptive"`, `k = 5`,
 /// `tolerance = 0.5`, defaults otherwise).
 fn adaptive_params(budget: usize) -> AdaptiveParams {
-    let t: toml::Table = format!("kind = 'adaptive'\nk = {K}\ntolerance = {TOLERANCE}\nbudget = {budget}").parse().expect("toml");
+    let t: toml::Table =
+        format!("kind = 'adaptive'\nk = {K}\ntolerance = {TOLERANCE}\nbudget = {budget}").parse().expect("toml");
     match DesignConfig::from_table(t).expect("design") {
         DesignConfig::Adaptive(p) => p,
         _ => unreachable!("an adaptive design"),
@@ -137,11 +161,18 @@ fn uniform_hits(beta: &[f64; REGION_COUNT], noise: Noise, runs: usize, sims: usi
 /// One simulated adaptive search up to `limit` configurations: whether its top 5 was within the
 /// tolerance at each grid point up to `limit`, and (configurations, within) where its stop rule
 /// fired, if it did.
-fn adaptive_search(beta: &[f64; REGION_COUNT], noise: Noise, limit: usize, sim: u64, opts: SearchOptions) -> (Vec<bool>, Option<(usize, bool)>) {
+fn adaptive_search(
+    beta: &[f64; REGION_COUNT],
+    noise: Noise,
+    limit: usize,
+    sim: u64,
+    opts: SearchOptions,
+) -> (Vec<bool>, Option<(usize, bool)>) {
     let mut p = adaptive_params(limit);
     p.seed = sim;
     let mut rng = SplitMix64::new(sim.wrapping_mul(104_729) + (noise.seed_sd * 100.0) as u64);
-    let mut planned: Vec<TactileConfig> = generate(&DesignConfig::Adaptive(p.clone())).expect("first round").into_iter().map(|c| c.config).collect();
+    let mut planned: Vec<TactileConfig> =
+        generate(&DesignConfig::Adaptive(p.clone())).expect("first round").into_iter().map(|c| c.config).collect();
     let mut obs: Vec<Observation> = simulate::sweep(&planned, 1, beta, noise, &mut rng);
     let mut at_grid = Vec::new();
     let mut stopped = None;
@@ -159,7 +190,8 @@ fn adaptive_search(beta: &[f64; REGION_COUNT], noise: Noise, limit: usize, sim: 
         }
         let Some(&next_point) = grid.get(at_grid.len()) else { break };
         // Go on past the stop rule, the round cut at the next grid point.
-        let go_on = AdaptiveParams { confidence: f64::INFINITY, batch: p.batch.min(next_point - planned.len()), ..p.clone() };
+        let go_on =
+            AdaptiveParams { confidence: f64::INFINITY, batch: p.batch.min(next_point - planned.len()), ..p.clone() };
         let d = if d.stop.is_some() || go_on.batch != p.batch { decide_with(&obs, &planned, &go_on, opts) } else { d };
         if d.next.is_empty() {
             break;
@@ -173,11 +205,22 @@ fn adaptive_search(beta: &[f64; REGION_COUNT], noise: Noise, limit: usize, sim: 
 fn adaptive_table(sims: usize) {
     let beta = simulate::scaled(simulate::STUDY_SHAPE, K);
     let opts = SearchOptions::default();
-    println!("adaptive against uniform: runs for the estimated top 5 to be within {TOLERANCE} successes (summed true effect) of the best five with {:.0} % probability", TARGET * 100.0);
-    println!("study effects, {sims} simulated searches per adaptive point; uniform: balanced design, additive model, {sims} sweeps per point, one seed per configuration");
-    println!("adaptive: {} posterior draws and at most {} candidates per pick (what `tactile run` uses)", opts.draws, opts.candidates);
+    println!(
+        "adaptive against uniform: runs for the estimated top 5 to be within {TOLERANCE} successes (summed true effect) of the best five with {:.0} % probability",
+        TARGET * 100.0
+    );
+    println!(
+        "study effects, {sims} simulated searches per adaptive point; uniform: balanced design, additive model, {sims} sweeps per point, one seed per configuration"
+    );
+    println!(
+        "adaptive: {} posterior draws and at most {} candidates per pick (what `tactile run` uses)",
+        opts.draws, opts.candidates
+    );
     println!();
-    println!("{:>7} {:>14} {:>15} {:>7} {:>22}   P(uniform) / P(adaptive) along the grid", "noise", "uniform: runs", "adaptive: runs", "ratio", "at stop: runs, within");
+    println!(
+        "{:>7} {:>14} {:>15} {:>7} {:>22}   P(uniform) / P(adaptive) along the grid",
+        "noise", "uniform: runs", "adaptive: runs", "ratio", "at stop: runs, within"
+    );
     for pct in [5.0, 10.0] {
         let noise = Noise::study(pct);
         let mut need_uniform = None;
@@ -216,7 +259,13 @@ fn adaptive_table(sims: usize) {
             let within = stops.iter().filter(|s| s.1).count() as f64 / stops.len() as f64;
             format!("{mean:.0} ({}/{sims}), {within:.2}", stops.len())
         };
-        let trace: Vec<String> = grid.iter().enumerate().map(|(i, g)| format!("{g}:{}/{:.2}", p_uniform.get(i).map_or("-".to_string(), |v| format!("{v:.2}")), p_adaptive[i])).collect();
+        let trace: Vec<String> = grid
+            .iter()
+            .enumerate()
+            .map(|(i, g)| {
+                format!("{g}:{}/{:.2}", p_uniform.get(i).map_or("-".to_string(), |v| format!("{v:.2}")), p_adaptive[i])
+            })
+            .collect();
         println!(
             "{:>6}% {:>14} {:>15} {:>7} {:>22}   {}",
             pct,

@@ -28,10 +28,10 @@ use crate::importance::Observation;
 use crate::model::{Design, Groups, Model, RegionStatus};
 use crate::stats;
 use serde::Serialize;
+use tactile_core::TactileConfig;
 use tactile_core::design::AdaptiveParams;
 use tactile_core::regions::{self, REGION_COUNT};
 use tactile_core::rng::SplitMix64;
-use tactile_core::TactileConfig;
 
 /// Posterior draws behind the stop rule and the pair weights.
 pub const DRAWS: usize = 1000;
@@ -98,7 +98,11 @@ impl Decision {
     /// One line: why it stops or what it chose and why.
     pub fn describe(&self, p: &AdaptiveParams) -> String {
         let name = |r: usize| regions::names().nth(r).unwrap_or("?");
-        let set = if self.top.is_empty() { "not ranked yet".to_string() } else { self.top.iter().map(|r| name(*r)).collect::<Vec<_>>().join(" ") };
+        let set = if self.top.is_empty() {
+            "not ranked yet".to_string()
+        } else {
+            self.top.iter().map(|r| name(*r)).collect::<Vec<_>>().join(" ")
+        };
         let within = if p.tolerance > 0.0 { format!(" within {} successes", p.tolerance) } else { String::new() };
         let sure = |pr: Option<f64>, cmp: &str| match pr {
             Some(v) => format!("P(best {} = {set}{within}) = {v:.2}{cmp}", p.top),
@@ -106,12 +110,24 @@ impl Decision {
         };
         match &self.stop {
             Some(Stop::Separated { probability }) => {
-                format!("stopped: P(best {} = {set}{within}) = {probability:.2} >= {} after {} configurations", p.top, p.confidence, self.planned)
+                format!(
+                    "stopped: P(best {} = {set}{within}) = {probability:.2} >= {} after {} configurations",
+                    p.top, p.confidence, self.planned
+                )
             }
             Some(Stop::Budget { probability }) => {
-                format!("stopped: the budget of {} configurations is spent; {}", p.budget, sure(*probability, &format!(" < {}", p.confidence)))
+                format!(
+                    "stopped: the budget of {} configurations is spent; {}",
+                    p.budget,
+                    sure(*probability, &format!(" < {}", p.confidence))
+                )
             }
-            Some(Stop::Exhausted { probability }) => format!("stopped: every configuration of {} pool regions is planned ({}); {}", p.k, self.planned, sure(*probability, "")),
+            Some(Stop::Exhausted { probability }) => format!(
+                "stopped: every configuration of {} pool regions is planned ({}); {}",
+                p.k,
+                self.planned,
+                sure(*probability, "")
+            ),
             None => {
                 let why = match (self.probability, self.ambiguous) {
                     (Some(pr), Some((i, j, w))) => format!(
@@ -165,14 +181,17 @@ impl Posterior {
         let chi = (1.0 - a + rng.normal() * a.sqrt()).max(0.05).powi(3);
         let scale = (self.model.phi / chi).sqrt();
         let z: Vec<f64> = (0..p).map(|_| rng.normal()).collect();
-        let coef: Vec<f64> = (0..p).map(|i| self.model.coef[i] + scale * (0..p).map(|j| self.root[i * p + j] * z[j]).sum::<f64>()).collect();
+        let coef: Vec<f64> = (0..p)
+            .map(|i| self.model.coef[i] + scale * (0..p).map(|j| self.root[i * p + j] * z[j]).sum::<f64>())
+            .collect();
         self.model.effects(&coef)
     }
 }
 
 /// The `top` largest of `values` over `pool` (finite only), catalog order.
 fn best_of(values: &[f64; REGION_COUNT], pool: &[usize], top: usize) -> Vec<usize> {
-    let mut idx: Vec<usize> = crate::inference::rank_desc(values).into_iter().filter(|r| pool.contains(r)).take(top).collect();
+    let mut idx: Vec<usize> =
+        crate::inference::rank_desc(values).into_iter().filter(|r| pool.contains(r)).take(top).collect();
     idx.sort_unstable();
     idx
 }
@@ -215,8 +234,10 @@ fn separation(post: &Posterior, p: &AdaptiveParams, draws: usize, rng: &mut Spli
             }
         }
     }
-    let mut pairs: Vec<(usize, usize, f64)> =
-        (0..REGION_COUNT * REGION_COUNT).filter(|x| fault[*x] > 0).map(|x| (x / REGION_COUNT, x % REGION_COUNT, fault[x] as f64 / draws as f64)).collect();
+    let mut pairs: Vec<(usize, usize, f64)> = (0..REGION_COUNT * REGION_COUNT)
+        .filter(|x| fault[*x] > 0)
+        .map(|x| (x / REGION_COUNT, x % REGION_COUNT, fault[x] as f64 / draws as f64))
+        .collect();
     pairs.sort_by(|a, b| b.2.total_cmp(&a.2).then((a.0, a.1).cmp(&(b.0, b.1))));
     Some(Separation { top, probability: ok as f64 / draws as f64, pairs })
 }
@@ -228,12 +249,18 @@ pub fn decide(obs: &[Observation], planned: &[TactileConfig], p: &AdaptiveParams
 }
 
 /// [`decide`] with explicit draw and candidate counts.
-pub fn decide_with(obs: &[Observation], planned: &[TactileConfig], p: &AdaptiveParams, opts: SearchOptions) -> Decision {
+pub fn decide_with(
+    obs: &[Observation],
+    planned: &[TactileConfig],
+    p: &AdaptiveParams,
+    opts: SearchOptions,
+) -> Decision {
     let mut planned_set: Vec<TactileConfig> = planned.to_vec();
     planned_set.sort();
     planned_set.dedup();
     // The generator depends on the seed and on how far the search is, never on run order.
-    let mut rng = SplitMix64::new(p.seed ^ (planned_set.len() as u64).wrapping_mul(0x9e37_79b9_7f4a_7c15) ^ 0xada9_7135);
+    let mut rng =
+        SplitMix64::new(p.seed ^ (planned_set.len() as u64).wrapping_mul(0x9e37_79b9_7f4a_7c15) ^ 0xada9_7135);
     let model = Model::fit(&groups(obs));
     let posterior = Posterior::of(model.clone());
     let sep = posterior.as_ref().and_then(|post| separation(post, p, opts.draws.max(1), &mut rng));
@@ -258,7 +285,9 @@ pub fn decide_with(obs: &[Observation], planned: &[TactileConfig], p: &AdaptiveP
     }
     let want = room.min(p.batch);
     d.next = match (&sep, &posterior) {
-        (Some(s), Some(post)) if !s.pairs.is_empty() && candidates_fit(&post.model, p) => reduce_variance(&post.model, &s.pairs, &planned_set, p, want, opts.candidates, &mut rng),
+        (Some(s), Some(post)) if !s.pairs.is_empty() && candidates_fit(&post.model, p) => {
+            reduce_variance(&post.model, &s.pairs, &planned_set, p, want, opts.candidates, &mut rng)
+        }
         _ => cover_pairs(&model, &planned_set, p, want, opts.candidates, &mut rng),
     };
     if d.next.is_empty() {
@@ -284,7 +313,13 @@ fn binomial(n: usize, k: usize) -> u128 {
 /// Candidate configurations: every one of `k` pool regions (plus the fixed ones) not planned,
 /// or a deterministic sample of `limit`, plus those built around the `focus` pairs (a region of
 /// the pair with `k - 1` others, and the same others with the pair's other region).
-fn candidates(p: &AdaptiveParams, planned: &[TactileConfig], focus: &[(usize, usize)], limit: usize, rng: &mut SplitMix64) -> Vec<TactileConfig> {
+fn candidates(
+    p: &AdaptiveParams,
+    planned: &[TactileConfig],
+    focus: &[(usize, usize)],
+    limit: usize,
+    rng: &mut SplitMix64,
+) -> Vec<TactileConfig> {
     let n = p.pool.len();
     let mut out: Vec<TactileConfig> = Vec::new();
     if binomial(n, p.k) <= limit as u128 {
@@ -326,7 +361,15 @@ const FOCUS_PER_PAIR: usize = 12;
 const FOCUS_PAIRS: usize = 6;
 
 /// Greedy variance reduction of `sum w_ij Var(beta_i - beta_j)`.
-fn reduce_variance(model: &Model, pairs: &[(usize, usize, f64)], planned: &[TactileConfig], p: &AdaptiveParams, want: usize, limit: usize, rng: &mut SplitMix64) -> Vec<TactileConfig> {
+fn reduce_variance(
+    model: &Model,
+    pairs: &[(usize, usize, f64)],
+    planned: &[TactileConfig],
+    p: &AdaptiveParams,
+    want: usize,
+    limit: usize,
+    rng: &mut SplitMix64,
+) -> Vec<TactileConfig> {
     let focus: Vec<(usize, usize)> = pairs.iter().take(FOCUS_PAIRS).map(|(i, j, _)| (*i, *j)).collect();
     let mut pool = candidates(p, planned, &focus, limit, rng);
     let width = model.design.width();
@@ -341,9 +384,12 @@ fn reduce_variance(model: &Model, pairs: &[(usize, usize, f64)], planned: &[Tact
         let mut best: Option<(f64, usize, Vec<f64>)> = None;
         for (ci, c) in pool.iter().enumerate() {
             let z = Design::row_of(&model.design.columns, *c);
-            let u: Vec<f64> = (0..width).map(|a| z.iter().enumerate().filter(|(_, v)| **v != 0.0).map(|(b, _)| inv[a * width + b]).sum()).collect();
+            let u: Vec<f64> = (0..width)
+                .map(|a| z.iter().enumerate().filter(|(_, v)| **v != 0.0).map(|(b, _)| inv[a * width + b]).sum())
+                .collect();
             let zu: f64 = z.iter().zip(&u).map(|(a, b)| a * b).sum();
-            let gain: f64 = terms.iter().map(|(a, b, w)| w * (u[*a] - u[*b]).powi(2)).sum::<f64>() * w_new / (1.0 + w_new * zu);
+            let gain: f64 =
+                terms.iter().map(|(a, b, w)| w * (u[*a] - u[*b]).powi(2)).sum::<f64>() * w_new / (1.0 + w_new * zu);
             if best.as_ref().is_none_or(|(g, _, _)| gain > *g + 1e-15) {
                 best = Some((gain, ci, u));
             }
@@ -364,7 +410,14 @@ fn reduce_variance(model: &Model, pairs: &[(usize, usize, f64)], planned: &[Tact
 
 /// While the model cannot draw: the configurations that cover the least-seen pool regions and
 /// pairs of them, one at a time.
-fn cover_pairs(model: &Model, planned: &[TactileConfig], p: &AdaptiveParams, want: usize, limit: usize, rng: &mut SplitMix64) -> Vec<TactileConfig> {
+fn cover_pairs(
+    model: &Model,
+    planned: &[TactileConfig],
+    p: &AdaptiveParams,
+    want: usize,
+    limit: usize,
+    rng: &mut SplitMix64,
+) -> Vec<TactileConfig> {
     let mut pool = candidates(p, planned, &[], limit, rng);
     let mut single = [0usize; REGION_COUNT];
     let mut pair = vec![0usize; REGION_COUNT * REGION_COUNT];
@@ -432,14 +485,18 @@ pub fn greedy_front(obs: &[Observation], pool: &[usize], fixed: TactileConfig) -
     let model = Model::fit(&groups(obs));
     let effects = model.effects(&model.coef);
     let names: Vec<&str> = regions::names().collect();
-    let mut left: Vec<usize> = pool.iter().copied().filter(|r| !fixed.contains(*r) && effects[*r].is_finite()).collect();
+    let mut left: Vec<usize> =
+        pool.iter().copied().filter(|r| !fixed.contains(*r) && effects[*r].is_finite()).collect();
     let mut set = fixed;
     let mut order: Vec<String> = fixed.indices().into_iter().map(|r| names[r].to_string()).collect();
     let mut summed = 0.0;
     let mut out: Vec<Selection> = Vec::new();
     let t = stats::t975(model.df);
     while !left.is_empty() {
-        let (pos, _) = left.iter().enumerate().fold((0, f64::NEG_INFINITY), |acc, (i, r)| if effects[*r] > acc.1 { (i, effects[*r]) } else { acc });
+        let (pos, _) = left
+            .iter()
+            .enumerate()
+            .fold((0, f64::NEG_INFINITY), |acc, (i, r)| if effects[*r] > acc.1 { (i, effects[*r]) } else { acc });
         let r = left.remove(pos);
         set = set.union(TactileConfig::from_indices([r]));
         order.push(names[r].to_string());
@@ -450,7 +507,14 @@ pub fn greedy_front(obs: &[Observation], pool: &[usize], fixed: TactileConfig) -
             let se = (model.phi * model.scale(&z).powi(2)).sqrt();
             (se.is_finite() && t.is_finite()).then_some((m - t * se, m + t * se))
         });
-        out.push(Selection { count: set.len(), regions: order.clone(), predicted, interval, summed_effect: summed, on_front: false });
+        out.push(Selection {
+            count: set.len(),
+            regions: order.clone(),
+            predicted,
+            interval,
+            summed_effect: summed,
+            on_front: false,
+        });
     }
     let mut best = f64::NEG_INFINITY;
     for s in &mut out {
@@ -474,14 +538,21 @@ pub fn best_set(obs: &[Observation], pool: &[usize], fixed: TactileConfig, size:
 pub fn unidentified(obs: &[Observation], pool: &[usize]) -> Vec<(String, String)> {
     let model = Model::fit(&groups(obs));
     let names: Vec<&str> = regions::names().collect();
-    pool.iter().filter_map(|r| model.status[*r].reason().filter(|_| model.status[*r] != RegionStatus::Estimable).map(|why| (names[*r].to_string(), why))).collect()
+    pool.iter()
+        .filter_map(|r| {
+            model.status[*r]
+                .reason()
+                .filter(|_| model.status[*r] != RegionStatus::Estimable)
+                .map(|why| (names[*r].to_string(), why))
+        })
+        .collect()
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::simulate::{self, Noise};
-    use tactile_core::design::{generate, DesignConfig};
+    use tactile_core::design::{DesignConfig, generate};
 
     fn params(extra: &str) -> AdaptiveParams {
         let t: toml::Table = format!("kind = 'adaptive'\n{extra}").parse().expect("toml");
@@ -529,7 +600,11 @@ mod tests {
         assert_eq!(d.next.len(), 8);
         let (i, j, _) = d.ambiguous.expect("an ambiguous pair");
         let holding = d.next.iter().filter(|c| c.contains(i) != c.contains(j)).count();
-        assert!(holding >= 6, "most chosen configurations hold exactly one of the ambiguous pair ({i}, {j}): {holding} of 8: {:?}", d.next);
+        assert!(
+            holding >= 6,
+            "most chosen configurations hold exactly one of the ambiguous pair ({i}, {j}): {holding} of 8: {:?}",
+            d.next
+        );
         for c in &d.next {
             assert_eq!(c.len(), 5);
             assert!(!planned.contains(c), "{c} was planned already");
@@ -567,7 +642,8 @@ mod tests {
     #[test]
     fn without_residual_degrees_of_freedom_it_covers_pairs_and_exhausts_small_pools() {
         // 4 regions, k = 2: 6 configurations in all; 4 planned leave 2.
-        let p = params("k = 2\ntop = 1\npool = ['FFdis', 'MFdis', 'RFdis', 'LFdis']\ninitial = 4\nbatch = 5\nbudget = 20");
+        let p =
+            params("k = 2\ntop = 1\npool = ['FFdis', 'MFdis', 'RFdis', 'LFdis']\ninitial = 4\nbatch = 5\nbudget = 20");
         let planned = first_round(&p);
         assert_eq!(planned.len(), 4);
         let obs = simulate::sweep(&planned, 1, &ladder(0.1), Noise::study(5.0), &mut SplitMix64::new(2));
@@ -601,7 +677,13 @@ mod tests {
         assert!(front.iter().filter(|s| s.count != 5).all(|s| s.predicted.is_none() && !s.on_front));
         // With sizes 3 and 5 in the design, both are predicted; the front keeps the higher larger set.
         let mut mixed = obs.clone();
-        mixed.extend(simulate::sweep(&simulate::subsets(3, 30, 1), 1, &beta, Noise::study(1.0), &mut SplitMix64::new(6)));
+        mixed.extend(simulate::sweep(
+            &simulate::subsets(3, 30, 1),
+            1,
+            &beta,
+            Noise::study(1.0),
+            &mut SplitMix64::new(6),
+        ));
         let f = greedy_front(&mixed, &pool, TactileConfig::NONE);
         let three = f.iter().find(|s| s.count == 3).expect("three");
         let fives = f.iter().find(|s| s.count == 5).expect("five");

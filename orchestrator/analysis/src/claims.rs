@@ -31,9 +31,9 @@ use crate::curve;
 use crate::importance::Observation;
 use crate::stats;
 use serde::Serialize;
+use tactile_core::TactileConfig;
 use tactile_core::regions::REGION_COUNT;
 use tactile_core::rng::SplitMix64;
-use tactile_core::TactileConfig;
 
 /// The share of B1's rise from its start to its end level that the speed-up's target sits at.
 pub const SPEEDUP_SHARE: f64 = 0.8;
@@ -144,7 +144,10 @@ fn mean_smoothed(raw: &[&[f64]], window: usize) -> Vec<f64> {
 /// `None` when B1 did not rise in it.
 fn ratio(b1: &[&[f64]], c: &[&[f64]], opts: &SpeedOptions) -> Option<f64> {
     let t = target(&mean_smoothed(b1, opts.window), opts.share)?;
-    Some(curve::epochs_to_reach(&mean_smoothed(c, opts.window), t.level).map_or(0.0, |e| t.baseline_epochs as f64 / e as f64))
+    Some(
+        curve::epochs_to_reach(&mean_smoothed(c, opts.window), t.level)
+            .map_or(0.0, |e| t.baseline_epochs as f64 / e as f64),
+    )
 }
 
 /// A curve split into a centred moving average of `window` epochs and the residuals around it,
@@ -202,15 +205,25 @@ pub fn speedup(b1: &[&[f64]], c: &[&[f64]], opts: &SpeedOptions) -> Option<Speed
     let seeds = b1.len() >= 2 && c.len() >= 2;
     let mut rng = SplitMix64::new(opts.seed ^ 0x0073_7065_6564);
     let mut draws = Vec::with_capacity(opts.bootstrap);
-    let (db, dc): (Vec<Decomposed>, Vec<Decomposed>) =
-        if seeds { (Vec::new(), Vec::new()) } else { (b1.iter().map(|x| Decomposed::of(x, opts.window)).collect(), c.iter().map(|x| Decomposed::of(x, opts.window)).collect()) };
+    let (db, dc): (Vec<Decomposed>, Vec<Decomposed>) = if seeds {
+        (Vec::new(), Vec::new())
+    } else {
+        (
+            b1.iter().map(|x| Decomposed::of(x, opts.window)).collect(),
+            c.iter().map(|x| Decomposed::of(x, opts.window)).collect(),
+        )
+    };
     for _ in 0..opts.bootstrap {
         let (rb, rc): (Vec<Vec<f64>>, Vec<Vec<f64>>) = if seeds {
-            ((0..b1.len()).map(|_| b1[rng.below(b1.len())].to_vec()).collect(), (0..c.len()).map(|_| c[rng.below(c.len())].to_vec()).collect())
+            (
+                (0..b1.len()).map(|_| b1[rng.below(b1.len())].to_vec()).collect(),
+                (0..c.len()).map(|_| c[rng.below(c.len())].to_vec()).collect(),
+            )
         } else {
             (db.iter().map(|d| d.resample(&mut rng)).collect(), dc.iter().map(|d| d.resample(&mut rng)).collect())
         };
-        let (rb, rc): (Vec<&[f64]>, Vec<&[f64]>) = (rb.iter().map(Vec::as_slice).collect(), rc.iter().map(Vec::as_slice).collect());
+        let (rb, rc): (Vec<&[f64]>, Vec<&[f64]>) =
+            (rb.iter().map(Vec::as_slice).collect(), rc.iter().map(Vec::as_slice).collect());
         if let Some(r) = ratio(&rb, &rc, opts) {
             draws.push(r);
         }
@@ -224,7 +237,11 @@ pub fn speedup(b1: &[&[f64]], c: &[&[f64]], opts: &SpeedOptions) -> Option<Speed
     } else if seeds {
         format!("seeds resampled within B1 and within the configuration ({} replicates)", draws.len())
     } else {
-        format!("epoch blocks of {} epochs resampled around each curve's trend ({} replicates): one seed, so the epoch-to-epoch noise of these runs only, not another seed's training", opts.window, draws.len())
+        format!(
+            "epoch blocks of {} epochs resampled around each curve's trend ({} replicates): one seed, so the epoch-to-epoch noise of these runs only, not another seed's training",
+            opts.window,
+            draws.len()
+        )
     };
     Some(Speedup {
         epochs_to_target: reach,
@@ -232,7 +249,8 @@ pub fn speedup(b1: &[&[f64]], c: &[&[f64]], opts: &SpeedOptions) -> Option<Speed
         speedup: reach.map(|e| t.baseline_epochs as f64 / e as f64),
         speedup_below: if reach.is_none() { Some(t.baseline_epochs as f64 / m.len().max(1) as f64) } else { None },
         ci,
-        censored_share: (!draws.is_empty()).then(|| draws.iter().filter(|r| **r == 0.0).count() as f64 / draws.len() as f64),
+        censored_share: (!draws.is_empty())
+            .then(|| draws.iter().filter(|r| **r == 0.0).count() as f64 / draws.len() as f64),
         interval: if ci.is_some() { interval } else { interval.replace("none", "no interval") },
     })
 }
@@ -251,7 +269,22 @@ pub struct Improvement {
 }
 
 fn p_greater(x: &[f64], y: &[f64]) -> f64 {
-    let s: f64 = x.iter().map(|a| y.iter().map(|b| if a > b { 1.0 } else if a == b { 0.5 } else { 0.0 }).sum::<f64>()).sum();
+    let s: f64 = x
+        .iter()
+        .map(|a| {
+            y.iter()
+                .map(|b| {
+                    if a > b {
+                        1.0
+                    } else if a == b {
+                        0.5
+                    } else {
+                        0.0
+                    }
+                })
+                .sum::<f64>()
+        })
+        .sum();
     s / (x.len() * y.len()) as f64
 }
 
@@ -312,7 +345,12 @@ struct Projection {
 
 impl Projection {
     fn of(configs: &[TactileConfig]) -> Projection {
-        let z: Vec<Vec<f64>> = configs.iter().map(|c| std::iter::once(1.0).chain((0..REGION_COUNT).map(|r| if c.contains(r) { 1.0 } else { 0.0 })).collect()).collect();
+        let z: Vec<Vec<f64>> = configs
+            .iter()
+            .map(|c| {
+                std::iter::once(1.0).chain((0..REGION_COUNT).map(|r| if c.contains(r) { 1.0 } else { 0.0 })).collect()
+            })
+            .collect();
         let p = REGION_COUNT + 1;
         let mut g = vec![0.0; p * p];
         for row in &z {
@@ -343,9 +381,16 @@ fn reduction(proj: &Projection, y: &[Vec<f64>]) -> (f64, f64) {
 
 /// The interaction test on `per_object` scores (object name, its runs); `Err` says why it
 /// cannot be computed (fewer than two objects, too few shared configurations).
-pub fn interaction(per_object: &[(String, Vec<Observation>)], permutations: usize, seed: u64) -> Result<Interaction, String> {
+pub fn interaction(
+    per_object: &[(String, Vec<Observation>)],
+    permutations: usize,
+    seed: u64,
+) -> Result<Interaction, String> {
     if per_object.len() < 2 {
-        return Err(format!("the object x region interaction needs two or more objects; there is {}", per_object.len()));
+        return Err(format!(
+            "the object x region interaction needs two or more objects; there is {}",
+            per_object.len()
+        ));
     }
     let mut shared: Vec<TactileConfig> = per_object[0].1.iter().map(|o| o.config).filter(|c| !c.is_empty()).collect();
     shared.sort();
@@ -450,7 +495,10 @@ mod tests {
         let t = target(&curve::moving_average(&b1, 10), 0.8).expect("target");
         assert!(t.baseline_epochs < 300, "B1 reaches 80 % of its rise before its end: {t:?}");
         let s = speedup(&[&b1], &[&c], &opts()).expect("speed-up");
-        assert!(s.speedup.expect("reached") > 1.0 && s.speedup.expect("reached") < 300.0 / s.epochs_to_target.expect("reached") as f64);
+        assert!(
+            s.speedup.expect("reached") > 1.0
+                && s.speedup.expect("reached") < 300.0 / s.epochs_to_target.expect("reached") as f64
+        );
     }
 
     #[test]
@@ -469,7 +517,8 @@ mod tests {
     fn several_seeds_give_a_seed_interval_that_covers_the_spread() {
         let b1: Vec<Vec<f64>> = [55.0, 60.0, 65.0].iter().map(|tau| rise(600, 10.0, *tau)).collect();
         let c: Vec<Vec<f64>> = [15.0, 20.0, 30.0].iter().map(|tau| rise(600, 10.0, *tau)).collect();
-        let (b, cc): (Vec<&[f64]>, Vec<&[f64]>) = (b1.iter().map(Vec::as_slice).collect(), c.iter().map(Vec::as_slice).collect());
+        let (b, cc): (Vec<&[f64]>, Vec<&[f64]>) =
+            (b1.iter().map(Vec::as_slice).collect(), c.iter().map(Vec::as_slice).collect());
         let s = speedup(&b, &cc, &opts()).expect("speed-up");
         let (lo, hi) = s.ci.expect("interval");
         assert!(s.interval.starts_with("seeds"), "{}", s.interval);
@@ -518,7 +567,9 @@ mod tests {
             small_null += usize::from(p0 < 0.05);
             small_alt += usize::from(p1 < 0.05);
         }
-        eprintln!("interaction test, {sweeps} simulated sweeps (2 objects x 38 configurations, 5 % seed noise): p < 0.05 in {small_null} with identical effects, {small_alt} with different ones");
+        eprintln!(
+            "interaction test, {sweeps} simulated sweeps (2 objects x 38 configurations, 5 % seed noise): p < 0.05 in {small_null} with identical effects, {small_alt} with different ones"
+        );
         assert!(small_null <= 3, "identical effects: p < 0.05 in {small_null} of {sweeps} sweeps");
         assert!(small_alt >= 17, "different effects: p < 0.05 in only {small_alt} of {sweeps} sweeps");
         let one = objects([same, same], &mut rng);
@@ -526,7 +577,14 @@ mod tests {
     }
 
     /// A run of `config` planned for 200 epochs with a curve rising to `level` with time constant `tau`.
-    fn run(config: TactileConfig, label: &str, seed: u64, role: crate::sweep::Role, level: f64, tau: f64) -> crate::sweep::RunData {
+    fn run(
+        config: TactileConfig,
+        label: &str,
+        seed: u64,
+        role: crate::sweep::Role,
+        level: f64,
+        tau: f64,
+    ) -> crate::sweep::RunData {
         crate::sweep::RunData {
             run_id: format!("{label}-{seed}"),
             config,
@@ -545,7 +603,14 @@ mod tests {
     }
 
     fn experiment(sweep: &str, object: &str, runs: Vec<crate::sweep::RunData>) -> crate::sweep::Experiment {
-        crate::sweep::Experiment { name: format!("{sweep}/{object}"), sweep: sweep.into(), object: object.into(), runs, touch: None, regime: None }
+        crate::sweep::Experiment {
+            name: format!("{sweep}/{object}"),
+            sweep: sweep.into(),
+            object: object.into(),
+            runs,
+            touch: None,
+            regime: None,
+        }
     }
 
     /// B1, B2 (a baseline), the four latitude rows, and 24 subsets configurations whose level
@@ -572,7 +637,7 @@ mod tests {
 
     #[test]
     fn table_two_holds_only_importance_designs_and_the_report_tests_the_claims() {
-        use crate::report::{analyze, ReportOptions};
+        use crate::report::{ReportOptions, analyze};
         let beta = simulate::scaled(simulate::STUDY_SHAPE, 5);
         let other = simulate::scaled(simulate::even_shape(), 5);
         let mut explicit = study_like("shapes", "cube", &beta);
@@ -586,25 +651,53 @@ mod tests {
         // One run stopped early: flagged, not silently compared.
         tennis.runs[1].curve.as_mut().unwrap().truncate(30);
         let exps = vec![tennis, study_like("s", "golf", &other), explicit];
-        let opts = ReportOptions { importance: crate::importance::ImportanceOptions { bootstrap: 99, ..Default::default() }, ..ReportOptions::default() };
+        let opts = ReportOptions {
+            importance: crate::importance::ImportanceOptions { bootstrap: 99, ..Default::default() },
+            ..ReportOptions::default()
+        };
         let rep = analyze(&exps, &opts).expect("report");
         let t = &rep.experiments[0];
         let designed = exps[0].runs.iter().filter(|r| r.role == crate::sweep::Role::Importance).count();
         assert!(t.importance_design);
-        assert_eq!(t.importance.as_ref().unwrap().additive.runs_used, designed, "B2 and the latitude rows are not in the importance runs");
-        assert!(!rep.experiments[2].importance_design && rep.experiments[2].importance.is_some(), "an explicit sweep still has its own analysis");
-        assert_eq!(rep.table2.header, vec!["region", "s (tennis)", "s (golf)"], "no Table II column for the sweep without an importance design");
+        assert_eq!(
+            t.importance.as_ref().unwrap().additive.runs_used,
+            designed,
+            "B2 and the latitude rows are not in the importance runs"
+        );
+        assert!(
+            !rep.experiments[2].importance_design && rep.experiments[2].importance.is_some(),
+            "an explicit sweep still has its own analysis"
+        );
+        assert_eq!(
+            rep.table2.header,
+            vec!["region", "s (tennis)", "s (golf)"],
+            "no Table II column for the sweep without an importance design"
+        );
         assert!(rep.table2.rows.iter().any(|r| r[0] == "range permutation p"), "the range's test is in Table II");
         // Short curves are flagged with what is short.
         assert_eq!(t.short_curves.len(), 1, "{:?}", t.short_curves);
         assert_eq!(t.short_curves[0].label, "B2");
-        assert!(t.notes.iter().any(|n| n.contains("30 of 200 planned epochs") && n.contains("fewer than the 50-epoch smoothing window")), "{:?}", t.notes);
+        assert!(
+            t.notes
+                .iter()
+                .any(|n| n.contains("30 of 200 planned epochs")
+                    && n.contains("fewer than the 50-epoch smoothing window")),
+            "{:?}",
+            t.notes
+        );
         // The speed-up: B2 rises three times faster than B1; the latitude rows too.
         let b2 = t.configs.iter().find(|c| c.label == "B2").unwrap();
         assert!(b2.speed.is_some() && b2.speedup.is_some(), "{b2:?}");
         let imp = b2.improvement_over_b1.as_ref().expect("against B1");
-        assert_eq!((imp.p, imp.ci, imp.seeds), (1.0, None, (1, 1)), "B2 ends above B1; one seed each gives no interval");
-        assert!(t.configs.iter().find(|c| c.label == "B1").unwrap().improvement_over_b1.is_none(), "B1 is not compared with itself");
+        assert_eq!(
+            (imp.p, imp.ci, imp.seeds),
+            (1.0, None, (1, 1)),
+            "B2 ends above B1; one seed each gives no interval"
+        );
+        assert!(
+            t.configs.iter().find(|c| c.label == "B1").unwrap().improvement_over_b1.is_none(),
+            "B1 is not compared with itself"
+        );
         let distal = t.configs.iter().find(|c| c.label == "middle").unwrap();
         let sp = distal.speedup.expect("reached");
         assert!(sp > 1.5, "{distal:?}");
@@ -628,6 +721,9 @@ mod tests {
             let c = rise(3000, 10.0, 200.0 + f64::from(i));
             assert!(speedup(&[&b1], &[&c], &SpeedOptions::default()).and_then(|s| s.ci).is_some());
         }
-        eprintln!("speed-up with its interval for 40 configurations x 3000 epochs, one seed, 1000 replicates: {:.2} s", t0.elapsed().as_secs_f64());
+        eprintln!(
+            "speed-up with its interval for 40 configurations x 3000 epochs, one seed, 1000 replicates: {:.2} s",
+            t0.elapsed().as_secs_f64()
+        );
     }
 }

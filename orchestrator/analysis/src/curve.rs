@@ -60,10 +60,19 @@ impl ScoreKind {
     /// What the score means, in a sentence.
     pub fn meaning(self, window: usize) -> String {
         match self {
-            ScoreKind::Tail => format!("the mean consecutive successes over the last {:.0} % of training (where the run ended; every epoch of that tail weighs the same)", TAIL_SHARE * 100.0),
-            ScoreKind::Mean => format!("the mean of the curve smoothed over {window} epochs (the earlier default; learning over the whole run, early epochs weighed most)"),
-            ScoreKind::Final => format!("the last value of the curve smoothed over {window} epochs (the mean of the last {window} epochs)"),
-            ScoreKind::Auc => format!("the area under the curve smoothed over {window} epochs (successes x epochs; grows with the run's length)"),
+            ScoreKind::Tail => format!(
+                "the mean consecutive successes over the last {:.0} % of training (where the run ended; every epoch of that tail weighs the same)",
+                TAIL_SHARE * 100.0
+            ),
+            ScoreKind::Mean => format!(
+                "the mean of the curve smoothed over {window} epochs (the earlier default; learning over the whole run, early epochs weighed most)"
+            ),
+            ScoreKind::Final => format!(
+                "the last value of the curve smoothed over {window} epochs (the mean of the last {window} epochs)"
+            ),
+            ScoreKind::Auc => format!(
+                "the area under the curve smoothed over {window} epochs (successes x epochs; grows with the run's length)"
+            ),
         }
     }
 }
@@ -154,7 +163,9 @@ pub enum CurveFlag {
 impl std::fmt::Display for CurveFlag {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
-            CurveFlag::ShorterThanWindow { epochs, window } => write!(f, "{epochs} epochs, fewer than the {window}-epoch smoothing window"),
+            CurveFlag::ShorterThanWindow { epochs, window } => {
+                write!(f, "{epochs} epochs, fewer than the {window}-epoch smoothing window")
+            }
             CurveFlag::ShorterThanPlanned { epochs, planned } => write!(f, "{epochs} of {planned} planned epochs"),
         }
     }
@@ -233,7 +244,12 @@ impl EndLevel {
     /// `other - self` with a 95 % Welch interval (Welch-Satterthwaite degrees of freedom).
     pub fn difference(&self, other: &EndLevel) -> (f64, (f64, f64)) {
         let d = other.mean - self.mean;
-        let h = crate::stats::welch_half_width(self.se * self.se, (self.batches - 1) as f64, other.se * other.se, (other.batches - 1) as f64);
+        let h = crate::stats::welch_half_width(
+            self.se * self.se,
+            (self.batches - 1) as f64,
+            other.se * other.se,
+            (other.batches - 1) as f64,
+        );
         (d, (d - h, d + h))
     }
 }
@@ -248,7 +264,12 @@ pub fn end_level(curve: &[f64], share: f64, batches: usize) -> Option<EndLevel> 
     }
     let used = &curve[curve.len() - per * batches..];
     let means: Vec<f64> = used.chunks(per).map(crate::stats::mean).collect();
-    Some(EndLevel { mean: crate::stats::mean(&means), se: crate::stats::sd(&means) / (batches as f64).sqrt(), batches, epochs: used.len() })
+    Some(EndLevel {
+        mean: crate::stats::mean(&means),
+        se: crate::stats::sd(&means) / (batches as f64).sqrt(),
+        batches,
+        epochs: used.len(),
+    })
 }
 
 /// First epoch (1-based) at which `curve` reaches `level`, if it does.
@@ -299,9 +320,18 @@ pub fn parse_metrics(text: &str) -> Result<Vec<f64>, String> {
         ));
     }
     points.sort_by_key(|p| p.0);
-    let gaps: Vec<String> = points.windows(2).filter(|w| w[1].0 > w[0].0 + 1).map(|w| if w[1].0 == w[0].0 + 2 { format!("{}", w[0].0 + 1) } else { format!("{}-{}", w[0].0 + 1, w[1].0 - 1) }).collect();
+    let gaps: Vec<String> = points
+        .windows(2)
+        .filter(|w| w[1].0 > w[0].0 + 1)
+        .map(
+            |w| if w[1].0 == w[0].0 + 2 { format!("{}", w[0].0 + 1) } else { format!("{}-{}", w[0].0 + 1, w[1].0 - 1) },
+        )
+        .collect();
     if !gaps.is_empty() {
-        return Err(format!("epochs {} have no line: the curve has holes (a missing epoch is not read as 0); rerun the run, or repair the file", gaps.join(", ")));
+        return Err(format!(
+            "epochs {} have no line: the curve has holes (a missing epoch is not read as 0); rerun the run, or repair the file",
+            gaps.join(", ")
+        ));
     }
     Ok(points.into_iter().map(|p| p.1).collect())
 }
@@ -314,7 +344,10 @@ mod tests {
     fn a_workers_score_stands_in_only_where_it_is_the_same_number() {
         assert!(worker_score_stands_in(Some("tail"), ScoreKind::Tail, DEFAULT_WINDOW));
         assert!(worker_score_stands_in(Some("tail"), ScoreKind::Tail, 10), "the tail does not depend on the window");
-        assert!(worker_score_stands_in(None, ScoreKind::Mean, DEFAULT_WINDOW), "no score_kind: the earlier default, mean");
+        assert!(
+            worker_score_stands_in(None, ScoreKind::Mean, DEFAULT_WINDOW),
+            "no score_kind: the earlier default, mean"
+        );
         assert!(!worker_score_stands_in(Some("mean"), ScoreKind::Mean, 10), "mean over another window");
         assert!(!worker_score_stands_in(Some("tail"), ScoreKind::Mean, DEFAULT_WINDOW));
         assert!(!worker_score_stands_in(None, ScoreKind::Tail, DEFAULT_WINDOW));
@@ -337,13 +370,23 @@ mod tests {
         let h50: f64 = (1..=w).map(|i| 1.0 / i as f64).sum();
         let mean = weights(n, w, ScoreKind::Mean);
         let mid = mean[n / 2];
-        assert!((mean[0] / mid - h50).abs() < 1e-9, "epoch 1 weighs H_50 = {h50:.3} middle epochs under `mean`: {}", mean[0] / mid);
-        assert!((mean[n - 1] / mid - 1.0 / w as f64).abs() < 1e-9, "the last epoch weighs 1/50 of a middle one under `mean`");
+        assert!(
+            (mean[0] / mid - h50).abs() < 1e-9,
+            "epoch 1 weighs H_50 = {h50:.3} middle epochs under `mean`: {}",
+            mean[0] / mid
+        );
+        assert!(
+            (mean[n - 1] / mid - 1.0 / w as f64).abs() < 1e-9,
+            "the last epoch weighs 1/50 of a middle one under `mean`"
+        );
         let d = weights(n, w, ScoreKind::default());
         assert_eq!(ScoreKind::default(), ScoreKind::Tail);
         assert!(d[0] <= d[n - 1], "the default weighs epoch 1 ({}) no more than the last epoch ({})", d[0], d[n - 1]);
         assert_eq!(d[..n - 750].iter().filter(|x| **x != 0.0).count(), 0, "nothing before the last quarter counts");
-        assert!(d[n - 750..].iter().all(|x| (x - 1.0 / 750.0).abs() < 1e-12), "every epoch of the last quarter weighs 1/750");
+        assert!(
+            d[n - 750..].iter().all(|x| (x - 1.0 / 750.0).abs() < 1e-12),
+            "every epoch of the last quarter weighs 1/750"
+        );
         let f = weights(n, w, ScoreKind::Final);
         assert!(f[0] == 0.0 && (f[n - 1] - 1.0 / w as f64).abs() < 1e-12);
         for k in ScoreKind::ALL {
@@ -363,7 +406,13 @@ mod tests {
 
     #[test]
     fn short_curves_are_flagged() {
-        assert_eq!(flags(30, 100, 50), vec![CurveFlag::ShorterThanWindow { epochs: 30, window: 50 }, CurveFlag::ShorterThanPlanned { epochs: 30, planned: 100 }]);
+        assert_eq!(
+            flags(30, 100, 50),
+            vec![
+                CurveFlag::ShorterThanWindow { epochs: 30, window: 50 },
+                CurveFlag::ShorterThanPlanned { epochs: 30, planned: 100 }
+            ]
+        );
         assert_eq!(flags(100, 100, 50), vec![]);
         assert_eq!(flags(120, 0, 50), vec![], "planned unknown");
         assert_eq!(flags(80, 100, 50)[0].to_string(), "80 of 100 planned epochs");

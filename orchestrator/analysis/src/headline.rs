@@ -133,7 +133,11 @@ impl Scores {
 fn baselines(e: &ExperimentReport) -> (Option<&ConfigSummary>, Option<&ConfigSummary>) {
     let fingertips = TactileConfig::from_names(["FFdis", "MFdis", "RFdis", "LFdis", "THdis"]).ok().map(|c| c.id());
     let b1 = e.b1();
-    let b2 = e.configs.iter().find(|c| c.label == "B2").or_else(|| e.configs.iter().find(|c| Some(&c.config) == fingertips.as_ref()));
+    let b2 = e
+        .configs
+        .iter()
+        .find(|c| c.label == "B2")
+        .or_else(|| e.configs.iter().find(|c| Some(&c.config) == fingertips.as_ref()));
     (b1, b2)
 }
 
@@ -153,7 +157,11 @@ pub fn touch_effect(b1: Scores, b2: Scores, score_meaning: &str) -> TouchEffect 
     let sentence = match ci {
         Some((lo, hi)) => format!(
             "B2 (fingertips) - B1 (no touch): {d:+.2} [{lo:+.2}, {hi:+.2}] on the score ({score_meaning}; 95 % Welch interval over {n2} and {n1} seeds): {}",
-            if significant { if d > 0.0 { "touch helps at this budget" } else { "touch hurts at this budget" } } else { "not significant at this budget" }
+            if significant {
+                if d > 0.0 { "touch helps at this budget" } else { "touch hurts at this budget" }
+            } else {
+                "not significant at this budget"
+            }
         ),
         None => format!(
             "B2 (fingertips) - B1 (no touch): {d:+.2} on the score ({score_meaning}); not significant at this budget: with {} seed(s) of B2 and {} of B1 there is no interval over seeds, and the difference cannot be told from seed-to-seed variation (add seeds)",
@@ -175,11 +183,24 @@ pub fn touch_effect_paired(pairs: &[(u64, f64, f64)], seeds: (usize, usize), sco
         Some((lo, hi)) => format!(
             "B2 (fingertips) - B1 (no touch): {mean:+.2} [{lo:+.2}, {hi:+.2}] on the score ({score_meaning}; 95 % t-interval of the differences paired by seed, over {} seeds): {}",
             d.len(),
-            if significant { if mean > 0.0 { "touch helps at this budget" } else { "touch hurts at this budget" } } else { "not significant at this budget" }
+            if significant {
+                if mean > 0.0 { "touch helps at this budget" } else { "touch hurts at this budget" }
+            } else {
+                "not significant at this budget"
+            }
         ),
-        None => format!("B2 (fingertips) - B1 (no touch): {mean:+.2} on the score ({score_meaning}); not significant at this budget: one paired seed (add seeds)"),
+        None => format!(
+            "B2 (fingertips) - B1 (no touch): {mean:+.2} on the score ({score_meaning}); not significant at this budget: one paired seed (add seeds)"
+        ),
     };
-    TouchEffect { difference: mean, ci, seeds, significant, sentence, paired_seeds: pairs.iter().map(|p| p.0).collect() }
+    TouchEffect {
+        difference: mean,
+        ci,
+        seeds,
+        significant,
+        sentence,
+        paired_seeds: pairs.iter().map(|p| p.0).collect(),
+    }
 }
 
 /// The speed-up of B2 over B1 in words.
@@ -193,7 +214,11 @@ fn speedup_sentence(b2: Option<&ConfigSummary>, e: &ExperimentReport) -> String 
     };
     let share = e.speed_target.as_ref().map_or(80.0, |t| t.share * 100.0);
     let verdict = speed_verdict(s);
-    format!("convergence speed-up of B2 over B1 (epochs to {share:.0} % of B1's rise): {} (95 % bootstrap interval; {}): {verdict}", s.display(), s.interval)
+    format!(
+        "convergence speed-up of B2 over B1 (epochs to {share:.0} % of B1's rise): {} (95 % bootstrap interval; {}): {verdict}",
+        s.display(),
+        s.interval
+    )
 }
 
 /// What a speed-up and its interval say. An interval over one seed's epoch blocks says how
@@ -201,7 +226,9 @@ fn speedup_sentence(b2: Option<&ConfigSummary>, e: &ExperimentReport) -> String 
 fn speed_verdict(s: &crate::claims::Speedup) -> &'static str {
     let one_seed = !s.interval.starts_with("seeds");
     match (s.speedup, s.ci) {
-        (_, Some(_)) if one_seed => "not significant at this budget: the interval covers one seed's epoch-to-epoch noise, not seed-to-seed variation (add seeds)",
+        (_, Some(_)) if one_seed => {
+            "not significant at this budget: the interval covers one seed's epoch-to-epoch noise, not seed-to-seed variation (add seeds)"
+        }
         (Some(_), Some((lo, _))) if lo > 1.0 => "faster at this budget",
         (Some(_), Some((_, hi))) if hi < 1.0 => "slower at this budget",
         (_, Some(_)) => "not significant at this budget",
@@ -213,7 +240,10 @@ fn speed_verdict(s: &crate::claims::Speedup) -> &'static str {
 /// the family-wise comparisons separate any two regions.
 fn regions_sentence(e: &ExperimentReport, k: usize) -> (String, bool) {
     let Some(imp) = &e.importance else {
-        return ("region importance: not available (it needs at least two finished configurations with touch)".into(), false);
+        return (
+            "region importance: not available (it needs at least two finished configurations with touch)".into(),
+            false,
+        );
     };
     let a = &imp.additive;
     let mut ranked: Vec<_> = a.regions.iter().filter(|r| r.rank.is_some()).collect();
@@ -225,7 +255,9 @@ fn regions_sentence(e: &ExperimentReport, k: usize) -> (String, bool) {
         .iter()
         .take(k)
         .map(|r| {
-            let ranks = r.rank_set.map_or(String::new(), |(lo, hi)| if lo == hi { format!(", rank {lo}") } else { format!(", plausible ranks {lo} to {hi}") });
+            let ranks = r.rank_set.map_or(String::new(), |(lo, hi)| {
+                if lo == hi { format!(", rank {lo}") } else { format!(", plausible ranks {lo} to {hi}") }
+            });
             let ci = r.ci.map_or(String::new(), |(lo, hi)| format!(" [{lo:+.2}, {hi:+.2}]"));
             format!("{} ({:+.2}{ci}{ranks})", r.region, r.effect.unwrap_or(f64::NAN))
         })
@@ -233,11 +265,26 @@ fn regions_sentence(e: &ExperimentReport, k: usize) -> (String, bool) {
     let different = a.pairs.iter().filter(|p| p.different).count();
     let significant = a.family.as_ref().is_some_and(|f| f.any_different);
     let verdict = match &a.family {
-        Some(f) if f.any_different => format!("{different} of {} pairs of regions differ at a family-wise {:.0} % level", f.pairs, f.level * 100.0),
-        Some(f) => format!("no two regions differ at a family-wise {:.0} % level: the ranking is not significant at this budget", f.level * 100.0),
-        None => format!("pairs of regions not compared ({}): the ranking is not significant at this budget", a.intervals),
+        Some(f) if f.any_different => format!(
+            "{different} of {} pairs of regions differ at a family-wise {:.0} % level",
+            f.pairs,
+            f.level * 100.0
+        ),
+        Some(f) => format!(
+            "no two regions differ at a family-wise {:.0} % level: the ranking is not significant at this budget",
+            f.level * 100.0
+        ),
+        None => {
+            format!("pairs of regions not compared ({}): the ranking is not significant at this budget", a.intervals)
+        }
     };
-    (format!("best regions (additive model, centred effect on the score with its 95 % interval): {}; {verdict}", top.join(", ")), significant)
+    (
+        format!(
+            "best regions (additive model, centred effect on the score with its 95 % interval): {}; {verdict}",
+            top.join(", ")
+        ),
+        significant,
+    )
 }
 
 /// The headline of experiment `e`, with the best `k` regions.
@@ -252,7 +299,14 @@ pub fn of(e: &ExperimentReport, k: usize, score_meaning: &str) -> Headline {
         }
     });
     let (regions, regions_significant) = regions_sentence(e, k);
-    Headline { experiment: e.name.clone(), progress: Progress::of(e), touch, speedup: speedup_sentence(b2, e), regions, regions_significant }
+    Headline {
+        experiment: e.name.clone(),
+        progress: Progress::of(e),
+        touch,
+        speedup: speedup_sentence(b2, e),
+        regions,
+        regions_significant,
+    }
 }
 
 #[cfg(test)]
@@ -267,12 +321,23 @@ mod tests {
         let df = (v1 + v2).powi(2) / (v1 * v1 / 2.0 + v2 * v2 / 3.0);
         let h = stats::t975(df.floor() as usize) * (v1 + v2).sqrt();
         let (lo, hi) = t.ci.unwrap();
-        assert!((t.difference - 1.1).abs() < 1e-9 && (lo - (1.1 - h)).abs() < 1e-9 && (hi - (1.1 + h)).abs() < 1e-9, "{t:?} {h}");
+        assert!(
+            (t.difference - 1.1).abs() < 1e-9 && (lo - (1.1 - h)).abs() < 1e-9 && (hi - (1.1 + h)).abs() < 1e-9,
+            "{t:?} {h}"
+        );
         assert!(t.significant && t.sentence.contains("touch helps at this budget"), "{}", t.sentence);
         let one = touch_effect(Scores::from_values(&[1.0]), Scores::from_values(&[3.0]), "tail");
-        assert!(one.ci.is_none() && !one.significant && one.sentence.contains("not significant at this budget"), "{}", one.sentence);
+        assert!(
+            one.ci.is_none() && !one.significant && one.sentence.contains("not significant at this budget"),
+            "{}",
+            one.sentence
+        );
         let overlap = touch_effect(Scores::from_values(&[1.0, 3.0]), Scores::from_values(&[1.5, 2.9]), "tail");
-        assert!(!overlap.significant && overlap.sentence.contains("not significant at this budget"), "{}", overlap.sentence);
+        assert!(
+            !overlap.significant && overlap.sentence.contains("not significant at this budget"),
+            "{}",
+            overlap.sentence
+        );
     }
 
     #[test]
@@ -283,9 +348,17 @@ mod tests {
         let (lo, hi) = t.ci.unwrap();
         assert!((t.difference - 1.0).abs() < 1e-9 && lo > 0.8 && hi < 1.2 && t.significant, "{t:?}");
         assert_eq!(t.paired_seeds, [0, 1, 2, 3]);
-        assert!(t.sentence.contains("paired by seed, over 4 seeds") && t.sentence.contains("touch helps"), "{}", t.sentence);
+        assert!(
+            t.sentence.contains("paired by seed, over 4 seeds") && t.sentence.contains("touch helps"),
+            "{}",
+            t.sentence
+        );
         // Unpaired, the seed effect swamps it.
-        let w = touch_effect(Scores::from_values(&[5.0, 1.0, 9.0, 3.0]), Scores::from_values(&[6.0, 2.0, 10.1, 3.9]), "tail");
+        let w = touch_effect(
+            Scores::from_values(&[5.0, 1.0, 9.0, 3.0]),
+            Scores::from_values(&[6.0, 2.0, 10.1, 3.9]),
+            "tail",
+        );
         assert!(!w.significant && w.paired_seeds.is_empty(), "{w:?}");
     }
 
@@ -300,10 +373,22 @@ mod tests {
             censored_share: Some(0.0),
             interval: interval.into(),
         };
-        assert_eq!(speed_verdict(&s((1.1, 1.6), "seeds resampled within B1 and within the configuration (1000 replicates)")), "faster at this budget");
-        assert_eq!(speed_verdict(&s((0.5, 0.9), "seeds resampled within B1 and within the configuration (1000 replicates)")), "slower at this budget");
-        assert_eq!(speed_verdict(&s((0.9, 1.6), "seeds resampled within B1 and within the configuration (1000 replicates)")), "not significant at this budget");
-        let one = speed_verdict(&s((1.1, 1.6), "epoch blocks of 50 epochs resampled around each curve's trend (1000 replicates): one seed"));
+        assert_eq!(
+            speed_verdict(&s((1.1, 1.6), "seeds resampled within B1 and within the configuration (1000 replicates)")),
+            "faster at this budget"
+        );
+        assert_eq!(
+            speed_verdict(&s((0.5, 0.9), "seeds resampled within B1 and within the configuration (1000 replicates)")),
+            "slower at this budget"
+        );
+        assert_eq!(
+            speed_verdict(&s((0.9, 1.6), "seeds resampled within B1 and within the configuration (1000 replicates)")),
+            "not significant at this budget"
+        );
+        let one = speed_verdict(&s(
+            (1.1, 1.6),
+            "epoch blocks of 50 epochs resampled around each curve's trend (1000 replicates): one seed",
+        ));
         assert!(one.starts_with("not significant at this budget") && one.contains("add seeds"), "{one}");
     }
 

@@ -14,9 +14,9 @@ use crate::inference::{self, FamilyWise, PairComparison, Replicates};
 use crate::model::{Groups, Model, RegionStatus, VarianceComponents};
 use crate::stats;
 use serde::Serialize;
+use tactile_core::TactileConfig;
 use tactile_core::regions::{self, REGION_COUNT};
 use tactile_core::rng::SplitMix64;
-use tactile_core::TactileConfig;
 
 /// One run's score.
 #[derive(Debug, Clone, PartialEq)]
@@ -199,7 +199,10 @@ pub(crate) fn study_means(configs: &[TactileConfig], means: &[f64]) -> [f64; REG
 
 /// Min-max normalisation of the finite values (NaN stays NaN).
 pub(crate) fn normalise(values: &[f64; REGION_COUNT]) -> [f64; REGION_COUNT] {
-    let (lo, hi) = values.iter().filter(|v| v.is_finite()).fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| (lo.min(*v), hi.max(*v)));
+    let (lo, hi) = values
+        .iter()
+        .filter(|v| v.is_finite())
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| (lo.min(*v), hi.max(*v)));
     std::array::from_fn(|r| {
         let v = values[r];
         if !v.is_finite() {
@@ -245,7 +248,12 @@ pub fn study_estimator(obs: &[Observation]) -> StudyImportance {
 
 /// The study's estimator with the bootstrap's intervals and the range's permutation test:
 /// configuration means reassigned at random to the region sets, `count` times.
-fn study_with_intervals(obs: &[Observation], g: &Groups, reps: Option<&Replicates>, opts: &ImportanceOptions) -> StudyImportance {
+fn study_with_intervals(
+    obs: &[Observation],
+    g: &Groups,
+    reps: Option<&Replicates>,
+    opts: &ImportanceOptions,
+) -> StudyImportance {
     let mut study = study_estimator(obs);
     if let Some(reps) = reps {
         let norm: Vec<[f64; REGION_COUNT]> = reps.kept.iter().map(normalise).collect();
@@ -255,7 +263,8 @@ fn study_with_intervals(obs: &[Observation], g: &Groups, reps: Option<&Replicate
             }
         }
         let ranges: Vec<f64> = reps.kept.iter().map(|m| range_pct(m).unwrap_or(f64::NAN)).collect();
-        study.range_ci = stats::quantile(&ranges, (1.0 - opts.level) / 2.0).zip(stats::quantile(&ranges, 1.0 - (1.0 - opts.level) / 2.0));
+        study.range_ci = stats::quantile(&ranges, (1.0 - opts.level) / 2.0)
+            .zip(stats::quantile(&ranges, 1.0 - (1.0 - opts.level) / 2.0));
     }
     if let Some(observed) = study.range_pct_of_min
         && opts.bootstrap > 0
@@ -320,7 +329,10 @@ fn warnings(model: &Model, no_intervals: Option<&str>) -> Vec<String> {
             group.extend(with.iter().filter_map(|n| regions::index_of(n)));
             seen.extend(group.iter().copied());
             let list: Vec<&str> = group.iter().map(|i| names[*i]).collect();
-            out.push(format!("{} cannot be separated by this design (aliased): not estimable, not split", list.join(", ")));
+            out.push(format!(
+                "{} cannot be separated by this design (aliased): not estimable, not split",
+                list.join(", ")
+            ));
         }
     }
     if let Some(why) = no_intervals
@@ -332,7 +344,13 @@ fn warnings(model: &Model, no_intervals: Option<&str>) -> Vec<String> {
 }
 
 /// The additive model's estimate of every region, with the replicates' intervals.
-fn region_estimates(model: &Model, reps: Option<&Replicates>, ranking: &[usize], rank_sets: &[Option<(usize, usize)>; REGION_COUNT], opts: &ImportanceOptions) -> Vec<RegionEstimate> {
+fn region_estimates(
+    model: &Model,
+    reps: Option<&Replicates>,
+    ranking: &[usize],
+    rank_sets: &[Option<(usize, usize)>; REGION_COUNT],
+    opts: &ImportanceOptions,
+) -> Vec<RegionEstimate> {
     let effects = model.effects(&model.coef);
     let norm = normalise(&effects);
     let norm_reps: Option<Vec<[f64; REGION_COUNT]>> = reps.map(|r| r.effects.iter().map(normalise).collect());
@@ -351,7 +369,10 @@ fn region_estimates(model: &Model, reps: Option<&Replicates>, ranking: &[usize],
                 not_estimable: model.status[r].reason(),
                 aliased_with,
                 effect: finite(effects[r]),
-                se: model.contrasts[r].as_ref().filter(|_| model.phi.is_finite()).map(|c| model.phi.sqrt() * model.scale(c)),
+                se: model.contrasts[r]
+                    .as_ref()
+                    .filter(|_| model.phi.is_finite())
+                    .map(|c| model.phi.sqrt() * model.scale(c)),
                 ci: reps.filter(|_| ok).and_then(|reps| reps.effect_interval(model, r, opts.level)),
                 normalised: finite(norm[r]),
                 normalised_ci: norm_reps.as_ref().filter(|_| ok).and_then(|t| Replicates::percentile(t, r, opts.level)),
@@ -369,8 +390,13 @@ type NamePair = (String, String);
 /// The pairs not found different, and the neighbours in the ranking among them.
 fn not_different(pairs: &[PairComparison], ranking: &[usize]) -> (Vec<NamePair>, Vec<NamePair>) {
     let names: Vec<&str> = regions::names().collect();
-    let all: Vec<(String, String)> = pairs.iter().filter(|p| !p.different).map(|p| (p.a.clone(), p.b.clone())).collect();
-    let adjacent = ranking.windows(2).map(|w| (names[w[0]].to_string(), names[w[1]].to_string())).filter(|p| all.contains(p)).collect();
+    let all: Vec<(String, String)> =
+        pairs.iter().filter(|p| !p.different).map(|p| (p.a.clone(), p.b.clone())).collect();
+    let adjacent = ranking
+        .windows(2)
+        .map(|w| (names[w[0]].to_string(), names[w[1]].to_string()))
+        .filter(|p| all.contains(p))
+        .collect();
     (all, adjacent)
 }
 
@@ -419,7 +445,8 @@ pub fn importance(obs: &[Observation], opts: &ImportanceOptions) -> Result<Impor
             parameters: model.rank(),
             residual_df: model.df,
             estimable,
-            identified: estimable > 0 && model.design.columns.iter().all(|r| model.status[*r] == RegionStatus::Estimable),
+            identified: estimable > 0
+                && model.design.columns.iter().all(|r| model.status[*r] == RegionStatus::Estimable),
             variance: model.components,
             bootstrap: opts.bootstrap,
             top_k: opts.top_k,
@@ -461,7 +488,7 @@ pub fn config_scores(obs: &[Observation]) -> Vec<ConfigScore> {
 mod tests {
     use super::*;
     use crate::simulate::{self, Noise};
-    use tactile_core::design::{generate, DesignConfig};
+    use tactile_core::design::{DesignConfig, generate};
 
     fn cfg(names: &[&str]) -> TactileConfig {
         TactileConfig::from_names(names.iter().copied()).expect("known")
@@ -514,7 +541,13 @@ mod tests {
     fn additive_model_recovers_the_planted_ranking() {
         let beta = planted();
         let mut rng = SplitMix64::new(7);
-        let obs = simulate::sweep(&simulate::subsets(5, 76, 1), 3, &beta, Noise { seed_sd: 0.3, config_sd: 0.0, ..Noise::study(0.0) }, &mut rng);
+        let obs = simulate::sweep(
+            &simulate::subsets(5, 76, 1),
+            3,
+            &beta,
+            Noise { seed_sd: 0.3, config_sd: 0.0, ..Noise::study(0.0) },
+            &mut rng,
+        );
         let imp = importance(&obs, &ImportanceOptions { bootstrap: 100, top_k: 5, seed: 1, level: 0.95 }).expect("fit");
         let a = &imp.additive;
         assert_eq!(a.runs_used, 228);
@@ -550,13 +583,23 @@ mod tests {
         // adjusts for them and returns the planted centred effects.
         let beta = simulate::scaled(simulate::STUDY_SHAPE, 5);
         let mut rng = SplitMix64::new(0);
-        let obs = simulate::sweep(&simulate::subsets(5, 38, 0), 1, &beta, Noise { seed_sd: 0.0, config_sd: 0.0, ..Noise::study(0.0) }, &mut rng);
+        let obs = simulate::sweep(
+            &simulate::subsets(5, 38, 0),
+            1,
+            &beta,
+            Noise { seed_sd: 0.0, config_sd: 0.0, ..Noise::study(0.0) },
+            &mut rng,
+        );
         let e = additive_effects(&obs).expect("estimable");
         let truth = simulate::centred_truth(&obs, &beta);
         assert!((0..REGION_COUNT).all(|r| (e[r] - truth[r]).abs() < 1e-9), "{e:?}\n{truth:?}");
         // An exact fit leaves nothing to draw intervals from, and says so.
         let imp = importance(&obs, &ImportanceOptions::default()).expect("fit");
-        assert!(imp.additive.family.is_none() && imp.additive.intervals.contains("exactly"), "{}", imp.additive.intervals);
+        assert!(
+            imp.additive.family.is_none() && imp.additive.intervals.contains("exactly"),
+            "{}",
+            imp.additive.intervals
+        );
     }
 
     #[test]
@@ -564,7 +607,8 @@ mod tests {
         // One seed, configuration noise, heavy tails, a tenth of the runs missing: the study's
         // setting. The full-size figure (400 sweeps) is the calibration benchmark's.
         let beta = simulate::scaled(simulate::STUDY_SHAPE, 5);
-        let cov = simulate::effect_coverage(&simulate::subsets(5, 38, 0), 1, &beta, Noise::real(10.0, 0.1), 40, 200, 11);
+        let cov =
+            simulate::effect_coverage(&simulate::subsets(5, 38, 0), 1, &beta, Noise::real(10.0, 0.1), 40, 200, 11);
         eprintln!("coverage of 95 % intervals: {:.3} ({}/{})", cov.rate(), cov.covered, cov.total);
         assert!((0.91..=0.985).contains(&cov.rate()), "{cov:?}");
     }
@@ -586,7 +630,8 @@ mod tests {
     fn regions_that_always_appear_together_are_not_estimable_and_say_with_whom() {
         // The aliasing fixture: FFdis and MFdis always together (true effects +3 and 0).
         let mut rng = SplitMix64::new(5);
-        let mut configs: Vec<TactileConfig> = simulate::subsets(5, 38, 2).into_iter().filter(|c| c.contains(0) == c.contains(4)).collect();
+        let mut configs: Vec<TactileConfig> =
+            simulate::subsets(5, 38, 2).into_iter().filter(|c| c.contains(0) == c.contains(4)).collect();
         configs.truncate(30);
         let mut beta = [0.0; REGION_COUNT];
         beta[0] = 3.0;
@@ -595,10 +640,17 @@ mod tests {
         let ff = &imp.additive.regions[0];
         let mf = &imp.additive.regions[4];
         assert!(!ff.estimable && !mf.estimable);
-        assert_eq!((ff.aliased_with.clone(), mf.aliased_with.clone()), (vec!["MFdis".to_string()], vec!["FFdis".to_string()]));
+        assert_eq!(
+            (ff.aliased_with.clone(), mf.aliased_with.clone()),
+            (vec!["MFdis".to_string()], vec!["FFdis".to_string()])
+        );
         assert!(ff.not_estimable.as_deref().unwrap_or("").contains("aliased with MFdis"), "{ff:?}");
         assert!(ff.ci.is_none() && ff.p_top_k.is_none() && ff.rank.is_none());
-        assert!(imp.additive.warnings.iter().any(|w| w.contains("FFdis, MFdis cannot be separated")), "{:?}", imp.additive.warnings);
+        assert!(
+            imp.additive.warnings.iter().any(|w| w.contains("FFdis, MFdis cannot be separated")),
+            "{:?}",
+            imp.additive.warnings
+        );
         assert!(!imp.additive.identified);
         assert!(imp.additive.regions.iter().filter(|r| r.estimable).count() == 17);
     }
@@ -616,20 +668,37 @@ mod tests {
         let one = obs(&[(&["FFdis", "MFdis"], 3.0), (&["FFdis", "MFdis"], 3.5)]);
         let imp = importance(&one, &ImportanceOptions::default()).expect("fit");
         assert_eq!(imp.additive.estimable, 0);
-        assert!(imp.additive.warnings.iter().any(|w| w.starts_with("no region effect is estimable")), "{:?}", imp.additive.warnings);
+        assert!(
+            imp.additive.warnings.iter().any(|w| w.starts_with("no region effect is estimable")),
+            "{:?}",
+            imp.additive.warnings
+        );
     }
 
     #[test]
     fn fixed_regions_are_not_estimable_and_pairs_are_flagged() {
         let t: toml::Table = "kind = 'fixed-plus'\nfixed = ['fingertips']\nk = 3\ncount = 28".parse().expect("toml");
-        let configs: Vec<TactileConfig> = generate(&DesignConfig::from_table(t).expect("d")).expect("g").into_iter().map(|c| c.config).collect();
+        let configs: Vec<TactileConfig> =
+            generate(&DesignConfig::from_table(t).expect("d")).expect("g").into_iter().map(|c| c.config).collect();
         let mut rng = SplitMix64::new(3);
         // No effects at all: everything is noise, so most pairs are not significant.
-        let obs = simulate::sweep(&configs, 1, &[0.0; REGION_COUNT], Noise { seed_sd: 1.0, config_sd: 0.0, ..Noise::study(0.0) }, &mut rng);
+        let obs = simulate::sweep(
+            &configs,
+            1,
+            &[0.0; REGION_COUNT],
+            Noise { seed_sd: 1.0, config_sd: 0.0, ..Noise::study(0.0) },
+            &mut rng,
+        );
         let imp = importance(&obs, &ImportanceOptions { bootstrap: 100, top_k: 3, seed: 0, level: 0.95 }).expect("fit");
         let tips = regions::names().filter(|n| n.ends_with("dis")).count();
         assert_eq!(imp.additive.regions.iter().filter(|r| !r.estimable).count(), tips);
-        assert!(imp.additive.regions.iter().filter(|r| !r.estimable).all(|r| r.not_estimable.as_deref().unwrap_or("").starts_with("in every configuration")));
+        assert!(
+            imp.additive.regions.iter().filter(|r| !r.estimable).all(|r| r
+                .not_estimable
+                .as_deref()
+                .unwrap_or("")
+                .starts_with("in every configuration"))
+        );
         assert_eq!(imp.study.normalised.iter().filter(|v| v.is_none()).count(), tips);
         assert!(imp.additive.not_significant_pairs.len() > 80, "{}", imp.additive.not_significant_pairs.len());
         assert!(!imp.additive.not_significant_adjacent.is_empty());

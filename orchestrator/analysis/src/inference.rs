@@ -52,7 +52,12 @@ impl Replicates {
     /// `count` replicates seeded by `seed`; `keep` maps a replicate's configuration means to
     /// what the caller records of them (the study's region means). `None` when the model has no
     /// residual degrees of freedom or variation to draw from.
-    pub fn draw(model: &Model, count: usize, seed: u64, keep: impl Fn(&[f64]) -> [f64; REGION_COUNT]) -> Option<Replicates> {
+    pub fn draw(
+        model: &Model,
+        count: usize,
+        seed: u64,
+        keep: impl Fn(&[f64]) -> [f64; REGION_COUNT],
+    ) -> Option<Replicates> {
         if why_no_intervals(model, count).is_some() {
             return None;
         }
@@ -71,7 +76,11 @@ impl Replicates {
         pool.iter_mut().for_each(|u| *u -= centre);
         let scale: Vec<f64> = model.weights.iter().map(|w| 1.0 / w.sqrt()).collect();
         let mut rng = SplitMix64::new(seed);
-        let mut reps = Replicates { effects: Vec::with_capacity(count), phi: Vec::with_capacity(count), kept: Vec::with_capacity(count) };
+        let mut reps = Replicates {
+            effects: Vec::with_capacity(count),
+            phi: Vec::with_capacity(count),
+            kept: Vec::with_capacity(count),
+        };
         let mut y = vec![0.0; fitted.len()];
         for _ in 0..count {
             for ((yc, f), s) in y.iter_mut().zip(&fitted).zip(&scale) {
@@ -168,7 +177,13 @@ pub struct FamilyWise {
 /// critical value is the `level` quantile of the maximum |t| over the pairs under the model's
 /// null distribution ([`null_max_t`], `draws` draws seeded by `seed`), and each pair's adjusted
 /// p-value is the share of draws whose maximum reaches its |t| (single-step max-T).
-pub(crate) fn compare_pairs(model: &Model, ranking: &[usize], level: f64, draws: usize, seed: u64) -> (Vec<PairComparison>, FamilyWise) {
+pub(crate) fn compare_pairs(
+    model: &Model,
+    ranking: &[usize],
+    level: f64,
+    draws: usize,
+    seed: u64,
+) -> (Vec<PairComparison>, FamilyWise) {
     let names: Vec<&str> = tactile_core::regions::names().collect();
     let est = model.effects(&model.coef);
     let sd = model.phi.sqrt();
@@ -204,7 +219,11 @@ pub(crate) fn compare_pairs(model: &Model, ranking: &[usize], level: f64, draws:
         .collect();
     let any_different = pairs.iter().any(|p| p.different);
     let fw = FamilyWise {
-        method: format!("maximum |t| over every pair under the model's null (normal errors with the model's weights and its {} residual degrees of freedom, {} simulated draws): simultaneous intervals and single-step max-T adjusted p-values", model.df, max_t.len()),
+        method: format!(
+            "maximum |t| over every pair under the model's null (normal errors with the model's weights and its {} residual degrees of freedom, {} simulated draws): simultaneous intervals and single-step max-T adjusted p-values",
+            model.df,
+            max_t.len()
+        ),
         level,
         critical,
         pairs: pairs.len(),

@@ -21,7 +21,7 @@ pub mod simulate;
 pub mod stats;
 
 pub use curve::ScoreKind;
-pub use importance::{importance, study_estimator, ImportanceOptions, Observation};
+pub use importance::{ImportanceOptions, Observation, importance, study_estimator};
 pub mod headline;
 pub mod page;
 pub mod plots;
@@ -30,4 +30,4 @@ pub mod report;
 pub mod scores_csv;
 pub mod sweep;
 
-pub use report::{analyze, Report, ReportOptions};
+pub use report::{Report, ReportOptions, analyze};

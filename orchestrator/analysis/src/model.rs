@@ -13,8 +13,8 @@
 
 use crate::stats::{self, PseudoInverse};
 use serde::Serialize;
-use tactile_core::regions::REGION_COUNT;
 use tactile_core::TactileConfig;
+use tactile_core::regions::REGION_COUNT;
 
 /// Runs grouped by configuration (sorted by configuration id, deterministic).
 #[derive(Debug, Clone)]
@@ -76,7 +76,9 @@ impl RegionStatus {
             RegionStatus::Absent => Some("in no configuration".into()),
             RegionStatus::InEvery => Some("in every configuration (its effect is part of the intercept)".into()),
             RegionStatus::Aliased { with } if with.is_empty() => Some("aliased with the intercept".into()),
-            RegionStatus::Aliased { with } => Some(format!("aliased with {}: the design cannot separate them", with.join(", "))),
+            RegionStatus::Aliased { with } => {
+                Some(format!("aliased with {}: the design cannot separate them", with.join(", ")))
+            }
         }
     }
 }
@@ -222,7 +224,9 @@ impl Model {
             }
         }
         let status = identification(design, &info, configs);
-        let contrasts = (0..REGION_COUNT).map(|r| if status[r] == RegionStatus::Estimable { design.centred_contrast(r) } else { None }).collect();
+        let contrasts = (0..REGION_COUNT)
+            .map(|r| if status[r] == RegionStatus::Estimable { design.centred_contrast(r) } else { None })
+            .collect();
         let mut model = Model {
             design: design.clone(),
             configs: configs.to_vec(),
@@ -245,7 +249,9 @@ impl Model {
     /// Coefficients fitted to configuration means `y`.
     pub fn coef_of(&self, y: &[f64]) -> Vec<f64> {
         let nc = y.len();
-        (0..self.design.width()).map(|i| self.solve[i * nc..(i + 1) * nc].iter().zip(y).map(|(a, b)| a * b).sum()).collect()
+        (0..self.design.width())
+            .map(|i| self.solve[i * nc..(i + 1) * nc].iter().zip(y).map(|(a, b)| a * b).sum())
+            .collect()
     }
 
     /// The fitted mean of every configuration.
@@ -258,7 +264,8 @@ impl Model {
         if self.df == 0 {
             return f64::NAN;
         }
-        let rss: f64 = self.design.rows.iter().zip(y).zip(&self.weights).map(|((z, yc), w)| w * (yc - dot(z, coef)).powi(2)).sum();
+        let rss: f64 =
+            self.design.rows.iter().zip(y).zip(&self.weights).map(|((z, yc), w)| w * (yc - dot(z, coef)).powi(2)).sum();
         rss / self.df as f64
     }
 
@@ -276,13 +283,19 @@ impl Model {
     pub fn estimable(&self, contrast: &[f64]) -> bool {
         let p = self.design.width();
         let norm = contrast.iter().map(|v| v * v).sum::<f64>().sqrt().max(f64::MIN_POSITIVE);
-        let moved: f64 = (0..p).map(|i| (0..p).map(|j| self.info.null[i * p + j] * contrast[j]).sum::<f64>().powi(2)).sum::<f64>().sqrt();
+        let moved: f64 = (0..p)
+            .map(|i| (0..p).map(|j| self.info.null[i * p + j] * contrast[j]).sum::<f64>().powi(2))
+            .sum::<f64>()
+            .sqrt();
         moved <= ESTIMABLE_TOL * norm
     }
 
     /// The model's prediction for configuration `c`, where the design identifies it.
     pub fn predict(&self, c: TactileConfig) -> Option<f64> {
-        let covered = c.indices().into_iter().all(|r| self.design.columns.contains(&r) || self.status[r] == RegionStatus::InEvery);
+        let covered = c
+            .indices()
+            .into_iter()
+            .all(|r| self.design.columns.contains(&r) || self.status[r] == RegionStatus::InEvery);
         let fixed_ok = (0..REGION_COUNT).filter(|r| self.status[*r] == RegionStatus::InEvery).all(|r| c.contains(r));
         let z = Design::row_of(&self.design.columns, c);
         (covered && fixed_ok && self.estimable(&z)).then(|| dot(&z, &self.coef))
@@ -318,13 +331,22 @@ fn identification(design: &Design, info: &PseudoInverse, configs: &[TactileConfi
     let all_mean = row_mean.iter().sum::<f64>() / m.max(1) as f64;
     let b = |i: usize, j: usize| block(i, j) - row_mean[i] - row_mean[j] + all_mean;
     let mut status: Vec<RegionStatus> = (0..REGION_COUNT)
-        .map(|r| if !configs.is_empty() && configs.iter().all(|c| c.contains(r)) { RegionStatus::InEvery } else { RegionStatus::Absent })
+        .map(|r| {
+            if !configs.is_empty() && configs.iter().all(|c| c.contains(r)) {
+                RegionStatus::InEvery
+            } else {
+                RegionStatus::Absent
+            }
+        })
         .collect();
     for (i, &r) in design.columns.iter().enumerate() {
         status[r] = if b(i, i).abs() <= ESTIMABLE_TOL {
             RegionStatus::Estimable
         } else {
-            let with = (0..m).filter(|&j| j != i && b(i, j).abs() > ESTIMABLE_TOL).map(|j| names[design.columns[j]].to_string()).collect();
+            let with = (0..m)
+                .filter(|&j| j != i && b(i, j).abs() > ESTIMABLE_TOL)
+                .map(|j| names[design.columns[j]].to_string())
+                .collect();
             RegionStatus::Aliased { with }
         };
     }
@@ -397,7 +419,13 @@ mod tests {
 
     #[test]
     fn fixed_size_designs_lose_one_rank_and_keep_centred_effects() {
-        let g = groups(&[(&["FFdis", "MFdis"], 3.0), (&["MFdis", "RFdis"], 5.0), (&["FFdis", "RFdis"], 4.0), (&["FFdis", "LFdis"], 2.0), (&["LFdis", "RFdis"], 3.5)]);
+        let g = groups(&[
+            (&["FFdis", "MFdis"], 3.0),
+            (&["MFdis", "RFdis"], 5.0),
+            (&["FFdis", "RFdis"], 4.0),
+            (&["FFdis", "LFdis"], 2.0),
+            (&["LFdis", "RFdis"], 3.5),
+        ]);
         let m = Model::fit(&g);
         // Four columns and an intercept; a constant size takes one rank away.
         assert_eq!((m.design.width(), m.rank(), m.df), (5, 4, 1));

@@ -46,8 +46,19 @@ pub fn run_links(experiments: &[Experiment], stores: &[PathBuf]) -> Vec<RunLink>
     let mut out = Vec::new();
     for e in experiments {
         for r in &e.runs {
-            let dir = stores.iter().map(|s| s.join("runs").join(&r.run_id)).find(|d| d.is_dir()).unwrap_or_else(|| stores.first().map_or_else(PathBuf::new, |s| s.join("runs")).join(&r.run_id));
-            out.push(RunLink { experiment: e.name.clone(), label: r.label.clone(), config: r.config.id(), seed: r.seed, status: r.status.clone(), dir });
+            let dir = stores
+                .iter()
+                .map(|s| s.join("runs").join(&r.run_id))
+                .find(|d| d.is_dir())
+                .unwrap_or_else(|| stores.first().map_or_else(PathBuf::new, |s| s.join("runs")).join(&r.run_id));
+            out.push(RunLink {
+                experiment: e.name.clone(),
+                label: r.label.clone(),
+                config: r.config.id(),
+                seed: r.seed,
+                status: r.status.clone(),
+                dir,
+            });
         }
     }
     out
@@ -56,12 +67,16 @@ pub fn run_links(experiments: &[Experiment], stores: &[PathBuf]) -> Vec<RunLink>
 /// Whether a cell reads as a number (right-aligned, sorted numerically).
 fn numeric(cell: &str) -> bool {
     let t = cell.trim_start_matches(['<', '>', ' ', '+', '-', '\u{2212}']);
-    t.starts_with(|c: char| c.is_ascii_digit()) || (t.starts_with('.') && t[1..].starts_with(|c: char| c.is_ascii_digit()))
+    t.starts_with(|c: char| c.is_ascii_digit())
+        || (t.starts_with('.') && t[1..].starts_with(|c: char| c.is_ascii_digit()))
 }
 
 /// A sortable table with its caption.
 pub fn table(caption: &str, header: &[String], rows: &[Vec<String>]) -> String {
-    let mut s = format!("<div class=\"tbl\"><p class=\"cap\">{}</p><div class=\"scroll\"><table class=\"sortable\"><thead><tr>", esc(caption));
+    let mut s = format!(
+        "<div class=\"tbl\"><p class=\"cap\">{}</p><div class=\"scroll\"><table class=\"sortable\"><thead><tr>",
+        esc(caption)
+    );
     for h in header {
         let _ = write!(s, "<th scope=\"col\">{}</th>", esc(h));
     }
@@ -119,26 +134,56 @@ pub fn status_line(report: &Report, opts: &PageOptions) -> String {
     let live = if p.in_progress() {
         format!(
             " The sweep is still running: this page is a snapshot{}.",
-            opts.refresh_s.map_or_else(|| "; run `tactile report --watch` to refresh it as runs finish".to_string(), |s| format!(" that reloads every {s} s (tactile report --watch)"))
+            opts.refresh_s.map_or_else(
+                || "; run `tactile report --watch` to refresh it as runs finish".to_string(),
+                |s| format!(" that reloads every {s} s (tactile report --watch)")
+            )
         )
     } else {
         String::new()
     };
-    let class = if p.in_progress() { "status live" } else if p.failed > 0 { "status warn" } else { "status" };
+    let class = if p.in_progress() {
+        "status live"
+    } else if p.failed > 0 {
+        "status warn"
+    } else {
+        "status"
+    };
     format!("<p class=\"{class}\"><b>{}.</b>{}</p>\n", esc(&p.sentence()), esc(&live))
 }
 
 /// The headline section: one card per experiment with its answer, and a figure beside it.
-pub fn headline_section(report: &Report, figure_of: &dyn Fn(&ExperimentReport) -> Option<String>) -> (String, Vec<Headline>) {
+pub fn headline_section(
+    report: &Report,
+    figure_of: &dyn Fn(&ExperimentReport) -> Option<String>,
+) -> (String, Vec<Headline>) {
     let meaning = report.options.score.meaning(report.options.window);
     let mut html = String::from("<section id=\"answer\"><h2>The answer</h2>\n");
-    let _ = writeln!(html, "<p class=\"note\">Score: {}. Intervals are 95 %; each line says what it resamples. Details of every number: docs/analysis.md.</p>", esc(&meaning));
+    let _ = writeln!(
+        html,
+        "<p class=\"note\">Score: {}. Intervals are 95 %; each line says what it resamples. Details of every number: docs/analysis.md.</p>",
+        esc(&meaning)
+    );
     let mut heads = Vec::new();
     for e in &report.experiments {
         let h = headline::of(e, report.options.importance.top_k, report.options.score.as_str());
-        let _ = write!(html, "<article class=\"card\" id=\"answer-{}\"><div><h3>{} <span class=\"sub\">object: {}</span></h3><p class=\"sub\">{}</p><ul>", anchor(&e.name), esc(&e.name), esc(&e.object), esc(&h.progress.sentence()));
-        let touch = h.touch.as_ref().map_or_else(|| "no finished B1 and B2 runs to compare".to_string(), |t| t.sentence.clone());
-        for (q, a) in [("Does touch help?", touch.as_str()), ("Does it learn faster?", h.speedup.as_str()), ("Where does touch matter?", h.regions.as_str())] {
+        let _ = write!(
+            html,
+            "<article class=\"card\" id=\"answer-{}\"><div><h3>{} <span class=\"sub\">object: {}</span></h3><p class=\"sub\">{}</p><ul>",
+            anchor(&e.name),
+            esc(&e.name),
+            esc(&e.object),
+            esc(&h.progress.sentence())
+        );
+        let touch = h
+            .touch
+            .as_ref()
+            .map_or_else(|| "no finished B1 and B2 runs to compare".to_string(), |t| t.sentence.clone());
+        for (q, a) in [
+            ("Does touch help?", touch.as_str()),
+            ("Does it learn faster?", h.speedup.as_str()),
+            ("Where does touch matter?", h.regions.as_str()),
+        ] {
             let _ = write!(html, "<li><b>{q}</b> {}</li>", verdicts(&esc(a)));
         }
         html.push_str("</ul></div>");
@@ -164,11 +209,24 @@ pub fn details_section(report: &Report, notes: &[String], opts: &PageOptions) ->
             let _ = writeln!(html, "<p class=\"note\">{}</p>", esc(n));
         }
         if !e.missing.is_empty() {
-            let rows: Vec<Vec<String>> = e.missing.iter().map(|m| vec![m.label.clone(), m.seed.to_string(), m.status.clone(), m.reason.clone(), m.run_id.clone()]).collect();
-            html.push_str(&table(&format!("Runs not used ({} of {})", e.missing.len(), e.runs_planned), &["configuration", "seed", "state", "why", "run id"].map(String::from), &rows));
+            let rows: Vec<Vec<String>> = e
+                .missing
+                .iter()
+                .map(|m| {
+                    vec![m.label.clone(), m.seed.to_string(), m.status.clone(), m.reason.clone(), m.run_id.clone()]
+                })
+                .collect();
+            html.push_str(&table(
+                &format!("Runs not used ({} of {})", e.missing.len(), e.runs_planned),
+                &["configuration", "seed", "state", "why", "run id"].map(String::from),
+                &rows,
+            ));
         }
         if e.coverage.iter().any(|c| *c > 0) {
-            let rows: Vec<Vec<String>> = tactile_core::regions::names().zip(&e.coverage).map(|(n, c)| vec![n.to_string(), c.to_string()]).collect();
+            let rows: Vec<Vec<String>> = tactile_core::regions::names()
+                .zip(&e.coverage)
+                .map(|(n, c)| vec![n.to_string(), c.to_string()])
+                .collect();
             html.push_str(&format!(
                 "<details><summary>Coverage: each region in {} to {} finished configurations with touch, each pair in {} to {}</summary>{}</details>\n",
                 e.coverage.iter().filter(|c| **c > 0).min().unwrap_or(&0),
@@ -180,9 +238,18 @@ pub fn details_section(report: &Report, notes: &[String], opts: &PageOptions) ->
         }
         let runs: Vec<&RunLink> = opts.runs.iter().filter(|r| r.experiment == e.name).collect();
         if !runs.is_empty() {
-            let mut t = String::from("<p class=\"cap\">Runs: open a run's recorded episode with its command</p><div class=\"scroll\"><table class=\"sortable\"><thead><tr><th>configuration</th><th>seed</th><th>state</th><th>command</th></tr></thead><tbody>");
+            let mut t = String::from(
+                "<p class=\"cap\">Runs: open a run's recorded episode with its command</p><div class=\"scroll\"><table class=\"sortable\"><thead><tr><th>configuration</th><th>seed</th><th>state</th><th>command</th></tr></thead><tbody>",
+            );
             for r in runs {
-                let _ = write!(t, "<tr><td>{}</td><td class=\"num\">{}</td><td>{}</td><td><code>tactile view {}</code></td></tr>", esc(&r.label), r.seed, esc(&r.status), esc(&shell_path(&r.dir)));
+                let _ = write!(
+                    t,
+                    "<tr><td>{}</td><td class=\"num\">{}</td><td>{}</td><td><code>tactile view {}</code></td></tr>",
+                    esc(&r.label),
+                    r.seed,
+                    esc(&r.status),
+                    esc(&shell_path(&r.dir))
+                );
             }
             t.push_str("</tbody></table></div>");
             let _ = writeln!(html, "<details><summary>Runs ({})</summary>{t}</details>", e.runs_planned);
@@ -195,14 +262,22 @@ pub fn details_section(report: &Report, notes: &[String], opts: &PageOptions) ->
 /// A path as a shell word (quoted when it needs it).
 fn shell_path(p: &Path) -> String {
     let s = p.display().to_string();
-    if s.chars().all(|c| c.is_ascii_alphanumeric() || "/._-+:@%".contains(c)) { s } else { format!("'{}'", s.replace('\'', "'\\''")) }
+    if s.chars().all(|c| c.is_ascii_alphanumeric() || "/._-+:@%".contains(c)) {
+        s
+    } else {
+        format!("'{}'", s.replace('\'', "'\\''"))
+    }
 }
 
 /// The page around its sections: head with the style and the script, the title, the status
 /// line, a table of contents, then the sections in order.
 pub fn document(title: &str, status: &str, sections: &[(&str, &str, String)], refresh_s: Option<u64>) -> String {
     let refresh = refresh_s.map_or(String::new(), |s| format!("<meta http-equiv=\"refresh\" content=\"{s}\">"));
-    let toc: String = sections.iter().map(|(id, name, _)| format!("<a href=\"#{id}\">{}</a>", esc(name))).collect::<Vec<_>>().join(" · ");
+    let toc: String = sections
+        .iter()
+        .map(|(id, name, _)| format!("<a href=\"#{id}\">{}</a>", esc(name)))
+        .collect::<Vec<_>>()
+        .join(" · ");
     let body: String = sections.iter().map(|(_, _, html)| html.as_str()).collect();
     format!(
         "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\"><meta name=\"viewport\" content=\"width=device-width, initial-scale=1\">{refresh}<title>{t}</title>\n<style>{CSS}</style></head>\n<body><main>\n<header><h1>{t}</h1>{status}<nav class=\"toc\">{toc}</nav></header>\n{body}</main>\n<script>{SCRIPT}</script>\n</body></html>\n",
@@ -303,19 +378,49 @@ mod tests {
 
     #[test]
     fn tables_sort_numbers_and_escape_text() {
-        let t = table("a <caption>", &["name".into(), "score".into()], &[vec!["B1 & co".into(), "1.50".into()], vec!["B2".into(), "-".into()], vec!["x".into(), "< 0.8x".into()]]);
-        assert!(t.contains("<p class=\"cap\">a &lt;caption&gt;</p>") && t.contains("B1 &amp; co") && t.contains("class=\"sortable\""));
+        let t = table(
+            "a <caption>",
+            &["name".into(), "score".into()],
+            &[vec!["B1 & co".into(), "1.50".into()], vec!["B2".into(), "-".into()], vec!["x".into(), "< 0.8x".into()]],
+        );
+        assert!(
+            t.contains("<p class=\"cap\">a &lt;caption&gt;</p>")
+                && t.contains("B1 &amp; co")
+                && t.contains("class=\"sortable\"")
+        );
         assert_eq!(t.matches("class=\"num\"").count(), 2, "{t}");
-        assert!(numeric("-0.12") && numeric("+1.5 [0.2, 3.1]") && numeric(".5") && !numeric("-") && !numeric("B2") && !numeric("n/a"));
+        assert!(
+            numeric("-0.12")
+                && numeric("+1.5 [0.2, 3.1]")
+                && numeric(".5")
+                && !numeric("-")
+                && !numeric("B2")
+                && !numeric("n/a")
+        );
     }
 
     #[test]
     fn the_document_is_self_contained_with_print_style_and_refresh() {
-        let d = document("T", "<p>s</p>", &[("answer", "The answer", "<section id=\"answer\">x</section>".into())], Some(30));
-        assert!(d.contains("http-equiv=\"refresh\" content=\"30\"") && d.contains("@media print") && d.contains("href=\"#answer\""));
-        assert!(!d.contains("http://") && !d.contains("https://") && !d.contains(" src=\"http"), "nothing fetched from outside");
+        let d = document(
+            "T",
+            "<p>s</p>",
+            &[("answer", "The answer", "<section id=\"answer\">x</section>".into())],
+            Some(30),
+        );
+        assert!(
+            d.contains("http-equiv=\"refresh\" content=\"30\"")
+                && d.contains("@media print")
+                && d.contains("href=\"#answer\"")
+        );
+        assert!(
+            !d.contains("http://") && !d.contains("https://") && !d.contains(" src=\"http"),
+            "nothing fetched from outside"
+        );
         assert!(!document("T", "", &[], None).contains("refresh"));
-        assert_eq!(verdicts("x: not significant at this budget"), "x: <span class=\"verdict no\">not significant at this budget</span>");
+        assert_eq!(
+            verdicts("x: not significant at this budget"),
+            "x: <span class=\"verdict no\">not significant at this budget</span>"
+        );
         assert_eq!(shell_path(Path::new("/a b/c")), "'/a b/c'");
         assert_eq!(anchor("quick/tennis 1"), "quick-tennis-1");
     }

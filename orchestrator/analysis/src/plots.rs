@@ -29,7 +29,9 @@ pub const PNG_SCALE: f32 = 2.0;
 #[derive(Debug, thiserror::Error)]
 pub enum PlotError {
     /// No font is installed: the PNG's text could not be drawn.
-    #[error("no font found for the PNG figures (the SVGs are written): install one, e.g. `apt-get install {FONT_PACKAGE}`")]
+    #[error(
+        "no font found for the PNG figures (the SVGs are written): install one, e.g. `apt-get install {FONT_PACKAGE}`"
+    )]
     NoFonts,
     /// The SVG did not parse (a bug).
     #[error("figure SVG: {0}")]
@@ -47,7 +49,8 @@ const OUTLINE: Rgb = [150, 125, 105];
 const MISSING: Rgb = [214, 214, 214];
 
 /// The Okabe–Ito palette (black left out; it is the axes' colour), in the order curves get it.
-pub const OKABE_ITO: [Rgb; 7] = [[0, 114, 178], [213, 94, 0], [0, 158, 115], [204, 121, 167], [230, 159, 0], [86, 180, 233], [240, 228, 66]];
+pub const OKABE_ITO: [Rgb; 7] =
+    [[0, 114, 178], [213, 94, 0], [0, 158, 115], [204, 121, 167], [230, 159, 0], [86, 180, 233], [240, 228, 66]];
 
 /// Viridis at ten evenly spaced points (matplotlib's table), interpolated linearly between.
 const VIRIDIS: [Rgb; 10] = [
@@ -135,28 +138,57 @@ impl Svg {
     }
 
     fn rect(&mut self, x: f64, y: f64, w: f64, h: f64, fill: &str, extra: &str) {
-        let _ = writeln!(self.body, "<rect x=\"{x:.1}\" y=\"{y:.1}\" width=\"{:.1}\" height=\"{:.1}\" fill=\"{fill}\"{extra}/>", w.max(0.0), h.max(0.0));
+        let _ = writeln!(
+            self.body,
+            "<rect x=\"{x:.1}\" y=\"{y:.1}\" width=\"{:.1}\" height=\"{:.1}\" fill=\"{fill}\"{extra}/>",
+            w.max(0.0),
+            h.max(0.0)
+        );
     }
 
     fn line(&mut self, a: (f64, f64), b: (f64, f64), stroke: Rgb, width: f64, extra: &str) {
-        let _ = writeln!(self.body, "<line x1=\"{:.1}\" y1=\"{:.1}\" x2=\"{:.1}\" y2=\"{:.1}\" stroke=\"{}\" stroke-width=\"{width}\"{extra}/>", a.0, a.1, b.0, b.1, hex(stroke));
+        let _ = writeln!(
+            self.body,
+            "<line x1=\"{:.1}\" y1=\"{:.1}\" x2=\"{:.1}\" y2=\"{:.1}\" stroke=\"{}\" stroke-width=\"{width}\"{extra}/>",
+            a.0,
+            a.1,
+            b.0,
+            b.1,
+            hex(stroke)
+        );
     }
 
     fn polyline(&mut self, pts: &[(f64, f64)], stroke: Rgb, width: f64) {
         let p: Vec<String> = pts.iter().map(|(x, y)| format!("{x:.1},{y:.1}")).collect();
-        let _ = writeln!(self.body, "<polyline points=\"{}\" fill=\"none\" stroke=\"{}\" stroke-width=\"{width}\" stroke-linejoin=\"round\" stroke-linecap=\"round\"/>", p.join(" "), hex(stroke));
+        let _ = writeln!(
+            self.body,
+            "<polyline points=\"{}\" fill=\"none\" stroke=\"{}\" stroke-width=\"{width}\" stroke-linejoin=\"round\" stroke-linecap=\"round\"/>",
+            p.join(" "),
+            hex(stroke)
+        );
     }
 
     fn polygon(&mut self, pts: &[(f64, f64)], fill: Rgb, opacity: f64) {
         let p: Vec<String> = pts.iter().map(|(x, y)| format!("{x:.1},{y:.1}")).collect();
-        let _ = writeln!(self.body, "<polygon points=\"{}\" fill=\"{}\" fill-opacity=\"{opacity:.2}\" stroke=\"none\"/>", p.join(" "), hex(fill));
+        let _ = writeln!(
+            self.body,
+            "<polygon points=\"{}\" fill=\"{}\" fill-opacity=\"{opacity:.2}\" stroke=\"none\"/>",
+            p.join(" "),
+            hex(fill)
+        );
     }
 
     #[allow(clippy::too_many_arguments)]
     fn text_full(&mut self, x: f64, y: f64, size: f64, anchor: Anchor, fill: Rgb, bold: bool, rotate: bool, s: &str) {
         let weight = if bold { " font-weight=\"bold\"" } else { "" };
         let rot = if rotate { format!(" transform=\"rotate(-90 {x:.1} {y:.1})\"") } else { String::new() };
-        let _ = writeln!(self.body, "<text x=\"{x:.1}\" y=\"{y:.1}\" font-size=\"{size}\" text-anchor=\"{}\" fill=\"{}\"{weight}{rot}>{}</text>", anchor.as_str(), hex(fill), esc(s));
+        let _ = writeln!(
+            self.body,
+            "<text x=\"{x:.1}\" y=\"{y:.1}\" font-size=\"{size}\" text-anchor=\"{}\" fill=\"{}\"{weight}{rot}>{}</text>",
+            anchor.as_str(),
+            hex(fill),
+            esc(s)
+        );
     }
 
     fn text(&mut self, x: f64, y: f64, size: f64, anchor: Anchor, s: &str) {
@@ -166,8 +198,15 @@ impl Svg {
     /// Text with a white halo, legible over an image.
     fn halo_text(&mut self, x: f64, y: f64, size: f64, anchor: Anchor, bold: bool, s: &str) {
         let weight = if bold { " font-weight=\"bold\"" } else { "" };
-        for (paint, attrs) in [("#ffffff", " stroke=\"#ffffff\" stroke-width=\"3\" stroke-linejoin=\"round\""), ("#212121", "")] {
-            let _ = writeln!(self.body, "<text x=\"{x:.1}\" y=\"{y:.1}\" font-size=\"{size}\" text-anchor=\"{}\" fill=\"{paint}\"{attrs}{weight}>{}</text>", anchor.as_str(), esc(s));
+        for (paint, attrs) in
+            [("#ffffff", " stroke=\"#ffffff\" stroke-width=\"3\" stroke-linejoin=\"round\""), ("#212121", "")]
+        {
+            let _ = writeln!(
+                self.body,
+                "<text x=\"{x:.1}\" y=\"{y:.1}\" font-size=\"{size}\" text-anchor=\"{}\" fill=\"{paint}\"{attrs}{weight}>{}</text>",
+                anchor.as_str(),
+                esc(s)
+            );
         }
     }
 
@@ -213,7 +252,11 @@ pub fn ticks(lo: f64, hi: f64, n: usize) -> Vec<f64> {
 
 /// A tick label with as many decimals as the step needs.
 fn tick_label(v: f64, step: f64) -> String {
-    let digits = if step >= 1.0 { 0 } else { (-step.log10().floor()) as usize + usize::from((step / 10f64.powf(step.log10().floor()) - 2.5).abs() < 1e-9) };
+    let digits = if step >= 1.0 {
+        0
+    } else {
+        (-step.log10().floor()) as usize + usize::from((step / 10f64.powf(step.log10().floor()) - 2.5).abs() < 1e-9)
+    };
     let s = format!("{v:.digits$}");
     if s.starts_with('-') && s.trim_start_matches(['-', '0', '.']).is_empty() { s[1..].to_string() } else { s }
 }
@@ -258,7 +301,12 @@ pub fn curves(p: &CurvePlot) -> String {
     let h = bottom + 58.0 + 18.0 * legend_rows + 8.0 + 14.0 * note.len() as f64;
     let mut s = Svg::new(w, h);
     let n = p.lines.iter().map(|l| l.mean.len()).max().unwrap_or(0).max(2);
-    let values = p.lines.iter().flat_map(|l| l.mean.iter().chain(l.band.iter().flat_map(|b| b.0.iter().chain(b.1.iter())))).copied().filter(|v| v.is_finite());
+    let values = p
+        .lines
+        .iter()
+        .flat_map(|l| l.mean.iter().chain(l.band.iter().flat_map(|b| b.0.iter().chain(b.1.iter()))))
+        .copied()
+        .filter(|v| v.is_finite());
     let (ymin, ymax) = values.fold((0.0f64, f64::NEG_INFINITY), |(lo, hi), v| (lo.min(v), hi.max(v)));
     let ymax = if ymax.is_finite() && ymax > ymin { ymax + 0.05 * (ymax - ymin) } else { ymin + 1.0 };
     let yt = ticks(ymin, ymax, 6);
@@ -283,7 +331,8 @@ pub fn curves(p: &CurvePlot) -> String {
     s.text_full(20.0, top + plot_h / 2.0, 12.0, Anchor::Middle, INK, false, true, &p.y_label);
     // Thin the lines to at most about 600 points.
     let step = (n / 600).max(1);
-    let pick = |len: usize| (0..len).step_by(step).chain(std::iter::once(len.saturating_sub(1))).filter(move |i| *i < len);
+    let pick =
+        |len: usize| (0..len).step_by(step).chain(std::iter::once(len.saturating_sub(1))).filter(move |i| *i < len);
     for (k, l) in p.lines.iter().enumerate() {
         let c = OKABE_ITO[k % OKABE_ITO.len()];
         if let Some((lo, hi)) = &l.band {
@@ -293,7 +342,10 @@ pub fn curves(p: &CurvePlot) -> String {
             pts.extend(back.into_iter().rev());
             s.polygon(&pts, c, 0.22);
         }
-        let pts: Vec<(f64, f64)> = pick(l.mean.len()).filter(|i| l.mean[*i].is_finite()).map(|i| (px(i as f64 + 1.0), py(l.mean[i]))).collect();
+        let pts: Vec<(f64, f64)> = pick(l.mean.len())
+            .filter(|i| l.mean[*i].is_finite())
+            .map(|i| (px(i as f64 + 1.0), py(l.mean[i])))
+            .collect();
         s.polyline(&pts, c, 2.2);
         let ly = bottom + 62.0 + 18.0 * k as f64;
         if l.band.is_some() {
@@ -308,7 +360,16 @@ pub fn curves(p: &CurvePlot) -> String {
         s.text(left + 34.0, ly + 1.0, 12.0, Anchor::Start, &format!("{} ({seeds})", l.label));
     }
     for (i, line) in note.iter().enumerate() {
-        s.text_full(left, bottom + 62.0 + 18.0 * legend_rows + 14.0 * i as f64, 10.5, Anchor::Start, MUTED, false, false, line);
+        s.text_full(
+            left,
+            bottom + 62.0 + 18.0 * legend_rows + 14.0 * i as f64,
+            10.5,
+            Anchor::Start,
+            MUTED,
+            false,
+            false,
+            line,
+        );
     }
     s.finish(&p.title)
 }
@@ -373,15 +434,38 @@ fn hand_outline(s: &mut Svg, regions: &[HeatRegion]) {
         let width = if f == "TH" { 12.5 } else { 11.5 };
         parts.push((pts.iter().map(|p| hand_point(*p)).collect(), width * HAND_K));
     }
-    let palm: Vec<(f64, f64)> = [[14.0, 4.0], [66.0, 4.0], [74.0, 14.0], [76.0, 30.0], [70.0, 48.0], [56.0, 52.0], [14.0, 50.0], [11.0, 30.0]].iter().map(|p| hand_point(*p)).collect();
-    let palm_d = |pts: &[(f64, f64)]| pts.iter().enumerate().map(|(i, (x, y))| format!("{}{x:.1},{y:.1}", if i == 0 { "M" } else { "L" })).collect::<String>() + "Z";
+    let palm: Vec<(f64, f64)> =
+        [[14.0, 4.0], [66.0, 4.0], [74.0, 14.0], [76.0, 30.0], [70.0, 48.0], [56.0, 52.0], [14.0, 50.0], [11.0, 30.0]]
+            .iter()
+            .map(|p| hand_point(*p))
+            .collect();
+    let palm_d = |pts: &[(f64, f64)]| {
+        pts.iter()
+            .enumerate()
+            .map(|(i, (x, y))| format!("{}{x:.1},{y:.1}", if i == 0 { "M" } else { "L" }))
+            .collect::<String>()
+            + "Z"
+    };
     // Outline first (wider strokes), then the skin over it: one silhouette with one outline.
     for (colour, grow) in [(OUTLINE, 3.0), (SKIN, 0.0)] {
         let c = hex(colour);
-        let _ = writeln!(s.body, "<path d=\"{}\" fill=\"{c}\" stroke=\"{c}\" stroke-width=\"{:.1}\" stroke-linejoin=\"round\"/>", palm_d(&palm), 16.0 + grow);
+        let _ = writeln!(
+            s.body,
+            "<path d=\"{}\" fill=\"{c}\" stroke=\"{c}\" stroke-width=\"{:.1}\" stroke-linejoin=\"round\"/>",
+            palm_d(&palm),
+            16.0 + grow
+        );
         for (pts, width) in &parts {
-            let d = pts.iter().enumerate().map(|(i, (x, y))| format!("{}{x:.1},{y:.1}", if i == 0 { "M" } else { "L" })).collect::<String>();
-            let _ = writeln!(s.body, "<path d=\"{d}\" fill=\"none\" stroke=\"{c}\" stroke-width=\"{:.1}\" stroke-linecap=\"round\" stroke-linejoin=\"round\"/>", width + grow);
+            let d = pts
+                .iter()
+                .enumerate()
+                .map(|(i, (x, y))| format!("{}{x:.1},{y:.1}", if i == 0 { "M" } else { "L" }))
+                .collect::<String>();
+            let _ = writeln!(
+                s.body,
+                "<path d=\"{d}\" fill=\"none\" stroke=\"{c}\" stroke-width=\"{:.1}\" stroke-linecap=\"round\" stroke-linejoin=\"round\"/>",
+                width + grow
+            );
         }
     }
     let (lx, ly) = hand_point([2.0, 2.0]);
@@ -399,7 +483,8 @@ fn colour_bar(s: &mut Svg, x: f64, y: f64, width: f64, caption: &str, range: (f6
                 format!("<stop offset=\"{t:.3}\" stop-color=\"{}\"/>", hex(colour(t)))
             })
             .collect();
-        let _ = write!(s.defs, "<linearGradient id=\"{id}\" x1=\"0\" y1=\"0\" x2=\"1\" y2=\"0\">{stops}</linearGradient>");
+        let _ =
+            write!(s.defs, "<linearGradient id=\"{id}\" x1=\"0\" y1=\"0\" x2=\"1\" y2=\"0\">{stops}</linearGradient>");
     }
     s.rect(x, y, width, 14.0, &format!("url(#{id})"), " stroke=\"#555555\" stroke-width=\"0.6\"");
     let span = range.1 - range.0;
@@ -443,14 +528,30 @@ pub fn heat_map(m: &HeatMap) -> String {
         };
         s.rect(x - pw / 2.0, y - ph / 2.0, pw, ph, &fill, " rx=\"5\" stroke=\"#3a3a3a\" stroke-width=\"0.8\"");
         s.text_full(x, y - 3.0, 10.0, Anchor::Middle, fg, true, false, &r.name);
-        s.text_full(x, y + 10.0, 10.0, Anchor::Middle, fg, false, false, &r.value.map_or_else(|| "n/a".to_string(), |v| format!("{v:.2}")));
+        s.text_full(
+            x,
+            y + 10.0,
+            10.0,
+            Anchor::Middle,
+            fg,
+            false,
+            false,
+            &r.value.map_or_else(|| "n/a".to_string(), |v| format!("{v:.2}")),
+        );
         let (bx, by, bw) = (x - pw / 2.0, y + ph / 2.0 + 3.0, pw);
         if let Some((lo, hi)) = r.ci {
             let (lo, hi) = (lo.clamp(0.0, 1.0), hi.clamp(0.0, 1.0));
             s.rect(bx, by, bw, 4.0, "#d0d0d0", "");
             s.rect(bx + bw * lo, by, (bw * (hi - lo)).max(1.0), 4.0, "#404040", "");
             if let Some(v) = r.value {
-                s.rect(bx + bw * v.clamp(0.0, 1.0) - 1.0, by - 2.0, 2.0, 8.0, &hex(colour(v)), " stroke=\"#000000\" stroke-width=\"0.5\"");
+                s.rect(
+                    bx + bw * v.clamp(0.0, 1.0) - 1.0,
+                    by - 2.0,
+                    2.0,
+                    8.0,
+                    &hex(colour(v)),
+                    " stroke=\"#000000\" stroke-width=\"0.5\"",
+                );
             }
             s.text(x, by + 14.0, 8.5, Anchor::Middle, &format!("[{lo:.2}, {hi:.2}]"));
         }
@@ -458,7 +559,16 @@ pub fn heat_map(m: &HeatMap) -> String {
     colour_bar(&mut s, 120.0, h - 86.0, 400.0, &m.scale, (0.0, 1.0));
     let nodata = hatch(&mut s);
     s.rect(120.0, h - 26.0, 22.0, 12.0, nodata, " stroke=\"#3a3a3a\" stroke-width=\"0.6\"");
-    s.text_full(148.0, h - 16.0, 10.5, Anchor::Start, MUTED, false, false, "no value: fixed in every configuration, absent, or not estimable");
+    s.text_full(
+        148.0,
+        h - 16.0,
+        10.5,
+        Anchor::Start,
+        MUTED,
+        false,
+        false,
+        "no value: fixed in every configuration, absent, or not estimable",
+    );
     s.finish(&m.title)
 }
 
@@ -509,12 +619,14 @@ pub fn ranking(p: &RankPlot) -> String {
     let h = bottom + 66.0 + if missing.is_empty() { 0.0 } else { 20.0 } + 14.0 * note.len() as f64;
     let mut s = Svg::new(w, h);
     s.text_full(w / 2.0, 24.0, 15.0, Anchor::Middle, INK, true, false, &p.title);
-    let vals = rows.iter().flat_map(|r| [r.effect, r.ci.map(|c| c.0), r.ci.map(|c| c.1)]).flatten().filter(|v| v.is_finite());
+    let vals =
+        rows.iter().flat_map(|r| [r.effect, r.ci.map(|c| c.0), r.ci.map(|c| c.1)]).flatten().filter(|v| v.is_finite());
     let (lo, hi) = vals.fold((0.0f64, 0.0f64), |(a, b), v| (a.min(v), b.max(v)));
     let pad = ((hi - lo) * 0.06).max(1e-6);
     let xt = ticks(lo - pad, hi + pad, 6);
     let step = if xt.len() > 1 { xt[1] - xt[0] } else { 1.0 };
-    let (lo, hi) = ((lo - pad).min(xt.first().copied().unwrap_or(lo)), (hi + pad).max(xt.last().copied().unwrap_or(hi)));
+    let (lo, hi) =
+        ((lo - pad).min(xt.first().copied().unwrap_or(lo)), (hi + pad).max(xt.last().copied().unwrap_or(hi)));
     let px = |v: f64| left + (right - left) * (v - lo) / (hi - lo).max(1e-12);
     for i in (0..rows.len()).step_by(2) {
         s.rect(8.0, top + row_h * i as f64, w - 16.0, row_h, "#f4f4f4", "");
@@ -539,9 +651,15 @@ pub fn ranking(p: &RankPlot) -> String {
             s.line((px(b), y - 5.0), (px(b), y + 5.0), c, 1.5, "");
         }
         if let Some(e) = r.effect {
-            let _ = writeln!(s.body, "<circle cx=\"{:.1}\" cy=\"{y:.1}\" r=\"4.5\" fill=\"{}\" stroke=\"#ffffff\" stroke-width=\"1\"/>", px(e), hex(c));
+            let _ = writeln!(
+                s.body,
+                "<circle cx=\"{:.1}\" cy=\"{y:.1}\" r=\"4.5\" fill=\"{}\" stroke=\"#ffffff\" stroke-width=\"1\"/>",
+                px(e),
+                hex(c)
+            );
         }
-        let ranks = r.rank_set.map_or("-".to_string(), |(a, b)| if a == b { a.to_string() } else { format!("{a} to {b}") });
+        let ranks =
+            r.rank_set.map_or("-".to_string(), |(a, b)| if a == b { a.to_string() } else { format!("{a} to {b}") });
         s.text(right + 20.0, y + 4.0, 11.5, Anchor::Start, &ranks);
         s.text(right + 124.0, y + 4.0, 11.5, Anchor::Start, &r.p_top_k.map_or("-".to_string(), |v| format!("{v:.2}")));
     }
@@ -605,7 +723,11 @@ pub fn hand_image(m: &HandImage) -> Result<(String, Vec<u8>), PlotError> {
             s.text_full(w / 2.0, 26.0 + 20.0 * i as f64, 15.0, Anchor::Middle, INK, true, false, line);
         }
         if with_image {
-            let _ = writeln!(s.body, "<image x=\"{x0}\" y=\"{y0}\" width=\"{iw}\" height=\"{ih}\" href=\"data:image/png;base64,{}\"/>", base64(&m.png));
+            let _ = writeln!(
+                s.body,
+                "<image x=\"{x0}\" y=\"{y0}\" width=\"{iw}\" height=\"{ih}\" href=\"data:image/png;base64,{}\"/>",
+                base64(&m.png)
+            );
         }
         for l in &m.labels {
             let (x, y) = (x0 + l.at.0, y0 + l.at.1);
@@ -666,15 +788,30 @@ fn render_png_over(svg: &str, under: Option<(&tiny_skia::Pixmap, f64, f64)>) -> 
     let tree = usvg::Tree::from_str(svg, &opt).map_err(|e| PlotError::Svg(e.to_string()))?;
     let size = tree.size();
     let (w, h) = ((size.width() * PNG_SCALE).ceil() as u32, (size.height() * PNG_SCALE).ceil() as u32);
-    let mut pixmap = tiny_skia::Pixmap::new(w, h).ok_or_else(|| PlotError::Png(format!("cannot make a {w} x {h} image")))?;
+    let mut pixmap =
+        tiny_skia::Pixmap::new(w, h).ok_or_else(|| PlotError::Png(format!("cannot make a {w} x {h} image")))?;
     pixmap.fill(tiny_skia::Color::WHITE);
     let scale = tiny_skia::Transform::from_scale(PNG_SCALE, PNG_SCALE);
     match under {
         None => resvg::render(&tree, scale, &mut pixmap.as_mut()),
         Some((img, x, y)) => {
             // The image first, then the figure without its white background over it.
-            let t = tiny_skia::Transform::from_row(PNG_SCALE, 0.0, 0.0, PNG_SCALE, x as f32 * PNG_SCALE, y as f32 * PNG_SCALE);
-            pixmap.draw_pixmap(0, 0, img.as_ref(), &tiny_skia::PixmapPaint { quality: tiny_skia::FilterQuality::Bicubic, ..Default::default() }, t, None);
+            let t = tiny_skia::Transform::from_row(
+                PNG_SCALE,
+                0.0,
+                0.0,
+                PNG_SCALE,
+                x as f32 * PNG_SCALE,
+                y as f32 * PNG_SCALE,
+            );
+            pixmap.draw_pixmap(
+                0,
+                0,
+                img.as_ref(),
+                &tiny_skia::PixmapPaint { quality: tiny_skia::FilterQuality::Bicubic, ..Default::default() },
+                t,
+                None,
+            );
             let no_background = svg.replacen("fill=\"#ffffff\"/>", "fill=\"none\"/>", 1);
             let tree = usvg::Tree::from_str(&no_background, &opt).map_err(|e| PlotError::Svg(e.to_string()))?;
             resvg::render(&tree, scale, &mut pixmap.as_mut());
@@ -748,7 +885,12 @@ mod tests {
             y_label: "consecutive successes (moving average of 50 epochs)".into(),
             band_meaning: "bands: 95 % t-interval of the mean over seeds".into(),
             lines: vec![
-                CurveLine { label: "B1".into(), seeds: 3, band: Some((mean.iter().map(|v| v - 1.0).collect(), mean.iter().map(|v| v + 1.0).collect())), mean: mean.clone() },
+                CurveLine {
+                    label: "B1".into(),
+                    seeds: 3,
+                    band: Some((mean.iter().map(|v| v - 1.0).collect(), mean.iter().map(|v| v + 1.0).collect())),
+                    mean: mean.clone(),
+                },
                 CurveLine { label: "B2".into(), seeds: 1, mean: mean.iter().map(|v| v * 1.3).collect(), band: None },
             ],
         }
@@ -757,7 +899,15 @@ mod tests {
     #[test]
     fn curves_have_axes_units_legend_and_a_band() {
         let svg = curves(&curve_plot());
-        for text in ["training epoch", "consecutive successes (moving average of 50 epochs)", "B1 (mean of 3 seeds with band)", "B2 (1 seed, no band)", ">100<", ">12<", "95 % t-interval"] {
+        for text in [
+            "training epoch",
+            "consecutive successes (moving average of 50 epochs)",
+            "B1 (mean of 3 seeds with band)",
+            "B2 (1 seed, no band)",
+            ">100<",
+            ">12<",
+            "95 % t-interval",
+        ] {
             assert!(svg.contains(text), "{text} missing");
         }
         assert_eq!(svg.matches("<polygon").count(), 1, "one band (B1 only)");
@@ -772,7 +922,10 @@ mod tests {
         }
         let svg = curves(&curve_plot());
         let with_text = pixels(&png(&svg).unwrap());
-        assert_eq!((with_text.width(), with_text.height()), (1520, ((52.0 + 300.0 + 58.0 + 36.0 + 8.0 + 14.0) * 2.0) as u32));
+        assert_eq!(
+            (with_text.width(), with_text.height()),
+            (1520, ((52.0 + 300.0 + 58.0 + 36.0 + 8.0 + 14.0) * 2.0) as u32)
+        );
         // The x-axis label's area holds dark text pixels; without the text it is white.
         let (x0, y0) = (600, (52 + 300 + 24) * 2);
         assert!(dark_pixels(&with_text, x0, y0, x0 + 300, y0 + 36) > 200);
@@ -796,13 +949,22 @@ mod tests {
 
     #[test]
     fn heat_map_names_every_region_with_its_value_and_interval() {
-        let m = HeatMap { title: "synth: additive model".into(), scale: "0 = least important, 1 = most".into(), interval: "bars: 95 % intervals".into(), regions: regions() };
+        let m = HeatMap {
+            title: "synth: additive model".into(),
+            scale: "0 = least important, 1 = most".into(),
+            interval: "bars: 95 % intervals".into(),
+            regions: regions(),
+        };
         let svg = heat_map(&m);
         for r in tactile_core::regions::regions() {
             assert!(svg.contains(&format!(">{}<", r.name)), "{}", r.name);
         }
         assert!(svg.contains(">1.00<") && svg.contains(">n/a<") && svg.contains("[0.90, 1.00]"));
-        assert!(svg.contains("0 = least important, 1 = most") && svg.contains("url(#viridis)") && svg.contains("url(#nodata)"));
+        assert!(
+            svg.contains("0 = least important, 1 = most")
+                && svg.contains("url(#viridis)")
+                && svg.contains("url(#nodata)")
+        );
         if png_available().is_ok() {
             let p = pixels(&png(&svg).unwrap());
             assert_eq!((p.width(), p.height()), (1280, 1520));
@@ -815,18 +977,35 @@ mod tests {
 
     #[test]
     fn ranking_sorts_best_first_with_intervals_and_rank_sets() {
-        let row = |n: &str, e: Option<f64>, rs: Option<(usize, usize)>| RankRow { name: n.into(), effect: e, ci: e.map(|e| (e - 0.5, e + 0.5)), rank_set: rs, p_top_k: e.map(|_| 0.5), note: None };
+        let row = |n: &str, e: Option<f64>, rs: Option<(usize, usize)>| RankRow {
+            name: n.into(),
+            effect: e,
+            ci: e.map(|e| (e - 0.5, e + 0.5)),
+            rank_set: rs,
+            p_top_k: e.map(|_| 0.5),
+            note: None,
+        };
         let p = RankPlot {
             title: "ranking".into(),
             x_label: "centred effect on the score (consecutive successes)".into(),
             footnote: "intervals: bootstrap-t 95 %".into(),
             top_k: 5,
-            rows: vec![row("FFmid", Some(-2.0), Some((2, 3))), row("THpalm", Some(3.0), Some((1, 1))), row("MFdis", None, None), row("RFdis", Some(0.1), Some((2, 3)))],
+            rows: vec![
+                row("FFmid", Some(-2.0), Some((2, 3))),
+                row("THpalm", Some(3.0), Some((1, 1))),
+                row("MFdis", None, None),
+                row("RFdis", Some(0.1), Some((2, 3))),
+            ],
         };
         let svg = ranking(&p);
         let pos = |s: &str| svg.find(&format!(">{s}<")).unwrap();
         assert!(pos("THpalm") < pos("RFdis") && pos("RFdis") < pos("FFmid"));
-        assert!(svg.contains(">2 to 3<") && svg.contains(">1<") && svg.contains("not estimable: MFdis") && svg.contains("top-5"));
+        assert!(
+            svg.contains(">2 to 3<")
+                && svg.contains(">1<")
+                && svg.contains("not estimable: MFdis")
+                && svg.contains("top-5")
+        );
         assert_eq!(svg.matches("<circle").count(), 3);
         if png_available().is_ok() {
             assert!(png(&svg).unwrap().len() > 1000);
@@ -847,10 +1026,18 @@ mod tests {
             range: (0.0, 2.5),
             png: img.encode_png().unwrap(),
             size: (200, 100),
-            labels: vec![HandLabel { name: "THdis".into(), at: (100.0, 50.0), value: Some(0.5) }, HandLabel { name: "out".into(), at: (-5.0, 10.0), value: None }],
+            labels: vec![
+                HandLabel { name: "THdis".into(), at: (100.0, 50.0), value: Some(0.5) },
+                HandLabel { name: "out".into(), at: (-5.0, 10.0), value: None },
+            ],
         };
         let (svg, png) = hand_image(&m).unwrap();
-        assert!(svg.contains("data:image/png;base64,") && svg.contains(">THdis<") && svg.contains(">0.50<") && !svg.contains(">out<"));
+        assert!(
+            svg.contains("data:image/png;base64,")
+                && svg.contains(">THdis<")
+                && svg.contains(">0.50<")
+                && !svg.contains(">out<")
+        );
         assert!(svg.contains(">2.5<") && svg.contains(">0.0<"), "the bar's ticks span the range");
         let p = pixels(&png);
         // The picture is there (red away from the label), the label's text is dark over it.

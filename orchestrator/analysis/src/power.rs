@@ -29,8 +29,8 @@ use crate::report::{self, ReportOptions};
 use crate::stats;
 use crate::sweep::Experiment;
 use serde::Serialize;
-use tactile_core::regions::REGION_COUNT;
 use tactile_core::TactileConfig;
+use tactile_core::regions::REGION_COUNT;
 
 /// `z_0.8`, the standard normal's 0.8 quantile.
 pub const Z80: f64 = 0.841_621;
@@ -79,9 +79,15 @@ fn pooled<'a>(groups: impl Iterator<Item = &'a [f64]>) -> Option<(f64, usize, us
 /// The pilot's noise from its experiments, scored with `opts`.
 pub fn pilot(experiments: &[Experiment], source: &str, opts: &ReportOptions) -> Result<Pilot, String> {
     let rep = report::analyze(experiments, opts)?;
-    let cells: Vec<Vec<f64>> = rep.experiments.iter().flat_map(|e| e.configs.iter().map(|c| c.seed_scores.iter().map(|s| s.score).collect())).collect();
+    let cells: Vec<Vec<f64>> = rep
+        .experiments
+        .iter()
+        .flat_map(|e| e.configs.iter().map(|c| c.seed_scores.iter().map(|s| s.score).collect()))
+        .collect();
     let Some((sigma, df, n_cells, range)) = pooled(cells.iter().map(Vec::as_slice)) else {
-        return Err(format!("{source}: no configuration has two or more finished seeds, so the pilot says nothing about seed-to-seed variation; run a pilot with several seeds per configuration (`[sweep] seeds = [0, 1, 2]`)"));
+        return Err(format!(
+            "{source}: no configuration has two or more finished seeds, so the pilot says nothing about seed-to-seed variation; run a pilot with several seeds per configuration (`[sweep] seeds = [0, 1, 2]`)"
+        ));
     };
     let mut diffs: Vec<Vec<f64>> = Vec::new();
     for e in &rep.experiments {
@@ -152,7 +158,8 @@ pub fn regions(p: &Pilot, configs: &[TactileConfig], n: usize) -> RegionPower {
     let dim = REGION_COUNT + 1;
     let mut g = vec![0.0; dim * dim];
     for c in &touched {
-        let x: Vec<f64> = std::iter::once(1.0).chain((0..REGION_COUNT).map(|r| if c.contains(r) { 1.0 } else { 0.0 })).collect();
+        let x: Vec<f64> =
+            std::iter::once(1.0).chain((0..REGION_COUNT).map(|r| if c.contains(r) { 1.0 } else { 0.0 })).collect();
         for i in 0..dim {
             for j in 0..dim {
                 g[i * dim + j] += n as f64 * x[i] * x[j];
@@ -163,9 +170,35 @@ pub fn regions(p: &Pilot, configs: &[TactileConfig], n: usize) -> RegionPower {
     // A region's centred effect (its effect minus the mean of the 19), as the report gives it: the
     // contrast e_r - 1/19 over the region coefficients. Estimable when the contrast has no part in
     // the null space of X'X.
-    let centred = |r: usize| -> Vec<f64> { (0..dim).map(|i| if i == 0 { 0.0 } else if i == r + 1 { 1.0 - 1.0 / REGION_COUNT as f64 } else { -1.0 / REGION_COUNT as f64 }).collect() };
-    let difference = |r: usize, q: usize| -> Vec<f64> { (0..dim).map(|i| if i == r + 1 { 1.0 } else if i == q + 1 { -1.0 } else { 0.0 }).collect() };
-    let estimable = |v: &[f64]| (0..dim).map(|i| (0..dim).map(|j| pinv.null[i * dim + j] * v[j]).sum::<f64>().powi(2)).sum::<f64>() < 1e-12;
+    let centred = |r: usize| -> Vec<f64> {
+        (0..dim)
+            .map(|i| {
+                if i == 0 {
+                    0.0
+                } else if i == r + 1 {
+                    1.0 - 1.0 / REGION_COUNT as f64
+                } else {
+                    -1.0 / REGION_COUNT as f64
+                }
+            })
+            .collect()
+    };
+    let difference = |r: usize, q: usize| -> Vec<f64> {
+        (0..dim)
+            .map(|i| {
+                if i == r + 1 {
+                    1.0
+                } else if i == q + 1 {
+                    -1.0
+                } else {
+                    0.0
+                }
+            })
+            .collect()
+    };
+    let estimable = |v: &[f64]| {
+        (0..dim).map(|i| (0..dim).map(|j| pinv.null[i * dim + j] * v[j]).sum::<f64>().powi(2)).sum::<f64>() < 1e-12
+    };
     let est: Vec<usize> = (0..REGION_COUNT).filter(|r| !touched.is_empty() && estimable(&centred(*r))).collect();
     let df = runs.saturating_sub(pinv.rank);
     let k = multiplier(df) * p.sigma;
@@ -202,7 +235,8 @@ pub fn regions(p: &Pilot, configs: &[TactileConfig], n: usize) -> RegionPower {
         runs,
         estimable: est.len(),
         df,
-        effect: (!singles.is_empty()).then(|| (singles[0], median(singles.clone()).unwrap_or(f64::NAN), singles[singles.len() - 1])),
+        effect: (!singles.is_empty())
+            .then(|| (singles[0], median(singles.clone()).unwrap_or(f64::NAN), singles[singles.len() - 1])),
         pair_difference: median(pairs),
         study_pair_difference: median(study),
     }
@@ -226,7 +260,17 @@ mod tests {
     use super::*;
 
     fn pilot_with(sigma: f64, paired: Option<f64>) -> Pilot {
-        Pilot { source: "t".into(), runs: 10, sigma, df: 8, cells: 2, cell_sd_range: (sigma, sigma), mean_score: 5.0, sigma_paired: paired.map(|s| (s, 4)), config_sd: 0.0 }
+        Pilot {
+            source: "t".into(),
+            runs: 10,
+            sigma,
+            df: 8,
+            cells: 2,
+            cell_sd_range: (sigma, sigma),
+            mean_score: 5.0,
+            sigma_paired: paired.map(|s| (s, 4)),
+            config_sd: 0.0,
+        }
     }
 
     #[test]
@@ -263,10 +307,16 @@ mod tests {
         let together = regions(&p, &[TactileConfig::from_indices([0, 1]), TactileConfig::from_indices([0, 1, 2])], 1);
         assert!(together.study_pair_difference.is_some_and(|d| d > 0.0), "{together:?}");
         let same = regions(&p, &[TactileConfig::from_indices([0, 1]), TactileConfig::from_indices([0, 1, 2, 3])], 1);
-        assert!(same.study_pair_difference.is_some_and(|d| d > 0.0) , "only pairs with different memberships count: {same:?}");
+        assert!(
+            same.study_pair_difference.is_some_and(|d| d > 0.0),
+            "only pairs with different memberships count: {same:?}"
+        );
         // A region in no configuration is not estimable.
         let some = regions(&p, &singles[..10], 1);
-        assert_eq!(some.estimable, 0, "with regions left out, no region's centred effect is (the mean of the 19 is not)");
+        assert_eq!(
+            some.estimable, 0,
+            "with regions left out, no region's centred effect is (the mean of the 19 is not)"
+        );
         // With B1-free pairs added the design identifies the effects, and more seeds shrink them.
         let mut design = singles.clone();
         design.extend((0..REGION_COUNT).map(|r| TactileConfig::from_indices([r, (r + 1) % REGION_COUNT])));

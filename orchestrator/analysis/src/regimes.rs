@@ -193,7 +193,10 @@ pub fn tests(per: &[Vec<f64>], permutations: usize, seed: u64) -> (Option<Trend>
         }
     }
     let p = |k: usize| (1 + k) as f64 / (1 + permutations) as f64;
-    (Some(Trend { slope: b, ci, test: Permuted { statistic: b, p_value: p(at_b), permutations } }), Some(Permuted { statistic: q, p_value: p(at_q), permutations }))
+    (
+        Some(Trend { slope: b, ci, test: Permuted { statistic: b, p_value: p(at_b), permutations } }),
+        Some(Permuted { statistic: q, p_value: p(at_q), permutations }),
+    )
 }
 
 fn interval(ci: Option<(f64, f64)>) -> String {
@@ -217,7 +220,12 @@ fn sentence(t: &TouchAcrossRegimes, regimes: &str) -> String {
                 Some((_, hi)) if hi < 0.0 => "the gain shrinks along the regimes",
                 _ => "a change of the gain along the regimes is not told apart from none",
             };
-            s += &format!(". Along the regimes ({regimes}) the gain changes by {:+.2} {} per step (permutation p = {:.3}): {verdict}", tr.slope, interval(tr.ci), tr.test.p_value);
+            s += &format!(
+                ". Along the regimes ({regimes}) the gain changes by {:+.2} {} per step (permutation p = {:.3}): {verdict}",
+                tr.slope,
+                interval(tr.ci),
+                tr.test.p_value
+            );
         }
         None => s += ". The change along the regimes needs paired gains in two or more regimes",
     }
@@ -238,7 +246,8 @@ pub fn across(reports: &[ExperimentReport], permutations: usize, seed: u64) -> V
     }
     let mut out = Vec::new();
     for (sweep, object) in keys {
-        let exps: Vec<&ExperimentReport> = reports.iter().filter(|r| r.sweep == sweep && r.object == object && r.regime.is_some()).collect();
+        let exps: Vec<&ExperimentReport> =
+            reports.iter().filter(|r| r.sweep == sweep && r.object == object && r.regime.is_some()).collect();
         if exps.len() < 2 {
             continue;
         }
@@ -264,7 +273,16 @@ pub fn across(reports: &[ExperimentReport], permutations: usize, seed: u64) -> V
                 continue;
             }
             let (trend, heterogeneity) = tests(&per, permutations, seed);
-            let mut t = TouchAcrossRegimes { sweep: sweep.into(), object: object.into(), label: label.into(), config: id.into(), rows, trend, heterogeneity, sentence: String::new() };
+            let mut t = TouchAcrossRegimes {
+                sweep: sweep.into(),
+                object: object.into(),
+                label: label.into(),
+                config: id.into(),
+                rows,
+                trend,
+                heterogeneity,
+                sentence: String::new(),
+            };
             t.sentence = sentence(&t, &names.join(" → "));
             out.push(t);
         }
@@ -319,8 +337,33 @@ pub fn table(all: &[TouchAcrossRegimes]) -> crate::report::Table {
         }
     }
     let header = [
-        "sweep", "object", "config", "regime", "b1", "b1_lo", "b1_hi", "b1_seeds", "score", "score_lo", "score_hi", "seeds", "gain_paired", "gain_lo", "gain_hi", "paired_seeds", "gain_welch",
-        "welch_lo", "welch_hi", "seed_correlation", "p_improvement", "p_improvement_lo", "p_improvement_hi", "speedup_shown", "speedup", "speedup_lo", "speedup_hi",
+        "sweep",
+        "object",
+        "config",
+        "regime",
+        "b1",
+        "b1_lo",
+        "b1_hi",
+        "b1_seeds",
+        "score",
+        "score_lo",
+        "score_hi",
+        "seeds",
+        "gain_paired",
+        "gain_lo",
+        "gain_hi",
+        "paired_seeds",
+        "gain_welch",
+        "welch_lo",
+        "welch_hi",
+        "seed_correlation",
+        "p_improvement",
+        "p_improvement_lo",
+        "p_improvement_hi",
+        "speedup_shown",
+        "speedup",
+        "speedup_lo",
+        "speedup_hi",
     ];
     crate::report::Table {
         caption: "Touch across regimes: each configuration's score and its gain over B1 per regime (gain paired by seed with a 95 % t-interval; the unpaired difference with its Welch interval; the probability of improvement with its bootstrap interval; the convergence speed-up with its bootstrap interval over seeds)".into(),
@@ -359,14 +402,29 @@ pub fn trend_table(all: &[TouchAcrossRegimes]) -> crate::report::Table {
 /// The paired gains of one comparison as a forest plot (one row per regime).
 pub fn forest(t: &TouchAcrossRegimes, score_meaning: &str) -> crate::plots::RankPlot {
     crate::plots::RankPlot {
-        title: format!("{} - B1 per regime ({}{})", t.label, t.sweep, if t.object.is_empty() { String::new() } else { format!(", {}", t.object) }),
+        title: format!(
+            "{} - B1 per regime ({}{})",
+            t.label,
+            t.sweep,
+            if t.object.is_empty() { String::new() } else { format!(", {}", t.object) }
+        ),
         x_label: format!("gain over B1 on the score, paired by seed ({score_meaning})"),
-        footnote: format!("points: mean gain over the seeds both finished; bars: 95 % t-interval over seeds. {}", t.sentence),
+        footnote: format!(
+            "points: mean gain over the seeds both finished; bars: 95 % t-interval over seeds. {}",
+            t.sentence
+        ),
         top_k: 0,
         rows: t
             .rows
             .iter()
-            .map(|r| crate::plots::RankRow { name: r.regime.clone(), effect: r.paired.as_ref().map(|p| p.mean), ci: r.paired.as_ref().and_then(|p| p.ci), rank_set: None, p_top_k: None, note: None })
+            .map(|r| crate::plots::RankRow {
+                name: r.regime.clone(),
+                effect: r.paired.as_ref().map(|p| p.mean),
+                ci: r.paired.as_ref().and_then(|p| p.ci),
+                rank_set: None,
+                p_top_k: None,
+                note: None,
+            })
             .collect(),
     }
 }

@@ -4,17 +4,17 @@
 
 use crate::claims::{self, Improvement, Interaction, SpeedOptions, Speedup, Target};
 use crate::curve::{self, CurveFlag, ScoreKind};
-use crate::page::{self, PageOptions};
-use crate::plots::{self, esc, CurveLine, CurvePlot, HeatMap, HeatRegion, RankPlot, RankRow};
 use crate::importance::{self, ConfigScore, Importance, ImportanceOptions, Observation};
+use crate::page::{self, PageOptions};
+use crate::plots::{self, CurveLine, CurvePlot, HeatMap, HeatRegion, RankPlot, RankRow, esc};
 use crate::stats;
 use crate::sweep::{Experiment, Role};
 use serde::Serialize;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
-use tactile_core::design::{latitude_groups, Coverage};
-use tactile_core::regions::{self, REGION_COUNT};
 use tactile_core::TactileConfig;
+use tactile_core::design::{Coverage, latitude_groups};
+use tactile_core::regions::{self, REGION_COUNT};
 
 /// What to compute.
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -33,7 +33,13 @@ pub struct ReportOptions {
 
 impl Default for ReportOptions {
     fn default() -> Self {
-        ReportOptions { window: curve::DEFAULT_WINDOW, score: ScoreKind::default(), importance: ImportanceOptions::default(), curves: vec!["B1".into(), "B2".into()], best: 10 }
+        ReportOptions {
+            window: curve::DEFAULT_WINDOW,
+            score: ScoreKind::default(),
+            importance: ImportanceOptions::default(),
+            curves: vec!["B1".into(), "B2".into()],
+            best: 10,
+        }
     }
 }
 
@@ -51,7 +57,8 @@ pub struct Table {
 impl Table {
     /// As GitHub Markdown.
     pub fn to_markdown(&self) -> String {
-        let mut s = format!("{}\n\n| {} |\n|{}\n", self.caption, self.header.join(" | "), "---|".repeat(self.header.len()));
+        let mut s =
+            format!("{}\n\n| {} |\n|{}\n", self.caption, self.header.join(" | "), "---|".repeat(self.header.len()));
         for r in &self.rows {
             let _ = writeln!(s, "| {} |", r.join(" | "));
         }
@@ -60,7 +67,9 @@ impl Table {
 
     /// As CSV.
     pub fn to_csv(&self) -> String {
-        let cell = |c: &String| if c.contains(',') || c.contains('"') { format!("\"{}\"", c.replace('"', "\"\"")) } else { c.clone() };
+        let cell = |c: &String| {
+            if c.contains(',') || c.contains('"') { format!("\"{}\"", c.replace('"', "\"\"")) } else { c.clone() }
+        };
         let mut s = self.header.iter().map(cell).collect::<Vec<_>>().join(",") + "\n";
         for r in &self.rows {
             s += &(r.iter().map(cell).collect::<Vec<_>>().join(",") + "\n");
@@ -88,7 +97,10 @@ impl Table {
         }
         let cols = "l".to_string() + &"r".repeat(self.header.len().saturating_sub(1));
         let row = |cells: &[String]| cells.iter().map(|c| esc(c)).collect::<Vec<_>>().join(" & ") + " \\\\\n";
-        let mut s = format!("\\begin{{table}}[t]\n\\centering\n\\caption{{{}}}\n\\begin{{tabular}}{{{cols}}}\n\\toprule\n", esc(&self.caption));
+        let mut s = format!(
+            "\\begin{{table}}[t]\n\\centering\n\\caption{{{}}}\n\\begin{{tabular}}{{{cols}}}\n\\toprule\n",
+            esc(&self.caption)
+        );
         s += &row(&self.header);
         s += "\\midrule\n";
         for r in &self.rows {
@@ -166,7 +178,10 @@ impl ConfigSummary {
     /// `(seed, other's score, this one's score)` for the seeds both finished, in this one's order:
     /// the pairs a comparison paired by seed is computed from.
     pub fn paired_with(&self, other: &ConfigSummary) -> Vec<(u64, f64, f64)> {
-        self.seed_scores.iter().filter_map(|x| other.seed_scores.iter().find(|y| y.seed == x.seed).map(|y| (x.seed, y.score, x.score))).collect()
+        self.seed_scores
+            .iter()
+            .filter_map(|x| other.seed_scores.iter().find(|y| y.seed == x.seed).map(|y| (x.seed, y.score, x.score)))
+            .collect()
     }
 }
 
@@ -352,7 +367,13 @@ impl Runs {
         let mut missing = Vec::new();
         let mut fallback: Vec<String> = Vec::new();
         let mut short = Vec::new();
-        let missing_run = |r: &crate::sweep::RunData, reason: String| MissingRun { run_id: r.run_id.clone(), label: r.label.clone(), seed: r.seed, status: r.status.clone(), reason };
+        let missing_run = |r: &crate::sweep::RunData, reason: String| MissingRun {
+            run_id: r.run_id.clone(),
+            label: r.label.clone(),
+            seed: r.seed,
+            status: r.status.clone(),
+            reason,
+        };
         for r in &e.runs {
             if !r.done {
                 missing.push(missing_run(r, format!("not finished ({})", r.status)));
@@ -364,20 +385,57 @@ impl Runs {
                     let score = curve::score(c, opts.window, opts.score).unwrap_or(0.0);
                     let flags = curve::flags(c.len(), r.epochs_total, opts.window);
                     if !flags.is_empty() {
-                        short.push(ShortCurve { run_id: r.run_id.clone(), label: r.label.clone(), seed: r.seed, flags });
+                        short.push(ShortCurve {
+                            run_id: r.run_id.clone(),
+                            label: r.label.clone(),
+                            seed: r.seed,
+                            flags,
+                        });
                     }
-                    used.push(Scored { run_id: r.run_id.clone(), config: r.config, seed: r.seed, score, smoothed: Some(smoothed), raw: Some(c.clone()), role: r.role });
+                    used.push(Scored {
+                        run_id: r.run_id.clone(),
+                        config: r.config,
+                        seed: r.seed,
+                        score,
+                        smoothed: Some(smoothed),
+                        raw: Some(c.clone()),
+                        role: r.role,
+                    });
                 }
                 None => match r.result_score {
-                    Some(score) if r.result_score_kind.is_some() && curve::worker_score_stands_in(r.result_score_kind.as_deref(), opts.score, opts.window) => {
-                        fallback.push(format!("{} seed {} ({})", r.label, r.seed, r.problem.clone().unwrap_or_default()));
-                        used.push(Scored { run_id: r.run_id.clone(), config: r.config, seed: r.seed, score, smoothed: None, raw: None, role: r.role });
+                    Some(score)
+                        if r.result_score_kind.is_some()
+                            && curve::worker_score_stands_in(
+                                r.result_score_kind.as_deref(),
+                                opts.score,
+                                opts.window,
+                            ) =>
+                    {
+                        fallback.push(format!(
+                            "{} seed {} ({})",
+                            r.label,
+                            r.seed,
+                            r.problem.clone().unwrap_or_default()
+                        ));
+                        used.push(Scored {
+                            run_id: r.run_id.clone(),
+                            config: r.config,
+                            seed: r.seed,
+                            score,
+                            smoothed: None,
+                            raw: None,
+                            role: r.role,
+                        });
                     }
                     _ => missing.push(missing_run(r, r.problem.clone().unwrap_or_else(|| "no metrics.jsonl".into()))),
                 },
             }
         }
-        let torn: Vec<String> = e.runs.iter().filter_map(|r| r.torn_metrics_line.map(|l| format!("{} seed {} (line {l})", r.label, r.seed))).collect();
+        let torn: Vec<String> = e
+            .runs
+            .iter()
+            .filter_map(|r| r.torn_metrics_line.map(|l| format!("{} seed {} (line {l})", r.label, r.seed)))
+            .collect();
         if !torn.is_empty() {
             notes.push(format!(
                 "{} run(s) have a torn last line in metrics.jsonl (a worker killed while writing it), left out of their curves: {}",
@@ -439,7 +497,11 @@ impl Runs {
     /// run with touch; and whether they are the former.
     fn observations(&self) -> (Vec<Observation>, bool) {
         let of = |keep: &dyn Fn(&Scored) -> bool| -> Vec<Observation> {
-            self.used.iter().filter(|u| !u.config.is_empty() && keep(u)).map(|u| Observation { config: u.config, seed: u.seed, score: u.score }).collect()
+            self.used
+                .iter()
+                .filter(|u| !u.config.is_empty() && keep(u))
+                .map(|u| Observation { config: u.config, seed: u.seed, score: u.score })
+                .collect()
         };
         let designed = of(&|u| matches!(u.role, Role::Importance | Role::Unknown));
         if designed.is_empty() { (of(&|_| true), false) } else { (designed, true) }
@@ -473,7 +535,9 @@ impl Baseline {
                 Baseline { config, level, epochs: level.and_then(|l| curve::epochs_to_reach(&m, l)), target }
             }
             _ => {
-                notes.push("no finished B1 (no touch) run: convergence speed against the baseline is not available".into());
+                notes.push(
+                    "no finished B1 (no touch) run: convergence speed against the baseline is not available".into(),
+                );
                 Baseline { config, level: None, epochs: None, target: None }
             }
         }
@@ -485,7 +549,13 @@ impl Baseline {
 fn config_summaries(runs: &Runs, baseline: &Baseline, opts: &ReportOptions) -> Vec<ConfigSummary> {
     let mut configs = Vec::new();
     let b1_raw = baseline.config.map(|c| runs.raw_of(c)).unwrap_or_default();
-    let speed_opts = SpeedOptions { share: claims::SPEEDUP_SHARE, window: opts.window, bootstrap: opts.importance.bootstrap, seed: opts.importance.seed, level: opts.importance.level };
+    let speed_opts = SpeedOptions {
+        share: claims::SPEEDUP_SHARE,
+        window: opts.window,
+        bootstrap: opts.importance.bootstrap,
+        seed: opts.importance.seed,
+        level: opts.importance.level,
+    };
     for (c, label) in &runs.order {
         let scores: Vec<f64> = runs.used.iter().filter(|u| u.config == *c).map(|u| u.score).collect();
         if scores.is_empty() {
@@ -494,9 +564,23 @@ fn config_summaries(runs: &Runs, baseline: &Baseline, opts: &ReportOptions) -> V
         let (score, score_ci) = stats::mean_ci(&scores);
         let (m, _) = mean_curves(&runs.curves_of(*c));
         let to_base = baseline.level.and_then(|l| curve::epochs_to_reach(&m, l));
-        let speed = if baseline.target.is_some() && baseline.config != Some(*c) { claims::speedup(&b1_raw, &runs.raw_of(*c), &speed_opts) } else { None };
-        let b1_scores: Vec<f64> = baseline.config.filter(|b| b != c).map(|b| runs.used.iter().filter(|u| u.config == b).map(|u| u.score).collect()).unwrap_or_default();
-        let improvement_over_b1 = claims::improvement(&scores, &b1_scores, opts.importance.bootstrap, opts.importance.seed, opts.importance.level);
+        let speed = if baseline.target.is_some() && baseline.config != Some(*c) {
+            claims::speedup(&b1_raw, &runs.raw_of(*c), &speed_opts)
+        } else {
+            None
+        };
+        let b1_scores: Vec<f64> = baseline
+            .config
+            .filter(|b| b != c)
+            .map(|b| runs.used.iter().filter(|u| u.config == b).map(|u| u.score).collect())
+            .unwrap_or_default();
+        let improvement_over_b1 = claims::improvement(
+            &scores,
+            &b1_scores,
+            opts.importance.bootstrap,
+            opts.importance.seed,
+            opts.importance.level,
+        );
         configs.push(ConfigSummary {
             config: c.id(),
             label: label.clone(),
@@ -516,7 +600,12 @@ fn config_summaries(runs: &Runs, baseline: &Baseline, opts: &ReportOptions) -> V
             speedup: speed.as_ref().and_then(|s| s.speedup),
             speed,
             improvement_over_b1,
-            seed_scores: runs.used.iter().filter(|u| u.config == *c).map(|u| SeedScore { seed: u.seed, score: u.score, run_id: u.run_id.clone() }).collect(),
+            seed_scores: runs
+                .used
+                .iter()
+                .filter(|u| u.config == *c)
+                .map(|u| SeedScore { seed: u.seed, score: u.score, run_id: u.run_id.clone() })
+                .collect(),
         });
     }
     configs
@@ -524,9 +613,16 @@ fn config_summaries(runs: &Runs, baseline: &Baseline, opts: &ReportOptions) -> V
 
 /// Region importance on the configurations with touch (`distinct` of them), where there are
 /// at least two; why not, or what limits it, goes into `notes`.
-fn region_importance(obs: &[Observation], distinct: usize, opts: &ReportOptions, notes: &mut Vec<String>) -> Option<Importance> {
+fn region_importance(
+    obs: &[Observation],
+    distinct: usize,
+    opts: &ReportOptions,
+    notes: &mut Vec<String>,
+) -> Option<Importance> {
     if distinct < 2 {
-        notes.push(format!("region importance needs at least two finished configurations with touch; this experiment has {distinct}"));
+        notes.push(format!(
+            "region importance needs at least two finished configurations with touch; this experiment has {distinct}"
+        ));
         return None;
     }
     match importance::importance(obs, &opts.importance) {
@@ -561,7 +657,10 @@ fn chosen_curves(runs: &Runs, opts: &ReportOptions, baseline: &Baseline, best: &
     // B1 and B2 are always drawn (first), where they have curves.
     for (at, want) in ["B1", "B2"].into_iter().enumerate() {
         let found = runs.order.iter().find(|(c, l)| l == want || (want == "B1" && c.is_empty()));
-        if let Some(summary) = found.filter(|(c, _)| !curves.iter().any(|s| s.config == c.id())).and_then(|(c, l)| runs.curve_summary(*c, l.clone())) {
+        if let Some(summary) = found
+            .filter(|(c, _)| !curves.iter().any(|s| s.config == c.id()))
+            .and_then(|(c, l)| runs.curve_summary(*c, l.clone()))
+        {
             curves.insert(at.min(curves.len()), summary);
         }
     }
@@ -570,7 +669,8 @@ fn chosen_curves(runs: &Runs, opts: &ReportOptions, baseline: &Baseline, best: &
         curves = picks.filter_map(|c| runs.curve_summary(c, runs.label_of(c))).collect();
     }
     // The best configuration is always in; an experiment of a few configurations shows them all.
-    let mut more: Vec<TactileConfig> = best.first().and_then(|b| TactileConfig::parse_id(&b.config)).into_iter().collect();
+    let mut more: Vec<TactileConfig> =
+        best.first().and_then(|b| TactileConfig::parse_id(&b.config)).into_iter().collect();
     if runs.order.len() <= MAX_CURVES {
         more.extend(runs.order.iter().map(|(c, _)| *c));
     }
@@ -591,7 +691,10 @@ const MAX_CURVES: usize = 6;
 /// How often each region appears among `configs`, and the least and most frequent pair count.
 fn coverage(configs: &[TactileConfig]) -> (Vec<usize>, (usize, usize)) {
     let cov = Coverage::of(configs);
-    let pairs: Vec<usize> = (0..REGION_COUNT).flat_map(|a| ((a + 1)..REGION_COUNT).map(move |b| (a, b))).map(|(a, b)| cov.pair[a][b]).collect();
+    let pairs: Vec<usize> = (0..REGION_COUNT)
+        .flat_map(|a| ((a + 1)..REGION_COUNT).map(move |b| (a, b)))
+        .map(|(a, b)| cov.pair[a][b])
+        .collect();
     (cov.region.to_vec(), (pairs.iter().copied().min().unwrap_or(0), pairs.iter().copied().max().unwrap_or(0)))
 }
 
@@ -608,7 +711,12 @@ fn analyze_experiment(e: &Experiment, opts: &ReportOptions) -> (ExperimentReport
     distinct.sort();
     distinct.dedup();
     let importance = region_importance(&obs, distinct.len(), opts, &mut notes);
-    let all_touch: Vec<Observation> = runs.used.iter().filter(|u| !u.config.is_empty()).map(|u| Observation { config: u.config, seed: u.seed, score: u.score }).collect();
+    let all_touch: Vec<Observation> = runs
+        .used
+        .iter()
+        .filter(|u| !u.config.is_empty())
+        .map(|u| Observation { config: u.config, seed: u.seed, score: u.score })
+        .collect();
     let best: Vec<ConfigScore> = importance::config_scores(&all_touch).into_iter().take(opts.best).collect();
     let curves = chosen_curves(&runs, opts, &baseline, &best);
     let (coverage, pair_range) = coverage(&distinct);
@@ -653,10 +761,13 @@ fn f2(v: Option<f64>, digits: usize) -> String {
 
 /// Analyse experiments. A set with no finished run at all is an error.
 pub fn analyze(experiments: &[Experiment], opts: &ReportOptions) -> Result<Report, String> {
-    let (reports, obs): (Vec<ExperimentReport>, Vec<Vec<Observation>>) = experiments.iter().map(|e| analyze_experiment(e, opts)).unzip();
+    let (reports, obs): (Vec<ExperimentReport>, Vec<Vec<Observation>>) =
+        experiments.iter().map(|e| analyze_experiment(e, opts)).unzip();
     if reports.iter().all(|r| r.runs_used == 0) {
         let planned: usize = reports.iter().map(|r| r.runs_planned).sum();
-        return Err(format!("no finished runs to analyse ({planned} runs planned, none done with metrics); run the sweep first (`tactile run PLAN`) or check `tactile status`"));
+        return Err(format!(
+            "no finished runs to analyse ({planned} runs planned, none done with metrics); run the sweep first (`tactile run PLAN`) or check `tactile status`"
+        ));
     }
     let (table2, table2_additive) = table2(&reports, opts);
     Ok(Report {
@@ -685,7 +796,12 @@ fn interactions(reports: &[ExperimentReport], obs: &[Vec<Observation>], opts: &R
     keys.into_iter()
         .filter_map(|(sweep, regime)| {
             let here = |r: &ExperimentReport| r.sweep == sweep && r.regime.as_deref() == regime;
-            let per: Vec<(String, Vec<Observation>)> = reports.iter().zip(obs).filter(|(r, o)| here(r) && !o.is_empty()).map(|(r, o)| (r.object.clone(), o.clone())).collect();
+            let per: Vec<(String, Vec<Observation>)> = reports
+                .iter()
+                .zip(obs)
+                .filter(|(r, o)| here(r) && !o.is_empty())
+                .map(|(r, o)| (r.object.clone(), o.clone()))
+                .collect();
             let objects = reports.iter().filter(|r| here(r)).count();
             let name = regime.map_or_else(|| sweep.to_string(), |g| format!("{sweep}/{g}"));
             (objects >= 2).then(|| match claims::interaction(&per, opts.importance.bootstrap, opts.importance.seed) {
@@ -701,10 +817,20 @@ fn interactions(reports: &[ExperimentReport], obs: &[Vec<Observation>], opts: &R
 fn table1(reports: &[ExperimentReport], opts: &ReportOptions) -> Option<Table> {
     let rows = latitude_groups(regions::index_of(tactile_core::design::LATITUDE_THUMB_MIDDLE));
     let row_names: Vec<&str> = rows.iter().map(|(l, _)| l.as_str()).collect();
-    let latitude_exps: Vec<&ExperimentReport> = reports.iter().filter(|r| r.configs.iter().any(|c| row_names.contains(&c.label.as_str()))).collect();
-    let cells: Vec<Option<&ConfigSummary>> =
-        rows.iter().map(|(lat, cfg)| latitude_exps.iter().flat_map(|r| r.configs.iter()).find(|c| c.label == lat.as_str() || c.config == cfg.id())).collect();
-    let row = |name: &str, cell: &dyn Fn(Option<&ConfigSummary>) -> String| std::iter::once(name.to_string()).chain(cells.iter().map(|c| cell(*c))).collect::<Vec<_>>();
+    let latitude_exps: Vec<&ExperimentReport> =
+        reports.iter().filter(|r| r.configs.iter().any(|c| row_names.contains(&c.label.as_str()))).collect();
+    let cells: Vec<Option<&ConfigSummary>> = rows
+        .iter()
+        .map(|(lat, cfg)| {
+            latitude_exps
+                .iter()
+                .flat_map(|r| r.configs.iter())
+                .find(|c| c.label == lat.as_str() || c.config == cfg.id())
+        })
+        .collect();
+    let row = |name: &str, cell: &dyn Fn(Option<&ConfigSummary>) -> String| {
+        std::iter::once(name.to_string()).chain(cells.iter().map(|c| cell(*c))).collect::<Vec<_>>()
+    };
     cells.iter().any(Option::is_some).then(|| Table {
         caption: format!(
             "Table I: impact of sensor placement latitude (score: {}; convergence speed: B1's epochs to {:.0} % of its rise over the row's, > N epochs when the row never gets there in its N; epochs to B1's final level: the study's measure)",
@@ -727,13 +853,18 @@ fn table1(reports: &[ExperimentReport], opts: &ReportOptions) -> Option<Table> {
 /// Table II, one column per experiment with region importance: the study's estimator, and the
 /// additive model with its intervals.
 fn table2(reports: &[ExperimentReport], opts: &ReportOptions) -> (Table, Table) {
-    let with_imp: Vec<(&ExperimentReport, &Importance)> = reports.iter().filter(|r| r.importance_design).filter_map(|r| r.importance.as_ref().map(|i| (r, i))).collect();
+    let with_imp: Vec<(&ExperimentReport, &Importance)> =
+        reports.iter().filter(|r| r.importance_design).filter_map(|r| r.importance.as_ref().map(|i| (r, i))).collect();
     let mut header = vec!["region".to_string()];
     header.extend(with_imp.iter().map(|(r, _)| format!("{} ({})", r.sweep, r.object)));
     let mut study = Vec::new();
     let mut additive = Vec::new();
     for (i, n) in regions::names().enumerate() {
-        study.push(std::iter::once(n.to_string()).chain(with_imp.iter().map(|(_, imp)| f2(imp.study.normalised[i], 3))).collect());
+        study.push(
+            std::iter::once(n.to_string())
+                .chain(with_imp.iter().map(|(_, imp)| f2(imp.study.normalised[i], 3)))
+                .collect(),
+        );
         additive.push(
             std::iter::once(n.to_string())
                 .chain(with_imp.iter().map(|(_, imp)| {
@@ -747,10 +878,28 @@ fn table2(reports: &[ExperimentReport], opts: &ReportOptions) -> (Table, Table) 
                 .collect(),
         );
     }
-    study.push(std::iter::once("range (% of min)".to_string()).chain(with_imp.iter().map(|(_, i)| f2(i.study.range_pct_of_min, 1))).collect());
-    study.push(std::iter::once("range 95 % interval".to_string()).chain(with_imp.iter().map(|(_, i)| i.study.range_ci.map_or("-".into(), |(lo, hi)| format!("[{lo:.1}, {hi:.1}]")))).collect());
-    study.push(std::iter::once("range permutation p".to_string()).chain(with_imp.iter().map(|(_, i)| f2(i.study.range_p_value, 3))).collect());
-    let runs_row: Vec<String> = std::iter::once("runs used".to_string()).chain(with_imp.iter().map(|(_, i)| i.additive.runs_used.to_string())).collect();
+    study.push(
+        std::iter::once("range (% of min)".to_string())
+            .chain(with_imp.iter().map(|(_, i)| f2(i.study.range_pct_of_min, 1)))
+            .collect(),
+    );
+    study.push(
+        std::iter::once("range 95 % interval".to_string())
+            .chain(
+                with_imp
+                    .iter()
+                    .map(|(_, i)| i.study.range_ci.map_or("-".into(), |(lo, hi)| format!("[{lo:.1}, {hi:.1}]"))),
+            )
+            .collect(),
+    );
+    study.push(
+        std::iter::once("range permutation p".to_string())
+            .chain(with_imp.iter().map(|(_, i)| f2(i.study.range_p_value, 3)))
+            .collect(),
+    );
+    let runs_row: Vec<String> = std::iter::once("runs used".to_string())
+        .chain(with_imp.iter().map(|(_, i)| i.additive.runs_used.to_string()))
+        .collect();
     study.push(runs_row.clone());
     additive.push(runs_row);
     (
@@ -782,7 +931,9 @@ fn best_table(reports: &[ExperimentReport]) -> Table {
         .collect();
     Table {
         caption: "Best configurations (mean score over seeds, 95 % t-interval, additive-model prediction)".into(),
-        header: ["experiment", "configuration", "runs", "score", "95 % interval", "predicted"].map(String::from).to_vec(),
+        header: ["experiment", "configuration", "runs", "score", "95 % interval", "predicted"]
+            .map(String::from)
+            .to_vec(),
         rows,
     }
 }
@@ -824,7 +975,22 @@ pub struct ExtraImage {
 
 /// File-name prefixes of what a report writes: in a folder without a manifest that the report
 /// owns (the default `STORE/report` of earlier versions), [`clean`] takes these for its own.
-pub const OUTPUT_PREFIXES: [&str; 14] = ["table1.", "table2.", "table2_additive.", "best_configs.", "heatmap_", "curves_", "ranking_", "hand_", "forces_", "report.json", "touch_regimes.", "touch_trend.", "regimes_", "index.html"];
+pub const OUTPUT_PREFIXES: [&str; 14] = [
+    "table1.",
+    "table2.",
+    "table2_additive.",
+    "best_configs.",
+    "heatmap_",
+    "curves_",
+    "ranking_",
+    "hand_",
+    "forces_",
+    "report.json",
+    "touch_regimes.",
+    "touch_trend.",
+    "regimes_",
+    "index.html",
+];
 
 /// The manifest a report leaves in its folder: the names of every file it wrote, so that the next
 /// report replaces those and nothing else.
@@ -836,7 +1002,9 @@ pub const MANIFEST: &str = ".tactile-report.json";
 pub fn previous_outputs(dir: &Path, owned: bool) -> Result<Vec<String>, String> {
     let manifest = dir.join(MANIFEST);
     match std::fs::read_to_string(&manifest) {
-        Ok(text) => serde_json::from_str::<Vec<String>>(&text).map_err(|e| format!("{}: not a report manifest ({e}): remove it, or choose another --out", manifest.display())),
+        Ok(text) => serde_json::from_str::<Vec<String>>(&text).map_err(|e| {
+            format!("{}: not a report manifest ({e}): remove it, or choose another --out", manifest.display())
+        }),
         Err(_) if !owned => Ok(Vec::new()),
         Err(_) => {
             let Ok(entries) = std::fs::read_dir(dir) else { return Ok(Vec::new()) };
@@ -902,7 +1070,9 @@ impl Output<'_> {
             refuse_clash(&p)?;
         }
         let tmp = self.dir.join(format!(".{name}.tmp"));
-        std::fs::write(&tmp, bytes).and_then(|_| std::fs::rename(&tmp, &p)).map_err(|e| format!("{}: {e}", p.display()))?;
+        std::fs::write(&tmp, bytes)
+            .and_then(|_| std::fs::rename(&tmp, &p))
+            .map_err(|e| format!("{}: {e}", p.display()))?;
         self.files.push(name.to_string());
         Ok(())
     }
@@ -936,12 +1106,25 @@ impl Output<'_> {
 
 /// Write the report into `dir` (created); returns the files written, relative to `dir`. The page
 /// opens with the answer of every experiment, then the tables and figures, then the details.
-pub fn write(dir: &Path, report: &Report, extra: &[ExtraImage], notes: &[String], opts: &PageOptions) -> Result<Vec<String>, String> {
+pub fn write(
+    dir: &Path,
+    report: &Report,
+    extra: &[ExtraImage],
+    notes: &[String],
+    opts: &PageOptions,
+) -> Result<Vec<String>, String> {
     std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
     for name in ["index.html", "report.json"] {
         refuse_clash(&dir.join(name))?;
     }
-    let mut out = Output { dir, files: Vec::new(), html: String::from("<section id=\"results\"><h2>Tables and figures</h2>\n"), lead: Vec::new(), problems: Vec::new(), window: report.options.window };
+    let mut out = Output {
+        dir,
+        files: Vec::new(),
+        html: String::from("<section id=\"results\"><h2>Tables and figures</h2>\n"),
+        lead: Vec::new(),
+        problems: Vec::new(),
+        window: report.options.window,
+    };
     let written = write_into(&mut out, report, extra, notes, opts);
     // The manifest lists what was written even when a clash stopped the report halfway, so that
     // the next report replaces those files and only those.
@@ -959,11 +1142,18 @@ pub fn write(dir: &Path, report: &Report, extra: &[ExtraImage], notes: &[String]
     written.map(|_| out.files)
 }
 
-fn write_into(out: &mut Output<'_>, report: &Report, extra: &[ExtraImage], notes: &[String], opts: &PageOptions) -> Result<(), String> {
+fn write_into(
+    out: &mut Output<'_>,
+    report: &Report,
+    extra: &[ExtraImage],
+    notes: &[String],
+    opts: &PageOptions,
+) -> Result<(), String> {
     if let Some(t1) = &report.table1 {
         out.table("table1", t1)?;
     } else {
-        out.html.push_str("<p class=\"note\">Table I: no experiment holds the latitude groups (design `latitude`).</p>\n");
+        out.html
+            .push_str("<p class=\"note\">Table I: no experiment holds the latitude groups (design `latitude`).</p>\n");
     }
     if report.table2.header.len() > 1 {
         out.table("table2", &report.table2)?;
@@ -981,7 +1171,13 @@ fn write_into(out: &mut Output<'_>, report: &Report, extra: &[ExtraImage], notes
             let svg = plots::ranking(&crate::regimes::forest(t, &report.options.score.meaning(report.options.window)));
             let name = format!("regimes_{}", slug(&format!("{}_{}_{}", t.sweep, t.object, t.label)));
             let html = out.figure(&name, &svg, &format!("{} - B1 in every regime, paired by seed", t.label))?;
-            let _ = writeln!(regime_lead, "<p><b>Touch across regimes ({}, {})</b> {}</p>{html}", esc(&t.sweep), esc(&t.label), esc(&t.sentence));
+            let _ = writeln!(
+                regime_lead,
+                "<p><b>Touch across regimes ({}, {})</b> {}</p>{html}",
+                esc(&t.sweep),
+                esc(&t.label),
+                esc(&t.sentence)
+            );
         }
     }
     for e in &report.experiments {
@@ -991,18 +1187,46 @@ fn write_into(out: &mut Output<'_>, report: &Report, extra: &[ExtraImage], notes
     let json = serde_json::to_string_pretty(report).map_err(|e| e.to_string())?;
     out.put("report.json", json.as_bytes())?;
     let lead = std::mem::take(&mut out.lead);
-    let (headlines, _) = page::headline_section(report, &|e| lead.iter().find(|(n, _)| *n == e.name).map(|(_, h)| h.clone()));
+    let (headlines, _) =
+        page::headline_section(report, &|e| lead.iter().find(|(n, _)| *n == e.name).map(|(_, h)| h.clone()));
     let mut answer = regime_lead + &headlines;
     for i in &report.interactions {
-        let _ = writeln!(answer, "<p><b>Does importance depend on the object? ({})</b> {}</p>", esc(&i.sweep), esc(&interaction_sentence(i)));
+        let _ = writeln!(
+            answer,
+            "<p><b>Does importance depend on the object? ({})</b> {}</p>",
+            esc(&i.sweep),
+            esc(&interaction_sentence(i))
+        );
     }
     let mut all_notes = notes.to_vec();
     all_notes.extend(out.problems.iter().cloned());
     let details = intro_html(report) + &page::details_section(report, &all_notes, opts);
-    let title = format!("Where touch matters: {}", report.experiments.iter().map(|e| e.sweep.as_str()).fold(Vec::<&str>::new(), |mut v, s| { if !v.contains(&s) { v.push(s) } v }).join(", "));
+    let title = format!(
+        "Where touch matters: {}",
+        report
+            .experiments
+            .iter()
+            .map(|e| e.sweep.as_str())
+            .fold(Vec::<&str>::new(), |mut v, s| {
+                if !v.contains(&s) {
+                    v.push(s)
+                }
+                v
+            })
+            .join(", ")
+    );
     let refresh = opts.refresh_s.filter(|_| crate::headline::Progress::total(&report.experiments).in_progress());
     let results = std::mem::take(&mut out.html);
-    let html = page::document(&title, &page::status_line(report, opts), &[("answer", "The answer", answer), ("results", "Tables and figures", results), ("details", "Details", details)], refresh);
+    let html = page::document(
+        &title,
+        &page::status_line(report, opts),
+        &[
+            ("answer", "The answer", answer),
+            ("results", "Tables and figures", results),
+            ("details", "Details", details),
+        ],
+        refresh,
+    );
     out.put("index.html", html.as_bytes())?;
     Ok(())
 }
@@ -1021,8 +1245,20 @@ fn intro_html(report: &Report) -> String {
     if report.partial {
         html.push_str("<div class=\"warn\"><b>Partial report.</b> Missing runs:<ul>");
         for e in report.experiments.iter().filter(|e| !e.missing.is_empty()) {
-            let missing = e.missing.iter().map(|m| format!("{} seed {} ({})", m.label, m.seed, m.reason)).collect::<Vec<_>>().join("; ");
-            let _ = write!(html, "<li>{}: {} of {} runs used; missing: {}</li>", esc(&e.name), e.runs_used, e.runs_planned, esc(&missing));
+            let missing = e
+                .missing
+                .iter()
+                .map(|m| format!("{} seed {} ({})", m.label, m.seed, m.reason))
+                .collect::<Vec<_>>()
+                .join("; ");
+            let _ = write!(
+                html,
+                "<li>{}: {} of {} runs used; missing: {}</li>",
+                esc(&e.name),
+                e.runs_used,
+                e.runs_planned,
+                esc(&missing)
+            );
         }
         html.push_str("</ul></div>");
     }
@@ -1061,7 +1297,11 @@ fn write_experiment(out: &mut Output<'_>, e: &ExperimentReport, extra: &[ExtraIm
         e.runs_used,
         e.runs_planned,
         esc(&touch_sentence(e.touch.as_deref())),
-        if e.notes.is_empty() { String::new() } else { format!(" <a href=\"#details-{}\">Notes on these numbers</a>.", page::anchor(&e.name)) }
+        if e.notes.is_empty() {
+            String::new()
+        } else {
+            format!(" <a href=\"#details-{}\">Notes on these numbers</a>.", page::anchor(&e.name))
+        }
     );
     out.html.push_str(&configs_table(e).to_html());
     if let Some(t) = &e.speed_target {
@@ -1082,7 +1322,11 @@ fn write_experiment(out: &mut Output<'_>, e: &ExperimentReport, extra: &[ExtraIm
     }
     write_selection(out, e, &slug)?;
     if !e.curves.is_empty() {
-        let lines: Vec<CurveLine> = e.curves.iter().map(|c| CurveLine { label: c.label.clone(), seeds: c.seeds, mean: c.mean.clone(), band: c.band.clone() }).collect();
+        let lines: Vec<CurveLine> = e
+            .curves
+            .iter()
+            .map(|c| CurveLine { label: c.label.clone(), seeds: c.seeds, mean: c.mean.clone(), band: c.band.clone() })
+            .collect();
         let plot = CurvePlot {
             title: format!("{}: learning curves", e.name),
             y_label: format!("consecutive successes (moving average of {} epochs)", out.window),
@@ -1113,12 +1357,17 @@ fn write_experiment(out: &mut Output<'_>, e: &ExperimentReport, extra: &[ExtraIm
 fn hand_figure(out: &mut Output<'_>, x: &ExtraImage) -> Result<String, String> {
     let png = std::fs::read(&x.path).map_err(|e| e.to_string())?;
     let side_path = PathBuf::from(format!("{}.json", x.path.display()));
-    let side: serde_json::Value = std::fs::read_to_string(&side_path).ok().and_then(|t| serde_json::from_str(&t).ok()).unwrap_or_default();
-    let size = side["size"].as_array().map(|v| (v[0].as_u64().unwrap_or(0) as u32, v[1].as_u64().unwrap_or(0) as u32)).filter(|s| s.0 > 0 && s.1 > 0);
+    let side: serde_json::Value =
+        std::fs::read_to_string(&side_path).ok().and_then(|t| serde_json::from_str(&t).ok()).unwrap_or_default();
+    let size = side["size"]
+        .as_array()
+        .map(|v| (v[0].as_u64().unwrap_or(0) as u32, v[1].as_u64().unwrap_or(0) as u32))
+        .filter(|s| s.0 > 0 && s.1 > 0);
     let Some(size) = size else {
         return Ok(page::figure(&page::png_img(&png, &x.caption), &x.caption));
     };
-    let range = side["range"].as_array().map_or((0.0, 1.0), |r| (r[0].as_f64().unwrap_or(0.0), r[1].as_f64().unwrap_or(1.0)));
+    let range =
+        side["range"].as_array().map_or((0.0, 1.0), |r| (r[0].as_f64().unwrap_or(0.0), r[1].as_f64().unwrap_or(1.0)));
     let labels = regions::names()
         .filter_map(|n| {
             let at = side["regions"][n].as_array()?;
@@ -1126,7 +1375,15 @@ fn hand_figure(out: &mut Output<'_>, x: &ExtraImage) -> Result<String, String> {
             Some(plots::HandLabel { name: n.to_string(), at: (at[0].as_f64()?, at[1].as_f64()?), value })
         })
         .collect();
-    let fig = plots::HandImage { title: x.caption.clone(), scale: side["scale"].as_str().unwrap_or(&x.scale).to_string(), with_bar: true, range, png, size, labels };
+    let fig = plots::HandImage {
+        title: x.caption.clone(),
+        scale: side["scale"].as_str().unwrap_or(&x.scale).to_string(),
+        with_bar: true,
+        range,
+        png,
+        size,
+        labels,
+    };
     match plots::hand_image(&fig) {
         Ok((svg, png)) => {
             out.put(&format!("{}.svg", x.name), svg.as_bytes())?;
@@ -1176,7 +1433,16 @@ fn write_selection(out: &mut Output<'_>, e: &ExperimentReport, slug: &str) -> Re
             e.name,
             obs.len()
         ),
-        header: ["sensors", "regions, in the order added", "predicted score", "95 % interval", "summed effect", "Pareto front"].map(String::from).to_vec(),
+        header: [
+            "sensors",
+            "regions, in the order added",
+            "predicted score",
+            "95 % interval",
+            "summed effect",
+            "Pareto front",
+        ]
+        .map(String::from)
+        .to_vec(),
         rows,
     };
     out.table(&format!("selection_{slug}"), &t)
@@ -1186,7 +1452,20 @@ fn write_selection(out: &mut Output<'_>, e: &ExperimentReport, slug: &str) -> Re
 fn configs_table(e: &ExperimentReport) -> Table {
     Table {
         caption: "Configurations".into(),
-        header: ["configuration", "runs", "score", "95 % interval", "epochs to B1 final", "share", "study's speed-up", "epochs to target", "speed-up [95 %]", "P(> B1) [95 %]"].map(String::from).to_vec(),
+        header: [
+            "configuration",
+            "runs",
+            "score",
+            "95 % interval",
+            "epochs to B1 final",
+            "share",
+            "study's speed-up",
+            "epochs to target",
+            "speed-up [95 %]",
+            "P(> B1) [95 %]",
+        ]
+        .map(String::from)
+        .to_vec(),
         rows: e
             .configs
             .iter()
@@ -1199,7 +1478,9 @@ fn configs_table(e: &ExperimentReport) -> Table {
                     c.epochs_to_baseline.map_or("-".into(), |v| v.to_string()),
                     c.share_to_baseline.map_or("-".into(), |v| format!("{:.0} %", v * 100.0)),
                     c.speedup_study.map_or("-".into(), |v| format!("{v:.1}x")),
-                    c.speed.as_ref().map_or("-".into(), |s| s.epochs_to_target.map_or_else(|| format!("> {}", s.epochs), |e| e.to_string())),
+                    c.speed.as_ref().map_or("-".into(), |s| {
+                        s.epochs_to_target.map_or_else(|| format!("> {}", s.epochs), |e| e.to_string())
+                    }),
                     c.speed.as_ref().map_or("-".into(), Speedup::display),
                     c.improvement_over_b1.as_ref().map_or("-".into(), |i| match i.ci {
                         Some((lo, hi)) => format!("{:.2} [{lo:.2}, {hi:.2}]", i.p),
@@ -1221,7 +1502,9 @@ pub const STUDY_MIN_CONFIGS: usize = 3;
 /// when it can estimate some region's effect.
 pub fn pictures_supported(imp: &Importance) -> (bool, bool) {
     let counts = &imp.study.configs_per_region;
-    let study = imp.study.mean_score.iter().zip(counts).filter(|(v, _)| v.is_some()).all(|(_, n)| *n >= STUDY_MIN_CONFIGS) && imp.study.mean_score.iter().any(Option::is_some);
+    let study =
+        imp.study.mean_score.iter().zip(counts).filter(|(v, _)| v.is_some()).all(|(_, n)| *n >= STUDY_MIN_CONFIGS)
+            && imp.study.mean_score.iter().any(Option::is_some);
     (study, imp.additive.estimable > 0)
 }
 
@@ -1257,9 +1540,13 @@ fn write_importance(out: &mut Output<'_>, e: &ExperimentReport, imp: &Importance
             imp.additive.configs_used
         );
     }
-    let range_ci = imp.study.range_ci.map_or(String::new(), |(lo, hi)| format!(" (bootstrap 95 % interval [{lo:.1}, {hi:.1}])"));
+    let range_ci =
+        imp.study.range_ci.map_or(String::new(), |(lo, hi)| format!(" (bootstrap 95 % interval [{lo:.1}, {hi:.1}])"));
     let range_p = imp.study.range_p_value.map_or(String::new(), |p| {
-        format!("; permutation p = {p:.3} against no region mattering (noise alone gives a median range of {} %)", f2(imp.study.range_null_median, 1))
+        format!(
+            "; permutation p = {p:.3} against no region mattering (noise alone gives a median range of {} %)",
+            f2(imp.study.range_null_median, 1)
+        )
     });
     let a = &imp.additive;
     let pairs = match &a.family {
@@ -1277,7 +1564,11 @@ fn write_importance(out: &mut Output<'_>, e: &ExperimentReport, imp: &Importance
     } else {
         String::new()
     };
-    let fit = if a.residual_df > 0 && a.residual_sd.is_finite() { format!(", R² {:.2}, residual sd {:.3}", a.r_squared, a.residual_sd) } else { ": saturated (no residual to estimate noise from)".to_string() };
+    let fit = if a.residual_df > 0 && a.residual_sd.is_finite() {
+        format!(", R² {:.2}, residual sd {:.3}", a.r_squared, a.residual_sd)
+    } else {
+        ": saturated (no residual to estimate noise from)".to_string()
+    };
     if additive_ok || study_ok {
         let _ = writeln!(
             out.html,
@@ -1292,32 +1583,70 @@ fn write_importance(out: &mut Output<'_>, e: &ExperimentReport, imp: &Importance
     }
     let mut ranked: Vec<&importance::RegionEstimate> = a.regions.iter().filter(|r| r.rank.is_some()).collect();
     ranked.sort_by_key(|r| r.rank);
-    let ranks = |r: &importance::RegionEstimate| r.rank_set.map_or("-".into(), |(lo, hi)| if lo == hi { lo.to_string() } else { format!("{lo} to {hi}") });
+    let ranks = |r: &importance::RegionEstimate| {
+        r.rank_set.map_or("-".into(), |(lo, hi)| if lo == hi { lo.to_string() } else { format!("{lo} to {hi}") })
+    };
     let mut rows: Vec<Vec<String>> = ranked
         .into_iter()
-        .map(|r| vec![r.rank.map_or("-".into(), |v| v.to_string()), r.region.clone(), f2(r.effect, 3), r.ci.map_or("-".into(), |(a, b)| format!("[{a:.3}, {b:.3}]")), ranks(r), f2(r.p_top_k, 2)])
+        .map(|r| {
+            vec![
+                r.rank.map_or("-".into(), |v| v.to_string()),
+                r.region.clone(),
+                f2(r.effect, 3),
+                r.ci.map_or("-".into(), |(a, b)| format!("[{a:.3}, {b:.3}]")),
+                ranks(r),
+                f2(r.p_top_k, 2),
+            ]
+        })
         .collect();
-    rows.extend(a.regions.iter().filter(|r| r.rank.is_none()).map(|r| vec!["-".into(), r.region.clone(), "not estimable".into(), r.not_estimable.clone().unwrap_or_default(), "-".into(), "-".into()]));
+    rows.extend(a.regions.iter().filter(|r| r.rank.is_none()).map(|r| {
+        vec![
+            "-".into(),
+            r.region.clone(),
+            "not estimable".into(),
+            r.not_estimable.clone().unwrap_or_default(),
+            "-".into(),
+            "-".into(),
+        ]
+    }));
     let ranking = Table {
         caption: format!(
             "Additive model per region: centred effect on the score with its bootstrap-t 95 % interval; plausible ranks: the ranks the family-wise pair comparisons leave open (95 %, simultaneous); top-{} frequency: the share of bootstrap replicates in which the region is among the top {} (a bootstrap frequency, not a posterior probability)",
             a.top_k, a.top_k
         ),
-        header: ["rank", "region", "effect", "95 % interval", "plausible ranks", "top-k frequency"].map(String::from).to_vec(),
+        header: ["rank", "region", "effect", "95 % interval", "plausible ranks", "top-k frequency"]
+            .map(String::from)
+            .to_vec(),
         rows,
     };
     out.html.push_str("<div class=\"figs\">");
-    for (additive, tag, title) in [(false, "study", "the study's estimator"), (true, "additive", "the additive model")] {
+    for (additive, tag, title) in [(false, "study", "the study's estimator"), (true, "additive", "the additive model")]
+    {
         if (additive && !additive_ok) || (!additive && !study_ok) {
             continue;
         }
         let (interval, scale) = if additive {
-            ("Under each region: its 95 % bootstrap percentile interval on the same scale.", "normalised effect: 0 = least important region, 1 = most (additive model)")
+            (
+                "Under each region: its 95 % bootstrap percentile interval on the same scale.",
+                "normalised effect: 0 = least important region, 1 = most (additive model)",
+            )
         } else {
-            ("Under each region: its 95 % bootstrap percentile interval on the same scale.", "normalised mean score of the configurations with the region: 0 = least, 1 = most")
+            (
+                "Under each region: its 95 % bootstrap percentile interval on the same scale.",
+                "normalised mean score of the configurations with the region: 0 = least, 1 = most",
+            )
         };
-        let map = HeatMap { title: format!("{}: region importance, {title}", e.name), scale: scale.into(), interval: interval.into(), regions: heat_regions(imp, additive) };
-        let html = out.figure(&format!("heatmap_{slug}_{tag}"), &plots::heat_map(&map), &format!("Region importance on the hand, {title}; hatched grey: no value."))?;
+        let map = HeatMap {
+            title: format!("{}: region importance, {title}", e.name),
+            scale: scale.into(),
+            interval: interval.into(),
+            regions: heat_regions(imp, additive),
+        };
+        let html = out.figure(
+            &format!("heatmap_{slug}_{tag}"),
+            &plots::heat_map(&map),
+            &format!("Region importance on the hand, {title}; hatched grey: no value."),
+        )?;
         if additive == imp.additive.identified || !out.lead.iter().any(|(n, _)| *n == e.name) {
             out.lead.retain(|(n, _)| *n != e.name);
             out.lead.push((e.name.clone(), html));
@@ -1326,12 +1655,31 @@ fn write_importance(out: &mut Output<'_>, e: &ExperimentReport, imp: &Importance
     let rank = RankPlot {
         title: format!("{}: regions ranked (additive model)", e.name),
         x_label: "centred effect on the score (consecutive successes)".into(),
-        footnote: format!("Points: centred effects; bars: bootstrap-t 95 % intervals; plausible ranks: simultaneous 95 % set from the family-wise pair comparisons; top-{}: bootstrap frequency.", imp.additive.top_k),
+        footnote: format!(
+            "Points: centred effects; bars: bootstrap-t 95 % intervals; plausible ranks: simultaneous 95 % set from the family-wise pair comparisons; top-{}: bootstrap frequency.",
+            imp.additive.top_k
+        ),
         top_k: imp.additive.top_k,
-        rows: imp.additive.regions.iter().map(|r| RankRow { name: r.region.clone(), effect: r.effect.filter(|_| r.estimable), ci: r.ci, rank_set: r.rank_set, p_top_k: r.p_top_k, note: r.not_estimable.clone() }).collect(),
+        rows: imp
+            .additive
+            .regions
+            .iter()
+            .map(|r| RankRow {
+                name: r.region.clone(),
+                effect: r.effect.filter(|_| r.estimable),
+                ci: r.ci,
+                rank_set: r.rank_set,
+                p_top_k: r.p_top_k,
+                note: r.not_estimable.clone(),
+            })
+            .collect(),
     };
     if additive_ok {
-        out.figure(&format!("ranking_{slug}"), &plots::ranking(&rank), "Regions ranked by the additive model's effect, with intervals and plausible ranks.")?;
+        out.figure(
+            &format!("ranking_{slug}"),
+            &plots::ranking(&rank),
+            "Regions ranked by the additive model's effect, with intervals and plausible ranks.",
+        )?;
     }
     out.html.push_str("</div>");
     if additive_ok {
@@ -1354,11 +1702,14 @@ pub fn options_from_json(text: &str) -> Result<ReportOptions, String> {
         curves: Option<Vec<String>>,
         best: Option<usize>,
     }
-    let w: Wire = serde_json::from_str(if text.trim().is_empty() { "{}" } else { text }).map_err(|e| format!("options: {e}"))?;
+    let w: Wire =
+        serde_json::from_str(if text.trim().is_empty() { "{}" } else { text }).map_err(|e| format!("options: {e}"))?;
     let d = ReportOptions::default();
     let score = match w.score {
         None => d.score,
-        Some(s) => ScoreKind::parse(&s).ok_or_else(|| format!("options: score must be {}, found `{s}`", ScoreKind::names()))?,
+        Some(s) => {
+            ScoreKind::parse(&s).ok_or_else(|| format!("options: score must be {}, found `{s}`", ScoreKind::names()))?
+        }
     };
     let top_k = w.top_k.unwrap_or(d.importance.top_k);
     if !(1..=REGION_COUNT).contains(&top_k) {
@@ -1367,7 +1718,12 @@ pub fn options_from_json(text: &str) -> Result<ReportOptions, String> {
     Ok(ReportOptions {
         window: w.window.unwrap_or(d.window).max(1),
         score,
-        importance: ImportanceOptions { bootstrap: w.bootstrap.unwrap_or(d.importance.bootstrap), top_k, seed: w.seed.unwrap_or(0), level: d.importance.level },
+        importance: ImportanceOptions {
+            bootstrap: w.bootstrap.unwrap_or(d.importance.bootstrap),
+            top_k,
+            seed: w.seed.unwrap_or(0),
+            level: d.importance.level,
+        },
         curves: w.curves.unwrap_or(d.curves),
         best: w.best.unwrap_or(d.best),
     })
@@ -1379,10 +1735,23 @@ mod tests {
 
     #[test]
     fn a_table_as_booktabs_latex_escapes_its_cells() {
-        let t = Table { caption: "Table II: 18.4 % of the min".into(), header: vec!["region".into(), "B2_score".into()], rows: vec![vec!["THdis & co".into(), "1.00 [0.9, 1.1]".into()]] };
+        let t = Table {
+            caption: "Table II: 18.4 % of the min".into(),
+            header: vec!["region".into(), "B2_score".into()],
+            rows: vec![vec!["THdis & co".into(), "1.00 [0.9, 1.1]".into()]],
+        };
         let tex = t.to_latex();
-        assert!(tex.contains("\\begin{tabular}{lr}") && tex.contains("\\toprule") && tex.contains("\\midrule") && tex.contains("\\bottomrule"), "{tex}");
-        assert!(tex.contains("region & B2\\_score \\\\") && tex.contains("THdis \\& co & 1.00 [0.9, 1.1] \\\\"), "{tex}");
+        assert!(
+            tex.contains("\\begin{tabular}{lr}")
+                && tex.contains("\\toprule")
+                && tex.contains("\\midrule")
+                && tex.contains("\\bottomrule"),
+            "{tex}"
+        );
+        assert!(
+            tex.contains("region & B2\\_score \\\\") && tex.contains("THdis \\& co & 1.00 [0.9, 1.1] \\\\"),
+            "{tex}"
+        );
         assert!(tex.contains("\\caption{Table II: 18.4 \\% of the min}"), "{tex}");
     }
 }

@@ -8,8 +8,8 @@
 //! (commas inside double quotes too); empty or `none` is no touch.
 
 use crate::importance::Observation;
-use tactile_core::regions::resolve_name;
 use tactile_core::TactileConfig;
+use tactile_core::regions::resolve_name;
 
 /// One row of a scores CSV.
 #[derive(Debug, Clone, PartialEq)]
@@ -32,7 +32,8 @@ pub struct ScoreRow {
 pub fn short_runs(name: &str, rows: &[ScoreRow], window: usize) -> Vec<String> {
     rows.iter()
         .filter_map(|r| {
-            let flags = crate::curve::flags(usize::try_from(r.epochs?).unwrap_or(usize::MAX), r.planned.unwrap_or(0), window);
+            let flags =
+                crate::curve::flags(usize::try_from(r.epochs?).unwrap_or(usize::MAX), r.planned.unwrap_or(0), window);
             (!flags.is_empty()).then(|| {
                 let what: Vec<String> = flags.iter().map(ToString::to_string).collect();
                 format!("{name}:{}: {} ({}) seed {}: {}", r.line, r.obs.config, r.object, r.obs.seed, what.join("; "))
@@ -64,7 +65,10 @@ fn split_csv_line(line: &str) -> Vec<String> {
 /// Parse a configuration cell.
 pub fn parse_config(cell: &str) -> Result<TactileConfig, String> {
     let mut idx = Vec::new();
-    for name in cell.split(|c: char| c == '+' || c == ';' || c == '|' || c == ',' || c.is_whitespace()).filter(|s| !s.is_empty()) {
+    for name in cell
+        .split(|c: char| c == '+' || c == ';' || c == '|' || c == ',' || c.is_whitespace())
+        .filter(|s| !s.is_empty())
+    {
         if name == "none" {
             continue;
         }
@@ -79,7 +83,9 @@ pub fn parse_config(cell: &str) -> Result<TactileConfig, String> {
 pub fn duplicates(name: &str, rows: &[ScoreRow]) -> Vec<String> {
     let mut out = Vec::new();
     for (i, a) in rows.iter().enumerate() {
-        if let Some(b) = rows[..i].iter().find(|b| b.obs.config == a.obs.config && b.object == a.object && b.obs.seed == a.obs.seed) {
+        if let Some(b) =
+            rows[..i].iter().find(|b| b.obs.config == a.obs.config && b.object == a.object && b.obs.seed == a.obs.seed)
+        {
             let what = if b.obs.score == a.obs.score { "repeats" } else { "conflicts with" };
             out.push(format!(
                 "{name}:{}: {} ({}) seed {} {what} line {} (score {} against {}): both rows are used; remove the one that is not the run's",
@@ -112,7 +118,10 @@ pub fn parse(name: &str, text: &str) -> Result<Vec<ScoreRow>, String> {
     let plannedi = find(&["planned_epochs", "planned"]);
     let count = |j: Option<usize>, cells: &[String], n: usize, what: &str| -> Result<Option<u64>, String> {
         match j {
-            Some(j) if !cells[j].is_empty() => cells[j].parse().map(Some).map_err(|_| format!("{name}:{n}: {what} `{}` is not a non-negative integer", cells[j])),
+            Some(j) if !cells[j].is_empty() => cells[j]
+                .parse()
+                .map(Some)
+                .map_err(|_| format!("{name}:{n}: {what} `{}` is not a non-negative integer", cells[j])),
             _ => Ok(None),
         }
     };
@@ -129,7 +138,9 @@ pub fn parse(name: &str, text: &str) -> Result<Vec<ScoreRow>, String> {
             return Err(format!("{name}:{n}: score `{}` is not a finite number", cells[si]));
         }
         let seed = match seedi {
-            Some(j) => cells[j].parse().map_err(|_| format!("{name}:{n}: seed `{}` is not a non-negative integer", cells[j]))?,
+            Some(j) => cells[j]
+                .parse()
+                .map_err(|_| format!("{name}:{n}: seed `{}` is not a non-negative integer", cells[j]))?,
             None => n as u64,
         };
         let object = oi.map_or_else(|| "-".to_string(), |j| cells[j].clone());
@@ -160,12 +171,18 @@ mod tests {
         let e = parse("s.csv", "config,score\nTHdis,abc\n").expect_err("an error");
         assert!(e.contains("s.csv:2: score `abc`"), "{e}");
         assert!(parse("s.csv", "regions\nTHdis\n").expect_err("an error").contains("no `score` column"));
-        assert!(parse("s.csv", "config,score\nTHdis,\n").expect_err("a missing score").contains("s.csv:2: score `` is not a number"), "a missing score is not a 0");
+        assert!(
+            parse("s.csv", "config,score\nTHdis,\n")
+                .expect_err("a missing score")
+                .contains("s.csv:2: score `` is not a number"),
+            "a missing score is not a 0"
+        );
     }
 
     #[test]
     fn a_byte_order_mark_is_skipped_and_duplicate_rows_are_named() {
-        let rows = parse("s.csv", "\u{feff}config,seed,score\nTHdis,0,1\nTHdis,0,1\nTHdis,0,2.5\nFFdis,0,3\n").expect("a BOM is not part of the header");
+        let rows = parse("s.csv", "\u{feff}config,seed,score\nTHdis,0,1\nTHdis,0,1\nTHdis,0,2.5\nFFdis,0,3\n")
+            .expect("a BOM is not part of the header");
         let w = duplicates("s.csv", &rows);
         assert_eq!(w.len(), 2, "{w:?}");
         assert!(w[0].starts_with("s.csv:3: THdis (-) seed 0 repeats line 2"), "{}", w[0]);
@@ -178,6 +195,10 @@ mod tests {
         let rows = parse("s.csv", t).expect("parses");
         assert_eq!((rows[1].epochs, rows[1].planned, rows[2].epochs), (Some(30), Some(200), None));
         assert_eq!(short_runs("s.csv", &rows, 50), vec!["s.csv:3: MFdis+THdis (tennis) seed 0: 30 epochs, fewer than the 50-epoch smoothing window; 30 of 200 planned epochs".to_string()]);
-        assert!(parse("s.csv", "config,score,epochs\nTHdis,1,many\n").expect_err("an error").contains("s.csv:2: epochs `many`"));
+        assert!(
+            parse("s.csv", "config,score,epochs\nTHdis,1,many\n")
+                .expect_err("an error")
+                .contains("s.csv:2: epochs `many`")
+        );
     }
 }

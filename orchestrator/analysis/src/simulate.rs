@@ -7,11 +7,11 @@
 //! tails, Student's t with 3 degrees of freedom scaled to unit variance; runs go missing at
 //! random with probability `missing` (a crashed or unfinished run).
 
-use crate::importance::{importance, ImportanceOptions, Observation};
-use tactile_core::design::{subsets as design_subsets, Balance, SubsetsParams};
+use crate::importance::{ImportanceOptions, Observation, importance};
+use tactile_core::TactileConfig;
+use tactile_core::design::{Balance, SubsetsParams, subsets as design_subsets};
 use tactile_core::regions::REGION_COUNT;
 use tactile_core::rng::SplitMix64;
-use tactile_core::TactileConfig;
 
 /// Mean configuration score of the simulations (consecutive successes; the study's Table I).
 pub const MEAN_SCORE: f64 = 25.0;
@@ -19,7 +19,10 @@ pub const MEAN_SCORE: f64 = 25.0;
 /// smallest one.
 pub const STUDY_SPREAD: f64 = 0.184;
 /// The shape of the study's Table II tennis column (its normalised values, catalog order).
-pub const STUDY_SHAPE: [f64; REGION_COUNT] = [0.612, 0.0, 0.693, 0.484, 0.610, 0.106, 0.351, 0.833, 0.882, 0.047, 0.471, 0.568, 0.643, 0.672, 0.197, 0.676, 0.813, 0.391, 1.0];
+pub const STUDY_SHAPE: [f64; REGION_COUNT] = [
+    0.612, 0.0, 0.693, 0.484, 0.610, 0.106, 0.351, 0.833, 0.882, 0.047, 0.471, 0.568, 0.643, 0.672, 0.197, 0.676,
+    0.813, 0.391, 1.0,
+];
 
 /// Evenly spaced effects (in a scrambled catalog order).
 pub fn even_shape() -> [f64; REGION_COUNT] {
@@ -34,7 +37,8 @@ pub fn even_shape() -> [f64; REGION_COUNT] {
 pub fn scaled(shape: [f64; REGION_COUNT], k: usize) -> [f64; REGION_COUNT] {
     let mean = shape.iter().sum::<f64>() / REGION_COUNT as f64;
     let min_d = shape.iter().map(|s| s - mean).fold(f64::INFINITY, f64::min);
-    let range = shape.iter().fold(f64::NEG_INFINITY, |a, b| a.max(*b)) - shape.iter().fold(f64::INFINITY, |a, b| a.min(*b));
+    let range =
+        shape.iter().fold(f64::NEG_INFINITY, |a, b| a.max(*b)) - shape.iter().fold(f64::INFINITY, |a, b| a.min(*b));
     let c = (k - 1) as f64 / (REGION_COUNT - 1) as f64;
     let u = STUDY_SPREAD * MEAN_SCORE / (range - STUDY_SPREAD * min_d);
     let s = u / (1.0 - c);
@@ -97,7 +101,13 @@ pub fn truth(c: TactileConfig, beta: &[f64; REGION_COUNT]) -> f64 {
 }
 
 /// The runs of `configs` with `seeds` seeds each.
-pub fn sweep(configs: &[TactileConfig], seeds: u64, beta: &[f64; REGION_COUNT], noise: Noise, rng: &mut SplitMix64) -> Vec<Observation> {
+pub fn sweep(
+    configs: &[TactileConfig],
+    seeds: u64,
+    beta: &[f64; REGION_COUNT],
+    noise: Noise,
+    rng: &mut SplitMix64,
+) -> Vec<Observation> {
     let mut out = Vec::with_capacity(configs.len() * seeds as usize);
     for c in configs {
         let base = truth(*c, beta) + noise.config_sd * noise.tails.draw(rng);
@@ -115,7 +125,8 @@ pub fn sweep(configs: &[TactileConfig], seeds: u64, beta: &[f64; REGION_COUNT], 
 /// The pair-balanced design of `count` configurations of `k` of the 19 regions (the plans'
 /// `subsets` design).
 pub fn subsets(k: usize, count: usize, seed: u64) -> Vec<TactileConfig> {
-    let p = SubsetsParams { k, count, seed, families: false, pool: (0..REGION_COUNT).collect(), balance: Balance::Pairs };
+    let p =
+        SubsetsParams { k, count, seed, families: false, pool: (0..REGION_COUNT).collect(), balance: Balance::Pairs };
     design_subsets(&p, TactileConfig::NONE, "subsets").unwrap_or_default()
 }
 
@@ -177,12 +188,29 @@ impl Coverage {
 
 /// The coverage of the additive model's effect intervals over `sweeps` simulated sweeps of
 /// `configs` (one seed per configuration), planted effects `beta`.
-pub fn effect_coverage(configs: &[TactileConfig], seeds: u64, beta: &[f64; REGION_COUNT], noise: Noise, sweeps: usize, bootstrap: usize, seed: u64) -> Coverage {
+pub fn effect_coverage(
+    configs: &[TactileConfig],
+    seeds: u64,
+    beta: &[f64; REGION_COUNT],
+    noise: Noise,
+    sweeps: usize,
+    bootstrap: usize,
+    seed: u64,
+) -> Coverage {
     let mut rng = SplitMix64::new(seed);
     let mut out = Coverage::default();
     for s in 0..sweeps {
         let obs = sweep(configs, seeds, beta, noise, &mut rng);
-        let Ok(imp) = importance(&obs, &ImportanceOptions { bootstrap, seed: seed.wrapping_mul(7919).wrapping_add(s as u64), ..ImportanceOptions::default() }) else { continue };
+        let Ok(imp) = importance(
+            &obs,
+            &ImportanceOptions {
+                bootstrap,
+                seed: seed.wrapping_mul(7919).wrapping_add(s as u64),
+                ..ImportanceOptions::default()
+            },
+        ) else {
+            continue;
+        };
         let truth = centred_truth(&obs, beta);
         for (r, e) in imp.additive.regions.iter().enumerate() {
             if let (Some((lo, hi)), true) = (e.ci, truth[r].is_finite()) {
@@ -197,13 +225,29 @@ pub fn effect_coverage(configs: &[TactileConfig], seeds: u64, beta: &[f64; REGIO
 /// Of `sweeps` simulated sweeps of `configs` without any region effect, how many declare some
 /// pair of regions different (the family-wise error rate, counted: `covered` = sweeps that
 /// declared none).
-pub fn family_wise_error(configs: &[TactileConfig], seeds: u64, noise: Noise, sweeps: usize, bootstrap: usize, seed: u64) -> Coverage {
+pub fn family_wise_error(
+    configs: &[TactileConfig],
+    seeds: u64,
+    noise: Noise,
+    sweeps: usize,
+    bootstrap: usize,
+    seed: u64,
+) -> Coverage {
     let mut rng = SplitMix64::new(seed);
     let zero = [0.0; REGION_COUNT];
     let mut out = Coverage::default();
     for s in 0..sweeps {
         let obs = sweep(configs, seeds, &zero, noise, &mut rng);
-        let Ok(imp) = importance(&obs, &ImportanceOptions { bootstrap, seed: seed.wrapping_mul(104_729).wrapping_add(s as u64), ..ImportanceOptions::default() }) else { continue };
+        let Ok(imp) = importance(
+            &obs,
+            &ImportanceOptions {
+                bootstrap,
+                seed: seed.wrapping_mul(104_729).wrapping_add(s as u64),
+                ..ImportanceOptions::default()
+            },
+        ) else {
+            continue;
+        };
         let Some(f) = imp.additive.family else { continue };
         out.total += 1;
         out.covered += usize::from(!f.any_different);

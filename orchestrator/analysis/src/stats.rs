@@ -50,7 +50,10 @@ pub fn sym_eigen(a: &[f64], n: usize) -> (Vec<f64>, Vec<f64>) {
     }
     let scale: f64 = m.iter().map(|x| x * x).sum::<f64>().sqrt().max(f64::MIN_POSITIVE);
     for _sweep in 0..100 {
-        let off: f64 = (0..n).flat_map(|i| (0..n).filter(move |j| *j != i).map(move |j| (i, j))).map(|(i, j)| m[i * n + j] * m[i * n + j]).sum();
+        let off: f64 = (0..n)
+            .flat_map(|i| (0..n).filter(move |j| *j != i).map(move |j| (i, j)))
+            .map(|(i, j)| m[i * n + j] * m[i * n + j])
+            .sum();
         if off.sqrt() <= 1e-15 * scale {
             break;
         }
@@ -147,7 +150,8 @@ impl PseudoInverse {
 pub fn normal_cdf(x: f64) -> f64 {
     let z = x.abs() / std::f64::consts::SQRT_2;
     let t = 1.0 / (1.0 + 0.327_591_1 * z);
-    let poly = t * (0.254_829_592 + t * (-0.284_496_736 + t * (1.421_413_741 + t * (-1.453_152_027 + t * 1.061_405_429))));
+    let poly =
+        t * (0.254_829_592 + t * (-0.284_496_736 + t * (1.421_413_741 + t * (-1.453_152_027 + t * 1.061_405_429))));
     let erf = 1.0 - poly * (-z * z).exp();
     if x >= 0.0 { 0.5 * (1.0 + erf) } else { 0.5 * (1.0 - erf) }
 }
@@ -182,8 +186,8 @@ pub fn sd(values: &[f64]) -> f64 {
 /// The two-sided 95 % quantile of Student's t with `df` degrees of freedom (0.975 quantile).
 pub fn t975(df: usize) -> f64 {
     const T: [f64; 30] = [
-        12.706, 4.303, 3.182, 2.776, 2.571, 2.447, 2.365, 2.306, 2.262, 2.228, 2.201, 2.179, 2.160, 2.145, 2.131, 2.120,
-        2.110, 2.101, 2.093, 2.086, 2.080, 2.074, 2.069, 2.064, 2.060, 2.056, 2.052, 2.048, 2.045, 2.042,
+        12.706, 4.303, 3.182, 2.776, 2.571, 2.447, 2.365, 2.306, 2.262, 2.228, 2.201, 2.179, 2.160, 2.145, 2.131,
+        2.120, 2.110, 2.101, 2.093, 2.086, 2.080, 2.074, 2.069, 2.064, 2.060, 2.056, 2.052, 2.048, 2.045, 2.042,
     ];
     match df {
         0 => f64::NAN,
@@ -228,7 +232,10 @@ mod tests {
         let a = [2.0, 1.0, 1.0, 1.0, 2.0, -1.0, 1.0, -1.0, 2.0];
         let (mut values, _) = sym_eigen(&a, 3);
         values.sort_by(f64::total_cmp);
-        assert!(values[0].abs() < 1e-12 && (values[1] - 3.0).abs() < 1e-12 && (values[2] - 3.0).abs() < 1e-12, "{values:?}");
+        assert!(
+            values[0].abs() < 1e-12 && (values[1] - 3.0).abs() < 1e-12 && (values[2] - 3.0).abs() < 1e-12,
+            "{values:?}"
+        );
         let p = PseudoInverse::of(&a, 3);
         assert_eq!(p.rank, 2);
         // The null space is spanned by (1, -1, -1) / sqrt 3.
@@ -239,7 +246,9 @@ mod tests {
             }
         }
         // A A^+ A = A.
-        let mul = |x: &[f64], y: &[f64]| -> Vec<f64> { (0..9).map(|k| (0..3).map(|m| x[(k / 3) * 3 + m] * y[m * 3 + k % 3]).sum()).collect() };
+        let mul = |x: &[f64], y: &[f64]| -> Vec<f64> {
+            (0..9).map(|k| (0..3).map(|m| x[(k / 3) * 3 + m] * y[m * 3 + k % 3]).sum()).collect()
+        };
         let back = mul(&mul(&a, &p.inverse), &a);
         assert!(back.iter().zip(&a).all(|(x, y)| (x - y).abs() < 1e-12), "{back:?}");
         assert!((normal_cdf(1.959_964) - 0.975).abs() < 1e-6 && (normal_cdf(0.0) - 0.5).abs() < 1e-9);

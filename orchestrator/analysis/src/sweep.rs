@@ -5,9 +5,9 @@
 
 use crate::curve;
 use std::path::{Path, PathBuf};
-use tactile_core::design::{self, DesignConfig};
 use tactile_core::TactileConfig;
-use tactile_store::{files, RunPaths, RunStatus, Store, StorePaths};
+use tactile_core::design::{self, DesignConfig};
+use tactile_store::{RunPaths, RunStatus, Store, StorePaths, files};
 
 /// The `status` of a run the index has as done whose `result.json` is damaged or missing.
 pub const DAMAGED: &str = "damaged";
@@ -173,7 +173,13 @@ fn run_regimes(paths: &StorePaths, rows: &[tactile_store::RunRow]) -> (Vec<Optio
 /// The `[[regime]]` labels of a plan's text, in order.
 pub fn regime_labels(text: &str) -> Vec<String> {
     let Ok(table) = toml::from_str::<toml::Table>(text) else { return Vec::new() };
-    table.get("regime").and_then(|r| r.as_array()).into_iter().flatten().filter_map(|r| r.get("label")?.as_str().map(str::to_string)).collect()
+    table
+        .get("regime")
+        .and_then(|r| r.as_array())
+        .into_iter()
+        .flatten()
+        .filter_map(|r| r.get("label")?.as_str().map(str::to_string))
+        .collect()
 }
 
 /// `task.touch` of the first run whose `spec.json` reads (every run of a sweep shares it).
@@ -220,7 +226,8 @@ pub fn load(path: &Path) -> Result<Vec<Experiment>, String> {
         for mut e in load_store(&dir)? {
             // Two stores of one sweep name (a copy beside the original) never share a name, and
             // so never a figure file or a place on the page.
-            let taken = |name: &str, out: &[Experiment]| out.iter().any(|x| x.name == name || slug(&x.name) == slug(name));
+            let taken =
+                |name: &str, out: &[Experiment]| out.iter().any(|x| x.name == name || slug(&x.name) == slug(name));
             if taken(&e.name, &out) {
                 let base = format!("{} ({folder})", e.name);
                 let mut name = base.clone();
@@ -240,7 +247,10 @@ pub fn load(path: &Path) -> Result<Vec<Experiment>, String> {
 /// Load one store's experiments.
 pub fn load_store(dir: &Path) -> Result<Vec<Experiment>, String> {
     let index = Store::open_read_only(dir).map_err(|e| e.to_string())?;
-    let sweep = index.meta("sweep").map_err(|e| e.to_string())?.unwrap_or_else(|| dir.file_name().map_or_else(String::new, |n| n.to_string_lossy().into_owned()));
+    let sweep = index
+        .meta("sweep")
+        .map_err(|e| e.to_string())?
+        .unwrap_or_else(|| dir.file_name().map_or_else(String::new, |n| n.to_string_lossy().into_owned()));
     let rows = index.runs_in_plan().map_err(|e| e.to_string())?;
     let paths = StorePaths::new(dir);
     let mut objects: Vec<String> = rows.iter().map(|r| r.object.clone()).collect();
@@ -255,9 +265,12 @@ pub fn load_store(dir: &Path) -> Result<Vec<Experiment>, String> {
         for r in rows.iter().zip(&run_regime).filter(|(r, g)| &r.object == object && *g == regime).map(|(r, _)| r) {
             let config = TactileConfig::parse_id(&r.config_id)
                 .or_else(|| TactileConfig::from_names(r.regions.iter().map(String::as_str)).ok())
-                .ok_or_else(|| format!("{}: run {} has an unknown configuration `{}`", dir.display(), r.run_id, r.config_id))?;
+                .ok_or_else(|| {
+                    format!("{}: run {} has an unknown configuration `{}`", dir.display(), r.run_id, r.config_id)
+                })?;
             let rp = paths.run(&r.run_id);
-            let (damage, result_score_kind) = if r.status == RunStatus::Done { result_damage(&rp) } else { (None, None) };
+            let (damage, result_score_kind) =
+                if r.status == RunStatus::Done { result_damage(&rp) } else { (None, None) };
             let done = r.status == RunStatus::Done && damage.is_none();
             let (curve, problem) = if let Some(d) = damage {
                 (None, Some(d))
@@ -287,7 +300,11 @@ pub fn load_store(dir: &Path) -> Result<Vec<Experiment>, String> {
                 problem,
                 result_score_kind,
                 role: roles.as_ref().map_or_else(|| role_by_label(config, &r.label), |x| x.role(config)),
-                torn_metrics_line: if done { std::fs::read_to_string(rp.metrics()).ok().and_then(|t| files::torn_last_line(&t)) } else { None },
+                torn_metrics_line: if done {
+                    std::fs::read_to_string(rp.metrics()).ok().and_then(|t| files::torn_last_line(&t))
+                } else {
+                    None
+                },
             });
         }
         if runs.is_empty() {
@@ -297,7 +314,14 @@ pub fn load_store(dir: &Path) -> Result<Vec<Experiment>, String> {
         if let Some(g) = regime {
             name = format!("{name}/{g}");
         }
-        out.push(Experiment { name, sweep: sweep.clone(), object: object.clone(), runs, touch: touch.clone(), regime: regime.clone() });
+        out.push(Experiment {
+            name,
+            sweep: sweep.clone(),
+            object: object.clone(),
+            runs,
+            touch: touch.clone(),
+            regime: regime.clone(),
+        });
     }
     Ok(out)
 }
@@ -309,7 +333,12 @@ fn result_damage(run: &RunPaths) -> (Option<String>, Option<String>) {
     if let Err(d) = files::read_spec(run)
         && !d.other_version
     {
-        return (Some(format!("{d}: the run is left out as damaged; `tactile run` on the sweep's plan sets the spec aside and runs the plan's run again")), None);
+        return (
+            Some(format!(
+                "{d}: the run is left out as damaged; `tactile run` on the sweep's plan sets the spec aside and runs the plan's run again"
+            )),
+            None,
+        );
     }
     let what = match files::read_result(run) {
         Ok(Some(r)) => return (None, Some(r.score_kind.unwrap_or_else(|| "mean".into()))),
@@ -317,12 +346,22 @@ fn result_damage(run: &RunPaths) -> (Option<String>, Option<String>) {
         Ok(None) => format!("{} is missing although the index has the run as done", run.result().display()),
         Err(d) => d.to_string(),
     };
-    (Some(format!("{what}: the run is left out as unfinished; `tactile run` on the sweep's plan resumes it from its checkpoint")), None)
+    (
+        Some(format!(
+            "{what}: the run is left out as unfinished; `tactile run` on the sweep's plan resumes it from its checkpoint"
+        )),
+        None,
+    )
 }
 
 /// The problems of runs left out because their `result.json` is damaged or missing.
 pub fn damaged_results(experiments: &[Experiment]) -> Vec<&str> {
-    experiments.iter().flat_map(|e| &e.runs).filter(|r| r.status == DAMAGED).filter_map(|r| r.problem.as_deref()).collect()
+    experiments
+        .iter()
+        .flat_map(|e| &e.runs)
+        .filter(|r| r.status == DAMAGED)
+        .filter_map(|r| r.problem.as_deref())
+        .collect()
 }
 
 #[cfg(test)]
@@ -338,11 +377,23 @@ mod tests {
         assert_eq!(roles.role(roles.importance[5]), Role::Importance);
         assert_eq!(roles.role(b2), if roles.importance.contains(&b2) { Role::Importance } else { Role::Baseline });
         let both = Roles { importance: vec![b2], baseline: vec![b2], latitude: vec![], adaptive: false };
-        assert_eq!(both.role(b2), Role::Importance, "B2 that a subsets design also generates is one of its configurations");
+        assert_eq!(
+            both.role(b2),
+            Role::Importance,
+            "B2 that a subsets design also generates is one of its configurations"
+        );
         let adaptive = Roles { importance: vec![], baseline: vec![b2], latitude: vec![], adaptive: true };
-        assert_eq!(adaptive.role(TactileConfig::from_names(["THpalm"]).unwrap()), Role::Importance, "a later adaptive round");
+        assert_eq!(
+            adaptive.role(TactileConfig::from_names(["THpalm"]).unwrap()),
+            Role::Importance,
+            "a later adaptive round"
+        );
         assert_eq!(roles.role(TactileConfig::NONE), Role::Baseline);
-        let palm = design::latitude_groups(tactile_core::regions::index_of(design::LATITUDE_THUMB_MIDDLE)).into_iter().find(|(l, _)| l.as_str() == "palm").unwrap().1;
+        let palm = design::latitude_groups(tactile_core::regions::index_of(design::LATITUDE_THUMB_MIDDLE))
+            .into_iter()
+            .find(|(l, _)| l.as_str() == "palm")
+            .unwrap()
+            .1;
         assert_eq!(roles.role(palm), if roles.importance.contains(&palm) { Role::Importance } else { Role::Latitude });
         assert_eq!(roles.role(TactileConfig::from_names(["THpalm", "FFmid"]).unwrap()), Role::Listed);
         assert_eq!(role_by_label(b2, "B2"), Role::Baseline, "without a plan, by label");

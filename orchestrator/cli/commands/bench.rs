@@ -16,12 +16,11 @@ use std::process::{Command, ExitCode, Stdio};
 use std::time::{Duration, Instant, SystemTime};
 use tactile_core::Plan;
 use tactile_runner::worker::WorkerCommand;
-use tactile_runner::{sys, Backend, LocalBackend, LocalOptions, Observer, StopSignal, SweepEvent};
+use tactile_runner::{Backend, LocalBackend, LocalOptions, Observer, StopSignal, SweepEvent, sys};
 use tactile_store::Store;
 
 /// Version of the `--json` layout.
 const SCHEMA_VERSION: u32 = 1;
-
 
 /// Everything one invocation measured.
 #[derive(Debug, Serialize)]
@@ -245,22 +244,50 @@ pub fn bench(args: &BenchArgs) -> Result<ExitCode> {
     let wants = |w: What| args.what == w || args.what == What::All;
     // Every benchmark runs the worker: the env and training ones directly, the sweep's real runs.
     env.ensure()?;
-    let env_figures = if wants(What::Env) { Some(run_script::<EnvFigures>(&env, "bench_env.py", args.quick)?) } else { None };
-    let train = if wants(What::Train) { Some(run_script::<TrainFigures>(&env, "bench_train.py", args.quick)?) } else { None };
+    let env_figures =
+        if wants(What::Env) { Some(run_script::<EnvFigures>(&env, "bench_env.py", args.quick)?) } else { None };
+    let train =
+        if wants(What::Train) { Some(run_script::<TrainFigures>(&env, "bench_train.py", args.quick)?) } else { None };
     let sweep = if wants(What::Sweep) { Some(sweep_figures(&env, cores, args.quick)?) } else { None };
     // Not part of `all`: on a machine without a GPU it runs on Warp's CPU device, which measures
     // only that the backend works.
-    let warp = if args.what == What::Warp { Some(run_script::<WarpFigures>(&env, "bench_warp.py", args.quick)?) } else { None };
+    let warp = if args.what == What::Warp {
+        Some(run_script::<WarpFigures>(&env, "bench_warp.py", args.quick)?)
+    } else {
+        None
+    };
     if let Some(w) = warp.as_ref().filter(|w| !args.quick && w.device.starts_with("cuda")) {
         keep_gpu_figure(&env, w, &utc_date(started))?;
     }
 
-    let mut versions: BTreeMap<String, String> =
-        env.info()?["versions"].as_object().into_iter().flatten().map(|(k, v)| (k.clone(), v.as_str().unwrap_or("?").to_string())).collect();
+    let mut versions: BTreeMap<String, String> = env.info()?["versions"]
+        .as_object()
+        .into_iter()
+        .flatten()
+        .map(|(k, v)| (k.clone(), v.as_str().unwrap_or("?").to_string()))
+        .collect();
     versions.insert("tactile (orchestrator)".into(), env!("CARGO_PKG_VERSION").into());
-    let machine = Machine { cpu: cpu_model(), cores, os: os_name(), load_start, load_end: load_average(), busy: load_start[0] >= 0.5, versions };
+    let machine = Machine {
+        cpu: cpu_model(),
+        cores,
+        os: os_name(),
+        load_start,
+        load_end: load_average(),
+        busy: load_start[0] >= 0.5,
+        versions,
+    };
     let warnings = warnings(&machine, env_figures.as_ref(), args.quick);
-    let bench = Bench { schema_version: SCHEMA_VERSION, date: utc_date(started), quick: args.quick, machine, env: env_figures, train, sweep, warp, warnings };
+    let bench = Bench {
+        schema_version: SCHEMA_VERSION,
+        date: utc_date(started),
+        quick: args.quick,
+        machine,
+        env: env_figures,
+        train,
+        sweep,
+        warp,
+        warnings,
+    };
     if args.json {
         println!("{}", serde_json::to_string_pretty(&bench)?);
     } else {
@@ -282,13 +309,16 @@ fn run_script<T: serde::de::DeserializeOwned>(env: &PyEnv, name: &str, quick: bo
     if quick {
         cmd.arg("--quick");
     }
-    let out = cmd.output().with_context(|| format!("could not start {} {}", env.python().display(), script.display()))?;
+    let out =
+        cmd.output().with_context(|| format!("could not start {} {}", env.python().display(), script.display()))?;
     let stdout = String::from_utf8_lossy(&out.stdout);
     if !out.status.success() {
         anyhow::bail!("{} failed ({}); its messages are above", script.display(), out.status);
     }
     let last = stdout.lines().rev().find(|l| !l.trim().is_empty()).unwrap_or("");
-    serde_json::from_str(last).with_context(|| format!("{} printed something other than its figures as JSON:\n{}", script.display(), stdout.trim()))
+    serde_json::from_str(last).with_context(|| {
+        format!("{} printed something other than its figures as JSON:\n{}", script.display(), stdout.trim())
+    })
 }
 
 /// The orchestrator's cost: many short fake runs (CPU per run, hand-offs), fake runs of the
@@ -308,16 +338,20 @@ fn sweep_figures(env: &PyEnv, cores: usize, quick: bool) -> Result<SweepFigures>
     let quickstart_run_minutes = quickstart.budget.total_steps() as f64 / quickstart.train_steps_per_core_s() / 60.0;
     let window_s = if quick { 1.0 } else { 5.0 };
     eprintln!("tactile bench: sweep: {short_runs} fake runs of 1 epoch on {cores} workers");
-    let short = Sweep { runs: short_runs, epochs: 1, budget: "num_envs = 1\ncheckpoint_every = 1", jobs: cores }.run(&work.0.join("short"), fake(0.0))?;
+    let short = Sweep { runs: short_runs, epochs: 1, budget: "num_envs = 1\ncheckpoint_every = 1", jobs: cores }
+        .run(&work.0.join("short"), fake(0.0))?;
     eprintln!("tactile bench: sweep: {cores} fake runs of {long_run_epochs} epochs");
     // The index takes a run's progress every PROGRESS_EVERY and at checkpoints: a checkpoint
     // every that many of the quickstart's epochs gives the fake runs as many index writes.
     let epoch_s = quickstart_run_minutes * 60.0 / long_run_epochs.max(1) as f64;
-    let writes_every = ((tactile_runner::PROGRESS_EVERY.as_secs_f64() / epoch_s).floor() as u64).clamp(1, long_run_epochs.max(1));
+    let writes_every =
+        ((tactile_runner::PROGRESS_EVERY.as_secs_f64() / epoch_s).floor() as u64).clamp(1, long_run_epochs.max(1));
     let long_budget = format!("num_envs = 1\ncheckpoint_every = {writes_every}");
-    let long = Sweep { runs: cores, epochs: long_run_epochs, budget: &long_budget, jobs: cores }.run(&work.0.join("long"), fake(LONG_EPOCH_S))?;
+    let long = Sweep { runs: cores, epochs: long_run_epochs, budget: &long_budget, jobs: cores }
+        .run(&work.0.join("long"), fake(LONG_EPOCH_S))?;
     eprintln!("tactile bench: sweep: {cores} fake runs that say nothing for {:.0} s", window_s + WAIT_SETTLE_S + 2.0);
-    let cpu_per_s_waiting = waiting_cpu(&work.0.join("waiting"), fake(window_s + WAIT_SETTLE_S + 2.0), cores, window_s)?;
+    let cpu_per_s_waiting =
+        waiting_cpu(&work.0.join("waiting"), fake(window_s + WAIT_SETTLE_S + 2.0), cores, window_s)?;
     let scaling = if quick { None } else { Some(scaling(env, cores, &work.0)?) };
 
     let h = &short.handoffs;
@@ -328,7 +362,14 @@ fn sweep_figures(env: &PyEnv, cores: usize, quick: bool) -> Result<SweepFigures>
         cpu_per_run_ms: round(short.cpu_s / short_runs as f64 * 1e3, 3),
         handoff_ms: Handoffs {
             count: h.len(),
-            mean: round(if h.is_empty() { 0.0 } else { h.iter().map(Duration::as_secs_f64).sum::<f64>() / h.len() as f64 * 1e3 }, 3),
+            mean: round(
+                if h.is_empty() {
+                    0.0
+                } else {
+                    h.iter().map(Duration::as_secs_f64).sum::<f64>() / h.len() as f64 * 1e3
+                },
+                3,
+            ),
             max: round(h.iter().map(Duration::as_secs_f64).fold(0.0, f64::max) * 1e3, 3),
         },
         long_run_epochs,
@@ -371,7 +412,13 @@ fn scaling(env: &PyEnv, cores: usize, work: &Path) -> Result<Scaling> {
     let one = Sweep { runs, epochs: 8, budget, jobs: 1 }.run(&work.join("real-1"), env.worker_command())?;
     let all = Sweep { runs, epochs: 8, budget, jobs: cores }.run(&work.join("real-all"), env.worker_command())?;
     let speedup = one.wall_s / all.wall_s.max(1e-9);
-    Ok(Scaling { runs, wall_s_one_worker: round(one.wall_s, 2), wall_s_all_workers: round(all.wall_s, 2), speedup: round(speedup, 3), speedup_per_core: round(speedup / cores as f64, 3) })
+    Ok(Scaling {
+        runs,
+        wall_s_one_worker: round(one.wall_s, 2),
+        wall_s_all_workers: round(all.wall_s, 2),
+        speedup: round(speedup, 3),
+        speedup_per_core: round(speedup / cores as f64, 3),
+    })
 }
 
 /// A sweep of `runs` seeds of one configuration, run in this process on the local backend.
@@ -401,12 +448,20 @@ impl Sweep<'_> {
             self.epochs,
             self.budget
         );
-        let plan = Plan::parse(&dir.join("bench.toml"), &text).map_err(|e| anyhow::anyhow!("the benchmark's plan: {e}"))?;
+        let plan =
+            Plan::parse(&dir.join("bench.toml"), &text).map_err(|e| anyhow::anyhow!("the benchmark's plan: {e}"))?;
         let specs = plan.expand();
         let mut store = Store::open(&plan.store_dir())?;
         store.apply_plan(&plan, &specs)?;
         let queue: Vec<String> = specs.iter().map(|s| s.run_id.clone()).collect();
-        let options = LocalOptions { jobs: self.jobs, max_attempts: 1, silence_timeout: Duration::from_secs(600), stop_grace: Duration::from_secs(10), command, gpus: Default::default() };
+        let options = LocalOptions {
+            jobs: self.jobs,
+            max_attempts: 1,
+            silence_timeout: Duration::from_secs(600),
+            stop_grace: Duration::from_secs(10),
+            command,
+            gpus: Default::default(),
+        };
         let mut observer = Failures::default();
         let (cpu0, t0) = (sys::self_cpu_seconds(), Instant::now());
         let outcome = LocalBackend::new(options).run(&mut store, queue, &mut observer, &StopSignal::default())?;
@@ -415,7 +470,12 @@ impl Sweep<'_> {
             anyhow::bail!("a benchmark run failed: {why} (store {})", plan.store_dir().display());
         }
         if outcome.finished != self.runs {
-            anyhow::bail!("{} of {} benchmark runs finished (store {})", outcome.finished, self.runs, plan.store_dir().display());
+            anyhow::bail!(
+                "{} of {} benchmark runs finished (store {})",
+                outcome.finished,
+                self.runs,
+                plan.store_dir().display()
+            );
         }
         Ok(Measured { cpu_s, wall_s, handoffs: outcome.handoffs })
     }
@@ -478,12 +538,28 @@ fn text(b: &Bench) -> String {
     let mut head = String::new();
     let m = &b.machine;
     let load = |l: &[f64; 3]| format!("{:.2} {:.2} {:.2}", l[0], l[1], l[2]);
-    let _ = writeln!(head, "machine: {}, {} cores, {}; load average {} at the start, {} at the end ({})", m.cpu, m.cores, m.os, load(&m.load_start), load(&m.load_end), b.date);
-    let _ = writeln!(head, "versions: {}", m.versions.iter().map(|(k, v)| format!("{k} {v}")).collect::<Vec<_>>().join(", "));
+    let _ = writeln!(
+        head,
+        "machine: {}, {} cores, {}; load average {} at the start, {} at the end ({})",
+        m.cpu,
+        m.cores,
+        m.os,
+        load(&m.load_start),
+        load(&m.load_end),
+        b.date
+    );
+    let _ = writeln!(
+        head,
+        "versions: {}",
+        m.versions.iter().map(|(k, v)| format!("{k} {v}")).collect::<Vec<_>>().join(", ")
+    );
     let mut sections = vec![head];
     if let Some(e) = &b.env {
         let v = &e.steps_per_s_per_core;
-        let mut t = format!("env: {} envs x {} steps, {} repeats; env steps per second per core, median [min, max]\n", e.num_envs, e.steps, e.repeats);
+        let mut t = format!(
+            "env: {} envs x {} steps, {} repeats; env steps per second per core, median [min, max]\n",
+            e.num_envs, e.steps, e.repeats
+        );
         for (label, value) in [
             ("raw (the same physics alone)", sp(&v.raw, 0)),
             ("ours (19 regions, default task)", sp(&v.ours, 0)),
@@ -491,14 +567,23 @@ fn text(b: &Bench) -> String {
             ("Gymnasium-Robotics egg", sp(&v.gym, 0)),
             ("its raw physics", sp(&v.gym_raw, 0)),
             ("egg / its raw", sp(&e.gym_ratio_to_raw, 3)),
-            ("memory", e.memory.bytes_per_env.map_or_else(|| "not measured".into(), |bytes| format!("{:.1} MB resident per added env at {} envs", bytes / 1e6, e.memory.at_envs))),
+            (
+                "memory",
+                e.memory.bytes_per_env.map_or_else(
+                    || "not measured".into(),
+                    |bytes| format!("{:.1} MB resident per added env at {} envs", bytes / 1e6, e.memory.at_envs),
+                ),
+            ),
         ] {
             let _ = writeln!(t, "  {label:<34}{value}");
         }
         sections.push(t);
     }
     if let Some(tr) = &b.train {
-        let mut t = format!("train: {} envs x {} steps per epoch, {} torch thread(s); env steps per second\n", tr.num_envs, tr.horizon, tr.torch_threads);
+        let mut t = format!(
+            "train: {} envs x {} steps per epoch, {} torch thread(s); env steps per second\n",
+            tr.num_envs, tr.horizon, tr.torch_threads
+        );
         for (name, r) in [("CPU default", &tr.cpu_default), ("study", &tr.study)] {
             let label = format!("{name} (dense {}, LSTM {})", r.dense_units, r.lstm_units);
             let _ = writeln!(
@@ -516,14 +601,28 @@ fn text(b: &Bench) -> String {
         let mut t = format!("sweep: the orchestrator on {} workers\n", w.jobs);
         let scaling = w.scaling.as_ref().map_or_else(
             || "not measured with --quick".to_string(),
-            |c| format!("{} real tiny runs: {:.1} s on 1 worker, {:.1} s on {}: {:.2}x = {:.2} x cores", c.runs, c.wall_s_one_worker, c.wall_s_all_workers, w.jobs, c.speedup, c.speedup_per_core),
+            |c| {
+                format!(
+                    "{} real tiny runs: {:.1} s on 1 worker, {:.1} s on {}: {:.2}x = {:.2} x cores",
+                    c.runs, c.wall_s_one_worker, c.wall_s_all_workers, w.jobs, c.speedup, c.speedup_per_core
+                )
+            },
         );
         for (label, value) in [
             ("CPU per run".to_string(), format!("{:.2} ms ({} fake runs of 1 epoch)", w.cpu_per_run_ms, w.short_runs)),
-            ("hand-off".to_string(), format!("mean {:.2} ms, max {:.2} ms ({} hand-offs)", w.handoff_ms.mean, w.handoff_ms.max, w.handoff_ms.count)),
+            (
+                "hand-off".to_string(),
+                format!(
+                    "mean {:.2} ms, max {:.2} ms ({} hand-offs)",
+                    w.handoff_ms.mean, w.handoff_ms.max, w.handoff_ms.count
+                ),
+            ),
             (format!("CPU per run of {} epochs", w.long_run_epochs), format!("{:.2} ms", w.cpu_per_long_run_ms)),
             ("CPU while waiting".to_string(), format!("{:.4} ms per second", w.cpu_ms_per_s_waiting)),
-            (format!("quickstart run ({:.0} min)", w.quickstart_run_minutes), format!("{:.3} s of CPU (estimate; goal under 0.1 s)", w.quickstart_cpu_per_run_s)),
+            (
+                format!("quickstart run ({:.0} min)", w.quickstart_run_minutes),
+                format!("{:.3} s of CPU (estimate; goal under 0.1 s)", w.quickstart_cpu_per_run_s),
+            ),
             ("scaling".to_string(), scaling),
         ] {
             let _ = writeln!(t, "  {label:<34}{value}");
@@ -572,7 +671,8 @@ fn keep_gpu_figure(env: &PyEnv, w: &WarpFigures, date: &str) -> Result<()> {
     if let Some(dir) = path.parent() {
         std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
     }
-    std::fs::write(&path, serde_json::to_string_pretty(&fig)?).with_context(|| format!("writing {}", path.display()))?;
+    std::fs::write(&path, serde_json::to_string_pretty(&fig)?)
+        .with_context(|| format!("writing {}", path.display()))?;
     eprintln!("tactile bench: kept the GPU training figure in {} for `tactile plan check`", path.display());
     Ok(())
 }

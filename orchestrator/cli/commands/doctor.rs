@@ -79,7 +79,9 @@ fn print_gpu(gpu: &serde_json::Value) -> bool {
         let names: Vec<&str> = t["devices"].as_array().into_iter().flatten().filter_map(|d| d.as_str()).collect();
         let build = t["cuda_build"].as_str().unwrap_or("none");
         if names.is_empty() {
-            println!("torch CUDA       no GPU visible (torch built for CUDA {build}); task.device = \"cuda\" will not run here");
+            println!(
+                "torch CUDA       no GPU visible (torch built for CUDA {build}); task.device = \"cuda\" will not run here"
+            );
         } else {
             println!("torch CUDA       {} (CUDA {build})", names.join(", "));
         }

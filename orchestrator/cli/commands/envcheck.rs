@@ -5,11 +5,30 @@ use anyhow::{Context, Result};
 use std::path::Path;
 use std::process::{Command, ExitCode};
 
-pub fn check(object: &str, regions: &str, backend: &str, device: &str, json: bool, render: Option<&Path>) -> Result<ExitCode> {
+pub fn check(
+    object: &str,
+    regions: &str,
+    backend: &str,
+    device: &str,
+    json: bool,
+    render: Option<&Path>,
+) -> Result<ExitCode> {
     let env = PyEnv::locate();
     env.ensure()?;
     let mut cmd = Command::new(env.python());
-    cmd.args(["-m", "tactile", "env-check", "--object", object, "--regions", regions, "--backend", backend, "--device", device]);
+    cmd.args([
+        "-m",
+        "tactile",
+        "env-check",
+        "--object",
+        object,
+        "--regions",
+        regions,
+        "--backend",
+        backend,
+        "--device",
+        device,
+    ]);
     if json {
         cmd.arg("--json");
     }

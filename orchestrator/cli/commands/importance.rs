@@ -1,11 +1,13 @@
 //! `tactile importance`: region importance from a CSV of scores that come from elsewhere (one row
 //! per run: configuration as region names, object, seed, score), one analysis per object.
 
-use crate::failure::{bad_input, EXIT_FAILED};
+use crate::failure::{EXIT_FAILED, bad_input};
 use anyhow::Result;
 use std::path::PathBuf;
 use std::process::ExitCode;
-use tactile_analysis::importance::{config_scores, importance as estimate, ConfigScore, Importance, ImportanceOptions, Observation};
+use tactile_analysis::importance::{
+    ConfigScore, Importance, ImportanceOptions, Observation, config_scores, importance as estimate,
+};
 use tactile_analysis::{claims, scores_csv};
 use tactile_core::regions;
 
@@ -72,7 +74,8 @@ pub fn importance(args: &ImportanceArgs) -> Result<ExitCode> {
     let mut nothing = Vec::new();
     let mut per_object = Vec::new();
     for object in &objects {
-        let obs: Vec<Observation> = rows.iter().filter(|r| &r.object == object && !r.obs.config.is_empty()).map(|r| r.obs.clone()).collect();
+        let obs: Vec<Observation> =
+            rows.iter().filter(|r| &r.object == object && !r.obs.config.is_empty()).map(|r| r.obs.clone()).collect();
         per_object.push((object.clone(), obs.clone()));
         let imp = estimate(&obs, &opts).map_err(|e| bad_input(format!("{} ({object}): {e}", args.path.display())))?;
         let best = config_scores(&obs);
@@ -108,7 +111,12 @@ pub fn importance(args: &ImportanceArgs) -> Result<ExitCode> {
             Some(Err(e)) => serde_json::json!({"problem": e}),
             None => serde_json::Value::Null,
         };
-        println!("{}", serde_json::to_string_pretty(&serde_json::json!({"file": args.path, "options": opts, "objects": all, "interaction": interaction}))?);
+        println!(
+            "{}",
+            serde_json::to_string_pretty(
+                &serde_json::json!({"file": args.path, "options": opts, "objects": all, "interaction": interaction})
+            )?
+        );
     }
     if !nothing.is_empty() {
         eprintln!(
@@ -126,12 +134,16 @@ pub fn importance(args: &ImportanceArgs) -> Result<ExitCode> {
 fn print_object(object: &str, imp: &Importance, best: &[ConfigScore]) {
     let a = &imp.additive;
     println!("object {object}: {} runs, {} configurations", a.runs_used, a.configs_used);
-    println!("{:<8} {:>9} {:>6} {:>13}  {:>8} {:>19} {:>6} {:>4} {:>7}", "region", "mean", "study", "study 95 %", "effect", "95 % interval", "top-k", "rank", "ranks");
+    println!(
+        "{:<8} {:>9} {:>6} {:>13}  {:>8} {:>19} {:>6} {:>4} {:>7}",
+        "region", "mean", "study", "study 95 %", "effect", "95 % interval", "top-k", "rank", "ranks"
+    );
     for (i, name) in regions::names().enumerate() {
         let e = &a.regions[i];
         let sci = imp.study.normalised_ci[i].map_or("-".into(), |(a, b)| format!("[{a:.2}, {b:.2}]"));
         let ci = e.ci.map_or("-".into(), |(a, b)| format!("[{a:.3}, {b:.3}]"));
-        let ranks = e.rank_set.map_or("-".into(), |(lo, hi)| if lo == hi { lo.to_string() } else { format!("{lo}-{hi}") });
+        let ranks =
+            e.rank_set.map_or("-".into(), |(lo, hi)| if lo == hi { lo.to_string() } else { format!("{lo}-{hi}") });
         let effect = if e.estimable { fmt(e.effect, 3) } else { "n/e".into() };
         println!(
             "{:<8} {:>9} {:>6} {:>13}  {:>8} {:>19} {:>6} {:>4} {:>7}",
@@ -146,8 +158,13 @@ fn print_object(object: &str, imp: &Importance, best: &[ConfigScore]) {
             ranks
         );
     }
-    println!("(study: the study's estimator, normalised; effect: the additive model's centred effect, n/e = not estimable; top-k: share of bootstrap replicates with the region among the top {}; ranks: the 95 % set of plausible ranks)", a.top_k);
-    let p = imp.study.range_p_value.map_or(String::new(), |p| format!(", permutation p = {p:.3} (noise alone: median {} %)", fmt(imp.study.range_null_median, 1)));
+    println!(
+        "(study: the study's estimator, normalised; effect: the additive model's centred effect, n/e = not estimable; top-k: share of bootstrap replicates with the region among the top {}; ranks: the 95 % set of plausible ranks)",
+        a.top_k
+    );
+    let p = imp.study.range_p_value.map_or(String::new(), |p| {
+        format!(", permutation p = {p:.3} (noise alone: median {} %)", fmt(imp.study.range_null_median, 1))
+    });
     let ci = imp.study.range_ci.map_or(String::new(), |(lo, hi)| format!(" [{lo:.1}, {hi:.1}]"));
     println!("study's range: {} %{ci} of the minimum{p}", fmt(imp.study.range_pct_of_min, 1));
     println!(
@@ -157,13 +174,24 @@ fn print_object(object: &str, imp: &Importance, best: &[ConfigScore]) {
     match &a.family {
         Some(f) => {
             let different = a.pairs.iter().filter(|p| p.different).count();
-            println!("pairs of regions: {different} of {} different at family-wise {:.0} % ({})", f.pairs, f.level * 100.0, f.method);
+            println!(
+                "pairs of regions: {different} of {} different at family-wise {:.0} % ({})",
+                f.pairs,
+                f.level * 100.0,
+                f.method
+            );
         }
         None => println!("pairs of regions: not compared ({})", a.intervals),
     }
     println!("best configurations:");
     for b in best.iter().take(5) {
-        println!("  {:<40} {:>3} runs  {:>8.3}  {}", b.regions.join("+"), b.runs, b.mean, b.ci.map_or("-".into(), |(a, c)| format!("[{a:.3}, {c:.3}]")));
+        println!(
+            "  {:<40} {:>3} runs  {:>8.3}  {}",
+            b.regions.join("+"),
+            b.runs,
+            b.mean,
+            b.ci.map_or("-".into(), |(a, c)| format!("[{a:.3}, {c:.3}]"))
+        );
     }
     println!();
 }

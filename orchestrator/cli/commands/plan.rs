@@ -7,7 +7,14 @@ use std::path::Path;
 use std::process::ExitCode;
 use tactile_core::design::Coverage;
 
-pub fn check(path: &Path, as_json: bool, epochs: Option<u64>, num_envs: Option<u64>, pilot: Option<&Path>, effect: Option<f64>) -> Result<ExitCode> {
+pub fn check(
+    path: &Path,
+    as_json: bool,
+    epochs: Option<u64>,
+    num_envs: Option<u64>,
+    pilot: Option<&Path>,
+    effect: Option<f64>,
+) -> Result<ExitCode> {
     let plan = load_plan(path, epochs, num_envs)?;
     let power = match pilot {
         Some(store) => Some(power_of(&plan, store, effect)?),
@@ -63,7 +70,11 @@ pub fn check(path: &Path, as_json: bool, epochs: Option<u64>, num_envs: Option<u
     );
     for r in &plan.regimes {
         let set: Vec<String> = r.task.iter().map(|(k, v)| format!("{k} = {v}")).collect();
-        println!("    regime {:<12} {}", r.label, if set.is_empty() { "the plan's [task] as it is".to_string() } else { set.join(", ") });
+        println!(
+            "    regime {:<12} {}",
+            r.label,
+            if set.is_empty() { "the plan's [task] as it is".to_string() } else { set.join(", ") }
+        );
     }
     if let Some(a) = &plan.adaptive {
         let most = (a.budget - a.initial.min(a.budget)) * plan.seeds.len();
@@ -111,7 +122,14 @@ pub fn check(path: &Path, as_json: bool, epochs: Option<u64>, num_envs: Option<u
     println!("  runs, in queue order:");
     for (i, r) in runs.iter().enumerate() {
         let regime = r.regime.as_deref().map_or_else(String::new, |g| format!("{g:<10} "));
-        println!("  {:>4}  {:<28} {:<10} {regime}seed {:<3} {}", i + 1, r.config.label, r.object.name, r.seed, r.run_id);
+        println!(
+            "  {:>4}  {:<28} {:<10} {regime}seed {:<3} {}",
+            i + 1,
+            r.config.label,
+            r.object.name,
+            r.seed,
+            r.run_id
+        );
     }
     Ok(ExitCode::SUCCESS)
 }
@@ -120,7 +138,8 @@ pub fn check(path: &Path, as_json: bool, epochs: Option<u64>, num_envs: Option<u
 /// this machine, or why there is none.
 fn gpu_estimate(total_steps: u64, runs: usize) -> String {
     let path = super::bench::gpu_figure_path(&crate::pyenv::PyEnv::locate());
-    let figure = std::fs::read_to_string(&path).ok().and_then(|t| serde_json::from_str::<super::bench::GpuFigure>(&t).ok());
+    let figure =
+        std::fs::read_to_string(&path).ok().and_then(|t| serde_json::from_str::<super::bench::GpuFigure>(&t).ok());
     match figure {
         Some(f) if f.train_steps_per_s > 0.0 => {
             let hours = total_steps as f64 / f.train_steps_per_s / 3600.0;
@@ -135,7 +154,10 @@ fn gpu_estimate(total_steps: u64, runs: usize) -> String {
                 f.lstm_units
             )
         }
-        _ => format!("GPU estimate: none: `tactile bench warp` has not measured training on a GPU of this machine (it keeps that figure in {})", path.display()),
+        _ => format!(
+            "GPU estimate: none: `tactile bench warp` has not measured training on a GPU of this machine (it keeps that figure in {})",
+            path.display()
+        ),
     }
 }
 
@@ -164,18 +186,35 @@ fn power_of(plan: &tactile_core::Plan, store: &Path, effect: Option<f64>) -> Res
     let bad = crate::failure::bad_input;
     super::rebuild_missing_index(store)?;
     let experiments = tactile_analysis::sweep::load(store).map_err(bad)?;
-    let opts = tactile_analysis::ReportOptions { importance: tactile_analysis::ImportanceOptions { bootstrap: 0, ..Default::default() }, ..Default::default() };
+    let opts = tactile_analysis::ReportOptions {
+        importance: tactile_analysis::ImportanceOptions { bootstrap: 0, ..Default::default() },
+        ..Default::default()
+    };
     let p = power::pilot(&experiments, &store.display().to_string(), &opts).map_err(bad)?;
     let n = plan.seeds.len();
     let (unpaired, paired) = power::two_configs(&p, n);
     let configs: Vec<tactile_core::TactileConfig> = plan.configs.iter().map(|c| c.config).collect();
     let regions = power::regions(&p, &configs, n);
-    let share = |v: f64| if p.mean_score > 0.0 { format!(" ({:.0} % of the pilot's mean score {:.2})", 100.0 * v / p.mean_score, p.mean_score) } else { String::new() };
+    let share = |v: f64| {
+        if p.mean_score > 0.0 {
+            format!(" ({:.0} % of the pilot's mean score {:.2})", 100.0 * v / p.mean_score, p.mean_score)
+        } else {
+            String::new()
+        }
+    };
     let mut lines = vec![
         format!(
             "power, from the pilot {} ({} runs): seed-to-seed sd of the score {:.3} (pooled over {} cells with two or more seeds, {} df; cells {:.3} to {:.3}){}",
-            p.source, p.runs, p.sigma, p.cells, p.df, p.cell_sd_range.0, p.cell_sd_range.1,
-            p.sigma_paired.map_or_else(String::new, |(s, df)| format!("; sd of differences to B1 paired by seed {s:.3} ({df} df)"))
+            p.source,
+            p.runs,
+            p.sigma,
+            p.cells,
+            p.df,
+            p.cell_sd_range.0,
+            p.cell_sd_range.1,
+            p.sigma_paired.map_or_else(String::new, |(s, df)| format!(
+                "; sd of differences to B1 paired by seed {s:.3} ({df} df)"
+            ))
         ),
         format!(
             "  with {n} seed(s) per configuration, the smallest difference of two configurations (B2 - B1) found with 80 % power at a two-sided 5 % level: {unpaired:.3}{} unpaired{}",

@@ -4,6 +4,7 @@
 //! worker's `python -m tactile paint-hand` in the worker environment, and is left out (with a note in the
 //! page) when that environment or an OpenGL context is missing.
 
+use super::importance::EstimateArgs;
 use crate::failure::bad_input;
 use crate::pyenv::PyEnv;
 use anyhow::Result;
@@ -12,8 +13,7 @@ use std::process::{Command, ExitCode};
 use tactile_analysis::headline::Progress;
 use tactile_analysis::page::{self, PageOptions};
 use tactile_analysis::report::{self, ExtraImage, ReportOptions};
-use super::importance::EstimateArgs;
-use tactile_analysis::{sweep, ScoreKind};
+use tactile_analysis::{ScoreKind, sweep};
 
 /// `tactile report` arguments.
 #[derive(Debug, clap::Args)]
@@ -49,7 +49,8 @@ pub struct ReportArgs {
 
 /// Options from the arguments.
 fn options(args: &ReportArgs) -> Result<ReportOptions> {
-    let score = ScoreKind::parse(&args.score).ok_or_else(|| bad_input(format!("--score must be {}, found `{}`", ScoreKind::names(), args.score)))?;
+    let score = ScoreKind::parse(&args.score)
+        .ok_or_else(|| bad_input(format!("--score must be {}, found `{}`", ScoreKind::names(), args.score)))?;
     if args.window == 0 {
         return Err(bad_input("--window must be at least 1"));
     }
@@ -65,7 +66,10 @@ fn report_once(args: &ReportArgs, experiments: &[sweep::Experiment]) -> Result<P
     }
     for (e, r) in experiments.iter().flat_map(|e| e.runs.iter().map(move |r| (e, r))) {
         if let Some(line) = r.torn_metrics_line {
-            eprintln!("tactile: warning: {}: {} seed {} ({}): the last line ({line}) of metrics.jsonl is torn (a worker killed while writing it): left out of the curve", e.name, r.label, r.seed, r.run_id);
+            eprintln!(
+                "tactile: warning: {}: {} seed {} ({}): the last line ({line}) of metrics.jsonl is torn (a worker killed while writing it): left out of the curve",
+                e.name, r.label, r.seed, r.run_id
+            );
         }
     }
     let rep = report::analyze(experiments, &opts).map_err(|e| bad_input(format!("{}: {e}", args.path.display())))?;
@@ -78,7 +82,9 @@ fn report_once(args: &ReportArgs, experiments: &[sweep::Experiment]) -> Result<P
         for e in &rep.experiments {
             for kind in ["hand", "forces"] {
                 let (_, base) = painted(kind, e, &out);
-                report::refuse_clash(&base).and_then(|_| report::refuse_clash(&base.with_extension("png.json"))).map_err(bad_input)?;
+                report::refuse_clash(&base)
+                    .and_then(|_| report::refuse_clash(&base.with_extension("png.json")))
+                    .map_err(bad_input)?;
             }
         }
     }
@@ -98,11 +104,24 @@ fn report_once(args: &ReportArgs, experiments: &[sweep::Experiment]) -> Result<P
     }
     for e in &rep.experiments {
         if !e.missing.is_empty() {
-            eprintln!("tactile: {}: partial, {} of {} runs used ({} missing)", e.name, e.runs_used, e.runs_planned, e.missing.len());
+            eprintln!(
+                "tactile: {}: partial, {} of {} runs used ({} missing)",
+                e.name,
+                e.runs_used,
+                e.runs_planned,
+                e.missing.len()
+            );
         }
         for s in &e.short_curves {
             let flags: Vec<String> = s.flags.iter().map(ToString::to_string).collect();
-            eprintln!("tactile: warning: {}: {} seed {} ({}): short curve, {}", e.name, s.label, s.seed, s.run_id, flags.join("; "));
+            eprintln!(
+                "tactile: warning: {}: {} seed {} ({}): short curve, {}",
+                e.name,
+                s.label,
+                s.seed,
+                s.run_id,
+                flags.join("; ")
+            );
         }
     }
     for i in &rep.interactions {
@@ -112,17 +131,31 @@ fn report_once(args: &ReportArgs, experiments: &[sweep::Experiment]) -> Result<P
         eprintln!("tactile: {}: touch across regimes: {}", t.sweep, t.sentence);
     }
     let stores = sweep::stores_at(&args.path).map_err(bad_input)?;
-    let page_opts = PageOptions { runs: page::run_links(experiments, &stores), refresh_s: args.watch, source: args.path.display().to_string() };
+    let page_opts = PageOptions {
+        runs: page::run_links(experiments, &stores),
+        refresh_s: args.watch,
+        source: args.path.display().to_string(),
+    };
     if let Some(Err(e)) = (!args.no_mujoco).then(|| paint_forces(&rep, &page_opts, &out, &mut extra)) {
         eprintln!("tactile: warning: the mean contact forces of a run are left out: {e}");
         notes.push(format!("The mean contact forces of a run are not included: {e}"));
     }
     let files = report::write(&out, &rep, &extra, &notes, &page_opts).map_err(bad_input)?;
-    for f in files.iter().chain(extra.iter().filter_map(|x| x.path.file_name().map(|n| n.to_string_lossy().into_owned())).collect::<Vec<_>>().iter()) {
+    for f in files.iter().chain(
+        extra
+            .iter()
+            .filter_map(|x| x.path.file_name().map(|n| n.to_string_lossy().into_owned()))
+            .collect::<Vec<_>>()
+            .iter(),
+    ) {
         println!("{}", out.join(f).display());
     }
     let progress = Progress::total(&rep.experiments);
-    eprintln!("tactile: {}{}", progress.sentence(), if progress.in_progress() { " (the sweep is still running: this report is a snapshot)" } else { "" });
+    eprintln!(
+        "tactile: {}{}",
+        progress.sentence(),
+        if progress.in_progress() { " (the sweep is still running: this report is a snapshot)" } else { "" }
+    );
     eprintln!("tactile: report written to {}", out.join("index.html").display());
     Ok(progress)
 }
@@ -139,8 +172,10 @@ pub fn report(args: &ReportArgs) -> Result<ExitCode> {
     loop {
         let experiments = sweep::load(&args.path).map_err(bad_input)?;
         // What a new report would differ by: a run's state.
-        let state: Vec<(String, String)> = experiments.iter().flat_map(|e| e.runs.iter().map(|r| (r.run_id.clone(), r.status.clone()))).collect();
-        let running = experiments.iter().flat_map(|e| &e.runs).any(|r| matches!(r.status.as_str(), "running" | "pending"));
+        let state: Vec<(String, String)> =
+            experiments.iter().flat_map(|e| e.runs.iter().map(|r| (r.run_id.clone(), r.status.clone()))).collect();
+        let running =
+            experiments.iter().flat_map(|e| &e.runs).any(|r| matches!(r.status.as_str(), "running" | "pending"));
         if seen.as_ref() != Some(&state) {
             match report_once(args, &experiments) {
                 Ok(p) if !p.in_progress() => return Ok(ExitCode::SUCCESS),
@@ -194,9 +229,17 @@ fn paint_hands(rep: &report::Report, out: &Path) -> Result<Vec<ExtraImage>, Stri
             .collect();
         let (name, path) = painted("hand", e, out);
         let estimator = if additive { "additive model" } else { "study's estimator" };
-        let scale = format!("normalised importance ({estimator}): 0 = least important region, 1 = most; skin: no value");
+        let scale =
+            format!("normalised importance ({estimator}): 0 = least important region, 1 = most; skin: no value");
         jobs.push(serde_json::json!({"values": values, "out": path, "object": e.object, "scale": scale}));
-        images.push(ExtraImage { experiment: e.name.clone(), caption: format!("{}: region importance ({estimator}) on the MuJoCo hand, palm side", e.name), path, name, scale, lead: true });
+        images.push(ExtraImage {
+            experiment: e.name.clone(),
+            caption: format!("{}: region importance ({estimator}) on the MuJoCo hand, palm side", e.name),
+            path,
+            name,
+            scale,
+            lead: true,
+        });
     }
     if jobs.is_empty() {
         return Ok(images);
@@ -207,17 +250,38 @@ fn paint_hands(rep: &report::Report, out: &Path) -> Result<Vec<ExtraImage>, Stri
 
 /// The mean contact forces of one run per experiment on the same view: the first finished run
 /// of the best configuration that has recorded episodes.
-fn paint_forces(rep: &report::Report, page: &PageOptions, out: &Path, extra: &mut Vec<ExtraImage>) -> Result<(), String> {
+fn paint_forces(
+    rep: &report::Report,
+    page: &PageOptions,
+    out: &Path,
+    extra: &mut Vec<ExtraImage>,
+) -> Result<(), String> {
     worker_env()?;
     let mut jobs = Vec::new();
     let mut images = Vec::new();
     for e in &rep.experiments {
         let picks = e.best.iter().map(|b| b.config.clone());
-        let Some(run) = picks.into_iter().find_map(|c| page.runs.iter().find(|r| r.experiment == e.name && r.config == c && r.status == "done" && has_episodes(&r.dir))) else { continue };
+        let Some(run) = picks.into_iter().find_map(|c| {
+            page.runs
+                .iter()
+                .find(|r| r.experiment == e.name && r.config == c && r.status == "done" && has_episodes(&r.dir))
+        }) else {
+            continue;
+        };
         let (name, path) = painted("forces", e, out);
         jobs.push(serde_json::json!({"run": run.dir, "out": path}));
-        let caption = format!("{}: mean contact force per region of {} seed {} over its recorded episodes, on the MuJoCo hand", e.name, run.label, run.seed);
-        images.push(ExtraImage { experiment: e.name.clone(), caption, path, name, scale: "mean contact force (N)".into(), lead: false });
+        let caption = format!(
+            "{}: mean contact force per region of {} seed {} over its recorded episodes, on the MuJoCo hand",
+            e.name, run.label, run.seed
+        );
+        images.push(ExtraImage {
+            experiment: e.name.clone(),
+            caption,
+            path,
+            name,
+            scale: "mean contact force (N)".into(),
+            lead: false,
+        });
     }
     if jobs.is_empty() {
         return Ok(());
@@ -228,7 +292,8 @@ fn paint_forces(rep: &report::Report, page: &PageOptions, out: &Path, extra: &mu
 }
 
 fn has_episodes(run: &Path) -> bool {
-    std::fs::read_dir(run.join("episodes")).is_ok_and(|d| d.flatten().any(|f| f.path().extension().is_some_and(|x| x == "mcap")))
+    std::fs::read_dir(run.join("episodes"))
+        .is_ok_and(|d| d.flatten().any(|f| f.path().extension().is_some_and(|x| x == "mcap")))
 }
 
 /// Run `python -m tactile paint-hand` on `jobs` in the worker environment.
@@ -247,7 +312,11 @@ fn run_paint_jobs(jobs: &[serde_json::Value], out: &Path) -> Result<(), String> 
     if !output.status.success() {
         let err = String::from_utf8_lossy(&output.stderr);
         let tail: Vec<&str> = err.lines().rev().take(3).collect();
-        return Err(format!("`python -m tactile paint-hand` failed ({}): {}", output.status, tail.into_iter().rev().collect::<Vec<_>>().join(" / ")));
+        return Err(format!(
+            "`python -m tactile paint-hand` failed ({}): {}",
+            output.status,
+            tail.into_iter().rev().collect::<Vec<_>>().join(" / ")
+        ));
     }
     Ok(())
 }

@@ -7,8 +7,8 @@ mod slurm;
 use super::load_plan;
 use crate::args::RunArgs;
 use crate::envvars;
-use crate::failure::{bad_input, EXIT_FAILED, EXIT_INTERRUPTED};
-use crate::progress::{human_duration, Progress};
+use crate::failure::{EXIT_FAILED, EXIT_INTERRUPTED, bad_input};
+use crate::progress::{Progress, human_duration};
 use crate::pyenv::{self, PyEnv};
 use anyhow::{Context, Result};
 use std::collections::{BTreeMap, HashMap};
@@ -17,7 +17,9 @@ use std::time::{Duration, Instant};
 use tactile_core::plan::{BackendKind, Plan};
 use tactile_core::spec::RunSpec;
 use tactile_runner::worker::WorkerCommand;
-use tactile_runner::{Backend, GpuShare, LocalBackend, LocalOptions, Observer, RunnerError, SlurmBackend, StopSignal, SweepEvent};
+use tactile_runner::{
+    Backend, GpuShare, LocalBackend, LocalOptions, Observer, RunnerError, SlurmBackend, StopSignal, SweepEvent,
+};
 use tactile_store::{RunRow, RunStatus, Store, StoreError};
 
 pub fn run(args: &RunArgs) -> Result<ExitCode> {
@@ -28,7 +30,13 @@ pub fn run(args: &RunArgs) -> Result<ExitCode> {
         let specs = plan.expand();
         let text = backend(args, &plan, false)?
             .dry_run(&store_dir, &plan.sweep.name, &specs, args.retry_failed, &mut Notes)
-            .map_err(|e| if e.is_bad_input() { bad_input(format!("{}: {e}", args.plan.display())) } else { anyhow::Error::new(e) })?;
+            .map_err(|e| {
+                if e.is_bad_input() {
+                    bad_input(format!("{}: {e}", args.plan.display()))
+                } else {
+                    anyhow::Error::new(e)
+                }
+            })?;
         print!("{text}");
         return Ok(ExitCode::SUCCESS);
     }
@@ -47,8 +55,12 @@ pub fn run(args: &RunArgs) -> Result<ExitCode> {
     // The orchestrator's own cost is counted from here: opening the store and setting up the
     // worker environment are not the runs' cost.
     let cpu_at_start = tactile_runner::sys::self_cpu_seconds();
-    let estimate = crate::progress::EtaEstimate { epoch_s: plan.budget.steps_per_epoch() as f64 / plan.train_steps_per_core_s(), workers: backend.parallelism() };
-    let mut outcome = backend.run(&mut store, todo.queue.clone(), &mut todo.progress(estimate), &stop).map_err(runner_failure)?;
+    let estimate = crate::progress::EtaEstimate {
+        epoch_s: plan.budget.steps_per_epoch() as f64 / plan.train_steps_per_core_s(),
+        workers: backend.parallelism(),
+    };
+    let mut outcome =
+        backend.run(&mut store, todo.queue.clone(), &mut todo.progress(estimate), &stop).map_err(runner_failure)?;
     // An adaptive design's later rounds, each chosen once the runs before it are finished.
     while !outcome.interrupted && stop.requests() == 0 && rounds.next(&store, &mut plan)? {
         let specs = plan.expand();
@@ -58,7 +70,8 @@ pub fn run(args: &RunArgs) -> Result<ExitCode> {
         })?;
         print_notes(&mut store);
         let todo = queue(&store)?;
-        let more = backend.run(&mut store, todo.queue.clone(), &mut todo.progress(estimate), &stop).map_err(runner_failure)?;
+        let more =
+            backend.run(&mut store, todo.queue.clone(), &mut todo.progress(estimate), &stop).map_err(runner_failure)?;
         outcome.handoffs.extend(more.handoffs);
         outcome.finished += more.finished;
         outcome.failed += more.failed;
@@ -88,8 +101,15 @@ pub fn run(args: &RunArgs) -> Result<ExitCode> {
 fn backend(args: &RunArgs, plan: &Plan, setup: bool) -> Result<Box<dyn Backend>> {
     Ok(match plan.sweep.backend {
         BackendKind::Local => {
-            let jobs = args.jobs.or(Some(plan.sweep.jobs).filter(|j| *j > 0)).unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
-            let gpus = if plan.uses_cuda() { GpuShare { ids: local_gpus()?, runs_per_gpu: plan.sweep.runs_per_gpu } } else { GpuShare::default() };
+            let jobs = args
+                .jobs
+                .or(Some(plan.sweep.jobs).filter(|j| *j > 0))
+                .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
+            let gpus = if plan.uses_cuda() {
+                GpuShare { ids: local_gpus()?, runs_per_gpu: plan.sweep.runs_per_gpu }
+            } else {
+                GpuShare::default()
+            };
             Box::new(LocalBackend::new(LocalOptions {
                 jobs,
                 max_attempts: plan.sweep.max_attempts,
@@ -99,7 +119,9 @@ fn backend(args: &RunArgs, plan: &Plan, setup: bool) -> Result<Box<dyn Backend>>
                 gpus,
             }))
         }
-        BackendKind::Slurm => Box::new(SlurmBackend::new(slurm::options(args, plan, slurm::worker_command(plan, setup)?))),
+        BackendKind::Slurm => {
+            Box::new(SlurmBackend::new(slurm::options(args, plan, slurm::worker_command(plan, setup)?)))
+        }
     })
 }
 
@@ -109,13 +131,20 @@ fn local_gpus() -> Result<Vec<String>> {
     if let Ok(v) = std::env::var("CUDA_VISIBLE_DEVICES") {
         let ids: Vec<String> = v.split(',').map(str::trim).filter(|s| !s.is_empty()).map(String::from).collect();
         if ids.is_empty() {
-            return Err(bad_input("the plan trains on task.device = \"cuda\" but CUDA_VISIBLE_DEVICES is empty (no GPU given to this job); set it, or task.device = \"cpu\""));
+            return Err(bad_input(
+                "the plan trains on task.device = \"cuda\" but CUDA_VISIBLE_DEVICES is empty (no GPU given to this job); set it, or task.device = \"cpu\"",
+            ));
         }
         return Ok(ids);
     }
     let out = std::process::Command::new("nvidia-smi").args(["--query-gpu=index", "--format=csv,noheader"]).output();
     let ids: Vec<String> = match &out {
-        Ok(o) if o.status.success() => String::from_utf8_lossy(&o.stdout).lines().map(str::trim).filter(|s| !s.is_empty()).map(String::from).collect(),
+        Ok(o) if o.status.success() => String::from_utf8_lossy(&o.stdout)
+            .lines()
+            .map(str::trim)
+            .filter(|s| !s.is_empty())
+            .map(String::from)
+            .collect(),
         _ => Vec::new(),
     };
     if ids.is_empty() {
@@ -123,7 +152,9 @@ fn local_gpus() -> Result<Vec<String>> {
             Err(e) => format!("nvidia-smi could not run ({e})"),
             Ok(o) => format!("nvidia-smi found none ({})", String::from_utf8_lossy(&o.stderr).trim()),
         };
-        return Err(bad_input(format!("the plan trains on task.device = \"cuda\" but this machine shows no GPU: {why}; `tactile doctor` checks the GPU, or set task.device = \"cpu\"")));
+        return Err(bad_input(format!(
+            "the plan trains on task.device = \"cuda\" but this machine shows no GPU: {why}; `tactile doctor` checks the GPU, or set task.device = \"cpu\""
+        )));
     }
     Ok(ids)
 }
@@ -172,7 +203,8 @@ impl Todo {
     /// Progress display for these runs.
     fn progress(&self, estimate: crate::progress::EtaEstimate) -> Progress {
         let done = self.rows.iter().filter(|r| r.status == RunStatus::Done).count();
-        let labels: HashMap<String, String> = self.rows.iter().map(|r| (r.run_id.clone(), format!("{} {} s{}", r.label, r.object, r.seed))).collect();
+        let labels: HashMap<String, String> =
+            self.rows.iter().map(|r| (r.run_id.clone(), format!("{} {} s{}", r.label, r.object, r.seed))).collect();
         let remaining: HashMap<String, u64> = self
             .rows
             .iter()
@@ -193,7 +225,10 @@ fn refuse_silent_slot_change(store: &Store, plan: &Plan) -> Result<()> {
         return Ok(());
     }
     let done = store.index().runs()?.into_iter().filter(|r| r.status == RunStatus::Done);
-    let earlier = done.filter_map(|r| tactile_store::files::read_spec(&store.paths().run(&r.run_id)).ok().flatten()).map(|s| s.tactile_slots).next();
+    let earlier = done
+        .filter_map(|r| tactile_store::files::read_spec(&store.paths().run(&r.run_id)).ok().flatten())
+        .map(|s| s.tactile_slots)
+        .next();
     match earlier {
         Some(m) if m != plan.tactile_slots => Err(bad_input(format!(
             "{}: this plan's largest configuration has {k} regions, so its runs would observe {k} tactile slots, but the store's finished runs observe {m}: every run's network and id would change and every run would train again. \
@@ -213,14 +248,21 @@ fn prepare(store: &mut Store, plan: &Plan, specs: &[RunSpec], args: &RunArgs, ba
         other => anyhow::Error::new(other),
     })?;
     print_notes(store);
-    eprintln!("tactile: sweep `{}` in {} (plan revision {}{backend})", plan.sweep.name, plan.store_dir().display(), change.revision);
+    eprintln!(
+        "tactile: sweep `{}` in {} (plan revision {}{backend})",
+        plan.sweep.name,
+        plan.store_dir().display(),
+        change.revision
+    );
     if change.changed {
         eprintln!(
             "tactile: the plan changed since the last run: {} run(s) added, {} earlier run(s) are not in this plan (kept in the store, left out of this sweep)",
             change.added.len(),
             change.dropped.len()
         );
-        for line in previous_plan.as_deref().map(|old| tactile_core::plandiff::diff(old, &plan.text)).unwrap_or_default() {
+        for line in
+            previous_plan.as_deref().map(|old| tactile_core::plandiff::diff(old, &plan.text)).unwrap_or_default()
+        {
             eprintln!("  changed {line}");
         }
     }
@@ -236,13 +278,21 @@ fn prepare(store: &mut Store, plan: &Plan, specs: &[RunSpec], args: &RunArgs, ba
 fn queue(store: &Store) -> Result<Todo> {
     let rows = store.index().runs_in_plan()?;
     let earlier_failed = rows.iter().filter(|r| r.status == RunStatus::Failed).count();
-    let queue: Vec<String> = rows.iter().filter(|r| matches!(r.status, RunStatus::Pending | RunStatus::Running)).map(|r| r.run_id.clone()).collect();
+    let queue: Vec<String> = rows
+        .iter()
+        .filter(|r| matches!(r.status, RunStatus::Pending | RunStatus::Running))
+        .map(|r| r.run_id.clone())
+        .collect();
     let done = rows.iter().filter(|r| r.status == RunStatus::Done).count();
     eprintln!(
         "tactile: {} runs: {done} done, {} to run{}",
         rows.len(),
         queue.len(),
-        if earlier_failed > 0 { format!(", {earlier_failed} failed earlier (`--retry-failed` tries them again)") } else { String::new() }
+        if earlier_failed > 0 {
+            format!(", {earlier_failed} failed earlier (`--retry-failed` tries them again)")
+        } else {
+            String::new()
+        }
     );
     Ok(Todo { rows, queue })
 }
@@ -281,7 +331,10 @@ fn print_overhead(outcome: &tactile_runner::SweepOutcome, cpu_at_start: f64) {
     let (mean, max) = if h.is_empty() {
         (0.0, 0.0)
     } else {
-        (h.iter().map(Duration::as_secs_f64).sum::<f64>() / h.len() as f64, h.iter().map(Duration::as_secs_f64).fold(0.0, f64::max))
+        (
+            h.iter().map(Duration::as_secs_f64).sum::<f64>() / h.len() as f64,
+            h.iter().map(Duration::as_secs_f64).fold(0.0, f64::max),
+        )
     };
     eprintln!(
         "overhead: orchestrator CPU {cpu:.3} s while {} runs ran ({:.1} ms per run; {cpu_at_start:.3} s before, opening the store and checking the environment); {} worker hand-offs, mean {:.1} ms, max {:.1} ms",
@@ -298,13 +351,22 @@ fn summary(rows: &[RunRow], elapsed: Duration, store: &Store) {
     let done: Vec<&RunRow> = rows.iter().filter(|r| r.status == RunStatus::Done).collect();
     let failed = rows.iter().filter(|r| r.status == RunStatus::Failed).count();
     eprintln!();
-    eprintln!("summary: {} of {} runs done, {failed} failed, {} in this invocation", done.len(), rows.len(), human_duration(elapsed.as_secs_f64()));
+    eprintln!(
+        "summary: {} of {} runs done, {failed} failed, {} in this invocation",
+        done.len(),
+        rows.len(),
+        human_duration(elapsed.as_secs_f64())
+    );
     if done.is_empty() {
         return;
     }
     // Per (configuration, object, regime): the score and where the curves started and ended, over seeds.
     let regime_of = |r: &RunRow| -> String {
-        tactile_store::files::read_spec(&store.paths().run(&r.run_id)).ok().flatten().and_then(|s| s.regime).unwrap_or_default()
+        tactile_store::files::read_spec(&store.paths().run(&r.run_id))
+            .ok()
+            .flatten()
+            .and_then(|s| s.regime)
+            .unwrap_or_default()
     };
     let mut groups: BTreeMap<(String, String, String), Vec<RunEnd>> = BTreeMap::new();
     for r in &done {
@@ -320,9 +382,16 @@ fn summary(rows: &[RunRow], elapsed: Duration, store: &Store) {
     }
     let with_regimes = groups.keys().any(|k| !k.2.is_empty());
     let mut table: Vec<_> = groups.iter().collect();
-    table.sort_by(|a, b| a.0 .2.cmp(&b.0 .2).then(mean(b.1.iter().filter_map(|r| r.score)).total_cmp(&mean(a.1.iter().filter_map(|r| r.score)))));
+    table.sort_by(|a, b| {
+        a.0.2
+            .cmp(&b.0.2)
+            .then(mean(b.1.iter().filter_map(|r| r.score)).total_cmp(&mean(a.1.iter().filter_map(|r| r.score))))
+    });
     let regime_head = if with_regimes { format!(" {:<10}", "regime") } else { String::new() };
-    println!("{:<32} {:<10}{regime_head} {:>7} {:>5} {:>26} {:>20}", "configuration", "object", "score", "seeds", "successes first -> end", "return first -> last");
+    println!(
+        "{:<32} {:<10}{regime_head} {:>7} {:>5} {:>26} {:>20}",
+        "configuration", "object", "score", "seeds", "successes first -> end", "return first -> last"
+    );
     for ((label, object, regime), runs) in &table {
         let score = mean(runs.iter().filter_map(|r| r.score));
         let starts: Vec<f64> = runs.iter().filter_map(|r| r.start).collect();
@@ -340,20 +409,35 @@ fn summary(rows: &[RunRow], elapsed: Duration, store: &Store) {
         };
         let ret = {
             let r: Vec<(f64, f64)> = runs.iter().filter_map(|r| r.returns).collect();
-            if r.is_empty() { "-".to_string() } else { format!("{:.1} -> {:.1}", mean(r.iter().map(|x| x.0)), mean(r.iter().map(|x| x.1))) }
+            if r.is_empty() {
+                "-".to_string()
+            } else {
+                format!("{:.1} -> {:.1}", mean(r.iter().map(|x| x.0)), mean(r.iter().map(|x| x.1)))
+            }
         };
         // Runs without a readable metrics.jsonl have no curve to show: `-`, not NaN.
-        let successes = if starts.is_empty() && ends.is_empty() { "-".to_string() } else { format!("{:.2} -> {end}", mean(starts.into_iter())) };
+        let successes = if starts.is_empty() && ends.is_empty() {
+            "-".to_string()
+        } else {
+            format!("{:.2} -> {end}", mean(starts.into_iter()))
+        };
         let regime = if with_regimes { format!(" {regime:<10}") } else { String::new() };
         println!("{label:<32} {object:<10}{regime} {score:>7.3} {:>5} {successes:>26} {ret:>20}", runs.len());
     }
-    for (object, regime) in groups.keys().map(|k| (k.1.clone(), k.2.clone())).collect::<std::collections::BTreeSet<_>>() {
-        if let (Some(b1), Some(b2)) = (groups.get(&("B1".to_string(), object.clone(), regime.clone())), groups.get(&("B2".to_string(), object.clone(), regime.clone()))) {
+    for (object, regime) in groups.keys().map(|k| (k.1.clone(), k.2.clone())).collect::<std::collections::BTreeSet<_>>()
+    {
+        if let (Some(b1), Some(b2)) = (
+            groups.get(&("B1".to_string(), object.clone(), regime.clone())),
+            groups.get(&("B2".to_string(), object.clone(), regime.clone())),
+        ) {
             let place = if regime.is_empty() { object.clone() } else { format!("{object}, regime {regime}") };
             eprintln!("{}", compare_baselines(&place, b1, b2));
         }
     }
-    eprintln!("score: {}; successes: the running mean of", tactile_analysis::curve::ScoreKind::default().meaning(tactile_analysis::curve::DEFAULT_WINDOW));
+    eprintln!(
+        "score: {}; successes: the running mean of",
+        tactile_analysis::curve::ScoreKind::default().meaning(tactile_analysis::curve::DEFAULT_WINDOW)
+    );
     eprintln!("goals per finished episode over the first tenth and the last fifth of the epochs, with a 95 % interval");
     eprintln!("(batch means within one run; over seeds with several); return: episode return, first and last tenth");
 }
@@ -384,14 +468,15 @@ fn start_level(curve: &[f64]) -> Option<f64> {
 /// B2 against B1 on the plan's score, the one answer the report gives too: paired by seed where
 /// they share two or more seeds, else Welch's interval over seeds, else no interval and why.
 fn compare_baselines(object: &str, b1: &[RunEnd], b2: &[RunEnd]) -> String {
-    use tactile_analysis::headline::{touch_effect, touch_effect_paired, Scores};
+    use tactile_analysis::headline::{Scores, touch_effect, touch_effect_paired};
     let scores = |g: &[RunEnd]| g.iter().filter_map(|r| r.score.map(|s| (r.seed, s))).collect::<Vec<_>>();
     let (s1, s2) = (scores(b1), scores(b2));
     if s1.is_empty() || s2.is_empty() {
         return format!("B2 - B1 ({object}): no scores to compare");
     }
     let meaning = tactile_analysis::curve::ScoreKind::default().as_str();
-    let pairs: Vec<(u64, f64, f64)> = s2.iter().filter_map(|(seed, y)| s1.iter().find(|(s, _)| s == seed).map(|(_, x)| (*seed, *x, *y))).collect();
+    let pairs: Vec<(u64, f64, f64)> =
+        s2.iter().filter_map(|(seed, y)| s1.iter().find(|(s, _)| s == seed).map(|(_, x)| (*seed, *x, *y))).collect();
     let effect = if pairs.len() >= 2 {
         touch_effect_paired(&pairs, (s1.len(), s2.len()), meaning)
     } else {

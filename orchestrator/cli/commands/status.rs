@@ -3,15 +3,15 @@
 
 use anyhow::Result;
 use serde_json::json;
-use std::process::ExitCode;
 use std::collections::HashMap;
+use std::process::ExitCode;
 use tactile_runner::slurm::{self, Slurm};
 use tactile_store::index::{Index, SlurmTaskRow};
 use tactile_store::verify::{self, Finding};
 use tactile_store::{RunStatus, Store};
 
 use crate::args::StatusArgs;
-use crate::failure::{bad_input, EXIT_FAILED};
+use crate::failure::{EXIT_FAILED, bad_input};
 
 pub fn status(args: &StatusArgs) -> Result<ExitCode> {
     if args.verify {
@@ -20,11 +20,15 @@ pub fn status(args: &StatusArgs) -> Result<ExitCode> {
     let index = Store::open_read_only(&args.dir).map_err(|e| bad_input(e.to_string()))?;
     let runs = index.runs_in_plan()?;
     let count = |s: RunStatus| runs.iter().filter(|r| r.status == s).count();
-    let (done, running, pending, failed) = (count(RunStatus::Done), count(RunStatus::Running), count(RunStatus::Pending), count(RunStatus::Failed));
+    let (done, running, pending, failed) =
+        (count(RunStatus::Done), count(RunStatus::Running), count(RunStatus::Pending), count(RunStatus::Failed));
     let tasks = slurm_tasks(&index)?;
     // The `[[regime]]` of each run, from its spec (plans without regimes have none).
     let paths = tactile_store::StorePaths::new(&args.dir);
-    let regimes: Vec<Option<String>> = runs.iter().map(|r| tactile_store::files::read_spec(&paths.run(&r.run_id)).ok().flatten().and_then(|s| s.regime)).collect();
+    let regimes: Vec<Option<String>> = runs
+        .iter()
+        .map(|r| tactile_store::files::read_spec(&paths.run(&r.run_id)).ok().flatten().and_then(|s| s.regime))
+        .collect();
     let with_regimes = regimes.iter().any(Option::is_some);
     if args.json {
         let mut runs_json = serde_json::to_value(&runs)?;
@@ -64,7 +68,10 @@ pub fn status(args: &StatusArgs) -> Result<ExitCode> {
         return print_with_slurm(&runs, &tasks);
     }
     let regime_head = if with_regimes { format!(" {:<10}", "regime") } else { String::new() };
-    println!("  {:<8} {:<26} {:<10}{regime_head} {:>4} {:>11} {:>8} {:>8} {:>3}  run", "state", "config", "object", "seed", "epochs", "cons.s.", "score", "att");
+    println!(
+        "  {:<8} {:<26} {:<10}{regime_head} {:>4} {:>11} {:>8} {:>8} {:>3}  run",
+        "state", "config", "object", "seed", "epochs", "cons.s.", "score", "att"
+    );
     for (r, g) in runs.iter().zip(&regimes) {
         let regime = if with_regimes { format!(" {:<10}", g.as_deref().unwrap_or("-")) } else { String::new() };
         let status = serde_json::to_value(r.status)?.as_str().unwrap_or("").to_string();
@@ -100,12 +107,28 @@ fn verify_store(args: &StatusArgs) -> Result<ExitCode> {
         out["ok"] = v.ok().into();
         println!("{}", serde_json::to_string_pretty(&out)?);
     } else {
-        println!("verify {}: {} runs in the index, {} run folders, {} checkpoints read", args.dir.display(), v.runs_in_index, v.run_folders, v.checkpoints);
-        let print = |kind: &str, f: &Finding| println!("{kind}: {}: {}
-    fix: {}", f.path.display(), f.problem, f.fix);
+        println!(
+            "verify {}: {} runs in the index, {} run folders, {} checkpoints read",
+            args.dir.display(),
+            v.runs_in_index,
+            v.run_folders,
+            v.checkpoints
+        );
+        let print = |kind: &str, f: &Finding| {
+            println!(
+                "{kind}: {}: {}
+    fix: {}",
+                f.path.display(),
+                f.problem,
+                f.fix
+            )
+        };
         v.problems.iter().for_each(|f| print("problem", f));
         v.notes.iter().for_each(|f| print("note", f));
-        println!("{}", if v.ok() { "the store is sound".to_string() } else { format!("{} problem(s)", v.problems.len()) });
+        println!(
+            "{}",
+            if v.ok() { "the store is sound".to_string() } else { format!("{} problem(s)", v.problems.len()) }
+        );
     }
     Ok(if v.ok() { ExitCode::SUCCESS } else { ExitCode::from(EXIT_FAILED) })
 }
@@ -113,7 +136,8 @@ fn verify_store(args: &StatusArgs) -> Result<ExitCode> {
 /// The latest Slurm task of every run, with the live queue state where `squeue` answers (the
 /// store holds what the last `tactile run` saw).
 fn slurm_tasks(index: &Index) -> Result<HashMap<String, SlurmTaskRow>> {
-    let mut tasks: HashMap<String, SlurmTaskRow> = index.slurm_latest_tasks()?.into_iter().map(|t| (t.run_id.clone(), t)).collect();
+    let mut tasks: HashMap<String, SlurmTaskRow> =
+        index.slurm_latest_tasks()?.into_iter().map(|t| (t.run_id.clone(), t)).collect();
     if tasks.values().any(|t| !t.ended)
         && let Some(sweep) = index.meta("sweep")?
         && let Ok(queue) = Slurm::default().squeue(&slurm::job_name(&sweep))
@@ -132,11 +156,16 @@ fn slurm_tasks(index: &Index) -> Result<HashMap<String, SlurmTaskRow>> {
 }
 
 fn print_with_slurm(runs: &[tactile_store::RunRow], tasks: &HashMap<String, SlurmTaskRow>) -> Result<ExitCode> {
-    println!("  {:<8} {:<12} {:<10} {:<26} {:<10} {:>4} {:>11} {:>8} {:>3}  run", "state", "slurm job", "slurm", "config", "object", "seed", "epochs", "score", "att");
+    println!(
+        "  {:<8} {:<12} {:<10} {:<26} {:<10} {:>4} {:>11} {:>8} {:>3}  run",
+        "state", "slurm job", "slurm", "config", "object", "seed", "epochs", "score", "att"
+    );
     for r in runs {
         let status = serde_json::to_value(r.status)?.as_str().unwrap_or("").to_string();
         let score = r.score.map_or("-".to_string(), |v| format!("{v:.3}"));
-        let (job, state) = tasks.get(&r.run_id).map_or(("-".to_string(), "-".to_string()), |t| (t.slurm_id().unwrap_or_else(|| "?".into()), t.state.clone().unwrap_or_default()));
+        let (job, state) = tasks.get(&r.run_id).map_or(("-".to_string(), "-".to_string()), |t| {
+            (t.slurm_id().unwrap_or_else(|| "?".into()), t.state.clone().unwrap_or_default())
+        });
         println!(
             "  {:<8} {:<12} {:<10} {:<26} {:<10} {:>4} {:>5}/{:<5} {:>8} {:>3}  {}",
             status,

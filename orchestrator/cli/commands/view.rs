@@ -55,7 +55,10 @@ pub fn view(args: &ViewArgs) -> Result<ExitCode> {
         store_targets(&args.path, args)?
     } else {
         if !args.runs.is_empty() {
-            return Err(bad_input(format!("--run picks runs of a sweep store, and {} is not one (it has no index.sqlite)", args.path.display())));
+            return Err(bad_input(format!(
+                "--run picks runs of a sweep store, and {} is not one (it has no index.sqlite)",
+                args.path.display()
+            )));
         }
         vec![args.path.clone()]
     };
@@ -75,9 +78,8 @@ fn is_store(path: &Path) -> bool {
 
 /// Episode files of a run folder.
 fn episode_count(run_dir: &Path) -> usize {
-    std::fs::read_dir(run_dir.join("episodes")).map_or(0, |d| {
-        d.flatten().filter(|e| e.file_name().to_string_lossy().ends_with(".mcap")).count()
-    })
+    std::fs::read_dir(run_dir.join("episodes"))
+        .map_or(0, |d| d.flatten().filter(|e| e.file_name().to_string_lossy().ends_with(".mcap")).count())
 }
 
 /// The run folders of a store that `--run` (or `--curves`) picks; without a choice, the list.
@@ -86,13 +88,23 @@ fn store_targets(store: &Path, args: &ViewArgs) -> Result<Vec<PathBuf>> {
     let runs = index.runs()?;
     let paths = StorePaths::new(store);
     if runs.is_empty() {
-        return Err(bad_input(format!("the sweep store {} has no runs yet; start it with `tactile run PLAN.toml`", store.display())));
+        return Err(bad_input(format!(
+            "the sweep store {} has no runs yet; start it with `tactile run PLAN.toml`",
+            store.display()
+        )));
     }
     if args.runs.is_empty() {
         if args.curves {
-            let with_metrics: Vec<PathBuf> = runs.iter().map(|r| paths.run(&r.run_id).root().to_path_buf()).filter(|d| d.join("metrics.jsonl").is_file()).collect();
+            let with_metrics: Vec<PathBuf> = runs
+                .iter()
+                .map(|r| paths.run(&r.run_id).root().to_path_buf())
+                .filter(|d| d.join("metrics.jsonl").is_file())
+                .collect();
             if with_metrics.is_empty() {
-                return Err(bad_input(format!("no run of {} has finished an epoch yet (no metrics.jsonl), so there are no learning curves", store.display())));
+                return Err(bad_input(format!(
+                    "no run of {} has finished an epoch yet (no metrics.jsonl), so there are no learning curves",
+                    store.display()
+                )));
             }
             return Ok(with_metrics);
         }
@@ -117,7 +129,11 @@ fn pick_run<'a>(runs: &'a [RunRow], want: &str, store: &Path) -> Result<&'a RunR
     let matches: Vec<&RunRow> = runs.iter().filter(|r| r.run_id.starts_with(want)).collect();
     match matches.as_slice() {
         [one] => Ok(one),
-        [] => Err(bad_input(format!("no run `{want}` in {}; `tactile view {}` lists them", store.display(), store.display()))),
+        [] => Err(bad_input(format!(
+            "no run `{want}` in {}; `tactile view {}` lists them",
+            store.display(),
+            store.display()
+        ))),
         many => Err(bad_input(format!(
             "`{want}` matches {} runs of {} ({}); give more of the id",
             many.len(),
@@ -129,9 +145,13 @@ fn pick_run<'a>(runs: &'a [RunRow], want: &str, store: &Path) -> Result<&'a RunR
 
 fn print_runs(store: &Path, runs: &[RunRow], paths: &StorePaths) {
     println!("runs of {} ({}):", store.display(), runs.len());
-    println!("  {:<8} {:<26} {:<10} {:>4} {:>11} {:>8}  run", "state", "config", "object", "seed", "epochs", "episodes");
+    println!(
+        "  {:<8} {:<26} {:<10} {:>4} {:>11} {:>8}  run",
+        "state", "config", "object", "seed", "epochs", "episodes"
+    );
     for r in runs {
-        let status = serde_json::to_value(r.status).ok().and_then(|v| v.as_str().map(str::to_string)).unwrap_or_default();
+        let status =
+            serde_json::to_value(r.status).ok().and_then(|v| v.as_str().map(str::to_string)).unwrap_or_default();
         let dir = paths.run(&r.run_id);
         println!(
             "  {:<8} {:<26} {:<10} {:>4} {:>5}/{:<5} {:>8}  {}",
@@ -157,7 +177,10 @@ fn python() -> Result<PathBuf> {
     let env = PyEnv::locate();
     match env.state()? {
         EnvState::Missing => env.ensure()?,
-        EnvState::Stale => eprintln!("tactile: note: the worker environment {} is out of date (`tactile setup` updates it); viewing with it as it is", env.venv.display()),
+        EnvState::Stale => eprintln!(
+            "tactile: note: the worker environment {} is out of date (`tactile setup` updates it); viewing with it as it is",
+            env.venv.display()
+        ),
         EnvState::Current => {}
     }
     Ok(env.python())

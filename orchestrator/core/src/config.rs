@@ -17,10 +17,7 @@ impl TactileConfig {
 
     /// From region indices (catalog order); out-of-range indices are ignored.
     pub fn from_indices<I: IntoIterator<Item = usize>>(indices: I) -> Self {
-        let mask = indices
-            .into_iter()
-            .filter(|i| *i < REGION_COUNT)
-            .fold(0u32, |m, i| m | (1 << i));
+        let mask = indices.into_iter().filter(|i| *i < REGION_COUNT).fold(0u32, |m, i| m | (1 << i));
         TactileConfig { mask }
     }
 
@@ -84,11 +81,7 @@ impl TactileConfig {
 impl fmt::Display for TactileConfig {
     /// `none` or the region names joined by `+` in catalog order.
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        if self.is_empty() {
-            f.write_str("none")
-        } else {
-            f.write_str(&self.names().join("+"))
-        }
+        if self.is_empty() { f.write_str("none") } else { f.write_str(&self.names().join("+")) }
     }
 }
 

@@ -8,8 +8,8 @@
 
 use crate::config::{PlannedConfig, TactileConfig};
 use crate::regions::resolve_name;
-use crate::rng::SplitMix64;
 use crate::regions::{self, Finger, Group, Latitude, REGION_COUNT};
+use crate::rng::SplitMix64;
 use crate::suggest;
 
 /// Designs this build knows.
@@ -102,7 +102,14 @@ pub struct AdaptiveParams {
 impl AdaptiveParams {
     /// The first round as a `subsets` design.
     pub fn first_round(&self) -> SubsetsParams {
-        SubsetsParams { k: self.k, count: self.initial, seed: self.seed, families: false, pool: self.pool.clone(), balance: Balance::Pairs }
+        SubsetsParams {
+            k: self.k,
+            count: self.initial,
+            seed: self.seed,
+            families: false,
+            pool: self.pool.clone(),
+            balance: Balance::Pairs,
+        }
     }
 }
 
@@ -118,7 +125,12 @@ fn take_int(t: &mut toml::Table, key: &str, kind: &str, min: i64) -> Result<Opti
     }
 }
 
-fn take_float(t: &mut toml::Table, key: &str, kind: &str, range: std::ops::RangeInclusive<f64>) -> Result<Option<f64>, String> {
+fn take_float(
+    t: &mut toml::Table,
+    key: &str,
+    kind: &str,
+    range: std::ops::RangeInclusive<f64>,
+) -> Result<Option<f64>, String> {
     let v = match t.remove(key) {
         None => return Ok(None),
         Some(toml::Value::Float(f)) => f,
@@ -126,7 +138,11 @@ fn take_float(t: &mut toml::Table, key: &str, kind: &str, range: std::ops::Range
         Some(v) => return Err(format!("design `{kind}`: `{key}` must be a number, found {v}")),
     };
     if !range.contains(&v) {
-        return Err(format!("design `{kind}`: `{key}` must be between {} and {}, found {v}", range.start(), range.end()));
+        return Err(format!(
+            "design `{kind}`: `{key}` must be between {} and {}, found {v}",
+            range.start(),
+            range.end()
+        ));
     }
     Ok(Some(v))
 }
@@ -170,15 +186,22 @@ impl DesignConfig {
                 let thumb_middle = match t.remove("thumb_middle") {
                     None => regions::index_of(LATITUDE_THUMB_MIDDLE),
                     Some(toml::Value::String(s)) if s == "none" => None,
-                    Some(toml::Value::String(s)) if s.starts_with("TH") && regions::index_of(&s).is_some() => regions::index_of(&s),
-                    Some(v) => return Err(format!("design `latitude`: `thumb_middle` must be \"THdis\", \"THprox\", \"THpalm\" or \"none\", found {v}")),
+                    Some(toml::Value::String(s)) if s.starts_with("TH") && regions::index_of(&s).is_some() => {
+                        regions::index_of(&s)
+                    }
+                    Some(v) => {
+                        return Err(format!(
+                            "design `latitude`: `thumb_middle` must be \"THdis\", \"THprox\", \"THpalm\" or \"none\", found {v}"
+                        ));
+                    }
                 };
                 let move_positions = take_bool(&mut t, "move_positions", &kind)?.unwrap_or(true);
                 DesignConfig::Latitude { thumb_middle, move_positions }
             }
             "subsets" | "fixed-plus" => {
                 let fixed = if kind == "fixed-plus" {
-                    let f = take_regions(&mut t, "fixed", &kind)?.ok_or("design `fixed-plus` needs `fixed = [\"fingertips\"]` (regions or groups)")?;
+                    let f = take_regions(&mut t, "fixed", &kind)?
+                        .ok_or("design `fixed-plus` needs `fixed = [\"fingertips\"]` (regions or groups)")?;
                     if f.is_empty() {
                         return Err("design `fixed-plus`: `fixed` is empty; use `subsets` instead".into());
                     }
@@ -186,20 +209,29 @@ impl DesignConfig {
                 } else {
                     TactileConfig::NONE
                 };
-                let pool_set = take_regions(&mut t, "pool", &kind)?.unwrap_or(TactileConfig::from_indices(0..REGION_COUNT));
+                let pool_set =
+                    take_regions(&mut t, "pool", &kind)?.unwrap_or(TactileConfig::from_indices(0..REGION_COUNT));
                 let pool: Vec<usize> = pool_set.indices().into_iter().filter(|i| !fixed.contains(*i)).collect();
-                let k = take_int(&mut t, "k", &kind, 1)?.ok_or_else(|| format!("design `{kind}` needs `k`, the regions drawn per configuration"))?;
-                let count = take_int(&mut t, "count", &kind, 1)?.ok_or_else(|| format!("design `{kind}` needs `count`, the configurations to generate"))?;
+                let k = take_int(&mut t, "k", &kind, 1)?
+                    .ok_or_else(|| format!("design `{kind}` needs `k`, the regions drawn per configuration"))?;
+                let count = take_int(&mut t, "count", &kind, 1)?
+                    .ok_or_else(|| format!("design `{kind}` needs `count`, the configurations to generate"))?;
                 let seed = take_int(&mut t, "seed", &kind, 0)?.unwrap_or(0) as u64;
                 let families = take_bool(&mut t, "families", &kind)?.unwrap_or(false);
                 let balance = match t.remove("balance") {
                     None => Balance::Pairs,
                     Some(toml::Value::String(b)) if b == "pairs" => Balance::Pairs,
                     Some(toml::Value::String(b)) if b == "regions" => Balance::Regions,
-                    Some(v) => return Err(format!("design `{kind}`: `balance` must be \"pairs\" or \"regions\", found {v}")),
+                    Some(v) => {
+                        return Err(format!("design `{kind}`: `balance` must be \"pairs\" or \"regions\", found {v}"));
+                    }
                 };
                 let params = SubsetsParams { k, count, seed, families, pool, balance };
-                if kind == "fixed-plus" { DesignConfig::FixedPlus { fixed, params } } else { DesignConfig::Subsets(params) }
+                if kind == "fixed-plus" {
+                    DesignConfig::FixedPlus { fixed, params }
+                } else {
+                    DesignConfig::Subsets(params)
+                }
             }
             "explicit" => {
                 let Some(toml::Value::Array(list)) = t.remove("configs") else {
@@ -210,14 +242,19 @@ impl DesignConfig {
                     let toml::Value::Array(names) = item else {
                         return Err("design `explicit`: each entry of `configs` is a list of region names".into());
                     };
-                    let names: Option<Vec<String>> = names.into_iter().map(|n| n.as_str().map(str::to_string)).collect();
+                    let names: Option<Vec<String>> =
+                        names.into_iter().map(|n| n.as_str().map(str::to_string)).collect();
                     out.push(names.ok_or("design `explicit`: region names must be strings")?);
                 }
                 DesignConfig::Explicit(out)
             }
             "adaptive" => DesignConfig::Adaptive(parse_adaptive(&mut t)?),
             other => {
-                return Err(format!("unknown design `{other}`{}; this build has {}", suggest::hint(other, DESIGNS), DESIGNS.join(", ")));
+                return Err(format!(
+                    "unknown design `{other}`{}; this build has {}",
+                    suggest::hint(other, DESIGNS),
+                    DESIGNS.join(", ")
+                ));
             }
         };
         if let Some(k) = t.keys().next() {
@@ -246,7 +283,9 @@ fn parse_adaptive(t: &mut toml::Table) -> Result<AdaptiveParams, String> {
     let batch = take_int(t, "batch", kind, 1)?.unwrap_or(ADAPTIVE_BATCH);
     let budget = take_int(t, "budget", kind, 1)?.unwrap_or(initial + 10 * batch);
     if budget < initial {
-        return Err(format!("design `adaptive`: budget = {budget} is smaller than the first round (initial = {initial})"));
+        return Err(format!(
+            "design `adaptive`: budget = {budget} is smaller than the first round (initial = {initial})"
+        ));
     }
     let confidence = take_float(t, "confidence", kind, 0.5..=0.999)?.unwrap_or(0.9);
     let tolerance = take_float(t, "tolerance", kind, 0.0..=f64::MAX)?.unwrap_or(0.0);
@@ -353,7 +392,9 @@ pub fn families() -> Vec<(String, Vec<usize>)> {
         out.push((format!("finger:{f}"), Group::Finger(f).members()));
     }
     for (side, fs) in [("radial", [Finger::FF, Finger::MF]), ("ulnar", [Finger::RF, Finger::LF])] {
-        for (half, ls) in [("upper", [Latitude::Distal, Latitude::Middle]), ("lower", [Latitude::Proximal, Latitude::Palm])] {
+        for (half, ls) in
+            [("upper", [Latitude::Distal, Latitude::Middle]), ("lower", [Latitude::Proximal, Latitude::Palm])]
+        {
             let idx = fs.iter().flat_map(|&f| ls.iter().filter_map(move |&l| find(f, l))).collect();
             out.push((format!("quadrant:{side}-{half}"), idx));
         }
@@ -380,7 +421,14 @@ fn binomial(n: usize, k: usize) -> u128 {
 /// Greedy balanced completion: add regions of `pool` to `chosen` until it has `k`, each time the
 /// region seen least often so far, ties broken by fewest pairings with the regions already
 /// chosen, then at random.
-fn complete(chosen: &mut Vec<usize>, k: usize, pool: &[usize], counts: &[usize], pairs: &[[usize; REGION_COUNT]], rng: &mut SplitMix64) {
+fn complete(
+    chosen: &mut Vec<usize>,
+    k: usize,
+    pool: &[usize],
+    counts: &[usize],
+    pairs: &[[usize; REGION_COUNT]],
+    rng: &mut SplitMix64,
+) {
     while chosen.len() < k {
         let mut best: Option<(usize, usize, u64, usize)> = None;
         for &r in pool {
@@ -413,7 +461,10 @@ pub fn subsets(p: &SubsetsParams, fixed: TactileConfig, kind: &str) -> Result<Ve
     // for the families, which do not always fit the pool evenly.
     let slack = if p.families { 2 } else { 1 };
     if hi - lo > slack {
-        return Err(format!("design `{kind}` cannot be balanced with count = {}, k = {}: region counts range from {lo} to {hi}; try another count or families = false", p.count, p.k));
+        return Err(format!(
+            "design `{kind}` cannot be balanced with count = {}, k = {}: region counts range from {lo} to {hi}; try another count or families = false",
+            p.count, p.k
+        ));
     }
     Ok(out)
 }
@@ -423,11 +474,17 @@ pub fn subsets(p: &SubsetsParams, fixed: TactileConfig, kind: &str) -> Result<Ve
 fn check_subsets(p: &SubsetsParams, kind: &str) -> Result<(), String> {
     let n = p.pool.len();
     if p.k > n {
-        return Err(format!("design `{kind}` cannot be balanced: k = {} but only {n} regions are left to draw from", p.k));
+        return Err(format!(
+            "design `{kind}` cannot be balanced: k = {} but only {n} regions are left to draw from",
+            p.k
+        ));
     }
     let possible = binomial(n, p.k);
     if (p.count as u128) > possible {
-        return Err(format!("design `{kind}` cannot be balanced: count = {} but only {possible} distinct configurations of {} from {n} regions exist", p.count, p.k));
+        return Err(format!(
+            "design `{kind}` cannot be balanced: count = {} but only {possible} distinct configurations of {} from {n} regions exist",
+            p.count, p.k
+        ));
     }
     if p.count * p.k < n {
         return Err(format!(
@@ -448,7 +505,10 @@ fn balanced_subsets(p: &SubsetsParams, fixed: TactileConfig, kind: &str) -> Resu
     let mut counts = [0usize; REGION_COUNT];
     let mut pairs = [[0usize; REGION_COUNT]; REGION_COUNT];
     let mut out: Vec<TactileConfig> = Vec::new();
-    let add = |c: &[usize], out: &mut Vec<TactileConfig>, counts: &mut [usize; REGION_COUNT], pairs: &mut [[usize; REGION_COUNT]; REGION_COUNT]| {
+    let add = |c: &[usize],
+               out: &mut Vec<TactileConfig>,
+               counts: &mut [usize; REGION_COUNT],
+               pairs: &mut [[usize; REGION_COUNT]; REGION_COUNT]| {
         for &a in c {
             counts[a] += 1;
             for &b in c {
@@ -485,7 +545,10 @@ fn balanced_subsets(p: &SubsetsParams, fixed: TactileConfig, kind: &str) -> Resu
             failures += 1;
             if failures > 10_000 {
                 // Close to exhausting every combination: fall back to any unused one.
-                let unused = all_subsets(&p.pool, p.k).into_iter().map(|s| TactileConfig::from_indices(s).union(fixed)).find(|c| !out.contains(c));
+                let unused = all_subsets(&p.pool, p.k)
+                    .into_iter()
+                    .map(|s| TactileConfig::from_indices(s).union(fixed))
+                    .find(|c| !out.contains(c));
                 match unused {
                     Some(c) => {
                         let idx: Vec<usize> = c.indices().into_iter().filter(|i| !fixed.contains(*i)).collect();
@@ -537,7 +600,14 @@ struct Tally {
 
 impl Tally {
     fn new(pool: &[usize]) -> Tally {
-        Tally { counts: [0; REGION_COUNT], pairs: [[0; REGION_COUNT]; REGION_COUNT], used: Default::default(), lo: 0, hi: 0, at_lo: pool.len() }
+        Tally {
+            counts: [0; REGION_COUNT],
+            pairs: [[0; REGION_COUNT]; REGION_COUNT],
+            used: Default::default(),
+            lo: 0,
+            hi: 0,
+            at_lo: pool.len(),
+        }
     }
 
     /// The cost of adding the regions `s`: whether it would leave some pool region two or more
@@ -587,12 +657,19 @@ const EXHAUSTIVE_LIMIT: usize = 50_000;
 
 /// The best unused configuration of `fixed` plus one of `options` (subsets of the pool):
 /// least-seen regions first, then least-seen pairs, then at random.
-fn best_of<'a>(options: impl Iterator<Item = &'a [usize]>, fixed: TactileConfig, tally: &Tally, rng: &mut SplitMix64) -> Option<(Rank, Vec<usize>)> {
+fn best_of<'a>(
+    options: impl Iterator<Item = &'a [usize]>,
+    fixed: TactileConfig,
+    tally: &Tally,
+    rng: &mut SplitMix64,
+) -> Option<(Rank, Vec<usize>)> {
     let mut best: Option<(Rank, &[usize])> = None;
     for s in options {
         let (off, p, r) = tally.cost(s);
         let key = (off, r, p, rng.next_u64());
-        if best.as_ref().is_none_or(|(b, _)| key < *b) && !tally.used.contains(&TactileConfig::from_indices(s.iter().copied()).union(fixed)) {
+        if best.as_ref().is_none_or(|(b, _)| key < *b)
+            && !tally.used.contains(&TactileConfig::from_indices(s.iter().copied()).union(fixed))
+        {
             best = Some((key, s));
         }
     }
@@ -629,7 +706,8 @@ fn pair_balanced(p: &SubsetsParams, fixed: TactileConfig, kind: &str) -> Result<
             (Some(s), _) => Some(s),
             (None, Some(all)) => best_of(all.iter().map(Vec::as_slice), fixed, &tally, &mut rng).map(|b| b.1),
             (None, None) => {
-                let drawn: Vec<Vec<usize>> = (0..EXHAUSTIVE_LIMIT).map(|_| random_subset(&p.pool, p.k, &mut rng)).collect();
+                let drawn: Vec<Vec<usize>> =
+                    (0..EXHAUSTIVE_LIMIT).map(|_| random_subset(&p.pool, p.k, &mut rng)).collect();
                 best_of(drawn.iter().map(Vec::as_slice), fixed, &tally, &mut rng).map(|b| b.1)
             }
         };
@@ -645,7 +723,13 @@ fn pair_balanced(p: &SubsetsParams, fixed: TactileConfig, kind: &str) -> Result<
 
 /// A family as a configuration of `k`: its best `k` members, or all of them completed by the
 /// best other regions of the pool (with its cost); `None` when every such configuration is taken.
-fn family_config(family: &[usize], p: &SubsetsParams, fixed: TactileConfig, tally: &Tally, rng: &mut SplitMix64) -> Option<(Rank, Vec<usize>)> {
+fn family_config(
+    family: &[usize],
+    p: &SubsetsParams,
+    fixed: TactileConfig,
+    tally: &Tally,
+    rng: &mut SplitMix64,
+) -> Option<(Rank, Vec<usize>)> {
     if family.len() >= p.k {
         return best_of(all_subsets(family, p.k).iter().map(Vec::as_slice), fixed, tally, rng);
     }
@@ -707,7 +791,8 @@ pub struct Coverage {
 impl Coverage {
     /// The coverage of `configs`.
     pub fn of(configs: &[TactileConfig]) -> Coverage {
-        let mut cov = Coverage { configs: configs.len(), region: [0; REGION_COUNT], pair: [[0; REGION_COUNT]; REGION_COUNT] };
+        let mut cov =
+            Coverage { configs: configs.len(), region: [0; REGION_COUNT], pair: [[0; REGION_COUNT]; REGION_COUNT] };
         for c in configs {
             let idx = c.indices();
             for &a in &idx {
@@ -731,9 +816,15 @@ impl Coverage {
         for (i, r) in regions::regions().iter().enumerate() {
             s.push_str(&format!("{:<8} {:>5} {:>8}\n", r.name, self.region[i], self.partners(i)));
         }
-        let off: Vec<usize> = (0..REGION_COUNT).flat_map(|a| ((a + 1)..REGION_COUNT).map(move |b| (a, b))).map(|(a, b)| self.pair[a][b]).collect();
+        let off: Vec<usize> = (0..REGION_COUNT)
+            .flat_map(|a| ((a + 1)..REGION_COUNT).map(move |b| (a, b)))
+            .map(|(a, b)| self.pair[a][b])
+            .collect();
         let (lo, hi) = off.iter().fold((usize::MAX, 0), |(lo, hi), &v| (lo.min(v), hi.max(v)));
-        s.push_str(&format!("pairs: each pair appears {lo} to {hi} times; {} of 171 pairs never appear together\n", off.iter().filter(|v| **v == 0).count()));
+        s.push_str(&format!(
+            "pairs: each pair appears {lo} to {hi} times; {} of 171 pairs never appear together\n",
+            off.iter().filter(|v| **v == 0).count()
+        ));
         s
     }
 }
@@ -747,7 +838,11 @@ mod tests {
     }
 
     fn configs(s: &str) -> Vec<TactileConfig> {
-        generate(&DesignConfig::from_table(table(s)).expect("parses")).expect("generates").into_iter().map(|c| c.config).collect()
+        generate(&DesignConfig::from_table(table(s)).expect("parses"))
+            .expect("generates")
+            .into_iter()
+            .map(|c| c.config)
+            .collect()
     }
 
     #[test]
@@ -768,7 +863,8 @@ mod tests {
         assert!(generate(&d).expect_err("an error").contains("twice"));
         let e = DesignConfig::from_table(table("kind = 'subsets'\nk = 5")).expect_err("an error");
         assert!(e.contains("needs `count`"), "{e}");
-        let e = DesignConfig::from_table(table("kind = 'fixed-plus'\nfixed = ['tips']\nk = 3\ncount = 5")).expect_err("an error");
+        let e = DesignConfig::from_table(table("kind = 'fixed-plus'\nfixed = ['tips']\nk = 3\ncount = 5"))
+            .expect_err("an error");
         assert!(e.contains("unknown region `tips`"), "{e}");
     }
 
@@ -788,7 +884,8 @@ mod tests {
     #[test]
     fn subsets_are_balanced_distinct_varied_and_deterministic() {
         for (families, balance) in [(true, "pairs"), (false, "pairs"), (true, "regions"), (false, "regions")] {
-            let spec = format!("kind = 'subsets'\nk = 5\ncount = 38\nseed = 3\nfamilies = {families}\nbalance = '{balance}'");
+            let spec =
+                format!("kind = 'subsets'\nk = 5\ncount = 38\nseed = 3\nfamilies = {families}\nbalance = '{balance}'");
             let c = configs(&spec);
             assert_eq!(c.len(), 38);
             assert!(c.iter().all(|c| c.len() == 5));
@@ -797,16 +894,27 @@ mod tests {
             d.dedup();
             assert_eq!(d.len(), 38, "no duplicates");
             let cov = Coverage::of(&c);
-            let (lo, hi) = (cov.region.iter().min().copied().unwrap_or(0), cov.region.iter().max().copied().unwrap_or(0));
+            let (lo, hi) =
+                (cov.region.iter().min().copied().unwrap_or(0), cov.region.iter().max().copied().unwrap_or(0));
             // 38 x 5 = 190 = 19 x 10: every region ten times (give or take the families' slack).
-            assert!(hi - lo <= if families { 2 } else { 0 }, "families={families} {balance}: {lo}..{hi}\n{}", cov.summary());
+            assert!(
+                hi - lo <= if families { 2 } else { 0 },
+                "families={families} {balance}: {lo}..{hi}\n{}",
+                cov.summary()
+            );
             assert!((0..19).all(|r| cov.partners(r) >= 8), "varied partners\n{}", cov.summary());
             assert_eq!(configs(&spec), c, "deterministic");
             assert_ne!(configs(&spec.replace("seed = 3", "seed = 4")), c, "the seed matters");
             // The families are there when asked for: many configurations hold a whole family (or
             // lie inside one), far more than by chance.
             let fams = super::families();
-            let whole = c.iter().filter(|c| fams.iter().any(|(_, f)| f.iter().all(|r| c.contains(*r)) || c.indices().iter().all(|r| f.contains(r)))).count();
+            let whole = c
+                .iter()
+                .filter(|c| {
+                    fams.iter()
+                        .any(|(_, f)| f.iter().all(|r| c.contains(*r)) || c.indices().iter().all(|r| f.contains(r)))
+                })
+                .count();
             assert_eq!(whole >= 10, families, "{families} {balance}: {whole} configurations hold a family");
         }
     }
@@ -824,9 +932,15 @@ mod tests {
         // 380 pair slots over 171 pairs: 2.2 each at best (2 or 3).
         assert!(pairs.iter().all(|p| (1..=4).contains(p)), "{pairs:?}");
         assert!(pairs.iter().filter(|p| (2..=3).contains(*p)).count() >= 150, "{pairs:?}");
-        let earlier = pair_counts(&configs("kind = 'subsets'\nk = 5\ncount = 38\nbalance = 'regions'\nfamilies = true"));
+        let earlier =
+            pair_counts(&configs("kind = 'subsets'\nk = 5\ncount = 38\nbalance = 'regions'\nfamilies = true"));
         let var = |v: &[usize]| v.iter().map(|p| (*p as f64 - 380.0 / 171.0).powi(2)).sum::<f64>();
-        assert!(var(&pairs) < var(&earlier) * 0.8, "pairs closer to even than the region-balanced design: {} against {}", var(&pairs), var(&earlier));
+        assert!(
+            var(&pairs) < var(&earlier) * 0.8,
+            "pairs closer to even than the region-balanced design: {} against {}",
+            var(&pairs),
+            var(&earlier)
+        );
         // A larger count keeps every earlier configuration, in order (also with families).
         for extra in ["", "\nfamilies = true"] {
             let short = configs(&format!("kind = 'subsets'\nk = 5\ncount = 38{extra}"));
@@ -854,12 +968,20 @@ mod tests {
 
     #[test]
     fn adaptive_designs_start_with_a_pair_balanced_round_and_check_their_parameters() {
-        let d = DesignConfig::from_table(table("kind = 'adaptive'\nk = 5\ninitial = 24\nbatch = 6\nbudget = 60\nconfidence = 0.9\ntolerance = 0.5")).expect("parses");
+        let d = DesignConfig::from_table(table(
+            "kind = 'adaptive'\nk = 5\ninitial = 24\nbatch = 6\nbudget = 60\nconfidence = 0.9\ntolerance = 0.5",
+        ))
+        .expect("parses");
         let DesignConfig::Adaptive(p) = &d else { panic!("{d:?}") };
         assert_eq!((p.k, p.top, p.initial, p.batch, p.budget, p.pool.len()), (5, 5, 24, 6, 60, 19));
         let first: Vec<TactileConfig> = generate(&d).expect("first round").into_iter().map(|c| c.config).collect();
-        assert_eq!(first, configs("kind = 'subsets'\nk = 5\ncount = 24"), "the first round is the pair-balanced subsets design");
-        let defaults = DesignConfig::from_table(table("kind = 'adaptive'\nk = 3\npool = ['ff', 'mf', 'rf', 'lf']")).expect("parses");
+        assert_eq!(
+            first,
+            configs("kind = 'subsets'\nk = 5\ncount = 24"),
+            "the first round is the pair-balanced subsets design"
+        );
+        let defaults = DesignConfig::from_table(table("kind = 'adaptive'\nk = 3\npool = ['ff', 'mf', 'rf', 'lf']"))
+            .expect("parses");
         let DesignConfig::Adaptive(p) = &defaults else { panic!() };
         assert_eq!((p.top, p.initial, p.batch), (ADAPTIVE_TOP, 16 + ADAPTIVE_EXTRA_FIRST, ADAPTIVE_BATCH));
         for (bad, says) in [
@@ -900,7 +1022,10 @@ mod tests {
         let e = make("kind = 'subsets'\nk = 2\ncount = 5\npool = ['FFdis', 'MFdis', 'RFdis']").expect_err("an error");
         assert!(e.contains("only 3 distinct"), "{e}");
         // Every combination is fine, though.
-        assert_eq!(make("kind = 'subsets'\nk = 2\ncount = 3\npool = ['FFdis', 'MFdis', 'RFdis']").expect("ok").len(), 3);
+        assert_eq!(
+            make("kind = 'subsets'\nk = 2\ncount = 3\npool = ['FFdis', 'MFdis', 'RFdis']").expect("ok").len(),
+            3
+        );
     }
 
     #[test]
@@ -925,7 +1050,11 @@ mod tests {
                 _ => "3",
             };
             let ok = base.iter().any(|(kind, rest)| {
-                let rest: String = rest.lines().filter(|l| !l.starts_with(&format!("{} =", d.key))).map(|l| format!("{l}\n")).collect();
+                let rest: String = rest
+                    .lines()
+                    .filter(|l| !l.starts_with(&format!("{} =", d.key)))
+                    .map(|l| format!("{l}\n"))
+                    .collect();
                 DesignConfig::from_table(table(&format!("kind = '{kind}'\n{rest}{} = {value}", d.key))).is_ok()
             });
             assert!(ok, "documented design parameter `{}` is accepted by no design", d.key);
@@ -937,7 +1066,9 @@ mod tests {
         let rows = generate(&DesignConfig::from_table(table("kind = 'latitude'")).expect("valid")).expect("rows");
         let points: Vec<_> = rows.iter().map(|r| r.task["position_points"].as_str().unwrap_or("")).collect();
         assert_eq!(points, ["distal", "middle", "proximal", "palm"]);
-        let fixed = generate(&DesignConfig::from_table(table("kind = 'latitude'\nmove_positions = false")).expect("valid")).expect("rows");
+        let fixed =
+            generate(&DesignConfig::from_table(table("kind = 'latitude'\nmove_positions = false")).expect("valid"))
+                .expect("rows");
         assert!(fixed.iter().all(|r| r.task.is_empty()));
         let names: Vec<Vec<&str>> = position_rows().iter().map(|(_, c)| c.names()).collect();
         assert_eq!(names[1], ["FFmid", "MFmid", "RFmid", "LFmid", "THprox"]);

@@ -66,7 +66,10 @@ fn parse_catalog(text: &str) -> Result<Vec<ObjectKind>, String> {
         if o.size[..n].iter().any(|s| *s <= 0.0) || o.mass <= 0.0 || o.friction <= 0.0 {
             return Err(format!("object `{}` needs positive size, mass and friction", o.name));
         }
-        if o.hold_region.iter().any(|[lo, hi]| lo.is_nan() || hi.is_nan() || lo > hi || lo.abs() > 0.2 || hi.abs() > 0.2) {
+        if o.hold_region
+            .iter()
+            .any(|[lo, hi]| lo.is_nan() || hi.is_nan() || lo > hi || lo.abs() > 0.2 || hi.abs() > 0.2)
+        {
             return Err(format!("object `{}`: hold_region needs lo <= hi within 0.2 m of the resting point", o.name));
         }
     }

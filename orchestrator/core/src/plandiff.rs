@@ -21,7 +21,9 @@ fn walk(prefix: &str, a: &toml::Table, b: &toml::Table, out: &mut Vec<String>) {
         match (a.get(k), b.get(k)) {
             (Some(toml::Value::Table(x)), Some(toml::Value::Table(y))) => walk(&key, x, y, out),
             (x, y) if x == y => {}
-            (Some(toml::Value::Array(x)), Some(toml::Value::Array(y))) if x.iter().chain(y).all(toml::Value::is_table) => {
+            (Some(toml::Value::Array(x)), Some(toml::Value::Array(y)))
+                if x.iter().chain(y).all(toml::Value::is_table) =>
+            {
                 for i in 0..x.len().max(y.len()) {
                     match (x.get(i), y.get(i)) {
                         (a, b) if a == b => {}
@@ -49,7 +51,10 @@ mod tests {
     fn lists_changed_added_and_removed_keys() {
         let old = "[sweep]\nname = 'a'\n[budget]\nepochs = 20\nnum_envs = 8\n";
         let new = "[sweep]\nname = 'a'\nseeds = [0, 1]\n[budget]\nepochs = 40\n";
-        assert_eq!(diff(old, new), ["budget.epochs: 20 -> 40", "budget.num_envs: 8 -> (none)", "sweep.seeds: (none) -> [0, 1]"]);
+        assert_eq!(
+            diff(old, new),
+            ["budget.epochs: 20 -> 40", "budget.num_envs: 8 -> (none)", "sweep.seeds: (none) -> [0, 1]"]
+        );
         assert!(diff(old, old).is_empty());
         // Arrays of tables entry by entry, in full however long.
         let long: String = (0..30).map(|i| format!("\"R{i}\"")).collect::<Vec<_>>().join(", ");

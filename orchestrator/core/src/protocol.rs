@@ -95,7 +95,9 @@ pub enum LineError {
         line: String,
     },
     /// A protocol version this build does not speak.
-    #[error("worker speaks protocol v{0}, this orchestrator speaks v{PROTOCOL_VERSION}; rebuild the worker environment with `tactile setup`")]
+    #[error(
+        "worker speaks protocol v{0}, this orchestrator speaks v{PROTOCOL_VERSION}; rebuild the worker environment with `tactile setup`"
+    )]
     Version(u32),
 }
 

@@ -157,9 +157,34 @@ pub fn names() -> impl Iterator<Item = &'static str> {
 /// region closest in spelling. `None` when the name names no finger.
 fn region_meant(name: &str) -> Option<String> {
     let lower = name.to_ascii_lowercase();
-    let fingers = [("ff", "FF"), ("mf", "MF"), ("rf", "RF"), ("lf", "LF"), ("th", "TH"), ("thumb", "TH"), ("index", "FF"), ("middle", "MF"), ("ring", "RF"), ("little", "LF")];
-    let (code, rest) = fingers.iter().filter(|(p, _)| lower.starts_with(p)).max_by_key(|(p, _)| p.len()).map(|(p, c)| (*c, lower[p.len()..].trim_start_matches(['_', '-', ' ']).to_string()))?;
-    let parts = [("tip", "dis"), ("dist", "dis"), ("distal", "dis"), ("mid", "mid"), ("middle", "mid"), ("prox", "prox"), ("proximal", "prox"), ("base", "prox"), ("palm", "palm")];
+    let fingers = [
+        ("ff", "FF"),
+        ("mf", "MF"),
+        ("rf", "RF"),
+        ("lf", "LF"),
+        ("th", "TH"),
+        ("thumb", "TH"),
+        ("index", "FF"),
+        ("middle", "MF"),
+        ("ring", "RF"),
+        ("little", "LF"),
+    ];
+    let (code, rest) = fingers
+        .iter()
+        .filter(|(p, _)| lower.starts_with(p))
+        .max_by_key(|(p, _)| p.len())
+        .map(|(p, c)| (*c, lower[p.len()..].trim_start_matches(['_', '-', ' ']).to_string()))?;
+    let parts = [
+        ("tip", "dis"),
+        ("dist", "dis"),
+        ("distal", "dis"),
+        ("mid", "mid"),
+        ("middle", "mid"),
+        ("prox", "prox"),
+        ("proximal", "prox"),
+        ("base", "prox"),
+        ("palm", "palm"),
+    ];
     if let Some((_, part)) = parts.iter().find(|(w, _)| rest == *w || rest.starts_with(w)) {
         let candidate = format!("{code}{part}");
         if index_of(&candidate).is_some() {
@@ -205,8 +230,19 @@ pub enum Group {
 impl Group {
     /// Group names accepted in plans.
     pub const NAMES: [&'static str; 13] = [
-        "all", "fingertips", "distal", "middle", "proximal", "palm", "thumb", "ff", "mf", "rf", "lf",
-        "index", "little",
+        "all",
+        "fingertips",
+        "distal",
+        "middle",
+        "proximal",
+        "palm",
+        "thumb",
+        "ff",
+        "mf",
+        "rf",
+        "lf",
+        "index",
+        "little",
     ];
 
     /// Parse a group name.
@@ -259,12 +295,22 @@ impl fmt::Display for Finger {
 mod tests {
     #[test]
     fn a_finger_and_a_part_in_other_words_suggest_the_region() {
-        for (typo, meant) in [("FFtip", "FFdis"), ("thumb_base", "THprox"), ("MFmiddle", "MFmid"), ("THdist", "THdis"), ("ffdis", "FFdis"), ("LFpal", "LFpalm")] {
+        for (typo, meant) in [
+            ("FFtip", "FFdis"),
+            ("thumb_base", "THprox"),
+            ("MFmiddle", "MFmid"),
+            ("THdist", "THdis"),
+            ("ffdis", "FFdis"),
+            ("LFpal", "LFpalm"),
+        ] {
             let e = resolve_name(typo).unwrap_err();
             assert!(e.contains(&format!("(did you mean `{meant}`?)")), "{typo}: {e}");
         }
         assert!(!resolve_name("banana").unwrap_err().contains("did you mean"));
-        assert!(resolve_name("fingertip").unwrap_err().contains("did you mean `fingertips`"), "a group is still suggested");
+        assert!(
+            resolve_name("fingertip").unwrap_err().contains("did you mean `fingertips`"),
+            "a group is still suggested"
+        );
     }
 
     use super::*;

@@ -166,10 +166,14 @@ impl Schema {
             let hint = suggest::hint(key, self.settings.iter().map(|s| s.key));
             return Err(SettingError {
                 key: key.into(),
-                message: format!("unknown {} setting `{key}`{hint}; `tactile plan reference` lists them all", self.section),
+                message: format!(
+                    "unknown {} setting `{key}`{hint}; `tactile plan reference` lists them all",
+                    self.section
+                ),
             });
         };
-        check_value(s, value).map_err(|m| SettingError { key: key.into(), message: format!("{}.{key}: {m}", self.section) })
+        check_value(s, value)
+            .map_err(|m| SettingError { key: key.into(), message: format!("{}.{key}: {m}", self.section) })
     }
 
     /// Every setting at its default.
@@ -191,7 +195,10 @@ impl Schema {
     pub fn check_complete(&self, values: &Map<String, Value>) -> Result<(), SettingError> {
         for (k, v) in values {
             if self.check(k, v)? != *v {
-                return Err(SettingError { key: k.clone(), message: format!("{}.{k} is not in its normal form", self.section) });
+                return Err(SettingError {
+                    key: k.clone(),
+                    message: format!("{}.{k} is not in its normal form", self.section),
+                });
             }
         }
         if let Some(s) = self.settings.iter().find(|s| !values.contains_key(s.key)) {
@@ -233,7 +240,10 @@ fn check_value(s: &Setting, v: &Value) -> Result<Value, String> {
     match s.kind {
         Kind::Bool => v.as_bool().map(Value::Bool).ok_or_else(|| format!("expects true or false, found {v}")),
         Kind::Int { min, max } => {
-            let i = v.as_i64().filter(|_| v.is_i64() || v.is_u64()).ok_or_else(|| format!("expects an integer, found {v}"))?;
+            let i = v
+                .as_i64()
+                .filter(|_| v.is_i64() || v.is_u64())
+                .ok_or_else(|| format!("expects an integer, found {v}"))?;
             if i < min || i > max {
                 return Err(format!("must be between {min} and {max}, found {i}"));
             }
@@ -243,7 +253,11 @@ fn check_value(s: &Setting, v: &Value) -> Result<Value, String> {
         Kind::Choice { choices } => {
             let t = v.as_str().ok_or_else(|| format!("expects one of {}, found {v}", quoted(choices)))?;
             if !choices.contains(&t) {
-                return Err(format!("`{t}` is not one of {}{}", quoted(choices), suggest::hint(t, choices.iter().copied())));
+                return Err(format!(
+                    "`{t}` is not one of {}{}",
+                    quoted(choices),
+                    suggest::hint(t, choices.iter().copied())
+                ));
             }
             Ok(Value::from(t))
         }
@@ -264,11 +278,17 @@ fn check_value(s: &Setting, v: &Value) -> Result<Value, String> {
             if v.is_null() {
                 return Ok(Value::Null);
             }
-            let rows = v.as_array().filter(|a| a.len() == 3).ok_or_else(|| format!("expects three [lo, hi] ranges (x, y, z), found {v}"))?;
-            let out: Result<Vec<Value>, String> = rows.iter().map(|r| pair(r, -bound, bound).map(|p| Value::from(p.to_vec()))).collect();
+            let rows = v
+                .as_array()
+                .filter(|a| a.len() == 3)
+                .ok_or_else(|| format!("expects three [lo, hi] ranges (x, y, z), found {v}"))?;
+            let out: Result<Vec<Value>, String> =
+                rows.iter().map(|r| pair(r, -bound, bound).map(|p| Value::from(p.to_vec()))).collect();
             Ok(Value::Array(out?))
         }
-        Kind::Table => v.as_object().map(|m| Value::Object(m.clone())).ok_or_else(|| format!("expects a table, found {v}")),
+        Kind::Table => {
+            v.as_object().map(|m| Value::Object(m.clone())).ok_or_else(|| format!("expects a table, found {v}"))
+        }
     }
 }
 
@@ -306,7 +326,10 @@ fn cross_check(section: &str, values: &Map<String, Value>) -> Result<(), Setting
         if (substeps - substeps.round()).abs() > 1e-6 || substeps.round() < 1.0 {
             return Err(SettingError {
                 key: "control_dt".into(),
-                message: format!("task.control_dt = {} must be a whole multiple of the model timestep (task.physics_dt = {dt} s)", f("control_dt")),
+                message: format!(
+                    "task.control_dt = {} must be a whole multiple of the model timestep (task.physics_dt = {dt} s)",
+                    f("control_dt")
+                ),
             });
         }
         let text = |k: &str| values.get(k).and_then(Value::as_str).unwrap_or("");
@@ -332,15 +355,28 @@ pub fn check_budget(learner: &Map<String, Value>, num_envs: u64, horizon: u64) -
     let batch = num_envs * horizon;
     let err = |key: &str, message: String| Err(SettingError { key: key.into(), message });
     if !horizon.is_multiple_of(seq) {
-        return err("seq_length", format!("budget.horizon = {horizon} must be a multiple of learner.seq_length = {seq}"));
+        return err(
+            "seq_length",
+            format!("budget.horizon = {horizon} must be a multiple of learner.seq_length = {seq}"),
+        );
     }
     if !batch.is_multiple_of(mbs) || !(batch / mbs).is_multiple_of(seq) {
-        return err("num_minibatches", format!("num_envs x horizon = {batch} must split into learner.num_minibatches = {mbs} minibatches of whole learner.seq_length = {seq} sequences"));
+        return err(
+            "num_minibatches",
+            format!(
+                "num_envs x horizon = {batch} must split into learner.num_minibatches = {mbs} minibatches of whole learner.seq_length = {seq} sequences"
+            ),
+        );
     }
     if learner.get("asymmetric_critic").and_then(Value::as_bool).unwrap_or(false) {
         let cmb = get("critic_minibatches");
         if !batch.is_multiple_of(cmb) || !(batch / cmb).is_multiple_of(seq) {
-            return err("critic_minibatches", format!("num_envs x horizon = {batch} must split into learner.critic_minibatches = {cmb} minibatches of whole learner.seq_length = {seq} sequences"));
+            return err(
+                "critic_minibatches",
+                format!(
+                    "num_envs x horizon = {batch} must split into learner.critic_minibatches = {cmb} minibatches of whole learner.seq_length = {seq} sequences"
+                ),
+            );
         }
     }
     Ok(())
@@ -356,7 +392,13 @@ pub fn reference_markdown(schema: &Schema) -> String {
             out.push_str(&format!("\n### {group}\n\n| key | type | default | meaning |\n|---|---|---|---|\n"));
         }
         let cell = |t: String| t.replace('|', "\\|");
-        out.push_str(&format!("| `{}` | {} | {} | {} |\n", s.key, type_text(&s.kind), cell(s.default.to_toml()), cell(s.doc.to_string())));
+        out.push_str(&format!(
+            "| `{}` | {} | {} | {} |\n",
+            s.key,
+            type_text(&s.kind),
+            cell(s.default.to_toml()),
+            cell(s.doc.to_string())
+        ));
     }
     out
 }
@@ -394,12 +436,32 @@ const fn num(key: &'static str, min: f64, max: f64, default: f64, group: &'stati
     Setting { key, kind: Kind::Float { min, max, min_open: false }, default: Default::Float(default), group, doc }
 }
 const fn pos(key: &'static str, default: f64, group: &'static str, doc: &'static str) -> Setting {
-    Setting { key, kind: Kind::Float { min: 0.0, max: INF, min_open: true }, default: Default::Float(default), group, doc }
+    Setting {
+        key,
+        kind: Kind::Float { min: 0.0, max: INF, min_open: true },
+        default: Default::Float(default),
+        group,
+        doc,
+    }
 }
-const fn choice(key: &'static str, choices: &'static [&'static str], default: &'static str, group: &'static str, doc: &'static str) -> Setting {
+const fn choice(
+    key: &'static str,
+    choices: &'static [&'static str],
+    default: &'static str,
+    group: &'static str,
+    doc: &'static str,
+) -> Setting {
     Setting { key, kind: Kind::Choice { choices }, default: Default::Str(default), group, doc }
 }
-const fn range(key: &'static str, min: f64, max: f64, lo: f64, hi: f64, group: &'static str, doc: &'static str) -> Setting {
+const fn range(
+    key: &'static str,
+    min: f64,
+    max: f64,
+    lo: f64,
+    hi: f64,
+    group: &'static str,
+    doc: &'static str,
+) -> Setting {
     Setting { key, kind: Kind::Range { min, max }, default: Default::Range(lo, hi), group, doc }
 }
 
@@ -429,71 +491,390 @@ const ENGINE: &str = "Physics engine and device";
 pub const TASK: Schema = Schema {
     section: "task",
     settings: &[
-        num("control_dt", 0.002, 1.0, 0.05, TIMING, "Seconds per env step: 20 Hz control (IGE §1.2: controlFrequencyInv 3 at sim dt 1/60); a whole multiple of `physics_dt` (0.002 s: 25 physics steps)."),
-        pos("goal_timeout_s", 8.0, TIMING, "Per-goal time limit, s; the episode is truncated when a goal is not reached in time (IGE §1.2 resetTime 8 s with the timer reset on each success, §1.5; OpenAI 8 s)."),
-        int("max_consecutive_successes", 0, 50, TIMING, "The episode ends (terminated) after this many goals; 0 = no limit (IGE §1.2, OpenAI §5.1)."),
-        Setting { key: "success_tolerance", kind: Kind::Float { min: 0.0, max: PI, min_open: true }, default: Default::Float(0.1), group: SUCCESS, doc: "Rotation error below which a goal is reached, rad (study: 0.1 rad; IGE §1.4: success is the rotation alone, base ShadowHand.yaml 0.1)." },
-        num("position_tolerance", 0.0, 1.0, 0.0, SUCCESS, "Position error below which the goal position also counts, m; 0 = position is not part of success (IGE §1.4; position enters the reward as -α·d). Gymnasium-Robotics uses 0.01."),
-        pos("fall_distance", 0.24, SUCCESS, "Drop when the object is this far from the target position, m (IGE §1.2 fallDistance)."),
-        num("drop_below_palm", 0.0, 1.0, 0.05, SUCCESS, "Drop when the object centre falls this far below the palm surface, m (ours: with the hand facing up a ball that rolls off falls below the palm long before it is 0.24 m away)."),
+        num(
+            "control_dt",
+            0.002,
+            1.0,
+            0.05,
+            TIMING,
+            "Seconds per env step: 20 Hz control (IGE §1.2: controlFrequencyInv 3 at sim dt 1/60); a whole multiple of `physics_dt` (0.002 s: 25 physics steps).",
+        ),
+        pos(
+            "goal_timeout_s",
+            8.0,
+            TIMING,
+            "Per-goal time limit, s; the episode is truncated when a goal is not reached in time (IGE §1.2 resetTime 8 s with the timer reset on each success, §1.5; OpenAI 8 s).",
+        ),
+        int(
+            "max_consecutive_successes",
+            0,
+            50,
+            TIMING,
+            "The episode ends (terminated) after this many goals; 0 = no limit (IGE §1.2, OpenAI §5.1).",
+        ),
+        Setting {
+            key: "success_tolerance",
+            kind: Kind::Float { min: 0.0, max: PI, min_open: true },
+            default: Default::Float(0.1),
+            group: SUCCESS,
+            doc: "Rotation error below which a goal is reached, rad (study: 0.1 rad; IGE §1.4: success is the rotation alone, base ShadowHand.yaml 0.1).",
+        },
+        num(
+            "position_tolerance",
+            0.0,
+            1.0,
+            0.0,
+            SUCCESS,
+            "Position error below which the goal position also counts, m; 0 = position is not part of success (IGE §1.4; position enters the reward as -α·d). Gymnasium-Robotics uses 0.01.",
+        ),
+        pos(
+            "fall_distance",
+            0.24,
+            SUCCESS,
+            "Drop when the object is this far from the target position, m (IGE §1.2 fallDistance).",
+        ),
+        num(
+            "drop_below_palm",
+            0.0,
+            1.0,
+            0.05,
+            SUCCESS,
+            "Drop when the object centre falls this far below the palm surface, m (ours: with the hand facing up a ball that rolls off falls below the palm long before it is 0.24 m away).",
+        ),
         num("dist_reward_scale", 0.0, INF, 10.0, REWARD, "α (IGE §1.2 distRewardScale -10)."),
         num("rot_reward_scale", 0.0, INF, 1.0, REWARD, "β (IGE §1.2 rotRewardScale 1.0)."),
-        choice("dist_reward_form", &["linear", "progress"], "linear", REWARD, "`linear`: -α·d every step (the study's and IGE §1.4's); `progress`: α·(d_prev - d), the position error the step removed (potential-based, as the `progress` rotation term: holding still costs nothing, so that a held ball is worth more than a dropped one under a progress rotation reward; docs/environment.md, \"What the reward pays for\")."),
-        choice("rot_reward_form", &["linear", "inverse", "progress"], "inverse", REWARD, "`inverse`: IGE §1.4's +β / (|r| + rot_eps), what the study's code base (IsaacGymEnvs) computes; `linear`: the study's equation as printed, -β·r, under which dropping the ball at once is worth more than holding it (unlearnable at the study's scales; docs/environment.md); `progress`: β·(r_prev - r), the rotation error the step removed (OpenAI 2018's d_t - d_t+1, potential-based)."),
+        choice(
+            "dist_reward_form",
+            &["linear", "progress"],
+            "linear",
+            REWARD,
+            "`linear`: -α·d every step (the study's and IGE §1.4's); `progress`: α·(d_prev - d), the position error the step removed (potential-based, as the `progress` rotation term: holding still costs nothing, so that a held ball is worth more than a dropped one under a progress rotation reward; docs/environment.md, \"What the reward pays for\").",
+        ),
+        choice(
+            "rot_reward_form",
+            &["linear", "inverse", "progress"],
+            "inverse",
+            REWARD,
+            "`inverse`: IGE §1.4's +β / (|r| + rot_eps), what the study's code base (IsaacGymEnvs) computes; `linear`: the study's equation as printed, -β·r, under which dropping the ball at once is worth more than holding it (unlearnable at the study's scales; docs/environment.md); `progress`: β·(r_prev - r), the rotation error the step removed (OpenAI 2018's d_t - d_t+1, potential-based).",
+        ),
         pos("rot_eps", 0.1, REWARD, "ε of the inverse form (IGE §1.2 rotEps)."),
         num("action_penalty_scale", 0.0, INF, 0.0002, REWARD, "γ (IGE §1.2 actionPenaltyScale -0.0002)."),
-        num("success_bonus", 0.0, INF, 250.0, REWARD, "S, added at the step a goal is reached (IGE §1.2 reachGoalBonus)."),
+        num(
+            "success_bonus",
+            0.0,
+            INF,
+            250.0,
+            REWARD,
+            "S, added at the step a goal is reached (IGE §1.2 reachGoalBonus).",
+        ),
         num("fall_penalty", 0.0, INF, 50.0, REWARD, "F, subtracted at a drop (IGE §1.2 fallPenalty -50)."),
-        num("timeout_penalty", 0.0, INF, 25.0, REWARD, "Subtracted when a goal times out (IGE §1.4: 0.5 × fall penalty when max successes > 0)."),
-        pos("action_scale", 1.0 / 3.0, ACTIONS, "Relative control: target += action_scale × a rad per step, a in [-1, 1], then clipped to the actuator range (IGE §1.7 relative mode: dofSpeedScale 20 × dt 1/60 = 0.333 rad per step; the study: 'desired joint angles relative to the current ones')."),
-        Setting { key: "action_ema", kind: Kind::Float { min: 0.0, max: 1.0, min_open: true }, default: Default::Float(1.0), group: ACTIONS, doc: "Moving average of actions, a_s = ema·a + (1 - ema)·a_s,prev; 1 = off (IGE §1.2 uses 0.3 on absolute targets)." },
-        num("hand_pose_noise", 0.0, 1.0, 0.2, RESET, "Initial hand joints = the open pose + this fraction of U(lower, upper) per joint, clipped to the limits (IGE §1.2 resetDofPosRandomInterval 0.2, §1.6)."),
-        num("hand_mcp_flex", 0.0, 1.571, 0.3, RESET, "Flexion of the four fingers' MCP joints (J2) in the open pose, rad (ours: on the flat hand a 10 cm ball rolls off over the fingers in 29 of 32 drops within 5 s; 0.3 rad, a slightly cupped open hand, keeps it; docs/environment.md)."),
-        num("object_pos_noise", 0.0, 0.1, 0.01, RESET, "Uniform noise on the object's spawn position per axis, m (IGE §1.2 resetPositionNoise)."),
-        num("spawn_clearance", 0.0, 0.2, 0.01, RESET, "Height of the object's lowest point above the palm surface at spawn, m (the study: 'dropped slightly above it')."),
-        b("random_object_rotation", true, RESET, "Initial object orientation uniform on SO(3) (IGE §1.6 uses rotations about x then y)."),
-        Setting { key: "goal_pos_range", kind: Kind::Box3 { bound: 0.2 }, default: Default::Unset, group: RESET, doc: "Target position = the object's nominal resting point + U(range) per world axis, m; unset = the object's measured hold region (`hold_region` in `mjcf/objects.toml`: where it comes to rest on the hand under the reset distribution). GR §2.4 uses [[-0.04, 0.04], [-0.06, 0.02], [0, 0.06]] for the egg, out of reach of a resting ball." },
-        choice("goal_rotation", &["uniform", "near", "axis"], "uniform", RESET, "`uniform`: target orientations uniform on SO(3) (the study: 'randomly sampled'; IGE §1.6). `near`: the object's current orientation turned by an angle U(`goal_angle_range`) about a uniformly random axis; `axis`: the same about the fixed world axis `goal_axis`, always the same way round (easier rungs of the learning ladder, docs/training.md)."),
-        range("goal_angle_range", 0.0, PI, 0.0, PI, RESET, "Angle of `near` and `axis` targets from the object's orientation when they are drawn, rad."),
-        Setting { key: "goal_axis", kind: Kind::Vec3, default: Default::Vec3([0.0, 0.0, 1.0]), group: RESET, doc: "World axis of `axis` targets (normalised; +z is up, out of the palm)." },
-        choice("obs_space", OBS_SPACES, "study", OBS, "Base observation: `study` (52: fingertips 15, object position 3 and orientation 4, target position 3, object - target 3, relative orientation 4, last action 20; our decomposition of the study's '52-dimensional' space), `study_joints` (100: + 24 joint angles + 24 joint velocities × `joint_vel_scale`), `openai` (42, IGE §1.3), `blind` (38: fingertips 15, target position 3, last action 20; no object position or orientation at all, the poorest vision: only touch and the hand's own state tell the policy where the object is)."),
-        choice("position_points", POSITION_POINTS, "fingertips", OBS, "The five points of the position block: `fingertips` = origins of the distal body frames (IGE §1.3), `tip_sites` = OpenAI's `robot0:S_*tip` marker sites (2.6 cm further out), or a row of region centres (`distal`, `middle`, `proximal`, `palm`), which the latitude design sets per configuration so that positions move with the touch sensors, as the study did."),
-        choice("touch", TOUCH_MODES, "skin", OBS, "What a region feels: `skin` = every contact on the link's skin, finger on finger included (as a real skin does); `object` = the link's own contacts with the object only (from MuJoCo's contact list, about 15 % slower per env step); `object_native` = native sensors with `body2 = object`, fast but a contact where the boxes of neighbouring links overlap counts twice. With an exploring policy most of the skin's force is self-contact (docs/environment.md)."),
-        pos("tactile_force_scale", 0.2, OBS, "Observation = force (N) × this (ours: with `clip_obs` 10 the observation holds forces up to 50 N; under the study's initial policy region forces reach about 25 N, so 1 would clip them at 10 N; `python_worker/benchmarks/resting_signal.py`, docs/environment.md. IGE §1.3 scales fingertip force-torque by 10 and clips at 5, which would saturate at 0.5 N)."),
-        pos("tactile_torque_scale", 20.0, OBS, "Observation = torque about the region centre (N·m) × this (1 N at 1 cm → 0.2, as the force)."),
-        num("tactile_noise_force", 0.0, INF, 0.01, OBS, "Zero-mean Gaussian noise on each region force component, N (the study adds zero-mean Gaussian noise without a value; ours: 0.01 N, below the resting readings of every catalog object, the 4 cm golf ball's included (median 0.05 N per touching region); `resting_signal.py`, docs/environment.md)."),
-        num("tactile_noise_torque", 0.0, INF, 0.0001, OBS, "Zero-mean Gaussian noise on each region torque component, N·m (0.01 N at 1 cm)."),
-        b("tactile_average", false, OBS, "Average region wrenches over the control step's physics steps instead of the last one's (about 20 % slower per env step)."),
-        pos("joint_vel_scale", 0.2, OBS, "Joint and object angular velocities in observations and the critic's state (IGE §1.3 vel_obs_scale 0.2)."),
-        num("clip_obs", 0.0, INF, 10.0, OBS, "Observations are clipped to ±clip_obs; 0 = off (IGE §1.2 clipObservations 5.0)."),
+        num(
+            "timeout_penalty",
+            0.0,
+            INF,
+            25.0,
+            REWARD,
+            "Subtracted when a goal times out (IGE §1.4: 0.5 × fall penalty when max successes > 0).",
+        ),
+        pos(
+            "action_scale",
+            1.0 / 3.0,
+            ACTIONS,
+            "Relative control: target += action_scale × a rad per step, a in [-1, 1], then clipped to the actuator range (IGE §1.7 relative mode: dofSpeedScale 20 × dt 1/60 = 0.333 rad per step; the study: 'desired joint angles relative to the current ones').",
+        ),
+        Setting {
+            key: "action_ema",
+            kind: Kind::Float { min: 0.0, max: 1.0, min_open: true },
+            default: Default::Float(1.0),
+            group: ACTIONS,
+            doc: "Moving average of actions, a_s = ema·a + (1 - ema)·a_s,prev; 1 = off (IGE §1.2 uses 0.3 on absolute targets).",
+        },
+        num(
+            "hand_pose_noise",
+            0.0,
+            1.0,
+            0.2,
+            RESET,
+            "Initial hand joints = the open pose + this fraction of U(lower, upper) per joint, clipped to the limits (IGE §1.2 resetDofPosRandomInterval 0.2, §1.6).",
+        ),
+        num(
+            "hand_mcp_flex",
+            0.0,
+            1.571,
+            0.3,
+            RESET,
+            "Flexion of the four fingers' MCP joints (J2) in the open pose, rad (ours: on the flat hand a 10 cm ball rolls off over the fingers in 29 of 32 drops within 5 s; 0.3 rad, a slightly cupped open hand, keeps it; docs/environment.md).",
+        ),
+        num(
+            "object_pos_noise",
+            0.0,
+            0.1,
+            0.01,
+            RESET,
+            "Uniform noise on the object's spawn position per axis, m (IGE §1.2 resetPositionNoise).",
+        ),
+        num(
+            "spawn_clearance",
+            0.0,
+            0.2,
+            0.01,
+            RESET,
+            "Height of the object's lowest point above the palm surface at spawn, m (the study: 'dropped slightly above it').",
+        ),
+        b(
+            "random_object_rotation",
+            true,
+            RESET,
+            "Initial object orientation uniform on SO(3) (IGE §1.6 uses rotations about x then y).",
+        ),
+        Setting {
+            key: "goal_pos_range",
+            kind: Kind::Box3 { bound: 0.2 },
+            default: Default::Unset,
+            group: RESET,
+            doc: "Target position = the object's nominal resting point + U(range) per world axis, m; unset = the object's measured hold region (`hold_region` in `mjcf/objects.toml`: where it comes to rest on the hand under the reset distribution). GR §2.4 uses [[-0.04, 0.04], [-0.06, 0.02], [0, 0.06]] for the egg, out of reach of a resting ball.",
+        },
+        choice(
+            "goal_rotation",
+            &["uniform", "near", "axis"],
+            "uniform",
+            RESET,
+            "`uniform`: target orientations uniform on SO(3) (the study: 'randomly sampled'; IGE §1.6). `near`: the object's current orientation turned by an angle U(`goal_angle_range`) about a uniformly random axis; `axis`: the same about the fixed world axis `goal_axis`, always the same way round (easier rungs of the learning ladder, docs/training.md).",
+        ),
+        range(
+            "goal_angle_range",
+            0.0,
+            PI,
+            0.0,
+            PI,
+            RESET,
+            "Angle of `near` and `axis` targets from the object's orientation when they are drawn, rad.",
+        ),
+        Setting {
+            key: "goal_axis",
+            kind: Kind::Vec3,
+            default: Default::Vec3([0.0, 0.0, 1.0]),
+            group: RESET,
+            doc: "World axis of `axis` targets (normalised; +z is up, out of the palm).",
+        },
+        choice(
+            "obs_space",
+            OBS_SPACES,
+            "study",
+            OBS,
+            "Base observation: `study` (52: fingertips 15, object position 3 and orientation 4, target position 3, object - target 3, relative orientation 4, last action 20; our decomposition of the study's '52-dimensional' space), `study_joints` (100: + 24 joint angles + 24 joint velocities × `joint_vel_scale`), `openai` (42, IGE §1.3), `blind` (38: fingertips 15, target position 3, last action 20; no object position or orientation at all, the poorest vision: only touch and the hand's own state tell the policy where the object is).",
+        ),
+        choice(
+            "position_points",
+            POSITION_POINTS,
+            "fingertips",
+            OBS,
+            "The five points of the position block: `fingertips` = origins of the distal body frames (IGE §1.3), `tip_sites` = OpenAI's `robot0:S_*tip` marker sites (2.6 cm further out), or a row of region centres (`distal`, `middle`, `proximal`, `palm`), which the latitude design sets per configuration so that positions move with the touch sensors, as the study did.",
+        ),
+        choice(
+            "touch",
+            TOUCH_MODES,
+            "skin",
+            OBS,
+            "What a region feels: `skin` = every contact on the link's skin, finger on finger included (as a real skin does); `object` = the link's own contacts with the object only (from MuJoCo's contact list, about 15 % slower per env step); `object_native` = native sensors with `body2 = object`, fast but a contact where the boxes of neighbouring links overlap counts twice. With an exploring policy most of the skin's force is self-contact (docs/environment.md).",
+        ),
+        pos(
+            "tactile_force_scale",
+            0.2,
+            OBS,
+            "Observation = force (N) × this (ours: with `clip_obs` 10 the observation holds forces up to 50 N; under the study's initial policy region forces reach about 25 N, so 1 would clip them at 10 N; `python_worker/benchmarks/resting_signal.py`, docs/environment.md. IGE §1.3 scales fingertip force-torque by 10 and clips at 5, which would saturate at 0.5 N).",
+        ),
+        pos(
+            "tactile_torque_scale",
+            20.0,
+            OBS,
+            "Observation = torque about the region centre (N·m) × this (1 N at 1 cm → 0.2, as the force).",
+        ),
+        num(
+            "tactile_noise_force",
+            0.0,
+            INF,
+            0.01,
+            OBS,
+            "Zero-mean Gaussian noise on each region force component, N (the study adds zero-mean Gaussian noise without a value; ours: 0.01 N, below the resting readings of every catalog object, the 4 cm golf ball's included (median 0.05 N per touching region); `resting_signal.py`, docs/environment.md).",
+        ),
+        num(
+            "tactile_noise_torque",
+            0.0,
+            INF,
+            0.0001,
+            OBS,
+            "Zero-mean Gaussian noise on each region torque component, N·m (0.01 N at 1 cm).",
+        ),
+        b(
+            "tactile_average",
+            false,
+            OBS,
+            "Average region wrenches over the control step's physics steps instead of the last one's (about 20 % slower per env step).",
+        ),
+        pos(
+            "joint_vel_scale",
+            0.2,
+            OBS,
+            "Joint and object angular velocities in observations and the critic's state (IGE §1.3 vel_obs_scale 0.2).",
+        ),
+        num(
+            "clip_obs",
+            0.0,
+            INF,
+            10.0,
+            OBS,
+            "Observations are clipped to ±clip_obs; 0 = off (IGE §1.2 clipObservations 5.0).",
+        ),
         b("randomize_mass", true, DR, "Randomise the object's mass."),
         range("mass_range", 0.01, 100.0, 0.5, 1.5, DR, "Object mass × U(range) (OpenAI T.1, IGE §1.8)."),
         b("randomize_com", true, DR, "Randomise the object's centre of mass."),
-        num("com_range", 0.0, 0.05, 0.005, DR, "Object centre of mass + U(±com_range) per axis on top of the object's `com_offset`, m (Playground cube ±5 mm; the study: 'non-uniform mass distributions')."),
+        num(
+            "com_range",
+            0.0,
+            0.05,
+            0.005,
+            DR,
+            "Object centre of mass + U(±com_range) per axis on top of the object's `com_offset`, m (Playground cube ±5 mm; the study: 'non-uniform mass distributions').",
+        ),
         b("randomize_friction", true, DR, "Randomise the object's friction."),
-        range("friction_range", 0.01, 100.0, 0.7, 1.3, DR, "Object sliding friction × U(range) (OpenAI T.1, IGE §1.8)."),
+        range(
+            "friction_range",
+            0.01,
+            100.0,
+            0.7,
+            1.3,
+            DR,
+            "Object sliding friction × U(range) (OpenAI T.1, IGE §1.8).",
+        ),
         b("randomize_damping", true, DR, "Randomise the hand's joint damping."),
-        range("damping_range", 0.01, 100.0, 0.3, 3.0, DR, "Hand joint damping × logU(range), per joint (OpenAI T.1, IGE §1.8)."),
+        range(
+            "damping_range",
+            0.01,
+            100.0,
+            0.3,
+            3.0,
+            DR,
+            "Hand joint damping × logU(range), per joint (OpenAI T.1, IGE §1.8).",
+        ),
         b("action_noise", true, DR, "Add noise to the actions."),
-        choice("action_noise_mode", &["target", "integrated"], "target", DR, "Where the action noise enters under relative control: `target` = the joint targets sent to the actuators this step are the commanded targets + action_scale × (noise + offset), clipped, and the noise is not integrated into the commanded targets (the hand jitters about where the policy put it); `integrated` = the noise is added to the action before it is integrated (IGE §1.8's noise, made for absolute targets: under relative control it random-walks the targets, 0.45 rad rms after 150 zero-action steps; docs/environment.md)."),
-        num("action_noise_std", 0.0, INF, 0.05, DR, "Gaussian action noise per step, in action units (IGE §1.8 uncorrelated 0.05)."),
-        num("action_noise_corr_std", 0.0, INF, 0.015, DR, "Gaussian action offset drawn per episode, in action units (IGE §1.8 correlated 0.015)."),
+        choice(
+            "action_noise_mode",
+            &["target", "integrated"],
+            "target",
+            DR,
+            "Where the action noise enters under relative control: `target` = the joint targets sent to the actuators this step are the commanded targets + action_scale × (noise + offset), clipped, and the noise is not integrated into the commanded targets (the hand jitters about where the policy put it); `integrated` = the noise is added to the action before it is integrated (IGE §1.8's noise, made for absolute targets: under relative control it random-walks the targets, 0.45 rad rms after 150 zero-action steps; docs/environment.md).",
+        ),
+        num(
+            "action_noise_std",
+            0.0,
+            INF,
+            0.05,
+            DR,
+            "Gaussian action noise per step, in action units (IGE §1.8 uncorrelated 0.05).",
+        ),
+        num(
+            "action_noise_corr_std",
+            0.0,
+            INF,
+            0.015,
+            DR,
+            "Gaussian action offset drawn per episode, in action units (IGE §1.8 correlated 0.015).",
+        ),
         b("gravity_noise", true, DR, "Perturb gravity per episode."),
         num("gravity_noise_std", 0.0, INF, 0.4, DR, "Gravity + N(0, std) per axis, m/s² (OpenAI T.1, IGE §1.8)."),
         b("random_forces", true, DR, "Push the object at random."),
-        range("force_prob_range", 0.0, 1.0, 0.001, 0.1, DR, "Per-step probability of a new random push, drawn logU(range) per episode (IGE §1.2)."),
-        num("force_scale", 0.0, INF, 1.0, DR, "Push = N(0, 1) × object mass × force_scale per world axis, N (IGE §1.7; OpenAI 1 m/s² × mass)."),
-        Setting { key: "force_decay", kind: Kind::Float { min: 0.0, max: 1.0, min_open: true }, default: Default::Float(0.99), group: DR, doc: "The push decays by this factor per `force_decay_interval` (IGE §1.2, OpenAI 0.99 per 80 ms)." },
+        range(
+            "force_prob_range",
+            0.0,
+            1.0,
+            0.001,
+            0.1,
+            DR,
+            "Per-step probability of a new random push, drawn logU(range) per episode (IGE §1.2).",
+        ),
+        num(
+            "force_scale",
+            0.0,
+            INF,
+            1.0,
+            DR,
+            "Push = N(0, 1) × object mass × force_scale per world axis, N (IGE §1.7; OpenAI 1 m/s² × mass).",
+        ),
+        Setting {
+            key: "force_decay",
+            kind: Kind::Float { min: 0.0, max: 1.0, min_open: true },
+            default: Default::Float(0.99),
+            group: DR,
+            doc: "The push decays by this factor per `force_decay_interval` (IGE §1.2, OpenAI 0.99 per 80 ms).",
+        },
         pos("force_decay_interval", 0.08, DR, "Seconds per decay step of the push (IGE §1.2)."),
-        b("obs_noise", true, DR, "Add noise to the observed fingertip and object positions (the study: 'Gaussian noise in the object and fingertip position')."),
-        num("fingertip_noise_std", 0.0, INF, 0.002, DR, "Fingertip position noise per step, m (OpenAI T.7 uncorrelated)."),
-        num("fingertip_noise_corr_std", 0.0, INF, 0.001, DR, "Fingertip position offset per episode, m (OpenAI T.7 correlated)."),
-        num("object_pos_noise_std", 0.0, INF, 0.001, DR, "Object position noise per step, m (OpenAI T.7 uncorrelated)."),
-        num("object_pos_noise_corr_std", 0.0, INF, 0.005, DR, "Object position offset per episode, m (OpenAI T.7 correlated)."),
-        Setting { key: "physics_dt", kind: Kind::Float { min: 0.0, max: 0.01, min_open: true }, default: Default::Float(MODEL_TIMESTEP), group: ENGINE, doc: "Seconds per physics step (the scene's `<option timestep>`; Gymnasium-Robotics' 0.002); `control_dt` must be a whole multiple. `python_worker/benchmarks/step_cost.py` compares other steps with this one; docs/gpu.md has what was checked." },
-        choice("integrator", INTEGRATORS, "euler", ENGINE, "MuJoCo's integrator (`<option integrator>`): `euler` (Gymnasium-Robotics') or `implicitfast` (implicit in the velocity-dependent forces, for longer physics steps)."),
-        choice("physics", PHYSICS_BACKENDS, "mujoco", ENGINE, "The physics engine: `mujoco` = MuJoCo's C engine, one `MjData` per env on the CPU (float64, bit-exact resume); `warp` = MuJoCo Warp, every env in one batched model on `device` (float32; on a GPU not bit-deterministic). Same scene and sensors; `touch = \"object\"` needs `mujoco` (docs/gpu.md)."),
-        choice("device", DEVICES, "cpu", ENGINE, "Where the learner's networks and, with `physics = \"warp\"`, the physics run: `cpu` or `cuda` (the first GPU the run is given; Slurm and the local backend hand each run its own, docs/gpu.md)."),
+        b(
+            "obs_noise",
+            true,
+            DR,
+            "Add noise to the observed fingertip and object positions (the study: 'Gaussian noise in the object and fingertip position').",
+        ),
+        num(
+            "fingertip_noise_std",
+            0.0,
+            INF,
+            0.002,
+            DR,
+            "Fingertip position noise per step, m (OpenAI T.7 uncorrelated).",
+        ),
+        num(
+            "fingertip_noise_corr_std",
+            0.0,
+            INF,
+            0.001,
+            DR,
+            "Fingertip position offset per episode, m (OpenAI T.7 correlated).",
+        ),
+        num(
+            "object_pos_noise_std",
+            0.0,
+            INF,
+            0.001,
+            DR,
+            "Object position noise per step, m (OpenAI T.7 uncorrelated).",
+        ),
+        num(
+            "object_pos_noise_corr_std",
+            0.0,
+            INF,
+            0.005,
+            DR,
+            "Object position offset per episode, m (OpenAI T.7 correlated).",
+        ),
+        Setting {
+            key: "physics_dt",
+            kind: Kind::Float { min: 0.0, max: 0.01, min_open: true },
+            default: Default::Float(MODEL_TIMESTEP),
+            group: ENGINE,
+            doc: "Seconds per physics step (the scene's `<option timestep>`; Gymnasium-Robotics' 0.002); `control_dt` must be a whole multiple. `python_worker/benchmarks/step_cost.py` compares other steps with this one; docs/gpu.md has what was checked.",
+        },
+        choice(
+            "integrator",
+            INTEGRATORS,
+            "euler",
+            ENGINE,
+            "MuJoCo's integrator (`<option integrator>`): `euler` (Gymnasium-Robotics') or `implicitfast` (implicit in the velocity-dependent forces, for longer physics steps).",
+        ),
+        choice(
+            "physics",
+            PHYSICS_BACKENDS,
+            "mujoco",
+            ENGINE,
+            "The physics engine: `mujoco` = MuJoCo's C engine, one `MjData` per env on the CPU (float64, bit-exact resume); `warp` = MuJoCo Warp, every env in one batched model on `device` (float32; on a GPU not bit-deterministic). Same scene and sensors; `touch = \"object\"` needs `mujoco` (docs/gpu.md).",
+        ),
+        choice(
+            "device",
+            DEVICES,
+            "cpu",
+            ENGINE,
+            "Where the learner's networks and, with `physics = \"warp\"`, the physics run: `cpu` or `cuda` (the first GPU the run is given; Slurm and the local backend hand each run its own, docs/gpu.md).",
+        ),
     ],
 };
 
@@ -508,20 +889,60 @@ const RUN: &str = "Execution";
 pub const LEARNER: Schema = Schema {
     section: "learner",
     settings: &[
-        int("dense_units", 1, 256, NET, "Units of the Dense+ReLU layer between the normalised input and the LSTM (the study: 'an additional hidden layer (ReLU) after the inputs', 1024 as in OpenAI 2018; 256 is the CPU default)."),
+        int(
+            "dense_units",
+            1,
+            256,
+            NET,
+            "Units of the Dense+ReLU layer between the normalised input and the LSTM (the study: 'an additional hidden layer (ReLU) after the inputs', 1024 as in OpenAI 2018; 256 is the CPU default).",
+        ),
         int("lstm_units", 1, 256, NET, "LSTM units (the study's OpenAI network: 512; 256 is the CPU default)."),
         int("lstm_layers", 1, 1, NET, "Stacked LSTM layers (IGE 1)."),
-        b("lstm_layer_norm", false, NET, "LayerNorm on the LSTM output (IGE `rnn.layer_norm: True` with its LSTM-first network; the study's dense-then-LSTM network does not name it)."),
-        b("asymmetric_critic", true, NET, "A separate value network (same sizes) on the privileged state, the same for every configuration of a sweep, instead of a value head on the policy's trunk (IGE `central_value_config`; docs/training.md lists what it sees)."),
+        b(
+            "lstm_layer_norm",
+            false,
+            NET,
+            "LayerNorm on the LSTM output (IGE `rnn.layer_norm: True` with its LSTM-first network; the study's dense-then-LSTM network does not name it).",
+        ),
+        b(
+            "asymmetric_critic",
+            true,
+            NET,
+            "A separate value network (same sizes) on the privileged state, the same for every configuration of a sweep, instead of a value head on the policy's trunk (IGE `central_value_config`; docs/training.md lists what it sees).",
+        ),
         int("seq_length", 1, 4, PPO, "Truncated-BPTT window in steps (IGE `seq_length: 4`)."),
         num("gamma", 0.0, 1.0, 0.998, PPO, "Discount (IGE 0.998)."),
         num("tau", 0.0, 1.0, 0.95, PPO, "GAE λ (IGE 0.95)."),
         pos("learning_rate", 1e-4, PPO, "Initial Adam learning rate, policy and value network (IGE 1e-4 both)."),
-        choice("lr_schedule", &["adaptive", "linear", "constant"], "adaptive", PPO, "`adaptive`: divide by 1.5 when the KL exceeds 2 × `kl_threshold`, multiply by 1.5 below half of it (IGE `lr_schedule: adaptive`); `linear` or `constant`."),
+        choice(
+            "lr_schedule",
+            &["adaptive", "linear", "constant"],
+            "adaptive",
+            PPO,
+            "`adaptive`: divide by 1.5 when the KL exceeds 2 × `kl_threshold`, multiply by 1.5 below half of it (IGE `lr_schedule: adaptive`); `linear` or `constant`.",
+        ),
         pos("kl_threshold", 0.016, PPO, "Target KL of the adaptive schedule (IGE 0.016)."),
-        choice("lr_update", &["standard", "legacy"], "standard", PPO, "When the adaptive schedule acts (rl_games `schedule_type`): `standard` after every mini-epoch on its mean KL (IGE `schedule_type: standard`), `legacy` after every minibatch (rl_games' default)."),
-        int("num_minibatches", 1, 4, PPO, "Policy minibatches per mini-epoch; minibatch = horizon × num_envs / this (IGE 16384 of 65536 transitions = 4)."),
-        int("critic_minibatches", 1, 2, PPO, "Value-network minibatches per mini-epoch (IGE `central_value_config.minibatch_size` 32768 of 65536 = 2)."),
+        choice(
+            "lr_update",
+            &["standard", "legacy"],
+            "standard",
+            PPO,
+            "When the adaptive schedule acts (rl_games `schedule_type`): `standard` after every mini-epoch on its mean KL (IGE `schedule_type: standard`), `legacy` after every minibatch (rl_games' default).",
+        ),
+        int(
+            "num_minibatches",
+            1,
+            4,
+            PPO,
+            "Policy minibatches per mini-epoch; minibatch = horizon × num_envs / this (IGE 16384 of 65536 transitions = 4).",
+        ),
+        int(
+            "critic_minibatches",
+            1,
+            2,
+            PPO,
+            "Value-network minibatches per mini-epoch (IGE `central_value_config.minibatch_size` 32768 of 65536 = 2).",
+        ),
         int("mini_epochs", 1, 4, PPO, "Passes over the rollout per epoch, both networks (IGE 4)."),
         pos("e_clip", 0.2, PPO, "PPO ratio clip (IGE 0.2)."),
         b("clip_value", true, PPO, "Clip the value update like the ratio (IGE True)."),
@@ -530,14 +951,48 @@ pub const LEARNER: Schema = Schema {
         pos("grad_norm", 1.0, PPO, "Gradient-norm clip (IGE 1.0)."),
         b("truncate_grads", true, PPO, "Clip gradients to `grad_norm` (IGE True)."),
         num("bounds_loss_coef", 0.0, INF, 1e-4, PPO, "Penalty on action means beyond ±1.1 (IGE 0.0001)."),
-        b("normalize_input", true, NORM, "Running mean/std normalisation of observations and of the critic's state (IGE True)."),
+        b(
+            "normalize_input",
+            true,
+            NORM,
+            "Running mean/std normalisation of observations and of the critic's state (IGE True).",
+        ),
         b("normalize_value", true, NORM, "Running mean/std normalisation of value targets (IGE True)."),
         b("normalize_advantage", true, NORM, "Per-batch advantage normalisation (IGE True)."),
-        b("value_bootstrap", true, NORM, "Bootstrap the value at time-outs (rl_games default True; IGE does not set it)."),
-        pos("reward_scale", 0.01, NORM, "Reward multiplier seen by the learner (IGE `reward_shaper.scale_value` 0.01); reported returns are unscaled."),
-        num("sigma_init", -20.0, 20.0, 0.0, NORM, "Initial log standard deviation of the state-independent Gaussian policy (IGE `fixed_sigma: True`, `sigma_init` const 0, so std 1)."),
-        int("torch_threads", 1, 1, RUN, "Torch intra-op threads; 1 on shared machines (2 threads collapse under contention, notes in docs/training.md)."),
-        Setting { key: "extra", kind: Kind::Table, default: Default::EmptyTable, group: RUN, doc: "Raw rl_games `config` keys merged last (an escape hatch, e.g. `{ zero_rnn_on_done = false }`); not checked." },
+        b(
+            "value_bootstrap",
+            true,
+            NORM,
+            "Bootstrap the value at time-outs (rl_games default True; IGE does not set it).",
+        ),
+        pos(
+            "reward_scale",
+            0.01,
+            NORM,
+            "Reward multiplier seen by the learner (IGE `reward_shaper.scale_value` 0.01); reported returns are unscaled.",
+        ),
+        num(
+            "sigma_init",
+            -20.0,
+            20.0,
+            0.0,
+            NORM,
+            "Initial log standard deviation of the state-independent Gaussian policy (IGE `fixed_sigma: True`, `sigma_init` const 0, so std 1).",
+        ),
+        int(
+            "torch_threads",
+            1,
+            1,
+            RUN,
+            "Torch intra-op threads; 1 on shared machines (2 threads collapse under contention, notes in docs/training.md).",
+        ),
+        Setting {
+            key: "extra",
+            kind: Kind::Table,
+            default: Default::EmptyTable,
+            group: RUN,
+            doc: "Raw rl_games `config` keys merged last (an escape hatch, e.g. `{ zero_rnn_on_done = false }`); not checked.",
+        },
     ],
 };
 
@@ -596,7 +1051,9 @@ mod tests {
 
     #[test]
     fn integers_are_numbers_and_boxes_can_be_unset() {
-        let r = TASK.resolve(&map(json!({"success_bonus": 100, "goal_pos_range": [[0, 0], [-0.01, 0.01], [0, 0]]}))).expect("valid");
+        let r = TASK
+            .resolve(&map(json!({"success_bonus": 100, "goal_pos_range": [[0, 0], [-0.01, 0.01], [0, 0]]})))
+            .expect("valid");
         assert_eq!(r["success_bonus"], json!(100.0));
         assert_eq!(r["goal_pos_range"], json!([[0.0, 0.0], [-0.01, 0.01], [0.0, 0.0]]));
         assert_eq!(TASK.defaults()["goal_pos_range"], Value::Null);

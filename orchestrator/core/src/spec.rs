@@ -59,7 +59,10 @@ impl ObjectSpec {
         let err = |field, message: &str| Err(ObjectError { field, message: message.into() });
         let need = if self.shape == ObjectShape::Sphere { 1 } else { 3 };
         if self.size.iter().take(need).any(|x| !(*x > 0.0 && *x <= 0.2)) {
-            return Err(ObjectError { field: "size", message: format!("for a {:?} needs {need} positive value(s) up to 0.2 m", self.shape) });
+            return Err(ObjectError {
+                field: "size",
+                message: format!("for a {:?} needs {need} positive value(s) up to 0.2 m", self.shape),
+            });
         }
         if !(self.mass > 0.0 && self.mass < 5.0) {
             return err("mass", "must be between 0 and 5 kg");
@@ -110,7 +113,8 @@ pub struct Budget {
 }
 
 /// The budget of a plan that sets only `epochs` (the defaults `[budget]` documents).
-pub const DEFAULT_BUDGET: Budget = Budget { epochs: 1, num_envs: 64, horizon: 16, checkpoint_every: 10, eval_every: 0, eval_episodes: 1 };
+pub const DEFAULT_BUDGET: Budget =
+    Budget { epochs: 1, num_envs: 64, horizon: 16, checkpoint_every: 10, eval_every: 0, eval_episodes: 1 };
 
 impl Budget {
     /// Env steps of one epoch.
@@ -206,8 +210,29 @@ fn default_sweep() -> String {
 impl RunSpec {
     /// A run with its content id.
     #[allow(clippy::too_many_arguments)]
-    pub fn new(sweep: &str, config: ConfigRecord, tactile_slots: usize, object: ObjectSpec, seed: u64, budget: Budget, task: serde_json::Map<String, serde_json::Value>, learner: serde_json::Map<String, serde_json::Value>) -> RunSpec {
-        let mut spec = RunSpec { schema_version: SPEC_SCHEMA_VERSION, run_id: String::new(), sweep: sweep.into(), config, tactile_slots, object, seed, budget, task, learner, regime: None };
+    pub fn new(
+        sweep: &str,
+        config: ConfigRecord,
+        tactile_slots: usize,
+        object: ObjectSpec,
+        seed: u64,
+        budget: Budget,
+        task: serde_json::Map<String, serde_json::Value>,
+        learner: serde_json::Map<String, serde_json::Value>,
+    ) -> RunSpec {
+        let mut spec = RunSpec {
+            schema_version: SPEC_SCHEMA_VERSION,
+            run_id: String::new(),
+            sweep: sweep.into(),
+            config,
+            tactile_slots,
+            object,
+            seed,
+            budget,
+            task,
+            learner,
+            regime: None,
+        };
         spec.run_id = spec.content_id();
         spec
     }
@@ -233,7 +258,16 @@ impl RunSpec {
         let task = settings::TASK.resolve(&req.task).map_err(|e| e.to_string())?;
         let learner = settings::LEARNER.resolve(&req.learner).map_err(|e| e.to_string())?;
         let slots = req.tactile_slots.unwrap_or(config.len());
-        let spec = RunSpec::new(&req.sweep, ConfigRecord::new(config, req.label.as_deref()), slots, object, req.seed, budget, task, learner);
+        let spec = RunSpec::new(
+            &req.sweep,
+            ConfigRecord::new(config, req.label.as_deref()),
+            slots,
+            object,
+            req.seed,
+            budget,
+            task,
+            learner,
+        );
         RunSpec::from_json(&spec.to_json())
     }
 
@@ -276,7 +310,8 @@ impl RunSpec {
         for (schema, values) in [(settings::TASK, &spec.task), (settings::LEARNER, &spec.learner)] {
             schema.check_complete(values).map_err(|e| format!("spec.json: {e}"))?;
         }
-        settings::check_budget(&spec.learner, spec.budget.num_envs, spec.budget.horizon).map_err(|e| format!("spec.json: {e}"))?;
+        settings::check_budget(&spec.learner, spec.budget.num_envs, spec.budget.horizon)
+            .map_err(|e| format!("spec.json: {e}"))?;
         let id = spec.content_id();
         if spec.run_id != id {
             return Err(format!(
@@ -309,7 +344,14 @@ pub(crate) mod tests {
             tactile_slots: 5,
             object: ObjectSpec::from_kind(crate::objects::find("tennis").expect("tennis")),
             seed: 3,
-            budget: Budget { epochs: 4, num_envs: 8, horizon: 16, checkpoint_every: 2, eval_every: 0, eval_episodes: 1 },
+            budget: Budget {
+                epochs: 4,
+                num_envs: 8,
+                horizon: 16,
+                checkpoint_every: 2,
+                eval_every: 0,
+                eval_episodes: 1,
+            },
             task: settings::TASK.defaults(),
             learner: settings::LEARNER.defaults(),
             regime: None,

@@ -60,12 +60,14 @@ mod _core {
     #[pyfunction]
     fn resolve_settings(section: &str, overrides_json: &str) -> PyResult<String> {
         let schema = section_schema(section)?;
-        let overrides: serde_json::Map<String, serde_json::Value> = serde_json::from_str(overrides_json).map_err(|e| value_error(format!("{section} settings: {e}")))?;
+        let overrides: serde_json::Map<String, serde_json::Value> =
+            serde_json::from_str(overrides_json).map_err(|e| value_error(format!("{section} settings: {e}")))?;
         schema.resolve(&overrides).map(|m| json(&m)).map_err(|e| value_error(e.message))
     }
 
     fn section_schema(section: &str) -> PyResult<settings::Schema> {
-        settings::schema(section).ok_or_else(|| value_error(format!("no settings section `{section}`; expected `task` or `learner`")))
+        settings::schema(section)
+            .ok_or_else(|| value_error(format!("no settings section `{section}`; expected `task` or `learner`")))
     }
 
     /// The region names of each row of `task.position_points` (`distal`, `middle`, `proximal`,
@@ -97,7 +99,12 @@ mod _core {
     /// for an unknown name.
     #[pyfunction]
     fn object_spec_json(name: &str) -> PyResult<String> {
-        let kind = objects::find(name).ok_or_else(|| value_error(format!("unknown object `{name}`; expected one of {}", objects::names().collect::<Vec<_>>().join(", "))))?;
+        let kind = objects::find(name).ok_or_else(|| {
+            value_error(format!(
+                "unknown object `{name}`; expected one of {}",
+                objects::names().collect::<Vec<_>>().join(", ")
+            ))
+        })?;
         Ok(json(&spec::ObjectSpec::from_kind(kind)))
     }
 
@@ -173,7 +180,8 @@ mod _core {
     /// write it, as JSON; raises `ValueError`.
     #[pyfunction]
     fn build_spec_json(request_json: &str) -> PyResult<String> {
-        let req: spec::SpecRequest = serde_json::from_str(request_json).map_err(|e| value_error(format!("spec request: {e}")))?;
+        let req: spec::SpecRequest =
+            serde_json::from_str(request_json).map_err(|e| value_error(format!("spec request: {e}")))?;
         spec::RunSpec::from_request(req).map(|s| s.to_json()).map_err(value_error)
     }
 
@@ -193,7 +201,8 @@ mod _core {
     /// raises `ValueError` if it is not a valid event.
     #[pyfunction]
     fn encode_event(event_json: &str) -> PyResult<String> {
-        let event: protocol::WorkerEvent = serde_json::from_str(event_json).map_err(|e| value_error(format!("not a worker event: {e}")))?;
+        let event: protocol::WorkerEvent =
+            serde_json::from_str(event_json).map_err(|e| value_error(format!("not a worker event: {e}")))?;
         Ok(protocol::encode(&event))
     }
 
@@ -265,7 +274,8 @@ mod _core {
     fn analysis_score(values: Vec<f64>, window: usize, kind: Option<&str>) -> PyResult<Option<f64>> {
         let k = match kind {
             None => curve::ScoreKind::default(),
-            Some(kind) => curve::ScoreKind::parse(kind).ok_or_else(|| value_error(format!("kind must be {}, found `{kind}`", curve::ScoreKind::names())))?,
+            Some(kind) => curve::ScoreKind::parse(kind)
+                .ok_or_else(|| value_error(format!("kind must be {}, found `{kind}`", curve::ScoreKind::names())))?,
         };
         Ok(curve::score(&values, window, k))
     }

@@ -2,9 +2,9 @@
 //! ends. How an ending is recorded in the index, whether the run is retried or given up and
 //! what the observer is told are written here once; a backend only says how its attempt ended.
 
-use crate::{worker, Observer, SweepEvent, SweepOutcome};
+use crate::{Observer, SweepEvent, SweepOutcome, worker};
 use std::time::{Duration, Instant};
-use tactile_core::protocol::{self, WorkerEvent, EXIT_BAD_INPUT, EXIT_INTERRUPTED};
+use tactile_core::protocol::{self, EXIT_BAD_INPUT, EXIT_INTERRUPTED, WorkerEvent};
 use tactile_store::index::Index;
 use tactile_store::{AttemptOutcome, RunPaths, RunStatus, Store, StoreError};
 
@@ -86,7 +86,16 @@ pub(crate) enum Next {
 impl Attempt {
     /// Attempt `attempt` of `run_id`, whose budget is `epochs`, in `run`.
     pub fn new(run_id: String, attempt: i64, epochs: u64, run: RunPaths) -> Attempt {
-        Attempt { run_id, attempt, epochs, run, error_message: None, finished_seen: false, progress_written: None, progress_pending: None }
+        Attempt {
+            run_id,
+            attempt,
+            epochs,
+            run,
+            error_message: None,
+            finished_seen: false,
+            progress_written: None,
+            progress_pending: None,
+        }
     }
 
     /// Put the newest progress into the index now, if it has not taken it.
@@ -104,14 +113,24 @@ impl Attempt {
         let run_id = self.run_id.clone();
         match protocol::parse_line(line) {
             Ok(WorkerEvent::Started { resumed_from_epoch, .. }) => {
-                observer.event(&SweepEvent::Started { run_id, attempt: self.attempt, resumed_from_epoch: Some(resumed_from_epoch) });
+                observer.event(&SweepEvent::Started {
+                    run_id,
+                    attempt: self.attempt,
+                    resumed_from_epoch: Some(resumed_from_epoch),
+                });
             }
             Ok(WorkerEvent::Epoch { epoch, env_steps, steps_per_s, consecutive_successes, .. }) => {
                 self.progress_pending = Some((epoch, env_steps, consecutive_successes, steps_per_s));
                 if self.progress_written.is_none_or(|t| t.elapsed() >= PROGRESS_EVERY) || epoch >= self.epochs {
                     self.flush_progress(index)?;
                 }
-                observer.event(&SweepEvent::Progress { run_id, epoch, epochs: self.epochs, steps_per_s, consecutive_successes });
+                observer.event(&SweepEvent::Progress {
+                    run_id,
+                    epoch,
+                    epochs: self.epochs,
+                    steps_per_s,
+                    consecutive_successes,
+                });
             }
             Ok(WorkerEvent::Finished { .. }) => {
                 self.finished_seen = true;
@@ -186,7 +205,14 @@ impl Attempt {
         let tail = self.stderr_tail();
         match ending {
             Ending::Interrupted { message, then } => {
-                index.end_attempt(&run_id, self.attempt, AttemptOutcome::Interrupted, code, Some(&message), Some(&tail))?;
+                index.end_attempt(
+                    &run_id,
+                    self.attempt,
+                    AttemptOutcome::Interrupted,
+                    code,
+                    Some(&message),
+                    Some(&tail),
+                )?;
                 match then {
                     Then::Wait => {
                         index.set_status(&run_id, RunStatus::Pending, None)?;
@@ -213,18 +239,25 @@ impl Attempt {
                     let why = if kind == AttemptOutcome::BadInput {
                         message
                     } else {
-                        format!("{message} (gave up after {failed_attempts} failed attempts; stderr in {})", log.display())
+                        format!(
+                            "{message} (gave up after {failed_attempts} failed attempts; stderr in {})",
+                            log.display()
+                        )
                     };
                     index.set_status(&run_id, RunStatus::Failed, Some(&why))?;
                     // Beside the attempt's logs, so that an index rebuilt from the folders keeps the
                     // run failed instead of retrying it `max_attempts` more times.
-                    let _ = std::fs::create_dir_all(self.run.logs()).and_then(|_| std::fs::write(self.run.attempt_gave_up(self.attempt), &why));
+                    let _ = std::fs::create_dir_all(self.run.logs())
+                        .and_then(|_| std::fs::write(self.run.attempt_gave_up(self.attempt), &why));
                     outcome.failed += 1;
                     observer.event(&SweepEvent::Failed { run_id, message: why });
                     Ok(Next::GaveUp)
                 } else {
                     index.set_status(&run_id, RunStatus::Pending, Some(&message))?;
-                    observer.event(&SweepEvent::Retry { run_id, message: format!("{message} (stderr in {})", log.display()) });
+                    observer.event(&SweepEvent::Retry {
+                        run_id,
+                        message: format!("{message} (stderr in {})", log.display()),
+                    });
                     Ok(Next::Retry)
                 }
             }
@@ -269,7 +302,13 @@ mod tests {
     }
 
     /// Start the run's next attempt and end it with `ending`.
-    fn attempt_ending(store: &mut Store, id: &str, ending: Ending, outcome: &mut SweepOutcome, said: &mut Said) -> Next {
+    fn attempt_ending(
+        store: &mut Store,
+        id: &str,
+        ending: Ending,
+        outcome: &mut SweepOutcome,
+        said: &mut Said,
+    ) -> Next {
         let n = store.index().next_attempt(id).unwrap();
         store.index_mut().start_attempt(id, n, 1).unwrap();
         let a = Attempt::new(id.to_string(), n, 2, store.paths().run(id));
@@ -286,14 +325,27 @@ mod tests {
         store.index_mut().start_attempt(&id, 1, 1).unwrap();
         let mut a = Attempt::new(id.clone(), 1, 100, store.paths().run(&id));
         let mut said = Said::default();
-        let epoch = |n: u64| protocol::encode(&WorkerEvent::Epoch { epoch: n, env_steps: n * 32, steps_per_s: 100.0, consecutive_successes: 0.5, episode_return: None });
+        let epoch = |n: u64| {
+            protocol::encode(&WorkerEvent::Epoch {
+                epoch: n,
+                env_steps: n * 32,
+                steps_per_s: 100.0,
+                consecutive_successes: 0.5,
+                episode_return: None,
+            })
+        };
         let done = |store: &Store| store.index().run(&id).unwrap().unwrap().epochs_done;
         for n in 1..=5 {
             a.line(store.index(), &epoch(n), &mut said).unwrap();
         }
         assert_eq!(done(&store), 1, "the first epoch is written, the next ones within {PROGRESS_EVERY:?} wait");
         assert_eq!(said.0.iter().filter(|l| l.starts_with("Progress")).count(), 5, "the observer hears every epoch");
-        a.line(store.index(), &protocol::encode(&WorkerEvent::Checkpoint { epoch: 5, path: "checkpoints/epoch-00005.pt".into() }), &mut said).unwrap();
+        a.line(
+            store.index(),
+            &protocol::encode(&WorkerEvent::Checkpoint { epoch: 5, path: "checkpoints/epoch-00005.pt".into() }),
+            &mut said,
+        )
+        .unwrap();
         assert_eq!(done(&store), 5, "a checkpoint writes the newest progress");
         a.line(store.index(), &epoch(6), &mut said).unwrap();
         assert_eq!(done(&store), 5);
@@ -312,7 +364,12 @@ mod tests {
         let row = store.index().run(&id).unwrap().unwrap();
         assert_eq!((row.status, row.failed_attempts, outcome.failed), (RunStatus::Failed, 2, 1));
         assert!(row.error.unwrap().contains("gave up after 2 failed attempts; stderr in"));
-        assert!(said.0[0].starts_with("retry exit code 1: boom (stderr in") && said.0[1].starts_with("failed exit code 1: boom (gave up"), "{:?}", said.0);
+        assert!(
+            said.0[0].starts_with("retry exit code 1: boom (stderr in")
+                && said.0[1].starts_with("failed exit code 1: boom (gave up"),
+            "{:?}",
+            said.0
+        );
     }
 
     #[test]
@@ -322,7 +379,11 @@ mod tests {
         let stopped = Ending::Interrupted { message: "exit code 3".into(), then: Then::Wait };
         assert_eq!(attempt_ending(&mut store, &id, stopped, &mut outcome, &mut said), Next::Wait);
         let row = store.index().run(&id).unwrap().unwrap();
-        assert_eq!((row.status, row.failed_attempts, row.error), (RunStatus::Pending, 0, None), "a stop on request says nothing");
+        assert_eq!(
+            (row.status, row.failed_attempts, row.error),
+            (RunStatus::Pending, 0, None),
+            "a stop on request says nothing"
+        );
         let cancelled = Ending::Interrupted { message: "cancelled in Slurm".into(), then: Then::Cancelled };
         assert_eq!(attempt_ending(&mut store, &id, cancelled, &mut outcome, &mut said), Next::Wait);
         assert_eq!(outcome.cancelled, 1);
@@ -356,12 +417,21 @@ mod tests {
         let (_dir, store, id) = store();
         let mut a = Attempt::new(id, 1, 2, store.paths().run("x"));
         let mut said = Said::default();
-        assert!(matches!(a.ending_from_exit(Some(3), "exit code 3", Then::Resume), Ending::Interrupted { then: Then::Resume, .. }));
-        assert_eq!(a.ending_from_exit(Some(1), "exit code 1", Then::Resume), Ending::Failed { kind: AttemptOutcome::Crashed, message: "exit code 1".into() });
+        assert!(matches!(
+            a.ending_from_exit(Some(3), "exit code 3", Then::Resume),
+            Ending::Interrupted { then: Then::Resume, .. }
+        ));
+        assert_eq!(
+            a.ending_from_exit(Some(1), "exit code 1", Then::Resume),
+            Ending::Failed { kind: AttemptOutcome::Crashed, message: "exit code 1".into() }
+        );
         a.line(store.index(), r#"{"v": 1, "event": "finished", "score": 1.0, "epochs": 2}"#, &mut said).unwrap();
         assert_eq!(
             a.ending_from_exit(Some(0), "exit code 0", Then::Resume),
-            Ending::Failed { kind: AttemptOutcome::Crashed, message: "exit code 0 after `finished` but without a valid result.json".into() }
+            Ending::Failed {
+                kind: AttemptOutcome::Crashed,
+                message: "exit code 0 after `finished` but without a valid result.json".into()
+            }
         );
         a.line(store.index(), "not json", &mut said).unwrap();
         assert!(said.0.last().unwrap().starts_with("warning unreadable worker line"), "{:?}", said.0);

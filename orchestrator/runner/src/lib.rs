@@ -17,8 +17,8 @@ pub use local::{GpuShare, LocalBackend, LocalOptions};
 pub use slurm::{SlurmBackend, SlurmOptions};
 
 use std::path::Path;
-use std::sync::{Arc, Mutex};
 use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::{Arc, Mutex};
 use tactile_core::spec::RunSpec;
 use tactile_store::Store;
 
@@ -35,7 +35,9 @@ pub enum RunnerError {
     #[error("{0}")]
     Refused(String),
     /// The worker program could not be started at all.
-    #[error("could not start the worker `{program}`: {source}; check the program exists and is executable (`TACTILE_WORKER`, or `tactile setup` for the worker environment)")]
+    #[error(
+        "could not start the worker `{program}`: {source}; check the program exists and is executable (`TACTILE_WORKER`, or `tactile setup` for the worker environment)"
+    )]
     Spawn {
         /// The program.
         program: String,
@@ -56,8 +58,11 @@ impl RunnerError {
     /// Is this the user's to fix (a missing program, a refused submission, a store held by
     /// the other backend) rather than a failure of the machine?
     pub fn is_bad_input(&self) -> bool {
-        matches!(self, RunnerError::Refused(_) | RunnerError::Slurm(slurm::SlurmError::NotFound { .. } | slurm::SlurmError::Rejected { .. }))
-            || matches!(self, RunnerError::Spawn { source, .. } if matches!(source.kind(), std::io::ErrorKind::NotFound | std::io::ErrorKind::PermissionDenied))
+        matches!(
+            self,
+            RunnerError::Refused(_)
+                | RunnerError::Slurm(slurm::SlurmError::NotFound { .. } | slurm::SlurmError::Rejected { .. })
+        ) || matches!(self, RunnerError::Spawn { source, .. } if matches!(source.kind(), std::io::ErrorKind::NotFound | std::io::ErrorKind::PermissionDenied))
     }
 }
 
@@ -77,7 +82,13 @@ pub trait Backend {
     fn open(&mut self, store: &mut Store, observer: &mut dyn Observer) -> Result<(), RunnerError>;
 
     /// Run `queue` (run ids, in order) until every run is done or failed, or a stop is requested.
-    fn run(&mut self, store: &mut Store, queue: Vec<String>, observer: &mut dyn Observer, stop: &StopSignal) -> Result<SweepOutcome, RunnerError>;
+    fn run(
+        &mut self,
+        store: &mut Store,
+        queue: Vec<String>,
+        observer: &mut dyn Observer,
+        stop: &StopSignal,
+    ) -> Result<SweepOutcome, RunnerError>;
 
     /// What to tell the user after an interrupted sweep of `plan` in `store` (`stopped`: by
     /// the user's Ctrl-C).
@@ -86,7 +97,14 @@ pub trait Backend {
     /// `tactile run --dry-run`: what this backend would submit for the runs `specs` of sweep
     /// `sweep`, from the state of the store at `store_root` if there is one; writes nothing.
     /// `retry_failed` counts runs that failed earlier in. Notes go to `observer`.
-    fn dry_run(&self, store_root: &Path, sweep: &str, specs: &[RunSpec], retry_failed: bool, observer: &mut dyn Observer) -> Result<String, RunnerError>;
+    fn dry_run(
+        &self,
+        store_root: &Path,
+        sweep: &str,
+        specs: &[RunSpec],
+        retry_failed: bool,
+        observer: &mut dyn Observer,
+    ) -> Result<String, RunnerError>;
 }
 
 /// A stop request counter shared with a signal handler: 1 asks workers to checkpoint and stop,

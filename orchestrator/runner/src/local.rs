@@ -8,7 +8,7 @@
 
 use crate::attempt::{Attempt, Ending, Next, Then};
 use crate::worker::{Pipe, Worker, WorkerCommand};
-use crate::{sys, Backend, Observer, RunnerError, StopSignal, SweepEvent, SweepOutcome};
+use crate::{Backend, Observer, RunnerError, StopSignal, SweepEvent, SweepOutcome, sys};
 use std::collections::{HashMap, VecDeque};
 use std::io::Write;
 use std::path::Path;
@@ -67,7 +67,9 @@ impl GpuSlots {
 
     /// The least-used GPU with room, taken; `None` when all are full.
     fn take(&mut self) -> Option<usize> {
-        let k = (0..self.used.len()).filter(|&k| self.used[k] < self.share.runs_per_gpu.max(1)).min_by_key(|&k| self.used[k])?;
+        let k = (0..self.used.len())
+            .filter(|&k| self.used[k] < self.share.runs_per_gpu.max(1))
+            .min_by_key(|&k| self.used[k])?;
         self.used[k] += 1;
         Some(k)
     }
@@ -117,7 +119,13 @@ impl Backend for LocalBackend {
         Ok(())
     }
 
-    fn run(&mut self, store: &mut Store, queue: Vec<String>, observer: &mut dyn Observer, stop: &StopSignal) -> Result<SweepOutcome, RunnerError> {
+    fn run(
+        &mut self,
+        store: &mut Store,
+        queue: Vec<String>,
+        observer: &mut dyn Observer,
+        stop: &StopSignal,
+    ) -> Result<SweepOutcome, RunnerError> {
         run(store, queue, &self.options, observer, stop)
     }
 
@@ -125,7 +133,14 @@ impl Backend for LocalBackend {
         "stopped; run the same command again to resume".to_string()
     }
 
-    fn dry_run(&self, _store_root: &Path, _sweep: &str, _specs: &[RunSpec], _retry_failed: bool, _observer: &mut dyn Observer) -> Result<String, RunnerError> {
+    fn dry_run(
+        &self,
+        _store_root: &Path,
+        _sweep: &str,
+        _specs: &[RunSpec],
+        _retry_failed: bool,
+        _observer: &mut dyn Observer,
+    ) -> Result<String, RunnerError> {
         Err(RunnerError::Refused(
             "--dry-run prints the sbatch scripts of the Slurm backend, and this plan runs locally (backend = \"local\"); `tactile plan check` lists its runs".into(),
         ))
@@ -140,7 +155,8 @@ fn wait_for_orphans(store: &Store, observer: &mut dyn Observer) -> Result<(), Ru
     let alive = |pids: &[u32]| pids.iter().copied().filter(|p| sys::alive(*p) && is_worker(*p)).collect::<Vec<_>>();
     let mut left = alive(&pids);
     if !left.is_empty() {
-        observer.note(&format!("waiting for {} worker(s) of an earlier orchestrator to checkpoint and exit", left.len()));
+        observer
+            .note(&format!("waiting for {} worker(s) of an earlier orchestrator to checkpoint and exit", left.len()));
     }
     while !left.is_empty() && Instant::now() < deadline {
         std::thread::sleep(Duration::from_millis(200));
@@ -194,13 +210,29 @@ struct Sweep<'a> {
 }
 
 /// Run `queue` (run ids, in order) to completion, or until a stop is requested.
-pub fn run(store: &mut Store, queue: Vec<String>, options: &LocalOptions, observer: &mut dyn Observer, stop: &StopSignal) -> Result<SweepOutcome, RunnerError> {
+pub fn run(
+    store: &mut Store,
+    queue: Vec<String>,
+    options: &LocalOptions,
+    observer: &mut dyn Observer,
+    stop: &StopSignal,
+) -> Result<SweepOutcome, RunnerError> {
     let (tx, rx) = mpsc::channel::<Wake>();
     let wake = tx.clone();
     stop.on_request(move || {
         let _ = wake.send(Wake::Stop);
     });
-    let mut sweep = Sweep { options, queue: queue.into(), slots: HashMap::new(), gpus: GpuSlots::new(options.gpus.clone()), next_slot: 0, tx, outcome: SweepOutcome::default(), stop_level: 0, freed_at: None };
+    let mut sweep = Sweep {
+        options,
+        queue: queue.into(),
+        slots: HashMap::new(),
+        gpus: GpuSlots::new(options.gpus.clone()),
+        next_slot: 0,
+        tx,
+        outcome: SweepOutcome::default(),
+        stop_level: 0,
+        freed_at: None,
+    };
     let tick_every = observer.tick_every();
     let mut next_tick = tick_every.map(|d| Instant::now() + d);
     loop {
@@ -294,10 +326,15 @@ impl Sweep<'_> {
                 self.outcome.handoffs.push(t.elapsed());
             }
             store.index_mut().start_attempt(&run_id, attempt, worker.pid)?;
-            let events = std::fs::File::create(paths.attempt_events(attempt))
-                .map_err(|e| RunnerError::Io { context: format!("creating {}", paths.attempt_events(attempt).display()), source: e })?;
+            let events = std::fs::File::create(paths.attempt_events(attempt)).map_err(|e| RunnerError::Io {
+                context: format!("creating {}", paths.attempt_events(attempt).display()),
+                source: e,
+            })?;
             observer.event(&SweepEvent::Started { run_id: run_id.clone(), attempt, resumed_from_epoch: None });
-            self.slots.insert(slot, Slot { attempt: Attempt::new(run_id, attempt, row.epochs_total, paths), worker, events, gpu });
+            self.slots.insert(
+                slot,
+                Slot { attempt: Attempt::new(run_id, attempt, row.epochs_total, paths), worker, events, gpu },
+            );
         }
         Ok(())
     }
@@ -343,7 +380,13 @@ impl Sweep<'_> {
     }
 
     /// The worker in `slot` exited with `code`: end its attempt.
-    fn exited(&mut self, store: &Store, slot: usize, code: Option<i32>, observer: &mut dyn Observer) -> Result<(), RunnerError> {
+    fn exited(
+        &mut self,
+        store: &Store,
+        slot: usize,
+        code: Option<i32>,
+        observer: &mut dyn Observer,
+    ) -> Result<(), RunnerError> {
         let Some(s) = self.slots.remove(&slot) else { return Ok(()) };
         if let Some(k) = s.gpu {
             self.gpus.give(k);
@@ -354,7 +397,10 @@ impl Sweep<'_> {
         let (silence, timed_out) = (self.options.silence_timeout, s.worker.timed_out);
         let ending = |a: &Attempt| {
             if timed_out {
-                return Ending::Failed { kind: AttemptOutcome::Timeout, message: format!("no output for {} s; killed", silence.as_secs()) };
+                return Ending::Failed {
+                    kind: AttemptOutcome::Timeout,
+                    message: format!("no output for {} s; killed", silence.as_secs()),
+                };
             }
             let exit = code.map_or_else(|| "killed by a signal".to_string(), |c| format!("exit code {c}"));
             a.ending_from_exit(code, &exit, if stopping { Then::Wait } else { Then::Resume })

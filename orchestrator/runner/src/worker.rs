@@ -1,6 +1,6 @@
 //! One worker process: how it is started, how its lines are read, how it is stopped.
 
-use crate::{sys, RunnerError};
+use crate::{RunnerError, sys};
 use std::io::{BufRead, BufReader, Read, Seek, SeekFrom};
 use std::path::Path;
 use std::process::{Child, Command, Stdio};
@@ -51,11 +51,18 @@ pub struct Worker {
 impl Worker {
     /// Start `cmd --run-dir run_dir` in its own process group with stderr going to `stderr_file`,
     /// and a thread that hands its stdout lines, then its exit, to `send`.
-    pub fn spawn(cmd: &WorkerCommand, run_dir: &Path, stderr_file: &Path, send: impl Fn(Pipe) + Send + 'static) -> Result<Worker, RunnerError> {
+    pub fn spawn(
+        cmd: &WorkerCommand,
+        run_dir: &Path,
+        stderr_file: &Path,
+        send: impl Fn(Pipe) + Send + 'static,
+    ) -> Result<Worker, RunnerError> {
         if let Some(dir) = stderr_file.parent() {
-            std::fs::create_dir_all(dir).map_err(|e| RunnerError::Io { context: format!("creating {}", dir.display()), source: e })?;
+            std::fs::create_dir_all(dir)
+                .map_err(|e| RunnerError::Io { context: format!("creating {}", dir.display()), source: e })?;
         }
-        let stderr = std::fs::File::create(stderr_file).map_err(|e| RunnerError::Io { context: format!("creating {}", stderr_file.display()), source: e })?;
+        let stderr = std::fs::File::create(stderr_file)
+            .map_err(|e| RunnerError::Io { context: format!("creating {}", stderr_file.display()), source: e })?;
         let mut command = Command::new(&cmd.program);
         command.args(&cmd.args).arg("--run-dir").arg(run_dir);
         command.envs(cmd.env.iter().map(|(k, v)| (k, v)));

@@ -9,7 +9,7 @@ use crate::zipcheck::{self, Depth};
 use serde::Serialize;
 use std::path::{Path, PathBuf};
 use tactile_core::protocol::{self, WorkerEvent};
-use tactile_core::results::{RunResult, RESULT_SCHEMA_VERSION};
+use tactile_core::results::{RESULT_SCHEMA_VERSION, RunResult};
 use tactile_core::spec::{RunSpec, SPEC_SCHEMA_VERSION};
 
 /// A file that is there but cannot be used: its path and what is wrong with it.
@@ -65,7 +65,10 @@ fn problem(path: &Path, message: String) -> Damage {
 fn check_version(path: &Path, text: &str, ours: u32) -> Result<(), Damage> {
     let value: serde_json::Value = serde_json::from_str(text).map_err(|e| Damage::new(path, e.to_string()))?;
     match value.get("schema_version").and_then(serde_json::Value::as_u64) {
-        Some(v) if v != u64::from(ours) => Err(Damage { other_version: true, ..Damage::new(path, format!("schema_version {v}; this build reads {ours}")) }),
+        Some(v) if v != u64::from(ours) => Err(Damage {
+            other_version: true,
+            ..Damage::new(path, format!("schema_version {v}; this build reads {ours}"))
+        }),
         _ => Ok(()),
     }
 }
@@ -75,7 +78,8 @@ pub fn read_spec(run: &RunPaths) -> Result<Option<RunSpec>, Damage> {
     let path = run.spec();
     let Some(text) = read_text(&path)? else { return Ok(None) };
     check_version(&path, &text, SPEC_SCHEMA_VERSION)?;
-    let spec = RunSpec::from_json(&text).map_err(|e| Damage { edited: e.starts_with(tactile_core::spec::EDITED_SPEC), ..problem(&path, e) })?;
+    let spec = RunSpec::from_json(&text)
+        .map_err(|e| Damage { edited: e.starts_with(tactile_core::spec::EDITED_SPEC), ..problem(&path, e) })?;
     if spec.run_id != run.run_id() {
         return Err(Damage::new(&path, format!("its run_id `{}` is not this folder's run", spec.run_id)));
     }
@@ -102,7 +106,11 @@ pub fn damaged_checkpoints(run: &RunPaths, depth: Depth) -> Vec<Damage> {
 
 /// The epoch of the newest checkpoint that passes a structure check (0: none).
 pub fn resume_epoch(run: &RunPaths) -> u64 {
-    run.checkpoint_files().iter().rev().find(|(_, p)| check_checkpoint(p, Depth::Structure).is_ok()).map_or(0, |(e, _)| *e)
+    run.checkpoint_files()
+        .iter()
+        .rev()
+        .find(|(_, p)| check_checkpoint(p, Depth::Structure).is_ok())
+        .map_or(0, |(e, _)| *e)
 }
 
 /// Every line of `metrics.jsonl` but a torn last one is a JSON object (the report reads the
@@ -156,7 +164,9 @@ pub fn read_attempt_log(run: &RunPaths, n: i64) -> AttemptLog {
     for event in text.lines().filter_map(|l| protocol::parse_line(l).ok()) {
         match event {
             WorkerEvent::Started { pid, .. } => log.pid = Some(pid),
-            WorkerEvent::Epoch { consecutive_successes, steps_per_s, .. } => log.last_epoch = Some((consecutive_successes, steps_per_s)),
+            WorkerEvent::Epoch { consecutive_successes, steps_per_s, .. } => {
+                log.last_epoch = Some((consecutive_successes, steps_per_s))
+            }
             WorkerEvent::Finished { .. } => log.outcome = Some(AttemptOutcome::Finished),
             WorkerEvent::Error { message, kind } => {
                 log.outcome = Some(match kind.as_str() {
@@ -203,7 +213,11 @@ mod tests {
         assert!(!e.other_version);
         std::fs::write(r.result(), r#"{"schema_version": 99, "run_id": "r1", "something": "new"}"#).expect("write");
         let e = read_result(&r).unwrap_err();
-        assert!(e.other_version && e.to_string().contains("another version of tactile (schema_version 99; this build reads 1)"), "{e}");
+        assert!(
+            e.other_version
+                && e.to_string().contains("another version of tactile (schema_version 99; this build reads 1)"),
+            "{e}"
+        );
     }
 
     #[test]
@@ -229,7 +243,11 @@ mod tests {
         std::fs::write(r.attempt_events(1), lines.join("\n")).expect("write");
         let log = read_attempt_log(&r, 1);
         assert_eq!((log.pid, log.outcome, log.last_epoch), (Some(4242), None, Some((0.5, 900.0))));
-        let ended = format!("{}\n{}", lines.join("\n"), r#"{"v": 1, "event": "error", "message": "unknown task key", "kind": "bad_input"}"#);
+        let ended = format!(
+            "{}\n{}",
+            lines.join("\n"),
+            r#"{"v": 1, "event": "error", "message": "unknown task key", "kind": "bad_input"}"#
+        );
         std::fs::write(r.attempt_events(2), ended).expect("write");
         let log = read_attempt_log(&r, 2);
         assert_eq!((log.outcome, log.message.as_deref()), (Some(AttemptOutcome::BadInput), Some("unknown task key")));

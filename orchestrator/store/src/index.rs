@@ -2,7 +2,7 @@
 //! the database runs in WAL mode with full sync, so a killed process never leaves it half-written.
 
 use crate::{Result, StoreError};
-use rusqlite::{params, Connection, OpenFlags, OptionalExtension};
+use rusqlite::{Connection, OpenFlags, OptionalExtension, params};
 use serde::Serialize;
 use std::path::{Path, PathBuf};
 use std::time::{SystemTime, UNIX_EPOCH};
@@ -79,7 +79,10 @@ impl RunStatus {
 
     /// The status stored as `s`; any other text is an error that names it.
     pub fn parse(s: &str) -> std::result::Result<RunStatus, UnknownStatus> {
-        [RunStatus::Pending, RunStatus::Running, RunStatus::Done, RunStatus::Failed].into_iter().find(|v| v.as_str() == s).ok_or_else(|| UnknownStatus(s.to_string()))
+        [RunStatus::Pending, RunStatus::Running, RunStatus::Done, RunStatus::Failed]
+            .into_iter()
+            .find(|v| v.as_str() == s)
+            .ok_or_else(|| UnknownStatus(s.to_string()))
     }
 }
 
@@ -254,7 +257,10 @@ impl Index {
         let conn = Connection::open_with_flags(path, OpenFlags::SQLITE_OPEN_READ_ONLY).map_err(db)?;
         conn.busy_timeout(std::time::Duration::from_secs(10)).map_err(db)?;
         match conn.query_row("PRAGMA schema_version", [], |r| r.get::<_, i64>(0)) {
-            Err(rusqlite::Error::SqliteFailure(e, _)) if e.code == rusqlite::ErrorCode::CannotOpen && !crate::fsutil::writable(path.parent().unwrap_or(Path::new("."))) => {
+            Err(rusqlite::Error::SqliteFailure(e, _))
+                if e.code == rusqlite::ErrorCode::CannotOpen
+                    && !crate::fsutil::writable(path.parent().unwrap_or(Path::new("."))) =>
+            {
                 drop(conn);
                 let wal = PathBuf::from(format!("{}-wal", path.display()));
                 if std::fs::metadata(&wal).is_ok_and(|m| m.len() > 0) {
@@ -265,7 +271,9 @@ impl Index {
                     )));
                 }
                 let uri = format!("file:{}?immutable=1", uri_path(path));
-                let conn = Connection::open_with_flags(&uri, OpenFlags::SQLITE_OPEN_READ_ONLY | OpenFlags::SQLITE_OPEN_URI).map_err(db)?;
+                let conn =
+                    Connection::open_with_flags(&uri, OpenFlags::SQLITE_OPEN_READ_ONLY | OpenFlags::SQLITE_OPEN_URI)
+                        .map_err(db)?;
                 Ok(Index { conn, path: path.to_path_buf() })
             }
             _ => Ok(Index { conn, path: path.to_path_buf() }),
@@ -282,7 +290,12 @@ impl Index {
     }
 
     /// Run a query and map every row it returns.
-    fn rows<T>(&self, sql: &str, params: impl rusqlite::Params, map: impl FnMut(&rusqlite::Row<'_>) -> rusqlite::Result<T>) -> Result<Vec<T>> {
+    fn rows<T>(
+        &self,
+        sql: &str,
+        params: impl rusqlite::Params,
+        map: impl FnMut(&rusqlite::Row<'_>) -> rusqlite::Result<T>,
+    ) -> Result<Vec<T>> {
         let mut st = self.conn.prepare(sql).map_err(self.db())?;
         let rows = st.query_map(params, map).map_err(self.db())?;
         rows.collect::<std::result::Result<_, _>>().map_err(self.db())
@@ -292,7 +305,11 @@ impl Index {
     /// SQLite found.
     pub fn damage(&self) -> Result<Option<String>> {
         let found: Vec<String> = self.rows("PRAGMA quick_check", [], |r| r.get(0))?;
-        Ok(if found.len() == 1 && found[0] == "ok" { None } else { Some(found.into_iter().take(3).collect::<Vec<_>>().join("; ")) })
+        Ok(if found.len() == 1 && found[0] == "ok" {
+            None
+        } else {
+            Some(found.into_iter().take(3).collect::<Vec<_>>().join("; "))
+        })
     }
 
     /// Run `f` in one transaction (many changes, one sync to disk); nothing of it stays on error.
@@ -317,21 +334,23 @@ impl Index {
 
     /// A meta value.
     pub fn meta(&self, key: &str) -> Result<Option<String>> {
-        self.conn
-            .query_row("SELECT value FROM meta WHERE key = ?1", [key], |r| r.get(0))
-            .optional()
-            .map_err(self.db())
+        self.conn.query_row("SELECT value FROM meta WHERE key = ?1", [key], |r| r.get(0)).optional().map_err(self.db())
     }
 
     /// Set a meta value.
     pub fn set_meta(&self, key: &str, value: &str) -> Result<()> {
-        self.exec("INSERT INTO meta(key, value) VALUES (?1, ?2) ON CONFLICT(key) DO UPDATE SET value = excluded.value", [key, value])
+        self.exec(
+            "INSERT INTO meta(key, value) VALUES (?1, ?2) ON CONFLICT(key) DO UPDATE SET value = excluded.value",
+            [key, value],
+        )
     }
 
     /// Latest plan revision and hash.
     pub fn latest_plan(&self) -> Result<Option<(i64, String)>> {
         self.conn
-            .query_row("SELECT revision, hash FROM plans ORDER BY revision DESC LIMIT 1", [], |r| Ok((r.get(0)?, r.get(1)?)))
+            .query_row("SELECT revision, hash FROM plans ORDER BY revision DESC LIMIT 1", [], |r| {
+                Ok((r.get(0)?, r.get(1)?))
+            })
             .optional()
             .map_err(self.db())
     }
@@ -346,7 +365,10 @@ impl Index {
 
     /// Record a plan revision.
     pub fn add_plan(&self, revision: i64, hash: &str, text: &str) -> Result<()> {
-        self.exec("INSERT INTO plans(revision, hash, created_at, text) VALUES (?1, ?2, ?3, ?4)", params![revision, hash, now(), text])
+        self.exec(
+            "INSERT INTO plans(revision, hash, created_at, text) VALUES (?1, ?2, ?3, ?4)",
+            params![revision, hash, now(), text],
+        )
     }
 
     /// Every run id.
@@ -474,7 +496,15 @@ impl Index {
     }
 
     /// Close an attempt.
-    pub fn end_attempt(&self, run_id: &str, attempt: i64, outcome: AttemptOutcome, exit_code: Option<i32>, message: Option<&str>, stderr_tail: Option<&str>) -> Result<()> {
+    pub fn end_attempt(
+        &self,
+        run_id: &str,
+        attempt: i64,
+        outcome: AttemptOutcome,
+        exit_code: Option<i32>,
+        message: Option<&str>,
+        stderr_tail: Option<&str>,
+    ) -> Result<()> {
         self.exec(
             "UPDATE attempts SET ended_at = ?3, exit_code = ?4, outcome = ?5, message = ?6, stderr_tail = ?7 WHERE run_id = ?1 AND attempt = ?2",
             params![run_id, attempt, now(), exit_code, outcome.as_str(), message, stderr_tail],
@@ -483,7 +513,15 @@ impl Index {
 
     /// Record attempt `attempt` of a run as its logs tell it (when the index did not know it): an
     /// open attempt (its worker `pid` still runs) when `outcome` is `None`, else a closed one.
-    pub fn record_logged_attempt(&self, run_id: &str, attempt: i64, at: f64, pid: Option<u32>, outcome: Option<AttemptOutcome>, message: &str) -> Result<()> {
+    pub fn record_logged_attempt(
+        &self,
+        run_id: &str,
+        attempt: i64,
+        at: f64,
+        pid: Option<u32>,
+        outcome: Option<AttemptOutcome>,
+        message: &str,
+    ) -> Result<()> {
         let ended = outcome.map(|_| at);
         self.conn
             .execute(
@@ -504,15 +542,27 @@ impl Index {
 
     /// Pids of attempts still open (their orchestrator died while they ran).
     pub fn open_attempt_pids(&self) -> Result<Vec<u32>> {
-        let pids: Vec<i64> = self.rows("SELECT pid FROM attempts WHERE ended_at IS NULL AND pid IS NOT NULL", [], |r| r.get(0))?;
+        let pids: Vec<i64> =
+            self.rows("SELECT pid FROM attempts WHERE ended_at IS NULL AND pid IS NOT NULL", [], |r| r.get(0))?;
         Ok(pids.into_iter().filter_map(|p| u32::try_from(p).ok()).collect())
     }
 
     /// Attempts of a run.
     pub fn attempts(&self, run_id: &str) -> Result<Vec<AttemptRow>> {
-        self.rows("SELECT run_id, attempt, pid, exit_code, outcome, message FROM attempts WHERE run_id = ?1 ORDER BY attempt", [run_id], |r| {
-            Ok(AttemptRow { run_id: r.get(0)?, attempt: r.get(1)?, pid: r.get(2)?, exit_code: r.get(3)?, outcome: r.get(4)?, message: r.get(5)? })
-        })
+        self.rows(
+            "SELECT run_id, attempt, pid, exit_code, outcome, message FROM attempts WHERE run_id = ?1 ORDER BY attempt",
+            [run_id],
+            |r| {
+                Ok(AttemptRow {
+                    run_id: r.get(0)?,
+                    attempt: r.get(1)?,
+                    pid: r.get(2)?,
+                    exit_code: r.get(3)?,
+                    outcome: r.get(4)?,
+                    message: r.get(5)?,
+                })
+            },
+        )
     }
 
     /// Record an epoch report.
@@ -591,7 +641,9 @@ impl Index {
     fn has_slurm_tables(&self) -> Result<bool> {
         let n: i64 = self
             .conn
-            .query_row("SELECT COUNT(*) FROM sqlite_master WHERE type = 'table' AND name = 'slurm_tasks'", [], |r| r.get(0))
+            .query_row("SELECT COUNT(*) FROM sqlite_master WHERE type = 'table' AND name = 'slurm_tasks'", [], |r| {
+                r.get(0)
+            })
             .map_err(self.db())?;
         Ok(n > 0)
     }
@@ -599,11 +651,20 @@ impl Index {
     /// Record a submission before `sbatch` runs: its job row (without a job id) and one task per
     /// run, each with the run's next attempt number. Returns the submission number and
     /// `(task_id, run_id, attempt)` in task order.
-    pub fn slurm_begin_submission(&mut self, kind: &str, name: &str, comment_prefix: &str, script: &str, run_ids: &[String]) -> Result<(i64, Vec<PlannedTask>)> {
+    pub fn slurm_begin_submission(
+        &mut self,
+        kind: &str,
+        name: &str,
+        comment_prefix: &str,
+        script: &str,
+        run_ids: &[String],
+    ) -> Result<(i64, Vec<PlannedTask>)> {
         let path = self.path.clone();
         let db = move |source| StoreError::Db { path: path.clone(), source };
         let tx = self.conn.transaction().map_err(db.clone())?;
-        let submission: i64 = tx.query_row("SELECT COALESCE(MAX(submission), 0) + 1 FROM slurm_jobs", [], |r| r.get(0)).map_err(db.clone())?;
+        let submission: i64 = tx
+            .query_row("SELECT COALESCE(MAX(submission), 0) + 1 FROM slurm_jobs", [], |r| r.get(0))
+            .map_err(db.clone())?;
         tx.execute(
             "INSERT INTO slurm_jobs(submission, kind, name, comment, script, submitted_at) VALUES (?1, ?2, ?3, ?4, ?5, ?6)",
             params![submission, kind, name, format!("{comment_prefix}{submission}"), script, now()],
@@ -636,16 +697,25 @@ impl Index {
         let path = self.path.clone();
         let db = move |source| StoreError::Db { path: path.clone(), source };
         let tx = self.conn.transaction().map_err(db.clone())?;
-        tx.execute("UPDATE slurm_jobs SET job_id = ?2 WHERE submission = ?1", params![submission, job_id]).map_err(db.clone())?;
+        tx.execute("UPDATE slurm_jobs SET job_id = ?2 WHERE submission = ?1", params![submission, job_id])
+            .map_err(db.clone())?;
         let tasks: Vec<(String, i64)> = {
-            let mut st = tx.prepare("SELECT run_id, attempt FROM slurm_tasks WHERE submission = ?1").map_err(db.clone())?;
+            let mut st =
+                tx.prepare("SELECT run_id, attempt FROM slurm_tasks WHERE submission = ?1").map_err(db.clone())?;
             let rows = st.query_map([submission], |r| Ok((r.get(0)?, r.get(1)?))).map_err(db.clone())?;
             rows.collect::<std::result::Result<_, _>>().map_err(db.clone())?
         };
-        tx.execute("UPDATE slurm_tasks SET state = 'PENDING', updated_at = ?2 WHERE submission = ?1", params![submission, now()]).map_err(db.clone())?;
+        tx.execute(
+            "UPDATE slurm_tasks SET state = 'PENDING', updated_at = ?2 WHERE submission = ?1",
+            params![submission, now()],
+        )
+        .map_err(db.clone())?;
         for (run_id, attempt) in tasks {
-            tx.execute("INSERT OR IGNORE INTO attempts(run_id, attempt, started_at) VALUES (?1, ?2, ?3)", params![run_id, attempt, now()])
-                .map_err(db.clone())?;
+            tx.execute(
+                "INSERT OR IGNORE INTO attempts(run_id, attempt, started_at) VALUES (?1, ?2, ?3)",
+                params![run_id, attempt, now()],
+            )
+            .map_err(db.clone())?;
             tx.execute(
                 "UPDATE runs SET status = 'running', attempts = ?2, started_at = COALESCE(started_at, ?3), error = NULL WHERE run_id = ?1",
                 params![run_id, attempt, now()],
@@ -686,7 +756,14 @@ impl Index {
 
     /// Record a submission found in the store's Slurm folder but not in the index, as done: its
     /// number is taken (a new submission never reuses its folder) and nothing watches it.
-    pub fn slurm_record_past_submission(&self, submission: i64, kind: &str, name: &str, comment: &str, script: &str) -> Result<()> {
+    pub fn slurm_record_past_submission(
+        &self,
+        submission: i64,
+        kind: &str,
+        name: &str,
+        comment: &str,
+        script: &str,
+    ) -> Result<()> {
         self.exec(
             "INSERT OR IGNORE INTO slurm_jobs(submission, kind, name, comment, script, submitted_at, done) VALUES (?1, ?2, ?3, ?4, ?5, ?6, 1)",
             params![submission, kind, name, comment, script, now()],
@@ -745,7 +822,14 @@ impl Index {
     }
 
     /// A task has ended with `state` (and its exit code when known).
-    pub fn slurm_task_ended(&self, submission: i64, task_id: i64, state: &str, reason: Option<&str>, exit_code: Option<i32>) -> Result<()> {
+    pub fn slurm_task_ended(
+        &self,
+        submission: i64,
+        task_id: i64,
+        state: &str,
+        reason: Option<&str>,
+        exit_code: Option<i32>,
+    ) -> Result<()> {
         self.exec(
             "UPDATE slurm_tasks SET state = ?3, reason = ?4, exit_code = ?5, ended = 1, updated_at = ?6 WHERE submission = ?1 AND task_id = ?2",
             params![submission, task_id, state, reason, exit_code, now()],
@@ -773,7 +857,9 @@ mod slurm_tests {
         drop(ro);
         let mut index = Index::open(&path).expect("upgrade");
         assert_eq!(index.meta("schema_version").expect("meta").as_deref(), Some("2"));
-        let (sub, tasks) = index.slurm_begin_submission("array", "tactile-x", "tactile:t:", "job.sbatch", &["r1".to_string()]).expect("begin");
+        let (sub, tasks) = index
+            .slurm_begin_submission("array", "tactile-x", "tactile:t:", "job.sbatch", &["r1".to_string()])
+            .expect("begin");
         assert_eq!((sub, tasks), (1, vec![(0, "r1".to_string(), 1)]));
         assert!(index.slurm_open_tasks().expect("open").is_empty(), "not confirmed yet");
         assert_eq!(index.slurm_jobs(true).expect("jobs")[0].comment, "tactile:t:1");
@@ -781,7 +867,9 @@ mod slurm_tests {
         let open = index.slurm_open_tasks().expect("open");
         assert_eq!(open[0].slurm_id().as_deref(), Some("42_0"));
         index.slurm_task_ended(sub, 0, "FAILED", None, Some(1)).expect("end");
-        let (sub2, tasks) = index.slurm_begin_submission("array", "tactile-x", "tactile:t:", "job.sbatch", &["r1".to_string()]).expect("begin");
+        let (sub2, tasks) = index
+            .slurm_begin_submission("array", "tactile-x", "tactile:t:", "job.sbatch", &["r1".to_string()])
+            .expect("begin");
         assert_eq!((sub2, tasks[0].2), (2, 2), "the next attempt of r1");
         index.slurm_abandon_submission(sub2).expect("abandon");
         assert_eq!(index.slurm_jobs(false).expect("jobs").len(), 1);

@@ -94,7 +94,8 @@ impl StoreError {
     pub fn or_disk_full(self) -> StoreError {
         match self {
             StoreError::Db { path, source }
-                if source.sqlite_error_code() == Some(rusqlite::ErrorCode::SystemIoFailure) && fsutil::no_space_left(path.parent().unwrap_or(Path::new("."))) =>
+                if source.sqlite_error_code() == Some(rusqlite::ErrorCode::SystemIoFailure)
+                    && fsutil::no_space_left(path.parent().unwrap_or(Path::new("."))) =>
             {
                 StoreError::DiskFull { path, cause: source.to_string() }
             }
@@ -174,11 +175,16 @@ impl Store {
         // The exclusion rests on the store folder itself, which cannot vanish while the store is
         // in use: a deleted `.lock` (a common reflex with a lock that "looks stale") lets no second
         // orchestrator in. `.lock` is locked too (what earlier versions lock) and names the holder.
-        let dir_lock = File::open(paths.root()).map_err(|e| StoreError::Io { path: paths.root().to_path_buf(), source: e })?;
+        let dir_lock =
+            File::open(paths.root()).map_err(|e| StoreError::Io { path: paths.root().to_path_buf(), source: e })?;
         match dir_lock.try_lock() {
             Ok(()) => {}
-            Err(std::fs::TryLockError::WouldBlock) => return Err(StoreError::Locked(paths.root().to_path_buf(), holder(&paths))),
-            Err(std::fs::TryLockError::Error(e)) => return Err(StoreError::Io { path: paths.root().to_path_buf(), source: e }),
+            Err(std::fs::TryLockError::WouldBlock) => {
+                return Err(StoreError::Locked(paths.root().to_path_buf(), holder(&paths)));
+            }
+            Err(std::fs::TryLockError::Error(e)) => {
+                return Err(StoreError::Io { path: paths.root().to_path_buf(), source: e });
+            }
         }
         let mut lock = File::options()
             .create(true)
@@ -188,10 +194,13 @@ impl Store {
             .map_err(|e| StoreError::Io { path: paths.lock(), source: e })?;
         match lock.try_lock() {
             Ok(()) => {}
-            Err(std::fs::TryLockError::WouldBlock) => return Err(StoreError::Locked(paths.root().to_path_buf(), holder(&paths))),
+            Err(std::fs::TryLockError::WouldBlock) => {
+                return Err(StoreError::Locked(paths.root().to_path_buf(), holder(&paths)));
+            }
             Err(std::fs::TryLockError::Error(e)) => return Err(StoreError::Io { path: paths.lock(), source: e }),
         }
-        let host = std::fs::read_to_string("/proc/sys/kernel/hostname").map_or_else(|_| "this host".to_string(), |h| h.trim().to_string());
+        let host = std::fs::read_to_string("/proc/sys/kernel/hostname")
+            .map_or_else(|_| "this host".to_string(), |h| h.trim().to_string());
         let since = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map_or(0, |d| d.as_secs());
         let who = format!("pid {} on {host} since unix time {since}", std::process::id());
         {
@@ -227,7 +236,11 @@ impl Store {
         }
         let index = index::Index::open_read_only(&paths.db()).map_err(StoreError::or_disk_full)?;
         match index.meta("schema_version") {
-            Err(e) if e.is_unreadable() => Err(StoreError::Incompatible(format!("{} is unreadable ({}); {rebuild}", paths.db().display(), e.cause()))),
+            Err(e) if e.is_unreadable() => Err(StoreError::Incompatible(format!(
+                "{} is unreadable ({}); {rebuild}",
+                paths.db().display(),
+                e.cause()
+            ))),
             Err(e) => Err(e.or_disk_full()),
             Ok(_) => Ok(index),
         }
@@ -297,9 +310,15 @@ impl Store {
                     recover_folder = !known.contains(&spec.run_id);
                 }
                 Err(damage) => {
-                    let kept = fsutil::set_aside(&damage.path, if damage.other_version { "other-version" } else { recover::DAMAGED })?;
+                    let kept = fsutil::set_aside(
+                        &damage.path,
+                        if damage.other_version { "other-version" } else { recover::DAMAGED },
+                    )?;
                     fsutil::write_atomic(&run.spec(), spec.to_json().as_bytes())?;
-                    self.notes.push(format!("{damage}: set aside as {}; wrote the plan's spec of the run again", kept.display()));
+                    self.notes.push(format!(
+                        "{damage}: set aside as {}; wrote the plan's spec of the run again",
+                        kept.display()
+                    ));
                     recover_folder = !known.contains(&spec.run_id) && !damage.edited;
                     if damage.edited {
                         // What the run made under a damaged or edited spec is not the plan's run.
@@ -327,14 +346,23 @@ impl Store {
         let mut dropped: Vec<String> = known.into_iter().filter(|id| !wanted.contains(id.as_str())).collect();
         dropped.sort();
         self.index.set_in_plan(&specs.iter().map(|s| s.run_id.clone()).collect::<Vec<_>>())?;
-        Ok(PlanChange { revision, changed: changed && previous.is_some(), added: if previous.is_some() { added } else { Vec::new() }, dropped })
+        Ok(PlanChange {
+            revision,
+            changed: changed && previous.is_some(),
+            added: if previous.is_some() { added } else { Vec::new() },
+            dropped,
+        })
     }
 
     /// The planned runs, each replaced by an earlier run of the store that computes the same
     /// (its spec equal but for when it checkpoints, its label, its regime's name and the sweep's
     /// name): a harmless edit of the plan (`checkpoint_every`, a label) keeps the finished runs
     /// instead of training them all again under new ids.
-    fn adopt_equivalent_runs(&mut self, specs: &[RunSpec], known: &std::collections::HashSet<String>) -> Result<Vec<RunSpec>> {
+    fn adopt_equivalent_runs(
+        &mut self,
+        specs: &[RunSpec],
+        known: &std::collections::HashSet<String>,
+    ) -> Result<Vec<RunSpec>> {
         let planned: std::collections::HashSet<&str> = specs.iter().map(|s| s.run_id.as_str()).collect();
         let mut earlier: Vec<RunSpec> = Vec::new();
         for id in known.iter().filter(|id| !planned.contains(id.as_str())) {
@@ -385,13 +413,18 @@ impl Store {
             if let Some(result) = self.read_result(&row.run_id) {
                 self.index.close_open_attempts(&row.run_id, AttemptOutcome::Finished)?;
                 self.index.mark_done(&row.run_id, &result)?;
-                self.notes.push(format!("{folder}: finished while no orchestrator watched (its result.json is valid): recorded as done"));
+                self.notes.push(format!(
+                    "{folder}: finished while no orchestrator watched (its result.json is valid): recorded as done"
+                ));
                 recovered.push(row.run_id.clone());
             } else if row.status == RunStatus::Running {
                 self.index.close_open_attempts(&row.run_id, AttemptOutcome::Lost)?;
                 self.index.set_status(&row.run_id, RunStatus::Pending, None)?;
                 let epoch = files::resume_epoch(&self.paths.run(&row.run_id));
-                self.notes.push(format!("{folder}: its worker stopped with the orchestrator that ran it: back in the queue: {}", recover::resumes(epoch)));
+                self.notes.push(format!(
+                    "{folder}: its worker stopped with the orchestrator that ran it: back in the queue: {}",
+                    recover::resumes(epoch)
+                ));
             }
         }
         Ok(recovered)
@@ -434,7 +467,8 @@ regions = ["THdis"]
         let db = dir.path().join("index.sqlite");
         std::fs::write(&db, vec![7u8; 8192]).expect("garbage");
         let conn = rusqlite::Connection::open(&db).expect("open");
-        let source = conn.query_row("SELECT 1 FROM sqlite_master", [], |r| r.get::<_, i64>(0)).expect_err("not a database");
+        let source =
+            conn.query_row("SELECT 1 FROM sqlite_master", [], |r| r.get::<_, i64>(0)).expect_err("not a database");
         let e = StoreError::Db { path: db, source };
         assert!(e.is_unreadable(), "{e}");
         assert!(e.to_string().contains("rebuilds it from the run folders"), "{e}");
@@ -447,7 +481,9 @@ regions = ["THdis"]
         assert!(matches!(Store::open(dir.path()), Err(StoreError::Locked(..))));
         std::fs::remove_file(dir.path().join(".lock")).expect("rm");
         match Store::open(dir.path()) {
-            Err(StoreError::Locked(_, who)) => assert!(who.contains("it holds the lock") || who.contains("pid"), "{who}"),
+            Err(StoreError::Locked(_, who)) => {
+                assert!(who.contains("it holds the lock") || who.contains("pid"), "{who}")
+            }
             other => panic!("a deleted .lock let a second store in: {:?}", other.is_ok()),
         }
         drop(first);
@@ -467,7 +503,8 @@ regions = ["THdis"]
         let c = store.apply_plan(&p, &specs).expect("apply");
         assert_eq!((c.revision, c.changed, c.added.len()), (1, false, 0));
         // One more config: a revision that adds two runs and drops none.
-        let (p2, specs2) = plan(&PLAN.replace("regions = [\"THdis\"]", "regions = [\"THdis\"]\n[[config]]\nregions = [\"FFdis\"]"));
+        let (p2, specs2) =
+            plan(&PLAN.replace("regions = [\"THdis\"]", "regions = [\"THdis\"]\n[[config]]\nregions = [\"FFdis\"]"));
         let c = store.apply_plan(&p2, &specs2).expect("apply");
         assert_eq!((c.revision, c.changed, c.added.len(), c.dropped.len()), (2, true, 2, 0));
         // Another budget: every run is new; the old ones are kept but no longer in the plan.

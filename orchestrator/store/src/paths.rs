@@ -88,7 +88,8 @@ impl StorePaths {
 /// The entries of `dir` whose names `number` parses, sorted by that number.
 fn numbered_files<T: Ord + Copy>(dir: &Path, number: impl Fn(&str) -> Option<T>) -> Vec<(T, PathBuf)> {
     let Ok(entries) = std::fs::read_dir(dir) else { return Vec::new() };
-    let mut out: Vec<(T, PathBuf)> = entries.filter_map(|e| e.ok()).filter_map(|e| Some((number(e.file_name().to_str()?)?, e.path()))).collect();
+    let mut out: Vec<(T, PathBuf)> =
+        entries.filter_map(|e| e.ok()).filter_map(|e| Some((number(e.file_name().to_str()?)?, e.path()))).collect();
     out.sort_by_key(|(n, _)| *n);
     out
 }

@@ -7,9 +7,9 @@
 
 use crate::files::{self, AttemptLog};
 use crate::index::{AttemptOutcome, Index, RunRow, RunStatus};
-use crate::paths::{RunPaths, StorePaths, DB_FILE};
+use crate::paths::{DB_FILE, RunPaths, StorePaths};
 use crate::zipcheck::Depth;
-use crate::{fsutil, Result, StoreError};
+use crate::{Result, StoreError, fsutil};
 use std::collections::{HashMap, HashSet};
 use std::path::{Path, PathBuf};
 use tactile_core::layout;
@@ -32,7 +32,11 @@ pub(crate) fn open_index(paths: &StorePaths, notes: &mut Vec<String>) -> Result<
                     let suffix = side.to_string_lossy()[db.to_string_lossy().len()..].to_string();
                     fsutil::rename(side, &PathBuf::from(format!("{}{suffix}", kept.display())))?;
                 }
-                notes.push(format!("{} is unreadable ({why}): set aside as {}; rebuilding the index from the run folders", db.display(), kept.display()));
+                notes.push(format!(
+                    "{} is unreadable ({why}): set aside as {}; rebuilding the index from the run folders",
+                    db.display(),
+                    kept.display()
+                ));
             }
         }
     } else {
@@ -106,7 +110,10 @@ fn sync_runs(ix: &Index, paths: &StorePaths, notes: &mut Vec<String>) -> Result<
                         ix.set_status(&id, RunStatus::Running, None)?;
                     }
                     let list = logged.numbers.iter().map(i64::to_string).collect::<Vec<_>>().join(", ");
-                    notes.push(format!("{}: attempt(s) {list} are in its logs but were not in the index: recorded", run.root().display()));
+                    notes.push(format!(
+                        "{}: attempt(s) {list} are in its logs but were not in the index: recorded",
+                        run.root().display()
+                    ));
                 }
             }
         }
@@ -135,7 +142,8 @@ fn record_attempts(ix: &Index, run: &RunPaths, known: &HashSet<i64>) -> Result<L
         let log = files::read_attempt_log(run, n);
         let alive = log.pid.filter(|&p| log.outcome.is_none() && Some(n) == last && files::worker_alive(p, &id));
         let outcome = if alive.is_some() { None } else { Some(log.outcome.unwrap_or(AttemptOutcome::Lost)) };
-        let message = log.message.clone().unwrap_or_else(|| "recorded from its logs: the index that saw it end was lost".into());
+        let message =
+            log.message.clone().unwrap_or_else(|| "recorded from its logs: the index that saw it end was lost".into());
         ix.record_logged_attempt(&id, n, log.modified, alive, outcome, &message)?;
         out.numbers.push(n);
         if Some(n) == last {
@@ -153,7 +161,11 @@ pub(crate) fn add_run(ix: &Index, run: &RunPaths, revision: i64, notes: &mut Vec
     let spec = match files::read_spec(run) {
         Ok(Some(spec)) => spec,
         Ok(None) => {
-            notes.push(format!("{}: no {}, so not a run of this store: left out of the index", run.root().display(), layout::SPEC));
+            notes.push(format!(
+                "{}: no {}, so not a run of this store: left out of the index",
+                run.root().display(),
+                layout::SPEC
+            ));
             return Ok(());
         }
         Err(damage) if damage.other_version => {
@@ -184,16 +196,23 @@ pub(crate) fn add_run(ix: &Index, run: &RunPaths, revision: i64, notes: &mut Vec
         }
         Err(damage) if damage.other_version => keep_finished_elsewhere(ix, &id, &damage)?,
         Err(_) => "unfinished: its result.json is damaged (below)".to_string(),
-        Ok(None) if logged.open.is_none() && logged.numbers.last().is_some_and(|n| run.attempt_gave_up(*n).exists()) => {
+        Ok(None)
+            if logged.open.is_none() && logged.numbers.last().is_some_and(|n| run.attempt_gave_up(*n).exists()) =>
+        {
             let n = logged.numbers.last().copied().unwrap_or(0);
             let why = std::fs::read_to_string(run.attempt_gave_up(n)).unwrap_or_default();
             ix.set_status(&id, RunStatus::Failed, Some(why.trim()))?;
-            format!("failed: it gave up after attempt {n} ({}); `tactile run --retry-failed` tries it again", why.trim())
+            format!(
+                "failed: it gave up after attempt {n} ({}); `tactile run --retry-failed` tries it again",
+                why.trim()
+            )
         }
         Ok(None) => match (&logged.open, &logged.latest) {
             (Some(pid), _) => {
                 ix.set_status(&id, RunStatus::Running, None)?;
-                format!("a worker of an earlier orchestrator (pid {pid}) still runs it: it is waited for, then the run resumes")
+                format!(
+                    "a worker of an earlier orchestrator (pid {pid}) still runs it: it is waited for, then the run resumes"
+                )
             }
             (None, Some(log)) if log.outcome == Some(AttemptOutcome::BadInput) => {
                 let why = log.message.clone().unwrap_or_else(|| "bad input".into());
@@ -216,7 +235,8 @@ pub(crate) fn add_run(ix: &Index, run: &RunPaths, revision: i64, notes: &mut Vec
 /// read neither its score nor the file: it is kept as failed with why, so that nothing runs it
 /// again (and overwrites the result) unless asked with `--retry-failed`.
 fn keep_finished_elsewhere(ix: &Index, run_id: &str, damage: &files::Damage) -> Result<String> {
-    let why = format!("{damage}; read it with a matching tactile, or `tactile run --retry-failed` to train the run again");
+    let why =
+        format!("{damage}; read it with a matching tactile, or `tactile run --retry-failed` to train the run again");
     ix.set_status(run_id, RunStatus::Failed, Some(&why))?;
     Ok(format!("kept as failed: {why}"))
 }
@@ -259,7 +279,10 @@ pub(crate) fn check_files(index: &mut Index, paths: &StorePaths, notes: &mut Vec
         if !finished {
             for damage in files::damaged_checkpoints(&run, Depth::Structure) {
                 let kept = fsutil::set_aside(&damage.path, DAMAGED)?;
-                notes.push(format!("{damage}: set aside as {}; the run resumes from the checkpoint before it", kept.display()));
+                notes.push(format!(
+                    "{damage}: set aside as {}; the run resumes from the checkpoint before it",
+                    kept.display()
+                ));
             }
         }
         let resume = format!("unfinished: {}", resumes(files::resume_epoch(&run)));
@@ -267,7 +290,11 @@ pub(crate) fn check_files(index: &mut Index, paths: &StorePaths, notes: &mut Vec
         match result {
             Err(damage) if damage.other_version => {
                 if !done && row.status != RunStatus::Failed {
-                    notes.push(format!("{}: {}", run.root().display(), keep_finished_elsewhere(index, &row.run_id, &damage)?));
+                    notes.push(format!(
+                        "{}: {}",
+                        run.root().display(),
+                        keep_finished_elsewhere(index, &row.run_id, &damage)?
+                    ));
                 }
             }
             Err(damage) => {
@@ -280,13 +307,20 @@ pub(crate) fn check_files(index: &mut Index, paths: &StorePaths, notes: &mut Vec
             }
             Ok(None) if done => {
                 let why = if run.root().exists() { "has no result.json" } else { "is missing" };
-                let decision = format!("{}: the index has the run as done but its folder {why}: the run is {resume}", run.root().display());
+                let decision = format!(
+                    "{}: the index has the run as done but its folder {why}: the run is {resume}",
+                    run.root().display()
+                );
                 index.set_status(&row.run_id, RunStatus::Pending, Some(&decision))?;
                 notes.push(decision);
             }
             Ok(Some(r)) if done && row.score != Some(r.score) => {
                 index.mark_done(&row.run_id, &r)?;
-                notes.push(format!("{}: the index's score was not its result.json's ({:.3}): recorded result.json's", run.root().display(), r.score));
+                notes.push(format!(
+                    "{}: the index's score was not its result.json's ({:.3}): recorded result.json's",
+                    run.root().display(),
+                    r.score
+                ));
             }
             Ok(_) => {}
         }
@@ -311,10 +345,10 @@ pub(crate) fn summary(index: &Index) -> Result<String> {
 
 #[cfg(test)]
 mod tests {
-    use crate::{verify, RunStatus, Store};
+    use crate::{RunStatus, Store, verify};
     use std::path::Path;
     use tactile_core::plan::Plan;
-    use tactile_core::results::{RunResult, Versions, RESULT_SCHEMA_VERSION};
+    use tactile_core::results::{RESULT_SCHEMA_VERSION, RunResult, Versions};
     use tactile_core::spec::RunSpec;
 
     const PLAN: &str = "[sweep]\nname = \"unit\"\nseeds = [0]\n[budget]\nepochs = 4\nnum_envs = 2\n[[object]]\nname = \"golf\"\n[[config]]\nregions = []\n[[config]]\nregions = [\"THdis\"]\n[[config]]\nregions = [\"FFdis\"]\n[[config]]\nregions = [\"MFdis\"]\n";
@@ -355,20 +389,40 @@ mod tests {
         store.apply_plan(&plan, &specs).unwrap();
         let run = |i: usize| store.paths().run(&specs[i].run_id);
         let started = line("\"event\": \"started\", \"run_id\": \"x\", \"resumed_from_epoch\": 0, \"pid\": 999999999");
-        let epoch = line("\"event\": \"epoch\", \"epoch\": 2, \"env_steps\": 32, \"steps_per_s\": 800.0, \"consecutive_successes\": 0.25, \"episode_return\": null");
+        let epoch = line(
+            "\"event\": \"epoch\", \"epoch\": 2, \"env_steps\": 32, \"steps_per_s\": 800.0, \"consecutive_successes\": 0.25, \"episode_return\": null",
+        );
         std::fs::create_dir_all(run(0).logs()).unwrap();
-        std::fs::write(run(0).attempt_events(1), format!("{started}{epoch}{}", line("\"event\": \"finished\", \"score\": 0.5, \"epochs\": 4"))).unwrap();
+        std::fs::write(
+            run(0).attempt_events(1),
+            format!("{started}{epoch}{}", line("\"event\": \"finished\", \"score\": 0.5, \"epochs\": 4")),
+        )
+        .unwrap();
         std::fs::write(run(0).result(), result(&specs[0], 0.5)).unwrap();
         std::fs::create_dir_all(run(1).checkpoints()).unwrap();
         std::fs::create_dir_all(run(1).logs()).unwrap();
         for e in [1, 2] {
             std::fs::write(run(1).checkpoints().join(format!("epoch-{e:05}.pt")), CHECKPOINT).unwrap();
         }
-        std::fs::write(run(1).attempt_events(1), format!("{started}{}", line("\"event\": \"error\", \"message\": \"interrupted\", \"kind\": \"interrupted\""))).unwrap();
+        std::fs::write(
+            run(1).attempt_events(1),
+            format!(
+                "{started}{}",
+                line("\"event\": \"error\", \"message\": \"interrupted\", \"kind\": \"interrupted\"")
+            ),
+        )
+        .unwrap();
         std::fs::write(run(1).attempt_events(2), format!("{started}{epoch}")).unwrap();
         std::fs::write(run(1).attempt_stderr(2), "").unwrap();
         std::fs::create_dir_all(run(2).logs()).unwrap();
-        std::fs::write(run(2).attempt_events(1), format!("{started}{}", line("\"event\": \"error\", \"message\": \"unknown task key\", \"kind\": \"bad_input\""))).unwrap();
+        std::fs::write(
+            run(2).attempt_events(1),
+            format!(
+                "{started}{}",
+                line("\"event\": \"error\", \"message\": \"unknown task key\", \"kind\": \"bad_input\"")
+            ),
+        )
+        .unwrap();
         specs
     }
 
@@ -386,11 +440,21 @@ mod tests {
         let mut store = Store::open(dir.path()).unwrap();
         let notes = store.take_notes();
         assert!(notes[0].contains("index.sqlite is missing: rebuilding it from the 4 run folder(s)"), "{notes:#?}");
-        assert!(notes.last().unwrap().contains("4 run(s) (1 done, 1 failed, 2 to run), 1 plan revision(s), 4 attempt(s)"), "{notes:#?}");
+        assert!(
+            notes.last().unwrap().contains("4 run(s) (1 done, 1 failed, 2 to run), 1 plan revision(s), 4 attempt(s)"),
+            "{notes:#?}"
+        );
         let row = |i: usize| store.index().run(&specs[i].run_id).unwrap().unwrap();
-        assert_eq!((row(0).status, row(0).score, row(0).attempts, row(0).failed_attempts), (RunStatus::Done, Some(0.5), 1, 0));
+        assert_eq!(
+            (row(0).status, row(0).score, row(0).attempts, row(0).failed_attempts),
+            (RunStatus::Done, Some(0.5), 1, 0)
+        );
         assert_eq!(row(0).consecutive_successes, Some(0.25), "progress from the last epoch line");
-        assert_eq!((row(1).status, row(1).attempts, row(1).epochs_done), (RunStatus::Pending, 2, 2), "resumes at its checkpoint");
+        assert_eq!(
+            (row(1).status, row(1).attempts, row(1).epochs_done),
+            (RunStatus::Pending, 2, 2),
+            "resumes at its checkpoint"
+        );
         assert_eq!((row(2).status, row(2).error.as_deref()), (RunStatus::Failed, Some("unknown task key")));
         assert_eq!((row(3).status, row(3).attempts), (RunStatus::Pending, 0));
         assert_eq!(store.index().next_attempt(&specs[1].run_id).unwrap(), 3, "no log is overwritten");
@@ -438,7 +502,10 @@ mod tests {
         assert_eq!(v.problems[0].path, run.result());
         let mut store = Store::open(dir.path()).unwrap();
         let notes = store.take_notes();
-        assert!(notes.iter().any(|n| n.contains("result.json is damaged (EOF") && n.contains("set aside as")), "{notes:#?}");
+        assert!(
+            notes.iter().any(|n| n.contains("result.json is damaged (EOF") && n.contains("set aside as")),
+            "{notes:#?}"
+        );
         assert_eq!(store.index().run(&specs[0].run_id).unwrap().unwrap().status, RunStatus::Pending);
         assert!(run.root().join("result.json.damaged").exists() && !run.result().exists());
     }
@@ -496,7 +563,10 @@ mod tests {
         std::fs::write(run.result(), newer).unwrap();
         drop(store);
         let v = verify::verify(dir.path()).unwrap();
-        assert!(v.ok() && v.notes.iter().any(|n| n.path == run.result() && n.problem.contains("another version")), "{v:#?}");
+        assert!(
+            v.ok() && v.notes.iter().any(|n| n.path == run.result() && n.problem.contains("another version")),
+            "{v:#?}"
+        );
         let mut store = Store::open(dir.path()).unwrap();
         assert!(store.take_notes().is_empty(), "a finished run stays finished");
         assert_eq!(store.index().run(&specs[0].run_id).unwrap().unwrap().status, RunStatus::Done);
@@ -504,14 +574,20 @@ mod tests {
         remove_index(dir.path());
         let mut store = Store::open(dir.path()).unwrap();
         let notes = store.take_notes();
-        assert!(notes.iter().any(|n| n.contains("kept as failed") && n.contains("written by another version of tactile")), "{notes:#?}");
+        assert!(
+            notes.iter().any(|n| n.contains("kept as failed") && n.contains("written by another version of tactile")),
+            "{notes:#?}"
+        );
         assert_eq!(store.index().run(&specs[0].run_id).unwrap().unwrap().status, RunStatus::Failed, "not run again");
         assert_eq!(std::fs::read_to_string(run.result()).unwrap(), newer, "never moved or rewritten");
     }
 
     #[test]
     fn a_full_disk_says_what_to_do() {
-        let e = crate::StoreError::Io { path: "results/s/index.sqlite".into(), source: std::io::ErrorKind::StorageFull.into() };
+        let e = crate::StoreError::Io {
+            path: "results/s/index.sqlite".into(),
+            source: std::io::ErrorKind::StorageFull.into(),
+        };
         assert!(e.to_string().contains("free some space and run the same command again"), "{e}");
     }
 }

@@ -63,7 +63,11 @@ impl Verification {
     }
 
     fn other_version(&mut self, d: &Damage) {
-        self.note(&d.path, format!("written by another version of tactile ({})", d.problem), "nothing: this build leaves it as it is; a matching tactile reads it");
+        self.note(
+            &d.path,
+            format!("written by another version of tactile ({})", d.problem),
+            "nothing: this build leaves it as it is; a matching tactile reads it",
+        );
     }
 }
 
@@ -72,7 +76,10 @@ pub fn verify(dir: &Path) -> Result<Verification> {
     let paths = StorePaths::new(dir);
     let folders = paths.run_folders();
     if !paths.db().exists() && folders.is_empty() {
-        return Err(StoreError::Incompatible(format!("{} is not a sweep store (no index, no run folders); pass the folder `tactile run` created", dir.display())));
+        return Err(StoreError::Incompatible(format!(
+            "{} is not a sweep store (no index, no run folders); pass the folder `tactile run` created",
+            dir.display()
+        )));
     }
     let mut v = Verification { run_folders: folders.len(), ..Verification::default() };
     if !crate::fsutil::writable(paths.root()) {
@@ -109,7 +116,11 @@ fn index_rows(paths: &StorePaths, v: &mut Verification) -> Option<Vec<RunRow>> {
         }
         Err(e) => e.cause(),
     };
-    v.problem(&db, format!("the index is unreadable ({why})"), format!("{RUN} sets it aside and rebuilds it from the run folders"));
+    v.problem(
+        &db,
+        format!("the index is unreadable ({why})"),
+        format!("{RUN} sets it aside and rebuilds it from the run folders"),
+    );
     None
 }
 
@@ -118,12 +129,20 @@ fn index_rows(paths: &StorePaths, v: &mut Verification) -> Option<Vec<RunRow>> {
 fn check_run(run: &RunPaths, row: Option<&RunRow>, indexed: bool, v: &mut Verification) {
     let done = row.is_some_and(|r| r.status == RunStatus::Done);
     if !run.root().exists() {
-        let fix = if done { format!("{RUN} runs it again, or restore the folder from a copy") } else { format!("{RUN} creates it again") };
+        let fix = if done {
+            format!("{RUN} runs it again, or restore the folder from a copy")
+        } else {
+            format!("{RUN} creates it again")
+        };
         v.problem(run.root(), "the index has this run but its folder is missing", fix);
         return;
     }
     if row.is_none() && indexed {
-        v.problem(run.root(), "the run folder is not in the index", format!("{RUN} adds it (its result, checkpoints and logs say where it stands)"));
+        v.problem(
+            run.root(),
+            "the run folder is not in the index",
+            format!("{RUN} adds it (its result, checkpoints and logs say where it stands)"),
+        );
     }
     match files::read_spec(run) {
         Ok(Some(_)) => {}
@@ -136,12 +155,30 @@ fn check_run(run: &RunPaths, row: Option<&RunRow>, indexed: bool, v: &mut Verifi
     match (result, row) {
         (Err(d), _) if d.other_version => v.other_version(&d),
         (Err(d), _) => v.damaged(d, format!("{RUN} sets it aside and resumes the run from its checkpoint")),
-        (Ok(None), Some(_)) if done => v.problem(&run.result(), "missing, but the index has the run as done", format!("{RUN} resumes the run from its checkpoint")),
+        (Ok(None), Some(_)) if done => v.problem(
+            &run.result(),
+            "missing, but the index has the run as done",
+            format!("{RUN} resumes the run from its checkpoint"),
+        ),
         (Ok(Some(r)), Some(row)) if done && row.score != Some(r.score) => {
-            v.problem(&run.result(), format!("its score {} is not the index's {:?}", r.score, row.score), format!("{RUN} records result.json's"));
+            v.problem(
+                &run.result(),
+                format!("its score {} is not the index's {:?}", r.score, row.score),
+                format!("{RUN} records result.json's"),
+            );
         }
         (Ok(Some(_)), Some(row)) if !done => {
-            v.note(&run.result(), format!("the run is finished but the index has it {}", serde_json::to_value(row.status).ok().and_then(|s| s.as_str().map(str::to_string)).unwrap_or_default()), format!("nothing: {RUN} records it"));
+            v.note(
+                &run.result(),
+                format!(
+                    "the run is finished but the index has it {}",
+                    serde_json::to_value(row.status)
+                        .ok()
+                        .and_then(|s| s.as_str().map(str::to_string))
+                        .unwrap_or_default()
+                ),
+                format!("nothing: {RUN} records it"),
+            );
         }
         _ => {}
     }
@@ -171,7 +208,11 @@ fn check_run(run: &RunPaths, row: Option<&RunRow>, indexed: bool, v: &mut Verifi
 fn set_aside_files(dir: &Path, v: &mut Verification) {
     let Ok(entries) = std::fs::read_dir(dir) else { return };
     let tag = format!(".{DAMAGED}");
-    let mut found: Vec<PathBuf> = entries.filter_map(|e| e.ok()).map(|e| e.path()).filter(|p| p.file_name().is_some_and(|n| n.to_string_lossy().contains(&tag))).collect();
+    let mut found: Vec<PathBuf> = entries
+        .filter_map(|e| e.ok())
+        .map(|e| e.path())
+        .filter(|p| p.file_name().is_some_and(|n| n.to_string_lossy().contains(&tag)))
+        .collect();
     found.sort();
     for p in found {
         v.note(&p, "set aside earlier as damaged", "nothing: delete it once you no longer need it");

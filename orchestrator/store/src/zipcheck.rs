@@ -91,7 +91,12 @@ fn end_records(f: &mut File, len: u64) -> Result<Directory, String> {
         .find(|&p| u32_at(&tail, p) == END && usize::from(u16_at(&tail, p + 20)) == tail.len() - p - END_LEN as usize)
         .ok_or("no end-of-archive record: the file is cut short (a torn write) or is not a zip archive")?;
     let end_at = len - tail_len + pos as u64;
-    let mut dir = Directory { entries: u64::from(u16_at(&tail, pos + 10)), size: u64::from(u32_at(&tail, pos + 12)), offset: u64::from(u32_at(&tail, pos + 16)), end: end_at };
+    let mut dir = Directory {
+        entries: u64::from(u16_at(&tail, pos + 10)),
+        size: u64::from(u32_at(&tail, pos + 12)),
+        offset: u64::from(u32_at(&tail, pos + 16)),
+        end: end_at,
+    };
     if end_at >= 20 {
         let locator = read_at(f, end_at - 20, 20)?;
         if u32_at(&locator, 0) == ZIP64_LOCATOR {
@@ -107,7 +112,10 @@ fn end_records(f: &mut File, len: u64) -> Result<Directory, String> {
         }
     }
     if dir.offset.checked_add(dir.size).is_none_or(|e| e > dir.end) {
-        return Err(format!("the central directory ({} bytes at offset {}) runs past the end records at {}", dir.size, dir.offset, dir.end));
+        return Err(format!(
+            "the central directory ({} bytes at offset {}) runs past the end records at {}",
+            dir.size, dir.offset, dir.end
+        ));
     }
     Ok(dir)
 }
@@ -121,12 +129,19 @@ fn central_directory(f: &mut File, dir: &Directory) -> Result<Vec<Entry>, String
         if p + 46 > b.len() || u32_at(&b, p) != CENTRAL {
             return Err(format!("the central directory is cut short at entry {} of {}", i + 1, dir.entries));
         }
-        let (n, m, k) = (usize::from(u16_at(&b, p + 28)), usize::from(u16_at(&b, p + 30)), usize::from(u16_at(&b, p + 32)));
+        let (n, m, k) =
+            (usize::from(u16_at(&b, p + 28)), usize::from(u16_at(&b, p + 30)), usize::from(u16_at(&b, p + 32)));
         if p + 46 + n + m + k > b.len() {
             return Err(format!("the central directory is cut short at entry {} of {}", i + 1, dir.entries));
         }
         let name = String::from_utf8_lossy(&b[p + 46..p + 46 + n]).into_owned();
-        let mut e = Entry { name, method: u16_at(&b, p + 10), crc: u32_at(&b, p + 16), compressed: u64::from(u32_at(&b, p + 20)), local: u64::from(u32_at(&b, p + 42)) };
+        let mut e = Entry {
+            name,
+            method: u16_at(&b, p + 10),
+            crc: u32_at(&b, p + 16),
+            compressed: u64::from(u32_at(&b, p + 20)),
+            local: u64::from(u32_at(&b, p + 42)),
+        };
         zip64_sizes(&mut e, u32_at(&b, p + 24), &b[p + 46 + n..p + 46 + n + m]);
         out.push(e);
         p += 46 + n + m + k;
@@ -184,7 +199,10 @@ fn entry(f: &mut File, e: &Entry, directory: u64, depth: Depth) -> Result<(), St
             left -= n as u64;
         }
         if crc != e.crc {
-            return Err(format!("entry `{}`: CRC-32 {crc:08x} is not the recorded {:08x} (its bytes were changed)", e.name, e.crc));
+            return Err(format!(
+                "entry `{}`: CRC-32 {crc:08x} is not the recorded {:08x} (its bytes were changed)",
+                e.name, e.crc
+            ));
         }
     }
     Ok(())

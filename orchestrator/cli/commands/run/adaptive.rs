@@ -13,10 +13,10 @@ use std::path::{Path, PathBuf};
 use tactile_analysis::adaptive;
 use tactile_analysis::curve;
 use tactile_analysis::{Observation, ReportOptions};
-use tactile_core::design::{generate, AdaptiveParams, DesignConfig};
-use tactile_core::plan::Plan;
 use tactile_core::TactileConfig;
-use tactile_store::{fsutil, RunStatus, Store};
+use tactile_core::design::{AdaptiveParams, DesignConfig, generate};
+use tactile_core::plan::Plan;
+use tactile_store::{RunStatus, Store, fsutil};
 
 /// The file of the chosen rounds in a store.
 pub const ROUNDS_FILE: &str = "rounds.json";
@@ -60,24 +60,41 @@ impl Rounds {
         let path = dir.join(ROUNDS_FILE);
         let Some(params) = plan.adaptive.clone() else {
             if path.exists() {
-                eprintln!("tactile: {} holds the rounds of an adaptive design but the plan has none: they are left out", path.display());
+                eprintln!(
+                    "tactile: {} holds the rounds of an adaptive design but the plan has none: they are left out",
+                    path.display()
+                );
             }
             return Ok(Rounds { params: None, path, file: RoundsFile::default(), planned: Vec::new() });
         };
-        let first: Vec<TactileConfig> = generate(&DesignConfig::Adaptive(params.clone())).map_err(bad_input)?.into_iter().map(|c| c.config).collect();
+        let first: Vec<TactileConfig> = generate(&DesignConfig::Adaptive(params.clone()))
+            .map_err(bad_input)?
+            .into_iter()
+            .map(|c| c.config)
+            .collect();
         let fingerprint = format!("{params:?}");
         let file = match std::fs::read_to_string(&path) {
-            Err(e) if e.kind() == std::io::ErrorKind::NotFound => RoundsFile { version: VERSION, design: fingerprint.clone(), rounds: Vec::new() },
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
+                RoundsFile { version: VERSION, design: fingerprint.clone(), rounds: Vec::new() }
+            }
             Err(e) => return Err(e).with_context(|| format!("reading {}", path.display())),
             Ok(text) => match parse(&text) {
                 Ok(f) => f,
                 Err(why) if read_only => {
-                    eprintln!("tactile: {}: {why}; the rounds would be chosen again from the finished runs", path.display());
+                    eprintln!(
+                        "tactile: {}: {why}; the rounds would be chosen again from the finished runs",
+                        path.display()
+                    );
                     RoundsFile { version: VERSION, design: fingerprint.clone(), rounds: Vec::new() }
                 }
                 Err(why) => {
-                    let kept = fsutil::set_aside(&path, "damaged").with_context(|| format!("setting aside {}", path.display()))?;
-                    eprintln!("tactile: {}: {why}; set aside as {}; the rounds are chosen again from the finished runs", path.display(), kept.display());
+                    let kept = fsutil::set_aside(&path, "damaged")
+                        .with_context(|| format!("setting aside {}", path.display()))?;
+                    eprintln!(
+                        "tactile: {}: {why}; set aside as {}; the rounds are chosen again from the finished runs",
+                        path.display(),
+                        kept.display()
+                    );
                     RoundsFile { version: VERSION, design: fingerprint.clone(), rounds: Vec::new() }
                 }
             },
@@ -97,7 +114,11 @@ impl Rounds {
         }
         if !file.rounds.is_empty() {
             let n: usize = file.rounds.iter().map(|r| r.configs.len()).sum();
-            eprintln!("tactile: adaptive design: {} later round(s) of {n} configurations from {}", file.rounds.len(), path.display());
+            eprintln!(
+                "tactile: adaptive design: {} later round(s) of {n} configurations from {}",
+                file.rounds.len(),
+                path.display()
+            );
         }
         Ok(Rounds { params: Some(params), path, file, planned })
     }
@@ -114,12 +135,17 @@ impl Rounds {
             eprintln!("tactile: adaptive search after round {} ({} scored runs): {line}", round - 1, obs.len());
             return Ok(false);
         }
-        eprintln!("tactile: adaptive round {round} (from {} scored runs): {line}: {}", obs.len(), decision.next.iter().map(|c| c.names().join("+")).collect::<Vec<_>>().join(", "));
+        eprintln!(
+            "tactile: adaptive round {round} (from {} scored runs): {line}: {}",
+            obs.len(),
+            decision.next.iter().map(|c| c.names().join("+")).collect::<Vec<_>>().join(", ")
+        );
         self.file.rounds.push(Round { round, configs: decision.next.iter().map(|c| c.id()).collect(), why: line });
         self.file.version = VERSION;
         self.file.design = format!("{params:?}");
         let text = serde_json::to_string_pretty(&self.file)?;
-        fsutil::write_atomic(&self.path, text.as_bytes()).with_context(|| format!("writing {}", self.path.display()))?;
+        fsutil::write_atomic(&self.path, text.as_bytes())
+            .with_context(|| format!("writing {}", self.path.display()))?;
         plan.add_round(&decision.next);
         self.planned.extend(decision.next);
         Ok(true)
@@ -152,7 +178,9 @@ fn observations(store: &Store, plan: &Plan) -> Result<Vec<Observation>> {
         if config.is_empty() {
             continue;
         }
-        let from_curve = curve::read_metrics(&store.paths().run(&r.run_id).metrics()).ok().and_then(|c| curve::score(&c, report.window, report.score));
+        let from_curve = curve::read_metrics(&store.paths().run(&r.run_id).metrics())
+            .ok()
+            .and_then(|c| curve::score(&c, report.window, report.score));
         let kind = store.read_result(&r.run_id).and_then(|res| res.score_kind);
         let stands_in = curve::worker_score_stands_in(kind.as_deref(), report.score, report.window);
         runs.push((config, r.seed, from_curve, r.score, stands_in));

@@ -16,7 +16,11 @@ pub(super) fn worker_command(plan: &Plan, setup: bool) -> Result<WorkerCommand> 
         return super::worker_command(setup);
     }
     if let Some(python) = &plan.slurm.python {
-        return Ok(WorkerCommand { program: python.display().to_string(), args: vec!["-m".into(), "tactile".into(), "train".into()], env: pyenv::worker_env() });
+        return Ok(WorkerCommand {
+            program: python.display().to_string(),
+            args: vec!["-m".into(), "tactile".into(), "train".into()],
+            env: pyenv::worker_env(),
+        });
     }
     let env = PyEnv::locate();
     if setup {

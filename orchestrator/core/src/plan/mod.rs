@@ -9,15 +9,15 @@ pub mod reference;
 mod slurm;
 
 pub use error::PlanError;
-pub use reference::{reference_markdown, FieldDoc, REFERENCE};
-pub use slurm::{SlurmSettings, SLURM_RESERVED_OPTIONS};
+pub use reference::{FieldDoc, REFERENCE, reference_markdown};
+pub use slurm::{SLURM_RESERVED_OPTIONS, SlurmSettings};
 
 use crate::config::{ConfigRecord, PlannedConfig, TactileConfig};
 use crate::design::{self, DesignConfig};
 use crate::objects;
 use crate::regions::{self, Group};
 use crate::settings::{self, Schema};
-use crate::spec::{Budget, ObjectSpec, RunSpec, DEFAULT_BUDGET};
+use crate::spec::{Budget, DEFAULT_BUDGET, ObjectSpec, RunSpec};
 use crate::suggest;
 use error::Ctx;
 use raw::{RawBudget, RawObject, RawPlan, RawRegime, RawSettings, RawSweep};
@@ -112,7 +112,13 @@ pub struct Plan {
     pub tactile_slots_set: bool,
 }
 
-pub(crate) fn positive(ctx: &Ctx, v: &Option<Spanned<i64>>, default: i64, what: &str, min: i64) -> Result<u64, PlanError> {
+pub(crate) fn positive(
+    ctx: &Ctx,
+    v: &Option<Spanned<i64>>,
+    default: i64,
+    what: &str,
+    min: i64,
+) -> Result<u64, PlanError> {
     match v {
         None => Ok(default as u64),
         Some(s) if *s.get_ref() >= min => Ok(*s.get_ref() as u64),
@@ -136,7 +142,8 @@ impl Plan {
     /// Validate a plan text; `file` is only used in messages.
     pub fn parse(file: &Path, text: &str) -> Result<Plan, PlanError> {
         let ctx = Ctx { file, text };
-        let raw: RawPlan = toml::from_str(text).map_err(|e| ctx.err(e.span(), with_did_you_mean(e.message().trim())))?;
+        let raw: RawPlan =
+            toml::from_str(text).map_err(|e| ctx.err(e.span(), with_did_you_mean(e.message().trim())))?;
         let (sweep, seeds) = parse_sweep(&ctx, &raw.sweep)?;
         let slurm = slurm::parse_slurm(&ctx, raw.slurm)?;
         let budget = parse_budget(&ctx, &raw.budget)?;
@@ -147,14 +154,31 @@ impl Plan {
             ctx.err(at.or(Some(raw.budget.epochs.span())), e.message)
         })?;
         let objects = parse_objects(&ctx, raw.object)?;
-        let (configs, adaptive) = parse_configs(&ctx, raw.config.unwrap_or_default(), raw.design.unwrap_or_default(), objects.len())?;
+        let (configs, adaptive) =
+            parse_configs(&ctx, raw.config.unwrap_or_default(), raw.design.unwrap_or_default(), objects.len())?;
         let tactile_slots = parse_slots(&ctx, &raw.sweep, &configs)?;
         let tactile_slots_set = raw.sweep.tactile_slots.as_ref().is_some_and(|s| *s.get_ref() != 0);
         let regimes = parse_regimes(&ctx, raw.regime.unwrap_or_default(), &task)?;
         if adaptive.is_some() && !regimes.is_empty() {
             return Err(ctx.err(None, "an `adaptive` design chooses its rounds from one set of results; a plan with [[regime]] tables cannot hold one: make one plan per regime"));
         }
-        Ok(Plan { source: file.to_path_buf(), text: text.to_string(), hash: crate::hash::sha256_hex(text.as_bytes()), sweep, slurm, seeds, budget, task, learner, objects, configs, adaptive, regimes, tactile_slots, tactile_slots_set })
+        Ok(Plan {
+            source: file.to_path_buf(),
+            text: text.to_string(),
+            hash: crate::hash::sha256_hex(text.as_bytes()),
+            sweep,
+            slurm,
+            seeds,
+            budget,
+            task,
+            learner,
+            objects,
+            configs,
+            adaptive,
+            regimes,
+            tactile_slots,
+            tactile_slots_set,
+        })
     }
 
     /// The runs, in queue order: seed by seed (so every configuration gets a first seed early),
@@ -162,7 +186,8 @@ impl Plan {
     pub fn expand(&self) -> Vec<RunSpec> {
         let mut ordered: Vec<&PlannedConfig> = self.configs.iter().filter(|c| c.baseline).collect();
         ordered.extend(self.configs.iter().filter(|c| !c.baseline));
-        let regimes: Vec<Option<&Regime>> = if self.regimes.is_empty() { vec![None] } else { self.regimes.iter().map(Some).collect() };
+        let regimes: Vec<Option<&Regime>> =
+            if self.regimes.is_empty() { vec![None] } else { self.regimes.iter().map(Some).collect() };
         let mut runs = Vec::new();
         for &seed in &self.seeds {
             for object in &self.objects {
@@ -217,7 +242,9 @@ impl Plan {
         let units = |k: &str| self.learner.get(k).and_then(Value::as_u64).unwrap_or(256);
         let large = units("dense_units") * units("lstm_units") > 256 * 256;
         let critic = self.learner.get("asymmetric_critic").and_then(Value::as_bool).unwrap_or(true);
-        TRAIN_STEPS_PER_CORE_S * if large { STUDY_NETWORK_FACTOR } else { 1.0 } * if critic { 1.0 } else { NO_CRITIC_FACTOR }
+        TRAIN_STEPS_PER_CORE_S
+            * if large { STUDY_NETWORK_FACTOR } else { 1.0 }
+            * if critic { 1.0 } else { NO_CRITIC_FACTOR }
     }
 
     /// Does any run of the plan train on `task.device = "cuda"`?
@@ -229,8 +256,12 @@ impl Plan {
     /// Whether a run of the plan steps MuJoCo Warp on Warp's CPU device (`physics = "warp"` with
     /// `device` not `cuda`, a configuration's settings over the plan's).
     pub fn uses_warp_on_cpu(&self) -> bool {
-        let get = |c: &Map<String, Value>, k: &str| c.get(k).or_else(|| self.task.get(k)).and_then(Value::as_str).map(str::to_string);
-        let on_cpu = |c: &Map<String, Value>| get(c, "physics").as_deref() == Some("warp") && get(c, "device").as_deref() != Some("cuda");
+        let get = |c: &Map<String, Value>, k: &str| {
+            c.get(k).or_else(|| self.task.get(k)).and_then(Value::as_str).map(str::to_string)
+        };
+        let on_cpu = |c: &Map<String, Value>| {
+            get(c, "physics").as_deref() == Some("warp") && get(c, "device").as_deref() != Some("cuda")
+        };
         if self.configs.is_empty() {
             return on_cpu(&Map::new());
         }
@@ -258,15 +289,13 @@ impl Plan {
     }
 }
 
-
-
-
 // ---------------------------------------------------------------------------------------------
 // The steps of `Plan::parse`.
 
 fn parse_sweep(ctx: &Ctx, raw: &RawSweep) -> Result<(SweepSettings, Vec<u64>), PlanError> {
     let name = raw.name.get_ref().clone();
-    if name.is_empty() || !name.chars().all(|c| c.is_ascii_alphanumeric() || "-_.".contains(c)) || name.starts_with('.') {
+    if name.is_empty() || !name.chars().all(|c| c.is_ascii_alphanumeric() || "-_.".contains(c)) || name.starts_with('.')
+    {
         return Err(ctx.at(&raw.name, format!("sweep name `{name}` must be letters, digits, `-`, `_` or `.`")));
     }
     let backend = match raw.backend.as_ref().map(|b| b.get_ref().as_str()) {
@@ -274,7 +303,13 @@ fn parse_sweep(ctx: &Ctx, raw: &RawSweep) -> Result<(SweepSettings, Vec<u64>), P
         Some("slurm") => BackendKind::Slurm,
         Some(other) => {
             let b = raw.backend.as_ref().map(Spanned::span);
-            return Err(ctx.err(b, format!("unknown backend `{other}`{}; expected `local` or `slurm`", suggest::hint(other, ["local", "slurm"]))));
+            return Err(ctx.err(
+                b,
+                format!(
+                    "unknown backend `{other}`{}; expected `local` or `slurm`",
+                    suggest::hint(other, ["local", "slurm"])
+                ),
+            ));
         }
     };
     let seeds = parse_seeds(ctx, raw.seeds.as_ref())?;
@@ -324,7 +359,10 @@ fn parse_budget(ctx: &Ctx, b: &RawBudget) -> Result<Budget, PlanError> {
         return Err(ctx.at(e, format!("budget.eval_every ({}) is larger than budget.epochs ({}): no episode would be recorded before the end; use 0 for the end only", budget.eval_every, budget.epochs)));
     }
     if budget.num_envs > 1 << 20 {
-        return Err(ctx.at(b.num_envs.as_ref().unwrap_or(&b.epochs), "budget.num_envs above 1048576 is not a budget one machine can hold"));
+        return Err(ctx.at(
+            b.num_envs.as_ref().unwrap_or(&b.epochs),
+            "budget.num_envs above 1048576 is not a budget one machine can hold",
+        ));
     }
     Ok(budget)
 }
@@ -334,7 +372,8 @@ fn parse_budget(ctx: &Ctx, b: &RawBudget) -> Result<Budget, PlanError> {
 fn parse_settings(ctx: &Ctx, schema: Schema, raw: Option<&RawSettings>) -> Result<Map<String, Value>, PlanError> {
     let mut overrides = Map::new();
     for (key, value) in raw.into_iter().flatten() {
-        let json = serde_json::to_value(value.get_ref()).map_err(|e| ctx.at(value, format!("{}.{}: {e}", schema.section, key.get_ref())))?;
+        let json = serde_json::to_value(value.get_ref())
+            .map_err(|e| ctx.at(value, format!("{}.{}: {e}", schema.section, key.get_ref())))?;
         let checked = schema.check(key.get_ref(), &json).map_err(|e| {
             let at = if schema.find(key.get_ref()).is_some() { value.span() } else { key.span() };
             ctx.err(Some(at), e.message)
@@ -349,13 +388,21 @@ fn parse_settings(ctx: &Ctx, schema: Schema, raw: Option<&RawSettings>) -> Resul
 
 fn parse_objects(ctx: &Ctx, raw: Option<Vec<RawObject>>) -> Result<Vec<ObjectSpec>, PlanError> {
     let Some(raw_objects) = raw else {
-        return Err(ctx.err(None, format!("the plan has no [[object]]; add one, e.g. [[object]] name = \"tennis\" ({})", objects::names().collect::<Vec<_>>().join(", "))));
+        return Err(ctx.err(
+            None,
+            format!(
+                "the plan has no [[object]]; add one, e.g. [[object]] name = \"tennis\" ({})",
+                objects::names().collect::<Vec<_>>().join(", ")
+            ),
+        ));
     };
     let mut objs: Vec<ObjectSpec> = Vec::new();
     for o in &raw_objects {
         let spec = parse_object(ctx, o)?;
         if objs.contains(&spec) {
-            return Err(ctx.at(&o.name, format!("object `{}` is listed twice with the same settings", o.name.get_ref())));
+            return Err(
+                ctx.at(&o.name, format!("object `{}` is listed twice with the same settings", o.name.get_ref()))
+            );
         }
         objs.push(spec);
     }
@@ -365,7 +412,14 @@ fn parse_objects(ctx: &Ctx, raw: Option<Vec<RawObject>>) -> Result<Vec<ObjectSpe
 fn parse_object(ctx: &Ctx, o: &RawObject) -> Result<ObjectSpec, PlanError> {
     let n = o.name.get_ref();
     let Some(kind) = objects::find(n) else {
-        return Err(ctx.at(&o.name, format!("unknown object `{n}`{}; expected one of {}", suggest::hint(n, objects::names()), objects::names().collect::<Vec<_>>().join(", "))));
+        return Err(ctx.at(
+            &o.name,
+            format!(
+                "unknown object `{n}`{}; expected one of {}",
+                suggest::hint(n, objects::names()),
+                objects::names().collect::<Vec<_>>().join(", ")
+            ),
+        ));
     };
     let mut spec = ObjectSpec::from_kind(kind);
     let need = if kind.shape == crate::ObjectShape::Sphere { 1 } else { 3 };
@@ -400,7 +454,12 @@ fn parse_object(ctx: &Ctx, o: &RawObject) -> Result<ObjectSpec, PlanError> {
 
 /// The listed and generated configurations, and the adaptive design if there is one (at most
 /// one, and only on one object: its rounds are chosen from that object's results).
-fn parse_configs(ctx: &Ctx, listed: Vec<raw::RawConfig>, designs: Vec<Spanned<toml::Table>>, objects: usize) -> Result<(Vec<PlannedConfig>, Option<design::AdaptiveParams>), PlanError> {
+fn parse_configs(
+    ctx: &Ctx,
+    listed: Vec<raw::RawConfig>,
+    designs: Vec<Spanned<toml::Table>>,
+    objects: usize,
+) -> Result<(Vec<PlannedConfig>, Option<design::AdaptiveParams>), PlanError> {
     let mut configs: Vec<PlannedConfig> = Vec::new();
     let mut seen: Vec<(TactileConfig, Range<usize>)> = Vec::new();
     for c in listed {
@@ -412,10 +471,14 @@ fn parse_configs(ctx: &Ctx, listed: Vec<raw::RawConfig>, designs: Vec<Spanned<to
         let span = c.regions.first().map(Spanned::span).unwrap_or(0..0);
         if let Some((_, first)) = seen.iter().find(|(s, _)| *s == config) {
             let first_line = ctx.err(Some(first.clone()), "").line.unwrap_or(0);
-            return Err(ctx.err(Some(span), format!("configuration `{config}` is listed twice (first on line {first_line})")));
+            return Err(
+                ctx.err(Some(span), format!("configuration `{config}` is listed twice (first on line {first_line})"))
+            );
         }
         seen.push((config, span));
-        let baseline = c.baseline.unwrap_or(false) || config.is_empty() || config == TactileConfig::from_indices(Group::Fingertips.members());
+        let baseline = c.baseline.unwrap_or(false)
+            || config.is_empty()
+            || config == TactileConfig::from_indices(Group::Fingertips.members());
         configs.push(PlannedConfig::new(config, c.label, baseline));
     }
     let mut adaptive = None;
@@ -466,11 +529,14 @@ fn parse_regimes(ctx: &Ctx, raw: Vec<RawRegime>, task: &Map<String, Value>) -> R
         }
         let line_of = |span: &Range<usize>| ctx.err(Some(span.clone()), "").line.unwrap_or(0);
         if let Some((_, first)) = out.iter().find(|(x, _)| x.label == label) {
-            return Err(ctx.at(&r.label, format!("regime `{label}` is listed twice (first on line {})", line_of(first))));
+            return Err(
+                ctx.at(&r.label, format!("regime `{label}` is listed twice (first on line {})", line_of(first)))
+            );
         }
         let mut overrides = Map::new();
         for (key, value) in r.task.iter().flatten() {
-            let json = serde_json::to_value(value.get_ref()).map_err(|e| ctx.at(value, format!("regime `{label}`: task.{}: {e}", key.get_ref())))?;
+            let json = serde_json::to_value(value.get_ref())
+                .map_err(|e| ctx.at(value, format!("regime `{label}`: task.{}: {e}", key.get_ref())))?;
             let checked = settings::TASK.check(key.get_ref(), &json).map_err(|e| {
                 let at = if settings::TASK.find(key.get_ref()).is_some() { value.span() } else { key.span() };
                 ctx.err(Some(at), format!("regime `{label}`: {}", e.message))
@@ -494,7 +560,13 @@ fn parse_slots(ctx: &Ctx, raw: &RawSweep, configs: &[PlannedConfig]) -> Result<u
         None => largest,
         Some(s) if *s.get_ref() == 0 => largest,
         Some(s) if *s.get_ref() < 0 || (*s.get_ref() as usize) < largest || *s.get_ref() > 19 => {
-            return Err(ctx.at(s, format!("sweep.tactile_slots must be between {largest} (the largest configuration) and 19, found {}", s.get_ref())));
+            return Err(ctx.at(
+                s,
+                format!(
+                    "sweep.tactile_slots must be between {largest} (the largest configuration) and 19, found {}",
+                    s.get_ref()
+                ),
+            ));
         }
         Some(s) => *s.get_ref() as usize,
     })
@@ -572,23 +644,36 @@ regions = ["fingertips"]
     #[test]
     fn a_misspelt_table_key_gets_a_did_you_mean() {
         let e = parse(&GOOD.replace("num_envs = 8", "num_env = 8")).unwrap_err();
-        assert!(e.message.contains("unknown field `num_env`") && e.message.contains("(did you mean `num_envs`?)"), "{}", e.message);
+        assert!(
+            e.message.contains("unknown field `num_env`") && e.message.contains("(did you mean `num_envs`?)"),
+            "{}",
+            e.message
+        );
         assert_eq!(e.line, Some(8), "{e}");
     }
 
     #[test]
     fn regimes_multiply_the_runs_and_are_checked() {
         let with = |r: &str| parse(&format!("{GOOD}\n{r}"));
-        let p = with("[[regime]]\nlabel = \"study\"\n\n[[regime]]\nlabel = \"blind\"\ntask = { obs_space = \"blind\" }\n").expect("valid");
+        let p =
+            with("[[regime]]\nlabel = \"study\"\n\n[[regime]]\nlabel = \"blind\"\ntask = { obs_space = \"blind\" }\n")
+                .expect("valid");
         let runs = p.expand();
         assert_eq!(runs.len(), 2 * 3 * 2, "seeds x configurations x regimes");
         let blind: Vec<_> = runs.iter().filter(|r| r.regime.as_deref() == Some("blind")).collect();
         assert_eq!(blind.len(), 6);
-        assert!(blind.iter().all(|r| r.task["obs_space"] == "blind" && r.task["control_dt"] == 0.05), "the regime's settings over the sweep's");
+        assert!(
+            blind.iter().all(|r| r.task["obs_space"] == "blind" && r.task["control_dt"] == 0.05),
+            "the regime's settings over the sweep's"
+        );
         assert!(runs.iter().filter(|r| r.regime.as_deref() == Some("study")).all(|r| r.task["obs_space"] == "study"));
         let ids: std::collections::BTreeSet<_> = runs.iter().map(|r| r.run_id.clone()).collect();
         assert_eq!(ids.len(), runs.len(), "every run has its own id");
-        assert_eq!((runs[0].seed, runs[0].regime.as_deref(), runs[3].regime.as_deref()), (0, Some("study"), Some("blind")), "seed by seed, regime by regime");
+        assert_eq!(
+            (runs[0].seed, runs[0].regime.as_deref(), runs[3].regime.as_deref()),
+            (0, Some("study"), Some("blind")),
+            "seed by seed, regime by regime"
+        );
         let bad = [
             ("[[regime]]\nlabel = \"a b\"\n", "regime label `a b`"),
             ("[[regime]]\nlabel = \"x\"\n[[regime]]\nlabel = \"x\"\ntask = { clip_obs = 5.0 }\n", "listed twice"),
@@ -608,9 +693,16 @@ regions = ["fingertips"]
     #[test]
     fn reference_lists_exactly_the_fields_the_parser_accepts() {
         // serde's unknown-field error lists the fields a table accepts.
-        let tables = [("sweep", "[sweep]"), ("budget", "[budget]"), ("object", "[[object]]"), ("config", "[[config]]"), ("regime", "[[regime]]")];
+        let tables = [
+            ("sweep", "[sweep]"),
+            ("budget", "[budget]"),
+            ("object", "[[object]]"),
+            ("config", "[[config]]"),
+            ("regime", "[[regime]]"),
+        ];
         for (table, header) in tables {
-            let base = if table == "regime" { format!("{GOOD}\n[[regime]]\nlabel = \"x\"\n") } else { GOOD.to_string() };
+            let base =
+                if table == "regime" { format!("{GOOD}\n[[regime]]\nlabel = \"x\"\n") } else { GOOD.to_string() };
             let text = base.replacen(header, &format!("{header}\nzzz = 1"), 1);
             let e = parse(&text).unwrap_err();
             let expected = e.message.split("expected").nth(1).unwrap_or(&e.message).to_string();
@@ -660,16 +752,20 @@ regions = ["fingertips"]
         let e = parse(&GOOD.replace("control_dt = 0.05", "control_dt = \"fast\"")).unwrap_err();
         assert_eq!((e.line, e.column), (Some(11), Some(14)));
         assert!(e.message.contains("task.control_dt: expects a number"), "{}", e.message);
-        let e = parse(&GOOD.replace("control_dt = 0.05", "control_dt = 0.05\n\n[learner]\nnum_minibatches = 3")).unwrap_err();
+        let e = parse(&GOOD.replace("control_dt = 0.05", "control_dt = 0.05\n\n[learner]\nnum_minibatches = 3"))
+            .unwrap_err();
         assert_eq!(e.line, Some(14));
         assert!(e.message.contains("learner.num_minibatches = 3"), "{}", e.message);
-        let e = parse(&GOOD.replace("control_dt = 0.05", "control_dt = 0.05\n\n[learner]\nlstm_unit = 64")).unwrap_err();
+        let e =
+            parse(&GOOD.replace("control_dt = 0.05", "control_dt = 0.05\n\n[learner]\nlstm_unit = 64")).unwrap_err();
         assert!(e.message.contains("did you mean `lstm_units`"), "{}", e.message);
     }
 
     #[test]
     fn adaptive_designs_need_one_object_and_add_rounds() {
-        let with = |objects: &str, designs: &str| parse(&format!("[sweep]\nname = \"a\"\n[budget]\nepochs = 2\n{objects}{designs}"));
+        let with = |objects: &str, designs: &str| {
+            parse(&format!("[sweep]\nname = \"a\"\n[budget]\nepochs = 2\n{objects}{designs}"))
+        };
         let one = "[[object]]\nname = \"tennis\"\n";
         let adaptive = "[[design]]\nkind = \"adaptive\"\nk = 5\n";
         let mut plan = with(one, adaptive).expect("valid");
@@ -693,4 +789,3 @@ regions = ["fingertips"]
         assert!(text.contains("^"), "{text}");
     }
 }
-

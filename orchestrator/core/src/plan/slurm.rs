@@ -1,8 +1,8 @@
 //! `[slurm]`: resources and settings of the Slurm backend, validated.
 
 use super::error::{Ctx, PlanError};
-use super::raw::RawSlurm;
 use super::positive;
+use super::raw::RawSlurm;
 use std::path::{Path, PathBuf};
 use toml::Spanned;
 
@@ -39,7 +39,22 @@ pub struct SlurmSettings {
 }
 
 /// `sbatch` options that tactile sets itself and a plan may not repeat in `extra_sbatch`.
-pub const SLURM_RESERVED_OPTIONS: &[&str] = &["--array", "-a", "--output", "-o", "--error", "-e", "--job-name", "-J", "--comment", "--signal", "--parsable", "--dependency", "-d", "--open-mode"];
+pub const SLURM_RESERVED_OPTIONS: &[&str] = &[
+    "--array",
+    "-a",
+    "--output",
+    "-o",
+    "--error",
+    "-e",
+    "--job-name",
+    "-J",
+    "--comment",
+    "--signal",
+    "--parsable",
+    "--dependency",
+    "-d",
+    "--open-mode",
+];
 
 /// Is `t` a time limit in one of Slurm's formats (`M`, `M:S`, `H:M:S`, `D-H`, `D-H:M`, `D-H:M:S`)?
 fn valid_slurm_time(t: &str) -> bool {
@@ -84,15 +99,27 @@ fn valid_slurm_mem(m: &str) -> bool {
 
 pub(super) fn parse_slurm(ctx: &Ctx, raw: Option<RawSlurm>) -> Result<SlurmSettings, PlanError> {
     let Some(raw) = raw else {
-        return Ok(SlurmSettings { cpus_per_task: 1, stop_before_limit_s: 120, poll_s: 10, ..SlurmSettings::default() });
+        return Ok(SlurmSettings {
+            cpus_per_task: 1,
+            stop_before_limit_s: 120,
+            poll_s: 10,
+            ..SlurmSettings::default()
+        });
     };
-    let word = |v: &Option<Spanned<String>>, what: &str| -> Result<Option<String>, PlanError> {
-        match v {
-            None => Ok(None),
-            Some(s) if !s.get_ref().is_empty() && !s.get_ref().chars().any(|c| c.is_whitespace() || c == '\'' || c == '"') => Ok(Some(s.get_ref().clone())),
-            Some(s) => Err(ctx.at(s, format!("slurm.{what} must be one word without spaces or quotes, found `{}`", s.get_ref()))),
-        }
-    };
+    let word =
+        |v: &Option<Spanned<String>>, what: &str| -> Result<Option<String>, PlanError> {
+            match v {
+                None => Ok(None),
+                Some(s)
+                    if !s.get_ref().is_empty()
+                        && !s.get_ref().chars().any(|c| c.is_whitespace() || c == '\'' || c == '"') =>
+                {
+                    Ok(Some(s.get_ref().clone()))
+                }
+                Some(s) => Err(ctx
+                    .at(s, format!("slurm.{what} must be one word without spaces or quotes, found `{}`", s.get_ref()))),
+            }
+        };
     let partition = word(&raw.partition, "partition")?;
     let gres = match &raw.gres {
         Some(g) if !valid_gres(g.get_ref()) => {
@@ -101,24 +128,46 @@ pub(super) fn parse_slurm(ctx: &Ctx, raw: Option<RawSlurm>) -> Result<SlurmSetti
         g => g.as_ref().map(|g| g.get_ref().clone()),
     };
     let account = word(&raw.account, "account")?;
-    let mem = match &raw.mem {
-        Some(m) if !valid_slurm_mem(m.get_ref()) => return Err(ctx.at(m, format!("slurm.mem `{}` is not a memory size; write e.g. \"4G\" or \"500M\" (as `sbatch --mem` takes it)", m.get_ref()))),
-        m => m.as_ref().map(|m| m.get_ref().clone()),
-    };
-    let time = match &raw.time {
-        Some(t) if !valid_slurm_time(t.get_ref()) => return Err(ctx.at(t, format!("slurm.time `{}` is not a Slurm time limit; write minutes (\"90\"), \"HH:MM:SS\" or \"D-HH:MM:SS\"", t.get_ref()))),
-        t => t.as_ref().map(|t| t.get_ref().clone()),
-    };
+    let mem =
+        match &raw.mem {
+            Some(m) if !valid_slurm_mem(m.get_ref()) => return Err(ctx.at(
+                m,
+                format!(
+                    "slurm.mem `{}` is not a memory size; write e.g. \"4G\" or \"500M\" (as `sbatch --mem` takes it)",
+                    m.get_ref()
+                ),
+            )),
+            m => m.as_ref().map(|m| m.get_ref().clone()),
+        };
+    let time =
+        match &raw.time {
+            Some(t) if !valid_slurm_time(t.get_ref()) => return Err(ctx.at(
+                t,
+                format!(
+                    "slurm.time `{}` is not a Slurm time limit; write minutes (\"90\"), \"HH:MM:SS\" or \"D-HH:MM:SS\"",
+                    t.get_ref()
+                ),
+            )),
+            t => t.as_ref().map(|t| t.get_ref().clone()),
+        };
     let mut extra_sbatch = Vec::new();
     for line in raw.extra_sbatch.unwrap_or_default() {
         let text = line.get_ref().trim();
         let text = text.strip_prefix("#SBATCH").map_or(text, str::trim);
         if !text.starts_with('-') || text.contains('\n') {
-            return Err(ctx.at(&line, format!("slurm.extra_sbatch entries are sbatch options such as \"--qos=long\", found `{}`", line.get_ref())));
+            return Err(ctx.at(
+                &line,
+                format!(
+                    "slurm.extra_sbatch entries are sbatch options such as \"--qos=long\", found `{}`",
+                    line.get_ref()
+                ),
+            ));
         }
         let option = text.split(['=', ' ']).next().unwrap_or("");
         if SLURM_RESERVED_OPTIONS.contains(&option) {
-            return Err(ctx.at(&line, format!("slurm.extra_sbatch: `{option}` is set by tactile itself; remove this entry")));
+            return Err(
+                ctx.at(&line, format!("slurm.extra_sbatch: `{option}` is set by tactile itself; remove this entry"))
+            );
         }
         extra_sbatch.push(text.to_string());
     }
@@ -131,7 +180,13 @@ pub(super) fn parse_slurm(ctx: &Ctx, raw: Option<RawSlurm>) -> Result<SlurmSetti
     }
     let python = match &raw.python {
         Some(p) if !Path::new(p.get_ref()).is_absolute() => {
-            return Err(ctx.at(p, format!("slurm.python `{}` must be an absolute path, on a filesystem the compute nodes share", p.get_ref())));
+            return Err(ctx.at(
+                p,
+                format!(
+                    "slurm.python `{}` must be an absolute path, on a filesystem the compute nodes share",
+                    p.get_ref()
+                ),
+            ));
         }
         p => p.as_ref().map(|p| PathBuf::from(p.get_ref())),
     };
@@ -151,7 +206,6 @@ pub(super) fn parse_slurm(ctx: &Ctx, raw: Option<RawSlurm>) -> Result<SlurmSetti
         poll_s: positive(ctx, &raw.poll_s, 10, "slurm.poll_s", 1)?,
     })
 }
-
 
 #[cfg(test)]
 mod tests {

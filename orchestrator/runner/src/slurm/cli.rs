@@ -92,7 +92,14 @@ pub fn parse_sacct(text: &str) -> Vec<JobState> {
         let state = f[1].split_whitespace().next().unwrap_or("").to_string();
         let reason = f.get(3).map(|r| r.trim().to_string()).filter(|r| !r.is_empty() && r != "None");
         for task_id in tasks {
-            out.push(JobState { job_id: job_id.clone(), task_id, state: state.clone(), reason: reason.clone(), exit_code: parse_exit(f[2]), comment: None });
+            out.push(JobState {
+                job_id: job_id.clone(),
+                task_id,
+                state: state.clone(),
+                reason: reason.clone(),
+                exit_code: parse_exit(f[2]),
+                comment: None,
+            });
         }
     }
     out
@@ -114,7 +121,14 @@ pub fn parse_scontrol(text: &str) -> Vec<JobState> {
         };
         let reason = fields.get("Reason").map(|r| r.to_string()).filter(|r| r != "None");
         for task_id in tasks {
-            out.push(JobState { job_id: job_id.clone(), task_id, state: state.to_string(), reason: reason.clone(), exit_code: fields.get("ExitCode").and_then(|e| parse_exit(e)), comment: None });
+            out.push(JobState {
+                job_id: job_id.clone(),
+                task_id,
+                state: state.to_string(),
+                reason: reason.clone(),
+                exit_code: fields.get("ExitCode").and_then(|e| parse_exit(e)),
+                comment: None,
+            });
         }
     }
     out
@@ -128,7 +142,23 @@ pub fn parse_sbatch(text: &str) -> Option<String> {
 
 /// Is `state` one a job ends in (rather than one it passes through)?
 pub fn is_final(state: &str) -> bool {
-    !matches!(state, "PENDING" | "RUNNING" | "COMPLETING" | "CONFIGURING" | "REQUEUED" | "REQUEUE_FED" | "REQUEUE_HOLD" | "RESIZING" | "SUSPENDED" | "STOPPED" | "SIGNALING" | "STAGE_OUT" | "RESV_DEL_HOLD" | "SPECIAL_EXIT")
+    !matches!(
+        state,
+        "PENDING"
+            | "RUNNING"
+            | "COMPLETING"
+            | "CONFIGURING"
+            | "REQUEUED"
+            | "REQUEUE_FED"
+            | "REQUEUE_HOLD"
+            | "RESIZING"
+            | "SUSPENDED"
+            | "STOPPED"
+            | "SIGNALING"
+            | "STAGE_OUT"
+            | "RESV_DEL_HOLD"
+            | "SPECIAL_EXIT"
+    )
 }
 
 /// Runs Slurm's programs.
@@ -190,11 +220,23 @@ impl Slurm {
         }
         let mut rows: Vec<JobState> = Vec::new();
         if self.accounting.get() != Some(false) {
-            let args = vec!["-P".into(), "-n".into(), "-X".into(), "-j".into(), job_ids.join(","), "--format=JobID,State,ExitCode,Reason".into()];
+            let args = vec![
+                "-P".into(),
+                "-n".into(),
+                "-X".into(),
+                "-j".into(),
+                job_ids.join(","),
+                "--format=JobID,State,ExitCode,Reason".into(),
+            ];
             match run("sacct", &args) {
-                Ok(out) if out.status.success() && !String::from_utf8_lossy(&out.stdout).contains("accounting storage is disabled") => {
+                Ok(out)
+                    if out.status.success()
+                        && !String::from_utf8_lossy(&out.stdout).contains("accounting storage is disabled") =>
+                {
                     self.accounting.set(Some(true));
-                    rows.extend(parse_sacct(&String::from_utf8_lossy(&out.stdout)).into_iter().filter(|r| is_final(&r.state)));
+                    rows.extend(
+                        parse_sacct(&String::from_utf8_lossy(&out.stdout)).into_iter().filter(|r| is_final(&r.state)),
+                    );
                 }
                 _ => self.accounting.set(Some(false)),
             }
@@ -236,7 +278,9 @@ impl Slurm {
         }
         let out = run("scancel", ids)?;
         let err = stderr_of(&out);
-        if !out.status.success() && !err.lines().all(|l| l.contains("already completing or completed") || l.contains("Invalid job id")) {
+        if !out.status.success()
+            && !err.lines().all(|l| l.contains("already completing or completed") || l.contains("Invalid job id"))
+        {
             return Err(SlurmError::Failed { command: format!("scancel {}", ids.join(" ")), message: err });
         }
         Ok(())
@@ -245,7 +289,11 @@ impl Slurm {
     /// The cluster's partitions (for hints), empty if `sinfo` fails.
     pub fn partitions(&self) -> Vec<String> {
         let Ok(out) = run("sinfo", &["-h".into(), "-o".into(), "%R".into()]) else { return Vec::new() };
-        let mut v: Vec<String> = String::from_utf8_lossy(&out.stdout).lines().map(|l| l.trim().to_string()).filter(|l| !l.is_empty()).collect();
+        let mut v: Vec<String> = String::from_utf8_lossy(&out.stdout)
+            .lines()
+            .map(|l| l.trim().to_string())
+            .filter(|l| !l.is_empty())
+            .collect();
         v.sort();
         v.dedup();
         v
@@ -258,9 +306,14 @@ mod tests {
 
     #[test]
     fn squeue_lines_with_tasks_and_plain_jobs() {
-        let rows = parse_squeue("5|0|RUNNING|None|tactile:ab:1\n5|3|PENDING|JobArrayTaskLimit|tactile:ab:1\n9|N/A|PENDING|Dependency|(null)\n");
+        let rows = parse_squeue(
+            "5|0|RUNNING|None|tactile:ab:1\n5|3|PENDING|JobArrayTaskLimit|tactile:ab:1\n9|N/A|PENDING|Dependency|(null)\n",
+        );
         assert_eq!(rows.len(), 3);
-        assert_eq!((rows[0].job_id.as_str(), rows[0].task_id, rows[0].state.as_str(), rows[0].reason.as_deref()), ("5", Some(0), "RUNNING", None));
+        assert_eq!(
+            (rows[0].job_id.as_str(), rows[0].task_id, rows[0].state.as_str(), rows[0].reason.as_deref()),
+            ("5", Some(0), "RUNNING", None)
+        );
         assert_eq!(rows[1].reason.as_deref(), Some("JobArrayTaskLimit"));
         assert_eq!(rows[0].comment.as_deref(), Some("tactile:ab:1"));
         assert_eq!((rows[2].task_id, rows[2].comment.as_deref()), (None, None));
@@ -268,7 +321,9 @@ mod tests {
 
     #[test]
     fn sacct_lines_with_steps_left_out_and_cancelled_by() {
-        let rows = parse_sacct("10_0|COMPLETED|0:0|None\n10_1|CANCELLED by 0|0:15|None\n10_2|FAILED|7:0|NonZeroExitCode\n10_[3-5]|CANCELLED by 0|0:0|None\n");
+        let rows = parse_sacct(
+            "10_0|COMPLETED|0:0|None\n10_1|CANCELLED by 0|0:15|None\n10_2|FAILED|7:0|NonZeroExitCode\n10_[3-5]|CANCELLED by 0|0:0|None\n",
+        );
         assert_eq!(rows.len(), 6);
         assert_eq!((rows[5].task_id, rows[5].state.as_str()), (Some(5), "CANCELLED"));
         assert_eq!((rows[1].state.as_str(), rows[1].exit_code), ("CANCELLED", Some(143)));
@@ -282,7 +337,10 @@ mod tests {
                     JobId=9 JobName=r JobState=COMPLETED Reason=None ExitCode=0:0\n";
         let rows = parse_scontrol(text);
         assert_eq!(rows.len(), 4);
-        assert_eq!((rows[0].job_id.as_str(), rows[0].task_id, rows[0].state.as_str(), rows[0].exit_code), ("5", Some(0), "CANCELLED", Some(3)));
+        assert_eq!(
+            (rows[0].job_id.as_str(), rows[0].task_id, rows[0].state.as_str(), rows[0].exit_code),
+            ("5", Some(0), "CANCELLED", Some(3))
+        );
         assert_eq!((rows[1].task_id, rows[2].task_id, rows[2].state.as_str()), (Some(2), Some(3), "PENDING"));
         assert_eq!((rows[3].job_id.as_str(), rows[3].task_id), ("9", None));
     }

@@ -27,7 +27,7 @@ use tactile_core::plan::SlurmSettings;
 use tactile_core::protocol::EXIT_INTERRUPTED;
 use tactile_core::spec::RunSpec;
 use tactile_store::index::{PlannedTask, SlurmTaskRow};
-use tactile_store::{fsutil, AttemptOutcome, RunPaths, RunStatus, Store, StoreError, StorePaths};
+use tactile_store::{AttemptOutcome, RunPaths, RunStatus, Store, StoreError, StorePaths, fsutil};
 
 /// Errors of the Slurm backend.
 #[derive(Debug, thiserror::Error)]
@@ -94,7 +94,8 @@ struct Ctx {
 
 impl Ctx {
     fn new(store: &Store) -> Result<Ctx, SlurmError> {
-        let store_root = std::fs::canonicalize(store.paths().root()).map_err(|e| StoreError::Io { path: store.paths().root().to_path_buf(), source: e })?;
+        let store_root = std::fs::canonicalize(store.paths().root())
+            .map_err(|e| StoreError::Io { path: store.paths().root().to_path_buf(), source: e })?;
         let sweep = store.index().meta("sweep")?.unwrap_or_else(|| "sweep".into());
         let token = match store.index().meta("slurm_token")? {
             Some(t) => t,
@@ -137,7 +138,9 @@ fn hint_for(message: &str, slurm: &Slurm, script: &Path) -> String {
     let what = if m.contains("partition") {
         let parts = slurm.partitions();
         let list = if parts.is_empty() { String::new() } else { format!(" (this cluster has: {})", parts.join(", ")) };
-        format!("set `partition` in the plan's [slurm] table to one of the cluster's partitions{list}, or leave it out for the default")
+        format!(
+            "set `partition` in the plan's [slurm] table to one of the cluster's partitions{list}, or leave it out for the default"
+        )
     } else if m.contains("account") {
         "set `account` in the plan's [slurm] table to an account you may charge (`sacctmgr show assoc user=$USER`), or leave it out".to_string()
     } else if m.contains("time limit") {
@@ -145,7 +148,9 @@ fn hint_for(message: &str, slurm: &Slurm, script: &Path) -> String {
     } else if m.contains("memory") || m.contains("node configuration") || m.contains("cpu") {
         "ask for less: `cpus_per_task` and `mem` in the plan's [slurm] table must fit one node (`sinfo -o \"%P %c %m\"`)".to_string()
     } else if m.contains("array") {
-        format!("the cluster limits job arrays (`scontrol show config | grep MaxArraySize`); tactile submits at most {MAX_ARRAY_TASKS} tasks per array, lower `array_throttle` or ask the admins")
+        format!(
+            "the cluster limits job arrays (`scontrol show config | grep MaxArraySize`); tactile submits at most {MAX_ARRAY_TASKS} tasks per array, lower `array_throttle` or ask the admins"
+        )
     } else if m.contains("qos") {
         "fix the QOS in `extra_sbatch` of the plan's [slurm] table".to_string()
     } else {
@@ -157,7 +162,12 @@ fn hint_for(message: &str, slurm: &Slurm, script: &Path) -> String {
 /// The runs of `specs` a submission would hold, with their attempt numbers, and the number of
 /// that submission, from the store at `store_root` if it exists (read only); `observer` hears
 /// of the runs already in Slurm.
-fn dry_run_queue(store_root: &Path, specs: &[RunSpec], retry_failed: bool, observer: &mut dyn Observer) -> Result<(Vec<(String, i64)>, i64), RunnerError> {
+fn dry_run_queue(
+    store_root: &Path,
+    specs: &[RunSpec],
+    retry_failed: bool,
+    observer: &mut dyn Observer,
+) -> Result<(Vec<(String, i64)>, i64), RunnerError> {
     if !store_root.join(tactile_store::paths::DB_FILE).exists() {
         return Ok((specs.iter().map(|s| (s.run_id.clone(), 1)).collect(), 1));
     }
@@ -168,7 +178,9 @@ fn dry_run_queue(store_root: &Path, specs: &[RunSpec], retry_failed: bool, obser
     let mut queue = Vec::new();
     for s in specs {
         let row = index.run(&s.run_id)?;
-        let skip = row.as_ref().is_some_and(|r| r.status == RunStatus::Done || (r.status == RunStatus::Failed && !retry_failed));
+        let skip = row
+            .as_ref()
+            .is_some_and(|r| r.status == RunStatus::Done || (r.status == RunStatus::Failed && !retry_failed));
         if skip || open.contains(&s.run_id) {
             continue;
         }
@@ -183,7 +195,13 @@ fn dry_run_queue(store_root: &Path, specs: &[RunSpec], retry_failed: bool, obser
 
 /// The scripts a submission of `queue` would use, for `tactile run --dry-run`; writes nothing.
 /// `store_root` need not exist yet.
-pub fn dry_run(store_root: &Path, sweep: &str, queue: &[(String, i64)], next_submission: i64, options: &SlurmOptions) -> String {
+pub fn dry_run(
+    store_root: &Path,
+    sweep: &str,
+    queue: &[(String, i64)],
+    next_submission: i64,
+    options: &SlurmOptions,
+) -> String {
     let abs = std::path::absolute(store_root).unwrap_or_else(|_| store_root.to_path_buf());
     let paths = SlurmPaths::new(&abs);
     let name = job_name(sweep);
@@ -207,12 +225,28 @@ pub fn dry_run(store_root: &Path, sweep: &str, queue: &[(String, i64)], next_sub
     };
     out.push_str(&format!("# ---- {} (sbatch --parsable {0})\n", paths.script(next_submission).display()));
     out.push_str(&script.render());
-    out.push_str(&format!("\n# ---- {} (task id -> attempt, run folder, protocol lines, stderr)\n", paths.tasks(next_submission).display()));
+    out.push_str(&format!(
+        "\n# ---- {} (task id -> attempt, run folder, protocol lines, stderr)\n",
+        paths.tasks(next_submission).display()
+    ));
     out.push_str(&script::render_tasks(&tasks));
     if options.settings.report_after {
         let n = next_submission + 1;
-        out.push_str(&format!("\n# ---- {} (sbatch --parsable {0}, after the array above)\n", paths.script(n).display()));
-        out.push_str(&script::render_report(sweep, &name, &format!("tactile:<token>:{n}"), n, &["<array job id>".to_string()], &options.settings, &options.tactile, &abs, &paths));
+        out.push_str(&format!(
+            "\n# ---- {} (sbatch --parsable {0}, after the array above)\n",
+            paths.script(n).display()
+        ));
+        out.push_str(&script::render_report(
+            sweep,
+            &name,
+            &format!("tactile:<token>:{n}"),
+            n,
+            &["<array job id>".to_string()],
+            &options.settings,
+            &options.tactile,
+            &abs,
+            &paths,
+        ));
     }
     out
 }
@@ -246,7 +280,13 @@ impl Backend for SlurmBackend {
         Ok(self.slurm.check()?)
     }
 
-    fn run(&mut self, store: &mut Store, queue: Vec<String>, observer: &mut dyn Observer, stop: &StopSignal) -> Result<SweepOutcome, RunnerError> {
+    fn run(
+        &mut self,
+        store: &mut Store,
+        queue: Vec<String>,
+        observer: &mut dyn Observer,
+        stop: &StopSignal,
+    ) -> Result<SweepOutcome, RunnerError> {
         Ok(run(store, queue, &self.options, observer, stop)?)
     }
 
@@ -262,17 +302,33 @@ impl Backend for SlurmBackend {
         }
     }
 
-    fn dry_run(&self, store_root: &Path, sweep: &str, specs: &[RunSpec], retry_failed: bool, observer: &mut dyn Observer) -> Result<String, RunnerError> {
+    fn dry_run(
+        &self,
+        store_root: &Path,
+        sweep: &str,
+        specs: &[RunSpec],
+        retry_failed: bool,
+        observer: &mut dyn Observer,
+    ) -> Result<String, RunnerError> {
         let (queue, next_submission) = dry_run_queue(store_root, specs, retry_failed, observer)?;
         let text = dry_run(store_root, sweep, &queue, next_submission, &self.options);
-        observer.note(&format!("dry run: {} run(s) would be submitted as one job array; nothing was submitted or written", queue.len()));
+        observer.note(&format!(
+            "dry run: {} run(s) would be submitted as one job array; nothing was submitted or written",
+            queue.len()
+        ));
         Ok(text)
     }
 }
 
 /// Run `queue` (run ids, in order) on Slurm and watch the jobs until every run is done or
 /// failed, or a stop is requested (the jobs then keep running; a later call reattaches).
-pub fn run(store: &mut Store, queue: Vec<String>, options: &SlurmOptions, observer: &mut dyn Observer, stop: &StopSignal) -> Result<SweepOutcome, SlurmError> {
+pub fn run(
+    store: &mut Store,
+    queue: Vec<String>,
+    options: &SlurmOptions,
+    observer: &mut dyn Observer,
+    stop: &StopSignal,
+) -> Result<SweepOutcome, SlurmError> {
     let mut sweep = Sweep::new(store, options, observer)?;
     sweep.queue(store, queue)?;
     // Between looks at the queue the orchestrator sleeps; a stop request wakes it at once.
@@ -353,7 +409,11 @@ impl<'a> Sweep<'a> {
         if !sweep.watched.is_empty() {
             let runs: HashSet<&str> = sweep.watched.values().map(|w| w.task.run_id.as_str()).collect();
             let jobs: BTreeSet<&str> = sweep.watched.values().filter_map(|w| w.task.job_id.as_deref()).collect();
-            observer.note(&format!("reattached to {} run(s) already in Slurm (job {})", runs.len(), jobs.into_iter().collect::<Vec<_>>().join(", ")));
+            observer.note(&format!(
+                "reattached to {} run(s) already in Slurm (job {})",
+                runs.len(),
+                jobs.into_iter().collect::<Vec<_>>().join(", ")
+            ));
         }
         Ok(sweep)
     }
@@ -431,10 +491,16 @@ impl<'a> Sweep<'a> {
         Ok(())
     }
 
-    fn submit_array(&mut self, store: &mut Store, runs: &[String], observer: &mut dyn Observer) -> Result<(), SlurmError> {
+    fn submit_array(
+        &mut self,
+        store: &mut Store,
+        runs: &[String],
+        observer: &mut dyn Observer,
+    ) -> Result<(), SlurmError> {
         let (ctx, options) = (&self.ctx, self.options);
         let (sub, job, tasks) = self.sbatch(store, "array", runs, |sub, comment, tasks| {
-            let index_lines: Vec<(i64, RunPaths)> = tasks.iter().map(|(_, id, attempt)| (*attempt, ctx.run_paths(id))).collect();
+            let index_lines: Vec<(i64, RunPaths)> =
+                tasks.iter().map(|(_, id, attempt)| (*attempt, ctx.run_paths(id))).collect();
             let script = script::ArrayScript {
                 sweep: &ctx.sweep,
                 job_name: &ctx.name,
@@ -448,7 +514,11 @@ impl<'a> Sweep<'a> {
             };
             vec![(ctx.paths.tasks(sub), script::render_tasks(&index_lines)), (ctx.paths.script(sub), script.render())]
         })?;
-        observer.note(&format!("submitted job array {job} ({} run(s)); Slurm's output in {}", tasks.len(), self.ctx.paths.submission(sub).display()));
+        observer.note(&format!(
+            "submitted job array {job} ({} run(s)); Slurm's output in {}",
+            tasks.len(),
+            self.ctx.paths.submission(sub).display()
+        ));
         for t in store.index().slurm_tasks_of(sub)? {
             self.watch(store, t)?;
         }
@@ -469,7 +539,20 @@ impl<'a> Sweep<'a> {
         let after: Vec<String> = jobs.iter().filter(|j| j.kind == "array").filter_map(|j| j.job_id.clone()).collect();
         let (ctx, settings, tactile) = (&self.ctx, &self.options.settings, &self.options.tactile);
         let (sub, job, _) = self.sbatch(store, "report", &[], |sub, comment, _| {
-            vec![(ctx.paths.script(sub), script::render_report(&ctx.sweep, &ctx.name, comment, sub, &after, settings, tactile, &ctx.store_root, &ctx.paths))]
+            vec![(
+                ctx.paths.script(sub),
+                script::render_report(
+                    &ctx.sweep,
+                    &ctx.name,
+                    comment,
+                    sub,
+                    &after,
+                    settings,
+                    tactile,
+                    &ctx.store_root,
+                    &ctx.paths,
+                ),
+            )]
         })?;
         observer.note(&format!("submitted the report as job {job}, after job(s) {}", after.join(", ")));
         Ok(sub)
@@ -488,10 +571,17 @@ impl<'a> Sweep<'a> {
     ) -> Result<(i64, String, Vec<PlannedTask>), SlurmError> {
         let next = store.index().slurm_jobs(false)?.last().map_or(1, |j| j.submission + 1);
         let prefix = self.ctx.comment_prefix();
-        let (sub, tasks) = store.index_mut().slurm_begin_submission(kind, &self.ctx.name, &prefix, &self.ctx.paths.script(next).display().to_string(), runs)?;
+        let (sub, tasks) = store.index_mut().slurm_begin_submission(
+            kind,
+            &self.ctx.name,
+            &prefix,
+            &self.ctx.paths.script(next).display().to_string(),
+            runs,
+        )?;
         debug_assert_eq!(sub, next, "the store is locked: nobody else adds submissions");
         let files = files(sub, &format!("{prefix}{sub}"), &tasks);
-        let written: Result<(), StoreError> = files.iter().try_for_each(|(path, text)| fsutil::write_atomic(path, text.as_bytes()));
+        let written: Result<(), StoreError> =
+            files.iter().try_for_each(|(path, text)| fsutil::write_atomic(path, text.as_bytes()));
         if let Err(e) = written {
             store.index_mut().slurm_abandon_submission(sub)?;
             return Err(e.into());
@@ -505,7 +595,9 @@ impl<'a> Sweep<'a> {
             Err(e) => {
                 store.index_mut().slurm_abandon_submission(sub)?;
                 Err(match e {
-                    SlurmError::Rejected { message, .. } => SlurmError::Rejected { hint: hint_for(&message, &self.slurm, &script_path), message },
+                    SlurmError::Rejected { message, .. } => {
+                        SlurmError::Rejected { hint: hint_for(&message, &self.slurm, &script_path), message }
+                    }
                     e => e,
                 })
             }
@@ -524,7 +616,8 @@ impl<'a> Sweep<'a> {
                 return Ok(());
             }
         };
-        let in_queue: HashMap<(String, Option<i64>), &JobState> = queue.iter().map(|q| ((q.job_id.clone(), q.task_id), q)).collect();
+        let in_queue: HashMap<(String, Option<i64>), &JobState> =
+            queue.iter().map(|q| ((q.job_id.clone(), q.task_id), q)).collect();
         // Report jobs that left the queue are done.
         for j in store.index().slurm_jobs(true)? {
             if j.kind == "report"
@@ -552,19 +645,28 @@ impl<'a> Sweep<'a> {
     }
 
     /// End the tasks that left the queue, with how Slurm says they ended.
-    fn end_gone(&mut self, store: &mut Store, gone: Vec<TaskKey>, observer: &mut dyn Observer) -> Result<(), SlurmError> {
+    fn end_gone(
+        &mut self,
+        store: &mut Store,
+        gone: Vec<TaskKey>,
+        observer: &mut dyn Observer,
+    ) -> Result<(), SlurmError> {
         let first_pass = std::mem::replace(&mut self.first_pass, false);
         if gone.is_empty() {
             return Ok(());
         }
-        let jobs: BTreeSet<String> = gone.iter().filter_map(|k| self.watched.get(k).and_then(|w| w.task.job_id.clone())).collect();
+        let jobs: BTreeSet<String> =
+            gone.iter().filter_map(|k| self.watched.get(k).and_then(|w| w.task.job_id.clone())).collect();
         let ended = self.slurm.ended(&jobs.into_iter().collect::<Vec<_>>());
         let mut subs: BTreeSet<i64> = BTreeSet::new();
         for key in gone {
             let Some(mut w) = self.watched.remove(&key) else { continue };
             w.read_lines(store, observer)?;
-            let info = ended.iter().find(|e| Some(&e.job_id) == w.task.job_id.as_ref() && e.task_id == Some(w.task.task_id));
-            let exit_file = std::fs::read_to_string(self.ctx.paths.exit_status(key.0, key.1)).ok().and_then(|s| s.trim().parse::<i32>().ok());
+            let info =
+                ended.iter().find(|e| Some(&e.job_id) == w.task.job_id.as_ref() && e.task_id == Some(w.task.task_id));
+            let exit_file = std::fs::read_to_string(self.ctx.paths.exit_status(key.0, key.1))
+                .ok()
+                .and_then(|s| s.trim().parse::<i32>().ok());
             self.finish(store, w, TaskEnd { info, exit_file, first_pass }, observer)?;
             subs.insert(key.0);
         }
@@ -577,7 +679,13 @@ impl<'a> Sweep<'a> {
     }
 
     /// Record the end of a task that left the queue and end its attempt.
-    fn finish(&mut self, store: &mut Store, w: Watched, end: TaskEnd<'_>, observer: &mut dyn Observer) -> Result<(), SlurmError> {
+    fn finish(
+        &mut self,
+        store: &mut Store,
+        w: Watched,
+        end: TaskEnd<'_>,
+        observer: &mut dyn Observer,
+    ) -> Result<(), SlurmError> {
         let state = end.info.map(|i| i.state.as_str());
         let code = end.exit_file.or(end.info.and_then(|i| i.exit_code));
         let has_result = store.read_result(&w.task.run_id).is_some();
@@ -587,7 +695,13 @@ impl<'a> Sweep<'a> {
             Some(_) => "FAILED".into(),
             None => "UNKNOWN".into(),
         });
-        store.index().slurm_task_ended(w.task.submission, w.task.task_id, &shown_state, end.info.and_then(|i| i.reason.as_deref()), code)?;
+        store.index().slurm_task_ended(
+            w.task.submission,
+            w.task.task_id,
+            &shown_state,
+            end.info.and_then(|i| i.reason.as_deref()),
+            code,
+        )?;
         let slurm_id = w.task.slurm_id().unwrap_or_default();
         let settings = &self.options.settings;
         let ending = |a: &Attempt| judge(a, &slurm_id, state, code, end.first_pass, settings);
@@ -617,7 +731,11 @@ impl Watched {
         }
         store.index().slurm_task_state(self.task.submission, self.task.task_id, &q.state, q.reason.as_deref())?;
         if q.state == "RUNNING" && self.task.state.as_deref() != Some("RUNNING") {
-            observer.event(&SweepEvent::Started { run_id: self.task.run_id.clone(), attempt: self.task.attempt, resumed_from_epoch: None });
+            observer.event(&SweepEvent::Started {
+                run_id: self.task.run_id.clone(),
+                attempt: self.task.attempt,
+                resumed_from_epoch: None,
+            });
         }
         self.task.state = Some(q.state.clone());
         self.task.reason = q.reason.clone();
@@ -644,12 +762,24 @@ impl Watched {
 
 /// How an ended task's attempt ended (asked only when it left no valid `result.json`), from
 /// Slurm's state and the exit code; messages name the job `slurm_id`.
-fn judge(a: &Attempt, slurm_id: &str, state: Option<&str>, code: Option<i32>, first_pass: bool, settings: &SlurmSettings) -> Ending {
-    let resumed = |why: &str| Ending::Interrupted { message: format!("job {slurm_id} {why}; resubmitted, it continues from its checkpoint"), then: Then::Resume };
+fn judge(
+    a: &Attempt,
+    slurm_id: &str,
+    state: Option<&str>,
+    code: Option<i32>,
+    first_pass: bool,
+    settings: &SlurmSettings,
+) -> Ending {
+    let resumed = |why: &str| Ending::Interrupted {
+        message: format!("job {slurm_id} {why}; resubmitted, it continues from its checkpoint"),
+        then: Then::Resume,
+    };
     let failed = |kind, why: String| Ending::Failed { kind, message: format!("job {slurm_id}: {why}") };
     match state {
         Some("CANCELLED") => Ending::Interrupted {
-            message: format!("cancelled in Slurm (job {slurm_id}); `tactile run` resubmits it, from its last checkpoint"),
+            message: format!(
+                "cancelled in Slurm (job {slurm_id}); `tactile run` resubmits it, from its last checkpoint"
+            ),
             // Cancelled before this invocation: running the sweep again is the request to resume.
             then: if first_pass { Then::Resume } else { Then::Cancelled },
         },
@@ -663,10 +793,23 @@ fn judge(a: &Attempt, slurm_id: &str, state: Option<&str>, code: Option<i32>, fi
                 settings.time.as_deref().unwrap_or("the partition's")
             ),
         ),
-        Some("OUT_OF_MEMORY") => failed(AttemptOutcome::Crashed, format!("ran out of memory (mem = {}); raise `mem` in the plan's [slurm] table", settings.mem.as_deref().unwrap_or("the default"))),
+        Some("OUT_OF_MEMORY") => failed(
+            AttemptOutcome::Crashed,
+            format!(
+                "ran out of memory (mem = {}); raise `mem` in the plan's [slurm] table",
+                settings.mem.as_deref().unwrap_or("the default")
+            ),
+        ),
         _ if code == Some(EXIT_INTERRUPTED) => resumed("stopped after a checkpoint (signalled before its time limit)"),
-        None if code.is_none() => failed(AttemptOutcome::Crashed, "left the queue without a trace (no result.json, no exit status, no record in Slurm)".into()),
-        _ => match a.ending_from_exit(code, &code.map_or_else(|| "no exit status".to_string(), |c| format!("exit code {c}")), Then::Resume) {
+        None if code.is_none() => failed(
+            AttemptOutcome::Crashed,
+            "left the queue without a trace (no result.json, no exit status, no record in Slurm)".into(),
+        ),
+        _ => match a.ending_from_exit(
+            code,
+            &code.map_or_else(|| "no exit status".to_string(), |c| format!("exit code {c}")),
+            Then::Resume,
+        ) {
             Ending::Failed { kind, message } => failed(kind, message),
             interrupted => interrupted,
         },

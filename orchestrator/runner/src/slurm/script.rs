@@ -99,7 +99,11 @@ impl ArrayScript<'_> {
     pub fn render(&self) -> String {
         let s = self.settings;
         let mut out = String::from("#!/bin/bash\n");
-        let _ = writeln!(out, "# tactile: sweep `{}`, submission {}: one array task per run (task id -> run in tasks.tsv).", self.sweep, self.submission);
+        let _ = writeln!(
+            out,
+            "# tactile: sweep `{}`, submission {}: one array task per run (task id -> run in tasks.tsv).",
+            self.sweep, self.submission
+        );
         let _ = writeln!(out, "#SBATCH --job-name={}", self.job_name);
         let _ = writeln!(out, "#SBATCH --comment={}", self.comment);
         let last = self.tasks.saturating_sub(1);
@@ -177,7 +181,17 @@ pub fn render_tasks(tasks: &[(i64, RunPaths)]) -> String {
 
 /// The report job: `tactile report <store>` after every listed array has ended.
 #[allow(clippy::too_many_arguments)]
-pub fn render_report(sweep: &str, job_name: &str, comment: &str, submission: i64, after: &[String], settings: &SlurmSettings, tactile: &Path, store: &Path, paths: &SlurmPaths) -> String {
+pub fn render_report(
+    sweep: &str,
+    job_name: &str,
+    comment: &str,
+    submission: i64,
+    after: &[String],
+    settings: &SlurmSettings,
+    tactile: &Path,
+    store: &Path,
+    paths: &SlurmPaths,
+) -> String {
     let mut out = String::from("#!/bin/bash\n");
     let _ = writeln!(out, "# tactile: the report of sweep `{sweep}`, after its runs (submission {submission}).");
     let _ = writeln!(out, "#SBATCH --job-name={job_name}");
@@ -195,7 +209,12 @@ pub fn render_report(sweep: &str, job_name: &str, comment: &str, submission: i64
     for line in &settings.setup {
         let _ = writeln!(out, "{line}");
     }
-    let _ = writeln!(out, "exec {} report {}", shell_quote(&tactile.display().to_string()), shell_quote(&store.display().to_string()));
+    let _ = writeln!(
+        out,
+        "exec {} report {}",
+        shell_quote(&tactile.display().to_string()),
+        shell_quote(&store.display().to_string())
+    );
     out
 }
 
@@ -223,9 +242,24 @@ mod tests {
             setup: vec!["module load python".into()],
             ..SlurmSettings::default()
         };
-        let command = WorkerCommand { program: "/venv/bin/python".into(), args: vec!["-m".into(), "tactile".into(), "train".into()], env: vec![("OMP_NUM_THREADS".into(), "1".into())] };
+        let command = WorkerCommand {
+            program: "/venv/bin/python".into(),
+            args: vec!["-m".into(), "tactile".into(), "train".into()],
+            env: vec![("OMP_NUM_THREADS".into(), "1".into())],
+        };
         let paths = SlurmPaths::new(Path::new("/shared/results/s"));
-        let text = ArrayScript { sweep: "s", job_name: "tactile-s", comment: "tactile:x:3", submission: 3, tasks: 5, throttle: 2, settings: &settings, command: &command, paths: &paths }.render();
+        let text = ArrayScript {
+            sweep: "s",
+            job_name: "tactile-s",
+            comment: "tactile:x:3",
+            submission: 3,
+            tasks: 5,
+            throttle: 2,
+            settings: &settings,
+            command: &command,
+            paths: &paths,
+        }
+        .render();
         for want in [
             "#SBATCH --array=0-4%2",
             "#SBATCH --partition=cpu",
