@@ -2,7 +2,7 @@
 //! worker, given learning curves with planted region effects; partial and empty sweeps; bad CSVs;
 //! and the HTML page opened in headless Chromium.
 
-use crate::util::{copy_tree, root, run_dirs, tactile, tactile_with_fake_worker, text, wait_until};
+use crate::util::{copy_tree, root, run_dirs, skipped, tactile, tactile_with_fake_worker, text, wait_until};
 use std::path::{Path, PathBuf};
 use std::time::Duration;
 
@@ -63,7 +63,7 @@ fn report_of_a_synthetic_sweep_has_every_table_figure_and_number() {
     let mut cmd = tactile();
     cmd.args(["report", "--bootstrap", "200"]);
     if !worker_env {
-        eprintln!("skipped: the MuJoCo hand in the report, no worker environment (tactile setup)");
+        skipped("the MuJoCo hand in the report, no worker environment (tactile setup)");
         cmd.arg("--no-mujoco");
     }
     let out = cmd.arg(&store).output().expect("report");
@@ -71,7 +71,7 @@ fn report_of_a_synthetic_sweep_has_every_table_figure_and_number() {
     let rep = store.join("report");
     let fonts = fonts_installed();
     if !fonts {
-        eprintln!("skipped: the PNG figures, no font installed (apt-get install fonts-dejavu-core)");
+        skipped("the PNG figures, no font installed (apt-get install fonts-dejavu-core)");
     }
     for f in [
         "index.html",
@@ -127,10 +127,10 @@ fn report_of_a_synthetic_sweep_has_every_table_figure_and_number() {
             "labels and colour bar over the render"
         );
     } else {
-        eprintln!(
-            "skipped: the MuJoCo hand was not painted here (no OpenGL): {}",
+        skipped(&format!(
+            "the MuJoCo hand was not painted here (no OpenGL): {}",
             String::from_utf8_lossy(&out.stderr).lines().find(|l| l.contains("MuJoCo")).unwrap_or_default()
-        );
+        ));
     }
     let json: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(rep.join("report.json")).expect("json")).expect("parses");
@@ -248,7 +248,7 @@ fn chromium_renders(html: &Path, tmp: &Path) {
         .into_iter()
         .find(|b| std::process::Command::new(b).arg("--version").output().is_ok_and(|o| o.status.success()))
     else {
-        eprintln!("skipped: headless Chromium check, no `chromium` on PATH (apt-get install -y chromium)");
+        skipped("headless Chromium check, no `chromium` on PATH (apt-get install -y chromium)");
         return;
     };
     let chromium = |extra: &[String], page: &Path| {
@@ -670,14 +670,14 @@ fn a_regime_sweep_answers_whether_the_touch_gain_grows_as_vision_degrades() {
         let gain = row["paired"]["mean"].as_f64().expect("gain");
         assert!((gain - want).abs() < 0.02, "{row}");
         assert_eq!(row["paired_seeds"].as_array().expect("seeds").len(), 4);
-        let (plo, phi) = (row["paired"]["ci"][0].as_f64().unwrap(), row["paired"]["ci"][1].as_f64().unwrap());
-        let (wlo, whi) = (row["welch"][1][0].as_f64().unwrap(), row["welch"][1][1].as_f64().unwrap());
+        let (plo, phi) = (row["paired"]["ci"][0].as_f64().expect("lo"), row["paired"]["ci"][1].as_f64().expect("hi"));
+        let (wlo, whi) = (row["welch"][1][0].as_f64().expect("lo"), row["welch"][1][1].as_f64().expect("hi"));
         assert!(phi - plo < (whi - wlo) / 3.0, "pairing removes the seed effect: {row}");
     }
     let slope = t["trend"]["slope"].as_f64().expect("slope");
     assert!((slope - 1.0).abs() < 0.02, "{t}");
     assert!(
-        t["trend"]["ci"][0].as_f64().unwrap() > 0.5 && t["trend"]["test"]["p_value"].as_f64().unwrap() < 0.01,
+        t["trend"]["ci"][0].as_f64().expect("lo") > 0.5 && t["trend"]["test"]["p_value"].as_f64().expect("p") < 0.01,
         "{t}"
     );
     for f in [
@@ -690,12 +690,12 @@ fn a_regime_sweep_answers_whether_the_touch_gain_grows_as_vision_degrades() {
         assert!(
             rep.join(f).exists(),
             "{f} missing: {:?}",
-            std::fs::read_dir(&rep).unwrap().flatten().map(|e| e.file_name()).collect::<Vec<_>>()
+            std::fs::read_dir(&rep).expect("report dir").flatten().map(|e| e.file_name()).collect::<Vec<_>>()
         );
     }
     let csv = std::fs::read_to_string(rep.join("touch_regimes.csv")).expect("csv");
     assert_eq!(csv.lines().count(), 1 + 3, "{csv}");
-    assert!(csv.lines().nth(3).unwrap().starts_with("regimes,tennis,B2,blind,"), "{csv}");
+    assert!(csv.lines().nth(3).expect("row 3").starts_with("regimes,tennis,B2,blind,"), "{csv}");
     let html = std::fs::read_to_string(rep.join("index.html")).expect("html");
     assert!(html.contains("Touch across regimes (regimes, B2)"), "the answer leads with the comparison across regimes");
 
@@ -758,8 +758,11 @@ fn a_regime_sweep_answers_whether_the_touch_gain_grows_as_vision_degrades() {
     assert!((got - sigma).abs() < 1e-3, "sigma {got} against {sigma} by hand: {p}");
     let one = p["two_configs"]["unpaired"].as_f64().expect("mde");
     assert!((one - (1.959_964 + 0.841_621) * sigma * 2f64.sqrt()).abs() < 1e-2, "{p}");
-    assert!(p["two_configs"]["paired"].as_f64().unwrap() < one / 3.0, "paired differences cancel the seed effect");
-    assert!(p["needs"]["seeds_unpaired"].as_u64().unwrap() > p["needs"]["seeds_paired"].as_u64().unwrap());
+    assert!(
+        p["two_configs"]["paired"].as_f64().expect("paired") < one / 3.0,
+        "paired differences cancel the seed effect"
+    );
+    assert!(p["needs"]["seeds_unpaired"].as_u64().expect("n") > p["needs"]["seeds_paired"].as_u64().expect("n"));
     assert_eq!(p["regions"]["estimable"], 19);
     let text_out = tactile()
         .args(["plan", "check", "--pilot"])
@@ -922,7 +925,7 @@ fn two_stores_of_one_sweep_name_never_share_a_figure() {
     assert!(
         rep.join("curves_twin.svg").exists() && rep.join("curves_twin__twin-copy_.svg").exists(),
         "{:?}",
-        std::fs::read_dir(&rep).unwrap().flatten().map(|e| e.file_name()).collect::<Vec<_>>()
+        std::fs::read_dir(&rep).expect("report dir").flatten().map(|e| e.file_name()).collect::<Vec<_>>()
     );
 }
 

@@ -130,7 +130,7 @@ fn kill_9_of_tactile_leaves_the_real_worker_checkpointing_its_last_epoch() {
     let name =
         saved.last().and_then(|p| p.file_name()).map(|n| n.to_string_lossy().into_owned()).expect("a checkpoint");
     let epoch: u64 = name.trim_start_matches("epoch-").trim_end_matches(".pt").parse().expect("epoch");
-    assert!(epoch >= 2 && epoch < 40, "the last finished epoch, not a scheduled checkpoint: {name}");
+    assert!((2..40).contains(&epoch), "the last finished epoch, not a scheduled checkpoint: {name}");
     let out = tactile().arg("run").arg(&plan).output().expect("resume");
     assert!(out.status.success(), "{}", text(&out));
     assert!(String::from_utf8_lossy(&out.stderr).contains(&format!("after epoch {epoch}")), "{}", text(&out));

@@ -7,7 +7,9 @@
 //! forces are there, with one sample per step. Skipped, with the reason printed, without the
 //! worker environment or without rerun-sdk in it (a failure when `TACTILE_REQUIRE_WORKER=1`).
 
-use crate::util::{real_worker_available, root, run_dirs, tactile, tactile_with_fake_worker, text, write_plan};
+use crate::util::{
+    real_worker_available, root, run_dirs, skipped, tactile, tactile_with_fake_worker, text, write_plan,
+};
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -30,7 +32,7 @@ fn viewer_available() -> bool {
             "rerun-sdk is missing in {}; run `cargo run -- setup` (python_worker/requirements.txt pins it)",
             venv().display()
         );
-        eprintln!("skipped: rerun-sdk is not installed in {} (run `cargo run -- setup`)", venv().display());
+        skipped(&format!("rerun-sdk is not installed in {} (run `cargo run -- setup`)", venv().display()));
     }
     ok
 }

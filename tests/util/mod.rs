@@ -59,6 +59,16 @@ pub fn status_json(store: &Path) -> serde_json::Value {
     serde_json::from_slice(&out.stdout).expect("json")
 }
 
+/// Say that a test (or part of one) did not run, and why. Under `CI` (set by `.ci/run`) a skip is
+/// a failure: the environment CI builds has everything these tests need. The message goes straight
+/// to stderr, past the harness's capture, so a skip is never silent.
+pub fn skipped(why: &str) {
+    let ci = std::env::var("CI").is_ok_and(|v| !v.is_empty() && v != "false" && v != "0");
+    assert!(!ci, "CI is set, so this may not be skipped: {why}");
+    use std::io::Write;
+    let _ = writeln!(std::io::stderr(), "SKIPPED: {why}");
+}
+
 /// Every run folder of a store.
 pub fn run_dirs(store: &Path) -> Vec<PathBuf> {
     let mut v: Vec<PathBuf> =
@@ -78,7 +88,7 @@ pub fn real_worker_available() -> bool {
             "the worker environment {} is missing; run `cargo run -- setup`",
             venv.display()
         );
-        eprintln!("skipped: the worker environment {} is not set up (run `cargo run -- setup`)", venv.display());
+        skipped(&format!("the worker environment {} is not set up (run `cargo run -- setup`)", venv.display()));
     }
     ok
 }

@@ -98,8 +98,7 @@ pub fn cluster(test: &str) -> Option<&'static Cluster> {
                 std::env::var("TACTILE_REQUIRE_SLURM").as_deref() != Ok("1"),
                 "TACTILE_REQUIRE_SLURM=1 but there is no Slurm to test against: {why}"
             );
-            use std::io::Write;
-            let _ = writeln!(std::io::stderr(), "SKIPPED {test}: no Slurm to test against: {why}");
+            super::skipped(&format!("{test}: no Slurm to test against: {why}"));
             None
         }
     }

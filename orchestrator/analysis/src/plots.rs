@@ -917,7 +917,9 @@ mod tests {
     #[test]
     fn the_png_is_the_svg_with_its_text() {
         if png_available().is_err() {
-            eprintln!("skipped: no system font ({FONT_PACKAGE})");
+            let ci = std::env::var("CI").is_ok_and(|v| !v.is_empty() && v != "false" && v != "0");
+            assert!(!ci, "CI is set, so this may not be skipped: no system font ({FONT_PACKAGE})");
+            eprintln!("SKIPPED: no system font ({FONT_PACKAGE})");
             return;
         }
         let svg = curves(&curve_plot());

@@ -167,7 +167,7 @@ fn between(groups: &[usize], d: &[f64], count: usize) -> f64 {
 
 /// The trend and heterogeneity tests of paired gains `per[g]` (regime `g` in order).
 pub fn tests(per: &[Vec<f64>], permutations: usize, seed: u64) -> (Option<Trend>, Option<Permuted>) {
-    let groups: Vec<usize> = per.iter().enumerate().flat_map(|(g, v)| std::iter::repeat(g).take(v.len())).collect();
+    let groups: Vec<usize> = per.iter().enumerate().flat_map(|(g, v)| std::iter::repeat_n(g, v.len())).collect();
     let mut d: Vec<f64> = per.iter().flatten().copied().collect();
     let filled = per.iter().filter(|v| !v.is_empty()).count();
     if filled < 2 || d.len() < 3 || d.iter().any(|v| !v.is_finite()) {

@@ -17,8 +17,8 @@ use tactile_store::{RunRow, Store, StorePaths};
 /// `tactile view` arguments.
 #[derive(Debug, clap::Args)]
 pub struct ViewArgs {
-    /// A run folder (results/<sweep>/runs/<run id>), an episode `.mcap` file, or a sweep store
-    /// (results/<sweep>; without `--run` its runs are listed).
+    /// A run folder (`results/<sweep>/runs/<run id>`), an episode `.mcap` file, or a sweep store
+    /// (`results/<sweep>`; without `--run` its runs are listed).
     pub path: PathBuf,
     /// Run of the sweep store to show (its id or a unique prefix); repeat it for the learning
     /// curves or episodes of several runs.
@@ -71,7 +71,7 @@ pub fn view(args: &ViewArgs) -> Result<ExitCode> {
     run_viewer(&targets, args)
 }
 
-/// Is `path` a sweep store (results/<sweep>/ with its index)?
+/// Is `path` a sweep store (`results/<sweep>/` with its index)?
 fn is_store(path: &Path) -> bool {
     StorePaths::new(path).db().is_file()
 }

@@ -2,7 +2,7 @@
 //!
 //! Everything crosses as JSON text or plain Python values, so the binding stays thin and the
 //! Python side (`python_worker/src/tactile/core.py`) owns the typed wrappers and docstrings.
-//! Errors become `ValueError` in exactly one place, [`value_error`].
+//! Errors become `ValueError` in exactly one place, `value_error`.
 
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;

@@ -1,5 +1,5 @@
 //! Experiment plans: the TOML a researcher writes, parsed in two stages (a raw layer that rejects
-//! unknown keys with their location, [`raw`], then a validated [`Plan`]) and expanded into run
+//! unknown keys with their location, `raw`, then a validated [`Plan`]) and expanded into run
 //! specs. Every field is documented once in [`reference::REFERENCE`] and the settings schemas
 //! ([`crate::settings`]); `docs/plan.md` is generated from both.
 
