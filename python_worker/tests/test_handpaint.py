@@ -15,6 +15,7 @@ os.environ.setdefault("MUJOCO_GL", "osmesa")
 
 from tactile.episodes.recording import EpisodeRecorder
 from tactile.shared import core
+from tactile.episodes import handforces
 from tactile.sim import handpaint
 
 from dummy_env import make_frame
@@ -51,6 +52,11 @@ def test_the_whole_hand_is_in_view_on_a_neutral_background(painted) -> None:
         assert pos[f"{f}dis"][1] < pos[f"{f}mid"][1] < pos[f"{f}prox"][1] < pos[f"{f}palm"][1] + 1, (f, pos)
     # Seen from the palm side of a right hand, the thumb is on the right, the little finger on the left.
     assert pos["LFdis"][0] < pos["RFdis"][0] < pos["MFdis"][0] < pos["FFdis"][0] < pos["THdis"][0], pos
+    # Only the palm and the fingers are drawn: below the palm (where the wrist and its mount
+    # were) is background.
+    below_palm = int(max(pos[f"{f}palm"][1] for f in ("FF", "MF", "RF", "LF")) + 0.3 * H)
+    bottom = img[min(below_palm, H - 8) :]
+    assert (np.abs(bottom.astype(int) - np.array(handpaint.BACKGROUND)).sum(axis=2) <= 30).mean() > 0.98
     # The hand fills a good part of the picture.
     drawn = (np.abs(img.astype(int) - np.array(handpaint.BACKGROUND)).sum(axis=2) > 30).mean()
     assert drawn > 0.2, drawn
@@ -92,26 +98,29 @@ def test_mean_forces_of_a_run_come_from_its_episodes(tmp_path: Path) -> None:
                 rec.add_step(frame, np.zeros(20, dtype=np.float32), {"dist": 0.0}, goal_reached=False, dropped=False)
                 expected += np.linalg.norm(frame["region_wrench"][:, :3], axis=1)
                 steps += 1
-    forces, n = handpaint.mean_forces(run)
-    assert n == steps == 10
+    forces, n, names_read = handforces.mean_forces(run)
+    assert n == steps == 10 and names_read == ["episode_000.mcap", "episode_001.mcap"]
     names = core.region_names()
     # FFdis and THdis are the sensed regions of the dummy frames; the others are not painted.
     assert forces["FFdis"] == pytest.approx(expected[names.index("FFdis")] / steps, rel=1e-5)
     assert forces["THdis"] == pytest.approx(expected[names.index("THdis")] / steps, rel=1e-5)
     assert all(forces[n] is None for n in names if n not in ("FFdis", "THdis"))
     with pytest.raises(ValueError, match="spec.json: missing"):
-        handpaint.force_job(str(run), str(tmp_path / "f.png"))
+        handforces.force_job(str(run), str(tmp_path / "f.png"))
     (run / "spec.json").write_text(json.dumps({"object": {"name": "tennis"}}))
-    job = handpaint.force_job(str(run), str(tmp_path / "f.png"))
+    job = handforces.force_job(str(run), str(tmp_path / "f.png"))
     assert max(v for v in job["values"].values() if v is not None) == pytest.approx(1.0)
     assert job["range"][1] == pytest.approx(max(forces["FFdis"], forces["THdis"]))
     with pytest.raises(ValueError, match="no recorded episodes"):
-        handpaint.mean_forces(tmp_path)
+        handforces.mean_forces(tmp_path)
     # As a job of `tactile report`: the render and, beside it, the scale in newtons.
     try:
-        handpaint.run_jobs([{"run": str(run), "out": str(tmp_path / "forces.png")}])
+        handforces.run_jobs([{"run": str(run), "out": str(tmp_path / "forces.png"), "size": [W, H]}])
     except RuntimeError as e:  # no OpenGL context on this machine
         pytest.skip(f"offscreen rendering unavailable ({e}); install OSMesa: apt-get install libosmesa6")
     side = json.loads((tmp_path / "forces.png.json").read_text())
     assert side["range"] == pytest.approx([0.0, job["range"][1]]) and "newton" not in side["scale"] and "(N)" in side["scale"]
     assert side["values"]["RFmid"] is None and side["values"]["FFdis"] is not None
+    # Which episodes the figure averages, for its caption.
+    assert side["episodes"] == ["episode_000.mcap", "episode_001.mcap"] and side["steps"] == 10
+    assert side["size"] == [W, H]

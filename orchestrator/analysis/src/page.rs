@@ -103,6 +103,16 @@ pub fn inline_svg(svg: &str) -> String {
     svg.replacen(" xmlns=\"http://www.w3.org/2000/svg\"", "", 1)
 }
 
+/// A PNG made at [`crate::plots::PNG_SCALE`] pixels per unit as an `<img>` shown `width` CSS
+/// pixels wide (its figure's size in units), so it is drawn at its own scale.
+pub fn png_img_at(png: &[u8], alt: &str, width: f64) -> String {
+    format!(
+        "<img alt=\"{}\" width=\"{width:.0}\" src=\"data:image/png;base64,{}\">",
+        esc(alt),
+        crate::plots::base64(png)
+    )
+}
+
 /// A PNG as an `<img>` with a data URL.
 pub fn png_img(png: &[u8], alt: &str) -> String {
     format!("<img alt=\"{}\" src=\"data:image/png;base64,{}\">", esc(alt), crate::plots::base64(png))
@@ -285,7 +295,7 @@ pub fn document(title: &str, status: &str, sections: &[(&str, &str, String)], re
     )
 }
 
-const CSS: &str = r#"
+pub(crate) const CSS: &str = r#"
 :root{--ink:#1f2328;--muted:#59616b;--line:#d9dde3;--soft:#f5f7f9;--accent:#0072b2}
 *{box-sizing:border-box}
 body{margin:0;color:var(--ink);background:#fff;font:15px/1.55 system-ui,-apple-system,"Segoe UI",Roboto,"DejaVu Sans","Liberation Sans",Arial,sans-serif}
@@ -300,7 +310,7 @@ a{color:var(--accent)}
 .status.warn{background:#fdecea;border-color:#e0a39a}
 nav.toc{font-size:14px;color:var(--muted);margin-bottom:8px}
 nav.toc a{text-decoration:none}
-.card{display:grid;grid-template-columns:minmax(0,1fr) minmax(0,440px);gap:22px;align-items:start;border:1px solid var(--line);border-radius:10px;padding:14px 20px;margin:16px 0;background:#fff;box-shadow:0 1px 2px rgba(0,0,0,.04)}
+.card{display:grid;grid-template-columns:minmax(0,1fr) minmax(0,520px);gap:22px;align-items:start;border:1px solid var(--line);border-radius:10px;padding:14px 20px;margin:16px 0;background:#fff;box-shadow:0 1px 2px rgba(0,0,0,.04)}
 .card h3{margin-top:6px}
 .card ul{padding-left:20px;margin:6px 0}
 .card li{margin:6px 0}

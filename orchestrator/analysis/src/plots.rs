@@ -495,7 +495,12 @@ fn colour_bar(s: &mut Svg, x: f64, y: f64, width: f64, caption: &str, range: (f6
         s.line((tx, y + 14.0), (tx, y + 19.0), INK, 1.0, "");
         s.text(tx, y + 31.0, 11.0, Anchor::Middle, &tick_label(t, step));
     }
-    s.text(x + width / 2.0, y + 48.0, 11.5, Anchor::Middle, caption);
+    // Its caption may run a quarter wider than the bar, on two lines at most (the figures leave
+    // room for two).
+    let lines = wrap(caption, (width * 1.25 / 6.4) as usize);
+    for (i, line) in lines.iter().take(2).enumerate() {
+        s.text(x + width / 2.0, y + 48.0 + 14.0 * i as f64, 11.5, Anchor::Middle, line);
+    }
 }
 
 fn hatch(s: &mut Svg) -> &'static str {
@@ -683,10 +688,27 @@ pub fn ranking(p: &RankPlot) -> String {
 pub struct HandLabel {
     /// Region name.
     pub name: String,
-    /// Its centre in the image, pixels from the top left.
+    /// Its centre in the render, pixels from the top left.
     pub at: (f64, f64),
     /// The number shown under its name (`None`: the name only).
     pub value: Option<f64>,
+    /// Its interval, shown under the number.
+    pub ci: Option<(f64, f64)>,
+}
+
+/// Where the rendered hand sits in its figure, in figure units (CSS pixels): the figure is
+/// [`HAND_FIGURE_WIDTH`] wide, the width of the picture column of the report's answer card, so
+/// the card shows it at its own size and its labels at theirs.
+pub const HAND_VIEW: (f64, f64) = (480.0, 600.0);
+
+/// The rendered hand's figure width in units (the render and a margin each side).
+pub const HAND_FIGURE_WIDTH: f64 = 520.0;
+
+/// The size to render the hand at, in pixels: [`HAND_VIEW`] at [`PNG_SCALE`], so the figure's
+/// PNG draws the render pixel for pixel (no resampling).
+pub fn hand_render_size() -> (u32, u32) {
+    let scale = f64::from(PNG_SCALE);
+    ((HAND_VIEW.0 * scale).round() as u32, (HAND_VIEW.1 * scale).round() as u32)
 }
 
 /// What the rendered-hand figure shows.
@@ -703,24 +725,27 @@ pub struct HandImage {
     pub range: (f64, f64),
     /// The rendered PNG.
     pub png: Vec<u8>,
-    /// Its size in pixels.
+    /// Its size in pixels; it is shown at this over [`PNG_SCALE`] figure units.
     pub size: (u32, u32),
     /// Labels at the regions.
     pub labels: Vec<HandLabel>,
 }
 
 /// The rendered hand as an SVG (the image inline, the labels and the colour bar as text) and the
-/// same figure as PNG (the image drawn first, then the rest of the SVG over it).
+/// same figure as PNG (the image drawn first, then the rest of the SVG over it). The render is
+/// shown at its size over [`PNG_SCALE`], so a render of [`hand_render_size`] fills [`HAND_VIEW`]
+/// and the PNG holds it unscaled.
 pub fn hand_image(m: &HandImage) -> Result<(String, Vec<u8>), PlotError> {
-    let (iw, ih) = (m.size.0 as f64, m.size.1 as f64);
-    let w = iw + 40.0;
-    let title = wrap(&m.title, ((w / 9.5) as usize).max(20));
-    let (x0, y0) = (20.0, 28.0 + 20.0 * title.len() as f64);
+    let per_unit = f64::from(PNG_SCALE);
+    let (iw, ih) = (f64::from(m.size.0) / per_unit, f64::from(m.size.1) / per_unit);
+    let w = (iw + 40.0).max(HAND_FIGURE_WIDTH);
+    let title = wrap(&m.title, ((w / 8.5) as usize).max(20));
+    let (x0, y0) = ((w - iw) / 2.0, 24.0 + 18.0 * title.len() as f64);
     let h = y0 + ih + if m.with_bar { 80.0 } else { 16.0 };
     let overlay = |with_image: bool| {
         let mut s = Svg::new(w, h);
         for (i, line) in title.iter().enumerate() {
-            s.text_full(w / 2.0, 26.0 + 20.0 * i as f64, 15.0, Anchor::Middle, INK, true, false, line);
+            s.text_full(w / 2.0, 22.0 + 18.0 * i as f64, 14.0, Anchor::Middle, INK, true, false, line);
         }
         if with_image {
             let _ = writeln!(
@@ -730,16 +755,21 @@ pub fn hand_image(m: &HandImage) -> Result<(String, Vec<u8>), PlotError> {
             );
         }
         for l in &m.labels {
-            let (x, y) = (x0 + l.at.0, y0 + l.at.1);
-            if l.at.0 < 0.0 || l.at.1 < 0.0 || l.at.0 > iw || l.at.1 > ih {
+            let (u, v) = (l.at.0 / per_unit, l.at.1 / per_unit);
+            if u < 0.0 || v < 0.0 || u > iw || v > ih {
                 continue;
             }
+            let (x, y) = (x0 + u, y0 + v);
             match l.value {
-                Some(v) => {
-                    s.halo_text(x, y - 1.0, 10.0, Anchor::Middle, true, &l.name);
-                    s.halo_text(x, y + 10.0, 9.5, Anchor::Middle, false, &format!("{v:.2}"));
+                Some(value) => {
+                    let top = if l.ci.is_some() { y - 7.0 } else { y - 1.0 };
+                    s.halo_text(x, top, 11.0, Anchor::Middle, true, &l.name);
+                    s.halo_text(x, top + 11.5, 10.5, Anchor::Middle, false, &format!("{value:.2}"));
+                    if let Some((lo, hi)) = l.ci {
+                        s.halo_text(x, top + 22.5, 9.5, Anchor::Middle, false, &format!("[{lo:.2}, {hi:.2}]"));
+                    }
                 }
-                None => s.halo_text(x, y + 4.0, 9.0, Anchor::Middle, false, &l.name),
+                None => s.halo_text(x, y + 4.0, 9.5, Anchor::Middle, false, &l.name),
             }
         }
         if m.with_bar {
@@ -749,7 +779,7 @@ pub fn hand_image(m: &HandImage) -> Result<(String, Vec<u8>), PlotError> {
     };
     let svg = overlay(true);
     let base = tiny_skia::Pixmap::decode_png(&m.png).map_err(|e| PlotError::Png(e.to_string()))?;
-    let png = render_png_over(&overlay(false), Some((&base, x0, y0)))?;
+    let png = render_png_over(&overlay(false), Some((&base, x0, y0, iw / f64::from(m.size.0))))?;
     Ok((svg, png))
 }
 
@@ -783,7 +813,9 @@ pub fn png(svg: &str) -> Result<Vec<u8>, PlotError> {
     render_png_over(svg, None)
 }
 
-fn render_png_over(svg: &str, under: Option<(&tiny_skia::Pixmap, f64, f64)>) -> Result<Vec<u8>, PlotError> {
+/// Render `svg` at [`PNG_SCALE`]; `under`: an image drawn first, its top left at `(x, y)` in SVG
+/// units, at `units_per_pixel` SVG units per image pixel.
+fn render_png_over(svg: &str, under: Option<(&tiny_skia::Pixmap, f64, f64, f64)>) -> Result<Vec<u8>, PlotError> {
     let opt = usvg::Options { fontdb: fonts()?, font_family: "DejaVu Sans".into(), ..usvg::Options::default() };
     let tree = usvg::Tree::from_str(svg, &opt).map_err(|e| PlotError::Svg(e.to_string()))?;
     let size = tree.size();
@@ -794,16 +826,10 @@ fn render_png_over(svg: &str, under: Option<(&tiny_skia::Pixmap, f64, f64)>) -> 
     let scale = tiny_skia::Transform::from_scale(PNG_SCALE, PNG_SCALE);
     match under {
         None => resvg::render(&tree, scale, &mut pixmap.as_mut()),
-        Some((img, x, y)) => {
+        Some((img, x, y, units_per_pixel)) => {
             // The image first, then the figure without its white background over it.
-            let t = tiny_skia::Transform::from_row(
-                PNG_SCALE,
-                0.0,
-                0.0,
-                PNG_SCALE,
-                x as f32 * PNG_SCALE,
-                y as f32 * PNG_SCALE,
-            );
+            let k = units_per_pixel as f32 * PNG_SCALE;
+            let t = tiny_skia::Transform::from_row(k, 0.0, 0.0, k, x as f32 * PNG_SCALE, y as f32 * PNG_SCALE);
             pixmap.draw_pixmap(
                 0,
                 0,
@@ -828,6 +854,18 @@ pub fn png_available() -> Result<(), PlotError> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Whether a font is installed for the PNGs; without one the test is skipped, with a message,
+    /// and under `CI` (set by `.ci/run`, which installs one) that is a failure.
+    fn fonts_or_skip() -> bool {
+        if png_available().is_ok() {
+            return true;
+        }
+        let ci = std::env::var("CI").is_ok_and(|v| !v.is_empty() && v != "false" && v != "0");
+        assert!(!ci, "CI is set, so this may not be skipped: no system font ({FONT_PACKAGE})");
+        eprintln!("SKIPPED: no system font ({FONT_PACKAGE})");
+        false
+    }
 
     /// The colours of a decoded PNG, as a count of pixels per distinct colour.
     fn pixels(png: &[u8]) -> tiny_skia::Pixmap {
@@ -916,10 +954,7 @@ mod tests {
 
     #[test]
     fn the_png_is_the_svg_with_its_text() {
-        if png_available().is_err() {
-            let ci = std::env::var("CI").is_ok_and(|v| !v.is_empty() && v != "false" && v != "0");
-            assert!(!ci, "CI is set, so this may not be skipped: no system font ({FONT_PACKAGE})");
-            eprintln!("SKIPPED: no system font ({FONT_PACKAGE})");
+        if !fonts_or_skip() {
             return;
         }
         let svg = curves(&curve_plot());
@@ -1016,7 +1051,7 @@ mod tests {
 
     #[test]
     fn hand_image_puts_labels_over_the_rendered_picture() {
-        if png_available().is_err() {
+        if !fonts_or_skip() {
             return;
         }
         let mut img = tiny_skia::Pixmap::new(200, 100).unwrap();
@@ -1029,8 +1064,8 @@ mod tests {
             png: img.encode_png().unwrap(),
             size: (200, 100),
             labels: vec![
-                HandLabel { name: "THdis".into(), at: (100.0, 50.0), value: Some(0.5) },
-                HandLabel { name: "out".into(), at: (-5.0, 10.0), value: None },
+                HandLabel { name: "THdis".into(), at: (100.0, 50.0), value: Some(0.5), ci: Some((0.25, 0.75)) },
+                HandLabel { name: "out".into(), at: (-5.0, 10.0), value: None, ci: None },
             ],
         };
         let (svg, png) = hand_image(&m).unwrap();
@@ -1038,13 +1073,42 @@ mod tests {
             svg.contains("data:image/png;base64,")
                 && svg.contains(">THdis<")
                 && svg.contains(">0.50<")
+                && svg.contains(">[0.25, 0.75]<")
                 && !svg.contains(">out<")
         );
         assert!(svg.contains(">2.5<") && svg.contains(">0.0<"), "the bar's ticks span the range");
+        // The render is shown at its pixels over PNG_SCALE (100 x 50 units), centred in the
+        // figure, so the PNG holds it pixel for pixel.
+        assert!(svg.contains("width=\"100\" height=\"50\""), "{svg}");
+        let (x0, y0) = ((HAND_FIGURE_WIDTH - 100.0) / 2.0, 42.0);
         let p = pixels(&png);
-        // The picture is there (red away from the label), the label's text is dark over it.
-        let c = p.pixel((20 + 10) * 2, (48 + 10) * 2).unwrap();
+        assert_eq!(f64::from(p.width()), HAND_FIGURE_WIDTH * 2.0);
+        let at = |u: f64, v: f64| p.pixel(((x0 + u) * 2.0) as u32, ((y0 + v) * 2.0) as u32).unwrap();
+        // The picture is there (red away from the label), nothing of it outside its place.
+        let c = at(5.0, 5.0);
         assert!(c.red() > 180 && c.green() < 80, "{c:?}");
-        assert!(dark_pixels(&p, (20 + 80) * 2, (48 + 44) * 2, (20 + 120) * 2, (48 + 56) * 2) > 20);
+        let outside = at(-5.0, 5.0);
+        assert!(outside.red() > 240 && outside.green() > 240, "{outside:?}");
+        // The label's three lines are dark text over it around (50, 25).
+        assert!(
+            dark_pixels(
+                &p,
+                ((x0 + 30.0) * 2.0) as u32,
+                ((y0 + 10.0) * 2.0) as u32,
+                ((x0 + 70.0) * 2.0) as u32,
+                ((y0 + 42.0) * 2.0) as u32
+            ) > 40
+        );
+    }
+
+    #[test]
+    fn the_hand_is_rendered_at_the_size_it_is_shown() {
+        let (w, h) = hand_render_size();
+        assert_eq!((f64::from(w) / f64::from(PNG_SCALE), f64::from(h) / f64::from(PNG_SCALE)), HAND_VIEW);
+        assert!(HAND_VIEW.0 + 40.0 <= HAND_FIGURE_WIDTH, "the render and its margins fit the figure");
+        assert!(
+            crate::page::CSS.contains(&format!("minmax(0,{HAND_FIGURE_WIDTH:.0}px)")),
+            "the answer card's picture column is as wide as the figure"
+        );
     }
 }

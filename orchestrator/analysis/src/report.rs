@@ -10,6 +10,7 @@ use crate::plots::{self, CurveLine, CurvePlot, HeatMap, HeatRegion, RankPlot, Ra
 use crate::stats;
 use crate::sweep::{Experiment, Role};
 use serde::Serialize;
+use std::collections::BTreeMap;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use tactile_core::TactileConfig;
@@ -971,6 +972,8 @@ pub struct ExtraImage {
     pub scale: String,
     /// Shown beside the experiment's answer.
     pub lead: bool,
+    /// Each region's interval on the bar's scale, shown under its value.
+    pub intervals: BTreeMap<String, (f64, f64)>,
 }
 
 /// File-name prefixes of what a report writes: in a folder without a manifest that the report
@@ -1353,30 +1356,46 @@ fn write_experiment(out: &mut Output<'_>, e: &ExperimentReport, extra: &[ExtraIm
 }
 
 /// A rendered hand (`x.path`, with where its regions are in `x.path` + `.json`) with its labels
-/// and colour bar, written as `x.name.svg` and `x.name.png`; returns its HTML for the page.
+/// and colour bar, written as `x.name.svg` and `x.name.png`; returns its HTML for the page. A
+/// render of a run's forces names, in its caption, the episodes it averages.
 fn hand_figure(out: &mut Output<'_>, x: &ExtraImage) -> Result<String, String> {
     let png = std::fs::read(&x.path).map_err(|e| e.to_string())?;
     let side_path = PathBuf::from(format!("{}.json", x.path.display()));
     let side: serde_json::Value =
         std::fs::read_to_string(&side_path).ok().and_then(|t| serde_json::from_str(&t).ok()).unwrap_or_default();
+    let caption = match (side["steps"].as_u64(), side["episodes"].as_array()) {
+        (Some(steps), Some(files)) if !files.is_empty() => {
+            let names: Vec<&str> = files.iter().filter_map(|f| f.as_str()).collect();
+            format!(
+                "{}, over the {steps} steps of its {} recorded evaluation episode{} ({})",
+                x.caption,
+                names.len(),
+                if names.len() == 1 { "" } else { "s" },
+                names.join(", ")
+            )
+        }
+        _ => x.caption.clone(),
+    };
     let size = side["size"]
         .as_array()
         .map(|v| (v[0].as_u64().unwrap_or(0) as u32, v[1].as_u64().unwrap_or(0) as u32))
         .filter(|s| s.0 > 0 && s.1 > 0);
     let Some(size) = size else {
-        return Ok(page::figure(&page::png_img(&png, &x.caption), &x.caption));
+        return Ok(page::figure(&page::png_img(&png, &caption), &caption));
     };
     let range =
         side["range"].as_array().map_or((0.0, 1.0), |r| (r[0].as_f64().unwrap_or(0.0), r[1].as_f64().unwrap_or(1.0)));
+    let on_scale = |v: f64| range.0 + v * (range.1 - range.0);
     let labels = regions::names()
         .filter_map(|n| {
             let at = side["regions"][n].as_array()?;
-            let value = side["values"][n].as_f64().map(|v| range.0 + v * (range.1 - range.0));
-            Some(plots::HandLabel { name: n.to_string(), at: (at[0].as_f64()?, at[1].as_f64()?), value })
+            let value = side["values"][n].as_f64().map(on_scale);
+            let ci = x.intervals.get(n).map(|&(lo, hi)| (on_scale(lo), on_scale(hi)));
+            Some(plots::HandLabel { name: n.to_string(), at: (at[0].as_f64()?, at[1].as_f64()?), value, ci })
         })
         .collect();
     let fig = plots::HandImage {
-        title: x.caption.clone(),
+        title: caption.clone(),
         scale: side["scale"].as_str().unwrap_or(&x.scale).to_string(),
         with_bar: true,
         range,
@@ -1388,11 +1407,12 @@ fn hand_figure(out: &mut Output<'_>, x: &ExtraImage) -> Result<String, String> {
         Ok((svg, png)) => {
             out.put(&format!("{}.svg", x.name), svg.as_bytes())?;
             out.put(&format!("{}.png", x.name), &png)?;
-            Ok(page::figure(&page::png_img(&png, &x.caption), &x.caption))
+            let width = f64::from(size.0) / f64::from(plots::PNG_SCALE) + 40.0;
+            Ok(page::figure(&page::png_img_at(&png, &caption, width.max(plots::HAND_FIGURE_WIDTH)), &caption))
         }
         Err(e) => {
-            out.problems.push(format!("{}: labels not added ({e})", x.caption));
-            Ok(page::figure(&page::png_img(&fig.png, &x.caption), &x.caption))
+            out.problems.push(format!("{caption}: labels not added ({e})"));
+            Ok(page::figure(&page::png_img(&fig.png, &caption), &caption))
         }
     }
 }

@@ -8,12 +8,13 @@ use super::importance::EstimateArgs;
 use crate::failure::bad_input;
 use crate::pyenv::PyEnv;
 use anyhow::Result;
+use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::process::{Command, ExitCode};
 use tactile_analysis::headline::Progress;
 use tactile_analysis::page::{self, PageOptions};
 use tactile_analysis::report::{self, ExtraImage, ReportOptions};
-use tactile_analysis::{ScoreKind, sweep};
+use tactile_analysis::{ScoreKind, plots, sweep};
 
 /// `tactile report` arguments.
 #[derive(Debug, clap::Args)]
@@ -231,7 +232,14 @@ fn paint_hands(rep: &report::Report, out: &Path) -> Result<Vec<ExtraImage>, Stri
         let estimator = if additive { "additive model" } else { "study's estimator" };
         let scale =
             format!("normalised importance ({estimator}): 0 = least important region, 1 = most; skin: no value");
-        jobs.push(serde_json::json!({"values": values, "out": path, "object": e.object, "scale": scale}));
+        let intervals = report::heat_regions(imp, additive)
+            .into_iter()
+            .filter_map(|r| Some((r.name, r.ci.filter(|(lo, hi)| lo.is_finite() && hi.is_finite())?)))
+            .collect();
+        let size = plots::hand_render_size();
+        jobs.push(serde_json::json!({
+            "values": values, "out": path, "object": e.object, "scale": scale, "size": [size.0, size.1],
+        }));
         images.push(ExtraImage {
             experiment: e.name.clone(),
             caption: format!("{}: region importance ({estimator}) on the MuJoCo hand, palm side", e.name),
@@ -239,6 +247,7 @@ fn paint_hands(rep: &report::Report, out: &Path) -> Result<Vec<ExtraImage>, Stri
             name,
             scale,
             lead: true,
+            intervals,
         });
     }
     if jobs.is_empty() {
@@ -269,11 +278,10 @@ fn paint_forces(
             continue;
         };
         let (name, path) = painted("forces", e, out);
-        jobs.push(serde_json::json!({"run": run.dir, "out": path}));
-        let caption = format!(
-            "{}: mean contact force per region of {} seed {} over its recorded episodes, on the MuJoCo hand",
-            e.name, run.label, run.seed
-        );
+        let size = plots::hand_render_size();
+        jobs.push(serde_json::json!({"run": run.dir, "out": path, "size": [size.0, size.1]}));
+        let caption =
+            format!("{}: mean contact force per region of {} seed {} on the MuJoCo hand", e.name, run.label, run.seed);
         images.push(ExtraImage {
             experiment: e.name.clone(),
             caption,
@@ -281,6 +289,7 @@ fn paint_forces(
             name,
             scale: "mean contact force (N)".into(),
             lead: false,
+            intervals: BTreeMap::new(),
         });
     }
     if jobs.is_empty() {

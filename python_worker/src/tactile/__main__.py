@@ -55,6 +55,13 @@ def _parser() -> argparse.ArgumentParser:
     return p
 
 
+def _warp_report() -> dict[str, object]:
+    """Warp's part of ``gpu-info``, imported when asked for (an import error is reported in it)."""
+    from tactile.sim.physics_warp import warp_report
+
+    return warp_report()
+
+
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else argv
     # commands with their own argument parsers get the rest of the command line
@@ -63,7 +70,7 @@ def main(argv: list[str] | None = None) -> int:
 
         return view(argv[1:])
     if argv[:1] == ["paint-hand"]:
-        from tactile.sim.handpaint import main as paint_hand
+        from tactile.episodes.handforces import main as paint_hand
 
         return paint_hand(argv[1:])
     args = _parser().parse_args(argv)
@@ -86,7 +93,7 @@ def main(argv: list[str] | None = None) -> int:
     if args.command == "gpu-info":
         from tactile.shared.info import main_gpu
 
-        return main_gpu()
+        return main_gpu(_warp_report)
     if args.command == "info":
         from tactile.shared.info import main as info
 

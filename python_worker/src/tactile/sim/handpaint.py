@@ -12,18 +12,17 @@ Next to each PNG, ``<out>.json`` says where every region's centre is in the imag
 the top left, ``null`` when it is outside or behind the camera) and what was painted, so that
 ``tactile report`` can label the regions and add a labelled colour bar.
 
-``python -m tactile paint-hand --jobs FILE.json`` renders a list of ``{"values": {"FFdis": 0.4,
-...}, "out": "hand.png", "object": "tennis"}`` (what ``tactile report`` writes);
-``--values JSON --out FILE.png`` renders one; ``--run RUN_DIR --out FILE.png`` paints a run's
-mean contact force per region over its recorded episodes (``RUN_DIR/episodes/*.mcap``), scaled
-so that the largest is 1. A headless machine needs an OpenGL context: ``MUJOCO_GL=osmesa``
+Only the palm and the fingers are drawn (the wrist and its mount are hidden), so the picture is the
+surface the regions cover. ``run_jobs`` renders a list of ``{"values": {"FFdis": 0.4, ...},
+"out": "hand.png", "object": "tennis", "size": [800, 888]}``; the ``python -m tactile paint-hand``
+command (``tactile.episodes.handforces``, which also paints a run's recorded forces) runs it for
+``tactile report``. A headless machine needs an OpenGL context: ``MUJOCO_GL=osmesa``
 (``apt-get install libosmesa6``) or ``MUJOCO_GL=egl``, set before MuJoCo is imported (this
 module sets osmesa when nothing is set).
 """
 
 from __future__ import annotations
 
-import argparse
 import json
 import math
 import os
@@ -40,7 +39,6 @@ import numpy as np
 from tactile.shared import core
 from tactile.shared.fsio import atomic_write_bytes
 from tactile.shared.png import write_png
-from tactile.shared.runfolder import RunPaths
 from tactile.sim import constants as C
 from tactile.sim.scene import ObjectSpec, build_scene
 
@@ -107,13 +105,13 @@ def _body_subtree(model: mujoco.MjModel, name: str) -> set[int]:
 
 
 def hand_bodies(model: mujoco.MjModel) -> set[int]:
-    """The hand's bodies (its mount and everything under it)."""
-    return _body_subtree(model, C.HAND_MOUNT_BODY) or _body_subtree(model, C.PALM_BODY)
+    """The bodies drawn: the palm and everything under it (not the wrist or the mount)."""
+    return _body_subtree(model, C.PALM_BODY)
 
 
 def paint(model: mujoco.MjModel, values: dict[str, float | None]) -> None:
-    """Colour ``model`` in place: the hand in skin tone, region patches by value, everything
-    else (object, target, floor) hidden, the lights evened out."""
+    """Colour ``model`` in place: the palm and fingers in skin tone, region patches by value,
+    everything else (wrist, mount, object, target, floor) hidden, the lights evened out."""
     unknown = sorted(set(values) - set(core.region_names()))
     if unknown:
         raise ValueError(f"unknown regions {unknown}; expected {', '.join(core.region_names())}")
@@ -168,7 +166,12 @@ class PalmCamera:
         self.aspect = width / height
         self.tan_half = math.tan(math.radians(model.vis.global_.fovy) / 2.0)
         framed = _body_subtree(model, C.PALM_BODY)
-        geoms = [g for g in range(model.ngeom) if model.geom_bodyid[g] in framed and model.geom_rgba[g, 3] > 0]
+        # The geoms drawn: in the palm's subtree, visible, in a group the render shows.
+        geoms = [
+            g
+            for g in range(model.ngeom)
+            if model.geom_bodyid[g] in framed and model.geom_rgba[g, 3] > 0 and model.geom_group[g] in SHOWN_GEOM_GROUPS
+        ]
         # The corners of every framed geom's bounding box, in the world.
         signs = np.array([[x, y, z] for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)], dtype=float)
         corners = np.concatenate(
@@ -264,89 +267,15 @@ def render_labelled(values: dict[str, float | None], object_name: str = "tennis"
     return img, {"size": [width, height], "regions": where, "values": {r: values.get(r) for r in core.region_names()}}
 
 
-def mean_forces(run_dir: str | Path) -> tuple[dict[str, float | None], int]:
-    """Mean contact-force magnitude (N) per region over every step of a run's recorded episodes
-    (``None`` for regions the configuration does not sense), and the steps averaged."""
-    from tactile.episodes.recording import read_episode
-
-    files = sorted(RunPaths(Path(run_dir)).episodes.glob("*.mcap"))
-    if not files:
-        raise ValueError(f"{run_dir}: no recorded episodes (episodes/*.mcap)")
-    total: dict[str, float] = {}
-    active: dict[str, bool] = {}
-    steps = 0
-    for f in files:
-        for st in read_episode(f)["steps"]:
-            steps += 1
-            for name, a, m in zip(st["region_names"], st["active"], st["force_magnitude"], strict=True):
-                total[name] = total.get(name, 0.0) + float(m)
-                active[name] = active.get(name, False) or bool(a)
-    if steps == 0:
-        raise ValueError(f"{run_dir}: the recorded episodes have no steps")
-    return {n: (total.get(n, 0.0) / steps if active.get(n) else None) for n in core.region_names()}, steps
-
-
 def run_jobs(jobs: list[dict[str, Any]]) -> None:
-    """Render each ``{"values", "out", "object"}`` job (or ``{"run", "out"}``: a run's mean
-    forces): the PNG and its ``.json`` beside it."""
+    """Render each ``{"values", "out", "object", "size"}`` job: the PNG and its ``.json`` beside
+    it (``size``, ``[width, height]`` in pixels, defaults to 720 x 800; other keys of the job,
+    such as ``scale`` and ``range``, are copied into the ``.json``)."""
     for job in jobs:
-        if "run" in job:  # a run's mean forces
-            job = {k: v for k, v in force_job(str(job["run"]), str(job["out"])).items() if k != "forces"}
-        img, where = render_labelled(job["values"], job.get("object", "tennis"))
-        where.update({k: v for k, v in job.items() if k in ("scale", "range", "steps")})
+        width, height = job.get("size", (720, 800))
+        img, where = render_labelled(job["values"], job.get("object", "tennis"), int(width), int(height))
+        where.update({k: v for k, v in job.items() if k not in ("values", "out", "object", "size")})
         write_png(str(job["out"]), img)
         atomic_write_bytes(Path(f"{job['out']}.json"), json.dumps(where, indent=1).encode("utf-8"))
 
 
-def force_job(run_dir: str, out: str) -> dict[str, Any]:
-    """The job that paints a run's mean forces, scaled so that the largest is 1."""
-    forces, steps = mean_forces(run_dir)
-    spec_path = RunPaths(Path(run_dir)).spec
-    if not spec_path.exists():
-        raise ValueError(f"{spec_path}: missing; a run folder made by `tactile run` has one")
-    spec = json.loads(spec_path.read_text(encoding="utf-8"))
-    top = max((v for v in forces.values() if v is not None), default=0.0)
-    values = {n: (v / top if top > 0 else 0.0) if v is not None else None for n, v in forces.items()}
-    obj = spec["object"]["name"]
-    return {
-        "values": values,
-        "out": out,
-        "object": obj,
-        "scale": "mean contact force (N) over the recorded episodes",
-        "range": [0.0, top],
-        "steps": steps,
-        "forces": forces,
-    }
-
-
-def main(argv: list[str] | None = None) -> int:
-    p = argparse.ArgumentParser(prog="python -m tactile paint-hand", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--jobs", help="JSON file with a list of jobs")
-    p.add_argument("--values", help="JSON object region -> value in [0, 1] (or null)")
-    p.add_argument("--run", help="a run folder: paint its mean contact forces")
-    p.add_argument("--out", help="PNG to write (with --values or --run)")
-    p.add_argument("--object", default="tennis")
-    args = p.parse_args(argv)
-    try:
-        if args.jobs:
-            with open(args.jobs, encoding="utf-8") as f:
-                run_jobs(json.load(f))
-        elif args.values and args.out:
-            run_jobs([{"values": json.loads(args.values), "out": args.out, "object": args.object}])
-        elif args.run and args.out:
-            job = force_job(args.run, args.out)
-            run_jobs([{k: v for k, v in job.items() if k != "forces"}])
-            print(json.dumps({"out": args.out, "steps": job["steps"], "mean_force_n": job["forces"]}))
-        else:
-            p.error("give --jobs FILE, --values JSON --out FILE.png or --run RUN_DIR --out FILE.png")
-    except (ValueError, KeyError, OSError) as e:
-        print(f"error: {e}", file=sys.stderr)
-        return 2
-    except RuntimeError as e:
-        print(f"error: {e}", file=sys.stderr)
-        return 1
-    return 0
-
-
-if __name__ == "__main__":
-    sys.exit(main())
