@@ -63,12 +63,10 @@ World = Callable[[int], tuple[mujoco.MjModel, mujoco.MjData]]
 
 
 def worlds_of(env: Any) -> World:
-    """The env's worlds: through its ``world(i)`` where the worlds share one model (it loads
-    world ``i``'s parameters into it), else its per-env ``models`` and ``datas``."""
-    if hasattr(env, "world"):
-        world: World = env.world
-        return world
-    return lambda i: (env.models[i], env.datas[i])
+    """The env's worlds, through its ``world(i)`` (the worlds share one model: it loads world ``i``'s
+    parameters into it)."""
+    world: World = env.world
+    return world
 
 
 def stepping(world: World, calls: list[Call]) -> Callable[[], None]:
@@ -92,7 +90,7 @@ def rss_bytes() -> int:
 
 def rss_with_envs(n: int) -> int:
     """The RSS of this process after building an env of ``n`` envs and stepping it."""
-    from tactile.sim.env import make_batch_env
+    from tactile.sim.factory import make_batch_env
 
     env = make_batch_env({"name": "tennis"}, ["all"], 19, n, 0, {})
     for _ in range(3):
@@ -141,7 +139,7 @@ def main() -> int:
     import gymnasium
     import gymnasium_robotics
 
-    from tactile.sim.env import make_batch_env
+    from tactile.sim.factory import make_batch_env
 
     gymnasium.register_envs(gymnasium_robotics)
     n, steps, s = args.num_envs, args.steps, args.action_scale
@@ -173,7 +171,7 @@ def main() -> int:
                 gym_env.reset()
 
     reset_ours()
-    raw = stepping(worlds_of(env), record_calls(run_ours, env.datas))
+    raw = stepping(worlds_of(env), record_calls(run_ours, env.physics.datas))
     reset_gym()
     gym_raw = stepping(lambda _: (gym.model, gym.data), record_calls(run_gym, [gym.data]))
     resets[0] = 0

@@ -59,7 +59,7 @@ def measure(num_envs: int, horizon: int, epochs: int, warmup: int, dense: int, l
     from tactile.learn.trainer import Trainer
     from tactile.shared.protocol_io import Protocol
     from tactile.shared.runfolder import RunPaths
-    from tactile.sim.env import make_batch_env
+    from tactile.sim.factory import make_batch_env
 
     with tempfile.TemporaryDirectory(prefix="bench-train-") as d:
         paths = RunPaths(Path(d))

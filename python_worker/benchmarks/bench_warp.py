@@ -4,7 +4,7 @@ Every figure is wall-clock env steps per second of one process, with ratios agai
 backend (``TactileBatchEnv``, MuJoCo's C engine, one core) measured in the same invocation:
 
 - ``cpu``: the CPU backend at ``--cpu-envs`` envs, random actions, all 19 regions.
-- ``warp_rows``, one per ``--worlds`` N: ``WarpBatchEnv`` on ``--device`` with N worlds, the same
+- ``warp_rows``, one per ``--worlds`` N: ``TactileBatchEnv`` on ``WarpPhysics`` on ``--device`` with N worlds, the same
   task and actions; ``physics_steps_per_s`` times the device physics alone (``substeps`` calls
   of ``mujoco_warp.step`` per env step, no task logic, no host copies), ``sensors_off`` the same
   env with MuJoCo's sensor stage disabled (what the 19 contact sensors cost); ``task_steps_per_s``
@@ -58,15 +58,15 @@ def time_env(env: Any, steps: int, warmup: int, repeats: int, seed: int) -> dict
 
 def time_physics(env: Any, steps: int, repeats: int) -> dict[str, Any]:
     """Env steps per second of the device physics alone: ``substeps`` MuJoCo Warp steps per env step."""
-    wp = env.wp
+    wp = env.physics.wp
     rates = []
     for _ in range(repeats):
-        wp.synchronize_device(env.device)
+        wp.synchronize_device(env.physics.device)
         t0 = time.perf_counter()
-        with wp.ScopedDevice(env.device):
+        with wp.ScopedDevice(env.physics.device):
             for _ in range(steps):
-                env._step_all()
-        wp.synchronize_device(env.device)
+                env.physics.step_all()
+        wp.synchronize_device(env.physics.device)
         rates.append(env.num_envs * steps / (time.perf_counter() - t0))
     return spread(rates, 1)
 
@@ -77,7 +77,7 @@ def time_task(env: Any, steps: int, repeats: int, seed: int) -> dict[str, Any]:
     critic's state; the physics does not move, so nothing resets. In the env's namespace (numpy on
     the CPU backend, torch on the Warp device)."""
     from tactile.shared.xp import to_host
-    from tactile.sim.env import ALL
+    from tactile.sim.physics import ALL
 
     rng = np.random.default_rng(seed)
     actions = [_actions(rng, env.num_envs) for _ in range(4)]
@@ -116,20 +116,20 @@ def time_resets(env: Any, repeats: int) -> float:
         t0 = time.perf_counter()
         env._reset_many(idx)
         env._finish_resets(idx)
-        to_host(env._qpos[:1])  # waits for the device
+        to_host(env.physics.qpos[:1])  # waits for the device
         times.append((time.perf_counter() - t0) / len(idx) * 1e3)
     return round(float(np.median(times)), 3)
 
 
 def task_row(n: int, device: str, steps: int, repeats: int, env: Any = None) -> dict[str, Any]:
     """The task logic at ``n`` worlds on the device (``env``, or a new warp env) and in numpy on the host."""
-    from tactile.sim.env import TactileBatchEnv
+    from tactile.sim.factory import make_batch_env
 
     env = env if env is not None else warp_env(n, device, sensors=True)
     on_device = time_task(env, steps, repeats, 1)
     reset_device = time_resets(env, repeats)
     log(f"warp: the same task logic in numpy on the host, {n} envs")
-    host = TactileBatchEnv({"name": "tennis"}, ["all"], 19, n, 0)
+    host = make_batch_env({"name": "tennis"}, ["all"], 19, n, 0)
     on_host = time_task(host, steps, repeats, 1)
     reset_host = time_resets(host, repeats)
     return {
@@ -143,13 +143,14 @@ def task_row(n: int, device: str, steps: int, repeats: int, env: Any = None) -> 
 
 
 def warp_env(n: int, device: str, sensors: bool) -> Any:
-    from tactile.sim.warp_env import WarpBatchEnv
+    from tactile.sim.factory import make_batch_env
 
-    env = WarpBatchEnv({"name": "tennis"}, ["all"], 19, n, 0, {"physics": "warp", "device": device})
+    env = make_batch_env({"name": "tennis"}, ["all"], 19, n, 0, {"physics": "warp", "device": device})
     if not sensors:
         from mujoco_warp._src.types import DisableBit
 
-        env.wm.opt.disableflags = int(env.wm.opt.disableflags) | int(DisableBit.SENSOR)
+        wm = env.physics.wm  # type: ignore[attr-defined]
+        wm.opt.disableflags = int(wm.opt.disableflags) | int(DisableBit.SENSOR)
     return env
 
 
@@ -167,8 +168,8 @@ def main() -> int:
     p.add_argument("--task-only", action="store_true", help="only the task logic, device against host, at each --worlds (no physics timing, parity or training)")
     a = p.parse_args()
 
-    from tactile.sim.env import TactileBatchEnv
-    from tactile.sim.warp_env import warp_device, warp_summary
+    from tactile.sim.factory import make_batch_env
+    from tactile.sim.physics_warp import warp_device, warp_summary
 
     summary = warp_summary()
     device = a.device or ("cuda" if any(d["name"].startswith("cuda") for d in summary["devices"]) else "cpu")
@@ -191,7 +192,7 @@ def main() -> int:
     log("warp: one step from recorded states against the C engine")
     figures["parity"] = {name: one_step(m, d, device) for name, (m, d) in recorded_states().items()}
     log(f"warp: CPU backend, {a.cpu_envs} envs")
-    cpu = TactileBatchEnv({"name": "tennis"}, ["all"], 19, a.cpu_envs, 0)
+    cpu = make_batch_env({"name": "tennis"}, ["all"], 19, a.cpu_envs, 0)
     figures["substeps"] = cpu.substeps
     figures["cpu"] = {"num_envs": a.cpu_envs, "env_steps_per_s": time_env(cpu, a.steps, a.warmup, a.repeats, 1)}
     base = figures["cpu"]["env_steps_per_s"]["median"]

@@ -29,7 +29,7 @@ import numpy as np
 
 from tactile.shared import core
 from tactile.shared.runfolder import RunPaths
-from tactile.sim.env import make_batch_env
+from tactile.sim.factory import make_batch_env
 
 
 def cpu_model() -> str:

@@ -23,7 +23,7 @@ import numpy as np
 
 from tactile import _core
 from tactile.shared import core
-from tactile.sim.env import make_batch_env
+from tactile.sim.factory import make_batch_env
 from tactile.sim.task import TaskConfig
 
 

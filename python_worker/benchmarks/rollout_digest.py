@@ -23,7 +23,7 @@ from typing import Any
 import numpy as np
 
 from tactile.shared.xp import to_host
-from tactile.sim.env import make_batch_env
+from tactile.sim.factory import make_batch_env
 
 SHORT = {"goal_timeout_s": 0.5, "max_consecutive_successes": 2}
 VARIANTS: dict[str, dict[str, Any]] = {

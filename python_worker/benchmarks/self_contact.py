@@ -18,7 +18,7 @@ import json
 import numpy as np
 
 from tactile.shared import core
-from tactile.sim.env import make_batch_env
+from tactile.sim.factory import make_batch_env
 from tactile.sim.sensors import read_regions
 
 

@@ -108,24 +108,24 @@ def run_scenes(dt: float, integrator: int) -> dict[str, Any]:
 
 def random_actions(dt: float, integrator: int, envs: int, steps: int) -> dict[str, float]:
     """The tactile env under random actions with this step size (same seed for every variant)."""
-    from tactile.sim.env import TactileBatchEnv
+    from tactile.sim.factory import make_batch_env
 
-    env = TactileBatchEnv({"name": "tennis"}, ["all"], 19, envs, 0)
-    env.model.opt.timestep = dt
-    env.model.opt.integrator = integrator
-    env.substeps = int(round(CONTROL_DT / dt))
+    name = mujoco.mjtIntegrator(integrator).name.removeprefix("mjINT_").lower()
+    env = make_batch_env({"name": "tennis"}, ["all"], 19, envs, 0, {"physics_dt": dt, "integrator": name})
+    assert env.substeps == int(round(CONTROL_DT / dt))
     env.reset(0)
+    datas = env.physics.datas  # type: ignore[attr-defined]  # MuJoCo's C engine: one MjData per world
     rng = np.random.default_rng(1)
     deepest, drops, force = 0.0, 0, []
     for _ in range(steps):
         r = env.step(rng.uniform(-1.0, 1.0, (envs, 20)).astype(np.float32))
         drops += int(r.dropped.sum())
         force.append(float(np.linalg.norm(env.wrench[..., :3], axis=-1).sum(axis=1).mean()))
-        for d in env.datas:
+        for d in datas:
             if d.ncon:
                 deepest = max(deepest, float(-min(c.dist for c in d.contact[: d.ncon])))
     return {
-        "warnings": int(sum(w.number for d in env.datas for w in d.warning)),
+        "warnings": int(sum(w.number for d in datas for w in d.warning)),
         "deepest_penetration_mm": round(deepest * 1e3, 3),
         "drops": drops,
         "mean_region_force_N": round(float(np.mean(force)), 4),

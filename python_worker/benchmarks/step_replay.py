@@ -45,7 +45,7 @@ import mujoco
 import numpy as np
 
 from tactile.shared import quat
-from tactile.sim.env import make_batch_env
+from tactile.sim.factory import make_batch_env
 from tactile.sim.sensors import read_regions
 
 CONTROL_DT = 0.05

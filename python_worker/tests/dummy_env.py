@@ -155,7 +155,7 @@ class DummyBatchEnv:
 
 
 def make_dummy_batch_env(object_spec: dict, regions: list[str], tactile_slots: int, num_envs: int, seed: int, task: object) -> DummyBatchEnv:
-    """Same signature as ``tactile.sim.env.make_batch_env`` (the task settings do not apply)."""
+    """Same signature as ``tactile.sim.factory.make_batch_env`` (the task settings do not apply)."""
     return DummyBatchEnv(num_envs=num_envs, seed=seed)
 
 

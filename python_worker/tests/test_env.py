@@ -12,7 +12,8 @@ import pytest
 
 from tactile.shared import core
 from tactile.sim import constants as C
-from tactile.sim.env import ENV_ID, TactileVectorEnv, make_batch_env
+from tactile.sim.factory import make_batch_env
+from tactile.sim.gym_wrappers import ENV_ID, TactileVectorEnv
 from tactile.sim.scene import scene_hash
 
 QUIET = {
@@ -71,8 +72,8 @@ def test_blind_observation_holds_no_object_pose():
     np.testing.assert_array_equal(b[:, 18:38], s[:, 32:52])  # last action
     q = blind.obj_qadr
     before = blind._observe(slice(None)).copy()
-    blind._qpos[0, q : q + 3] += 0.01
-    blind._qpos[0, q + 3 : q + 7] = [0.0, 1.0, 0.0, 0.0]
+    blind.physics.qpos[0, q : q + 3] += 0.01
+    blind.physics.qpos[0, q + 3 : q + 7] = [0.0, 1.0, 0.0, 0.0]
     np.testing.assert_array_equal(blind._observe(slice(None))[:, :38], before[:, :38])
 
 
@@ -92,7 +93,7 @@ def test_reset_pose_is_open_and_object_above_palm():
     # per-env randomisation: each env has its own model
     masses = [env.world(i)[0].body_mass[env.obj_body] for i in range(3)]
     assert len(set(masses)) == 3 and all(0.5 * 0.058 <= x <= 1.5 * 0.058 for x in masses)
-    d, p = env.datas[0], env.params[0]
+    d, p = env.physics.datas[0], env.params[0]
     R = d.xmat[env.obj_body].reshape(3, 3)
     np.testing.assert_allclose(d.xipos[env.obj_body] - d.xpos[env.obj_body], R @ p.com, atol=1e-12)
     assert np.linalg.norm(p.com) > 0
@@ -102,7 +103,7 @@ def test_object_friction_wins_over_the_hand():
     env = make_batch_env({"name": "tennis", "friction": 0.3}, [], 0, 1, 0, QUIET)
     for _ in range(10):
         env.step(_zeros(env))
-    d = env.datas[0]
+    d = env.physics.datas[0]
     assert d.ncon > 0
     assert d.contact.friction[: d.ncon, 0] == pytest.approx(0.3)
 
@@ -127,7 +128,7 @@ def test_frame_keys_and_shapes():
 def test_drop_terminates_penalises_and_auto_resets():
     env = make_batch_env(TENNIS, ["all"], 19, 2, 0, QUIET)
     q = env.obj_qadr
-    env.datas[0].qpos[q + 2] = env.palm_z - 0.1  # under the palm: a drop
+    env.physics.datas[0].qpos[q + 2] = env.palm_z - 0.1  # under the palm: a drop
     r = env.step(_zeros(env))
     np.testing.assert_array_equal(r.dropped, [True, False])
     np.testing.assert_array_equal(r.terminated, [True, False])
@@ -157,7 +158,7 @@ def test_consecutive_successes_count_across_goals():
     env = make_batch_env(TENNIS, [], 0, 1, 0, over)
     q = env.obj_qadr
     for k in range(1, 4):
-        here = env.datas[0].qpos[q + 3 : q + 7].copy()
+        here = env.physics.datas[0].qpos[q + 3 : q + 7].copy()
         env.goal_quat[0] = here  # a goal orientation the object is already at
         r = env.step(_zeros(env))
         assert r.goal_reached[0] and r.successes[0] == k
@@ -227,7 +228,7 @@ def test_vector_env_adapter():
     venv = TactileVectorEnv(object="tennis", regions="thumb", num_envs=2, seed=0, task_overrides=QUIET)
     obs, _ = venv.reset(seed=1)
     assert obs.shape == (2, 52 + 18) and venv.single_observation_space.shape == (70,)
-    venv.batch.datas[1].qpos[venv.batch.obj_qadr + 2] = 0.0
+    venv.batch.physics.datas[1].qpos[venv.batch.obj_qadr + 2] = 0.0
     obs, rew, term, trunc, infos = venv.step(np.zeros((2, 20), np.float32))
     assert rew.shape == (2,) and term.tolist() == [False, True]
     assert infos["_final_obs"].tolist() == [False, True] and infos["final_obs"].shape == (2, 70)
@@ -266,16 +267,16 @@ def test_sensing_options_in_the_env():
         rs = [e.step(np.zeros((1, 20))) for e in (plain, avg, pyo, obj, noisy)]
     weight = 0.058 * 9.81
     for e in (plain, avg, pyo):
-        fz = (e._sxmat[0][e.layout.site_ids].reshape(19, 3, 3) @ e.wrench[0, :, :3, None])[:, 2, 0].sum()
+        fz = (e.physics.site_xmat[0][e.layout.site_ids].reshape(19, 3, 3) @ e.wrench[0, :, :3, None])[:, 2, 0].sum()
         assert fz == pytest.approx(-weight, rel=0.05)
     np.testing.assert_allclose(pyo.wrench, plain.wrench, atol=1e-12)  # no self-contacts in the open hand
     # the native object sensors agree on the flat hand, where no two boxes hold the same contact
-    fz = (obj._sxmat[0][obj.layout.site_ids].reshape(19, 3, 3) @ obj.wrench[0, :, :3, None])[:, 2, 0].sum()
+    fz = (obj.physics.site_xmat[0][obj.layout.site_ids].reshape(19, 3, 3) @ obj.wrench[0, :, :3, None])[:, 2, 0].sum()
     assert fz == pytest.approx(-weight, rel=0.05)
     assert not np.array_equal(avg.wrench, plain.wrench)  # averaged over 25 substeps
     # study_joints: 52 base + 24 joint angles + 24 scaled velocities, then the tactile slots
     assert plain.obs_dim == 100 + 19 * 6
-    np.testing.assert_allclose(rs[0].obs[0, 52:76], plain.datas[0].qpos[plain.hand_qadr], atol=1e-6)
+    np.testing.assert_allclose(rs[0].obs[0, 52:76], plain.physics.datas[0].qpos[plain.hand_qadr], atol=1e-6)
     # tactile noise changes the observation, not the recorded wrench
     np.testing.assert_array_equal(noisy.wrench, plain.wrench)
     assert not np.array_equal(rs[4].obs[0, 100:], rs[0].obs[0, 100:])
@@ -286,13 +287,13 @@ def test_position_points_fingertips_sites_or_a_row_of_regions():
     site = make_batch_env(TENNIS, [], 0, 1, 0, {**QUIET, "position_points": "tip_sites"})
     middle = make_batch_env(TENNIS, [], 0, 1, 0, {**QUIET, "position_points": "middle"})
     om = middle.reset(0)
-    dm = middle.datas[0]
+    dm = middle.physics.datas[0]
     for k, name in enumerate(["FFmid", "MFmid", "RFmid", "LFmid", "THprox"]):
         sid = middle.model.site(core.region(name).site_name).id
         np.testing.assert_allclose(om[0, 3 * k : 3 * k + 3], dm.site_xpos[sid] - middle.obs_origin, atol=1e-6)
     np.testing.assert_allclose(middle.privileged_state(), body.privileged_state(), atol=1e-6)  # the critic sees the fingertips
     ob, os_ = body.reset(0), site.reset(0)
-    d = body.datas[0]
+    d = body.physics.datas[0]
     np.testing.assert_allclose(ob[0, :3], d.xpos[body.fingertip_ids[0]] - body.obs_origin, atol=1e-6)
     gap = np.linalg.norm((os_[0, :15] - ob[0, :15]).reshape(5, 3), axis=1)
     assert np.all((gap > 0.02) & (gap < 0.03))  # the S_*tip sites sit about 2.6 cm beyond the body origins
@@ -306,15 +307,15 @@ def test_a_held_object_at_the_goal_orientation_is_a_success():
         r = env.step(_zeros(env))
     assert not r.dropped[0]
     q = env.obj_qadr
-    env.goal_quat[0] = env.datas[0].qpos[q + 3 : q + 7]
-    env.goal_pos[0] = env.datas[0].qpos[q : q + 3] + [0.0, 0.0, 0.03]  # 3 cm above where it rests
+    env.goal_quat[0] = env.physics.datas[0].qpos[q + 3 : q + 7]
+    env.goal_pos[0] = env.physics.datas[0].qpos[q : q + 3] + [0.0, 0.0, 0.03]  # 3 cm above where it rests
     r = env.step(_zeros(env))
     assert r.goal_reached[0] and r.successes[0] == 1 and r.pos_error[0] > 0.02
     strict = make_batch_env(TENNIS, [], 0, 1, 0, {**QUIET, "position_tolerance": 0.01})
     for _ in range(20):
         strict.step(_zeros(strict))
-    strict.goal_quat[0] = strict.datas[0].qpos[q + 3 : q + 7]
-    strict.goal_pos[0] = strict.datas[0].qpos[q : q + 3] + [0.0, 0.0, 0.03]
+    strict.goal_quat[0] = strict.physics.datas[0].qpos[q + 3 : q + 7]
+    strict.goal_pos[0] = strict.physics.datas[0].qpos[q : q + 3] + [0.0, 0.0, 0.03]
     assert not strict.step(_zeros(strict)).goal_reached[0]
 
 

@@ -13,7 +13,7 @@ import pytest
 
 from tactile import _core
 from tactile.sim import incentives as I
-from tactile.sim.env import make_batch_env
+from tactile.sim.factory import make_batch_env
 from tactile.sim.task import TaskConfig
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -114,7 +114,6 @@ def test_through_the_env_a_drop_costs_the_fall_penalty_holding_pays_and_reaching
     d.qpos[env.obj_qadr + 2] -= 0.2
     d.qvel[:] = 0
     mujoco.mj_forward(m, d)
-    env._gather(0)
     out = env.step(zero)
     assert bool(out.dropped[0]) and bool(out.terminated[0])
     assert float(out.reward_terms["fall"][0]) == -cfg.fall_penalty
@@ -124,7 +123,6 @@ def test_through_the_env_a_drop_costs_the_fall_penalty_holding_pays_and_reaching
     d.qpos[env.obj_qadr + 3 : env.obj_qadr + 7] = np.asarray(env.goal_quat[1])
     d.qvel[:] = 0
     mujoco.mj_forward(m, d)
-    env._gather(1)
     out = env.step(zero)
     assert bool(out.goal_reached[1]) and not bool(out.dropped[1])
     assert float(out.reward_terms["success"][1]) == cfg.success_bonus

@@ -57,7 +57,7 @@ WINDOW = 5
 
 def train_hold_the_ball(run_dir, learner_overrides=None) -> list[dict]:
     """Train on ``HOLD_THE_BALL``; the rows of ``metrics.jsonl``."""
-    from tactile.sim import env as env_mod
+    from tactile.sim import factory as env_mod
     learner = {**LEARNER, **(learner_overrides or {})}
     spec = make_spec(epochs=EPOCHS, num_envs=NUM_ENVS, horizon=HORIZON, checkpoint_every=0, eval_episodes=0,
                      seed=SEED, learner=learner, task=HOLD_THE_BALL)

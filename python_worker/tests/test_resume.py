@@ -97,7 +97,7 @@ def test_sigkill_after_a_checkpoint_resumes_from_it_and_matches(tmp_path, refere
 def test_real_env_tiny_run_and_resume_are_bit_identical(tmp_path):
     import os
 
-    from tactile.sim import env as env_mod
+    from tactile.sim import factory as env_mod
 
     spec = make_spec(epochs=4, num_envs=4, horizon=16, checkpoint_every=2, eval_every=2, eval_episodes=1, seed=2,
                      learner={"dense_units": 64, "lstm_units": 64})

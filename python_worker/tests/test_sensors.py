@@ -10,8 +10,8 @@ import pytest
 from tactile.shared import core
 from tactile.shared.xp import Draws
 from tactile.sim import constants as C
-from tactile.sim.env import make_batch_env
 from tactile.sim.envcheck import drop_and_settle
+from tactile.sim.factory import make_batch_env
 from tactile.sim.scene import build_scene
 from tactile.sim.sensors import RegionLayout, add_noise, python_region_wrench, read_regions, to_site_frame, world_force
 

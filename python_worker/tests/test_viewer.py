@@ -28,7 +28,7 @@ def make_run(run_dir: str | os.PathLike[str], steps: int = STEPS, seed: int = 0,
     are marked by hand. ``episode_length(run_dir)`` is the number of steps recorded."""
     from tactile.episodes.recording import EpisodeRecorder
     from tactile.shared import core
-    from tactile.sim.env import make_batch_env
+    from tactile.sim.factory import make_batch_env
 
     run_dir = Path(run_dir)
     run_dir.mkdir(parents=True, exist_ok=True)

@@ -18,11 +18,12 @@ import torch
 from tactile.shared import core
 from tactile.shared.xp import to_host
 from tactile.sim import constants as C
-from tactile.sim.env import make_batch_env
+from tactile.sim.env import TactileBatchEnv
+from tactile.sim.factory import make_batch_env
+from tactile.sim.physics_warp import PhysicsOverflow, WarpPhysics, step_one_world
 from tactile.sim.scene import ObjectSpec, build_scene, scene_hash
 from tactile.sim.sensors import RegionLayout, read_regions, world_force
 from tactile.sim.warp_check import one_step, recorded_states
-from tactile.sim.warp_env import PhysicsOverflow, WarpBatchEnv, describe, step_one_world
 
 wp = pytest.importorskip("warp")
 mjw = pytest.importorskip("mujoco_warp")
@@ -88,28 +89,28 @@ def test_region_forces_carry_the_ball_at_rest_on_the_device(states: dict[str, tu
 
 
 @pytest.fixture(scope="module")
-def pair() -> tuple[WarpBatchEnv, object]:
+def pair() -> tuple[TactileBatchEnv, TactileBatchEnv]:
     w = make_batch_env({"name": "tennis"}, ["all"], 19, 2, 0, {**WARP, **QUIET})
     c = make_batch_env({"name": "tennis"}, ["all"], 19, 2, 0, QUIET)
-    assert isinstance(w, WarpBatchEnv) and not isinstance(c, WarpBatchEnv)
+    assert isinstance(w.physics, WarpPhysics) and not isinstance(c.physics, WarpPhysics)
     return w, c
 
 
-def test_observations_rewards_and_state_mean_the_same_as_on_the_cpu(pair: tuple[WarpBatchEnv, object]) -> None:
+def test_observations_rewards_and_state_mean_the_same_as_on_the_cpu(pair: tuple[TactileBatchEnv, TactileBatchEnv]) -> None:
     w, c = pair
-    assert (w.obs_dim, w.state_dim, w.obs_layout, w.state_layout) == (c.obs_dim, c.state_dim, c.obs_layout, c.state_layout)  # type: ignore[attr-defined]
-    ow, oc = w.reset(3), c.reset(3)  # type: ignore[attr-defined]
+    assert (w.obs_dim, w.state_dim, w.obs_layout, w.state_layout) == (c.obs_dim, c.state_dim, c.obs_layout, c.state_layout)
+    ow, oc = w.reset(3), c.reset(3)
     # the task runs on the device: torch tensors there, float32
     assert isinstance(ow, torch.Tensor) and ow.device.type == DEVICE and ow.dtype == torch.float32
     ow = to_host(ow)
     base = w.base_dim
     # positions, orientations and actions: float32 kinematics of the same state
     np.testing.assert_allclose(ow[:, :base], oc[:, :base], atol=1e-5)
-    np.testing.assert_allclose(to_host(w.privileged_state())[:, : base - 20], c.privileged_state()[:, : base - 20], atol=1e-5)  # type: ignore[attr-defined]
+    np.testing.assert_allclose(to_host(w.privileged_state())[:, : base - 20], c.privileged_state()[:, : base - 20], atol=1e-5)
     # touch: forces of the (self-)contacts at the start pose, through a float32 solver
     np.testing.assert_allclose(ow[:, base:], oc[:, base:], atol=5e-3)
     a = np.random.default_rng(1).uniform(-1, 1, (2, C.NUM_ACTIONS)).astype(np.float32)
-    rw, rc = w.step(a), c.step(a)  # type: ignore[attr-defined]
+    rw, rc = w.step(a), c.step(a)
     assert all(isinstance(x, torch.Tensor) for x in (rw.obs, rw.reward, rw.terminated, *rw.reward_terms.values()))
     np.testing.assert_allclose(to_host(rw.obs)[:, :base], rc.obs[:, :base], atol=1e-3)
     np.testing.assert_allclose(to_host(rw.reward), rc.reward, atol=1e-3)
@@ -117,7 +118,7 @@ def test_observations_rewards_and_state_mean_the_same_as_on_the_cpu(pair: tuple[
         np.testing.assert_allclose(to_host(rw.reward_terms[k]), v, atol=1e-3, err_msg=k)
     assert (to_host(rw.terminated) == rc.terminated).all() and (to_host(rw.successes) == rc.successes).all()
     f = w.frame(0)
-    assert f["region_names"] == c.frame(0)["region_names"] and f["region_wrench"].shape == (core.NUM_REGIONS, 6)  # type: ignore[attr-defined]
+    assert f["region_names"] == c.frame(0)["region_names"] and f["region_wrench"].shape == (core.NUM_REGIONS, 6)
 
 
 def test_noise_is_drawn_on_the_device_with_the_configured_spread_and_resumes() -> None:
@@ -137,7 +138,7 @@ def test_noise_is_drawn_on_the_device_with_the_configured_spread_and_resumes() -
     np.testing.assert_array_equal(to_host(w._observe(slice(None))), first)
 
 
-def test_resume_continues_exactly_on_the_warp_cpu_device(pair: tuple[WarpBatchEnv, object]) -> None:
+def test_resume_continues_exactly_on_the_warp_cpu_device(pair: tuple[TactileBatchEnv, TactileBatchEnv]) -> None:
     w, _ = pair
     w.reset(5)
     a = np.zeros((2, C.NUM_ACTIONS), np.float32)
@@ -154,41 +155,43 @@ def test_resume_continues_exactly_on_the_warp_cpu_device(pair: tuple[WarpBatchEn
             np.testing.assert_allclose(x, y, atol=1e-3)
     # the checkpoint is in MuJoCo's layout: the C engine takes it as it is
     assert saved["physics"].shape[1] == mujoco.mj_stateSize(w.model, mujoco.mjtState.mjSTATE_INTEGRATION)
-    info = describe(w)
+    info = w.physics.describe()  # type: ignore[attr-defined]
     assert info["device"].startswith(DEVICE) and info["nworld"] == 2 and "body_mass" in info["batched_fields"]
 
 
-def test_per_world_parameters_reach_the_device(pair: tuple[WarpBatchEnv, object]) -> None:
+def test_per_world_parameters_reach_the_device(pair: tuple[TactileBatchEnv, TactileBatchEnv]) -> None:
     w, _ = pair
     w.reset(7)
     w.step(np.zeros((2, C.NUM_ACTIONS), np.float32))
-    masses = w.wm.body_mass.numpy()[:, w.obj_body].copy()
+    p = w.physics
+    assert isinstance(p, WarpPhysics)
+    masses = p.wm.body_mass.numpy()[:, w.obj_body].copy()
     np.testing.assert_allclose(masses, [p.mass for p in w.params], rtol=1e-6)
     assert masses[0] != masses[1]  # randomised per world (task.randomize_mass is on by default)
-    np.testing.assert_allclose(w.wm.opt.gravity.numpy(), np.array([p.gravity for p in w.params]), rtol=1e-6)
+    np.testing.assert_allclose(p.wm.opt.gravity.numpy(), np.array([p.gravity for p in w.params]), rtol=1e-6)
     # a world that starts a new episode: its row of every batched field, and no other, is copied
-    before = {f: getattr(w.wm, f).numpy().copy() for f in w._batched}
+    before = {f: getattr(p.wm, f).numpy().copy() for f in p.batched}
     w._reset_many(np.array([1]))
     w._finish_resets(np.array([1]))
-    assert not w._dirty
-    np.testing.assert_allclose(w.wm.body_mass.numpy()[:, w.obj_body], [p.mass for p in w.params], rtol=1e-6)
-    assert w.wm.body_mass.numpy()[1, w.obj_body] != masses[1]
-    for f in w._batched:
-        np.testing.assert_array_equal(getattr(w.wm, f).numpy()[0], before[f][0], err_msg=f)
-        np.testing.assert_allclose(getattr(w.wm, f).numpy()[1], w.worlds.arrays[f][1].reshape(before[f][1].shape), rtol=1e-6, atol=1e-7, err_msg=f)
+    assert not p.dirty
+    np.testing.assert_allclose(p.wm.body_mass.numpy()[:, w.obj_body], [p.mass for p in w.params], rtol=1e-6)
+    assert p.wm.body_mass.numpy()[1, w.obj_body] != masses[1]
+    for f in p.batched:
+        np.testing.assert_array_equal(getattr(p.wm, f).numpy()[0], before[f][0], err_msg=f)
+        np.testing.assert_allclose(getattr(p.wm, f).numpy()[1], w.worlds.arrays[f][1].reshape(before[f][1].shape), rtol=1e-6, atol=1e-7, err_msg=f)
 
 
-def test_the_one_field_shared_across_worlds_is_unused_by_this_scene(pair: tuple[WarpBatchEnv, object]) -> None:
+def test_the_one_field_shared_across_worlds_is_unused_by_this_scene(pair: tuple[TactileBatchEnv, TactileBatchEnv]) -> None:
     """MuJoCo Warp does not batch ``dof_length``, which ``mj_setConst`` changes with a randomised
     centre of mass (the ball's rotational dofs, 0.035 to about 0.04 m). MuJoCo (Warp) reads it only
     to weight velocities for island sleeping: with sleeping off, sharing it changes nothing."""
     w, _ = pair
-    assert "dof_length" not in w._batched
+    assert "dof_length" not in w.physics.batched  # type: ignore[attr-defined]
     assert not w.model.opt.enableflags & mujoco.mjtEnableBit.mjENBL_SLEEP
 
 
 def test_a_buffer_overflow_is_reported_not_silent() -> None:
-    env = WarpBatchEnv({"name": "tennis"}, [], 0, 1, 0, WARP, njmax=4)
+    env = make_batch_env({"name": "tennis"}, [], 0, 1, 0, WARP, njmax=4)
     with pytest.raises(PhysicsOverflow, match="NEFC.*raise nconmax .* or njmax \\(now 4\\)"):
         env.step(np.zeros((1, C.NUM_ACTIONS), np.float32))
 

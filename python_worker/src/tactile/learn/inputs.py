@@ -89,8 +89,8 @@ def check_writable(paths: RunPaths) -> None:
 
 
 def default_env_factory() -> EnvFactory:
-    """``tactile.sim.env.make_batch_env``."""
-    from tactile.sim.env import make_batch_env
+    """``tactile.sim.factory.make_batch_env``."""
+    from tactile.sim.factory import make_batch_env
 
     return make_batch_env
 

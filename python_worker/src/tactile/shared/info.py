@@ -1,4 +1,6 @@
-"""``python -m tactile info``: versions and catalog hash as one JSON object (for ``tactile doctor``)."""
+"""``python -m tactile info``: versions and catalog hash as one JSON object (for ``tactile doctor``);
+``gpu-info``: torch's CUDA view and the Warp report the caller passes in (``tactile.__main__`` gives
+``tactile.sim.physics_warp.warp_report``)."""
 
 from __future__ import annotations
 
@@ -6,6 +8,7 @@ import importlib.metadata
 import json
 import platform
 import sys
+from collections.abc import Callable
 
 
 def versions() -> dict[str, str]:
@@ -38,9 +41,9 @@ def main() -> int:
     return 0
 
 
-def gpu() -> dict[str, object]:
-    """What ``tactile doctor`` reports about GPUs: torch's CUDA view, Warp's devices and driver, and
-    whether a Warp kernel compiles and runs on each device (seconds, or the error)."""
+def gpu(warp_report: Callable[[], dict[str, object]]) -> dict[str, object]:
+    """What ``tactile doctor`` reports about GPUs: torch's CUDA view, and ``warp_report()`` (Warp's
+    devices and driver, and whether a Warp kernel compiles and runs on each device), or its error."""
     out: dict[str, object] = {}
     try:
         import torch
@@ -54,14 +57,12 @@ def gpu() -> dict[str, object]:
     except Exception as e:  # a broken torch is reported, not raised: doctor goes on
         out["torch"] = {"error": str(e)}
     try:
-        from tactile.sim.warp_env import kernel_check, warp_summary
-
-        out["warp"] = {**warp_summary(), "kernels": kernel_check()}
-    except Exception as e:
+        out["warp"] = warp_report()
+    except Exception as e:  # reported as the torch part is: doctor goes on
         out["warp"] = {"error": str(e)}
     return out
 
 
-def main_gpu() -> int:
-    print(json.dumps(gpu()))
+def main_gpu(warp_report: Callable[[], dict[str, object]]) -> int:
+    print(json.dumps(gpu(warp_report)))
     return 0

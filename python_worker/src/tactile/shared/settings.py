@@ -35,6 +35,19 @@ def resolve(section: str, overrides: Mapping[str, Any] | None = None) -> dict[st
     return dict(json.loads(_core.resolve_settings(section, json.dumps(dict(overrides or {})))))
 
 
+def choices(section: str, key: str) -> list[str]:
+    """The values a choice setting takes (``task.touch``: skin, object, object_native)."""
+    for s in schema(section)["settings"]:
+        if s["key"] == key and s["kind"].get("type") == "choice":
+            return list(s["kind"]["choices"])
+    raise KeyError(f"{section}.{key} is not a choice setting")
+
+
+def not_a_choice(section: str, key: str, value: Any) -> ValueError:
+    """The error for a value of a choice setting that the code does not handle, naming the allowed ones."""
+    return ValueError(f"{section}.{key} = {value!r} is not one of {', '.join(choices(section, key))}")
+
+
 class Settings(Mapping[str, Any]):
     """A complete, validated, read-only set of one section's settings (see the module doc)."""
 

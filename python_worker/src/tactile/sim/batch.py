@@ -92,7 +92,7 @@ class BatchEnv(Protocol):
         ...
 
     def frame(self, index: int) -> dict[str, Any]:
-        """What a recorder needs of environment ``index`` at this moment (see ``tactile.sim.env``)."""
+        """What a recorder needs of environment ``index`` at this moment (see ``tactile.sim.env``'s module doc)."""
         ...
 
     def scene_xml(self) -> str:

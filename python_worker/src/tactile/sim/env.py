@@ -1,15 +1,12 @@
-"""The batched tactile Shadow Hand environment (``tactile.sim.batch.BatchEnv``) and its Gymnasium faces.
+"""The batched tactile Shadow Hand environment (``tactile.sim.batch.BatchEnv``).
 
-``make_batch_env`` builds ``TactileBatchEnv`` (or, with ``task.physics = "warp"``, its MuJoCo Warp
-subclass ``tactile.sim.warp_env.WarpBatchEnv``): ``num_envs`` environments sharing one ``MjModel``,
-each with its own ``MjData`` and its own randomised parameters (``tactile.sim.randomize.WorldParams``,
-written into the shared model before the world is stepped), stepped in one call with
-``actions[N, 20]``. Per-step work outside ``mj_step`` is vectorised across environments with
-indices resolved once by name. Finished environments auto-reset in the same step.
-
-Gymnasium: ``TactileVectorEnv`` (a ``gymnasium.vector.VectorEnv``, same-step autoreset) and
-``ShadowHandReorientEnv`` (a single ``gymnasium.Env``), registered as
-``tactile/ShadowHandReorient-v0`` when this module is imported.
+``TactileBatchEnv`` is ``num_envs`` environments sharing one ``MjModel``, each with its own
+randomised parameters (``tactile.sim.randomize.WorldParams``), stepped in one call with
+``actions[N, 20]``. Its physics is a part, not a subclass: a ``tactile.sim.physics.Physics`` (MuJoCo's
+C engine or MuJoCo Warp, picked by ``task.physics`` in ``tactile.sim.factory.make_batch_env``), which
+the task logic here never asks about. Per-step work outside the physics is vectorised across
+environments with indices resolved once by name. Finished environments auto-reset in the same step.
+The Gymnasium faces are in ``tactile.sim.gym_wrappers``.
 
 ``frame(index)`` returns, for recorders: ``time`` (sim s since episode start), ``step``,
 ``joint_names``, ``qpos`` (hand joints), ``ctrl`` (20), ``object_pos``, ``object_quat`` (wxyz),
@@ -24,19 +21,20 @@ from __future__ import annotations
 import copy
 from typing import Any
 
-import gymnasium
 import mujoco
 import numpy as np
 
 from tactile.shared import core, quat
-from tactile.shared.xp import Array, Draws, astype, flatnonzero, ns, put_rows, to_host, zeros_as
+from tactile.shared.settings import not_a_choice
+from tactile.shared.xp import Array, astype, flatnonzero, ns, put_rows, to_host, zeros_as
 from tactile.shared.xp import copy as xcopy
 from tactile.sim import constants as C
 from tactile.sim import task as T
 from tactile.sim.batch import StepResult
+from tactile.sim.physics import ALL, Physics, PhysicsLoader, PhysicsSetup, StepInputs
 from tactile.sim.randomize import EpisodeParams, ModelRandomizer, WorldParams
 from tactile.sim.scene import ObjectSpec, build_scene, shape_inertia
-from tactile.sim.sensors import RegionLayout, add_noise, python_region_wrench, to_site_frame
+from tactile.sim.sensors import RegionLayout, TouchReader, add_noise
 
 STATE_VERSION = 3
 
@@ -47,9 +45,6 @@ TASK_ARRAYS = (
 )  # fmt: skip
 """The task's per-env arrays that a checkpoint holds (host copies, whatever the namespace)."""
 
-ALL = slice(None)
-"""Every world, as an index of the task arrays (a view, not a copy)."""
-
 
 def _id(model: mujoco.MjModel, kind: mujoco.mjtObj, name: str) -> int:
     i = mujoco.mj_name2id(model, kind, name)
@@ -59,7 +54,8 @@ def _id(model: mujoco.MjModel, kind: mujoco.mjtObj, name: str) -> int:
 
 
 class TactileBatchEnv:
-    """A batch of in-hand manipulation environments with 19 tactile regions (see module doc)."""
+    """A batch of in-hand manipulation environments with 19 tactile regions (see module doc);
+    ``physics`` builds the worlds' physics (``tactile.sim.factory.physics_loader``)."""
 
     def __init__(
         self,
@@ -69,6 +65,8 @@ class TactileBatchEnv:
         num_envs: int,
         seed: int,
         task: T.TaskConfig | dict[str, Any] | None = None,
+        *,
+        physics: PhysicsLoader,
     ) -> None:
         self.cfg = task if isinstance(task, T.TaskConfig) else T.TaskConfig.from_overrides(task)
         self.obj = object_spec if isinstance(object_spec, ObjectSpec) else ObjectSpec.from_dict(object_spec)
@@ -95,16 +93,28 @@ class TactileBatchEnv:
         """One model shared by every world; each world's randomised parameters live in ``worlds``."""
         self.randomizer = ModelRandomizer(model, centre_inertia, np.asarray(self.obj.com_offset))
         self.worlds = WorldParams(model, self.num_envs)
-        self._make_physics(model)
+        self.physics: Physics = physics(
+            PhysicsSetup(
+                model=model,
+                num_envs=self.num_envs,
+                worlds=self.worlds,
+                touch=TouchReader(self.layout, self.cfg.touch),
+                substeps=self.substeps,
+                average_touch=bool(self.cfg.tactile_average),
+                device=self.cfg.device,
+                object_body=self.obj_body,
+                target_mocap=self.target_mocap,
+            )
+        )
         self._scratch = mujoco.MjData(model)
         """``mj_setConst`` runs on it (it clobbers the data it is given)."""
         self._geometry(model)
 
         n = self.num_envs
         self.params: list[EpisodeParams] = [self.randomizer.nominal() for _ in range(n)]
-        # The task's per-env state, in the backend's namespace (numpy here, torch on a Warp device):
-        # what the per-step logic reads and writes, so that it never leaves the device.
-        z = self._zeros
+        # The task's per-env state, in the physics' namespace (numpy on the C engine, torch on a Warp
+        # device): what the per-step logic reads and writes, so that it never leaves the device.
+        z = self.physics.zeros
         self._push_prob = z((n,))
         self._mass = z((n,))
         """Each world's push probability and object mass (its episode's ``params``, set with them)."""
@@ -119,7 +129,7 @@ class TactileBatchEnv:
         self.ft_offset = z((n, 15))
         self.obj_offset = z((n, 3))
         self.goal_pos = z((n, 3))
-        self.goal_quat = self._to_x(np.tile([1.0, 0.0, 0.0, 0.0], (n, 1)))
+        self.goal_quat = self.physics.asarray(np.tile([1.0, 0.0, 0.0, 0.0], (n, 1)))
         self.prev_rot_err = z((n,))
         """Rotation error to the current goal after the last step (the progress reward's baseline)."""
         self.prev_pos_err = z((n,))
@@ -129,38 +139,10 @@ class TactileBatchEnv:
         self.episode_steps = z((n,), "int64")
         self.push_force = z((n, 3))
         self.wrench = z((n, core.NUM_REGIONS, 6))
-        self._make_views(model)
         self.reset(seed)
 
     # --------------------------------------------------------------------------------------------
     # Construction helpers.
-
-    def _make_physics(self, model: mujoco.MjModel) -> None:
-        """The worlds' physics state: here one ``MjData`` per world, stepped by MuJoCo's C engine."""
-        self.datas = [mujoco.MjData(model) for _ in range(self.num_envs)]
-
-    def _zeros(self, shape: tuple[int, ...], dtype: str = "float64") -> Array:
-        """Zeros in the namespace the task state lives in (numpy here)."""
-        return np.zeros(shape, dtype=getattr(np, dtype))
-
-    def _to_x(self, a: np.ndarray) -> Array:
-        """A host array in the task state's namespace (a copy)."""
-        return np.array(a, dtype=np.float64 if np.asarray(a).dtype.kind == "f" else np.asarray(a).dtype)
-
-    def _make_views(self, model: mujoco.MjModel) -> None:
-        """The physics arrays the task reads, ``[N, ...]``: here gathered from every ``MjData`` after
-        each step (one copy per array per env)."""
-        n = self.num_envs
-        self._qpos = np.zeros((n, model.nq))
-        self._qvel = np.zeros((n, model.nv))
-        self._xpos = np.zeros((n, model.nbody, 3))
-        self._sdata = np.zeros((n, model.nsensordata))
-        self._sxpos = np.zeros((n, model.nsite, 3))
-        self._sxmat = np.zeros((n, model.nsite, 9))
-
-    def _make_draws(self, seed: int) -> Draws:
-        """Where the per-step noise comes from: here the batch's own generator."""
-        return Draws(self.rng)
 
     def _resolve(self, m: mujoco.MjModel) -> None:
         """Every index used per step, resolved once by MJCF name."""
@@ -240,8 +222,9 @@ class TactileBatchEnv:
         self.obs_origin = self.goal_centre.copy()
         """Positions in the observation are relative to this point (nominal resting position)."""
         self._origin15 = np.tile(self.obs_origin, 5)
-        self._origin_x, self._origin15_x = self._to_x(self.obs_origin), self._to_x(self._origin15)
-        self._ctrl_lo_x, self._ctrl_hi_x = self._to_x(self.ctrl_lo), self._to_x(self.ctrl_hi)
+        x = self.physics.asarray
+        self._origin_x, self._origin15_x = x(self.obs_origin), x(self._origin15)
+        self._ctrl_lo_x, self._ctrl_hi_x = x(self.ctrl_lo), x(self.ctrl_hi)
         box = self.cfg.goal_pos_range if self.cfg.goal_pos_range is not None else self.obj.hold_region
         self._goal_lo = np.array([r[0] for r in box])
         self._goal_hi = np.array([r[1] for r in box])
@@ -254,14 +237,15 @@ class TactileBatchEnv:
     # Reset.
 
     def world(self, i: int) -> tuple[mujoco.MjModel, mujoco.MjData]:
-        """The shared model holding world ``i``'s parameters, and world ``i``'s data."""
-        return self.worlds.load(i), self.datas[i]
+        """The shared model holding world ``i``'s parameters, and a host ``MjData`` of world ``i``."""
+        return self.physics.world(i)
 
     def _set_params(self, i: int, p: EpisodeParams) -> None:
         """Make ``p`` world ``i``'s parameters (the shared model then holds them)."""
         self.params[i] = p
         self.randomizer.apply(self.model, self._scratch, p)
         self.worlds.store(i)
+        self.physics.params_changed(i)
 
     def _draw_goal(self, obj_quat: np.ndarray) -> tuple[np.ndarray, np.ndarray, float]:
         """A new goal for an object at orientation ``obj_quat`` (host draws from the batch's
@@ -274,14 +258,16 @@ class TactileBatchEnv:
         elif cfg.goal_rotation == "axis":
             axis = np.asarray(cfg.goal_axis, float)
             goal = quat.about(rng, q / np.linalg.norm(q), axis / np.linalg.norm(axis), cfg.goal_angle_range)
-        else:
+        elif cfg.goal_rotation == "uniform":
             goal = quat.uniform(rng, 1)[0]
+        else:
+            raise not_a_choice("task", "goal_rotation", cfg.goal_rotation)
         return pos, goal, float(quat.angle_between(q, goal))
 
     def _new_goals(self, idx: np.ndarray) -> None:
         """New goals for the worlds ``idx`` (host indices) from their object orientations now."""
         q = self.obj_qadr
-        rows = to_host(self._qpos[idx])
+        rows = to_host(self.physics.qpos[idx])
         obj_pos, obj_quat = rows[:, q : q + 3], rows[:, q + 3 : q + 7]
         drawn = [self._draw_goal(obj_quat[j]) for j in range(len(idx))]
         goal_pos = np.array([d[0] for d in drawn])
@@ -289,14 +275,7 @@ class TactileBatchEnv:
         put_rows(self.goal_quat, idx, np.array([d[1] for d in drawn]))
         put_rows(self.prev_rot_err, idx, np.array([d[2] for d in drawn]))
         put_rows(self.prev_pos_err, idx, np.linalg.norm(obj_pos - goal_pos, axis=-1))
-        self._write_goals(idx)
-
-    def _write_goals(self, idx: np.ndarray) -> None:
-        """Put the goals of the worlds ``idx`` into their physics (the target is a mocap body)."""
-        for i in idx.tolist():
-            d = self.datas[i]
-            d.mocap_pos[self.target_mocap] = self.goal_pos[i]
-            d.mocap_quat[self.target_mocap] = self.goal_quat[i]
+        self.physics.write_goals(idx, self.goal_pos, self.goal_quat)
 
     def _reset_many(self, idx: np.ndarray) -> None:
         """Start new episodes in the worlds ``idx`` (host indices): world by world, the parameters,
@@ -334,7 +313,7 @@ class TactileBatchEnv:
         for name, value in rows.items():
             dst = getattr(self, name)
             put_rows(dst, idx, np.broadcast_to(value, (k, *dst.shape[1:])).copy())
-        self._write_goals(idx)
+        self.physics.write_goals(idx, self.goal_pos, self.goal_quat)
 
     def _param_rows(self, idx: np.ndarray) -> dict[str, np.ndarray]:
         """The rows of the task arrays that the worlds' episode parameters (``params``) set."""
@@ -343,25 +322,24 @@ class TactileBatchEnv:
     def _reset_world(self, i: int, hand_q: np.ndarray, obj_pos: np.ndarray, obj_quat: np.ndarray, ctrl: np.ndarray) -> None:
         """Put world ``i`` at the start of an episode: physics reset, the hand at ``hand_q``, the
         object at ``obj_pos``/``obj_quat``, the controls at ``ctrl`` (its parameters are set)."""
-        m, d = self.world(i)
-        mujoco.mj_resetData(m, d)
-        d.qpos[self.hand_qadr] = hand_q
-        d.qpos[self.obj_qadr : self.obj_qadr + 3] = obj_pos
-        d.qpos[self.obj_qadr + 3 : self.obj_qadr + 7] = obj_quat
-        d.ctrl[:] = ctrl
+        q = self.model.qpos0.copy()
+        q[self.hand_qadr] = hand_q
+        q[self.obj_qadr : self.obj_qadr + 3] = obj_pos
+        q[self.obj_qadr + 3 : self.obj_qadr + 7] = obj_quat
+        self.physics.reset_world(i, q, ctrl)
+
+    def _inputs(self) -> StepInputs:
+        return StepInputs(self.ctrl_targets, self.push_force, self.goal_pos, self.goal_quat)
 
     def _finish_resets(self, idx: np.ndarray) -> None:
-        """The derived quantities (kinematics, sensors) of the worlds ``idx`` just reset, gathered."""
-        for i in idx.tolist():
-            m, d = self.world(i)
-            mujoco.mj_forward(m, d)
-            self._gather(i)
+        """The derived quantities (kinematics, sensors) of the worlds ``idx`` just reset."""
+        self.physics.finish_resets(idx, self._inputs())
 
     def reset(self, seed: int | None = None) -> np.ndarray:
         """Reset every environment (in index order); ``seed`` re-seeds the batch's generator."""
         if seed is not None:
             self.rng = np.random.default_rng(seed)
-            self.draws = self._make_draws(seed)
+            self.draws = self.physics.draws(self.rng, seed)
         everyone = np.arange(self.num_envs)
         self._reset_many(everyone)
         self._finish_resets(everyone)
@@ -371,37 +349,19 @@ class TactileBatchEnv:
     # --------------------------------------------------------------------------------------------
     # Stepping.
 
-    def _gather(self, i: int) -> None:
-        d = self.datas[i]
-        self._qpos[i] = d.qpos
-        self._qvel[i] = d.qvel
-        self._xpos[i] = d.xpos
-        self._sdata[i] = d.sensordata
-        self._sxpos[i] = d.site_xpos
-        self._sxmat[i] = d.site_xmat
-
     def _read_wrench(self, idx: Any) -> Array:
-        """``[len(idx), 19, 6]`` region wrenches of the environments ``idx`` (``ALL`` or indices)
-        from the gathered data."""
-        L = self.layout
-        mode = self.cfg.touch
-        sx = self._sxpos[idx][:, L.site_ids]
-        sm = self._sxmat[idx][:, L.site_ids]
-        if mode == "skin":
-            return to_site_frame(self._sdata[idx][:, L.sensor_rows], sx, sm, 1.0)
-        if mode == "object_native":
-            return to_site_frame(self._sdata[idx][:, L.object_sensor_rows], sx, sm, -1.0)
-        rows = np.arange(self.num_envs)[idx]
-        return np.stack([python_region_wrench(*self.world(int(i)), L, L.object_body) for i in rows])
+        """``[len(idx), 19, 6]`` region wrenches of the environments ``idx`` (``ALL`` or indices) now."""
+        return self.physics.region_wrench(idx)
 
     def _observe(self, idx: Any) -> Array:
         """Observations ``float32[len(idx), obs_dim]`` of the environments ``idx`` (``ALL`` or
         indices), with noise."""
         cfg = self.cfg
-        qpos = self._qpos[idx]
+        P = self.physics
+        qpos = P.qpos[idx]
         n = qpos.shape[0]
         o = self._origin_x
-        points = self._xpos if self.point_source == "body" else self._sxpos
+        points = P.xpos if self.point_source == "body" else P.site_xpos
         ft = points[idx][:, self.point_ids].reshape(n, 15) - self._origin15_x
         obj_pos = qpos[:, self.obj_qadr : self.obj_qadr + 3] - o
         obj_quat = qpos[:, self.obj_qadr + 3 : self.obj_qadr + 7]
@@ -421,7 +381,7 @@ class TactileBatchEnv:
         }
         if cfg.obs_space == "study_joints":
             blocks["joint_pos"] = qpos[:, self.hand_qadr]
-            blocks["joint_vel"] = self._qvel[idx][:, self.hand_dadr] * cfg.joint_vel_scale
+            blocks["joint_vel"] = P.qvel[idx][:, self.hand_dadr] * cfg.joint_vel_scale
         obs = zeros_as(qpos, (n, self.obs_dim), "float32")
         col = 0
         for name, width in self.obs_layout[: len(self.obs_layout) - self.tactile_slots]:
@@ -442,7 +402,7 @@ class TactileBatchEnv:
         """The critic's input ``float32[N, state_dim]`` now (``tactile.sim.task.STATE_LAYOUT``): clean
         (no observation noise), and the same for every configuration of a sweep (all 19 regions)."""
         cfg, n, o = self.cfg, self.num_envs, self._origin_x
-        qpos, qvel = self._qpos, self._qvel
+        qpos, qvel = self.physics.qpos, self.physics.qvel
         q = self.obj_qadr
         obj_pos = qpos[:, q : q + 3] - o
         obj_quat = qpos[:, q + 3 : q + 7]
@@ -461,7 +421,7 @@ class TactileBatchEnv:
             "target_quat": self.goal_quat,
             "object_minus_target": obj_pos - goal_pos,
             "relative_quat": quat.relative(obj_quat, self.goal_quat),
-            "fingertip_pos": self._xpos[:, self.fingertip_ids].reshape(n, 15) - self._origin15_x,
+            "fingertip_pos": self.physics.xpos[:, self.fingertip_ids].reshape(n, 15) - self._origin15_x,
             "last_action": self.last_action,
             "region_wrench": wrench.reshape(n, 6 * core.NUM_REGIONS),
         }
@@ -484,7 +444,7 @@ class TactileBatchEnv:
         noise is in them under ``action_noise_mode = "integrated"``, in ``ctrl_targets`` only under
         ``"target"``)."""
         cfg, n, dr = self.cfg, self.num_envs, self.draws
-        a = self._actions_in(actions)
+        a = self.physics.actions(actions)
         if tuple(a.shape) != (n, C.NUM_ACTIONS):
             raise ValueError(f"actions must have shape ({n}, {C.NUM_ACTIONS}), got {tuple(a.shape)}")
         if not bool(ns(a).isfinite(a).all()):
@@ -514,51 +474,18 @@ class TactileBatchEnv:
             self.push_force[new] = kicks[new] * self._mass[new, None] * cfg.force_scale
         return a
 
-    def _actions_in(self, actions: Any) -> Array:
-        """The policy's actions in the task's namespace (float64 numpy here)."""
-        return np.asarray(to_host(actions), dtype=np.float64)
-
     def _simulate(self) -> None:
-        """The physics of one control step, world by world (the only per-env Python loop), then the
-        region wrenches."""
-        averaged = np.zeros((self.num_envs, core.NUM_REGIONS, 6)) if self.cfg.tactile_average else None
-        for i in range(self.num_envs):
-            m, d = self.world(i)
-            d.ctrl[:] = self.ctrl_targets[i]
-            d.xfrc_applied[self.obj_body, 0:3] = self.push_force[i]
-            if averaged is not None:
-                averaged[i] = self._step_averaging(m, d)
-            else:
-                mujoco.mj_step(m, d, nstep=self.substeps)
-            self._gather(i)
-        self.wrench = averaged if averaged is not None else self._read_wrench(ALL)
-
-    def _step_averaging(self, m: mujoco.MjModel, d: mujoco.MjData) -> np.ndarray:
-        """One world's control step one physics step at a time; its region wrenches averaged over
-        the steps (``tactile_average``)."""
-        k, L, touch = self.substeps, self.layout, self.cfg.touch
-        if touch == "object":
-            total = np.zeros((core.NUM_REGIONS, 6))
-            for _ in range(k):
-                mujoco.mj_step(m, d)
-                total += python_region_wrench(m, d, L, L.object_body)
-            return total / k
-        rows = L.sensor_rows if touch == "skin" else L.object_sensor_rows
-        raw = np.empty((k, core.NUM_REGIONS, C.CONTACT_SENSOR_WIDTH))
-        sx = np.empty((k, core.NUM_REGIONS, 3))
-        sm = np.empty((k, core.NUM_REGIONS, 9))
-        for j in range(k):
-            mujoco.mj_step(m, d)
-            raw[j], sx[j], sm[j] = d.sensordata[rows], d.site_xpos[L.site_ids], d.site_xmat[L.site_ids]
-        return to_site_frame(raw, sx, sm, 1.0 if touch == "skin" else -1.0).sum(axis=0) / k
+        """The physics of one control step, then the region wrenches."""
+        self.wrench = self.physics.step(self._inputs())
 
     def _advance_task(self, a: Array) -> StepResult:
         """Errors, success, drops and timeouts, the reward terms, new goals, and the same-step
         auto-reset of finished episodes (vectorised in the task's namespace; the draws of new goals
         and episodes on the host, world by world)."""
         cfg = self.cfg
-        obj_pos = self._qpos[:, self.obj_qadr : self.obj_qadr + 3]
-        obj_quat = self._qpos[:, self.obj_qadr + 3 : self.obj_qadr + 7]
+        qpos = self.physics.qpos
+        obj_pos = qpos[:, self.obj_qadr : self.obj_qadr + 3]
+        obj_quat = qpos[:, self.obj_qadr + 3 : self.obj_qadr + 7]
         pos_err, rot_err = T.goal_errors(obj_pos, obj_quat, self.goal_pos, self.goal_quat)
         dropped = T.is_dropped(cfg, obj_pos, pos_err, self.palm_z)
         reached = T.is_success(cfg, pos_err, rot_err, dropped)
@@ -585,7 +512,7 @@ class TactileBatchEnv:
         if len(done_idx):
             self._reset_many(done_idx)
             self._finish_resets(done_idx)
-            rows = self._rows(done_idx)
+            rows = self.physics.index(done_idx)
             self.wrench[rows] = self._read_wrench(rows)
             obs[rows] = self._observe(rows)
         return StepResult(
@@ -602,10 +529,6 @@ class TactileBatchEnv:
             extras={"final_obs": final_obs, "done": done, "episode_length": episode_length},
         )
 
-    def _rows(self, idx: np.ndarray) -> Any:
-        """Host indices as an index of the task arrays (the same array here)."""
-        return idx
-
     # --------------------------------------------------------------------------------------------
     # State.
 
@@ -615,7 +538,7 @@ class TactileBatchEnv:
             "version": STATE_VERSION,
             "num_envs": self.num_envs,
             "obs_dim": self.obs_dim,
-            "physics": self._physics_state(),
+            "physics": self.physics.get_state(),
             "params": [p.as_dict() for p in self.params],
             **{key: np.array(to_host(getattr(self, key)), copy=True) for key in TASK_ARRAYS},
             "rng": copy.deepcopy(self.rng.bit_generator.state),
@@ -630,47 +553,24 @@ class TactileBatchEnv:
             raise ValueError("state was saved from a batch with a different num_envs or obs_dim")
         for i in range(self.num_envs):
             self._set_params(i, EpisodeParams.from_dict(state["params"][i]))
-        self._set_physics_state(np.asarray(state["physics"], dtype=np.float64))
+        self.physics.set_state(np.asarray(state["physics"], dtype=np.float64))
         for key in TASK_ARRAYS:
-            setattr(self, key, self._to_x(np.array(state[key], copy=True)))
+            setattr(self, key, self.physics.asarray(np.array(state[key], copy=True)))
         everyone = np.arange(self.num_envs)
         for name, value in self._param_rows(everyone).items():
             put_rows(getattr(self, name), everyone, value)
         self.rng = np.random.default_rng()
         self.rng.bit_generator.state = copy.deepcopy(state["rng"])
-        self.draws = self._make_draws(0)
+        self.draws = self.physics.draws(self.rng, 0)
         if state.get("draws") is not None:
             self.draws.set_state(state["draws"])
-
-    def _physics_state(self) -> np.ndarray:
-        """``[N, mj_stateSize(mjSTATE_INTEGRATION)]``: every world's MuJoCo state, in MuJoCo's own
-        layout (the same on every physics backend)."""
-        spec = mujoco.mjtState.mjSTATE_INTEGRATION
-        phys = np.zeros((self.num_envs, mujoco.mj_stateSize(self.model, spec)))
-        for i, d in enumerate(self.datas):
-            mujoco.mj_getState(self.model, d, phys[i], spec)
-        return phys
-
-    def _set_physics_state(self, phys: np.ndarray) -> None:
-        """Every world from ``_physics_state``'s output (parameters already set), forwarded and gathered."""
-        spec = mujoco.mjtState.mjSTATE_INTEGRATION
-        for i in range(self.num_envs):
-            m, d = self.world(i)
-            mujoco.mj_resetData(m, d)
-            mujoco.mj_setState(m, d, phys[i], spec)
-            mujoco.mj_forward(m, d)
-            self._gather(i)
 
     # --------------------------------------------------------------------------------------------
     # Recording.
 
-    def _frame_data(self, index: int) -> mujoco.MjData:
-        """An ``MjData`` holding world ``index`` now, with its kinematics computed."""
-        return self.datas[index]
-
     def frame(self, index: int) -> dict[str, Any]:
         """What a recorder needs of environment ``index`` now (keys in the module doc)."""
-        d = self._frame_data(index)
+        d = self.physics.frame_data(index)
         sids = self.layout.site_ids
         rq = np.zeros((core.NUM_REGIONS, 4))
         for k, s in enumerate(sids):
@@ -700,136 +600,3 @@ class TactileBatchEnv:
 
     def scene_xml(self) -> str:
         return self._xml
-
-
-def make_batch_env(
-    object_spec: dict[str, Any],
-    regions: list[str],
-    tactile_slots: int,
-    num_envs: int,
-    seed: int,
-    task: T.TaskConfig | dict[str, Any] | None = None,
-) -> TactileBatchEnv:
-    """Build the batched environment of one run (``object_spec`` is the run spec's ``object``,
-    ``task`` its settings or overrides of the defaults): ``TactileBatchEnv`` on MuJoCo's C engine,
-    or ``tactile.sim.warp_env.WarpBatchEnv`` when ``task.physics`` is ``warp``."""
-    cfg = task if isinstance(task, T.TaskConfig) else T.TaskConfig.from_overrides(task)
-    if cfg.physics == "warp":
-        from tactile.sim.warp_env import WarpBatchEnv
-
-        return WarpBatchEnv(object_spec, regions, tactile_slots, num_envs, seed, cfg)
-    return TactileBatchEnv(object_spec, regions, tactile_slots, num_envs, seed, cfg)
-
-
-# ------------------------------------------------------------------------------------------------
-# Gymnasium faces.
-
-
-def _object_arg(obj: str | dict[str, Any]) -> dict[str, Any]:
-    return {"name": obj} if isinstance(obj, str) else dict(obj)
-
-
-def _regions_arg(regions: str | list[str] | None) -> list[str]:
-    if regions is None:
-        return []
-    if isinstance(regions, str):
-        return [r.strip() for r in regions.split(",") if r.strip()]
-    return list(regions)
-
-
-def _obs_space(env: TactileBatchEnv) -> gymnasium.spaces.Box:
-    bound = env.cfg.clip_obs if env.cfg.clip_obs > 0 else np.inf
-    return gymnasium.spaces.Box(-bound, bound, (env.obs_dim,), np.float32)
-
-
-class TactileVectorEnv(gymnasium.vector.VectorEnv):
-    """``gymnasium.vector.VectorEnv`` over ``TactileBatchEnv`` (same-step autoreset; the finished
-    episode's last observation is in ``infos["final_obs"]`` where ``infos["_final_obs"]``)."""
-
-    metadata = {"autoreset_mode": gymnasium.vector.AutoresetMode.SAME_STEP, "render_modes": []}
-
-    def __init__(
-        self,
-        object: str | dict[str, Any] = "tennis",
-        regions: str | list[str] | None = "all",
-        num_envs: int = 4,
-        tactile_slots: int | None = None,
-        seed: int = 0,
-        task_overrides: dict[str, Any] | None = None,
-    ) -> None:
-        regs = _regions_arg(regions)
-        slots = len(core.resolve_regions(regs)) if tactile_slots is None else tactile_slots
-        self.batch = make_batch_env(_object_arg(object), regs, slots, num_envs, seed, task_overrides)
-        self.num_envs = num_envs
-        self.single_observation_space = _obs_space(self.batch)
-        self.single_action_space = gymnasium.spaces.Box(-1.0, 1.0, (C.NUM_ACTIONS,), np.float32)
-        self.observation_space = gymnasium.vector.utils.batch_space(self.single_observation_space, num_envs)
-        self.action_space = gymnasium.vector.utils.batch_space(self.single_action_space, num_envs)
-
-    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None) -> tuple[np.ndarray, dict[str, Any]]:
-        return to_host(self.batch.reset(seed)), {}
-
-    def step(self, actions: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
-        r = self.batch.step(actions).host()
-        done = r.terminated | r.truncated
-        infos: dict[str, Any] = {
-            "successes": r.successes,
-            "goal_reached": r.goal_reached,
-            "rot_error": r.rot_error,
-            "pos_error": r.pos_error,
-            **{f"reward_{k}": v for k, v in r.reward_terms.items()},
-        }
-        if done.any():
-            infos["final_obs"] = r.extras["final_obs"]
-            infos["_final_obs"] = done
-        return r.obs, r.reward, r.terminated, r.truncated, infos
-
-
-class ShadowHandReorientEnv(gymnasium.Env):
-    """One tactile Shadow Hand environment as a ``gymnasium.Env`` (``tactile/ShadowHandReorient-v0``).
-
-    ``object``: catalog name or run-spec object dict; ``regions``: region/group names (list or
-    comma-separated); ``tactile_slots``: defaults to the number of active regions.
-    """
-
-    metadata = {"render_modes": []}
-
-    def __init__(
-        self,
-        object: str | dict[str, Any] = "tennis",
-        regions: str | list[str] | None = "all",
-        tactile_slots: int | None = None,
-        task_overrides: dict[str, Any] | None = None,
-        render_mode: str | None = None,
-    ) -> None:
-        regs = _regions_arg(regions)
-        slots = len(core.resolve_regions(regs)) if tactile_slots is None else tactile_slots
-        self.batch = make_batch_env(_object_arg(object), regs, slots, 1, 0, task_overrides)
-        self.observation_space = _obs_space(self.batch)
-        self.action_space = gymnasium.spaces.Box(-1.0, 1.0, (C.NUM_ACTIONS,), np.float32)
-        self.render_mode = render_mode
-        self._np_random = self.batch.rng
-
-    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None) -> tuple[np.ndarray, dict[str, Any]]:
-        obs = to_host(self.batch.reset(seed))
-        self._np_random = self.batch.rng
-        return obs[0], {}
-
-    def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
-        r = self.batch.step(np.asarray(action, dtype=np.float64).reshape(1, -1)).host()
-        done = bool(r.terminated[0] or r.truncated[0])
-        obs = r.extras["final_obs"][0] if done else r.obs[0]
-        info = {
-            "successes": int(r.successes[0]),
-            "goal_reached": bool(r.goal_reached[0]),
-            "dropped": bool(r.dropped[0]),
-            "rot_error": float(r.rot_error[0]),
-            "pos_error": float(r.pos_error[0]),
-            "reward_terms": {k: float(v[0]) for k, v in r.reward_terms.items()},
-        }
-        return obs, float(r.reward[0]), bool(r.terminated[0]), bool(r.truncated[0]), info
-
-
-ENV_ID = "tactile/ShadowHandReorient-v0"
-if ENV_ID not in gymnasium.registry:
-    gymnasium.register(id=ENV_ID, entry_point="tactile.sim.env:ShadowHandReorientEnv")

@@ -133,7 +133,7 @@ def drop_and_settle(
 
 def _settle_on_warp(model: mujoco.MjModel, data: mujoco.MjData, nstep: int, device: str, mode: str) -> dict[str, Any]:
     """Step ``data``'s state ``nstep`` times on MuJoCo Warp; copy the state and the readings back."""
-    from tactile.sim.warp_env import overflow_names, step_one_world, warp_device, warp_summary
+    from tactile.sim.physics_warp import overflow_names, step_one_world, warp_device, warp_summary
 
     if mode == "object":
         raise ValueError("touch mode `object` reads MuJoCo's contact list on the host; with --backend warp use skin or object_native")

@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 
 from tactile.shared.xp import to_host
-from tactile.sim.env import make_batch_env
+from tactile.sim.factory import make_batch_env
 
 SETTLE = {"random_forces": False, "action_noise": False}
 """What the measurement turns off: nothing pushes the object and the hand holds still."""
@@ -51,7 +51,7 @@ def measure(object_name: str, drops: int = 128, settle_s: float = 3.0, seed: int
         r = env.step(np.zeros((drops, env.action_dim))).host()
         fell |= r.dropped | r.terminated | r.truncated
     q = env.obj_qadr
-    rest = to_host(env._qpos)[:, q : q + 3] - env.goal_centre
+    rest = to_host(env.physics.qpos)[:, q : q + 3] - env.goal_centre
     return RestPositions(object_name, rest[~fell], int(fell.sum()), drops)
 
 

@@ -39,7 +39,7 @@ import numpy as np
 from tactile.shared.settings import resolve
 from tactile.sim import constants as C
 from tactile.sim import task as T
-from tactile.sim.env import make_batch_env
+from tactile.sim.factory import make_batch_env
 
 FALL_STEPS = 10
 """Control steps a ball takes to roll off the hand and be counted dropped (0.5 s)."""
@@ -177,7 +177,7 @@ def zero_action_drift(object_name: str, task: dict[str, Any], num_envs: int, ste
         out = env.step(zero)
         dropped |= np.asarray(out.dropped) & ~ended
         ended |= np.asarray(out.extras["done"])
-        tips = np.array(env._xpos[:, env.fingertip_ids], copy=True)  # [N, 5, 3] world
+        tips = np.array(env.physics.xpos[:, env.fingertip_ids], copy=True)  # [N, 5, 3] world
         if t == 0:
             tips_first = tips
         if t == settle - 1:

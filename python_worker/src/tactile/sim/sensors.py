@@ -29,6 +29,7 @@ import mujoco
 import numpy as np
 
 from tactile.shared import core
+from tactile.shared.settings import choices, not_a_choice
 from tactile.shared.xp import Array, Draws, ns
 from tactile.sim import constants as C
 
@@ -110,6 +111,49 @@ def to_site_frame(raw: Array, site_xpos: Array, site_xmat: Array, sign: float = 
     if sign != 1.0:
         out *= sign
     return out
+
+
+@dataclass(frozen=True)
+class TouchReader:
+    """What the regions feel (``task.touch``, see the module doc) and where it is read: from the
+    native sensors, batched over worlds (``skin``, ``object_native``), or from one world's contact
+    list on the host (``object``)."""
+
+    layout: RegionLayout
+    mode: str
+
+    def __post_init__(self) -> None:
+        if self.mode not in choices("task", "touch"):
+            raise not_a_choice("task", "touch", self.mode)
+        if self.mode == "object_native" and self.layout.object_sensor_rows is None:
+            raise ValueError("the scene was built without object sensors (build_scene(object_sensors=True))")
+
+    @property
+    def from_contacts(self) -> bool:
+        """Read from the contact list, one host ``MjData`` at a time (``contact_wrench``)."""
+        return self.mode == "object"
+
+    @property
+    def rows(self) -> np.ndarray:
+        """``int[19, 10]`` the sensor rows of the mode (``from_contacts`` has none)."""
+        rows = self.layout.sensor_rows if self.mode == "skin" else self.layout.object_sensor_rows
+        if rows is None or self.from_contacts:
+            raise ValueError(f"task.touch = {self.mode!r} reads no sensors")
+        return rows
+
+    @property
+    def sign(self) -> float:
+        """+1 for the geom-mode sensors (the force on the hand), -1 for the object-mode ones."""
+        return 1.0 if self.mode == "skin" else -1.0
+
+    def from_sensors(self, sensordata: Array, site_xpos: Array, site_xmat: Array) -> Array:
+        """``[N, 19, 6]`` from ``[N, ...]`` rows of ``sensordata``, ``site_xpos`` and ``site_xmat``."""
+        ids = self.layout.site_ids
+        return to_site_frame(sensordata[:, self.rows], site_xpos[:, ids], site_xmat[:, ids], self.sign)
+
+    def contact_wrench(self, model: mujoco.MjModel, data: mujoco.MjData) -> np.ndarray:
+        """``[19, 6]`` of one world from its contact list (``object``)."""
+        return python_region_wrench(model, data, self.layout, self.layout.object_body)
 
 
 def read_regions(model: mujoco.MjModel, data: mujoco.MjData, layout: RegionLayout, mode: str = "skin") -> np.ndarray:

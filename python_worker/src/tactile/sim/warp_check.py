@@ -16,8 +16,8 @@ import numpy as np
 
 from tactile.sim import constants as C
 from tactile.sim.envcheck import drop_and_settle
+from tactile.sim.physics_warp import overflow_names, step_one_world
 from tactile.sim.sensors import RegionLayout
-from tactile.sim.warp_env import overflow_names, step_one_world
 
 STATE = mujoco.mjtState.mjSTATE_INTEGRATION
 
