@@ -12,9 +12,10 @@ import pytest
 
 from tactile.shared import core
 from tactile.sim import constants as C
-from tactile.sim.factory import make_batch_env
+from tactile.sim.factory import make_batch_env, physics_loader
 from tactile.sim.gym_wrappers import ENV_ID, TactileVectorEnv
 from tactile.sim.scene import scene_hash
+from tactile.sim.sensors import TouchReader
 
 QUIET = {
     "randomize_mass": False,
@@ -246,6 +247,21 @@ def test_unknown_names_and_bad_arguments():
     env = make_batch_env(TENNIS, [], 0, 2, 0, {})
     with pytest.raises(ValueError, match="shape"):
         env.step(np.zeros((1, 20)))
+
+
+def test_a_choice_the_code_does_not_handle_raises_naming_it_and_the_allowed_ones():
+    """The core checks every setting; where a value still reaches the env that it has no branch
+    for (a core that grew a choice the worker lacks), it is an error, not the last branch's
+    behaviour."""
+    env = make_batch_env(TENNIS, [], 0, 1, 0, QUIET)
+    cfg = env.cfg
+    object.__setattr__(cfg, "_values", {**cfg.as_dict(), "goal_rotation": "spiral"})
+    with pytest.raises(ValueError, match="task.goal_rotation = 'spiral' is not one of uniform, near, axis"):
+        env.reset(0)
+    with pytest.raises(ValueError, match="task.touch = 'palm' is not one of skin, object, object_native"):
+        TouchReader(env.layout, "palm")
+    with pytest.raises(ValueError, match="task.physics = 'bullet' is not one of mujoco, warp"):
+        physics_loader("bullet")
 
 
 def test_scene_xml_loads():

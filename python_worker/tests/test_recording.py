@@ -389,6 +389,16 @@ def test_region_half_size_from_frame(tmp_path):
     assert {(c.size.x, c.size.y, c.size.z) for c in cubes} == {(0.008, 0.008, 0.008)}
 
 
+def test_a_region_outside_the_catalog_without_a_size_is_refused_not_drawn_as_a_default_box(tmp_path):
+    frame = make_frame(0, np.random.default_rng(0))
+    frame["region_names"] = ["FFdis_extra", *frame["region_names"][1:]]
+    with EpisodeRecorder(tmp_path / "odd.mcap", METADATA) as rec, pytest.raises(ValueError, match="FFdis_extra are not in the region catalog"):
+        rec.add_step(frame, np.zeros(20), {}, False, False)
+    frame["region_half_size"] = np.full((19, 3), 0.004)  # with its own sizes it is drawn
+    with EpisodeRecorder(tmp_path / "sized.mcap", METADATA) as rec:
+        rec.add_step(frame, np.zeros(20), {}, False, False)
+
+
 @pytest.mark.parametrize("shape", ["sphere", "ellipsoid", "box"])
 def test_object_points_lie_on_the_surface(tmp_path, shape):
     final, frames, *_ = record(tmp_path / f"{shape}.mcap", n_steps=1, shape=shape)

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pytest
 
-from tactile.learn.metrics import successes_curve
+from tactile.learn.metrics import MetricsLog, successes_curve
 from tactile.shared import analysis, core
 
 
@@ -27,3 +27,18 @@ def test_a_missing_consecutive_successes_is_an_error_naming_the_epochs(tmp_path:
     with pytest.raises(ValueError, match=r"at 2 epoch\(s\): 2, 3"):
         successes_curve(rows, tmp_path / "m.jsonl")
     assert successes_curve(rows[:1], tmp_path / "m.jsonl") == [0.5]
+
+
+def test_a_torn_last_metrics_line_is_skipped_and_a_bad_earlier_one_is_an_error(tmp_path: Path) -> None:
+    log = MetricsLog(tmp_path / "metrics.jsonl")
+    log.path.write_text('{"epoch": 1}\n{"epoch": 2}\n{"epoch": 3, "consec')
+    assert [r["epoch"] for r in log.read()] == [1, 2]
+    log.path.write_text('{"epoch": 1}\n{"epoch": 2, "consec\n{"epoch": 3}\n')
+    with pytest.raises(ValueError, match=r"metrics.jsonl:2: not a JSON line"):
+        log.read()
+    with pytest.raises(ValueError, match=r"metrics.jsonl:2"):
+        log.truncate_after(3)  # a resume does not rewrite the file without the line
+    assert log.path.read_text().count("\n") == 3
+    log.path.write_text('{"epoch": 1}\n[1, 2]\n{"epoch": 3}\n')
+    with pytest.raises(ValueError, match=r"metrics.jsonl:2: not a metrics record"):
+        log.read()

@@ -129,8 +129,6 @@ _REQUIRED_KEYS = (
     "body_names", "body_pos", "body_quat", "object_shape", "object_size",
 )  # fmt: skip
 
-DEFAULT_REGION_HALF_SIZE = 0.008
-"""m, half-edge of a drawn region box when neither the frame nor the catalog gives its size."""
 
 
 @dataclass(frozen=True)
@@ -176,6 +174,8 @@ class EpisodeRecorder:
         self._return = 0.0
         self._last_time = 0.0
         self._layout: dict[str, Any] | None = None
+        self._region_half: np.ndarray | None = None
+        """Region box half-sizes from the catalog, for frames without their own ``region_half_size``."""
         self._finished = False
         self._file: IO[bytes] | None = None
 
@@ -398,7 +398,6 @@ class EpisodeRecorder:
         }
         if self._layout is None:
             self._layout = layout
-            self._region_half = _region_half_sizes(regions)
             self._writer.add_metadata(META_MODEL, _model_metadata(layout, self._time_base_ns))
         elif layout != self._layout:
             changed = [k for k in layout if layout[k] != self._layout[k]]
@@ -406,6 +405,8 @@ class EpisodeRecorder:
                 f"frame of step {f['step']} changes {changed} within the episode; names, "
                 f"sizes and the object must stay the same for a whole episode"
             )
+        if "region_half_size" not in f and self._region_half is None:
+            self._region_half = _region_half_sizes(regions)
         return f
 
     def _step_message(
@@ -512,6 +513,7 @@ class EpisodeRecorder:
         wrench = f["region_wrench"]
         fmag = np.linalg.norm(wrench[:, :3], axis=1)
         half = f.get("region_half_size", self._region_half)
+        assert half is not None  # the catalog's sizes were taken with the first frame without its own
         force_world = np.einsum("nij,nj->ni", Q.to_matrix(f["region_quat"]), wrench[:, :3])
         for i in range(len(self._layout["region_names"])):
             pose = Pose(
@@ -730,13 +732,16 @@ def _array(frame: Mapping[str, Any], key: str, shape: tuple[int, ...]) -> np.nda
 
 
 def _region_half_sizes(names: list[str]) -> np.ndarray:
-    """Region box half-sizes from the region catalog, a default cube where it has none."""
-    out = np.full((len(names), 3), DEFAULT_REGION_HALF_SIZE)
+    """Region box half-sizes from the region catalog; ``ValueError`` naming any region it does not
+    hold (a frame with other regions gives their sizes as ``region_half_size``)."""
     by_name = {r.name: r.half_size for r in core.regions()}
-    for i, n in enumerate(names):
-        if n in by_name:
-            out[i] = by_name[n]
-    return out
+    unknown = [n for n in names if n not in by_name]
+    if unknown:
+        raise ValueError(
+            f"region(s) {', '.join(unknown)} are not in the region catalog ({', '.join(by_name)}) and the frame gives no "
+            "region_half_size: their boxes have no size to draw"
+        )
+    return np.array([by_name[n] for n in names], dtype=np.float64).reshape(len(names), 3)
 
 
 _POINT_FIELDS = [("x", "<f4"), ("y", "<f4"), ("z", "<f4")]

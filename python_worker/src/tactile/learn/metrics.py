@@ -69,17 +69,23 @@ class MetricsLog:
             os.fsync(f.fileno())
 
     def read(self) -> list[dict[str, Any]]:
-        """Every complete line (a torn last line from a crash is skipped)."""
+        """Every line's record. A torn last line (a crash while it was written: not JSON) is skipped;
+        any other line that is not a JSON object with an ``epoch`` is a ``ValueError`` naming the file
+        and the line, so that a resume never rewrites the file without it."""
         if not self.path.exists():
             return []
+        lines = self.path.read_text(encoding="utf-8").splitlines()
         out = []
-        for line in self.path.read_text(encoding="utf-8").splitlines():
+        for number, line in enumerate(lines, start=1):
             try:
                 rec = json.loads(line)
-            except json.JSONDecodeError:
-                continue
-            if isinstance(rec, dict) and "epoch" in rec:
-                out.append(rec)
+            except json.JSONDecodeError as e:
+                if number == len(lines):
+                    break
+                raise ValueError(f"{self.path}:{number}: not a JSON line ({e.msg}); only a torn last line is skipped") from e
+            if not isinstance(rec, dict) or "epoch" not in rec:
+                raise ValueError(f"{self.path}:{number}: not a metrics record (a JSON object with an `epoch`)")
+            out.append(rec)
         return out
 
     def truncate_after(self, epoch: int) -> int:

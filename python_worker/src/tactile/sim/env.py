@@ -168,6 +168,8 @@ class TactileBatchEnv:
             self.point_source, self.point_ids = "site", np.array([_id(m, S, s) for s in C.FINGERTIP_SITES])
         else:
             rows = core.position_rows()
+            if points not in rows:
+                raise not_a_choice("task", "position_points", points)
             self.point_source = "site"
             self.point_ids = np.array([_id(m, S, core.region(r).site_name) for r in rows[points]])
         """What the position block observes (``task.position_points``): body origins or site centres."""
@@ -214,8 +216,10 @@ class TactileBatchEnv:
             bound, rest = size[0], size[0]
         elif self.obj.shape == "ellipsoid":
             bound, rest = size.max(), size.min()
-        else:
+        elif self.obj.shape == "box":
             bound, rest = float(np.linalg.norm(size)), size.min()
+        else:
+            raise ValueError(f"object shape `{self.obj.shape}` is not one of {', '.join(core.object_shapes())}")
         xy = m.body_pos[self.obj_body, :2]
         self.spawn_pos = np.array([xy[0], xy[1], self.palm_z + bound + self.cfg.spawn_clearance])
         self.goal_centre = np.array([xy[0], xy[1], self.palm_z + rest])

@@ -13,7 +13,7 @@ code base.
 from __future__ import annotations
 
 from tactile.shared import quat
-from tactile.shared.settings import Settings
+from tactile.shared.settings import Settings, not_a_choice
 from tactile.shared.xp import Array, astype, ns
 
 
@@ -120,6 +120,8 @@ def base_layout(obs_space: str) -> list[tuple[str, int]]:
     if obs_space == "blind":
         # No object pose at all: only touch and the hand's own state say where the object is.
         return [("fingertip_pos", 15), ("target_pos", 3), ("last_action", 20)]
+    if obs_space not in ("study", "study_joints"):
+        raise not_a_choice("task", "obs_space", obs_space)
     blocks = [
         ("fingertip_pos", 15),
         ("object_pos", 3),
