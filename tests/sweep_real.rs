@@ -135,3 +135,25 @@ fn kill_9_of_tactile_leaves_the_real_worker_checkpointing_its_last_epoch() {
     assert!(out.status.success(), "{}", text(&out));
     assert!(String::from_utf8_lossy(&out.stderr).contains(&format!("after epoch {epoch}")), "{}", text(&out));
 }
+
+#[test]
+fn doctor_checks_what_the_report_needs_and_says_where_its_time_goes() {
+    if !real_worker_available() {
+        return;
+    }
+    let out = tactile().arg("doctor").output().expect("doctor");
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(stdout.contains("start the worker's Python three times"), "{stdout}");
+    assert!(stdout.contains("(started and imported in ") && stdout.contains("(the GPU check took "), "{stdout}");
+    // CI installs a font and OSMesa, as the README's test command asks.
+    assert!(stdout.contains("report figures   a font for the PNG figures' text is installed"), "{}", text(&out));
+    assert!(stdout.contains("report hand      MuJoCo renders offscreen (MUJOCO_GL="), "{}", text(&out));
+    // Without an offscreen context the report leaves the hand out; the doctor says so and how to fix it.
+    let out = tactile().arg("doctor").env("MUJOCO_GL", "no-such-backend").output().expect("doctor");
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        stdout.contains("report hand      WARNING: MuJoCo cannot render offscreen (MUJOCO_GL=no-such-backend)")
+            && stdout.contains("apt-get install libosmesa6"),
+        "{stdout}"
+    );
+}

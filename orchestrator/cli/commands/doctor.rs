@@ -4,6 +4,7 @@ use crate::failure::EXIT_FAILED;
 use crate::pyenv::{self, EnvState, PyEnv};
 use anyhow::Result;
 use std::process::ExitCode;
+use std::time::Instant;
 
 pub fn setup(force: bool) -> Result<ExitCode> {
     PyEnv::locate().setup(force)?;
@@ -13,6 +14,11 @@ pub fn setup(force: bool) -> Result<ExitCode> {
 pub fn doctor() -> Result<ExitCode> {
     let env = PyEnv::locate();
     let mut ok = true;
+    println!(
+        "(the checks start the worker's Python three times: to read its versions, importing torch, MuJoCo and \
+         rl_games; to find the GPUs and compile a Warp kernel on each device; to render the hand offscreen as the \
+         report does; each says how long it took)"
+    );
     println!("project root     {}", env.root.display());
     match pyenv::base_python() {
         Ok(p) => println!("base python      {}", p.display()),
@@ -28,9 +34,14 @@ pub fn doctor() -> Result<ExitCode> {
         return Ok(ExitCode::from(EXIT_FAILED));
     }
     ok &= state == EnvState::Current;
+    let t = Instant::now();
     match env.info() {
         Ok(info) => {
-            println!("interpreter      {}", info["executable"].as_str().unwrap_or("?"));
+            println!(
+                "interpreter      {} (started and imported in {:.1} s)",
+                info["executable"].as_str().unwrap_or("?"),
+                t.elapsed().as_secs_f64()
+            );
             if let Some(v) = info["versions"].as_object() {
                 for (k, v) in v {
                     println!("  {k:<19}{}", v.as_str().unwrap_or("?"));
@@ -54,17 +65,49 @@ pub fn doctor() -> Result<ExitCode> {
             println!("interpreter      PROBLEM: {e}");
         }
     }
+    let t = Instant::now();
     match env.gpu_info() {
-        Ok(gpu) => ok &= print_gpu(&gpu),
+        Ok(gpu) => {
+            ok &= print_gpu(&gpu);
+            println!("  (the GPU check took {:.1} s)", t.elapsed().as_secs_f64());
+        }
         Err(e) => {
             ok = false;
             println!("GPU check        PROBLEM: {e}");
         }
     }
+    report_needs();
     if !ok && state == EnvState::Stale {
         println!("hint: run `tactile setup` to update the environment");
     }
     Ok(if ok { ExitCode::SUCCESS } else { ExitCode::from(EXIT_FAILED) })
+}
+
+/// What `tactile report` needs besides the worker: a font for the PNG figures' text and an
+/// offscreen OpenGL context for the painted hand. Without either the report is still written
+/// (SVGs, or no painted hand, with a note), so these are warnings, not failures.
+fn report_needs() {
+    match tactile_analysis::plots::png_available() {
+        Ok(()) => println!("report figures   a font for the PNG figures' text is installed"),
+        Err(e) => println!("report figures   WARNING: {e}"),
+    }
+    let t = Instant::now();
+    let dir = std::env::temp_dir().join(format!("tactile-doctor-{}", std::process::id()));
+    let painted = std::fs::create_dir_all(&dir).map_err(|e| format!("{}: {e}", dir.display())).and_then(|()| {
+        let job = serde_json::json!({"values": {}, "out": dir.join("hand.png"), "size": [96, 120]});
+        super::report::run_paint_jobs(&[job], &dir)
+    });
+    let _ = std::fs::remove_dir_all(&dir);
+    let gl = std::env::var("MUJOCO_GL").unwrap_or_else(|_| "osmesa".into());
+    match painted {
+        Ok(()) => {
+            println!("report hand      MuJoCo renders offscreen (MUJOCO_GL={gl}; {:.1} s)", t.elapsed().as_secs_f64())
+        }
+        Err(e) => println!(
+            "report hand      WARNING: MuJoCo cannot render offscreen (MUJOCO_GL={gl}), so reports leave the painted \
+             hand out: {e}; install OSMesa (`apt-get install libosmesa6`) or set MUJOCO_GL=egl on a GPU machine"
+        ),
+    }
 }
 
 /// The GPU lines of `tactile doctor`; false when a check failed (no GPU at all is not a failure:

@@ -306,7 +306,7 @@ fn has_episodes(run: &Path) -> bool {
 }
 
 /// Run `python -m tactile paint-hand` on `jobs` in the worker environment.
-fn run_paint_jobs(jobs: &[serde_json::Value], out: &Path) -> Result<(), String> {
+pub(crate) fn run_paint_jobs(jobs: &[serde_json::Value], out: &Path) -> Result<(), String> {
     let env = PyEnv::locate();
     let job_file = out.join(".handpaint.json");
     std::fs::write(&job_file, serde_json::to_string(&jobs).unwrap_or_default()).map_err(|e| e.to_string())?;

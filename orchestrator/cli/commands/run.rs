@@ -55,10 +55,10 @@ pub fn run(args: &RunArgs) -> Result<ExitCode> {
     // The orchestrator's own cost is counted from here: opening the store and setting up the
     // worker environment are not the runs' cost.
     let cpu_at_start = tactile_runner::sys::self_cpu_seconds();
-    let estimate = crate::progress::EtaEstimate {
-        epoch_s: plan.budget.steps_per_epoch() as f64 / plan.train_steps_per_core_s(),
-        workers: backend.parallelism(),
-    };
+    let estimate = crate::progress::EtaEstimate::new(
+        plan.budget.steps_per_epoch() as f64 / plan.train_steps_per_core_s(),
+        backend.parallelism(),
+    );
     let mut outcome =
         backend.run(&mut store, todo.queue.clone(), &mut todo.progress(estimate), &stop).map_err(runner_failure)?;
     // An adaptive design's later rounds, each chosen once the runs before it are finished.
