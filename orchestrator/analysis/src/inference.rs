@@ -277,3 +277,127 @@ pub(crate) fn rank_sets(ranking: &[usize], pairs: &[PairComparison]) -> [Option<
     }
     out
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::Groups;
+    use tactile_core::TactileConfig;
+    use tactile_core::regions::index_of;
+
+    fn region(n: &str) -> usize {
+        index_of(n).expect("region")
+    }
+
+    /// `configs` random 5-of-19 configurations, `seeds` runs each, scoring `10 + effect` of their
+    /// regions plus normal noise of sd `noise`.
+    fn study_like(effect: impl Fn(usize) -> f64, configs: usize, seeds: u64, noise: f64) -> Model {
+        let mut rng = SplitMix64::new(7);
+        let mut obs = Vec::new();
+        for _ in 0..configs {
+            let mut pick: Vec<usize> = (0..REGION_COUNT).collect();
+            for i in 0..5 {
+                let j = i + rng.below(REGION_COUNT - i);
+                pick.swap(i, j);
+            }
+            let c = TactileConfig::from_indices(pick[..5].iter().copied());
+            let mean = 10.0 + pick[..5].iter().map(|&r| effect(r)).sum::<f64>();
+            for s in 0..seeds {
+                obs.push((c, s, mean + noise * rng.normal()));
+            }
+        }
+        Model::fit(&Groups::of(obs))
+    }
+
+    #[test]
+    fn no_intervals_without_replicates_residual_freedom_or_residual_variation() {
+        let m = study_like(|_| 0.0, 60, 2, 0.5);
+        assert!(why_no_intervals(&m, 0).expect("none").contains("--bootstrap 0"));
+        assert_eq!(why_no_intervals(&m, 100), None);
+        // Fewer configurations than effects: saturated.
+        let saturated = study_like(|_| 0.0, 8, 1, 0.5);
+        assert!(why_no_intervals(&saturated, 100).expect("saturated").contains("saturated"), "df {}", saturated.df);
+        assert!(Replicates::draw(&saturated, 100, 1, |_| [0.0; REGION_COUNT]).is_none());
+        // Exactly additive scores: nothing to resample.
+        let exact = study_like(|r| r as f64 * 0.1, 60, 1, 0.0);
+        assert!(why_no_intervals(&exact, 100).expect("exact").contains("exactly"));
+    }
+
+    #[test]
+    fn the_bootstrap_t_interval_covers_the_planted_effect_and_narrows_with_less_noise() {
+        let th = region("THdis");
+        let planted = |r: usize| if r == th { 2.0 } else { 0.0 };
+        let width = |noise: f64| {
+            let m = study_like(planted, 60, 2, noise);
+            let reps = Replicates::draw(&m, 400, 3, |_| [0.0; REGION_COUNT]).expect("replicates");
+            assert_eq!(reps.count(), 400);
+            let (lo, hi) = reps.effect_interval(&m, th, 0.95).expect("interval");
+            // The centred effect of THdis: 2 less the mean of the 19 effects.
+            let truth = 2.0 - 2.0 / REGION_COUNT as f64;
+            assert!(lo < truth && truth < hi, "[{lo}, {hi}] misses {truth} at noise {noise}");
+            hi - lo
+        };
+        let (wide, narrow) = (width(1.0), width(0.25));
+        assert!(narrow < wide / 2.0, "{narrow} against {wide}");
+    }
+
+    #[test]
+    fn top_k_frequencies_sum_to_k_and_find_the_planted_best() {
+        let th = region("THdis");
+        let m = study_like(|r| if r == th { 3.0 } else { 0.0 }, 60, 2, 0.3);
+        let reps = Replicates::draw(&m, 200, 5, |_| [0.0; REGION_COUNT]).expect("replicates");
+        let top = reps.top_k_frequency(5);
+        assert!((top.iter().sum::<f64>() - 5.0).abs() < 1e-9, "{top:?}");
+        assert!((top[th] - 1.0).abs() < 1e-12, "THdis is in every replicate's top 5: {}", top[th]);
+    }
+
+    #[test]
+    fn pairs_with_a_clearly_better_region_differ_and_its_rank_set_is_first() {
+        let th = region("THdis");
+        let m = study_like(|r| if r == th { 3.0 } else { 0.0 }, 60, 2, 0.3);
+        let ranking = rank_desc(&m.effects(&m.coef));
+        assert_eq!(ranking[0], th);
+        let (pairs, fw) = compare_pairs(&m, &ranking, 0.95, 2000, 11);
+        assert_eq!(fw.pairs, pairs.len());
+        assert_eq!(pairs.len(), ranking.len() * (ranking.len() - 1) / 2);
+        for p in pairs.iter().filter(|p| p.a == "THdis") {
+            assert!(p.different && p.ci.0 > 0.0 && p.p_adjusted < 0.01, "{p:?}");
+        }
+        // The others are alike: with family-wise control few of their pairs differ.
+        let others = pairs.iter().filter(|p| p.a != "THdis");
+        let false_differences = others.filter(|p| p.different).count();
+        assert!(false_differences <= 2, "{false_differences} pairs of equal regions called different");
+        let sets = rank_sets(&ranking, &pairs);
+        assert_eq!(sets[th], Some((1, 1)));
+        assert!(sets.iter().flatten().filter(|s| s.0 > 1).all(|s| s.0 == 2), "{sets:?}");
+    }
+
+    #[test]
+    fn rank_sets_count_the_regions_significantly_better_and_worse() {
+        let r = |n: &str| region(n);
+        let ranking = vec![r("FFdis"), r("MFdis"), r("RFdis")];
+        let pair = |a: &str, b: &str, different: bool| PairComparison {
+            a: a.into(),
+            b: b.into(),
+            difference: 1.0,
+            ci: (0.0, 2.0),
+            p_adjusted: 0.5,
+            different,
+        };
+        let pairs = vec![pair("FFdis", "MFdis", false), pair("FFdis", "RFdis", true), pair("MFdis", "RFdis", false)];
+        let sets = rank_sets(&ranking, &pairs);
+        assert_eq!(sets[r("FFdis")], Some((1, 2)));
+        assert_eq!(sets[r("MFdis")], Some((1, 3)));
+        assert_eq!(sets[r("RFdis")], Some((2, 3)));
+        assert_eq!(sets[r("THdis")], None);
+    }
+
+    #[test]
+    fn ranking_puts_the_largest_first_and_ties_in_catalog_order() {
+        let mut v = [f64::NAN; REGION_COUNT];
+        v[3] = 1.0;
+        v[1] = 2.0;
+        v[7] = 1.0;
+        assert_eq!(rank_desc(&v), vec![1, 3, 7]);
+    }
+}

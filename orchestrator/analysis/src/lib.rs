@@ -3,10 +3,9 @@
 //! the report (tables, heat maps, learning curves, one HTML page and a JSON of every number).
 //!
 //! Dependencies run one way: `curve` and `stats` (numbers) → `importance` (estimators) →
-//! `sweep` and `scores_csv` (inputs) → `report` (assembly) → `headline`, `page` (the HTML page)
-//! and `plots` (SVG figures, rendered to PNG by resvg); `regimes` (touch across observation
-//! regimes) reads the report's per-experiment summaries, and `power` (detectable effects from a
-//! pilot store) scores a pilot through `report`.
+//! `sweep` and `scores_csv` (inputs) → `report` (its model, the analysis that fills it, and the
+//! writing that renders it, with `plots` for the SVG figures, rendered to PNG by resvg); `power`
+//! (detectable effects from a pilot store) scores a pilot through the report's analysis.
 #![deny(missing_docs)]
 #![cfg_attr(test, allow(clippy::unwrap_used))]
 
@@ -22,10 +21,7 @@ pub mod stats;
 
 pub use curve::ScoreKind;
 pub use importance::{ImportanceOptions, Observation, importance, study_estimator};
-pub mod headline;
-pub mod page;
 pub mod plots;
-pub mod regimes;
 pub mod report;
 pub mod scores_csv;
 pub mod sweep;

@@ -1107,7 +1107,7 @@ mod tests {
         assert_eq!((f64::from(w) / f64::from(PNG_SCALE), f64::from(h) / f64::from(PNG_SCALE)), HAND_VIEW);
         assert!(HAND_VIEW.0 + 40.0 <= HAND_FIGURE_WIDTH, "the render and its margins fit the figure");
         assert!(
-            crate::page::CSS.contains(&format!("minmax(0,{HAND_FIGURE_WIDTH:.0}px)")),
+            crate::report::page::CSS.contains(&format!("minmax(0,{HAND_FIGURE_WIDTH:.0}px)")),
             "the answer card's picture column is as wide as the figure"
         );
     }

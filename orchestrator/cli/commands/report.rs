@@ -11,8 +11,8 @@ use anyhow::Result;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::process::{Command, ExitCode};
-use tactile_analysis::headline::Progress;
-use tactile_analysis::page::{self, PageOptions};
+use tactile_analysis::report::Progress;
+use tactile_analysis::report::page::{self, PageOptions};
 use tactile_analysis::report::{self, ExtraImage, ReportOptions};
 use tactile_analysis::{ScoreKind, plots, sweep};
 
@@ -197,7 +197,7 @@ pub fn report(args: &ReportArgs) -> Result<ExitCode> {
 /// The name of an image painted in the worker environment (`hand` or `forces`) for experiment
 /// `e`, and the render's path in `out`.
 fn painted(kind: &str, e: &report::ExperimentReport, out: &Path) -> (String, PathBuf) {
-    let name = format!("{kind}_{}", report::slug(&e.name));
+    let name = format!("{kind}_{}", tactile_analysis::sweep::slug(&e.name));
     let path = out.join(format!("{name}.render.png"));
     (name, path)
 }

@@ -468,7 +468,7 @@ fn start_level(curve: &[f64]) -> Option<f64> {
 /// B2 against B1 on the plan's score, the one answer the report gives too: paired by seed where
 /// they share two or more seeds, else Welch's interval over seeds, else no interval and why.
 fn compare_baselines(object: &str, b1: &[RunEnd], b2: &[RunEnd]) -> String {
-    use tactile_analysis::headline::{Scores, touch_effect, touch_effect_paired};
+    use tactile_analysis::report::headline::{Scores, touch_effect, touch_effect_paired};
     let scores = |g: &[RunEnd]| g.iter().filter_map(|r| r.score.map(|s| (r.seed, s))).collect::<Vec<_>>();
     let (s1, s2) = (scores(b1), scores(b2));
     if s1.is_empty() || s2.is_empty() {

@@ -16,100 +16,19 @@
 //! The permutations shuffle the `d` values across regimes (regime sizes kept): with no
 //! interaction the gain has one distribution in every regime, so they are exchangeable.
 
-use crate::claims::{Improvement, Speedup};
-use crate::report::{ConfigSummary, ExperimentReport};
+use super::findings::{ConfigSummary, ExperimentReport, Level, Permuted, RegimeGain, Table, TouchAcrossRegimes, Trend};
 use crate::stats;
-use serde::Serialize;
 use tactile_core::rng::SplitMix64;
 
-/// Mean over seeds with its 95 % t-interval.
-#[derive(Debug, Clone, PartialEq, Serialize)]
-pub struct Level {
-    /// Mean.
-    pub mean: f64,
-    /// 95 % t-interval (two or more seeds).
-    pub ci: Option<(f64, f64)>,
-    /// Seeds.
-    pub seeds: usize,
-    /// Standard deviation over seeds.
-    pub sd: f64,
-}
-
 impl Level {
-    fn of(v: &[f64]) -> Level {
+    /// The mean of `v` with its 95 % t-interval and sd.
+    pub(crate) fn of(v: &[f64]) -> Level {
         let (mean, ci) = stats::mean_ci(v);
         Level { mean, ci, seeds: v.len(), sd: stats::sd(v) }
     }
 }
 
-/// One regime's row: B1, the configuration, the gain paired by seed and unpaired.
-#[derive(Debug, Clone, PartialEq, Serialize)]
-pub struct RegimeGain {
-    /// Regime label.
-    pub regime: String,
-    /// B1's score.
-    pub b1: Level,
-    /// The configuration's score.
-    pub config: Level,
-    /// The gain paired by seed (the seeds both finished): mean of `d_s` with its t-interval.
-    pub paired: Option<Level>,
-    /// The seeds paired.
-    pub paired_seeds: Vec<u64>,
-    /// The unpaired difference of the means with its 95 % Welch interval.
-    pub welch: Option<(f64, (f64, f64))>,
-    /// Correlation of the two configurations' scores over the paired seeds (what pairing buys:
-    /// the paired variance is `var(a) + var(b) - 2 cov(a, b)`).
-    pub seed_correlation: Option<f64>,
-    /// The probability that a run of the configuration scores above a run of B1.
-    pub improvement: Option<Improvement>,
-    /// The convergence speed-up over B1 with its interval.
-    pub speedup: Option<Speedup>,
-}
-
-/// A permutation test's result.
-#[derive(Debug, Clone, PartialEq, Serialize)]
-pub struct Permuted {
-    /// The statistic.
-    pub statistic: f64,
-    /// Share of permutations with a statistic at least as extreme (counting the observed one).
-    pub p_value: f64,
-    /// Permutations drawn.
-    pub permutations: usize,
-}
-
-/// The change of the gain along the regimes.
-#[derive(Debug, Clone, PartialEq, Serialize)]
-pub struct Trend {
-    /// Least-squares slope of the paired gains on the regime's position: change per step.
-    pub slope: f64,
-    /// Its 95 % t-interval.
-    pub ci: Option<(f64, f64)>,
-    /// Two-sided permutation test of the slope.
-    pub test: Permuted,
-}
-
-/// One configuration's gain over B1 across the regimes of a sweep.
-#[derive(Debug, Clone, PartialEq, Serialize)]
-pub struct TouchAcrossRegimes {
-    /// Sweep.
-    pub sweep: String,
-    /// Object.
-    pub object: String,
-    /// The configuration's label (B2, ...).
-    pub label: String,
-    /// Its id.
-    pub config: String,
-    /// Per regime, in plan order.
-    pub rows: Vec<RegimeGain>,
-    /// The gain's change per step along the regimes (`None` with fewer than three paired gains).
-    pub trend: Option<Trend>,
-    /// Whether the gain differs between regimes at all.
-    pub heterogeneity: Option<Permuted>,
-    /// The answer in words.
-    pub sentence: String,
-}
-
-fn correlation(a: &[f64], b: &[f64]) -> Option<f64> {
+pub(crate) fn correlation(a: &[f64], b: &[f64]) -> Option<f64> {
     if a.len() < 3 {
         return None;
     }
@@ -119,7 +38,7 @@ fn correlation(a: &[f64], b: &[f64]) -> Option<f64> {
     (va > 0.0 && vb > 0.0).then(|| cov / (va * vb).sqrt())
 }
 
-fn row(regime: &str, b1: &ConfigSummary, c: &ConfigSummary) -> (RegimeGain, Vec<f64>) {
+pub(crate) fn row(regime: &str, b1: &ConfigSummary, c: &ConfigSummary) -> (RegimeGain, Vec<f64>) {
     let scores = |s: &ConfigSummary| s.seed_scores.iter().map(|x| x.score).collect::<Vec<f64>>();
     let (vb, vc) = (scores(b1), scores(c));
     let pairs = c.paired_with(b1);
@@ -147,7 +66,7 @@ fn row(regime: &str, b1: &ConfigSummary, c: &ConfigSummary) -> (RegimeGain, Vec<
 }
 
 /// The slope of `d` on `x` and its residual variance estimate.
-fn slope(x: &[f64], d: &[f64]) -> (f64, f64, f64) {
+pub(crate) fn slope(x: &[f64], d: &[f64]) -> (f64, f64, f64) {
     let (mx, md) = (stats::mean(x), stats::mean(d));
     let sxx: f64 = x.iter().map(|v| (v - mx).powi(2)).sum();
     let b = if sxx > 0.0 { x.iter().zip(d).map(|(a, y)| (a - mx) * (y - md)).sum::<f64>() / sxx } else { 0.0 };
@@ -155,7 +74,7 @@ fn slope(x: &[f64], d: &[f64]) -> (f64, f64, f64) {
     (b, rss, sxx)
 }
 
-fn between(groups: &[usize], d: &[f64], count: usize) -> f64 {
+pub(crate) fn between(groups: &[usize], d: &[f64], count: usize) -> f64 {
     let m = stats::mean(d);
     (0..count)
         .map(|g| {
@@ -199,11 +118,11 @@ pub fn tests(per: &[Vec<f64>], permutations: usize, seed: u64) -> (Option<Trend>
     )
 }
 
-fn interval(ci: Option<(f64, f64)>) -> String {
+pub(crate) fn interval(ci: Option<(f64, f64)>) -> String {
     ci.map_or_else(|| "no interval".to_string(), |(lo, hi)| format!("[{lo:+.2}, {hi:+.2}]"))
 }
 
-fn sentence(t: &TouchAcrossRegimes, regimes: &str) -> String {
+pub(crate) fn sentence(t: &TouchAcrossRegimes, regimes: &str) -> String {
     let per: Vec<String> = t
         .rows
         .iter()
@@ -291,12 +210,12 @@ pub fn across(reports: &[ExperimentReport], permutations: usize, seed: u64) -> V
 }
 
 /// A number for a CSV cell (4 decimals), empty when there is none.
-fn num(v: Option<f64>) -> String {
+pub(crate) fn num(v: Option<f64>) -> String {
     v.filter(|x| x.is_finite()).map_or_else(String::new, |x| format!("{x:.4}"))
 }
 
 /// Every row of every comparison as one table (numbers in their own columns, for CSV).
-pub fn table(all: &[TouchAcrossRegimes]) -> crate::report::Table {
+pub fn table(all: &[TouchAcrossRegimes]) -> Table {
     let lo = |ci: Option<(f64, f64)>| num(ci.map(|c| c.0));
     let hi = |ci: Option<(f64, f64)>| num(ci.map(|c| c.1));
     let mut rows = Vec::new();
@@ -365,7 +284,7 @@ pub fn table(all: &[TouchAcrossRegimes]) -> crate::report::Table {
         "speedup_lo",
         "speedup_hi",
     ];
-    crate::report::Table {
+    Table {
         caption: "Touch across regimes: each configuration's score and its gain over B1 per regime (gain paired by seed with a 95 % t-interval; the unpaired difference with its Welch interval; the probability of improvement with its bootstrap interval; the convergence speed-up with its bootstrap interval over seeds)".into(),
         header: header.map(String::from).to_vec(),
         rows,
@@ -373,7 +292,7 @@ pub fn table(all: &[TouchAcrossRegimes]) -> crate::report::Table {
 }
 
 /// The trend tests as one table.
-pub fn trend_table(all: &[TouchAcrossRegimes]) -> crate::report::Table {
+pub fn trend_table(all: &[TouchAcrossRegimes]) -> Table {
     let rows = all
         .iter()
         .map(|t| {
@@ -392,7 +311,7 @@ pub fn trend_table(all: &[TouchAcrossRegimes]) -> crate::report::Table {
             ]
         })
         .collect();
-    crate::report::Table {
+    Table {
         caption: "Does the gain change along the regimes? Least-squares slope of the paired gains on the regime's position (per step, 95 % t-interval), its permutation p-value, and the permutation p-value of any difference between the regimes".into(),
         header: ["sweep", "object", "config", "regimes", "slope", "slope_lo", "slope_hi", "trend_p", "heterogeneity_p", "permutations"].map(String::from).to_vec(),
         rows,

@@ -5,9 +5,9 @@
 //! figures, then the details (coverage, diagnostics, every run with its `tactile view` command).
 //! Tables sort by a click on their header; a print style lays the page out for paper.
 
-use crate::headline::{self, Headline, Progress};
+use super::findings::{ExperimentReport, Progress, Report};
+use super::table::html_table;
 use crate::plots::esc;
-use crate::report::{ExperimentReport, Report};
 use crate::sweep::Experiment;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -62,34 +62,6 @@ pub fn run_links(experiments: &[Experiment], stores: &[PathBuf]) -> Vec<RunLink>
         }
     }
     out
-}
-
-/// Whether a cell reads as a number (right-aligned, sorted numerically).
-fn numeric(cell: &str) -> bool {
-    let t = cell.trim_start_matches(['<', '>', ' ', '+', '-', '\u{2212}']);
-    t.starts_with(|c: char| c.is_ascii_digit())
-        || (t.starts_with('.') && t[1..].starts_with(|c: char| c.is_ascii_digit()))
-}
-
-/// A sortable table with its caption.
-pub fn table(caption: &str, header: &[String], rows: &[Vec<String>]) -> String {
-    let mut s = format!(
-        "<div class=\"tbl\"><p class=\"cap\">{}</p><div class=\"scroll\"><table class=\"sortable\"><thead><tr>",
-        esc(caption)
-    );
-    for h in header {
-        let _ = write!(s, "<th scope=\"col\">{}</th>", esc(h));
-    }
-    s.push_str("</tr></thead><tbody>");
-    for r in rows {
-        s.push_str("<tr>");
-        for c in r {
-            let class = if numeric(c) { " class=\"num\"" } else { "" };
-            let _ = write!(s, "<td{class}>{}</td>", esc(c));
-        }
-        s.push_str("</tr>");
-    }
-    s + "</tbody></table></div></div>\n"
 }
 
 /// A figure (inline SVG or an image's HTML) with its caption.
@@ -163,10 +135,7 @@ pub fn status_line(report: &Report, opts: &PageOptions) -> String {
 }
 
 /// The headline section: one card per experiment with its answer, and a figure beside it.
-pub fn headline_section(
-    report: &Report,
-    figure_of: &dyn Fn(&ExperimentReport) -> Option<String>,
-) -> (String, Vec<Headline>) {
+pub fn headline_section(report: &Report, figure_of: &dyn Fn(&ExperimentReport) -> Option<String>) -> String {
     let meaning = report.options.score.meaning(report.options.window);
     let mut html = String::from("<section id=\"answer\"><h2>The answer</h2>\n");
     let _ = writeln!(
@@ -174,9 +143,7 @@ pub fn headline_section(
         "<p class=\"note\">Score: {}. Intervals are 95 %; each line says what it resamples. Details of every number: docs/analysis.md.</p>",
         esc(&meaning)
     );
-    let mut heads = Vec::new();
-    for e in &report.experiments {
-        let h = headline::of(e, report.options.importance.top_k, report.options.score.as_str());
+    for (e, h) in report.experiments.iter().zip(&report.headlines) {
         let _ = write!(
             html,
             "<article class=\"card\" id=\"answer-{}\"><div><h3>{} <span class=\"sub\">object: {}</span></h3><p class=\"sub\">{}</p><ul>",
@@ -201,10 +168,9 @@ pub fn headline_section(
             html.push_str(&fig);
         }
         html.push_str("</article>\n");
-        heads.push(h);
     }
     html.push_str("</section>\n");
-    (html, heads)
+    html
 }
 
 /// The details section: notes, missing runs, coverage, short curves, and every run.
@@ -226,7 +192,7 @@ pub fn details_section(report: &Report, notes: &[String], opts: &PageOptions) ->
                     vec![m.label.clone(), m.seed.to_string(), m.status.clone(), m.reason.clone(), m.run_id.clone()]
                 })
                 .collect();
-            html.push_str(&table(
+            html.push_str(&html_table(
                 &format!("Runs not used ({} of {})", e.missing.len(), e.runs_planned),
                 &["configuration", "seed", "state", "why", "run id"].map(String::from),
                 &rows,
@@ -243,7 +209,7 @@ pub fn details_section(report: &Report, notes: &[String], opts: &PageOptions) ->
                 e.coverage.iter().max().unwrap_or(&0),
                 e.pair_range.0,
                 e.pair_range.1,
-                table("Configurations containing each region", &["region", "configurations"].map(String::from), &rows)
+                html_table("Configurations containing each region", &["region", "configurations"].map(String::from), &rows)
             ));
         }
         let runs: Vec<&RunLink> = opts.runs.iter().filter(|r| r.experiment == e.name).collect();
@@ -385,29 +351,6 @@ const SCRIPT: &str = r#"
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn tables_sort_numbers_and_escape_text() {
-        let t = table(
-            "a <caption>",
-            &["name".into(), "score".into()],
-            &[vec!["B1 & co".into(), "1.50".into()], vec!["B2".into(), "-".into()], vec!["x".into(), "< 0.8x".into()]],
-        );
-        assert!(
-            t.contains("<p class=\"cap\">a &lt;caption&gt;</p>")
-                && t.contains("B1 &amp; co")
-                && t.contains("class=\"sortable\"")
-        );
-        assert_eq!(t.matches("class=\"num\"").count(), 2, "{t}");
-        assert!(
-            numeric("-0.12")
-                && numeric("+1.5 [0.2, 3.1]")
-                && numeric(".5")
-                && !numeric("-")
-                && !numeric("B2")
-                && !numeric("n/a")
-        );
-    }
 
     #[test]
     fn the_document_is_self_contained_with_print_style_and_refresh() {

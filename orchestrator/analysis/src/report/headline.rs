@@ -3,100 +3,9 @@
 //! speed-up with its interval), which regions matter most (with their plausible ranks), and
 //! "not significant at this budget" wherever the intervals say so.
 
-use crate::report::{ConfigSummary, ExperimentReport};
+use super::findings::{ConfigSummary, ExperimentReport, Headline, Progress, TouchEffect};
 use crate::stats;
-use serde::Serialize;
 use tactile_core::TactileConfig;
-
-/// How far a sweep has got.
-#[derive(Debug, Clone, Default, PartialEq, Eq, Serialize)]
-pub struct Progress {
-    /// Runs in the plan.
-    pub planned: usize,
-    /// Finished runs used by the analysis.
-    pub used: usize,
-    /// Running now.
-    pub running: usize,
-    /// Waiting to run.
-    pub waiting: usize,
-    /// Failed, damaged or finished without usable metrics.
-    pub failed: usize,
-}
-
-impl Progress {
-    /// Counts of one experiment, from its missing runs' states.
-    pub fn of(e: &ExperimentReport) -> Progress {
-        let mut p = Progress { planned: e.runs_planned, used: e.runs_used, ..Progress::default() };
-        for m in &e.missing {
-            match m.status.as_str() {
-                "running" => p.running += 1,
-                "pending" | "queued" | "waiting" => p.waiting += 1,
-                _ => p.failed += 1,
-            }
-        }
-        p
-    }
-
-    /// The sum over experiments.
-    pub fn total(es: &[ExperimentReport]) -> Progress {
-        es.iter().map(Progress::of).fold(Progress::default(), |a, b| Progress {
-            planned: a.planned + b.planned,
-            used: a.used + b.used,
-            running: a.running + b.running,
-            waiting: a.waiting + b.waiting,
-            failed: a.failed + b.failed,
-        })
-    }
-
-    /// Whether runs are still to come (running or waiting).
-    pub fn in_progress(&self) -> bool {
-        self.running + self.waiting > 0
-    }
-
-    /// `52 of 52 runs done`, `30 of 52 runs done, 2 running, 20 waiting, 0 failed`.
-    pub fn sentence(&self) -> String {
-        let mut s = format!("{} of {} runs done", self.used, self.planned);
-        if self.in_progress() || self.failed > 0 {
-            s += &format!(", {} running, {} waiting, {} failed or unusable", self.running, self.waiting, self.failed);
-        }
-        s
-    }
-}
-
-/// B2 (the fingertips) against B1 (no touch).
-#[derive(Debug, Clone, PartialEq, Serialize)]
-pub struct TouchEffect {
-    /// B2's mean score minus B1's.
-    pub difference: f64,
-    /// 95 % interval over seeds: paired by seed where B1 and B2 share two or more seeds (a
-    /// t-interval of the per-seed differences), else Welch's (two or more seeds of each).
-    pub ci: Option<(f64, f64)>,
-    /// Seeds of B1 and B2.
-    pub seeds: (usize, usize),
-    /// The seeds the difference is paired over (empty: unpaired).
-    pub paired_seeds: Vec<u64>,
-    /// Whether the interval excludes 0.
-    pub significant: bool,
-    /// In words.
-    pub sentence: String,
-}
-
-/// The headline of one experiment.
-#[derive(Debug, Clone, PartialEq, Serialize)]
-pub struct Headline {
-    /// Experiment.
-    pub experiment: String,
-    /// Runs done and to come.
-    pub progress: Progress,
-    /// B2 against B1 on the score.
-    pub touch: Option<TouchEffect>,
-    /// B2's convergence speed-up over B1, in words.
-    pub speedup: String,
-    /// The best regions (additive model), in words with their plausible ranks.
-    pub regions: String,
-    /// Whether any two regions differ at the family-wise level.
-    pub regions_significant: bool,
-}
 
 /// A configuration's scores as the headline uses them: the mean over seeds, its 95 %
 /// t-interval (two or more seeds) and the seeds.
@@ -130,7 +39,7 @@ impl Scores {
 }
 
 /// B1 (no touch, or labelled B1) and B2 (labelled B2, or the five fingertips) of an experiment.
-fn baselines(e: &ExperimentReport) -> (Option<&ConfigSummary>, Option<&ConfigSummary>) {
+pub(crate) fn baselines(e: &ExperimentReport) -> (Option<&ConfigSummary>, Option<&ConfigSummary>) {
     let fingertips = TactileConfig::from_names(["FFdis", "MFdis", "RFdis", "LFdis", "THdis"]).ok().map(|c| c.id());
     let b1 = e.b1();
     let b2 = e
