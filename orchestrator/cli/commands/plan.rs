@@ -20,27 +20,88 @@ pub fn check(
         Some(store) => Some(power_of(&plan, store, effect)?),
         None => None,
     };
-    let runs = plan.expand();
-    let per_run = plan.budget.total_steps();
-    let total = per_run * runs.len() as u64;
-    let rate = plan.train_steps_per_core_s();
-    let core_hours = total as f64 / rate / 3600.0;
-    // Coverage of the configurations with touch (the baselines would only add zeros and fingertips).
-    let touched: Vec<_> = plan.configs.iter().filter(|c| !c.config.is_empty()).map(|c| c.config).collect();
-    let coverage = Coverage::of(&touched);
+    let summary = Summary::of(path, &plan, power);
     if as_json {
-        let out = json!({
-            "plan": path,
+        println!("{}", serde_json::to_string_pretty(&summary.to_json())?);
+    } else {
+        summary.print();
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+/// Everything `plan check` says about a plan, computed once and then printed as text or JSON.
+struct Summary<'a> {
+    path: &'a Path,
+    plan: &'a tactile_core::Plan,
+    runs: Vec<tactile_core::RunSpec>,
+    /// Env steps of one run and of all.
+    per_run: u64,
+    total: u64,
+    /// The estimated training rate (env steps/s per core) and the core-hours it gives.
+    rate: f64,
+    core_hours: f64,
+    /// Cores of this machine, for the wall-clock estimate.
+    cores: usize,
+    /// Coverage of the configurations with touch (the baselines would only add zeros and fingertips).
+    coverage: Coverage,
+    power: Option<PowerOut>,
+    /// Notes on the estimate: the GPU-hours of a cuda plan, Warp on a CPU.
+    notes: Vec<String>,
+}
+
+impl<'a> Summary<'a> {
+    fn of(path: &'a Path, plan: &'a tactile_core::Plan, power: Option<PowerOut>) -> Summary<'a> {
+        let runs = plan.expand();
+        let per_run = plan.budget.total_steps();
+        let total = per_run * runs.len() as u64;
+        let rate = plan.train_steps_per_core_s();
+        let touched: Vec<_> = plan.configs.iter().filter(|c| !c.config.is_empty()).map(|c| c.config).collect();
+        let mut notes = Vec::new();
+        if plan.uses_cuda() {
+            notes.push(gpu_estimate(total, runs.len()));
+        }
+        if plan.uses_warp_on_cpu() {
+            notes.push(
+                "note: physics = \"warp\" on Warp's CPU device runs MuJoCo Warp's generic kernels on one core, several times slower than the C engine this estimate is for (`tactile bench warp` measures both; docs/gpu.md): use physics = \"mujoco\" on a CPU, or device = \"cuda\"".into(),
+            );
+        }
+        Summary {
+            path,
+            plan,
+            per_run,
+            total,
+            rate,
+            core_hours: total as f64 / rate / 3600.0,
+            cores: std::thread::available_parallelism().map_or(1, |n| n.get()),
+            coverage: Coverage::of(&touched),
+            runs,
+            power,
+            notes,
+        }
+    }
+
+    /// Rounds of one run per core, and the wall-clock hours of one round.
+    fn rounds(&self) -> (usize, f64) {
+        (self.runs.len().div_ceil(self.cores), self.per_run as f64 / self.rate / 3600.0)
+    }
+
+    fn to_json(&self) -> serde_json::Value {
+        let (plan, coverage) = (self.plan, &self.coverage);
+        let (rounds, round_h) = self.rounds();
+        json!({
+            "plan": self.path,
             "sweep": plan.sweep.name,
             "store": plan.store_dir(),
-            "counts": {"configs": plan.configs.len(), "objects": plan.objects.len(), "regimes": plan.regimes.len().max(1), "seeds": plan.seeds.len(), "runs": runs.len()},
+            "counts": {"configs": plan.configs.len(), "objects": plan.objects.len(), "regimes": plan.regimes.len().max(1), "seeds": plan.seeds.len(), "runs": self.runs.len()},
             "regimes": plan.regimes.iter().map(|r| json!({"label": r.label, "task": r.task})).collect::<Vec<_>>(),
             "tactile_slots": plan.tactile_slots,
             "budget": plan.budget,
-            "env_steps_per_run": per_run,
-            "env_steps_total": total,
-            "steps_per_core_s": rate,
-            "core_hours": core_hours,
+            "env_steps_per_run": self.per_run,
+            "env_steps_total": self.total,
+            "steps_per_core_s": self.rate,
+            "core_hours": self.core_hours,
+            "wall": {"cores": self.cores, "rounds": rounds, "hours": rounds as f64 * round_h},
+            "notes": self.notes,
             "coverage": {
                 "configs": coverage.configs,
                 "regions": tactile_core::regions::regions().iter().enumerate().map(|(i, r)| json!({
@@ -48,90 +109,88 @@ pub fn check(
                 })).collect::<Vec<_>>(),
                 "pairs": coverage.pair,
             },
-            "power": power.as_ref().map(|p| &p.json),
-            "runs": runs.iter().map(|r| json!({
+            "power": self.power.as_ref().map(|p| &p.json),
+            "runs": self.runs.iter().map(|r| json!({
                 "run_id": r.run_id, "config_id": r.config.id, "label": r.config.label,
                 "regions": r.config.regions, "object": r.object.name, "seed": r.seed, "regime": r.regime,
             })).collect::<Vec<_>>(),
-        });
-        println!("{}", serde_json::to_string_pretty(&out)?);
-        return Ok(ExitCode::SUCCESS);
+        })
     }
-    let b = &plan.budget;
-    println!("plan {}: sweep `{}` stored in {}", path.display(), plan.sweep.name, plan.store_dir().display());
-    let regimes = if plan.regimes.is_empty() { String::new() } else { format!(" x {} regime(s)", plan.regimes.len()) };
-    println!(
-        "  {} configuration(s) x {} object(s){regimes} x {} seed(s) = {} runs; {} tactile slots",
-        plan.configs.len(),
-        plan.objects.len(),
-        plan.seeds.len(),
-        runs.len(),
-        plan.tactile_slots
-    );
-    for r in &plan.regimes {
-        let set: Vec<String> = r.task.iter().map(|(k, v)| format!("{k} = {v}")).collect();
+
+    fn print(&self) {
+        let (plan, path) = (self.plan, self.path);
+        let b = &plan.budget;
+        println!("plan {}: sweep `{}` stored in {}", path.display(), plan.sweep.name, plan.store_dir().display());
+        let regimes =
+            if plan.regimes.is_empty() { String::new() } else { format!(" x {} regime(s)", plan.regimes.len()) };
         println!(
-            "    regime {:<12} {}",
-            r.label,
-            if set.is_empty() { "the plan's [task] as it is".to_string() } else { set.join(", ") }
+            "  {} configuration(s) x {} object(s){regimes} x {} seed(s) = {} runs; {} tactile slots",
+            plan.configs.len(),
+            plan.objects.len(),
+            plan.seeds.len(),
+            self.runs.len(),
+            plan.tactile_slots
         );
-    }
-    if let Some(a) = &plan.adaptive {
-        let most = (a.budget - a.initial.min(a.budget)) * plan.seeds.len();
+        for r in &plan.regimes {
+            let set: Vec<String> = r.task.iter().map(|(k, v)| format!("{k} = {v}")).collect();
+            println!(
+                "    regime {:<12} {}",
+                r.label,
+                if set.is_empty() { "the plan's [task] as it is".to_string() } else { set.join(", ") }
+            );
+        }
+        if let Some(a) = &plan.adaptive {
+            let most = (a.budget - a.initial.min(a.budget)) * plan.seeds.len();
+            println!(
+                "  adaptive design: these are its first round's {} configurations; `tactile run` adds rounds of {} chosen from the results until the best {} are found (confidence {}, tolerance {}) or {} configurations are planned: at most {most} more runs",
+                a.initial, a.batch, a.top, a.confidence, a.tolerance, a.budget
+            );
+        }
         println!(
-            "  adaptive design: these are its first round's {} configurations; `tactile run` adds rounds of {} chosen from the results until the best {} are found (confidence {}, tolerance {}) or {} configurations are planned: at most {most} more runs",
-            a.initial, a.batch, a.top, a.confidence, a.tolerance, a.budget
+            "  budget per run: {} epochs x {} steps x {} envs = {} env steps; {} in all",
+            b.epochs,
+            b.horizon,
+            b.num_envs,
+            thousands(self.per_run),
+            thousands(self.total)
         );
-    }
-    println!(
-        "  budget per run: {} epochs x {} steps x {} envs = {} env steps; {} in all",
-        b.epochs,
-        b.horizon,
-        b.num_envs,
-        thousands(per_run),
-        thousands(total)
-    );
-    println!(
-        "  estimate: {core_hours:.2} core-hours ({:.1} per run) at {rate:.0} env steps/s per core (training with this network on a busy core; a quiet core is about twice as fast; docs/training.md)",
-        core_hours / runs.len().max(1) as f64
-    );
-    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
-    let rounds = runs.len().div_ceil(cores);
-    println!(
-        "  on this machine's {cores} core(s), one run per core: {rounds} round(s) of {:.1} h, about {:.1} h wall at that rate",
-        per_run as f64 / rate / 3600.0,
-        rounds as f64 * per_run as f64 / rate / 3600.0
-    );
-    if plan.uses_cuda() {
-        println!("  {}", gpu_estimate(total, runs.len()));
-    }
-    if plan.uses_warp_on_cpu() {
         println!(
-            "  note: physics = \"warp\" on Warp's CPU device runs MuJoCo Warp's generic kernels on one core, several times slower than the C engine this estimate is for (`tactile bench warp` measures both; docs/gpu.md): use physics = \"mujoco\" on a CPU, or device = \"cuda\""
+            "  estimate: {:.2} core-hours ({:.1} per run) at {:.0} env steps/s per core (training with this network on a busy core; a quiet core is about twice as fast; docs/training.md)",
+            self.core_hours,
+            self.core_hours / self.runs.len().max(1) as f64,
+            self.rate
         );
-    }
-    println!("  coverage of the configurations with touch:");
-    for line in coverage.summary().lines() {
-        println!("    {line}");
-    }
-    if let Some(p) = &power {
-        for line in &p.lines {
-            println!("  {line}");
+        let (rounds, round_h) = self.rounds();
+        println!(
+            "  on this machine's {} core(s), one run per core: {rounds} round(s) of {round_h:.1} h, about {:.1} h wall at that rate",
+            self.cores,
+            rounds as f64 * round_h
+        );
+        for n in &self.notes {
+            println!("  {n}");
+        }
+        println!("  coverage of the configurations with touch:");
+        for line in self.coverage.summary().lines() {
+            println!("    {line}");
+        }
+        if let Some(p) = &self.power {
+            for line in &p.lines {
+                println!("  {line}");
+            }
+        }
+        println!("  runs, in queue order:");
+        for (i, r) in self.runs.iter().enumerate() {
+            let regime = r.regime.as_deref().map_or_else(String::new, |g| format!("{g:<10} "));
+            println!(
+                "  {:>4}  {:<28} {:<10} {regime}seed {:<3} {}",
+                i + 1,
+                r.config.label,
+                r.object.name,
+                r.seed,
+                r.run_id
+            );
         }
     }
-    println!("  runs, in queue order:");
-    for (i, r) in runs.iter().enumerate() {
-        let regime = r.regime.as_deref().map_or_else(String::new, |g| format!("{g:<10} "));
-        println!(
-            "  {:>4}  {:<28} {:<10} {regime}seed {:<3} {}",
-            i + 1,
-            r.config.label,
-            r.object.name,
-            r.seed,
-            r.run_id
-        );
-    }
-    Ok(ExitCode::SUCCESS)
 }
 
 /// GPU-hours of a cuda plan from the training figure `tactile bench warp` measured on a GPU of

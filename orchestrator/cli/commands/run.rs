@@ -361,17 +361,23 @@ fn summary(rows: &[RunRow], elapsed: Duration, store: &Store) {
         return;
     }
     // Per (configuration, object, regime): the score and where the curves started and ended, over seeds.
+    // A spec or metrics file that cannot be read leaves its run's row without it, and says so.
     let regime_of = |r: &RunRow| -> String {
-        tactile_store::files::read_spec(&store.paths().run(&r.run_id))
-            .ok()
-            .flatten()
-            .and_then(|s| s.regime)
-            .unwrap_or_default()
+        match tactile_store::files::read_spec(&store.paths().run(&r.run_id)) {
+            Ok(spec) => spec.and_then(|s| s.regime).unwrap_or_default(),
+            Err(e) => {
+                eprintln!("warning: {}: {e}; the summary shows it without a regime", r.run_id);
+                String::new()
+            }
+        }
     };
     let mut groups: BTreeMap<(String, String, String), Vec<RunEnd>> = BTreeMap::new();
     for r in &done {
         let metrics = store.paths().run(&r.run_id).metrics();
-        let curve = tactile_analysis::curve::read_metrics(&metrics).unwrap_or_default();
+        let curve = tactile_analysis::curve::read_metrics(&metrics).unwrap_or_else(|e| {
+            eprintln!("warning: {e}; the summary shows its run without a curve");
+            Vec::new()
+        });
         groups.entry((r.label.clone(), r.object.clone(), regime_of(r))).or_default().push(RunEnd {
             seed: r.seed,
             score: r.score,
