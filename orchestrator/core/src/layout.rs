@@ -27,6 +27,14 @@ pub const CHECKPOINT_PREFIX: &str = "epoch-";
 /// See [`CHECKPOINT_PREFIX`].
 pub const CHECKPOINT_SUFFIX: &str = ".pt";
 
+/// The checkpoint file of `epoch` in [`CHECKPOINTS`]: `epoch-00012.pt`.
+pub fn checkpoint_file(epoch: u64) -> String {
+    format!("{CHECKPOINT_PREFIX}{epoch:05}{CHECKPOINT_SUFFIX}")
+}
+
+/// Recorded episodes in [`EPISODES`] end with this (MCAP files, see [`episode_file`]).
+pub const EPISODE_SUFFIX: &str = ".mcap";
+
 /// The epoch of a checkpoint file named `name` (`epoch-00012.pt` is 12), or `None` when the name
 /// is not a checkpoint's (temporary files, files set aside).
 pub fn checkpoint_epoch(name: &str) -> Option<u64> {
@@ -40,12 +48,12 @@ pub fn checkpoint_epoch(name: &str) -> Option<u64> {
 /// The recorded evaluation episode `episode` of `epoch`, in [`EPISODES`]:
 /// `epoch-00040-ep-02.mcap`.
 pub fn episode_file(epoch: u64, episode: u64) -> String {
-    format!("epoch-{epoch:05}-ep-{episode:02}.mcap")
+    format!("epoch-{epoch:05}-ep-{episode:02}{EPISODE_SUFFIX}")
 }
 
 /// `(epoch, episode)` of an episode file name written by [`episode_file`], or `None`.
 pub fn parse_episode_file(name: &str) -> Option<(u64, u64)> {
-    let stem = name.strip_prefix("epoch-")?.strip_suffix(".mcap")?;
+    let stem = name.strip_prefix("epoch-")?.strip_suffix(EPISODE_SUFFIX)?;
     let (epoch, episode) = stem.split_once("-ep-")?;
     let digits = |s: &str| s.len() >= 2 && s.bytes().all(|b| b.is_ascii_digit());
     if !digits(epoch) || !digits(episode) {
@@ -83,6 +91,8 @@ mod tests {
     #[test]
     fn checkpoint_names_give_their_epoch() {
         assert_eq!(checkpoint_epoch("epoch-00012.pt"), Some(12));
+        assert_eq!(checkpoint_epoch(&checkpoint_file(12)), Some(12));
+        assert_eq!(checkpoint_file(123_456), "epoch-123456.pt");
         assert_eq!(checkpoint_epoch("epoch-123456.pt"), Some(123_456));
         for other in ["epoch-12.pt", ".epoch-00012.pt.tmp-7", "epoch-00012.pt.damaged", "epoch-0001x.pt", "state.pt"] {
             assert_eq!(checkpoint_epoch(other), None, "{other}");

@@ -86,6 +86,9 @@ pub fn objects() -> &'static [ObjectKind] {
     })
 }
 
+/// The object a command or an environment uses when none is named (the study's tennis ball).
+pub const DEFAULT_OBJECT: &str = "tennis";
+
 /// The object called `name`.
 pub fn find(name: &str) -> Option<&'static ObjectKind> {
     objects().iter().find(|o| o.name == name)
@@ -98,6 +101,11 @@ pub fn names() -> impl Iterator<Item = &'static str> {
 
 #[cfg(test)]
 mod tests {
+    #[test]
+    fn the_default_object_is_in_the_catalog() {
+        assert!(super::find(super::DEFAULT_OBJECT).is_some());
+    }
+
     use super::*;
 
     #[test]

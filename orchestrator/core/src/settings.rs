@@ -883,6 +883,11 @@ const PPO: &str = "PPO";
 const NORM: &str = "Normalisation and scaling";
 const RUN: &str = "Execution";
 
+/// The study's network (OpenAI 2018's): `learner.dense_units` of the Dense+ReLU layer.
+pub const STUDY_DENSE_UNITS: i64 = 1024;
+/// The study's network: `learner.lstm_units`.
+pub const STUDY_LSTM_UNITS: i64 = 512;
+
 /// The learner (`[learner]`): rl_games' recurrent PPO. Defaults follow IsaacGymEnvs'
 /// `ShadowHandPPOAsymmLSTM.yaml` except the network, which follows the study (docs/training.md has
 /// the table of every setting against the recipe).

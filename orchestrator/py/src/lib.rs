@@ -127,6 +127,32 @@ mod _core {
     #[pymodule_export]
     const SMOOTHING_WINDOW: usize = curve::DEFAULT_WINDOW;
 
+    /// The object a command or an environment uses when none is named.
+    #[pymodule_export]
+    const DEFAULT_OBJECT: &str = objects::DEFAULT_OBJECT;
+    /// The study's network: units of the Dense+ReLU layer (`learner.dense_units`).
+    #[pymodule_export]
+    const STUDY_DENSE_UNITS: i64 = settings::STUDY_DENSE_UNITS;
+    /// The study's network: LSTM units (`learner.lstm_units`).
+    #[pymodule_export]
+    const STUDY_LSTM_UNITS: i64 = settings::STUDY_LSTM_UNITS;
+    /// Recorded episodes in a run's `episodes/` end with this (`.mcap`).
+    #[pymodule_export]
+    const EPISODE_SUFFIX: &str = tactile_core::layout::EPISODE_SUFFIX;
+
+    /// The checkpoint file of `epoch` in a run's `checkpoints/` (`epoch-00012.pt`).
+    #[pyfunction]
+    fn checkpoint_file(epoch: u64) -> String {
+        tactile_core::layout::checkpoint_file(epoch)
+    }
+
+    /// The epoch of a checkpoint file name, or `None` when it is not one (temporary files, files
+    /// set aside).
+    #[pyfunction]
+    fn checkpoint_epoch(name: &str) -> Option<u64> {
+        tactile_core::layout::checkpoint_epoch(name)
+    }
+
     /// Object shapes (MuJoCo geom types) the catalog and plans use.
     #[pyfunction]
     fn object_shapes() -> Vec<String> {

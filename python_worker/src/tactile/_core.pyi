@@ -13,6 +13,10 @@ NUM_REGIONS: int
 REGION_SITE_PREFIX: str
 REGION_OBJECT_SENSOR_PREFIX: str
 SMOOTHING_WINDOW: int
+DEFAULT_OBJECT: str
+STUDY_DENSE_UNITS: int
+STUDY_LSTM_UNITS: int
+EPISODE_SUFFIX: str
 
 def settings_schema_json(section: str) -> str: ...
 def resolve_settings(section: str, overrides_json: str) -> str: ...
@@ -24,6 +28,8 @@ def object_shapes() -> list[str]: ...
 def validate_object_spec(text: str) -> str: ...
 def episode_file(epoch: int, episode: int) -> str: ...
 def parse_episode_file(name: str) -> tuple[int, int] | None: ...
+def checkpoint_file(epoch: int) -> str: ...
+def checkpoint_epoch(name: str) -> int | None: ...
 def run_layout() -> dict[str, str]: ...
 def catalog_hash() -> str: ...
 def resolve_regions(names: list[str]) -> list[str]: ...
@@ -40,6 +46,8 @@ def analysis_smooth(values: list[float], window: int) -> list[float]: ...
 def analysis_score(values: list[float], window: int, kind: str | None = None) -> float | None: ...
 
 __all__ = [
+    "DEFAULT_OBJECT",
+    "EPISODE_SUFFIX",
     "EXIT_BAD_INPUT",
     "EXIT_FINISHED",
     "EXIT_INTERRUPTED",
@@ -51,6 +59,8 @@ __all__ = [
     "SETTINGS_VERSION",
     "SMOOTHING_WINDOW",
     "SPEC_SCHEMA_VERSION",
+    "STUDY_DENSE_UNITS",
+    "STUDY_LSTM_UNITS",
     "VERSION",
     "analysis_importance_json",
     "analysis_read_scores_csv",
@@ -59,6 +69,8 @@ __all__ = [
     "analysis_smooth",
     "build_spec_json",
     "catalog_hash",
+    "checkpoint_epoch",
+    "checkpoint_file",
     "config_id",
     "curve_summary_json",
     "encode_event",
