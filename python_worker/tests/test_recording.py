@@ -12,7 +12,9 @@ from mcap.reader import make_reader
 from mcap_protobuf.decoder import DecoderFactory
 
 from tactile.episodes import proto
-from tactile.episodes.recording import CHANNELS, PER_STEP_TOPICS, EpisodeRecorder, read_episode
+from tactile.episodes.messages import CHANNELS, PER_STEP_TOPICS
+from tactile.episodes.reader import read_episode
+from tactile.episodes.recording import EpisodeRecorder
 
 from dummy_env import BODIES, DT, JOINTS, REGIONS, make_frame
 
@@ -242,27 +244,27 @@ def test_events_only_at_success_and_drop(episode):
 def test_read_episode(episode):
     final, frames, actions, terms = episode
     ep = read_episode(final)
-    assert ep["metadata"]["tactile.run"] == METADATA
-    assert ep["model"]["region_names"] == REGIONS and ep["model"]["joint_names"] == JOINTS
-    assert ep["summary"]["steps"] == N_STEPS and ep["summary"]["successes"] == 2
-    assert ep["compression"] == ["zstd"]
-    assert {t: c["message_count"] for t, c in ep["channels"].items()} == {
+    assert ep.metadata["tactile.run"] == METADATA
+    assert ep.model["region_names"] == REGIONS and ep.model["joint_names"] == JOINTS
+    assert ep.summary["steps"] == N_STEPS and ep.summary["successes"] == 2
+    assert ep.compression == ["zstd"]
+    assert {t: c["message_count"] for t, c in ep.channels.items()} == {
         **{t: N_STEPS for t in PER_STEP_TOPICS},
         "/episode/events": 3,
     }
-    assert ep["channels"]["/episode/step"]["schema"] == "tactile.EpisodeStep"
-    assert len(ep["steps"]) == N_STEPS
-    s = ep["steps"][4]
+    assert ep.channels["/episode/step"]["schema"] == "tactile.EpisodeStep"
+    assert len(ep.steps) == N_STEPS
+    s = ep.steps[4]
     np.testing.assert_array_equal(s["region_wrench"], frames[4]["region_wrench"])
     np.testing.assert_array_equal(s["qpos"], frames[4]["qpos"])
     assert s["reward_terms"] == terms[4] and s["rot_error"] == frames[4]["rot_error"]
-    assert ep["steps"][5]["rot_error"] is None
+    assert ep.steps[5]["rot_error"] is None
     w, x, y, z = frames[4]["object_quat"]
-    np.testing.assert_array_equal(ep["object_pose"]["orientation_xyzw"][4], [x, y, z, w])
-    assert ep["object_pose"]["position"].shape == (N_STEPS, 3)
-    assert [e["level"] for e in ep["events"]] == ["INFO", "INFO", "WARNING"]
-    assert ep["start_time_ns"] == round(DT * 1e9)
-    assert ep["end_time_ns"] == round(N_STEPS * DT * 1e9)
+    np.testing.assert_array_equal(ep.object_pose["orientation_xyzw"][4], [x, y, z, w])
+    assert ep.object_pose["position"].shape == (N_STEPS, 3)
+    assert [e["level"] for e in ep.events] == ["INFO", "INFO", "WARNING"]
+    assert ep.start_time_ns == round(DT * 1e9)
+    assert ep.end_time_ns == round(N_STEPS * DT * 1e9)
 
 
 def test_time_base_offsets_log_times(tmp_path):
@@ -270,7 +272,7 @@ def test_time_base_offsets_log_times(tmp_path):
     final, frames, *_ = record(tmp_path / "based.mcap", n_steps=3, time_base_ns=base)
     msgs = decoded(final, "/episode/step")
     assert [t for t, _, _ in msgs] == [base + round(f["time"] * 1e9) for f in frames]
-    assert read_episode(final)["model"]["time_base_ns"] == base
+    assert read_episode(final).model["time_base_ns"] == base
 
 
 def test_exception_mid_episode_leaves_no_file(tmp_path):
@@ -330,8 +332,8 @@ def test_empty_episode_is_valid(tmp_path):
     with EpisodeRecorder(tmp_path / "empty.mcap", METADATA) as rec:
         pass
     ep = read_episode(rec.path)
-    assert ep["steps"] == [] and ep["summary"]["steps"] == 0
-    assert set(ep["channels"]) == set(CHANNELS)
+    assert ep.steps == [] and ep.summary["steps"] == 0
+    assert set(ep.channels) == set(CHANNELS)
 
 
 def test_proto_text_matches_runtime_schema():
@@ -436,8 +438,8 @@ def test_rejected_step_writes_nothing(tmp_path):
             rec.add_step(make_frame(1, rng), np.full(20, np.nan), {}, True, False)
         rec.add_step(make_frame(1, rng), np.zeros(20), {}, False, False)
     ep = read_episode(rec.path)
-    assert {t: c["message_count"] for t, c in ep["channels"].items()} == {
+    assert {t: c["message_count"] for t, c in ep.channels.items()} == {
         **{t: 2 for t in PER_STEP_TOPICS},
         "/episode/events": 0,
     }
-    assert [s["step"] for s in ep["steps"]] == [0, 1] and ep["summary"]["successes"] == 0
+    assert [s["step"] for s in ep.steps] == [0, 1] and ep.summary["successes"] == 0

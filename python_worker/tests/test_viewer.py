@@ -69,9 +69,9 @@ def make_run(run_dir: str | os.PathLike[str], steps: int = STEPS, seed: int = 0,
 
 
 def episode_length(run_dir: Path) -> int:
-    from tactile.episodes.recording import read_episode
+    from tactile.episodes.reader import read_episode
 
-    return int(read_episode(next((Path(run_dir) / "episodes").glob("*.mcap")))["summary"]["steps"])
+    return int(read_episode(next((Path(run_dir) / "episodes").glob("*.mcap"))).summary["steps"])
 
 
 @pytest.fixture(scope="module")
@@ -189,8 +189,8 @@ def test_errors_from_poses_match_the_env(run_dir: Path) -> None:
     ep = viewer.load_episode(next((run_dir / "episodes").glob("*.mcap")))
     d = viewer.pose_errors(ep)
     assert d is not None
-    rot = np.array([s["rot_error"] for s in ep["steps"]])
-    pos = np.array([s["pos_error"] for s in ep["steps"]])
+    rot = np.array([s["rot_error"] for s in ep.steps])
+    pos = np.array([s["pos_error"] for s in ep.steps])
     assert np.allclose(d["rot_error"][1:], rot[:-1], atol=1e-6) and np.allclose(d["pos_error"][1:], pos[:-1], atol=1e-6)
 
 

@@ -33,7 +33,7 @@ def _parser() -> argparse.ArgumentParser:
     e.add_argument("--record", action="store_true", help="record the episodes as MCAP under DIR/episodes/")
 
     c = sub.add_parser("env-check", help="drop the object on the open hand and print region readings")
-    c.add_argument("--object", default="tennis")
+    c.add_argument("--object", default=None, help="catalog object name (default: the core's default object)")
     c.add_argument("--regions", default="all", help="comma-separated region or group names")
     c.add_argument("--json", action="store_true")
     c.add_argument("--render", metavar="FILE.png")
@@ -42,7 +42,7 @@ def _parser() -> argparse.ArgumentParser:
     c.add_argument("--device", choices=["cpu", "cuda"], default="cpu", help="Warp device of --backend warp (task.device)")
 
     h = sub.add_parser("hold-region", help="measure where objects come to rest on the hand (the catalog's hold_region)")
-    h.add_argument("--object", nargs="+", default=["tennis"], help="catalog object names")
+    h.add_argument("--object", nargs="+", default=None, help="catalog object names (default: the core's default object)")
     h.add_argument("--drops", type=int, default=128)
     h.add_argument("--settle-s", type=float, default=3.0)
     h.add_argument("--seed", type=int, default=0)
@@ -98,7 +98,9 @@ def main(argv: list[str] | None = None) -> int:
         from tactile.shared.info import main as info
 
         return info()
-    return 2
+    from tactile.shared import core  # the native module only past `info`, which reports it missing
+
+    return core.EXIT_BAD_INPUT
 
 
 if __name__ == "__main__":

@@ -19,7 +19,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from tactile.episodes.recording import read_episode
+from tactile.episodes.reader import read_episode
 from tactile.shared import core
 from tactile.shared.runfolder import RunPaths
 from tactile.sim import handpaint
@@ -29,14 +29,14 @@ def mean_forces(run_dir: str | Path) -> tuple[dict[str, float | None], int, list
     """Mean contact-force magnitude (N) per region over every step of a run's recorded episodes
     (``None`` for regions the configuration does not sense), the steps averaged, and the episode
     files' names."""
-    files = sorted(RunPaths(Path(run_dir)).episodes.glob("*.mcap"))
+    files = sorted(RunPaths(Path(run_dir)).episodes.glob("*" + core.EPISODE_SUFFIX))
     if not files:
-        raise ValueError(f"{run_dir}: no recorded episodes (episodes/*.mcap)")
+        raise ValueError(f"{run_dir}: no recorded episodes (no *{core.EPISODE_SUFFIX} file in its episodes folder)")
     total: dict[str, float] = {}
     active: dict[str, bool] = {}
     steps = 0
     for f in files:
-        for st in read_episode(f)["steps"]:
+        for st in read_episode(f).steps:
             steps += 1
             for name, a, m in zip(st["region_names"], st["active"], st["force_magnitude"], strict=True):
                 total[name] = total.get(name, 0.0) + float(m)
@@ -85,7 +85,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--values", help="JSON object region -> value in [0, 1] (or null)")
     p.add_argument("--run", help="a run folder: paint its mean contact forces")
     p.add_argument("--out", help="PNG to write (with --values or --run)")
-    p.add_argument("--object", default="tennis")
+    p.add_argument("--object", default=core.DEFAULT_OBJECT)
     args = p.parse_args(argv)
     try:
         if args.jobs:
@@ -101,7 +101,7 @@ def main(argv: list[str] | None = None) -> int:
             p.error("give --jobs FILE, --values JSON --out FILE.png or --run RUN_DIR --out FILE.png")
     except (ValueError, KeyError, OSError) as e:
         print(f"error: {e}", file=sys.stderr)
-        return 2
+        return core.EXIT_BAD_INPUT
     except RuntimeError as e:
         print(f"error: {e}", file=sys.stderr)
         return 1

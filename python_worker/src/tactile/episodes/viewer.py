@@ -1,7 +1,7 @@
 """Recorded episodes and learning curves in the Rerun viewer (``tactile view``).
 
 ``python -m tactile.episodes.viewer RUN_DIR|EPISODE.mcap [more ...] [--epoch E] [--episode N]
-[--save FILE.rrd] [--curves]`` reads an episode with ``tactile.episodes.recording.read_episode`` (plus the
+[--save FILE.rrd] [--curves]`` reads an episode with ``tactile.episodes.reader.read_episode`` (plus the
 ``/tf`` transforms) and logs it with the Rerun SDK, then either writes a ``.rrd`` file (``--save``,
 no display needed) or spawns the viewer (a separate ``rerun`` process) and streams to it.
 
@@ -46,13 +46,16 @@ import sys
 import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from tactile.episodes.colours import INACTIVE_RGBA, force_rgb
 from tactile.shared import core, quat
 from tactile.shared.runfolder import RunPaths
+
+if TYPE_CHECKING:
+    from tactile.episodes.reader import Episode
 
 APP_ID = "tactile"
 VIEWER_FLUSH_TIMEOUT_S = 60.0
@@ -122,25 +125,13 @@ def load_run(root: Path) -> Run:
     return Run(root=root, spec=spec, label=label or root.name)
 
 
-def episode_files(run_dir: Path) -> list[tuple[int, int, Path]]:
-    """``(epoch, episode, path)`` of every finished episode file, sorted."""
-    d = RunPaths(run_dir).episodes
-    out = []
-    if d.is_dir():
-        for p in d.iterdir():
-            found = core.parse_episode_file(p.name)
-            if found is not None and p.is_file():
-                out.append((found[0], found[1], p))
-    return sorted(out)
-
-
 def choose_episode(run_dir: Path, epoch: int | None, episode: int | None) -> Path:
     """The episode file of ``run_dir``: the latest epoch unless ``epoch``; episode 0 unless given."""
-    files = episode_files(run_dir)
+    files = RunPaths(run_dir).episode_files()
     if not files:
-        partial = sorted((run_dir / "episodes").glob("*.mcap.tmp")) if (run_dir / "episodes").is_dir() else []
-        extra = f" ({len(partial)} unfinished .mcap.tmp file(s): the recording was interrupted)" if partial else ""
-        raise BadInput(f"{run_dir} has no recorded episodes (no episodes/epoch-*-ep-*.mcap){extra}; " + RECORD_HINT.format(run=run_dir))
+        partial = RunPaths(run_dir).unfinished_episodes()
+        extra = f" ({len(partial)} unfinished {core.EPISODE_SUFFIX}.tmp file(s): the recording was interrupted)" if partial else ""
+        raise BadInput(f"{run_dir} has no recorded episodes (no {core.episode_file(0, 0)}-like files in its episodes folder){extra}; " + RECORD_HINT.format(run=run_dir))
     epochs = sorted({e for e, _, _ in files})
     if epoch is None:
         epoch = epochs[-1]
@@ -160,9 +151,9 @@ def resolve(path: Path, epoch: int | None, episode: int | None, need_episode: bo
     if not path.exists():
         raise BadInput(f"{path} does not exist; give a run folder (results/<sweep>/runs/<run id>) or an episode .mcap file")
     if path.is_file():
-        if path.suffix != ".mcap":
-            raise BadInput(f"{path} is not an episode file (.mcap) or a run folder")
-        root = path.parent.parent if path.parent.name == "episodes" else None
+        if path.suffix != core.EPISODE_SUFFIX:
+            raise BadInput(f"{path} is not an episode file ({core.EPISODE_SUFFIX}) or a run folder")
+        root = path.parent.parent if RunPaths(path.parent.parent).episodes == path.parent else None
         run = load_run(root) if root is not None and (RunPaths(root).spec).is_file() else Run(root=None, label=path.stem)
         return run, path
     if (path / "index.sqlite").is_file() or (path / "runs").is_dir():
@@ -176,29 +167,12 @@ def resolve(path: Path, epoch: int | None, episode: int | None, need_episode: bo
 # -- reading ----------------------------------------------------------------------------------
 
 
-def read_transforms(path: Path) -> dict[int, dict[str, tuple[list[float], list[float]]]]:
-    """``/tf`` of an episode: log time (ns) -> child frame -> (translation, rotation xyzw)."""
-    from mcap.reader import make_reader
-    from mcap_protobuf.decoder import DecoderFactory
-
-    out: dict[int, dict[str, tuple[list[float], list[float]]]] = {}
-    with open(path, "rb") as fh:
-        reader = make_reader(fh, decoder_factories=[DecoderFactory()])
-        for _s, _c, message, decoded in reader.iter_decoded_messages(topics=["/tf"], log_time_order=True):
-            frames = out.setdefault(message.log_time, {})
-            for t in decoded.transforms:
-                tr, q = t.translation, t.rotation
-                frames[t.child_frame_id] = ([tr.x, tr.y, tr.z], [q.x, q.y, q.z, q.w])
-    return out
-
-
-def load_episode(path: Path) -> dict[str, Any]:
-    """``read_episode`` plus ``tf``; a damaged or empty file is a ``BadInput``."""
-    from tactile.episodes.recording import read_episode
+def load_episode(path: Path) -> Episode:
+    """``read_episode`` with ``tf``; a damaged or empty file is a ``BadInput``."""
+    from tactile.episodes.reader import read_episode
 
     try:
-        ep = read_episode(path)
-        ep["tf"] = read_transforms(path)
+        ep = read_episode(path, transforms=True)
     except BadInput:
         raise
     except Exception as e:
@@ -208,7 +182,7 @@ def load_episode(path: Path) -> dict[str, Any]:
             f"(`python -m tactile evaluate --run-dir RUN_DIR --episodes 1 --record`); "
             f"`rerun mcap check {path.name}` tells more"
         ) from e
-    if not ep["steps"]:
+    if not ep.steps:
         raise BadInput(f"{path} holds no steps (an empty episode); " + RECORD_HINT.format(run="RUN_DIR"))
     return ep
 
@@ -274,12 +248,12 @@ def _rotate_xyzw(q: np.ndarray, v: np.ndarray) -> np.ndarray:
     return quat.rotate(q[:, [3, 0, 1, 2]], v)
 
 
-def _scene_spec(run: Run, ep: dict[str, Any]) -> dict[str, Any] | None:
+def _scene_spec(run: Run, ep: Episode) -> dict[str, Any] | None:
     """A spec with an ``object`` to rebuild the scene: the run's spec, else the episode's
     ``tactile.run`` metadata, else ``None``."""
     if run.spec and isinstance(run.spec.get("object"), dict):
         return run.spec
-    meta = ep["metadata"].get("tactile.run", {})
+    meta = ep.metadata.get("tactile.run", {})
     try:
         obj = json.loads(meta.get("object", ""))
         if isinstance(obj, dict):
@@ -289,7 +263,7 @@ def _scene_spec(run: Run, ep: dict[str, Any]) -> dict[str, Any] | None:
     return None
 
 
-def log_episode(rec: Any, run: Run, ep: dict[str, Any], style: Style) -> LoggedEpisode:
+def log_episode(rec: Any, run: Run, ep: Episode, style: Style) -> LoggedEpisode:
     """Log one decoded episode (``load_episode``) into the recording stream ``rec``: the scene, the
     hand, the object and target, the regions with their forces, the time series and the events."""
     import rerun as rr
@@ -313,7 +287,7 @@ def _load_geometry(run: Run, spec: dict[str, Any] | None, out: LoggedEpisode) ->
     mj_model, source, warnings = load_scene_model(run.root, spec)
     if mj_model is None and spec is None:
         # The hand does not depend on the object: any catalog object gives its meshes.
-        mj_model, source, more = load_scene_model(None, {"object": {"name": "tennis"}})
+        mj_model, source, more = load_scene_model(None, {"object": {"name": core.DEFAULT_OBJECT}})
         warnings += more
         if mj_model is not None:
             warnings.append("the run's object is unknown here (no spec.json or run metadata): the centre of mass is not shown")
@@ -325,11 +299,11 @@ class _EpisodeLog:
     """One episode being logged: the stream, the step and sim-time index columns, the per-step
     poses from ``/tf`` (aligned to the steps by log time) and what was logged."""
 
-    def __init__(self, rec: Any, ep: dict[str, Any]) -> None:
+    def __init__(self, rec: Any, ep: Episode) -> None:
         import rerun as rr
 
         self.rr, self.rec, self.ep = rr, rec, ep
-        self.steps = ep["steps"]
+        self.steps = ep.steps
         n = len(self.steps)
         self.out = LoggedEpisode(steps=n)
         step_idx = np.array([s["step"] for s in self.steps], dtype=np.int64)
@@ -337,7 +311,7 @@ class _EpisodeLog:
         self.sim_t = np.array([s["time"] for s in self.steps], dtype=np.float64)
         self.log_t = [s["log_time_ns"] for s in self.steps]
         self.index = [rr.TimeColumn("step", sequence=self.step_idx), rr.TimeColumn("sim_time", duration=self.sim_t)]
-        self.frames = [ep["tf"].get(t, {}) for t in self.log_t]
+        self.frames = [ep.tf.get(t, {}) for t in self.log_t]
 
     def send(self, path: str, columns: Any, rows: np.ndarray | None = None) -> None:
         """Per-step columns at ``path`` (``rows``: only those steps)."""
@@ -356,7 +330,7 @@ class _EpisodeLog:
     def hand(self, geo: Any) -> None:
         """The hand's bodies: their meshes posed per step (points where there is no mesh)."""
         rr, rec = self.rr, self.rec
-        model = self.ep["model"]
+        model = self.ep.model
         body_names = model.get("body_names") or sorted({c for f in self.frames for c in f if c.startswith("robot0:")})
         missing_mesh = []
         for body in body_names:
@@ -381,7 +355,7 @@ class _EpisodeLog:
         """The object (solid) and the target (a translucent ghost of the same shape), and the
         object's centre of mass when the run's object is known."""
         rr, rec, ep = self.rr, self.rec, self.ep
-        model = ep["model"]
+        model = ep.model
         shape = model.get("object_shape", "sphere")
         size = np.array(model.get("object_size", [0.03, 0, 0]), dtype=np.float64)
         half = np.full(3, size[0]) if shape == "sphere" else size
@@ -391,8 +365,8 @@ class _EpisodeLog:
         for name, color in (("object", OBJECT_COLOR), ("target", TARGET_COLOR)):
             p = self.pose(name)
             if p is None:
-                key = f"{name}_pose"
-                p = (ep[key]["position"], quat.normalize(ep[key]["orientation_xyzw"]))
+                recorded = ep.object_pose if name == "object" else ep.target_pose
+                p = (recorded["position"], quat.normalize(recorded["orientation_xyzw"]))
                 if len(p[0]) != len(self.steps):
                     self.out.warnings.append(f"no {name} pose in every step; {name} not drawn")
                     continue
@@ -481,24 +455,24 @@ class _EpisodeLog:
         """The episode's log lines at their steps."""
         rr, rec = self.rr, self.rec
         by_time = {t: k for k, t in enumerate(self.log_t)}
-        for e in self.ep["events"]:
+        for e in self.ep.events:
             k = by_time.get(e["log_time_ns"])
             if k is None:
                 continue
             rec.set_time("step", sequence=int(self.step_idx[k]))
             rec.set_time("sim_time", duration=float(self.sim_t[k]))
             rec.log("events", rr.TextLog(e["message"], level=e["level"]))
-        if self.ep["events"]:
+        if self.ep.events:
             self.out.entities.append("events")
             rec.reset_time()
 
 
-def pose_errors(ep: dict[str, Any]) -> dict[str, np.ndarray] | None:
+def pose_errors(ep: Episode) -> dict[str, np.ndarray] | None:
     """Rotation (rad) and position (m) error of the object to the target per step, computed from
     the recorded poses with the task's own definition (``tactile.sim.task.goal_errors``), for
     recordings whose steps carry no errors. ``None`` when the poses do not cover every step."""
-    o, t = ep["object_pose"], ep["target_pose"]
-    n = len(ep["steps"])
+    o, t = ep.object_pose, ep.target_pose
+    n = len(ep.steps)
     if len(o["position"]) != n or len(t["position"]) != n:
         return None
     from tactile.sim.task import goal_errors
@@ -580,12 +554,12 @@ def log_curves(rec: Any, run: Run, label: str | None = None) -> list[str]:
     return logged
 
 
-def send_properties(rec: Any, run: Run, ep: dict[str, Any] | None, episode_path: Path | None) -> None:
+def send_properties(rec: Any, run: Run, ep: Episode | None, episode_path: Path | None) -> None:
     """The run's configuration, object and seed (and the episode's summary) as properties."""
     import rerun as rr
 
     spec = run.spec or {}
-    meta = ep["metadata"].get("tactile.run", {}) if ep else {}
+    meta = ep.metadata.get("tactile.run", {}) if ep else {}
     cfg = _json_or_text(spec.get("config", meta.get("config", "")))
     obj = _json_or_text(spec.get("object", meta.get("object", "")))
     props: dict[str, Any] = {
@@ -609,26 +583,26 @@ def send_properties(rec: Any, run: Run, ep: dict[str, Any] | None, episode_path:
         props["episode"] = str(meta.get("episode", ""))
     rec.send_property("run", rr.AnyValues(**props))
     if ep is not None:
-        s = ep.get("summary") or {}
+        s = ep.summary
         rec.send_property(
             "episode",
             rr.AnyValues(
                 file=os.fspath(episode_path) if episode_path else "",
-                steps=str(len(ep["steps"])),
-                successes=str(s.get("successes", int(sum(x["goal_reached"] for x in ep["steps"])))),
-                drops=str(s.get("drops", int(sum(x["dropped"] for x in ep["steps"])))),
-                episode_return=repr(float(s.get("return", sum(x["reward"] for x in ep["steps"])))),
-                sim_time_s=repr(float(s.get("sim_time_s", ep["steps"][-1]["time"]))),
+                steps=str(len(ep.steps)),
+                successes=str(s.get("successes", int(sum(x["goal_reached"] for x in ep.steps)))),
+                drops=str(s.get("drops", int(sum(x["dropped"] for x in ep.steps)))),
+                episode_return=repr(float(s.get("return", sum(x["reward"] for x in ep.steps)))),
+                sim_time_s=repr(float(s.get("sim_time_s", ep.steps[-1]["time"]))),
             ),
         )
 
 
-def camera(ep: dict[str, Any] | None) -> tuple[list[float], list[float]] | None:
+def camera(ep: Episode | None) -> tuple[list[float], list[float]] | None:
     """An eye position and look target for the 3D view: above the palm, from the side of the
     hand, looking at the middle of the palm and the object (first step)."""
-    if ep is None or not ep["steps"]:
+    if ep is None or not ep.steps:
         return None
-    first = ep["tf"].get(ep["steps"][0]["log_time_ns"], {})
+    first = ep.tf.get(ep.steps[0]["log_time_ns"], {})
     palm, tip, obj = (first.get(k) for k in ("robot0:palm", "robot0:mfdistal", "object"))
     if palm is None or tip is None:
         return None
@@ -727,7 +701,15 @@ def _write_rrd(parts: list[Path], target: Path) -> None:
     os.replace(tmp, target)
 
 
-def run(args: argparse.Namespace) -> int:
+Target = tuple[Run, Path | None]
+"""A command-line path as a run and its chosen episode file (``resolve``)."""
+Recording = tuple[Any, Run | None, "Episode | None", Path | None]
+"""One Rerun recording stream with the run, episode and episode file it shows (none for the curves)."""
+
+
+def validate(args: argparse.Namespace) -> str | None:
+    """The command line checked before anything is read: rerun-sdk installed, and either a viewer
+    to spawn (its executable, returned) or a ``--save FILE.rrd``."""
     disable_analytics_here()
     if args.save is None:
         # Quieter viewer logs; and the SDK's warning about spawning a viewer while `CI` is set
@@ -740,16 +722,74 @@ def run(args: argparse.Namespace) -> int:
             f"rerun-sdk is not installed in {sys.prefix} ({e}); run `tactile setup` "
             f"(python_worker/requirements.txt pins rerun-sdk==0.41.0)"
         ) from e
-    style = Style(force_full_n=args.force_full, arrow_m_per_n=args.arrow_m_per_n, arrow_max_m=args.arrow_max)
     if args.save is None:
         check_display()
         viewer = find_viewer()
         if viewer is None:
             raise BadInput("the Rerun viewer (`rerun`) is not installed in this environment; run `tactile setup`, or use `--save FILE.rrd`")
-    elif args.save.suffix != ".rrd":
+        return viewer
+    if args.save.suffix != ".rrd":
         raise BadInput(f"--save {args.save}: the file name must end in .rrd")
-    need_episode = not args.curves
-    targets = [resolve(p, args.epoch, args.episode, need_episode) for p in args.paths]
+    return None
+
+
+def open_recordings(args: argparse.Namespace, targets: list[Target], episodes: list[Episode | None]) -> list[Recording]:
+    """One recording stream for the learning curves (``--curves``), else one per episode, named."""
+    import rerun as rr
+
+    recs: list[Recording] = []
+    if args.curves:
+        rec = rr.RecordingStream(APP_ID, send_properties=True)
+        rec.send_recording_name("learning curves: " + ", ".join(r.name for r, _ in targets))
+        recs.append((rec, None, None, None))
+        return recs
+    for (target_run, target_path), ep in zip(targets, episodes):
+        rec = rr.RecordingStream(APP_ID, send_properties=True)
+        meta = ep.metadata.get("tactile.run", {}) if ep else {}
+        rec.send_recording_name(f"{target_run.name} epoch {meta.get('epoch', '?')} episode {meta.get('episode', '?')}")
+        recs.append((rec, target_run, ep, target_path))
+    return recs
+
+
+def log_curves_recording(rec: Any, targets: list[Target], labels: list[str | None], quiet: bool) -> None:
+    """Every run's learning curves into ``rec``."""
+    n = 0
+    for (r, _), lab in zip(targets, labels):
+        n += len(log_curves(rec, r, lab))
+    send_properties(rec, targets[0][0], None, None)
+    if not quiet:
+        print(f"learning curves of {len(targets)} run(s): {n} series", file=sys.stderr)
+
+
+def log_episode_recording(rec: Any, shown: Recording, style: Style, args: argparse.Namespace, targets: list[Target], labels: list[str | None]) -> None:
+    """One episode into ``rec``, with every compared run's curves unless ``--no-curves``."""
+    _, run_, ep, ep_path = shown
+    assert run_ is not None and ep is not None
+    send_properties(rec, run_, ep, ep_path)
+    logged = log_episode(rec, run_, ep, style)
+    if not args.no_curves:
+        # every compared run's curve goes into every episode recording
+        for (r, _), lab in zip(targets, labels):
+            log_curves(rec, r, lab)
+    if not args.quiet:
+        for w in logged.warnings:
+            print(f"warning: {w}", file=sys.stderr)
+        print(f"{ep_path}: {logged.steps} steps, {len(logged.entities)} entities", file=sys.stderr)
+
+
+def save(streams: list[Path], args: argparse.Namespace) -> None:
+    """The recordings' parts as one ``--save`` file."""
+    _write_rrd(streams, args.save)
+    if not args.quiet:
+        print(f"wrote {args.save} (open it with `rerun {args.save}`)", file=sys.stderr)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Validate the command line, read the runs and episodes, open one recording per episode (or
+    one of the curves), log into each, and save them or show them in the spawned viewer."""
+    viewer = validate(args)
+    style = Style(force_full_n=args.force_full, arrow_m_per_n=args.arrow_m_per_n, arrow_max_m=args.arrow_max)
+    targets = [resolve(p, args.epoch, args.episode, not args.curves) for p in args.paths]
     if args.curves and not any(r.root is not None and RunPaths(r.root).metrics.is_file() for r, _ in targets):
         raise BadInput("none of the runs has a metrics.jsonl yet (no epoch finished), so there are no learning curves")
     episodes = [load_episode(ep) if ep is not None else None for _, ep in targets]
@@ -760,57 +800,30 @@ def run(args: argparse.Namespace) -> int:
     streams: list[Path] = []
     tmpdir = tempfile.TemporaryDirectory(prefix="tactile-view-") if args.save is not None else None
     try:
-        if args.save is None:
+        if viewer is not None:
             # One viewer process for every recording (it keeps running after we exit; an
             # already running viewer on the port is reused).
             rr.init(APP_ID, spawn=False)  # module-level spawn needs an enabled global recording
             rr.spawn(connect=False, executable_path=viewer, hide_welcome_screen=True)
-        recs: list[tuple[Any, Run | None, dict[str, Any] | None, Path | None]] = []
-        if args.curves:
-            rec = rr.RecordingStream(APP_ID, send_properties=True)
-            rec.send_recording_name("learning curves: " + ", ".join(r.name for r, _ in targets))
-            recs.append((rec, None, None, None))
-        else:
-            for (target_run, target_path), ep in zip(targets, episodes):
-                rec = rr.RecordingStream(APP_ID, send_properties=True)
-                meta = ep["metadata"].get("tactile.run", {}) if ep else {}
-                rec.send_recording_name(f"{target_run.name} epoch {meta.get('epoch', '?')} episode {meta.get('episode', '?')}")
-                recs.append((rec, target_run, ep, target_path))
-        for k, (rec, run_, ep, ep_path) in enumerate(recs):
+        recs = open_recordings(args, targets, episodes)
+        for k, shown in enumerate(recs):
+            rec, ep = shown[0], shown[2]
             bp = blueprint(args.curves, ep is not None, camera(ep))
-            if args.save is not None:
-                assert tmpdir is not None
+            if tmpdir is not None:
                 part = Path(tmpdir.name) / f"part-{k}.rrd"
                 rec.save(part, default_blueprint=bp)
                 streams.append(part)
             else:
                 rec.connect_grpc(default_blueprint=bp)
             if args.curves:
-                n = 0
-                for (r, _), lab in zip(targets, labels):
-                    n += len(log_curves(rec, r, lab))
-                send_properties(rec, targets[0][0], None, None)
-                if not args.quiet:
-                    print(f"learning curves of {len(targets)} run(s): {n} series", file=sys.stderr)
+                log_curves_recording(rec, targets, labels, args.quiet)
             else:
-                assert run_ is not None and ep is not None
-                send_properties(rec, run_, ep, ep_path)
-                logged = log_episode(rec, run_, ep, style)
-                if not args.no_curves:
-                    # every compared run's curve goes into every episode recording
-                    for (r, _), lab in zip(targets, labels):
-                        log_curves(rec, r, lab)
-                if not args.quiet:
-                    for w in logged.warnings:
-                        print(f"warning: {w}", file=sys.stderr)
-                    print(f"{ep_path}: {logged.steps} steps, {len(logged.entities)} entities", file=sys.stderr)
+                log_episode_recording(rec, shown, style, args, targets, labels)
             rec.flush(timeout_sec=VIEWER_FLUSH_TIMEOUT_S if args.save is None else 1e38)
         for rec, *_ in recs:
             rec.disconnect()
         if args.save is not None:
-            _write_rrd(streams, args.save)
-            if not args.quiet:
-                print(f"wrote {args.save} (open it with `rerun {args.save}`)", file=sys.stderr)
+            save(streams, args)
     finally:
         if tmpdir is not None:
             tmpdir.cleanup()

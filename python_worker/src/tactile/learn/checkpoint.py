@@ -1,4 +1,5 @@
-"""Checkpoint files of a run: ``checkpoints/epoch-XXXXX.pt``, written atomically, latest two kept.
+"""Checkpoint files of a run (``checkpoints/epoch-XXXXX.pt``, the core's names), written atomically,
+latest two kept.
 
 A checkpoint is one ``torch.save`` dict (see ``tactile.learn.trainer.Trainer.state``): policy and
 optimiser, normalisers, rl_games counters, rollout state, RNG states, env state and the epoch.
@@ -7,7 +8,6 @@ optimiser, normalisers, rl_games counters, rollout state, RNG states, env state 
 from __future__ import annotations
 
 import os
-import re
 import sys
 import zipfile
 from pathlib import Path
@@ -15,17 +15,15 @@ from typing import Any
 
 import torch
 
+from tactile.shared import core
 from tactile.shared.fsio import fsync_dir
 
 KEEP = 2
 """Checkpoints kept (the newest ones)."""
 
-_NAME = re.compile(r"^epoch-(\d{5,})\.pt$")
-
-
 def path_for(directory: Path, epoch: int) -> Path:
     """``directory/epoch-XXXXX.pt``."""
-    return directory / f"epoch-{epoch:05d}.pt"
+    return directory / core.checkpoint_file(epoch)
 
 
 def list_checkpoints(directory: Path) -> list[tuple[int, Path]]:
@@ -34,9 +32,9 @@ def list_checkpoints(directory: Path) -> list[tuple[int, Path]]:
         return []
     out = []
     for p in directory.iterdir():
-        m = _NAME.match(p.name)
-        if m:
-            out.append((int(m.group(1)), p))
+        epoch = core.checkpoint_epoch(p.name)
+        if epoch is not None:
+            out.append((epoch, p))
     return sorted(out)
 
 

@@ -171,8 +171,7 @@ def run_evaluate(run_dir: Path, episodes: int, record: bool, proto: Protocol, en
         agent.set_weights(st["rl_games"])
         epoch = int(st["epoch"])
         # never overwrite the training run's episodes of this epoch: continue their numbering
-        names = [core.parse_episode_file(p.name) for p in paths.episodes.glob("*.mcap")] if paths.episodes.is_dir() else []
-        taken = [n[1] for n in names if n is not None and n[0] == epoch]
+        taken = [n for e, n, _ in paths.episode_files() if e == epoch]
         first = max(taken) + 1 if taken else 0
         session = EpisodeSession(paths, proto, stop, inputs.recording_metadata(), record=record)
         eps = run_episodes(agent, env, session, EpisodeBatch(epoch, episodes, inputs.seed + EVAL_SEED_OFFSET * (epoch + 1) + 17 + first, first))

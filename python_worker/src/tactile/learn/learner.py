@@ -20,6 +20,7 @@ from typing import Any
 import numpy as np
 import torch
 
+from tactile.shared import core
 from tactile.shared.settings import Settings
 from tactile.shared.xp import astype, is_torch, to_host
 from tactile.sim.batch import BatchEnv
@@ -38,7 +39,7 @@ class LearnerConfig(Settings):
     @classmethod
     def study(cls) -> LearnerConfig:
         """The study's network size (Dense 1024, LSTM 512) with the other defaults."""
-        return cls({"dense_units": 1024, "lstm_units": 512})
+        return cls({"dense_units": core.STUDY_DENSE_UNITS, "lstm_units": core.STUDY_LSTM_UNITS})
 
     def to_dict(self) -> dict[str, Any]:
         """Plain dict (stored in checkpoints)."""

@@ -384,8 +384,6 @@ def _load_central_value_state(agent: Any, st: dict[str, Any] | None) -> None:
 
 def versions() -> dict[str, str]:
     """Versions for ``result.json``."""
-    import tactile
-
     try:
         import mujoco
 
@@ -393,7 +391,7 @@ def versions() -> dict[str, str]:
     except ImportError:
         mj = "missing"
     return {
-        "tactile": tactile.__version__,
+        "tactile": core.VERSION,
         "mujoco": mj,
         "torch": torch.__version__,
         "learner": learner_version(),

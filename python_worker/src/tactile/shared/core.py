@@ -8,8 +8,8 @@ from __future__ import annotations
 
 import functools
 import json
-from dataclasses import dataclass
-from typing import Any
+from dataclasses import dataclass, fields
+from typing import Any, TypeVar
 
 from tactile import _core
 
@@ -25,6 +25,32 @@ REGION_OBJECT_SENSOR_PREFIX: str = _core.REGION_OBJECT_SENSOR_PREFIX
 """Prefix of each region's object-only contact sensor (``region_obj:FFdis``)."""
 SMOOTHING_WINDOW: int = _core.SMOOTHING_WINDOW
 """Moving-average window of learning curves (epochs)."""
+VERSION: str = _core.VERSION
+"""Version of the tactile crates (the version a run records)."""
+DEFAULT_OBJECT: str = _core.DEFAULT_OBJECT
+"""The catalog object a command or an environment uses when none is named."""
+STUDY_DENSE_UNITS: int = _core.STUDY_DENSE_UNITS
+"""The study's network: units of the Dense+ReLU layer (``learner.dense_units``)."""
+STUDY_LSTM_UNITS: int = _core.STUDY_LSTM_UNITS
+"""The study's network: LSTM units (``learner.lstm_units``)."""
+EPISODE_SUFFIX: str = _core.EPISODE_SUFFIX
+"""What a recorded episode's file name in a run's ``episodes/`` ends with (``.mcap``)."""
+
+D = TypeVar("D")
+
+
+def _from_record(cls: type[D], record: dict[str, Any], **extra: Any) -> D:
+    """``cls`` from one JSON record of the core: its fields are the record's keys (lists as
+    tuples); a key the record has and ``cls`` lacks, or the other way round, is an error, so that
+    a field the core adds or drops is never silently left behind here."""
+    names = [f.name for f in fields(cls) if f.name not in extra]  # type: ignore[arg-type]
+    if set(names) != set(record):
+        raise RuntimeError(f"{cls.__name__}: the core gives {sorted(record)}, the worker reads {sorted(names)}; rebuild with `tactile setup --force`")
+
+    def freeze(v: Any) -> Any:
+        return tuple(freeze(x) for x in v) if isinstance(v, list) else v
+
+    return cls(**extra, **{k: freeze(record[k]) for k in names})
 
 
 @dataclass(frozen=True)
@@ -64,22 +90,7 @@ class ObjectKind:
 @functools.cache
 def regions() -> tuple[Region, ...]:
     """The 19 regions in catalog order."""
-    out = []
-    for i, r in enumerate(json.loads(_core.regions_json())):
-        out.append(
-            Region(
-                index=i,
-                name=r["name"],
-                finger=r["finger"],
-                latitude=r["latitude"],
-                body=r["body"],
-                geom=r["geom"],
-                pos=tuple(r["pos"]),
-                half_size=tuple(r["half_size"]),
-                draw=tuple(r["draw"]),
-            )
-        )
-    return tuple(out)
+    return tuple(_from_record(Region, r, index=i) for i, r in enumerate(json.loads(_core.regions_json())))
 
 
 def region_names() -> list[str]:
@@ -99,19 +110,7 @@ def region(name: str) -> Region:
 @functools.cache
 def objects() -> tuple[ObjectKind, ...]:
     """The object catalog."""
-    return tuple(
-        ObjectKind(
-            name=o["name"],
-            shape=o["shape"],
-            size=tuple(o["size"]),
-            mass=o["mass"],
-            shell=o["shell"],
-            friction=o["friction"],
-            hold_region=tuple(tuple(r) for r in o["hold_region"]),  # type: ignore[arg-type]
-            note=o["note"],
-        )
-        for o in json.loads(_core.objects_json())
-    )
+    return tuple(_from_record(ObjectKind, o) for o in json.loads(_core.objects_json()))
 
 
 def object_kind(name: str) -> ObjectKind:
@@ -144,6 +143,17 @@ def position_rows() -> dict[str, list[str]]:
 def episode_file(epoch: int, episode: int) -> str:
     """File name of a recorded evaluation episode in a run's ``episodes/``."""
     return str(_core.episode_file(epoch, episode))
+
+
+def checkpoint_file(epoch: int) -> str:
+    """File name of the checkpoint of ``epoch`` in a run's ``checkpoints/``."""
+    return str(_core.checkpoint_file(epoch))
+
+
+def checkpoint_epoch(name: str) -> int | None:
+    """The epoch of a checkpoint file name, ``None`` when it is not one (temporary files, files set aside)."""
+    found = _core.checkpoint_epoch(name)
+    return None if found is None else int(found)
 
 
 def parse_episode_file(name: str) -> tuple[int, int] | None:

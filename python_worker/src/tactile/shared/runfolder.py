@@ -46,5 +46,23 @@ class RunPaths:
     def scene(self) -> Path:
         return self.root / core.run_layout()["scene"]
 
+    def episode_files(self) -> list[tuple[int, int, Path]]:
+        """``(epoch, episode, path)`` of every finished episode file in ``episodes``, sorted (the
+        core's names; unfinished ``.tmp`` files and anything else left out)."""
+        if not self.episodes.is_dir():
+            return []
+        out = []
+        for p in self.episodes.iterdir():
+            found = core.parse_episode_file(p.name)
+            if found is not None and p.is_file():
+                out.append((found[0], found[1], p))
+        return sorted(out)
+
+    def unfinished_episodes(self) -> list[Path]:
+        """Episode files a recorder left unfinished (``<name>.tmp``: the recording was interrupted)."""
+        if not self.episodes.is_dir():
+            return []
+        return sorted(p for p in self.episodes.iterdir() if p.name.endswith(".tmp") and core.parse_episode_file(p.name[: -len(".tmp")]) is not None)
+
     def rel(self, p: Path) -> str:
         return str(p.relative_to(self.root))

@@ -98,10 +98,10 @@ class TactileBatchEnv:
                 model=model,
                 num_envs=self.num_envs,
                 worlds=self.worlds,
-                touch=TouchReader(self.layout, self.cfg.touch),
+                reader=TouchReader(self.layout, self.cfg.touch),
                 substeps=self.substeps,
                 average_touch=bool(self.cfg.tactile_average),
-                device=self.cfg.device,
+                device_name=self.cfg.device,
                 object_body=self.obj_body,
                 target_mocap=self.target_mocap,
             )

@@ -190,12 +190,12 @@ def _print_text(r: SettleResult) -> None:
 def main(args: Any) -> int:
     """Entry point of ``python -m tactile env-check``."""
     try:
-        obj = ObjectSpec.from_catalog(args.object)
+        obj = ObjectSpec.from_catalog(args.object or core.DEFAULT_OBJECT)
         regions = [s.strip() for s in str(args.regions).split(",") if s.strip()]
         core.resolve_regions(regions)
     except ValueError as e:
         print(f"error: {e}", file=sys.stderr)
-        return 2
+        return core.EXIT_BAD_INPUT
     try:
         r = drop_and_settle(obj, settle_s=float(args.settle_s), regions=regions, backend=args.backend, device=args.device)
     except (SceneError, RuntimeError) as e:

@@ -45,7 +45,7 @@ class TactileVectorEnv(gymnasium.vector.VectorEnv):
 
     def __init__(
         self,
-        object: str | dict[str, Any] = "tennis",
+        object: str | dict[str, Any] = core.DEFAULT_OBJECT,
         regions: str | list[str] | None = "all",
         num_envs: int = 4,
         tactile_slots: int | None = None,
@@ -91,7 +91,7 @@ class ShadowHandReorientEnv(gymnasium.Env):
 
     def __init__(
         self,
-        object: str | dict[str, Any] = "tennis",
+        object: str | dict[str, Any] = core.DEFAULT_OBJECT,
         regions: str | list[str] | None = "all",
         tactile_slots: int | None = None,
         task_overrides: dict[str, Any] | None = None,

@@ -16,6 +16,7 @@ from typing import Any
 
 import numpy as np
 
+from tactile.shared import core
 from tactile.shared.xp import to_host
 from tactile.sim.factory import make_batch_env
 
@@ -57,7 +58,7 @@ def measure(object_name: str, drops: int = 128, settle_s: float = 3.0, seed: int
 
 def main(args: Any) -> int:
     """Print the measured hold region of each object (a catalog line, or JSON)."""
-    for name in args.object:
+    for name in args.object or [core.DEFAULT_OBJECT]:
         m = measure(name, drops=args.drops, settle_s=args.settle_s, seed=args.seed)
         out = {"object": name, "hold_region": m.box(), "dropped": m.drops, "drops": m.total}
         print(json.dumps(out) if args.json else f"{name}: hold_region = {m.box()}  ({m.drops} of {m.total} drops fell off)")

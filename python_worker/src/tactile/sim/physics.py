@@ -39,13 +39,13 @@ class PhysicsSetup:
     num_envs: int
     worlds: WorldParams
     """Every world's randomised parameters (the environment writes them; ``load(i)`` puts world ``i``'s into ``model``)."""
-    touch: TouchReader
+    reader: TouchReader
     """How the region wrenches are read (``task.touch``)."""
     substeps: int
     """Physics steps per control step."""
     average_touch: bool
     """Region wrenches averaged over the control step's physics steps (``task.tactile_average``)."""
-    device: str
+    device_name: str
     """``task.device`` (``cpu`` or ``cuda``): where a device backend steps."""
     object_body: int
     """The object's body: where the pushes are applied."""

@@ -98,7 +98,7 @@ class MujocoPhysics:
     def _step_averaging(self, m: mujoco.MjModel, d: mujoco.MjData) -> np.ndarray:
         """One world's control step one physics step at a time; its region wrenches averaged over
         the steps (``tactile_average``)."""
-        k, touch, ids = self.setup.substeps, self.setup.touch, self.setup.touch.layout.site_ids
+        k, touch, ids = self.setup.substeps, self.setup.reader, self.setup.reader.layout.site_ids
         if touch.from_contacts:
             total = np.zeros((core.NUM_REGIONS, 6))
             for _ in range(k):
@@ -115,7 +115,7 @@ class MujocoPhysics:
         return to_site_frame(raw, sx, sm, touch.sign).sum(axis=0) / k
 
     def region_wrench(self, idx: Any) -> Array:
-        touch = self.setup.touch
+        touch = self.setup.reader
         if touch.from_contacts:
             return np.stack([touch.contact_wrench(*self.world(int(i))) for i in np.arange(self.num_envs)[idx]])
         return touch.from_sensors(self.sensordata[idx], self.site_xpos[idx], self.site_xmat[idx])

@@ -149,18 +149,18 @@ def overflow_names(bits: int) -> list[str]:
 
 
 class WarpPhysics:
-    """``tactile.sim.physics.Physics`` on MuJoCo Warp on ``setup.device`` (see the module doc);
+    """``tactile.sim.physics.Physics`` on MuJoCo Warp on ``setup.device_name`` (see the module doc);
     ``nconmax`` and ``njmax`` are the contacts and constraint rows allocated per world."""
 
     def __init__(self, setup: PhysicsSetup, nconmax: int = NCONMAX, njmax: int = NJMAX) -> None:
-        if setup.touch.from_contacts:
+        if setup.reader.from_contacts:
             raise ValueError("task.touch = 'object' reads MuJoCo's contact list on the host and does not run with task.physics = 'warp'; use 'skin' or 'object_native'")
         self.setup = setup
         self.model, self.worlds, self.num_envs = setup.model, setup.worlds, setup.num_envs
         self.nconmax, self.njmax = int(nconmax), int(njmax)
         wp, mjw = _import_warp()
         self.wp, self.mjw = wp, mjw
-        self.device = warp_device(setup.device)
+        self.device = warp_device(setup.device_name)
         model, n = setup.model, setup.num_envs
         with wp.ScopedDevice(self.device):
             self.wm = mjw.put_model(model)
@@ -315,7 +315,7 @@ class WarpPhysics:
         return wrench
 
     def region_wrench(self, idx: Any) -> Array:
-        return self.setup.touch.from_sensors(self.sensordata[idx], self.site_xpos[idx], self.site_xmat[idx])
+        return self.setup.reader.from_sensors(self.sensordata[idx], self.site_xpos[idx], self.site_xmat[idx])
 
     # -- checkpoints and frames (through one host MjData, in MuJoCo's state layout)
 

@@ -12,7 +12,7 @@ code base.
 
 from __future__ import annotations
 
-from tactile.shared import quat
+from tactile.shared import core, quat
 from tactile.shared.settings import Settings, not_a_choice
 from tactile.shared.xp import Array, astype, ns
 
@@ -154,7 +154,7 @@ STATE_LAYOUT: list[tuple[str, int]] = [
     ("relative_quat", 4),
     ("fingertip_pos", 15),
     ("last_action", 20),
-    ("region_wrench", 6 * 19),
+    ("region_wrench", 6 * core.NUM_REGIONS),
 ]
 """The asymmetric critic's privileged state: clean (no observation noise) and the same for every
 configuration of a sweep (all 19 region wrenches whatever the policy sees), so configurations differ

@@ -14,6 +14,7 @@ from typing import Any
 import mujoco
 import numpy as np
 
+from tactile.shared import core
 from tactile.sim import constants as C
 from tactile.sim.envcheck import drop_and_settle
 from tactile.sim.physics_warp import overflow_names, step_one_world
@@ -36,7 +37,7 @@ def hand_hand_contacts(m: mujoco.MjModel, d: mujoco.MjData) -> int:
 
 def recorded_states() -> dict[str, tuple[mujoco.MjModel, mujoco.MjData]]:
     """``{"rest", "grasp", "finger_on_finger"}``: one model, three states stepped by the C engine."""
-    rest = drop_and_settle({"name": "tennis"}, settle_s=1.0)
+    rest = drop_and_settle({"name": core.DEFAULT_OBJECT}, settle_s=1.0)
     m = rest.model
     grasp = mujoco.MjData(m)
     mujoco.mj_setState(m, grasp, state_of(m, rest.data), STATE)
