@@ -82,7 +82,7 @@ fn broken_plans_name_the_place_and_the_fix() {
             "configuration `THdis` is listed twice (first on line 20)",
             23,
         ),
-        ("unknown design", "\"baselines\"", "\"baseline\"", "did you mean `baselines`?", 16),
+        ("unknown design", "\"baselines\"", "\"baseline\"", "did you mean `baselines`?", 17),
         ("bad mass", "mass = 0.05", "mass = -1.0", "object.mass must be between 0 and 5 kg", 14),
         (
             "bad backend",

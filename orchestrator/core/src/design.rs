@@ -15,6 +15,55 @@ use crate::suggest;
 /// Designs this build knows.
 pub const DESIGNS: [&str; 6] = ["baselines", "latitude", "subsets", "fixed-plus", "explicit", "adaptive"];
 
+/// The parameters a design of `kind` takes (besides `kind`).
+pub fn parameters(kind: &str) -> &'static [&'static str] {
+    match kind {
+        "latitude" => &["thumb_middle", "move_positions"],
+        "subsets" => &["k", "count", "seed", "families", "pool", "balance"],
+        "fixed-plus" => &["fixed", "k", "count", "seed", "families", "pool", "balance"],
+        "explicit" => &["configs"],
+        "adaptive" => &["k", "top", "initial", "batch", "budget", "confidence", "tolerance", "seed", "pool", "fixed"],
+        _ => &[],
+    }
+}
+
+/// What is wrong with a `[[design]]` table, and the key it is about (`None`: the table as a
+/// whole, e.g. a missing key), so that a plan error can point at the key's value.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct DesignError {
+    /// The key the error is about.
+    pub key: Option<String>,
+    /// The key is not a parameter of the design (the error is about the key, not its value).
+    pub unknown_key: bool,
+    /// What is wrong and what was expected.
+    pub message: String,
+}
+
+impl std::fmt::Display for DesignError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.message)
+    }
+}
+
+impl std::error::Error for DesignError {}
+
+impl From<String> for DesignError {
+    fn from(message: String) -> DesignError {
+        DesignError { key: None, unknown_key: false, message }
+    }
+}
+
+impl From<&str> for DesignError {
+    fn from(message: &str) -> DesignError {
+        DesignError { key: None, unknown_key: false, message: message.into() }
+    }
+}
+
+/// An error about `key`'s value.
+fn at(key: &str, message: String) -> DesignError {
+    DesignError { key: Some(key.into()), unknown_key: false, message }
+}
+
 /// A design with its parameters.
 #[derive(Debug, Clone, PartialEq)]
 pub enum DesignConfig {
@@ -117,11 +166,11 @@ impl AdaptiveParams {
 /// bone from the tip, as the middle phalanx is for the fingers.
 pub const LATITUDE_THUMB_MIDDLE: &str = "THprox";
 
-fn take_int(t: &mut toml::Table, key: &str, kind: &str, min: i64) -> Result<Option<usize>, String> {
+fn take_int(t: &mut toml::Table, key: &str, kind: &str, min: i64) -> Result<Option<usize>, DesignError> {
     match t.remove(key) {
         None => Ok(None),
         Some(toml::Value::Integer(v)) if v >= min => Ok(Some(v as usize)),
-        Some(v) => Err(format!("design `{kind}`: `{key}` must be an integer of at least {min}, found {v}")),
+        Some(v) => Err(at(key, format!("design `{kind}`: `{key}` must be an integer of at least {min}, found {v}"))),
     }
 }
 
@@ -130,56 +179,84 @@ fn take_float(
     key: &str,
     kind: &str,
     range: std::ops::RangeInclusive<f64>,
-) -> Result<Option<f64>, String> {
+) -> Result<Option<f64>, DesignError> {
     let v = match t.remove(key) {
         None => return Ok(None),
         Some(toml::Value::Float(f)) => f,
         Some(toml::Value::Integer(i)) => i as f64,
-        Some(v) => return Err(format!("design `{kind}`: `{key}` must be a number, found {v}")),
+        Some(v) => return Err(at(key, format!("design `{kind}`: `{key}` must be a number, found {v}"))),
     };
     if !range.contains(&v) {
-        return Err(format!(
-            "design `{kind}`: `{key}` must be between {} and {}, found {v}",
-            range.start(),
-            range.end()
+        return Err(at(
+            key,
+            format!("design `{kind}`: `{key}` must be between {} and {}, found {v}", range.start(), range.end()),
         ));
     }
     Ok(Some(v))
 }
 
-fn take_bool(t: &mut toml::Table, key: &str, kind: &str) -> Result<Option<bool>, String> {
+fn take_bool(t: &mut toml::Table, key: &str, kind: &str) -> Result<Option<bool>, DesignError> {
     match t.remove(key) {
         None => Ok(None),
         Some(toml::Value::Boolean(b)) => Ok(Some(b)),
-        Some(v) => Err(format!("design `{kind}`: `{key}` must be true or false, found {v}")),
+        Some(v) => Err(at(key, format!("design `{kind}`: `{key}` must be true or false, found {v}"))),
     }
 }
 
-fn take_regions(t: &mut toml::Table, key: &str, kind: &str) -> Result<Option<TactileConfig>, String> {
+fn take_regions(t: &mut toml::Table, key: &str, kind: &str) -> Result<Option<TactileConfig>, DesignError> {
     match t.remove(key) {
         None => Ok(None),
         Some(toml::Value::Array(list)) => {
             let mut idx = Vec::new();
             for v in list {
                 let Some(n) = v.as_str() else {
-                    return Err(format!("design `{kind}`: `{key}` lists region or group names as strings"));
+                    return Err(at(key, format!("design `{kind}`: `{key}` lists region or group names as strings")));
                 };
-                idx.extend(resolve_name(n).map_err(|e| format!("design `{kind}`: `{key}`: {e}"))?);
+                idx.extend(resolve_name(n).map_err(|e| at(key, format!("design `{kind}`: `{key}`: {e}")))?);
             }
             Ok(Some(TactileConfig::from_indices(idx)))
         }
-        Some(v) => Err(format!("design `{kind}`: `{key}` must be a list of region names, found {v}")),
+        Some(v) => Err(at(key, format!("design `{kind}`: `{key}` must be a list of region names, found {v}"))),
     }
 }
 
 impl DesignConfig {
     /// Parse a `[[design]]` table.
-    pub fn from_table(mut t: toml::Table) -> Result<DesignConfig, String> {
+    pub fn from_table(mut t: toml::Table) -> Result<DesignConfig, DesignError> {
         let kind = match t.remove("kind") {
             Some(toml::Value::String(k)) => k,
-            Some(_) => return Err("design `kind` must be a string".into()),
-            None => return Err(format!("a [[design]] needs `kind`, one of {}", DESIGNS.join(", "))),
+            Some(_) => return Err(at("kind", "design `kind` must be a string".into())),
+            None => return Err(format!("a [[design]] needs `kind`, one of {}", DESIGNS.join(", ")).into()),
         };
+        if !DESIGNS.contains(&kind.as_str()) {
+            return Err(at(
+                "kind",
+                format!(
+                    "unknown design `{kind}`{}; this build has {}",
+                    suggest::hint(&kind, DESIGNS),
+                    DESIGNS.join(", ")
+                ),
+            ));
+        }
+        // Unknown keys first: a misspelt parameter is named as such, not as the one it missed.
+        if let Some(k) = t.keys().find(|k| !parameters(&kind).contains(&k.as_str())) {
+            let known = parameters(&kind);
+            let takes = if known.is_empty() {
+                "it takes no parameters".to_string()
+            } else {
+                format!("its parameters: {}", known.join(", "))
+            };
+            return Err(DesignError {
+                unknown_key: true,
+                ..at(
+                    k,
+                    format!(
+                        "design `{kind}` has no parameter `{k}`{}; {takes}",
+                        suggest::hint(k, known.iter().copied())
+                    ),
+                )
+            });
+        }
         let design = match kind.as_str() {
             "baselines" => DesignConfig::Baselines,
             "latitude" => {
@@ -190,8 +267,11 @@ impl DesignConfig {
                         regions::index_of(&s)
                     }
                     Some(v) => {
-                        return Err(format!(
-                            "design `latitude`: `thumb_middle` must be \"THdis\", \"THprox\", \"THpalm\" or \"none\", found {v}"
+                        return Err(at(
+                            "thumb_middle",
+                            format!(
+                                "design `latitude`: `thumb_middle` must be \"THdis\", \"THprox\", \"THpalm\" or \"none\", found {v}"
+                            ),
                         ));
                     }
                 };
@@ -203,7 +283,7 @@ impl DesignConfig {
                     let f = take_regions(&mut t, "fixed", &kind)?
                         .ok_or("design `fixed-plus` needs `fixed = [\"fingertips\"]` (regions or groups)")?;
                     if f.is_empty() {
-                        return Err("design `fixed-plus`: `fixed` is empty; use `subsets` instead".into());
+                        return Err(at("fixed", "design `fixed-plus`: `fixed` is empty; use `subsets` instead".into()));
                     }
                     f
                 } else {
@@ -223,7 +303,10 @@ impl DesignConfig {
                     Some(toml::Value::String(b)) if b == "pairs" => Balance::Pairs,
                     Some(toml::Value::String(b)) if b == "regions" => Balance::Regions,
                     Some(v) => {
-                        return Err(format!("design `{kind}`: `balance` must be \"pairs\" or \"regions\", found {v}"));
+                        return Err(at(
+                            "balance",
+                            format!("design `{kind}`: `balance` must be \"pairs\" or \"regions\", found {v}"),
+                        ));
                     }
                 };
                 let params = SubsetsParams { k, count, seed, families, pool, balance };
@@ -234,38 +317,41 @@ impl DesignConfig {
                 }
             }
             "explicit" => {
-                let Some(toml::Value::Array(list)) = t.remove("configs") else {
-                    return Err("design `explicit` needs `configs = [[\"FFdis\", ...], ...]`".into());
+                let list = match t.remove("configs") {
+                    Some(toml::Value::Array(list)) => list,
+                    None => return Err("design `explicit` needs `configs = [[\"FFdis\", ...], ...]`".into()),
+                    Some(v) => {
+                        return Err(at(
+                            "configs",
+                            format!("design `explicit`: `configs` must be a list of region lists, found {v}"),
+                        ));
+                    }
                 };
                 let mut out = Vec::new();
                 for item in list {
                     let toml::Value::Array(names) = item else {
-                        return Err("design `explicit`: each entry of `configs` is a list of region names".into());
+                        return Err(at(
+                            "configs",
+                            "design `explicit`: each entry of `configs` is a list of region names".into(),
+                        ));
                     };
                     let names: Option<Vec<String>> =
                         names.into_iter().map(|n| n.as_str().map(str::to_string)).collect();
-                    out.push(names.ok_or("design `explicit`: region names must be strings")?);
+                    out.push(
+                        names.ok_or_else(|| at("configs", "design `explicit`: region names must be strings".into()))?,
+                    );
                 }
                 DesignConfig::Explicit(out)
             }
             "adaptive" => DesignConfig::Adaptive(parse_adaptive(&mut t)?),
-            other => {
-                return Err(format!(
-                    "unknown design `{other}`{}; this build has {}",
-                    suggest::hint(other, DESIGNS),
-                    DESIGNS.join(", ")
-                ));
-            }
+            other => unreachable!("design kind `{other}` is checked above"),
         };
-        if let Some(k) = t.keys().next() {
-            return Err(format!("design `{kind}` has no parameter `{k}`"));
-        }
         Ok(design)
     }
 }
 
 /// The parameters of an `adaptive` design, checked.
-fn parse_adaptive(t: &mut toml::Table) -> Result<AdaptiveParams, String> {
+fn parse_adaptive(t: &mut toml::Table) -> Result<AdaptiveParams, DesignError> {
     let kind = "adaptive";
     let fixed = take_regions(t, "fixed", kind)?.unwrap_or(TactileConfig::NONE);
     let pool_set = take_regions(t, "pool", kind)?.unwrap_or(TactileConfig::from_indices(0..REGION_COUNT));
@@ -273,18 +359,25 @@ fn parse_adaptive(t: &mut toml::Table) -> Result<AdaptiveParams, String> {
     let n = pool.len();
     let k = take_int(t, "k", kind, 1)?.ok_or("design `adaptive` needs `k`, the regions drawn per configuration")?;
     if k >= n {
-        return Err(format!("design `adaptive`: k = {k} leaves nothing to choose among the {n} regions of the pool"));
+        return Err(at(
+            "k",
+            format!("design `adaptive`: k = {k} leaves nothing to choose among the {n} regions of the pool"),
+        ));
     }
     let top = take_int(t, "top", kind, 1)?.unwrap_or(ADAPTIVE_TOP.min(n - 1));
     if top >= n {
-        return Err(format!("design `adaptive`: top = {top} must be smaller than the {n} regions of the pool"));
+        return Err(at(
+            "top",
+            format!("design `adaptive`: top = {top} must be smaller than the {n} regions of the pool"),
+        ));
     }
     let initial = take_int(t, "initial", kind, 1)?.unwrap_or(n + ADAPTIVE_EXTRA_FIRST);
     let batch = take_int(t, "batch", kind, 1)?.unwrap_or(ADAPTIVE_BATCH);
     let budget = take_int(t, "budget", kind, 1)?.unwrap_or(initial + 10 * batch);
     if budget < initial {
-        return Err(format!(
-            "design `adaptive`: budget = {budget} is smaller than the first round (initial = {initial})"
+        return Err(at(
+            "budget",
+            format!("design `adaptive`: budget = {budget} is smaller than the first round (initial = {initial})"),
         ));
     }
     let confidence = take_float(t, "confidence", kind, 0.5..=0.999)?.unwrap_or(0.9);
@@ -856,16 +949,16 @@ mod tests {
     #[test]
     fn unknown_designs_and_parameters_are_errors() {
         let e = DesignConfig::from_table(table("kind = 'baseline'")).expect_err("an error");
-        assert!(e.contains("did you mean `baselines`"), "{e}");
+        assert!(e.message.contains("did you mean `baselines`"), "{e}");
         let e = DesignConfig::from_table(table("kind = 'baselines'\nk = 3")).expect_err("an error");
-        assert!(e.contains("no parameter `k`"), "{e}");
+        assert!(e.message.contains("no parameter `k`"), "{e}");
         let d = DesignConfig::from_table(table("kind = 'explicit'\nconfigs = [['FFdis'], ['FFdis']]")).expect("parses");
         assert!(generate(&d).expect_err("an error").contains("twice"));
         let e = DesignConfig::from_table(table("kind = 'subsets'\nk = 5")).expect_err("an error");
-        assert!(e.contains("needs `count`"), "{e}");
+        assert!(e.message.contains("needs `count`"), "{e}");
         let e = DesignConfig::from_table(table("kind = 'fixed-plus'\nfixed = ['tips']\nk = 3\ncount = 5"))
             .expect_err("an error");
-        assert!(e.contains("unknown region `tips`"), "{e}");
+        assert!(e.message.contains("unknown region `tips`"), "{e}");
     }
 
     #[test]
@@ -993,7 +1086,7 @@ mod tests {
             ("k = 5\ntolerance = 'big'", "must be a number"),
         ] {
             let e = DesignConfig::from_table(table(&format!("kind = 'adaptive'\n{bad}"))).expect_err(bad);
-            assert!(e.contains(says), "{bad}: {e}");
+            assert!(e.message.contains(says), "{bad}: {e}");
         }
     }
 

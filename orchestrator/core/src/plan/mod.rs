@@ -457,7 +457,7 @@ fn parse_object(ctx: &Ctx, o: &RawObject) -> Result<ObjectSpec, PlanError> {
 fn parse_configs(
     ctx: &Ctx,
     listed: Vec<raw::RawConfig>,
-    designs: Vec<Spanned<toml::Table>>,
+    designs: Vec<Spanned<raw::RawDesign>>,
     objects: usize,
 ) -> Result<(Vec<PlannedConfig>, Option<design::AdaptiveParams>), PlanError> {
     let mut configs: Vec<PlannedConfig> = Vec::new();
@@ -484,7 +484,17 @@ fn parse_configs(
     let mut adaptive = None;
     for d in designs {
         let span = d.span();
-        let dc = DesignConfig::from_table(d.into_inner()).map_err(|m| ctx.err(Some(span.clone()), m))?;
+        let raw = d.into_inner();
+        let table: toml::Table = raw.iter().map(|(k, v)| (k.get_ref().clone(), v.get_ref().clone())).collect();
+        let dc = DesignConfig::from_table(table).map_err(|e| {
+            // At the value the error is about; at the key itself when the key is unknown.
+            let place = e.key.as_deref().and_then(|key| {
+                raw.iter()
+                    .find(|(k, _)| k.get_ref() == key)
+                    .map(|(k, v)| if e.unknown_key { k.span() } else { v.span() })
+            });
+            ctx.err(Some(place.unwrap_or_else(|| span.clone())), e.message)
+        })?;
         if let DesignConfig::Adaptive(p) = &dc {
             if adaptive.is_some() {
                 return Err(ctx.err(Some(span), "a plan holds at most one `adaptive` design"));
@@ -759,6 +769,38 @@ regions = ["fingertips"]
         let e =
             parse(&GOOD.replace("control_dt = 0.05", "control_dt = 0.05\n\n[learner]\nlstm_unit = 64")).unwrap_err();
         assert!(e.message.contains("did you mean `lstm_units`"), "{}", e.message);
+    }
+
+    #[test]
+    fn a_design_error_points_at_its_key_or_value_with_a_suggestion() {
+        let plan = |design: &str| {
+            parse(&format!(
+                "[sweep]\nname = \"a\"\n[budget]\nepochs = 2\n[[object]]\nname = \"tennis\"\n\n[[design]]\nkind = \"subsets\"\n{design}"
+            ))
+        };
+        // A typo in a key: at the key, with the closest parameter.
+        let e = plan("k = 5\ncont = 20\n").unwrap_err();
+        assert_eq!((e.line, e.column), (Some(11), Some(1)), "{e}");
+        assert!(e.message.contains("has no parameter `cont` (did you mean `count`?)"), "{}", e.message);
+        assert!(e.message.contains("its parameters: k, count, seed"), "{}", e.message);
+        // A wrong value: at the value.
+        let e = plan("k = 5\ncount = 20\nbalance = \"even\"\n").unwrap_err();
+        assert_eq!((e.line, e.column), (Some(12), Some(11)), "{e}");
+        assert!(e.message.contains("`balance` must be \"pairs\" or \"regions\""), "{}", e.message);
+        let e = plan("k = 5\ncount = 20\npool = [\"FFdsi\"]\n").unwrap_err();
+        assert_eq!(e.line, Some(12), "{e}");
+        assert!(e.message.contains("did you mean `FFdis`"), "{}", e.message);
+        // A missing key: at the design's table.
+        let e = plan("k = 5\n").unwrap_err();
+        assert_eq!(e.line, Some(8), "{e}");
+        assert!(e.message.contains("needs `count`"), "{}", e.message);
+        // A kind that does not exist: at the kind, with the closest.
+        let e = parse(
+            "[sweep]\nname = \"a\"\n[budget]\nepochs = 2\n[[object]]\nname = \"tennis\"\n[[design]]\nkind = \"subset\"\n",
+        )
+        .unwrap_err();
+        assert_eq!((e.line, e.column), (Some(8), Some(8)), "{e}");
+        assert!(e.message.contains("did you mean `subsets`"), "{}", e.message);
     }
 
     #[test]

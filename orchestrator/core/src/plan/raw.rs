@@ -64,6 +64,10 @@ pub(super) struct RawRegime {
     pub(super) task: Option<RawSettings>,
 }
 
+/// `[[design]]`: a design's `kind` and parameters with the place of every key and value; what
+/// each kind takes is checked by [`crate::design::DesignConfig::from_table`].
+pub(super) type RawDesign = BTreeMap<Spanned<String>, Spanned<toml::Value>>;
+
 /// `[slurm]`: resources and settings of the Slurm backend.
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -94,5 +98,5 @@ pub(super) struct RawPlan {
     pub(super) object: Option<Vec<RawObject>>,
     pub(super) config: Option<Vec<RawConfig>>,
     pub(super) regime: Option<Vec<RawRegime>>,
-    pub(super) design: Option<Vec<Spanned<toml::Table>>>,
+    pub(super) design: Option<Vec<Spanned<RawDesign>>>,
 }
