@@ -105,6 +105,16 @@ pub enum Balance {
     Regions,
 }
 
+impl Balance {
+    /// Its name in a plan (`balance = "pairs"`).
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Balance::Pairs => "pairs",
+            Balance::Regions => "regions",
+        }
+    }
+}
+
 /// Parameters of a balanced k-subset design.
 #[derive(Debug, Clone, PartialEq)]
 pub struct SubsetsParams {
@@ -275,7 +285,7 @@ impl DesignConfig {
                         ));
                     }
                 };
-                let move_positions = take_bool(&mut t, "move_positions", &kind)?.unwrap_or(true);
+                let move_positions = take_bool(&mut t, "move_positions", &kind)?.unwrap_or(LATITUDE_MOVE_POSITIONS);
                 DesignConfig::Latitude { thumb_middle, move_positions }
             }
             "subsets" | "fixed-plus" => {
@@ -296,10 +306,10 @@ impl DesignConfig {
                     .ok_or_else(|| format!("design `{kind}` needs `k`, the regions drawn per configuration"))?;
                 let count = take_int(&mut t, "count", &kind, 1)?
                     .ok_or_else(|| format!("design `{kind}` needs `count`, the configurations to generate"))?;
-                let seed = take_int(&mut t, "seed", &kind, 0)?.unwrap_or(0) as u64;
-                let families = take_bool(&mut t, "families", &kind)?.unwrap_or(false);
+                let seed = take_int(&mut t, "seed", &kind, 0)?.map_or(DESIGN_SEED, |s| s as u64);
+                let families = take_bool(&mut t, "families", &kind)?.unwrap_or(SUBSETS_FAMILIES);
                 let balance = match t.remove("balance") {
-                    None => Balance::Pairs,
+                    None => SUBSETS_BALANCE,
                     Some(toml::Value::String(b)) if b == "pairs" => Balance::Pairs,
                     Some(toml::Value::String(b)) if b == "regions" => Balance::Regions,
                     Some(v) => {
@@ -380,9 +390,9 @@ fn parse_adaptive(t: &mut toml::Table) -> Result<AdaptiveParams, DesignError> {
             format!("design `adaptive`: budget = {budget} is smaller than the first round (initial = {initial})"),
         ));
     }
-    let confidence = take_float(t, "confidence", kind, 0.5..=0.999)?.unwrap_or(0.9);
-    let tolerance = take_float(t, "tolerance", kind, 0.0..=f64::MAX)?.unwrap_or(0.0);
-    let seed = take_int(t, "seed", kind, 0)?.unwrap_or(0) as u64;
+    let confidence = take_float(t, "confidence", kind, 0.5..=0.999)?.unwrap_or(ADAPTIVE_CONFIDENCE);
+    let tolerance = take_float(t, "tolerance", kind, 0.0..=f64::MAX)?.unwrap_or(ADAPTIVE_TOLERANCE);
+    let seed = take_int(t, "seed", kind, 0)?.map_or(DESIGN_SEED, |s| s as u64);
     let params = AdaptiveParams { k, top, initial, batch, budget, confidence, tolerance, seed, pool, fixed };
     check_subsets(&params.first_round(), kind)?;
     Ok(params)
@@ -395,6 +405,18 @@ pub const ADAPTIVE_TOP: usize = 5;
 pub const ADAPTIVE_EXTRA_FIRST: usize = 5;
 /// Configurations per later round when the plan gives no `batch`.
 pub const ADAPTIVE_BATCH: usize = 8;
+/// The confidence an adaptive design needs that its best set is found, when the plan gives none.
+pub const ADAPTIVE_CONFIDENCE: f64 = 0.9;
+/// The score difference an adaptive design tolerates within its best set, when the plan gives none.
+pub const ADAPTIVE_TOLERANCE: f64 = 0.0;
+/// `seed` of a design that draws, when the plan gives none.
+pub const DESIGN_SEED: u64 = 0;
+/// `families` of a `subsets` or `fixed-plus` design, when the plan gives none.
+pub const SUBSETS_FAMILIES: bool = false;
+/// `balance` of a `subsets` or `fixed-plus` design, when the plan gives none.
+pub const SUBSETS_BALANCE: Balance = Balance::Pairs;
+/// `move_positions` of a `latitude` design, when the plan gives none.
+pub const LATITUDE_MOVE_POSITIONS: bool = true;
 
 /// The configurations of a design, in a deterministic order.
 pub fn generate(design: &DesignConfig) -> Result<Vec<PlannedConfig>, String> {

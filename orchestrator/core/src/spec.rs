@@ -79,7 +79,7 @@ impl ObjectSpec {
         Ok(())
     }
 
-    /// The catalog object as it is.
+    /// The catalog object as it is (its centre of mass at [`DEFAULT_COM_OFFSET`]).
     pub fn from_kind(kind: &ObjectKind) -> Self {
         ObjectSpec {
             name: kind.name.clone(),
@@ -88,11 +88,14 @@ impl ObjectSpec {
             mass: kind.mass,
             shell: kind.shell,
             friction: kind.friction,
-            com_offset: [0.0; 3],
+            com_offset: DEFAULT_COM_OFFSET,
             hold_region: kind.hold_region,
         }
     }
 }
+
+/// The offset of an object's centre of mass from its geometric centre when the plan gives none, m.
+pub const DEFAULT_COM_OFFSET: [f64; 3] = [0.0; 3];
 
 /// How long a run trains and how often it checkpoints and evaluates.
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]

@@ -3,6 +3,7 @@
 //! specs. Every field is documented once in [`reference::REFERENCE`] and the settings schemas
 //! ([`crate::settings`]); `docs/plan.md` is generated from both.
 
+pub mod defaults;
 mod error;
 mod raw;
 pub mod reference;
@@ -315,18 +316,24 @@ fn parse_sweep(ctx: &Ctx, raw: &RawSweep) -> Result<(SweepSettings, Vec<u64>), P
     let seeds = parse_seeds(ctx, raw.seeds.as_ref())?;
     let sweep = SweepSettings {
         name,
-        results_dir: PathBuf::from(raw.results_dir.clone().unwrap_or_else(|| "results".into())),
+        results_dir: PathBuf::from(raw.results_dir.clone().unwrap_or_else(|| defaults::RESULTS_DIR.into())),
         backend,
-        jobs: positive(ctx, &raw.jobs, 0, "sweep.jobs", 0)? as usize,
-        runs_per_gpu: positive(ctx, &raw.runs_per_gpu, 1, "sweep.runs_per_gpu", 1)? as usize,
-        max_attempts: positive(ctx, &raw.max_attempts, 3, "sweep.max_attempts", 1)? as u32,
-        silence_timeout_s: positive(ctx, &raw.silence_timeout_s, 900, "sweep.silence_timeout_s", 1)?,
+        jobs: positive(ctx, &raw.jobs, defaults::JOBS, "sweep.jobs", 0)? as usize,
+        runs_per_gpu: positive(ctx, &raw.runs_per_gpu, defaults::RUNS_PER_GPU, "sweep.runs_per_gpu", 1)? as usize,
+        max_attempts: positive(ctx, &raw.max_attempts, defaults::MAX_ATTEMPTS, "sweep.max_attempts", 1)? as u32,
+        silence_timeout_s: positive(
+            ctx,
+            &raw.silence_timeout_s,
+            defaults::SILENCE_TIMEOUT_S,
+            "sweep.silence_timeout_s",
+            1,
+        )?,
     };
     Ok((sweep, seeds))
 }
 
 fn parse_seeds(ctx: &Ctx, raw: Option<&Spanned<Vec<i64>>>) -> Result<Vec<u64>, PlanError> {
-    let Some(s) = raw else { return Ok(vec![0]) };
+    let Some(s) = raw else { return Ok(defaults::SEEDS.to_vec()) };
     if s.get_ref().is_empty() {
         return Err(ctx.at(s, "seeds must list at least one seed"));
     }
@@ -476,7 +483,7 @@ fn parse_configs(
             );
         }
         seen.push((config, span));
-        let baseline = c.baseline.unwrap_or(false)
+        let baseline = c.baseline.unwrap_or(defaults::BASELINE)
             || config.is_empty()
             || config == TactileConfig::from_indices(Group::Fingertips.members());
         configs.push(PlannedConfig::new(config, c.label, baseline));
@@ -568,7 +575,7 @@ fn parse_slots(ctx: &Ctx, raw: &RawSweep, configs: &[PlannedConfig]) -> Result<u
     let largest = configs.iter().map(|c| c.config.len()).max().unwrap_or(0);
     Ok(match &raw.tactile_slots {
         None => largest,
-        Some(s) if *s.get_ref() == 0 => largest,
+        Some(s) if *s.get_ref() == defaults::TACTILE_SLOTS => largest,
         Some(s) if *s.get_ref() < 0 || (*s.get_ref() as usize) < largest || *s.get_ref() > 19 => {
             return Err(ctx.at(
                 s,
@@ -769,6 +776,48 @@ regions = ["fingertips"]
         let e =
             parse(&GOOD.replace("control_dt = 0.05", "control_dt = 0.05\n\n[learner]\nlstm_unit = 64")).unwrap_err();
         assert!(e.message.contains("did you mean `lstm_units`"), "{}", e.message);
+    }
+
+    #[test]
+    fn a_plan_that_leaves_keys_out_gets_the_defaults_the_reference_shows() {
+        let p = parse("[sweep]\nname = \"a\"\n[budget]\nepochs = 2\n[[object]]\nname = \"tennis\"\n[[config]]\nregions = [\"FFdis\"]\n")
+            .expect("valid");
+        let shown = |table: &str, key: &str| {
+            REFERENCE.iter().find(|d| d.table == table && d.key == key).map(|d| d.default.text()).expect("documented")
+        };
+        let s = &p.sweep;
+        for (key, value) in [
+            ("results_dir", defaults::toml_value(s.results_dir.display().to_string())),
+            ("jobs", s.jobs.to_string()),
+            ("runs_per_gpu", s.runs_per_gpu.to_string()),
+            ("max_attempts", s.max_attempts.to_string()),
+            ("silence_timeout_s", s.silence_timeout_s.to_string()),
+            ("seeds", defaults::toml_value(&p.seeds)),
+        ] {
+            assert_eq!(shown("sweep", key), value, "sweep.{key}");
+        }
+        assert_eq!(shown("sweep", "backend"), "\"local\"");
+        assert_eq!(s.backend, BackendKind::Local);
+        let b = &p.budget;
+        for (key, value) in [
+            ("num_envs", b.num_envs),
+            ("horizon", b.horizon),
+            ("checkpoint_every", b.checkpoint_every),
+            ("eval_every", b.eval_every),
+            ("eval_episodes", b.eval_episodes),
+        ] {
+            assert_eq!(shown("budget", key), value.to_string(), "budget.{key}");
+        }
+        let sl = &p.slurm;
+        for (key, value) in [
+            ("cpus_per_task", sl.cpus_per_task.to_string()),
+            ("array_throttle", sl.array_throttle.to_string()),
+            ("report_after", sl.report_after.to_string()),
+            ("stop_before_limit_s", sl.stop_before_limit_s.to_string()),
+            ("poll_s", sl.poll_s.to_string()),
+        ] {
+            assert_eq!(shown("slurm", key), value, "slurm.{key}");
+        }
     }
 
     #[test]

@@ -1,10 +1,36 @@
 //! The plan reference: every plan field documented once; `docs/plan.md` is generated from it
 //! (`tactile plan reference`) and tests check it against the parser.
 
+use super::defaults::{self, toml_value};
+use crate::design;
 use crate::settings;
+use crate::spec::{DEFAULT_BUDGET, DEFAULT_COM_OFFSET};
+
+/// A field's default as the reference shows it.
+#[derive(Debug, Clone, Copy)]
+pub enum Shown {
+    /// The key must be given.
+    Required,
+    /// In words: it depends on other keys, the catalog or the cluster.
+    Words(&'static str),
+    /// The value the parser fills in, written as TOML: made from the same constant, so the
+    /// reference cannot drift from the parser.
+    Value(fn() -> String),
+}
+
+impl Shown {
+    /// As the reference's `default` column shows it.
+    pub fn text(&self) -> String {
+        match self {
+            Shown::Required => "required".into(),
+            Shown::Words(w) => (*w).into(),
+            Shown::Value(v) => v(),
+        }
+    }
+}
 
 /// One documented plan field.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy)]
 pub struct FieldDoc {
     /// Table (`sweep`, `budget`, `object`, `config`, `regime`, `design`, `task`, `learner`).
     pub table: &'static str,
@@ -13,18 +39,12 @@ pub struct FieldDoc {
     /// TOML type.
     pub ty: &'static str,
     /// Default, or `required`.
-    pub default: &'static str,
+    pub default: Shown,
     /// Meaning.
     pub doc: &'static str,
 }
 
-const fn f(
-    table: &'static str,
-    key: &'static str,
-    ty: &'static str,
-    default: &'static str,
-    doc: &'static str,
-) -> FieldDoc {
+const fn f(table: &'static str, key: &'static str, ty: &'static str, default: Shown, doc: &'static str) -> FieldDoc {
     FieldDoc { table, key, ty, default, doc }
 }
 
@@ -35,295 +55,355 @@ pub const REFERENCE: &[FieldDoc] = &[
         "sweep",
         "name",
         "string",
-        "required",
+        Shown::Required,
         "Sweep name; the store is `<results_dir>/<name>/`. Letters, digits, `-`, `_`, `.`.",
     ),
-    f("sweep", "results_dir", "string", "\"results\"", "Folder of sweep stores, relative to the current directory."),
+    f(
+        "sweep",
+        "results_dir",
+        "string",
+        Shown::Value(|| toml_value(defaults::RESULTS_DIR)),
+        "Folder of sweep stores, relative to the current directory.",
+    ),
     f(
         "sweep",
         "backend",
         "string",
-        "\"local\"",
+        Shown::Value(|| toml_value(defaults::BACKEND)),
         "`local`: worker processes on this machine. `slurm`: one job array per submission on a Slurm cluster, resources from `[slurm]` (docs/slurm.md).",
     ),
     f(
         "sweep",
         "jobs",
         "integer",
-        "0",
+        Shown::Value(|| toml_value(defaults::JOBS)),
         "Workers at once on the local backend; 0 means one per core. `tactile run --jobs` overrides it.",
     ),
     f(
         "sweep",
         "runs_per_gpu",
         "integer",
-        "1",
+        Shown::Value(|| toml_value(defaults::RUNS_PER_GPU)),
         "Runs with `task.device = \"cuda\"` that share one GPU at once on the local backend: each worker gets one GPU in `CUDA_VISIBLE_DEVICES`, and at most GPUs × this run at once (docs/gpu.md).",
     ),
-    f("sweep", "seeds", "array of integers", "[0]", "Seeds; every configuration and object runs once per seed."),
-    f("sweep", "max_attempts", "integer", "3", "Failed attempts (crash, hang) before a run is marked failed."),
+    f(
+        "sweep",
+        "seeds",
+        "array of integers",
+        Shown::Value(|| toml_value(defaults::SEEDS)),
+        "Seeds; every configuration and object runs once per seed.",
+    ),
+    f(
+        "sweep",
+        "max_attempts",
+        "integer",
+        Shown::Value(|| toml_value(defaults::MAX_ATTEMPTS)),
+        "Failed attempts (crash, hang) before a run is marked failed.",
+    ),
     f(
         "sweep",
         "silence_timeout_s",
         "integer",
-        "900",
+        Shown::Value(|| toml_value(defaults::SILENCE_TIMEOUT_S)),
         "Seconds without a line from a worker before it is killed and retried.",
     ),
     f(
         "sweep",
         "tactile_slots",
         "integer",
-        "0",
+        Shown::Value(|| toml_value(defaults::TACTILE_SLOTS)),
         "Tactile slots in the observation (6 values each); 0 means the size of the largest configuration, so every run of the sweep trains the same network size.",
     ),
     f(
         "budget",
         "epochs",
         "integer",
-        "required",
+        Shown::Required,
         "Epochs per run; an epoch is one rollout of `horizon` x `num_envs` env steps plus its PPO updates (the study: 3000).",
     ),
-    f("budget", "num_envs", "integer", "64", "Environments stepped together by one worker (the study: 4096 on a GPU)."),
-    f("budget", "horizon", "integer", "16", "Steps per environment per epoch (the study: 16)."),
-    f("budget", "checkpoint_every", "integer", "10", "Checkpoint every this many epochs, and always at the end."),
+    f(
+        "budget",
+        "num_envs",
+        "integer",
+        Shown::Value(|| toml_value(DEFAULT_BUDGET.num_envs)),
+        "Environments stepped together by one worker (the study: 4096 on a GPU).",
+    ),
+    f(
+        "budget",
+        "horizon",
+        "integer",
+        Shown::Value(|| toml_value(DEFAULT_BUDGET.horizon)),
+        "Steps per environment per epoch (the study: 16).",
+    ),
+    f(
+        "budget",
+        "checkpoint_every",
+        "integer",
+        Shown::Value(|| toml_value(DEFAULT_BUDGET.checkpoint_every)),
+        "Checkpoint every this many epochs, and always at the end.",
+    ),
     f(
         "budget",
         "eval_every",
         "integer",
-        "0",
+        Shown::Value(|| toml_value(DEFAULT_BUDGET.eval_every)),
         "Record evaluation episodes every this many epochs; 0 records them only at the end.",
     ),
-    f("budget", "eval_episodes", "integer", "1", "Evaluation episodes recorded each time."),
+    f(
+        "budget",
+        "eval_episodes",
+        "integer",
+        Shown::Value(|| toml_value(DEFAULT_BUDGET.eval_episodes)),
+        "Evaluation episodes recorded each time.",
+    ),
     f(
         "object",
         "name",
         "string",
-        "required",
+        Shown::Required,
         "Catalog object: tennis, golf, golf_real, softball, ellipsoid, cube (`mjcf/objects.toml`).",
     ),
     f(
         "object",
         "size",
         "array of floats",
-        "catalog",
+        Shown::Words("catalog"),
         "MuJoCo size in metres: radius (sphere), semi-axes (ellipsoid) or half-sizes (box).",
     ),
-    f("object", "mass", "float", "catalog", "Mass in kg."),
+    f("object", "mass", "float", Shown::Words("catalog"), "Mass in kg."),
     f(
         "object",
         "com_offset",
         "array of 3 floats",
-        "[0, 0, 0]",
+        Shown::Value(|| toml_value(DEFAULT_COM_OFFSET)),
         "Offset of the centre of mass from the geometric centre, object frame, metres (non-uniform mass).",
     ),
-    f("object", "friction", "float", "catalog", "Sliding friction of the object's contacts."),
-    f("config", "label", "string", "region names", "Label shown in tables, e.g. `B1`."),
+    f("object", "friction", "float", Shown::Words("catalog"), "Sliding friction of the object's contacts."),
+    f("config", "label", "string", Shown::Words("region names"), "Label shown in tables, e.g. `B1`."),
     f(
         "config",
         "regions",
         "array of strings",
-        "required",
+        Shown::Required,
         "Region names (`FFdis`, ..., `THpalm`) or groups (`fingertips`, `distal`, `middle`, `proximal`, `palm`, `thumb`, `ff`, `mf`, `rf`, `lf`, `all`); `[]` is no touch.",
     ),
-    f("config", "baseline", "boolean", "false", "Run it first. No touch and fingertips-only are baselines anyway."),
+    f(
+        "config",
+        "baseline",
+        "boolean",
+        Shown::Value(|| toml_value(defaults::BASELINE)),
+        "Run it first. No touch and fingertips-only are baselines anyway.",
+    ),
     f(
         "regime",
         "label",
         "string",
-        "required",
+        Shown::Required,
         "Name of the regime (letters, digits, `-`, `_`, `.`), e.g. `study`, `noisy`, `blind`. With `[[regime]]` tables every configuration, object and seed runs once under each regime, so a sweep compares touch across observation regimes; list them in the order the question reads (e.g. vision poorer in steps): the report tests whether the touch gain changes along that order (docs/analysis.md, Touch across regimes).",
     ),
     f(
         "regime",
         "task",
         "table",
-        "{}",
+        Shown::Words("{}"),
         "Task settings of this regime over `[task]` (any `[task]` key, checked as there), e.g. `task = { obs_space = \"blind\" }`; a configuration's own settings (the latitude design's) go on top. Two regimes may not set the same values; one may set none (the plan's `[task]` as it is).",
     ),
     f(
         "design",
         "kind",
         "string",
-        "required",
+        Shown::Required,
         "A generator of configurations: `baselines` (B1 no touch, B2 the five fingertips), `latitude` (the study's four rows of five regions), `subsets` (`count` pair-balanced configurations of `k` regions), `fixed-plus` (`fixed` regions plus `k` of the others), `explicit` (`configs = [[\"FFdis\", \"THdis\"], ...]`) or `adaptive` (rounds: a pair-balanced first round, then batches chosen from the results to find the best `top` regions; `tactile run` carries it round after round). `tactile report` prints how often each region and pair appears (docs/analysis.md).",
     ),
     f(
         "design",
         "configs",
         "array of arrays of strings",
-        "required by `explicit`",
+        Shown::Words("required by `explicit`"),
         "`explicit`: the configurations, each a list of region or group names.",
     ),
     f(
         "design",
         "thumb_middle",
         "string",
-        "\"THprox\"",
+        Shown::Value(|| toml_value(design::LATITUDE_THUMB_MIDDLE)),
         "`latitude`: the thumb region of the middle row. The thumb has three regions for four rows: THdis joins the distal row, THprox the proximal row and, by default, also the middle row (it is the thumb's second bone from the tip, as the middle phalanx is for the fingers), THpalm the palm row. `\"none\"` leaves the middle row at four regions.",
     ),
     f(
         "design",
         "k",
         "integer",
-        "required by `subsets`, `fixed-plus`, `adaptive`",
+        Shown::Words("required by `subsets`, `fixed-plus`, `adaptive`"),
         "Regions drawn per configuration (the study: 5 of 19; 3 of the 14 beside the fingertips).",
     ),
     f(
         "design",
         "count",
         "integer",
-        "required by `subsets`, `fixed-plus`",
+        Shown::Words("required by `subsets`, `fixed-plus`"),
         "Configurations to generate; they are distinct, every drawable region appears equally often (counts differ by at most one, two with families) and, with `balance = \"pairs\"`, every pair about equally often. A larger count keeps every configuration of a smaller one. A count that cannot cover every region, or exceeds the distinct configurations, is an error.",
     ),
     f(
         "design",
         "balance",
         "string",
-        "\"pairs\"",
+        Shown::Value(|| toml_value(design::SUBSETS_BALANCE.as_str())),
         "`subsets`, `fixed-plus`: `\"pairs\"` builds the configurations one at a time from the least-seen regions and, among those, the least-seen pairs (every pair of regions together about equally often, so the study's estimator is not biased by who a region's partners were; a larger `count` keeps every earlier configuration). `\"regions\"` is the earlier generator (regions balanced, pairs only as a tie-break), kept so plans made with it keep their configurations.",
     ),
     f(
         "design",
         "seed",
         "integer",
-        "0",
+        Shown::Value(|| toml_value(design::DESIGN_SEED)),
         "`subsets`, `fixed-plus`, `adaptive`: seed of the random tie-breaks; the same seed gives the same configurations.",
     ),
     f(
         "design",
         "families",
         "boolean",
-        "false",
+        Shown::Value(|| toml_value(design::SUBSETS_FAMILIES)),
         "`subsets`, `fixed-plus`: include configurations from the study's families (same phalanx row, same finger, same quadrant, a diagonal of the finger x row grid; cut to `k` or completed): with `balance = \"pairs\"` every other configuration while they last and the regions stay balanced, with `\"regions\"` up to `count / 2` first. Families make the results easier to read one by one but pair some regions more often than others.",
     ),
     f(
         "design",
         "fixed",
         "array of strings",
-        "required by `fixed-plus`",
+        Shown::Words("required by `fixed-plus`"),
         "`fixed-plus`, `adaptive`: regions or groups present in every configuration (e.g. `[\"fingertips\"]`).",
     ),
     f(
         "design",
         "move_positions",
         "boolean",
-        "true",
+        Shown::Value(|| toml_value(design::LATITUDE_MOVE_POSITIONS)),
         "`latitude`: move the observed positions with the touch sensors (each row's runs set `task.position_points` to the row), as the study did: 'we moved the (position and touch) sensors'.",
     ),
     f(
         "design",
         "pool",
         "array of strings",
-        "all 19",
+        Shown::Words("all 19"),
         "`subsets`, `fixed-plus`, `adaptive`: the regions or groups drawn from (the fixed ones are left out).",
     ),
     f(
         "design",
         "top",
         "integer",
-        "5",
+        Shown::Value(|| toml_value(design::ADAPTIVE_TOP as i64)),
         "`adaptive`: the size of the best set of regions to find (the study's best five).",
     ),
     f(
         "design",
         "initial",
         "integer",
-        "pool size + 5",
+        Shown::Value(|| format!("pool size + {}", design::ADAPTIVE_EXTRA_FIRST)),
         "`adaptive`: configurations of the first round, a pair-balanced `subsets` design (enough for the additive model to have residual degrees of freedom).",
     ),
     f(
         "design",
         "batch",
         "integer",
-        "8",
+        Shown::Value(|| toml_value(design::ADAPTIVE_BATCH as i64)),
         "`adaptive`: configurations chosen per later round: one at a time, each the not yet planned configuration of `k` pool regions (plus `fixed`) that shrinks most the variance of the differences between a region of the estimated best set and one outside it, weighted by how often the model's posterior draws find that pair out of order (docs/analysis.md, Adaptive search).",
     ),
     f(
         "design",
         "budget",
         "integer",
-        "initial + 10 x batch",
+        Shown::Words("initial + 10 x batch"),
         "`adaptive`: most configurations in all, the first round included; the search stops there if the best set is not separated before.",
     ),
     f(
         "design",
         "confidence",
         "float",
-        "0.9",
+        Shown::Value(|| toml_value(design::ADAPTIVE_CONFIDENCE)),
         "`adaptive`: stop when the probability that the estimated best `top` regions are the best set (within `tolerance`) reaches this: the share of draws from the additive model's approximate posterior in which their summed effect falls short of that draw's best set by at most `tolerance`.",
     ),
     f(
         "design",
         "tolerance",
         "float",
-        "0.0",
+        Shown::Value(|| toml_value(design::ADAPTIVE_TOLERANCE)),
         "`adaptive`: successes of summed effect by which the found set may fall short of the best set of its size and still count as found (0: the exact set).",
     ),
     f(
         "slurm",
         "partition",
         "string",
-        "the cluster's default",
+        Shown::Words("the cluster's default"),
         "`sbatch --partition`. Used only with `backend = \"slurm\"` (docs/slurm.md).",
     ),
-    f("slurm", "account", "string", "none", "`sbatch --account`."),
-    f("slurm", "cpus_per_task", "integer", "1", "`sbatch --cpus-per-task`: cores of one run's job."),
-    f("slurm", "mem", "string", "the cluster's default", "`sbatch --mem`, e.g. `\"4G\"`."),
+    f("slurm", "account", "string", Shown::Words("none"), "`sbatch --account`."),
+    f(
+        "slurm",
+        "cpus_per_task",
+        "integer",
+        Shown::Value(|| toml_value(defaults::CPUS_PER_TASK)),
+        "`sbatch --cpus-per-task`: cores of one run's job.",
+    ),
+    f("slurm", "mem", "string", Shown::Words("the cluster's default"), "`sbatch --mem`, e.g. `\"4G\"`."),
     f(
         "slurm",
         "time",
         "string",
-        "the partition's limit",
+        Shown::Words("the partition's limit"),
         "`sbatch --time`: `\"MM\"`, `\"HH:MM:SS\"` or `\"D-HH:MM:SS\"`. A run that needs longer is resubmitted and continues from its checkpoint.",
     ),
-    f("slurm", "array_throttle", "integer", "0", "Array tasks running at once (`--array=0-N%K`); 0 is no limit."),
+    f(
+        "slurm",
+        "array_throttle",
+        "integer",
+        Shown::Value(|| toml_value(defaults::ARRAY_THROTTLE)),
+        "Array tasks running at once (`--array=0-N%K`); 0 is no limit.",
+    ),
     f(
         "slurm",
         "gres",
         "string",
-        "unset",
+        Shown::Words("unset"),
         "Generic resources of each array task (`--gres`), e.g. `\"gpu:1\"`, `\"gpu:a100:1\"`, or `\"shard:1\"` to pack several runs on one GPU where the cluster shares GPUs (docs/gpu.md).",
     ),
     f(
         "slurm",
         "extra_sbatch",
         "array of strings",
-        "[]",
+        Shown::Words("[]"),
         "More `#SBATCH` options, one per entry, e.g. `[\"--qos=long\", \"--constraint=avx2\"]`. Options tactile sets itself (`--array`, `--output`, `--job-name`, ...) are refused.",
     ),
     f(
         "slurm",
         "setup",
         "array of strings",
-        "[]",
+        Shown::Words("[]"),
         "Shell lines run in the job before the worker, e.g. `[\"module load python/3.11\"]`.",
     ),
     f(
         "slurm",
         "python",
         "string",
-        "the project's worker environment",
+        Shown::Words("the project's worker environment"),
         "Absolute path of the Python that runs the worker on the compute nodes (it needs the `tactile` package); it must be on a filesystem they share, as must the store.",
     ),
     f(
         "slurm",
         "report_after",
         "boolean",
-        "false",
+        Shown::Value(|| toml_value(defaults::REPORT_AFTER)),
         "Submit `tactile report <store>` as a job that runs after the array (`--dependency=afterany`).",
     ),
     f(
         "slurm",
         "stop_before_limit_s",
         "integer",
-        "120",
+        Shown::Value(|| toml_value(defaults::STOP_BEFORE_LIMIT_S)),
         "Seconds before the time limit at which Slurm sends SIGTERM so the worker checkpoints (`--signal=B:TERM@N`); 0 sends nothing.",
     ),
     f(
         "slurm",
         "poll_s",
         "integer",
-        "10",
+        Shown::Value(|| toml_value(defaults::POLL_S)),
         "Seconds between looks at the queue (`squeue`, `sacct`) while `tactile run` watches.",
     ),
 ];
@@ -346,7 +426,7 @@ pub fn reference_markdown() -> String {
             };
             out.push_str(&format!("\n## `{header}`\n\n| key | type | default | meaning |\n|---|---|---|---|\n"));
         }
-        out.push_str(&format!("| `{}` | {} | {} | {} |\n", d.key, d.ty, d.default, d.doc));
+        out.push_str(&format!("| `{}` | {} | {} | {} |\n", d.key, d.ty, d.default.text(), d.doc));
     }
     for schema in [settings::TASK, settings::LEARNER] {
         out.push_str(&format!(

@@ -1,5 +1,6 @@
 //! `[slurm]`: resources and settings of the Slurm backend, validated.
 
+use super::defaults;
 use super::error::{Ctx, PlanError};
 use super::positive;
 use super::raw::RawSlurm;
@@ -100,9 +101,11 @@ fn valid_slurm_mem(m: &str) -> bool {
 pub(super) fn parse_slurm(ctx: &Ctx, raw: Option<RawSlurm>) -> Result<SlurmSettings, PlanError> {
     let Some(raw) = raw else {
         return Ok(SlurmSettings {
-            cpus_per_task: 1,
-            stop_before_limit_s: 120,
-            poll_s: 10,
+            cpus_per_task: defaults::CPUS_PER_TASK as u64,
+            array_throttle: defaults::ARRAY_THROTTLE as u64,
+            report_after: defaults::REPORT_AFTER,
+            stop_before_limit_s: defaults::STOP_BEFORE_LIMIT_S as u64,
+            poll_s: defaults::POLL_S as u64,
             ..SlurmSettings::default()
         });
     };
@@ -193,17 +196,23 @@ pub(super) fn parse_slurm(ctx: &Ctx, raw: Option<RawSlurm>) -> Result<SlurmSetti
     Ok(SlurmSettings {
         partition,
         account,
-        cpus_per_task: positive(ctx, &raw.cpus_per_task, 1, "slurm.cpus_per_task", 1)?,
+        cpus_per_task: positive(ctx, &raw.cpus_per_task, defaults::CPUS_PER_TASK, "slurm.cpus_per_task", 1)?,
         mem,
         time,
-        array_throttle: positive(ctx, &raw.array_throttle, 0, "slurm.array_throttle", 0)?,
+        array_throttle: positive(ctx, &raw.array_throttle, defaults::ARRAY_THROTTLE, "slurm.array_throttle", 0)?,
         gres,
         extra_sbatch,
         setup,
         python,
-        report_after: raw.report_after.unwrap_or(false),
-        stop_before_limit_s: positive(ctx, &raw.stop_before_limit_s, 120, "slurm.stop_before_limit_s", 0)?,
-        poll_s: positive(ctx, &raw.poll_s, 10, "slurm.poll_s", 1)?,
+        report_after: raw.report_after.unwrap_or(defaults::REPORT_AFTER),
+        stop_before_limit_s: positive(
+            ctx,
+            &raw.stop_before_limit_s,
+            defaults::STOP_BEFORE_LIMIT_S,
+            "slurm.stop_before_limit_s",
+            0,
+        )?,
+        poll_s: positive(ctx, &raw.poll_s, defaults::POLL_S, "slurm.poll_s", 1)?,
     })
 }
 
