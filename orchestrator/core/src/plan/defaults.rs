@@ -32,6 +32,5 @@ pub const POLL_S: i64 = 10;
 
 /// A default as the plan reference shows it: a TOML value.
 pub(super) fn toml_value(v: impl serde::Serialize) -> String {
-    let value = toml::Value::try_from(v).map_or_else(|e| format!("({e})"), |v| v.to_string());
-    value
+    toml::Value::try_from(v).map_or_else(|e| format!("({e})"), |v| v.to_string())
 }
