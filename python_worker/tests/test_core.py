@@ -145,7 +145,7 @@ def copies_in(source: str, name: str) -> list[str]:
     return problems
 
 
-PENDING = {"sim/handpaint.py": ["sim/handpaint.py: literal 'tennis'"]}
+PENDING: dict[str, list[str]] = {}
 """Copies known and being removed in their own change: exactly these, so that a new one still fails."""
 
 

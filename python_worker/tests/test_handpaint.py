@@ -13,9 +13,9 @@ import pytest
 
 os.environ.setdefault("MUJOCO_GL", "osmesa")
 
+from tactile.episodes import handforces
 from tactile.episodes.recording import EpisodeRecorder
 from tactile.shared import core
-from tactile.episodes import handforces
 from tactile.sim import handpaint
 
 from dummy_env import make_frame

@@ -14,7 +14,7 @@ the top left, ``null`` when it is outside or behind the camera) and what was pai
 
 Only the palm and the fingers are drawn (the wrist and its mount are hidden), so the picture is the
 surface the regions cover. ``run_jobs`` renders a list of ``{"values": {"FFdis": 0.4, ...},
-"out": "hand.png", "object": "tennis", "size": [800, 888]}``; the ``python -m tactile paint-hand``
+"out": "hand.png", "object": "golf", "size": [960, 1200]}``; the ``python -m tactile paint-hand``
 command (``tactile.episodes.handforces``, which also paints a run's recorded forces) runs it for
 ``tactile report``. A headless machine needs an OpenGL context: ``MUJOCO_GL=osmesa``
 (``apt-get install libosmesa6``) or ``MUJOCO_GL=egl``, set before MuJoCo is imported (this
@@ -217,12 +217,12 @@ class PalmCamera:
         return u, w
 
 
-def render(values: dict[str, float | None], object_name: str = "tennis", width: int = 720, height: int = 800) -> np.ndarray:
+def render(values: dict[str, float | None], object_name: str = core.DEFAULT_OBJECT, width: int = 720, height: int = 800) -> np.ndarray:
     """The painted hand as an ``[height, width, 3]`` uint8 image."""
     return render_labelled(values, object_name, width, height)[0]
 
 
-def render_labelled(values: dict[str, float | None], object_name: str = "tennis", width: int = 720, height: int = 800) -> tuple[np.ndarray, dict[str, Any]]:
+def render_labelled(values: dict[str, float | None], object_name: str = core.DEFAULT_OBJECT, width: int = 720, height: int = 800) -> tuple[np.ndarray, dict[str, Any]]:
     """The painted hand as an ``[height, width, 3]`` uint8 image, and where each region is in
     it: ``{"size": [w, h], "regions": {name: [u, v] or None}, "values": {...}}``."""
     model, _ = build_scene(ObjectSpec.from_catalog(object_name))
@@ -273,7 +273,7 @@ def run_jobs(jobs: list[dict[str, Any]]) -> None:
     such as ``scale`` and ``range``, are copied into the ``.json``)."""
     for job in jobs:
         width, height = job.get("size", (720, 800))
-        img, where = render_labelled(job["values"], job.get("object", "tennis"), int(width), int(height))
+        img, where = render_labelled(job["values"], job.get("object", core.DEFAULT_OBJECT), int(width), int(height))
         where.update({k: v for k, v in job.items() if k not in ("values", "out", "object", "size")})
         write_png(str(job["out"]), img)
         atomic_write_bytes(Path(f"{job['out']}.json"), json.dumps(where, indent=1).encode("utf-8"))
