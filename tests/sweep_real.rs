@@ -46,6 +46,9 @@ fn tiny_real_sweep_trains_two_configurations() {
     let store = dir.path().join("results/tiny");
     let v = status_json(&store);
     assert_eq!(v["counts"]["done"], 2, "{v}");
+    // The closing table says what one seed per configuration cannot do.
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(stdout.contains("2 rows rest on one seed each: one seed cannot rank configurations"), "{stdout}");
     for r in run_dirs(&store) {
         for f in ["spec.json", "result.json", "metrics.jsonl"] {
             assert!(r.join(f).exists(), "{} has {f}", r.display());

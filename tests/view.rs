@@ -1,7 +1,7 @@
 //! Recorded episodes turned into Rerun recordings.
 //!
 //! A short episode of the real environment is recorded into a run folder (by
-//! `python_worker/tests/test_viewer.py`, which uses `tactile.env` and `tactile.recording`),
+//! `python_worker/tests/test_viewer.py`, which uses `tactile.sim.factory` and `tactile.episodes.recording`),
 //! `tactile view RUN_DIR --save out.rrd` writes the recording, and Rerun's own CLI checks it
 //! (`rerun rrd verify`, `rerun rrd print -v`): the hand bodies, object, target, regions and
 //! forces are there, with one sample per step. Skipped, with the reason printed, without the

@@ -430,6 +430,13 @@ fn summary(rows: &[RunRow], elapsed: Duration, store: &Store) {
         let regime = if with_regimes { format!(" {regime:<10}") } else { String::new() };
         println!("{label:<32} {object:<10}{regime} {score:>7.3} {:>5} {successes:>26} {ret:>20}", runs.len());
     }
+    let one_seed = table.iter().filter(|(_, runs)| runs.len() == 1).count();
+    if one_seed > 1 {
+        println!(
+            "({one_seed} rows rest on one seed each: one seed cannot rank configurations, and a seeded run reproduces only \
+             on the same CPU type and build; add seeds to compare them)"
+        );
+    }
     for (object, regime) in groups.keys().map(|k| (k.1.clone(), k.2.clone())).collect::<std::collections::BTreeSet<_>>()
     {
         if let (Some(b1), Some(b2)) = (

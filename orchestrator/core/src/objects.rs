@@ -18,6 +18,20 @@ pub enum ObjectShape {
     Box,
 }
 
+impl ObjectShape {
+    /// Every shape.
+    pub const ALL: [ObjectShape; 3] = [ObjectShape::Sphere, ObjectShape::Ellipsoid, ObjectShape::Box];
+
+    /// Its name in the catalog, plans and specs (what serde writes).
+    pub fn as_str(self) -> &'static str {
+        match self {
+            ObjectShape::Sphere => "sphere",
+            ObjectShape::Ellipsoid => "ellipsoid",
+            ObjectShape::Box => "box",
+        }
+    }
+}
+
 /// One catalog object.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -101,6 +115,14 @@ pub fn names() -> impl Iterator<Item = &'static str> {
 
 #[cfg(test)]
 mod tests {
+
+    #[test]
+    fn a_shape_is_named_as_serde_writes_it() {
+        for shape in ObjectShape::ALL {
+            assert_eq!(serde_json::to_value(shape).expect("json"), shape.as_str());
+        }
+    }
+
     #[test]
     fn the_default_object_is_in_the_catalog() {
         assert!(super::find(super::DEFAULT_OBJECT).is_some());

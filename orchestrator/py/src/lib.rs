@@ -1,8 +1,9 @@
 //! `tactile._core`: the shared definitions of `tactile-core`, exposed to the Python worker.
 //!
 //! Everything crosses as JSON text or plain Python values, so the binding stays thin and the
-//! Python side (`python_worker/src/tactile/core.py`) owns the typed wrappers and docstrings.
-//! Errors become `ValueError` in exactly one place, `value_error`.
+//! Python side (`python_worker/src/tactile/shared/core.py`) owns the typed wrappers and docstrings.
+//! Errors become `ValueError` in exactly one place, `value_error`; a value that cannot be written
+//! as JSON (a NaN in a number the analysis serialises, say) is one too, never an empty string.
 
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
@@ -11,8 +12,9 @@ fn value_error(message: String) -> PyErr {
     PyValueError::new_err(message)
 }
 
-fn json<T: serde::Serialize>(value: &T) -> String {
-    serde_json::to_string(value).unwrap_or_default()
+/// `value` as JSON text; `what` names it in the error when it cannot be written.
+fn json<T: serde::Serialize>(value: &T, what: &str) -> PyResult<String> {
+    serde_json::to_string(value).map_err(|e| value_error(format!("{what} could not be written as JSON: {e}")))
 }
 
 /// The Python module.
@@ -52,7 +54,7 @@ mod _core {
     /// default, group and doc; raises `ValueError` for another section.
     #[pyfunction]
     fn settings_schema_json(section: &str) -> PyResult<String> {
-        Ok(json(&section_schema(section)?.to_json()))
+        json(&section_schema(section)?.to_json(), "the settings schema")
     }
 
     /// Every setting of `section` with the JSON object `overrides_json` applied and checked, as
@@ -62,7 +64,8 @@ mod _core {
         let schema = section_schema(section)?;
         let overrides: serde_json::Map<String, serde_json::Value> =
             serde_json::from_str(overrides_json).map_err(|e| value_error(format!("{section} settings: {e}")))?;
-        schema.resolve(&overrides).map(|m| json(&m)).map_err(|e| value_error(e.message))
+        let resolved = schema.resolve(&overrides).map_err(|e| value_error(e.message))?;
+        json(&resolved, "the resolved settings")
     }
 
     fn section_schema(section: &str) -> PyResult<settings::Schema> {
@@ -79,8 +82,8 @@ mod _core {
 
     /// The 19 regions in catalog order, as a JSON list.
     #[pyfunction]
-    fn regions_json() -> String {
-        json(&regions::regions())
+    fn regions_json() -> PyResult<String> {
+        json(&regions::regions(), "the region catalog")
     }
 
     /// The names of a run folder's files, by role (`spec`, `result`, `metrics`, ...).
@@ -91,8 +94,8 @@ mod _core {
 
     /// The object catalog, as a JSON list.
     #[pyfunction]
-    fn objects_json() -> String {
-        json(&objects::objects())
+    fn objects_json() -> PyResult<String> {
+        json(&objects::objects(), "the object catalog")
     }
 
     /// The run-spec `object` of a catalog object without overrides, as JSON; raises `ValueError`
@@ -105,7 +108,7 @@ mod _core {
                 objects::names().collect::<Vec<_>>().join(", ")
             ))
         })?;
-        Ok(json(&spec::ObjectSpec::from_kind(kind)))
+        json(&spec::ObjectSpec::from_kind(kind), "the object spec")
     }
 
     /// Hash of both catalogs, to check that the module matches the orchestrator.
@@ -156,10 +159,7 @@ mod _core {
     /// Object shapes (MuJoCo geom types) the catalog and plans use.
     #[pyfunction]
     fn object_shapes() -> Vec<String> {
-        [tactile_core::ObjectShape::Sphere, tactile_core::ObjectShape::Ellipsoid, tactile_core::ObjectShape::Box]
-            .iter()
-            .map(|s| serde_json::to_value(s).ok().and_then(|v| v.as_str().map(str::to_string)).unwrap_or_default())
-            .collect()
+        tactile_core::ObjectShape::ALL.iter().map(|s| s.as_str().to_string()).collect()
     }
 
     /// The file name of evaluation episode `episode` of `epoch` in a run's `episodes/`.
@@ -180,7 +180,7 @@ mod _core {
     fn validate_object_spec(text: &str) -> PyResult<String> {
         let o: spec::ObjectSpec = serde_json::from_str(text).map_err(|e| value_error(format!("object: {e}")))?;
         o.validate().map_err(|e| value_error(e.to_string()))?;
-        Ok(json(&o))
+        json(&o, "the object spec")
     }
 
     /// Region or group names → region names in catalog order; raises `ValueError` for unknown names.
@@ -214,13 +214,13 @@ mod _core {
     /// Validate a `spec.json` text; returns its canonical JSON or raises `ValueError`.
     #[pyfunction]
     fn validate_spec(text: &str) -> PyResult<String> {
-        spec::RunSpec::from_json(text).map(|s| json(&s)).map_err(value_error)
+        json(&spec::RunSpec::from_json(text).map_err(value_error)?, "the run spec")
     }
 
     /// Validate a `result.json` text; returns its canonical JSON or raises `ValueError`.
     #[pyfunction]
     fn validate_result(text: &str) -> PyResult<String> {
-        results::RunResult::from_json(text).map(|r| json(&r)).map_err(value_error)
+        json(&results::RunResult::from_json(text).map_err(value_error)?, "the run result")
     }
 
     /// Encode one worker event (a JSON object with an `event` tag) as a protocol line;
@@ -238,7 +238,7 @@ mod _core {
     fn analysis_report_json(path: &str, options_json: &str) -> PyResult<String> {
         let opts = rep::options_from_json(options_json).map_err(value_error)?;
         let exps = sweep::load(std::path::Path::new(path)).map_err(value_error)?;
-        rep::analyze(&exps, &opts).map(|r| json(&r)).map_err(value_error)
+        json(&rep::analyze(&exps, &opts).map_err(value_error)?, "the report")
     }
 
     /// Both importance estimators and the configuration scores of runs given as JSON
@@ -264,7 +264,7 @@ mod _core {
             obs.push(imp::Observation { config: TactileConfig::from_indices(idx), seed: r.seed, score: r.score });
         }
         let result = imp::importance(&obs, &opts.importance).map_err(value_error)?;
-        Ok(json(&serde_json::json!({"importance": result, "configs": imp::config_scores(&obs)})))
+        json(&serde_json::json!({"importance": result, "configs": imp::config_scores(&obs)}), "the importance")
     }
 
     /// The rows of a scores CSV (`config,object,seed,score`) as JSON
@@ -277,14 +277,14 @@ mod _core {
             .iter()
             .map(|r| serde_json::json!({"line": r.line, "regions": r.obs.config.names(), "object": r.object, "seed": r.obs.seed, "score": r.obs.score}))
             .collect();
-        Ok(json(&out))
+        json(&out, "the scores")
     }
 
     /// The `result.json` summary of a consecutive-successes curve (the default score and its
     /// kind, window, final and smoothed values) with the default window, as JSON.
     #[pyfunction]
-    fn curve_summary_json(values: Vec<f64>) -> String {
-        json(&curve::summarize(&values, curve::DEFAULT_WINDOW))
+    fn curve_summary_json(values: Vec<f64>) -> PyResult<String> {
+        json(&curve::summarize(&values, curve::DEFAULT_WINDOW), "the curve summary")
     }
 
     /// Trailing moving average of a curve (the window clipped at the start).
