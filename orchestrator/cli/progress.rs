@@ -55,13 +55,15 @@ pub struct EtaEstimate {
     pub ending_s: f64,
 }
 
-/// A worker's start-up before its first epoch, as assumed until one is measured (an assumption of
-/// the right order for a CPU worker, not a measurement: the first run that reports an epoch
-/// replaces it with its own).
-pub const STARTUP_S: f64 = 12.0;
+/// A worker's start-up before its first epoch, as assumed until one is measured: what a CPU
+/// worker of the quickstart took on the 2-core development machine (9.7 s from launch to the start
+/// of its first epoch, 2026-12-18; the first run that reports an epoch replaces it with its own).
+pub const STARTUP_S: f64 = 10.0;
 
-/// A run's end after its last epoch (evaluation and recording), as assumed until one is measured.
-pub const ENDING_S: f64 = 4.0;
+/// A run's end after its last epoch, as assumed until one is measured: 1.5 s measured there
+/// without evaluation episodes (the final checkpoint and `result.json`); recorded evaluation
+/// episodes add their length.
+pub const ENDING_S: f64 = 2.0;
 
 impl EtaEstimate {
     /// The estimate for `workers` workers at `epoch_s` seconds per epoch, with the assumed
