@@ -49,6 +49,12 @@ fn tiny_real_sweep_trains_two_configurations() {
     // The closing table says what one seed per configuration cannot do.
     let stdout = String::from_utf8_lossy(&out.stdout);
     assert!(stdout.contains("2 rows rest on one seed each: one seed cannot rank configurations"), "{stdout}");
+    // The table and the closing lines fit a 100-column terminal.
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    let summary = stderr.split("summary:").nth(1).expect("a summary");
+    for line in stdout.lines().chain(summary.lines()) {
+        assert!(line.chars().count() <= 100, "{} columns: {line}", line.chars().count());
+    }
     for r in run_dirs(&store) {
         for f in ["spec.json", "result.json", "metrics.jsonl"] {
             assert!(r.join(f).exists(), "{} has {f}", r.display());

@@ -6,6 +6,7 @@ mod slurm;
 
 use super::load_plan;
 use crate::args::RunArgs;
+use crate::console::paragraph;
 use crate::envvars;
 use crate::failure::{EXIT_FAILED, EXIT_INTERRUPTED, bad_input};
 use crate::progress::{Progress, human_duration};
@@ -337,12 +338,15 @@ fn print_overhead(outcome: &tactile_runner::SweepOutcome, cpu_at_start: f64) {
         )
     };
     eprintln!(
-        "overhead: orchestrator CPU {cpu:.3} s while {} runs ran ({:.1} ms per run; {cpu_at_start:.3} s before, opening the store and checking the environment); {} worker hand-offs, mean {:.1} ms, max {:.1} ms",
-        outcome.finished + outcome.failed,
-        cpu / runs as f64 * 1e3,
-        h.len(),
-        mean * 1e3,
-        max * 1e3
+        "{}",
+        paragraph(&format!(
+            "overhead: orchestrator CPU {cpu:.3} s while {} runs ran ({:.1} ms per run; {cpu_at_start:.3} s before, opening the store and checking the environment); {} worker hand-offs, mean {:.1} ms, max {:.1} ms",
+            outcome.finished + outcome.failed,
+            cpu / runs as f64 * 1e3,
+            h.len(),
+            mean * 1e3,
+            max * 1e3
+        ))
     );
 }
 
@@ -395,8 +399,8 @@ fn summary(rows: &[RunRow], elapsed: Duration, store: &Store) {
     });
     let regime_head = if with_regimes { format!(" {:<10}", "regime") } else { String::new() };
     println!(
-        "{:<32} {:<10}{regime_head} {:>7} {:>5} {:>26} {:>20}",
-        "configuration", "object", "score", "seeds", "successes first -> end", "return first -> last"
+        "{:<20} {:<10}{regime_head} {:>7} {:>5} {:>24} {:>18}",
+        "configuration", "object", "score", "seeds", "successes first -> end", "return first->last"
     );
     for ((label, object, regime), runs) in &table {
         let score = mean(runs.iter().filter_map(|r| r.score));
@@ -428,13 +432,16 @@ fn summary(rows: &[RunRow], elapsed: Duration, store: &Store) {
             format!("{:.2} -> {end}", mean(starts.into_iter()))
         };
         let regime = if with_regimes { format!(" {regime:<10}") } else { String::new() };
-        println!("{label:<32} {object:<10}{regime} {score:>7.3} {:>5} {successes:>26} {ret:>20}", runs.len());
+        println!("{label:<20} {object:<10}{regime} {score:>7.3} {:>5} {successes:>24} {ret:>18}", runs.len());
     }
     let one_seed = table.iter().filter(|(_, runs)| runs.len() == 1).count();
     if one_seed > 1 {
         println!(
-            "({one_seed} rows rest on one seed each: one seed cannot rank configurations, and a seeded run reproduces only \
-             on the same CPU type and build; add seeds to compare them)"
+            "{}",
+            paragraph(&format!(
+                "({one_seed} rows rest on one seed each: one seed cannot rank configurations, and a seeded run reproduces \
+                 only on the same CPU type and build; add seeds to compare them)"
+            ))
         );
     }
     for (object, regime) in groups.keys().map(|k| (k.1.clone(), k.2.clone())).collect::<std::collections::BTreeSet<_>>()
@@ -444,15 +451,16 @@ fn summary(rows: &[RunRow], elapsed: Duration, store: &Store) {
             groups.get(&("B2".to_string(), object.clone(), regime.clone())),
         ) {
             let place = if regime.is_empty() { object.clone() } else { format!("{object}, regime {regime}") };
-            eprintln!("{}", compare_baselines(&place, b1, b2));
+            eprintln!("{}", paragraph(&compare_baselines(&place, b1, b2)));
         }
     }
     eprintln!(
-        "score: {}; successes: the running mean of",
-        tactile_analysis::curve::ScoreKind::default().meaning(tactile_analysis::curve::DEFAULT_WINDOW)
+        "{}",
+        paragraph(&format!(
+            "score: {}; successes: the running mean of goals per finished episode over the first tenth and the last fifth of the epochs, with a 95 % interval (batch means within one run; over seeds with several); return: episode return, first and last tenth",
+            tactile_analysis::curve::ScoreKind::default().meaning(tactile_analysis::curve::DEFAULT_WINDOW)
+        ))
     );
-    eprintln!("goals per finished episode over the first tenth and the last fifth of the epochs, with a 95 % interval");
-    eprintln!("(batch means within one run; over seeds with several); return: episode return, first and last tenth");
 }
 
 /// The last fifth of a run's epochs, in five batches, is where its curve "ends".
