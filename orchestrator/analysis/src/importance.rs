@@ -174,7 +174,8 @@ pub struct ConfigScore {
     pub mean: f64,
     /// 95 % t-interval over seeds (`None` with one seed).
     pub ci: Option<(f64, f64)>,
-    /// The additive model's prediction for it, where estimable.
+    /// The additive model's prediction for it, where estimable and the model is not saturated
+    /// (a saturated model only repeats the mean).
     pub predicted: Option<f64>,
 }
 
@@ -463,7 +464,9 @@ pub fn importance(obs: &[Observation], opts: &ImportanceOptions) -> Result<Impor
 /// Every configuration's mean score over its seeds with a 95 % t-interval, best first.
 pub fn config_scores(obs: &[Observation]) -> Vec<ConfigScore> {
     let g = groups(obs);
-    let model = (!g.configs.is_empty()).then(|| Model::fit(&g));
+    // A saturated model (no residual degrees of freedom) predicts each configuration as its own
+    // mean: no prediction is shown then.
+    let model = (!g.configs.is_empty()).then(|| Model::fit(&g)).filter(|m| m.df > 0);
     let mut out: Vec<ConfigScore> = g
         .configs
         .iter()

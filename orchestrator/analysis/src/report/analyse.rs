@@ -798,6 +798,9 @@ mod tests {
         let drawn: Vec<&str> = e.curves.iter().map(|c| c.label.as_str()).collect();
         assert_eq!(drawn.len(), 5, "{drawn:?}");
         assert_eq!(e.best.first().map(|b| b.regions.clone()), Some(vec!["RFprox".to_string()]), "{:?}", e.best);
+        // Four configurations with touch and no residual degrees of freedom: the additive model
+        // only repeats each mean, so no prediction is shown.
+        assert!(e.best.iter().all(|b| b.predicted.is_none()), "{:?}", e.best);
     }
 
     #[test]

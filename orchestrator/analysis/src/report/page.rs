@@ -144,9 +144,12 @@ pub fn headline_section(report: &Report, figure_of: &dyn Fn(&ExperimentReport) -
         esc(&meaning)
     );
     for (e, h) in report.experiments.iter().zip(&report.headlines) {
+        // Without a figure the answer takes the card's whole width.
+        let figure = figure_of(e);
         let _ = write!(
             html,
-            "<article class=\"card\" id=\"answer-{}\"><div><h3>{} <span class=\"sub\">object: {}</span></h3><p class=\"sub\">{}</p><ul>",
+            "<article class=\"card{}\" id=\"answer-{}\"><div><h3>{} <span class=\"sub\">object: {}</span></h3><p class=\"sub\">{}</p><ul>",
+            if figure.is_some() { "" } else { " solo" },
             anchor(&e.name),
             esc(&e.name),
             esc(&e.object),
@@ -164,7 +167,7 @@ pub fn headline_section(report: &Report, figure_of: &dyn Fn(&ExperimentReport) -
             let _ = write!(html, "<li><b>{q}</b> {}</li>", verdicts(&esc(a)));
         }
         html.push_str("</ul></div>");
-        if let Some(fig) = figure_of(e) {
+        if let Some(fig) = figure {
             html.push_str(&fig);
         }
         html.push_str("</article>\n");
@@ -277,6 +280,8 @@ a{color:var(--accent)}
 nav.toc{font-size:14px;color:var(--muted);margin-bottom:8px}
 nav.toc a{text-decoration:none}
 .card{display:grid;grid-template-columns:minmax(0,1fr) minmax(0,520px);gap:22px;align-items:start;border:1px solid var(--line);border-radius:10px;padding:14px 20px;margin:16px 0;background:#fff;box-shadow:0 1px 2px rgba(0,0,0,.04)}
+.card.solo{grid-template-columns:minmax(0,1fr)}
+.card.solo ul{max-width:900px}
 .card h3{margin-top:6px}
 .card ul{padding-left:20px;margin:6px 0}
 .card li{margin:6px 0}
