@@ -13,11 +13,13 @@
 //! - `bench`: `tactile bench --json` has every figure its documentation lists.
 //! - `adaptive_search`: an adaptive design's rounds chosen, run, kept and resumed.
 //! - `gpu_share`: the local backend's GPUs handed to workers (`sweep.runs_per_gpu`).
+//! - `gpu_kit`: the offline kit for a GPU node built, split, installed and refused when damaged.
 
 mod util;
 
 mod adaptive_search;
 mod bench;
+mod gpu_kit;
 mod gpu_share;
 mod plan_check;
 mod report;

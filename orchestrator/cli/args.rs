@@ -36,6 +36,9 @@ pub enum Command {
     Cancel(crate::commands::cancel::CancelArgs),
     /// Measure the env, training and the orchestrator on this machine (docs/benchmarks.md).
     Bench(BenchArgs),
+    /// The GPU half on an offline node: build the kit that carries the worker there.
+    #[command(subcommand)]
+    Gpu(crate::commands::gpu::GpuCommand),
     /// Create or update the Python worker environment (done by `run` when needed).
     Setup(SetupArgs),
     /// Report the interpreter, packages, MuJoCo version and whether the native module matches.

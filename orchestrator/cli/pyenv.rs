@@ -54,6 +54,12 @@ impl PyEnv {
         ))
     }
 
+    /// The Python of the tools environment (it has pip, which downloads wheels for another
+    /// Python and platform).
+    pub fn tools_python(&self) -> PathBuf {
+        self.tools().join("bin/python")
+    }
+
     fn uv(&self) -> PathBuf {
         self.tools().join("bin/uv")
     }

@@ -4,6 +4,7 @@ pub mod bench;
 pub mod cancel;
 mod doctor;
 mod envcheck;
+pub mod gpu;
 pub mod importance;
 mod plan;
 pub mod report;
@@ -35,6 +36,7 @@ pub fn run(cli: Cli) -> Result<ExitCode> {
         Command::View(args) => view::view(&args),
         Command::Cancel(args) => cancel::cancel(&args),
         Command::Bench(args) => bench::bench(&args),
+        Command::Gpu(command) => gpu::gpu(&command),
         Command::Setup(args) => doctor::setup(args.force),
         Command::Doctor => doctor::doctor(),
     }

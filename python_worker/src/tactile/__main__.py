@@ -7,6 +7,8 @@
 - ``hold-region [--object NAME ...]``: measure where objects come to rest on the hand.
 - ``view RUN_DIR ...``: log recorded episodes to the Rerun viewer (what ``tactile view`` runs).
 - ``paint-hand --jobs FILE.json``: render the hand with regions coloured by value (``tactile report``).
+- ``gpu-kit --python 3.12 --have FREEZE --out DIR ...``: the offline kit for a GPU node (what
+  ``tactile gpu kit`` runs; ``tactile.gpu.kit``).
 - ``info``: versions and catalog hash as JSON (used by ``tactile doctor``).
 - ``gpu-info``: torch's CUDA devices, Warp's devices and driver, and a kernel compiled on each, as
   JSON (``tactile doctor``).
@@ -49,6 +51,7 @@ def _parser() -> argparse.ArgumentParser:
     h.add_argument("--json", action="store_true")
 
     sub.add_parser("view", help="log episodes to the Rerun viewer (`tactile view`; arguments: `view --help`)", add_help=False)
+    sub.add_parser("gpu-kit", help="the offline kit for a GPU node (`tactile gpu kit`; arguments: `gpu-kit --help`)", add_help=False)
     sub.add_parser("paint-hand", help="render the hand with regions coloured by value (`tactile report`)", add_help=False)
     sub.add_parser("info", help="versions and catalog hash as JSON")
     sub.add_parser("gpu-info", help="GPU, driver, CUDA and Warp as JSON, with a kernel compiled on each device")
@@ -69,6 +72,10 @@ def main(argv: list[str] | None = None) -> int:
         from tactile.episodes.viewer import main as view
 
         return view(argv[1:])
+    if argv[:1] == ["gpu-kit"]:
+        from tactile.gpu.kit import main as gpu_kit
+
+        return gpu_kit(argv[1:])
     if argv[:1] == ["paint-hand"]:
         from tactile.episodes.handforces import main as paint_hand
 
