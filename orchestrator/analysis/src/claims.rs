@@ -710,20 +710,4 @@ mod tests {
         let text = crate::report::interaction_sentence(&rep.interactions[0]);
         assert!(text.contains("permutation p = 0.010"), "{text}");
     }
-
-    /// The cost of the speed-up's interval at the study's size (run with `--ignored --nocapture`).
-    #[test]
-    #[ignore]
-    fn speedup_cost() {
-        let b1 = rise(3000, 10.0, 600.0);
-        let t0 = std::time::Instant::now();
-        for i in 0..40 {
-            let c = rise(3000, 10.0, 200.0 + f64::from(i));
-            assert!(speedup(&[&b1], &[&c], &SpeedOptions::default()).and_then(|s| s.ci).is_some());
-        }
-        eprintln!(
-            "speed-up with its interval for 40 configurations x 3000 epochs, one seed, 1000 replicates: {:.2} s",
-            t0.elapsed().as_secs_f64()
-        );
-    }
 }
