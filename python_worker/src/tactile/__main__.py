@@ -12,6 +12,8 @@
 - ``info``: versions and catalog hash as JSON (used by ``tactile doctor``).
 - ``gpu-info``: torch's CUDA devices, Warp's devices and driver, and a kernel compiled on each, as
   JSON (``tactile doctor``).
+- ``gpu-check --out DIR --minutes M [--device cuda|cpu] ...``: the bounded check of the GPU half on
+  an offline node, one JSON (``tactile.gpu.check``).
 
 The orchestrator runs only ``python -m tactile <command>``, so modules can move without it knowing.
 """
@@ -55,6 +57,7 @@ def _parser() -> argparse.ArgumentParser:
     sub.add_parser("paint-hand", help="render the hand with regions coloured by value (`tactile report`)", add_help=False)
     sub.add_parser("info", help="versions and catalog hash as JSON")
     sub.add_parser("gpu-info", help="GPU, driver, CUDA and Warp as JSON, with a kernel compiled on each device")
+    sub.add_parser("gpu-check", help="the bounded check of the GPU half on an offline node (arguments: `gpu-check --help`)", add_help=False)
     return p
 
 
@@ -80,6 +83,10 @@ def main(argv: list[str] | None = None) -> int:
         from tactile.episodes.handforces import main as paint_hand
 
         return paint_hand(argv[1:])
+    if argv[:1] == ["gpu-check"]:
+        from tactile.gpu.check import main as gpu_check
+
+        return gpu_check(argv[1:])
     args = _parser().parse_args(argv)
     if args.command == "train":
         from tactile.learn.train import main_train
