@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import json
 import os
+import signal
 import subprocess
 import sys
 import time
@@ -109,3 +110,29 @@ def test_a_doctor_on_cuda_without_a_gpu_fails_and_parity_needs_a_passed_test() -
     gpu = {"gpu_info": {"torch": {"cuda_available": True}, "warp": {"kernels": {"cpu": "ok (0.0 s)", "cuda:0": "ok (1.2 s)"}}}}
     assert figures_problem("doctor", gpu, "cuda") is None
     assert figures_problem("parity", {"tests": 3, "passed": 0, "skipped": 3}, "cuda") == "no parity test passed"
+
+
+def test_a_stopped_check_kills_its_running_part_and_writes_the_json(tmp_path: Path) -> None:
+    tests = tmp_path / "tests"
+    tests.mkdir()
+    pid_file = tmp_path / "pytest.pid"
+    (tests / "test_warp.py").write_text(
+        f"import os, pathlib, time\n\ndef test_slow():\n    pathlib.Path({str(pid_file)!r}).write_text(str(os.getpid()))\n    time.sleep(120)\n"
+    )
+    out = tmp_path / "out"
+    args = ["--out", str(out), "--minutes", "2", "--device", "cpu", "--parts", "parity,bench", "--tests", str(tests)]
+    cmd = [sys.executable, "-m", "tactile", "gpu-check", *args]
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 60
+    while not pid_file.exists() and time.monotonic() < deadline:
+        time.sleep(0.2)
+    assert pid_file.exists(), "the parity part did not start its test"
+    proc.send_signal(signal.SIGTERM)
+    stdout, _ = proc.communicate(timeout=30)
+    assert proc.returncode == 128 + signal.SIGTERM
+    report = json.loads((out / "gpu-check.json").read_text())
+    assert json.loads(stdout.strip().splitlines()[-1]) == report
+    assert report["status"] == "interrupted" and report["parts"]["parity"]["status"] == "interrupted" and report["parts"]["bench"]["status"] == "pending"
+    status = Path(f"/proc/{pid_file.read_text()}/status")
+    time.sleep(0.5)
+    assert not status.exists() or "zombie" in status.read_text(), "the part's test process outlived the check"

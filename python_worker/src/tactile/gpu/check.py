@@ -52,14 +52,19 @@ Limits: the check's time is ``60 * M`` seconds less ``RESERVE_S`` for the last w
 the time left times its share (``SHARES``) over the shares of the parts still to run, so a part that
 finishes early leaves its time to the later ones; ``train`` gets all that is left. The environment
 variable ``TACTILE_GPU_CHECK_LIMITS`` (``part=seconds,...``, e.g. ``parity=30``) caps chosen parts'
-limits. ``DIR/gpu-check.json`` is rewritten atomically when each part starts and ends; every part's
-stdout and stderr go to ``DIR/gpu-check.log``, each line prefixed with the part's name. The JSON
-(see ``CheckReport``): ``status`` (``ok`` when every part is, else ``failed``; ``running`` until
-the end), ``seconds``, ``limit_s``, the settings, and ``parts``: per part ``status`` (``pending``,
-``running``, ``ok``, ``failed``, ``timed_out``), ``seconds``, ``limit_s``, ``returncode``,
-``command``, ``figures`` (what the part measured, kept from a part that timed out as far as it got)
-and, unless it is ``ok``, ``tail`` (the end of what it printed). The command's exit code is 0 when
-every part is ``ok``, 1 otherwise.
+limits.
+
+Output: ``DIR/gpu-check.json`` is rewritten atomically when each part starts and ends, and every
+10 s while one runs (with the figures ``resume`` and ``train`` have so far); every part's stdout and
+stderr go to ``DIR/gpu-check.log``, each line prefixed with the part's name (``name|`` stdout,
+``name!|`` stderr). The JSON (``CheckReport``): ``status`` (``running`` until the end, then ``ok``
+when every part is, ``interrupted`` when the check was stopped by SIGINT or SIGTERM, else
+``failed``), ``seconds``, ``limit_s``, the settings, ``summary`` (parts per status), and ``parts``:
+per part ``status`` (``pending``, ``running``, ``ok``, ``failed``, ``timed_out``, ``interrupted``),
+``seconds``, ``limit_s``, ``returncode`` (``None`` when killed), ``command``, ``figures`` (what the
+part measured, kept from a part that timed out as far as it got), ``error`` (why a part failed, when
+its output does not say) and, unless it is ``ok``, ``tail`` (the end of what it printed). The
+command's exit code is 0 when every part is ``ok``, 1 otherwise.
 """
 
 from __future__ import annotations
@@ -101,9 +106,11 @@ TIMING_KEYS = frozenset({"wall_s", "steps_per_s", "env_time_s", "rollout_time_s"
 
 
 def _repo_dir(name: str) -> Path | None:
-    """``python_worker/<name>`` of the repository this module lies in (an editable install)."""
-    d = Path(__file__).resolve().parents[3] / name
-    return d if d.is_dir() else None
+    """``python_worker/<name>`` of the repository this module lies in (an editable install), or
+    ``None`` when the module was installed elsewhere (a wheel in the kit's target folder)."""
+    worker = Path(__file__).resolve().parents[3]
+    d = worker / name
+    return d if (worker / "src" / "tactile" / "gpu").is_dir() and (worker / "pyproject.toml").is_file() and d.is_dir() else None
 
 
 def default_dir(name: str) -> Path:
@@ -173,8 +180,12 @@ class PartRun:
             if keep is not None:
                 keep.append(line)
 
-    def run(self, argv: list[str], limit_s: float, env: dict[str, str] | None = None, cwd: Path | None = None) -> tuple[int | None, bool]:
-        """``(returncode, timed_out)``; the return code is ``None`` when the part was killed."""
+    def run(
+        self, argv: list[str], limit_s: float, env: dict[str, str] | None = None, on_tick: Callable[[], None] | None = None, tick_s: float = 10.0
+    ) -> tuple[int | None, bool]:
+        """``(returncode, timed_out)``; the return code is ``None`` when the part was killed.
+        ``on_tick`` is called every ``tick_s`` seconds while the part runs. An exception here (the
+        check itself stopped by a signal) kills the part's process group before it propagates."""
         with self.lock:
             self.log.write(f"{self.name}| $ {shlex.join(argv)}  (limit {limit_s:.0f} s)\n")
             self.log.flush()
@@ -186,7 +197,6 @@ class PartRun:
             text=True,
             errors="replace",
             env=env,
-            cwd=cwd,
             start_new_session=True,
         )
         assert proc.stdout is not None and proc.stderr is not None
@@ -197,14 +207,25 @@ class PartRun:
         for t in pumps:
             t.start()
         timed_out = False
+        end = time.monotonic() + limit_s
         try:
-            proc.wait(timeout=max(limit_s, 0.01))
-        except subprocess.TimeoutExpired:
-            timed_out = True
-            with self.lock:
-                self.log.write(f"{self.name}| ran past its limit of {limit_s:.0f} s; killed\n")
-                self.log.flush()
+            while proc.poll() is None:
+                left = end - time.monotonic()
+                if left <= 0:
+                    timed_out = True
+                    with self.lock:
+                        self.log.write(f"{self.name}| ran past its limit of {limit_s:.0f} s; killed\n")
+                        self.log.flush()
+                    kill_group(proc)
+                    break
+                try:
+                    proc.wait(timeout=min(left, tick_s))
+                except subprocess.TimeoutExpired:
+                    if on_tick is not None:
+                        on_tick()
+        except BaseException:
             kill_group(proc)
+            raise
         for t in pumps:
             t.join(timeout=10)
         return (None if timed_out else proc.returncode), timed_out
@@ -675,9 +696,9 @@ class CheckReport:
         self.data["seconds"] = round(time.monotonic() - self.t0, 1)
         write_json_atomic(self.path, self.data)
 
-    def finish(self) -> dict[str, Any]:
+    def finish(self, interrupted: bool = False) -> dict[str, Any]:
         statuses = [p["status"] for p in self.data["parts"].values()]
-        self.data["status"] = "ok" if all(s == "ok" for s in statuses) else "failed"
+        self.data["status"] = "interrupted" if interrupted else ("ok" if all(s == "ok" for s in statuses) else "failed")
         self.data["finished"] = time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())
         self.data["summary"] = {s: statuses.count(s) for s in sorted(set(statuses))}
         self.write()
@@ -748,6 +769,55 @@ def figures_problem(name: str, figures: dict[str, Any], device: str) -> str | No
     return None
 
 
+def run_parts(a: argparse.Namespace, parts: list[str], out: Path, report: CheckReport, deadline: float, caps: dict[str, float]) -> None:
+    """Each of ``parts`` in its own subprocess under its limit, the report written as they go."""
+    lock = threading.Lock()
+    with open(out / "gpu-check.log", "w", encoding="utf-8") as log:
+        for i, name in enumerate(parts):
+            limit = part_limit(name, deadline - time.monotonic(), parts[i:], caps)
+            entry = report.part(name)
+            entry["limit_s"] = round(limit, 1)
+            argv_p, env, missing = part_command(name, a, out, limit)
+            entry["command"] = argv_p or None
+            if missing is not None:
+                entry.update(status="failed", seconds=0.0, error=missing)
+                report.write()
+                continue
+            entry["status"] = "running"
+            report.write()
+            run = PartRun(name, log, lock)
+            t0 = time.monotonic()
+
+            def tick(name: str = name, entry: dict[str, Any] = entry, run: PartRun = run, t0: float = t0) -> None:
+                if name in ("resume", "train"):  # their figures as they come
+                    entry["figures"] = part_figures(name, out, run.stdout)
+                entry["seconds"] = round(time.monotonic() - t0, 1)
+                report.write()
+
+            try:
+                code, timed_out = run.run(argv_p, limit, env, on_tick=tick)
+            except OSError as e:  # the interpreter could not be started
+                code, timed_out = None, False
+                entry["error"] = str(e)
+            except (KeyboardInterrupt, SystemExit):  # the check stopped by SIGINT or SIGTERM: the part is killed, the JSON written
+                entry.update(status="interrupted", seconds=round(time.monotonic() - t0, 1), figures=part_figures(name, out, run.stdout), tail=run.tail())
+                raise
+            entry["seconds"] = round(time.monotonic() - t0, 1)
+            entry["returncode"] = code
+            entry["figures"] = part_figures(name, out, run.stdout)
+            problem = None if timed_out or code != 0 or not entry["figures"] else figures_problem(name, entry["figures"], a.device)
+            if problem is not None:
+                entry["error"] = problem
+            entry["status"] = "timed_out" if timed_out else ("ok" if code == 0 and entry["figures"] and problem is None else "failed")
+            if entry["status"] != "ok":
+                entry["tail"] = run.tail()
+            report.write()
+
+
+def _exit_on_sigterm(signum: int, frame: Any) -> None:
+    raise SystemExit(128 + signum)
+
+
 def main(argv: list[str] | None = None) -> int:
     """``python -m tactile gpu-check``."""
     argv = sys.argv[1:] if argv is None else argv
@@ -782,37 +852,12 @@ def main(argv: list[str] | None = None) -> int:
         "limit_caps": caps,
     }
     report = CheckReport(out / "gpu-check.json", settings, parts)
-    lock = threading.Lock()
-    with open(out / "gpu-check.log", "w", encoding="utf-8") as log:
-        for i, name in enumerate(parts):
-            limit = part_limit(name, deadline - time.monotonic(), parts[i:], caps)
-            entry = report.part(name)
-            entry["limit_s"] = round(limit, 1)
-            argv_p, env, missing = part_command(name, a, out, limit)
-            entry["command"] = argv_p or None
-            if missing is not None:
-                entry.update(status="failed", seconds=0.0, error=missing)
-                report.write()
-                continue
-            entry["status"] = "running"
-            report.write()
-            run = PartRun(name, log, lock)
-            t0 = time.monotonic()
-            try:
-                code, timed_out = run.run(argv_p, limit, env)
-            except OSError as e:  # the interpreter could not be started
-                code, timed_out = None, False
-                entry["error"] = str(e)
-            entry["seconds"] = round(time.monotonic() - t0, 1)
-            entry["returncode"] = code
-            entry["figures"] = part_figures(name, out, run.stdout)
-            problem = None if timed_out or code != 0 or not entry["figures"] else figures_problem(name, entry["figures"], a.device)
-            if problem is not None:
-                entry["error"] = problem
-            entry["status"] = "timed_out" if timed_out else ("ok" if code == 0 and entry["figures"] and problem is None else "failed")
-            if entry["status"] != "ok":
-                entry["tail"] = run.tail()
-            report.write()
+    signal.signal(signal.SIGTERM, _exit_on_sigterm)
+    try:
+        run_parts(a, parts, out, report, deadline, caps)
+    except (KeyboardInterrupt, SystemExit):
+        print(json.dumps(report.finish(interrupted=True)))
+        raise
     data = report.finish()
     print(json.dumps(data))
     return 0 if data["status"] == "ok" else 1
