@@ -17,8 +17,9 @@ import pytest
 from tactile.gpu.check import LIMITS_ENV, PARTS, figures_problem, largest_difference, part_limit, part_limits_from_env
 
 MINUTES = 4.0
-"""The CPU check's limit: every part with the small settings below took about 3 minutes on two busy
-cores (the training part takes what is left)."""
+"""The CPU check's limit. With the small settings below on two busy cores the parts before training
+took about 90 s (doctor 6, parity 20, bench 23, resume 37 to 57) and the training part the rest, less
+its SIGTERM grace: the check ended after 211 to 218 s."""
 SMALL = [
     "--device", "cpu", "--worlds", "16",
     "--parity-k", "not training_on_the_device",  # the resume part trains on the device instead
