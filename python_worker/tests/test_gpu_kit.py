@@ -30,6 +30,15 @@ def test_the_walk_stops_at_what_the_node_has_and_lists_other_versions() -> None:
     assert node.node == {"numpy": "2.5.0", "torch": "2.11.0"}
 
 
+def test_a_wheel_fits_by_its_own_tags() -> None:
+    assert kit.wheel_fits("glfw-2.11.1-py2.py3-none-manylinux_2_28_x86_64.whl", "cp312")
+    assert kit.wheel_fits("mcap-1.6.0-py3-none-any.whl", "cp312")
+    assert kit.wheel_fits("tactile-0.1.0-cp311-abi3-manylinux_2_34_x86_64.whl", "cp312")
+    assert kit.wheel_fits("lz4-4.4.5-cp312-cp312-manylinux2014_x86_64.whl", "cp312")
+    assert not kit.wheel_fits("lz4-4.4.5-cp311-cp311-manylinux2014_x86_64.whl", "cp312")
+    assert not kit.wheel_fits("old-1.0-py2-none-any.whl", "cp312")
+
+
 def test_only_cpython_versions_are_taken() -> None:
     assert kit.python_tags("3.12") == ("3.12", "cp312")
     with pytest.raises(ValueError, match="MAJOR.MINOR"):

@@ -178,10 +178,17 @@ def download(pip: list[str], name: str, version: str, python: str, into: Path) -
     new = sorted(set(into.iterdir()) - before)
     if len(new) != 1 or new[0].suffix != ".whl":
         raise RuntimeError(f"{name}=={version}: expected one wheel, got {[p.name for p in new]}")
-    if "-none-any.whl" not in new[0].name and not any(t in new[0].name for t in (f"-{tag}-", "-abi3-")):
+    if not wheel_fits(new[0].name, tag):
         new[0].unlink()
         raise RuntimeError(f"{name}=={version}: the wheel found is not for CPython {python}: {new[0].name}")
     return new[0]
+
+
+def wheel_fits(filename: str, tag: str) -> bool:
+    """Whether a wheel's Python and ABI tags (``name-version[-build]-python-abi-platform.whl``)
+    let CPython ``tag`` (``cp312``) load it: its own ABI, the stable ABI, or no ABI from Python 3."""
+    python, abi = filename[: -len(".whl")].split("-")[-3:-1]
+    return abi == tag or abi == "abi3" or (abi == "none" and any(p in ("py3", tag) for p in python.split(".")))
 
 
 def sha256(path: Path) -> str:
