@@ -152,6 +152,11 @@ pub struct Schema {
     pub section: &'static str,
     /// Every setting, in documentation order.
     pub settings: &'static [Setting],
+    /// Settings added after run specs were first written, whose defaults compute what every run
+    /// computed before they existed: a spec may lack them (they read as their defaults), and a run's
+    /// id covers them only away from their defaults, so that the runs of earlier specs keep their
+    /// ids and published stores still read.
+    pub added: &'static [&'static str],
 }
 
 impl Schema {
@@ -201,10 +206,27 @@ impl Schema {
                 });
             }
         }
-        if let Some(s) = self.settings.iter().find(|s| !values.contains_key(s.key)) {
+        if let Some(s) = self.settings.iter().find(|s| !values.contains_key(s.key) && !self.added.contains(&s.key)) {
             return Err(SettingError { key: s.key.into(), message: format!("{}.{} is missing", self.section, s.key) });
         }
         cross_check(self.section, values)
+    }
+
+    /// `values` with the [`Schema::added`] settings it lacks at their defaults.
+    pub fn complete_added(&self, values: &mut Map<String, Value>) {
+        for key in self.added {
+            if let (false, Some(s)) = (values.contains_key(*key), self.find(key)) {
+                values.insert(s.key.into(), s.default.to_json());
+            }
+        }
+    }
+
+    /// `values` without the [`Schema::added`] settings that are at their defaults: what a run's
+    /// id covers.
+    pub fn id_values(&self, values: &Map<String, Value>) -> Map<String, Value> {
+        let at_default =
+            |k: &str, v: &Value| self.added.contains(&k) && self.find(k).is_some_and(|s| s.default.to_json() == *v);
+        values.iter().filter(|(k, v)| !at_default(k, v)).map(|(k, v)| (k.clone(), v.clone())).collect()
     }
 
     /// The schema as JSON: `{"version", "section", "settings": [{"key", "kind", "default", "group",
@@ -475,6 +497,11 @@ pub const PHYSICS_BACKENDS: &[&str] = &["mujoco", "warp"];
 pub const INTEGRATORS: &[&str] = &["euler", "implicitfast"];
 /// Where a run computes (`task.device`).
 pub const DEVICES: &[&str] = &["cpu", "cuda"];
+/// What a region's sensor reports (`task.tactile_encoding`).
+pub const TACTILE_ENCODINGS: &[&str] = &["wrench6", "force3", "normal", "magnitude", "binary"];
+/// The sensing-model settings (`docs/environment.md`, "Sensing models"), added after the first specs.
+pub const SENSING_KEYS: &[&str] =
+    &["tactile_encoding", "tactile_threshold", "tactile_range", "tactile_resolution", "tactile_latency"];
 /// Which five points the position block of the observation holds (`task.position_points`).
 pub const POSITION_POINTS: &[&str] = &["fingertips", "tip_sites", "distal", "middle", "proximal", "palm"];
 
@@ -484,12 +511,14 @@ const REWARD: &str = "Reward R = -α·d - β·r - γ·|a|² + S - F (study eq. 1
 const ACTIONS: &str = "Actions";
 const RESET: &str = "Start and targets";
 const OBS: &str = "Observation and touch";
+const SENSE: &str = "Sensing model (docs/environment.md, \"Sensing models\")";
 const DR: &str = "Domain randomisation (per episode unless stated)";
 const ENGINE: &str = "Physics engine and device";
 
 /// The task (`[task]`). Units: metres, radians, seconds, newtons.
 pub const TASK: Schema = Schema {
     section: "task",
+    added: SENSING_KEYS,
     settings: &[
         num(
             "control_dt",
@@ -726,6 +755,42 @@ pub const TASK: Schema = Schema {
             OBS,
             "Observations are clipped to ±clip_obs; 0 = off (IGE §1.2 clipObservations 5.0).",
         ),
+        choice(
+            "tactile_encoding",
+            TACTILE_ENCODINGS,
+            "wrench6",
+            SENSE,
+            "What each region's sensor reports in its 6 observation slots (unused slots 0, so every encoding trains the same network): `wrench6` = force and torque in the site frame (a six-axis load cell); `force3` = the force, torques 0 (a three-axis force sensor); `normal` = the pressing force along the region's inward surface normal (+y of the site frame, +x on THdis and THprox), at least 0, in slot 0 (a pressure sensor, FSR); `magnitude` = |F| in slot 0; `binary` = 1 in slot 0 when |F| > `tactile_threshold`, else 0, unscaled (a contact switch).",
+        ),
+        pos(
+            "tactile_threshold",
+            0.1,
+            SENSE,
+            "Force above which a `binary` sensor reads 1, N (ours: twice the median resting reading of the golf ball, ten noise deviations).",
+        ),
+        num(
+            "tactile_range",
+            0.0,
+            INF,
+            0.0,
+            SENSE,
+            "Saturation, N: force readings are clipped to ±range (`normal` and `magnitude` to [0, range]); torques and `binary` are not; 0 = none.",
+        ),
+        num(
+            "tactile_resolution",
+            0.0,
+            INF,
+            0.0,
+            SENSE,
+            "Quantisation step of force readings, N (round to the nearest multiple, after saturation); torques and `binary` are not quantised; 0 = none.",
+        ),
+        Setting {
+            key: "tactile_latency",
+            kind: Kind::Int { min: 0, max: 20 },
+            default: Default::Int(0),
+            group: SENSE,
+            doc: "Delay of the tactile observation in control steps: the policy sees the reading of k steps ago (of the episode's first step while the episode is younger than k); 0 = none.",
+        },
         b("randomize_mass", true, DR, "Randomise the object's mass."),
         range("mass_range", 0.01, 100.0, 0.5, 1.5, DR, "Object mass × U(range) (OpenAI T.1, IGE §1.8)."),
         b("randomize_com", true, DR, "Randomise the object's centre of mass."),
@@ -893,6 +958,7 @@ pub const STUDY_LSTM_UNITS: i64 = 512;
 /// the table of every setting against the recipe).
 pub const LEARNER: Schema = Schema {
     section: "learner",
+    added: &[],
     settings: &[
         int(
             "dense_units",
@@ -1043,6 +1109,11 @@ mod tests {
         assert!(e.message.contains("at most 1"), "{e}");
         let e = TASK.resolve(&map(json!({"touch": "skn"}))).unwrap_err();
         assert!(e.message.contains("did you mean `skin`"), "{e}");
+        let e = TASK.resolve(&map(json!({"tactile_encoding": "binry"}))).unwrap_err();
+        assert!(e.message.contains("did you mean `binary`"), "{e}");
+        let e = TASK.resolve(&map(json!({"tactile_latency": 1.5}))).unwrap_err();
+        assert!(e.message.contains("expects an integer"), "{e}");
+        assert!(TASK.resolve(&map(json!({"tactile_range": -1.0}))).unwrap_err().message.contains("at least 0"));
         let e = TASK.resolve(&map(json!({"control_dt": 0.003}))).unwrap_err();
         assert!(e.message.contains("multiple of the model timestep"), "{e}");
         let e = TASK.resolve(&map(json!({"physics_dt": 0.004}))).unwrap_err();

@@ -275,7 +275,8 @@ impl RunSpec {
     }
 
     /// The id the content determines: `<config id>-<object>-s<seed>-<hash>`, where the hash covers
-    /// every setting that changes what the run computes (not the sweep's name).
+    /// every setting that changes what the run computes (not the sweep's name; a [`settings::Schema::added`]
+    /// setting only away from its default).
     pub fn content_id(&self) -> String {
         let hash = crate::hash::content_hash(&IdContent {
             config: &self.config.id,
@@ -283,15 +284,17 @@ impl RunSpec {
             object: &self.object,
             seed: self.seed,
             budget: &self.budget,
-            task: &self.task,
-            learner: &self.learner,
+            task: &settings::TASK.id_values(&self.task),
+            learner: &settings::LEARNER.id_values(&self.learner),
         });
         format!("{}-{}-s{}-{}", self.config.id, self.object.name, self.seed, &hash[..10])
     }
 
     /// Parse and check a `spec.json` text: schema version, configuration and id.
     pub fn from_json(text: &str) -> Result<RunSpec, String> {
-        let spec: RunSpec = serde_json::from_str(text).map_err(|e| format!("spec.json: {e}"))?;
+        let mut spec: RunSpec = serde_json::from_str(text).map_err(|e| format!("spec.json: {e}"))?;
+        settings::TASK.complete_added(&mut spec.task);
+        settings::LEARNER.complete_added(&mut spec.learner);
         if spec.schema_version != SPEC_SCHEMA_VERSION {
             return Err(format!(
                 "spec.json: schema_version {} is not supported (this build reads {SPEC_SCHEMA_VERSION}); rerun `tactile run` to rewrite it",
@@ -379,6 +382,30 @@ pub(crate) mod tests {
         edited["budget"]["epochs"] = 2.into();
         let e = RunSpec::from_json(&edited.to_string()).unwrap_err();
         assert!(e.contains("does not hash to its run_id") && e.contains("edited"), "{e}");
+    }
+
+    #[test]
+    fn the_sensing_model_is_part_of_the_id_and_earlier_specs_keep_theirs() {
+        let a = sample();
+        let mut b = a.clone();
+        b.task.insert("tactile_encoding".into(), "binary".into());
+        assert_ne!(a.content_id(), b.content_id(), "two sensing models are two runs");
+        for (key, value) in [("tactile_range", 5.0), ("tactile_resolution", 0.05), ("tactile_threshold", 0.2)] {
+            let mut c = a.clone();
+            c.task.insert(key.into(), value.into());
+            assert_ne!(a.content_id(), c.content_id(), "{key}");
+        }
+        let mut d = a.clone();
+        d.task.insert("tactile_latency".into(), 2.into());
+        assert_ne!(a.content_id(), d.content_id());
+        // A spec written before the sensing settings existed reads with their defaults and its id.
+        let mut old: serde_json::Value = serde_json::from_str(&a.to_json()).expect("json");
+        for key in settings::SENSING_KEYS {
+            old["task"].as_object_mut().expect("task").remove(*key);
+        }
+        let back = RunSpec::from_json(&old.to_string()).expect("an earlier spec reads");
+        assert_eq!(back, a);
+        assert_eq!(back.task["tactile_encoding"], "wrench6");
     }
 
     #[test]
