@@ -11,7 +11,8 @@ use std::time::Duration;
 fn adaptive_plan(dir: &Path) -> PathBuf {
     let plan = format!(
         "[sweep]\nname = \"adaptive\"\nresults_dir = \"{}\"\njobs = 2\nmax_attempts = 2\n\n[budget]\nepochs = 3\nnum_envs = 2\ncheckpoint_every = 1\n\n[[object]]\nname = \"tennis\"\n\n\
-         [[design]]\nkind = \"adaptive\"\npool = [\"FFdis\", \"MFdis\", \"RFdis\", \"LFdis\", \"THdis\", \"THpalm\"]\nk = 2\ntop = 2\ninitial = 8\nbatch = 3\nbudget = 14\nconfidence = 0.95\n",
+         [[design]]\nkind = \"adaptive\"\npool = [\"FFdis\", \"MFdis\", \"RFdis\", \"LFdis\", \"THdis\", \
+             \"THpalm\"]\nk = 2\ntop = 2\ninitial = 8\nbatch = 3\nbudget = 14\nconfidence = 0.95\n",
         dir.join("results").display()
     );
     let path = dir.join("adaptive.toml");

@@ -11,7 +11,8 @@ use std::time::Duration;
 /// planted region effects (THpalm best, FFmid worst), so the report has something to find.
 fn synthetic_store(dir: &Path, name: &str, faults: &str) -> PathBuf {
     let plan = format!(
-        "[sweep]\nname = \"{name}\"\nresults_dir = \"{}\"\njobs = 2\nmax_attempts = 1\nseeds = [0, 1]\n\n[budget]\nepochs = 2\nnum_envs = 2\ncheckpoint_every = 1\n\n[[object]]\nname = \"tennis\"\n\n[[design]]\nkind = \"baselines\"\n\n[[design]]\nkind = \"subsets\"\nk = 5\ncount = 24\nseed = 1\n",
+        "[sweep]\nname = \"{name}\"\nresults_dir = \"{}\"\njobs = 2\nmax_attempts = 1\nseeds = [0, \
+            1]\n\n[budget]\nepochs = 2\nnum_envs = 2\ncheckpoint_every = 1\n\n[[object]]\nname = \"tennis\"\n\n[[design]]\nkind = \"baselines\"\n\n[[design]]\nkind = \"subsets\"\nk = 5\ncount = 24\nseed = 1\n",
         dir.join("results").display()
     );
     let path = dir.join(format!("{name}.toml"));
@@ -339,7 +340,8 @@ fn partial_sweeps_say_what_is_missing_and_empty_ones_are_errors() {
 
     // No finished run at all.
     let plan = format!(
-        "[sweep]\nname = \"none\"\nresults_dir = \"{}\"\nmax_attempts = 1\n\n[budget]\nepochs = 2\nnum_envs = 2\n\n[[object]]\nname = \"tennis\"\n\n[[config]]\nlabel = \"B1\"\nregions = []\n",
+        "[sweep]\nname = \"none\"\nresults_dir = \"{}\"\nmax_attempts = 1\n\n[budget]\nepochs = 2\nnum_envs = \
+            2\n\n[[object]]\nname = \"tennis\"\n\n[[config]]\nlabel = \"B1\"\nregions = []\n",
         dir.path().join("results").display()
     );
     std::fs::write(dir.path().join("none.toml"), plan).expect("plan");
@@ -360,7 +362,8 @@ fn partial_sweeps_say_what_is_missing_and_empty_ones_are_errors() {
 fn latitude_sweep_gives_table_one_with_speed_ups() {
     let dir = tempfile::tempdir().expect("tmp");
     let plan = format!(
-        "[sweep]\nname = \"lat\"\nresults_dir = \"{}\"\njobs = 2\n\n[budget]\nepochs = 2\nnum_envs = 2\n\n[[object]]\nname = \"tennis\"\n\n[[design]]\nkind = \"baselines\"\n\n[[design]]\nkind = \"latitude\"\n",
+        "[sweep]\nname = \"lat\"\nresults_dir = \"{}\"\njobs = 2\n\n[budget]\nepochs = 2\nnum_envs = \
+            2\n\n[[object]]\nname = \"tennis\"\n\n[[design]]\nkind = \"baselines\"\n\n[[design]]\nkind = \"latitude\"\n",
         dir.path().join("results").display()
     );
     std::fs::write(dir.path().join("lat.toml"), plan).expect("plan");
@@ -551,7 +554,9 @@ fn importance_csv_with_two_objects_tests_whether_importance_depends_on_the_objec
 fn report_of_a_running_sweep_says_how_far_it_is_and_watch_follows_it_to_the_end() {
     let dir = tempfile::tempdir().expect("tmp");
     let plan = format!(
-        "[sweep]\nname = \"live\"\nresults_dir = \"{}\"\njobs = 1\nseeds = [0]\n\n[budget]\nepochs = 30\nnum_envs = 2\ncheckpoint_every = 10\n\n[[object]]\nname = \"tennis\"\n\n[[design]]\nkind = \"baselines\"\n\n[[config]]\nlabel = \"palm\"\nregions = [\"palm\"]\n",
+        "[sweep]\nname = \"live\"\nresults_dir = \"{}\"\njobs = 1\nseeds = [0]\n\n[budget]\nepochs = 30\nnum_envs = \
+            2\ncheckpoint_every = 10\n\n[[object]]\nname = \"tennis\"\n\n[[design]]\nkind = \
+            \"baselines\"\n\n[[config]]\nlabel = \"palm\"\nregions = [\"palm\"]\n",
         dir.path().join("results").display()
     );
     std::fs::write(dir.path().join("live.toml"), plan).expect("plan");
@@ -606,7 +611,8 @@ fn report_of_a_running_sweep_says_how_far_it_is_and_watch_follows_it_to_the_end(
 /// gains[regime] + e`, so the report has a planted gain per regime to find.
 fn regime_store(dir: &Path, name: &str, gains: [f64; 3]) -> PathBuf {
     let plan = format!(
-        "[sweep]\nname = \"{name}\"\nresults_dir = \"{}\"\njobs = 2\nmax_attempts = 1\nseeds = [0, 1, 2, 3]\n\n[budget]\nepochs = 2\nnum_envs = 2\ncheckpoint_every = 1\n\n[[object]]\nname = \"tennis\"\n\n[[design]]\nkind = \"baselines\"\n\n[[regime]]\nlabel = \"clear\"\n\n[[regime]]\nlabel = \"noisy\"\ntask = {{ object_pos_noise_std = 0.01 }}\n\n[[regime]]\nlabel = \"blind\"\ntask = {{ obs_space = \"blind\" }}\n",
+        "[sweep]\nname = \"{name}\"\nresults_dir = \"{}\"\njobs = 2\nmax_attempts = 1\nseeds = [0, 1, 2, \
+            3]\n\n[budget]\nepochs = 2\nnum_envs = 2\ncheckpoint_every = 1\n\n[[object]]\nname = \"tennis\"\n\n[[design]]\nkind = \"baselines\"\n\n[[regime]]\nlabel = \"clear\"\n\n[[regime]]\nlabel = \"noisy\"\ntask = {{ object_pos_noise_std = 0.01 }}\n\n[[regime]]\nlabel = \"blind\"\ntask = {{ obs_space = \"blind\" }}\n",
         dir.join("results").display()
     );
     let path = dir.join(format!("{name}.toml"));
@@ -730,7 +736,12 @@ fn a_regime_sweep_answers_whether_the_touch_gain_grows_as_vision_degrades() {
 
     // The pilot's noise sizes a plan: B2 - B1 with one seed (the study's design) against four.
     let study = dir.path().join("one-seed.toml");
-    std::fs::write(&study, "[sweep]\nname = \"one\"\nseeds = [0]\n\n[budget]\nepochs = 2\n\n[[object]]\nname = \"tennis\"\n\n[[design]]\nkind = \"baselines\"\n\n[[design]]\nkind = \"subsets\"\nk = 5\ncount = 24\n").expect("plan");
+    std::fs::write(
+        &study,
+        "[sweep]\nname = \"one\"\nseeds = [0]\n\n[budget]\nepochs = 2\n\n[[object]]\nname = \
+        \"tennis\"\n\n[[design]]\nkind = \"baselines\"\n\n[[design]]\nkind = \"subsets\"\nk = 5\ncount = 24\n",
+    )
+    .expect("plan");
     let out = tactile()
         .args(["plan", "check", "--json", "--effect", "0.5", "--pilot"])
         .arg(&store)

@@ -36,7 +36,8 @@ fn tiny_real_sweep_trains_two_configurations() {
     std::fs::write(
         &plan,
         format!(
-            "[sweep]\nname = \"tiny\"\nresults_dir = \"{}\"\njobs = 2\n\n[budget]\nepochs = 3\nnum_envs = 4\nhorizon = 8\ncheckpoint_every = 2\n\n[learner]\ndense_units = 64\nlstm_units = 64\n\n[[object]]\nname = \"tennis\"\n\n[[config]]\nlabel = \"B1\"\nregions = []\n\n[[config]]\nlabel = \"B2\"\nregions = [\"fingertips\"]\n",
+            "[sweep]\nname = \"tiny\"\nresults_dir = \"{}\"\njobs = 2\n\n[budget]\nepochs = 3\nnum_envs = 4\nhorizon \
+                = 8\ncheckpoint_every = 2\n\n[learner]\ndense_units = 64\nlstm_units = 64\n\n[[object]]\nname = \"tennis\"\n\n[[config]]\nlabel = \"B1\"\nregions = []\n\n[[config]]\nlabel = \"B2\"\nregions = [\"fingertips\"]\n",
             dir.path().join("results").display()
         ),
     )
@@ -108,7 +109,8 @@ fn kill_9_of_tactile_leaves_the_real_worker_checkpointing_its_last_epoch() {
     std::fs::write(
         &plan,
         format!(
-            "[sweep]\nname = \"k9\"\nresults_dir = \"{}\"\njobs = 1\n\n[budget]\nepochs = 40\nnum_envs = 4\nhorizon = 8\ncheckpoint_every = 40\neval_episodes = 0\n\n[learner]\ndense_units = 32\nlstm_units = 32\n\n[[object]]\nname = \"tennis\"\n\n[[config]]\nlabel = \"B1\"\nregions = []\n",
+            "[sweep]\nname = \"k9\"\nresults_dir = \"{}\"\njobs = 1\n\n[budget]\nepochs = 40\nnum_envs = 4\nhorizon = \
+                8\ncheckpoint_every = 40\neval_episodes = 0\n\n[learner]\ndense_units = 32\nlstm_units = 32\n\n[[object]]\nname = \"tennis\"\n\n[[config]]\nlabel = \"B1\"\nregions = []\n",
             dir.path().join("results").display()
         ),
     )

@@ -37,7 +37,8 @@ mod tests {
 
     #[test]
     fn paragraphs_fit_the_width_and_keep_every_word() {
-        let text = "tennis: B2 (fingertips) - B1 (no touch): -0.26 on the score (tail); not significant at this budget: with 1 seed(s) of B2 and 1 of B1 there is no interval over seeds, and the difference cannot be told from seed-to-seed variation (add seeds)";
+        let text = "tennis: B2 (fingertips) - B1 (no touch): -0.26 on the score (tail); not significant at this \
+            budget: with 1 seed(s) of B2 and 1 of B1 there is no interval over seeds, and the difference cannot be told from seed-to-seed variation (add seeds)";
         let p = paragraph(text);
         assert!(p.lines().all(|l| l.len() <= WIDTH), "{p}");
         assert!(p.lines().count() >= 3 && p.lines().skip(1).all(|l| l.starts_with("  ")), "{p}");

@@ -144,7 +144,8 @@ impl PyEnv {
             Ok(()) => {}
             Err(std::fs::TryLockError::WouldBlock) => {
                 return Err(bad_input(format!(
-                    "the worker environment {} is in use by a running `tactile run`: rebuilding it now would break the workers it starts meanwhile; wait for that sweep to finish (or stop it with Ctrl-C; it resumes), then run this again",
+                    "the worker environment {} is in use by a running `tactile run`: rebuilding it now would break \
+                        the workers it starts meanwhile; wait for that sweep to finish (or stop it with Ctrl-C; it resumes), then run this again",
                     self.venv.display()
                 )));
             }
@@ -292,7 +293,8 @@ pub fn check_native(info: &serde_json::Value) -> Result<()> {
         || protocol != u64::from(tactile_core::protocol::PROTOCOL_VERSION)
     {
         return Err(bad_input(format!(
-            "the native module was built from other sources than this `tactile` (catalog {} vs {}, protocol {protocol} vs {})\nhint: run `tactile setup --force`",
+            "the native module was built from other sources than this `tactile` (catalog {} vs {}, protocol \
+                {protocol} vs {})\nhint: run `tactile setup --force`",
             native["catalog_hash"].as_str().unwrap_or("?").chars().take(12).collect::<String>(),
             &want_hash[..12],
             tactile_core::protocol::PROTOCOL_VERSION

@@ -41,7 +41,8 @@ pub fn text(o: &Output) -> String {
 /// A plan for the fake worker, stored under `dir`: `configs` are `(label, regions)`.
 pub fn write_plan(dir: &Path, name: &str, configs: &[(&str, &str)], extra_sweep: &str, epochs: u64) -> PathBuf {
     let mut plan = format!(
-        "[sweep]\nname = \"{name}\"\nresults_dir = \"{}\"\njobs = 2\nmax_attempts = 2\n{extra_sweep}\n\n[budget]\nepochs = {epochs}\nnum_envs = 2\ncheckpoint_every = 1\n\n[[object]]\nname = \"tennis\"\n",
+        "[sweep]\nname = \"{name}\"\nresults_dir = \"{}\"\njobs = 2\nmax_attempts = \
+            2\n{extra_sweep}\n\n[budget]\nepochs = {epochs}\nnum_envs = 2\ncheckpoint_every = 1\n\n[[object]]\nname = \"tennis\"\n",
         dir.join("results").display()
     );
     for (label, regions) in configs {

@@ -44,7 +44,8 @@ fn main() {
     println!();
 
     println!(
-        "coverage of the additive model's 95 % effect intervals ({sweeps} sweeps per row, 19 intervals each; seed noise 10 % of the mean score, configuration noise 5 %)"
+        "coverage of the additive model's 95 % effect intervals ({sweeps} sweeps per row, 19 intervals each; seed \
+            noise 10 % of the mean score, configuration noise 5 %)"
     );
     // The intervals are studentized, so their coverage does not depend on the noise's scale
     // (10 % + 5 % and 5 % + 2.5 % give the same figure): the rows vary its shape instead.
@@ -89,7 +90,8 @@ fn main() {
     let (p05, null_range, unadjusted) = null_checks(&design, sweeps);
     let v = check((0.02..=0.08).contains(&p05), "range permutation test", &mut failed);
     println!(
-        "  permutation test of the study's range: p < 0.05 in {p05:.3} of sweeps {v}; the range noise alone shows: median {null_range:.1} % of the minimum"
+        "  permutation test of the study's range: p < 0.05 in {p05:.3} of sweeps {v}; the range noise alone shows: \
+            median {null_range:.1} % of the minimum"
     );
     println!("  pairs whose own (unadjusted) 95 % interval excludes 0: at least one in {unadjusted:.3} of sweeps");
     println!();

@@ -206,11 +206,13 @@ fn adaptive_table(sims: usize) {
     let beta = simulate::scaled(simulate::STUDY_SHAPE, K);
     let opts = SearchOptions::default();
     println!(
-        "adaptive against uniform: runs for the estimated top 5 to be within {TOLERANCE} successes (summed true effect) of the best five with {:.0} % probability",
+        "adaptive against uniform: runs for the estimated top 5 to be within {TOLERANCE} successes (summed true \
+            effect) of the best five with {:.0} % probability",
         TARGET * 100.0
     );
     println!(
-        "study effects, {sims} simulated searches per adaptive point; uniform: balanced design, additive model, {sims} sweeps per point, one seed per configuration"
+        "study effects, {sims} simulated searches per adaptive point; uniform: balanced design, additive model, \
+            {sims} sweeps per point, one seed per configuration"
     );
     println!(
         "adaptive: {} posterior draws and at most {} candidates per pick (what `tactile run` uses)",

@@ -139,7 +139,9 @@ impl Decision {
                         w * 100.0
                     ),
                     (Some(pr), None) => format!("P(best {} = {set}{within}) = {pr:.2} < {}", p.top, p.confidence),
-                    (None, _) => "the runs so far do not identify every pool region's effect with residual degrees of freedom: covering the least-seen pairs".to_string(),
+                    (None, _) => "the runs so far do not identify every pool region's effect with residual degrees of \
+                        freedom: covering the least-seen pairs"
+                        .to_string(),
                 };
                 format!("{} configurations: {why}", self.next.len())
             }

@@ -238,7 +238,8 @@ pub fn speedup(b1: &[&[f64]], c: &[&[f64]], opts: &SpeedOptions) -> Option<Speed
         format!("seeds resampled within B1 and within the configuration ({} replicates)", draws.len())
     } else {
         format!(
-            "epoch blocks of {} epochs resampled around each curve's trend ({} replicates): one seed, so the epoch-to-epoch noise of these runs only, not another seed's training",
+            "epoch blocks of {} epochs resampled around each curve's trend ({} replicates): one seed, so the \
+                epoch-to-epoch noise of these runs only, not another seed's training",
             opts.window,
             draws.len()
         )
@@ -400,7 +401,8 @@ pub fn interaction(
     let rank = proj.pinv.rank;
     if shared.len() <= rank.max(2) {
         return Err(format!(
-            "the object x region interaction needs more configurations shared by every object than the design's rank ({rank}); {} are shared: run the same design on every object",
+            "the object x region interaction needs more configurations shared by every object than the design's rank \
+                ({rank}); {} are shared: run the same design on every object",
             shared.len()
         ));
     }
@@ -443,7 +445,9 @@ pub fn interaction(
         }
     }
     Ok(Interaction {
-        tests: "whether region importance depends on the object: per-object region effects against common ones, on the configurations every object ran, each object's scores centred".into(),
+        tests: "whether region importance depends on the object: per-object region effects against common ones, on \
+            the configurations every object ran, each object's scores centred"
+            .into(),
         objects: per_object.iter().map(|(n, _)| n.clone()).collect(),
         configs_used: configs,
         design_rank: rank,
@@ -568,7 +572,8 @@ mod tests {
             small_alt += usize::from(p1 < 0.05);
         }
         eprintln!(
-            "interaction test, {sweeps} simulated sweeps (2 objects x 38 configurations, 5 % seed noise): p < 0.05 in {small_null} with identical effects, {small_alt} with different ones"
+            "interaction test, {sweeps} simulated sweeps (2 objects x 38 configurations, 5 % seed noise): p < 0.05 in \
+                {small_null} with identical effects, {small_alt} with different ones"
         );
         assert!(small_null <= 3, "identical effects: p < 0.05 in {small_null} of {sweeps} sweeps");
         assert!(small_alt >= 17, "different effects: p < 0.05 in only {small_alt} of {sweeps} sweeps");

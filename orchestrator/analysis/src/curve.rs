@@ -314,7 +314,8 @@ pub fn parse_metrics(text: &str) -> Result<Vec<f64>, String> {
     }
     if !holes.is_empty() {
         return Err(format!(
-            "`consecutive_successes` is missing (absent, null or not a number) on {} line(s): {}; the run has no curve (a missing value is not read as 0): rerun it, or repair the file",
+            "`consecutive_successes` is missing (absent, null or not a number) on {} line(s): {}; the run has no \
+                curve (a missing value is not read as 0): rerun it, or repair the file",
             holes.len(),
             holes.iter().take(5).cloned().collect::<Vec<_>>().join(", ") + if holes.len() > 5 { ", ..." } else { "" }
         ));

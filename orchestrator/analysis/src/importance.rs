@@ -316,7 +316,8 @@ fn warnings(model: &Model, no_intervals: Option<&str>) -> Vec<String> {
     let estimable = model.status.iter().filter(|s| **s == RegionStatus::Estimable).count();
     if estimable == 0 {
         out.push(format!(
-            "no region effect is estimable: {} distinct configuration(s) with touch, design rank {}; every region is in all of them, in none, or cannot be separated from others",
+            "no region effect is estimable: {} distinct configuration(s) with touch, design rank {}; every region is \
+                in all of them, in none, or cannot be separated from others",
             model.configs.len(),
             model.rank()
         ));
@@ -427,7 +428,8 @@ pub fn importance(obs: &[Observation], opts: &ImportanceOptions) -> Result<Impor
     let estimable = model.status.iter().filter(|s| **s == RegionStatus::Estimable).count();
     let intervals = match (&no_intervals, &reps) {
         (None, Some(r)) => format!(
-            "studentized residual bootstrap ({} replicates, design held fixed, {} residual degrees of freedom): bootstrap-t intervals of the effects, percentile intervals of the normalised values",
+            "studentized residual bootstrap ({} replicates, design held fixed, {} residual degrees of freedom): \
+                bootstrap-t intervals of the effects, percentile intervals of the normalised values",
             r.count(),
             model.df
         ),

@@ -35,7 +35,8 @@ pub(crate) fn why_no_intervals(model: &Model, count: usize) -> Option<String> {
     }
     if model.df == 0 {
         return Some(format!(
-            "the model is saturated ({} configurations, design rank {}): no residual degrees of freedom, so no intervals and no pairwise tests; run more distinct configurations",
+            "the model is saturated ({} configurations, design rank {}): no residual degrees of freedom, so no \
+                intervals and no pairwise tests; run more distinct configurations",
             model.configs.len(),
             model.rank()
         ));
@@ -220,7 +221,8 @@ pub(crate) fn compare_pairs(
     let any_different = pairs.iter().any(|p| p.different);
     let fw = FamilyWise {
         method: format!(
-            "maximum |t| over every pair under the model's null (normal errors with the model's weights and its {} residual degrees of freedom, {} simulated draws): simultaneous intervals and single-step max-T adjusted p-values",
+            "maximum |t| over every pair under the model's null (normal errors with the model's weights and its {} \
+                residual degrees of freedom, {} simulated draws): simultaneous intervals and single-step max-T adjusted p-values",
             model.df,
             max_t.len()
         ),

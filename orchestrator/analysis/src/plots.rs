@@ -214,7 +214,9 @@ impl Svg {
         let (w, h) = (self.width, self.height);
         let defs = if self.defs.is_empty() { String::new() } else { format!("<defs>{}</defs>\n", self.defs) };
         format!(
-            "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"{w:.0}\" height=\"{h:.0}\" viewBox=\"0 0 {w:.0} {h:.0}\" font-family=\"{}\" role=\"img\">\n<title>{}</title>\n{defs}<rect width=\"{w:.0}\" height=\"{h:.0}\" fill=\"#ffffff\"/>\n{}</svg>\n",
+            "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"{w:.0}\" height=\"{h:.0}\" viewBox=\"0 0 {w:.0} \
+                {h:.0}\" font-family=\"{}\" role=\"img\">\n<title>{}</title>\n{defs}<rect width=\"{w:.0}\" \
+                height=\"{h:.0}\" fill=\"#ffffff\"/>\n{}</svg>\n",
             esc(FONT_FAMILY),
             esc(title),
             self.body
@@ -508,7 +510,9 @@ fn hatch(s: &mut Svg) -> &'static str {
     if !s.defs.contains("id=\"nodata\"") {
         let _ = write!(
             s.defs,
-            "<pattern id=\"{id}\" width=\"6\" height=\"6\" patternUnits=\"userSpaceOnUse\" patternTransform=\"rotate(45)\"><rect width=\"6\" height=\"6\" fill=\"{}\"/><line x1=\"0\" y1=\"0\" x2=\"0\" y2=\"6\" stroke=\"#a8a8a8\" stroke-width=\"2\"/></pattern>",
+            "<pattern id=\"{id}\" width=\"6\" height=\"6\" patternUnits=\"userSpaceOnUse\" \
+                patternTransform=\"rotate(45)\"><rect width=\"6\" height=\"6\" fill=\"{}\"/><line x1=\"0\" y1=\"0\" \
+                x2=\"0\" y2=\"6\" stroke=\"#a8a8a8\" stroke-width=\"2\"/></pattern>",
             hex(MISSING)
         );
     }

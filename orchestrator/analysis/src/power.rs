@@ -86,7 +86,8 @@ pub fn pilot(experiments: &[Experiment], source: &str, opts: &ReportOptions) -> 
         .collect();
     let Some((sigma, df, n_cells, range)) = pooled(cells.iter().map(Vec::as_slice)) else {
         return Err(format!(
-            "{source}: no configuration has two or more finished seeds, so the pilot says nothing about seed-to-seed variation; run a pilot with several seeds per configuration (`[sweep] seeds = [0, 1, 2]`)"
+            "{source}: no configuration has two or more finished seeds, so the pilot says nothing about seed-to-seed \
+                variation; run a pilot with several seeds per configuration (`[sweep] seeds = [0, 1, 2]`)"
         ));
     };
     let mut diffs: Vec<Vec<f64>> = Vec::new();

@@ -194,7 +194,14 @@ mod tests {
         let t = "config,object,seed,score,epochs,planned_epochs\nTHdis+FFdis,tennis,0,12.5,200,200\nTHdis+MFdis,tennis,0,9,30,200\nTHdis,tennis,1,9,,\n";
         let rows = parse("s.csv", t).expect("parses");
         assert_eq!((rows[1].epochs, rows[1].planned, rows[2].epochs), (Some(30), Some(200), None));
-        assert_eq!(short_runs("s.csv", &rows, 50), vec!["s.csv:3: MFdis+THdis (tennis) seed 0: 30 epochs, fewer than the 50-epoch smoothing window; 30 of 200 planned epochs".to_string()]);
+        assert_eq!(
+            short_runs("s.csv", &rows, 50),
+            vec![
+                "s.csv:3: MFdis+THdis (tennis) seed 0: 30 epochs, fewer than \
+            the 50-epoch smoothing window; 30 of 200 planned epochs"
+                    .to_string()
+            ]
+        );
         assert!(
             parse("s.csv", "config,score,epochs\nTHdis,1,many\n")
                 .expect_err("an error")

@@ -370,7 +370,9 @@ mod tests {
 
     #[test]
     fn roles_come_from_the_plans_designs() {
-        let plan = "[sweep]\nname = \"s\"\n[budget]\nepochs = 2\n[[object]]\nname = \"tennis\"\n[[config]]\nlabel = \"mine\"\nregions = [\"THpalm\", \"FFmid\"]\n[[design]]\nkind = \"baselines\"\n[[design]]\nkind = \"latitude\"\n[[design]]\nkind = \"subsets\"\nk = 5\ncount = 38\nseed = 0\nfamilies = true\n";
+        let plan = "[sweep]\nname = \"s\"\n[budget]\nepochs = 2\n[[object]]\nname = \"tennis\"\n[[config]]\nlabel = \
+            \"mine\"\nregions = [\"THpalm\", \"FFmid\"]\n[[design]]\nkind = \"baselines\"\n[[design]]\nkind = \
+            \"latitude\"\n[[design]]\nkind = \"subsets\"\nk = 5\ncount = 38\nseed = 0\nfamilies = true\n";
         let roles = Roles::of_plan(plan).expect("a plan");
         let b2 = TactileConfig::from_names(["FFdis", "MFdis", "RFdis", "LFdis", "THdis"]).unwrap();
         assert_eq!((roles.importance.len(), roles.baseline.len(), roles.latitude.len()), (38, 2, 4));
@@ -403,7 +405,8 @@ mod tests {
 
     #[test]
     fn regime_labels_keep_plan_order() {
-        let plan = "[sweep]\nname = \"s\"\n[[regime]]\nlabel = \"study\"\n[[regime]]\nlabel = \"blind\"\ntask = { obs_space = \"blind\" }\n[[regime]]\nlabel = \"noisy\"\n";
+        let plan = "[sweep]\nname = \"s\"\n[[regime]]\nlabel = \"study\"\n[[regime]]\nlabel = \"blind\"\ntask = \
+            { obs_space = \"blind\" }\n[[regime]]\nlabel = \"noisy\"\n";
         assert_eq!(regime_labels(plan), ["study", "blind", "noisy"]);
         assert!(regime_labels("[sweep]\nname = \"s\"\n").is_empty());
         assert!(regime_labels("not toml [").is_empty());

@@ -407,7 +407,8 @@ fn waiting_cpu(dir: &Path, command: WorkerCommand, jobs: usize, window_s: f64) -
 /// Real tiny training runs, two per core, on one worker and then on every core.
 fn scaling(env: &PyEnv, cores: usize, work: &Path) -> Result<Scaling> {
     let runs = 2 * cores;
-    let budget = "num_envs = 8\nhorizon = 16\ncheckpoint_every = 8\neval_every = 0\neval_episodes = 0\n\n[learner]\ndense_units = 64\nlstm_units = 64";
+    let budget = "num_envs = 8\nhorizon = 16\ncheckpoint_every = 8\neval_every = 0\neval_episodes = \
+        0\n\n[learner]\ndense_units = 64\nlstm_units = 64";
     eprintln!("tactile bench: sweep: {runs} real tiny training runs on 1 worker, then on {cores}");
     let one = Sweep { runs, epochs: 8, budget, jobs: 1 }.run(&work.join("real-1"), env.worker_command())?;
     let all = Sweep { runs, epochs: 8, budget, jobs: cores }.run(&work.join("real-all"), env.worker_command())?;
@@ -443,7 +444,8 @@ impl Sweep<'_> {
     fn run(&self, dir: &Path, command: WorkerCommand) -> Result<Measured> {
         let seeds = (0..self.runs).map(|s| s.to_string()).collect::<Vec<_>>().join(", ");
         let text = format!(
-            "[sweep]\nname = \"bench\"\nresults_dir = \"{}\"\nseeds = [{seeds}]\n\n[budget]\nepochs = {}\n{}\n\n[[object]]\nname = \"tennis\"\n\n[[config]]\nregions = [\"fingertips\"]\n",
+            "[sweep]\nname = \"bench\"\nresults_dir = \"{}\"\nseeds = [{seeds}]\n\n[budget]\nepochs = \
+                {}\n{}\n\n[[object]]\nname = \"tennis\"\n\n[[config]]\nregions = [\"fingertips\"]\n",
             dir.display(),
             self.epochs,
             self.budget
@@ -519,14 +521,19 @@ fn warnings(machine: &Machine, env: Option<&EnvFigures>, quick: bool) -> Vec<Str
     }
     if machine.busy {
         out.push(format!(
-            "the machine was busy (1-minute load average {:.2} at the start, {:.2} at the end, on {} cores): figures are lower and noisier than on an idle machine; compare ratios within one invocation",
+            "the machine was busy (1-minute load average {:.2} at the start, {:.2} at the end, on {} cores): figures \
+                are lower and noisier than on an idle machine; compare ratios within one invocation",
             machine.load_start[0], machine.load_end[0], machine.cores
         ));
     }
     if let Some(e) = env
         && e.ratio_to_raw.median > 1.0
     {
-        out.push(format!("env: ours / raw is {:.3} (median), above 1: the env cannot be faster than its physics, so this is noise; measure again on a quieter machine or with more repeats", e.ratio_to_raw.median));
+        out.push(format!(
+            "env: ours / raw is {:.3} (median), above 1: the env cannot be faster than its physics, so \
+            this is noise; measure again on a quieter machine or with more repeats",
+            e.ratio_to_raw.median
+        ));
     }
     out
 }

@@ -25,7 +25,8 @@ pub fn cancel(args: &CancelArgs) -> Result<ExitCode> {
         eprintln!("tactile: {} has no Slurm jobs in the queue", args.path.display());
     } else {
         eprintln!(
-            "tactile: cancelled Slurm job(s) {} of {}; workers checkpoint on the way out, and `tactile run` on the plan resubmits the unfinished runs",
+            "tactile: cancelled Slurm job(s) {} of {}; workers checkpoint on the way out, and `tactile run` on the \
+                plan resubmits the unfinished runs",
             ids.join(", "),
             args.path.display()
         );

@@ -94,7 +94,8 @@ pub fn importance(args: &ImportanceArgs) -> Result<ExitCode> {
     let interaction = (objects.len() > 1).then(|| claims::interaction(&per_object, opts.bootstrap, opts.seed));
     match &interaction {
         Some(Ok(t)) if !args.json => println!(
-            "does importance depend on the object? {} objects, {} shared configurations: permutation p = {} ({} permutations of the object labels within each configuration); {:.0} % of the region-explained variation is object-specific\n(the test: {})",
+            "does importance depend on the object? {} objects, {} shared configurations: permutation p = {} ({} \
+                permutations of the object labels within each configuration); {:.0} % of the region-explained variation is object-specific\n(the test: {})",
             t.objects.len(),
             t.configs_used,
             fmt(t.p_value, 3),
@@ -120,7 +121,8 @@ pub fn importance(args: &ImportanceArgs) -> Result<ExitCode> {
     }
     if !nothing.is_empty() {
         eprintln!(
-            "tactile importance: {}: no region effect is estimable for {}: add configurations in which the regions vary independently (a `subsets` design), see docs/analysis.md",
+            "tactile importance: {}: no region effect is estimable for {}: add configurations in which the regions \
+                vary independently (a `subsets` design), see docs/analysis.md",
             args.path.display(),
             nothing.join(", ")
         );
@@ -159,7 +161,8 @@ fn print_object(object: &str, imp: &Importance, best: &[ConfigScore]) {
         );
     }
     println!(
-        "(study: the study's estimator, normalised; effect: the additive model's centred effect, n/e = not estimable; top-k: share of bootstrap replicates with the region among the top {}; ranks: the 95 % set of plausible ranks)",
+        "(study: the study's estimator, normalised; effect: the additive model's centred effect, n/e = not estimable; \
+            top-k: share of bootstrap replicates with the region among the top {}; ranks: the 95 % set of plausible ranks)",
         a.top_k
     );
     let p = imp.study.range_p_value.map_or(String::new(), |p| {

@@ -62,7 +62,8 @@ impl<'a> Summary<'a> {
         }
         if plan.uses_warp_on_cpu() {
             notes.push(
-                "note: physics = \"warp\" on Warp's CPU device runs MuJoCo Warp's generic kernels on one core, several times slower than the C engine this estimate is for (`tactile bench warp` measures both; docs/gpu.md): use physics = \"mujoco\" on a CPU, or device = \"cuda\"".into(),
+                "note: physics = \"warp\" on Warp's CPU device runs MuJoCo Warp's generic kernels on one core, \
+                    several times slower than the C engine this estimate is for (`tactile bench warp` measures both; docs/gpu.md): use physics = \"mujoco\" on a CPU, or device = \"cuda\"".into(),
             );
         }
         Summary {
@@ -142,7 +143,8 @@ impl<'a> Summary<'a> {
         if let Some(a) = &plan.adaptive {
             let most = (a.budget - a.initial.min(a.budget)) * plan.seeds.len();
             println!(
-                "  adaptive design: these are its first round's {} configurations; `tactile run` adds rounds of {} chosen from the results until the best {} are found (confidence {}, tolerance {}) or {} configurations are planned: at most {most} more runs",
+                "  adaptive design: these are its first round's {} configurations; `tactile run` adds rounds of {} \
+                    chosen from the results until the best {} are found (confidence {}, tolerance {}) or {} configurations are planned: at most {most} more runs",
                 a.initial, a.batch, a.top, a.confidence, a.tolerance, a.budget
             );
         }
@@ -155,7 +157,8 @@ impl<'a> Summary<'a> {
             thousands(self.total)
         );
         println!(
-            "  estimate: {:.2} core-hours ({:.1} per run) at {:.0} env steps/s per core (training with this network on a busy core; a quiet core is about twice as fast; docs/training.md)",
+            "  estimate: {:.2} core-hours ({:.1} per run) at {:.0} env steps/s per core (training with this network \
+                on a busy core; a quiet core is about twice as fast; docs/training.md)",
             self.core_hours,
             self.core_hours / self.runs.len().max(1) as f64,
             self.rate
@@ -203,7 +206,8 @@ fn gpu_estimate(total_steps: u64, runs: usize) -> String {
         Some(f) if f.train_steps_per_s > 0.0 => {
             let hours = total_steps as f64 / f.train_steps_per_s / 3600.0;
             format!(
-                "GPU estimate: {hours:.2} GPU-hours ({:.2} per run) at {:.0} env steps/s, training measured by `tactile bench warp` on {} on {} ({} worlds, dense {}, LSTM {}); runs sharing a GPU share this rate",
+                "GPU estimate: {hours:.2} GPU-hours ({:.2} per run) at {:.0} env steps/s, training measured by \
+                    `tactile bench warp` on {} on {} ({} worlds, dense {}, LSTM {}); runs sharing a GPU share this rate",
                 hours / runs.max(1) as f64,
                 f.train_steps_per_s,
                 f.device_name,
@@ -263,7 +267,8 @@ fn power_of(plan: &tactile_core::Plan, store: &Path, effect: Option<f64>) -> Res
     };
     let mut lines = vec![
         format!(
-            "power, from the pilot {} ({} runs): seed-to-seed sd of the score {:.3} (pooled over {} cells with two or more seeds, {} df; cells {:.3} to {:.3}){}",
+            "power, from the pilot {} ({} runs): seed-to-seed sd of the score {:.3} (pooled over {} cells with two or \
+                more seeds, {} df; cells {:.3} to {:.3}){}",
             p.source,
             p.runs,
             p.sigma,
@@ -276,17 +281,23 @@ fn power_of(plan: &tactile_core::Plan, store: &Path, effect: Option<f64>) -> Res
             ))
         ),
         format!(
-            "  with {n} seed(s) per configuration, the smallest difference of two configurations (B2 - B1) found with 80 % power at a two-sided 5 % level: {unpaired:.3}{} unpaired{}",
+            "  with {n} seed(s) per configuration, the smallest difference of two configurations (B2 - B1) found with \
+                80 % power at a two-sided 5 % level: {unpaired:.3}{} unpaired{}",
             share(unpaired),
             paired.map_or_else(String::new, |d| format!(", {d:.3}{} paired by seed", share(d)))
         ),
     ];
     if n == 1 {
-        lines.push("  (one seed per configuration: the plan has no seed-to-seed variance of its own, so these take the pilot's as known; its own runs could not test anything)".into());
+        lines.push(
+            "  (one seed per configuration: the plan has no seed-to-seed variance of its own, so these take \
+            the pilot's as known; its own runs could not test anything)"
+                .into(),
+        );
     }
     match regions.effect {
         Some((lo, med, hi)) => lines.push(format!(
-            "  region effects (additive model on the plan's {} configurations with touch x {n} seed(s), {} of 19 regions estimable, {} residual df): smallest detectable effect {med:.3}{} for the median region ({lo:.3} to {hi:.3}); difference of two regions' effects {:.3} (median pair); the study's estimator (a region's mean score) tells two regions apart from {:.3} (median pair), if the additive model holds exactly",
+            "  region effects (additive model on the plan's {} configurations with touch x {n} seed(s), {} of 19 \
+                regions estimable, {} residual df): smallest detectable effect {med:.3}{} for the median region ({lo:.3} to {hi:.3}); difference of two regions' effects {:.3} (median pair); the study's estimator (a region's mean score) tells two regions apart from {:.3} (median pair), if the additive model holds exactly",
             configs.iter().filter(|c| !c.is_empty()).count(),
             regions.estimable,
             regions.df,
@@ -297,7 +308,8 @@ fn power_of(plan: &tactile_core::Plan, store: &Path, effect: Option<f64>) -> Res
         None => lines.push(format!(
             "  region effects: the plan's configurations with touch identify no region's effect ({} estimable){}",
             regions.estimable,
-            regions.study_pair_difference.map_or_else(String::new, |d| format!("; the study's estimator tells two regions apart from {d:.3} (median pair)"))
+            regions.study_pair_difference.map_or_else(String::new, |d| format!("; the study's estimator tells two \
+                regions apart from {d:.3} (median pair)"))
         )),
     }
     let mut needs = serde_json::Value::Null;
@@ -306,14 +318,19 @@ fn power_of(plan: &tactile_core::Plan, store: &Path, effect: Option<f64>) -> Res
         let r = power::seeds_for_regions(&p, &configs, e, 1000);
         let say = |v: Option<usize>| v.map_or_else(|| "more than 1000".to_string(), |n| n.to_string());
         lines.push(format!(
-            "  a difference of {e} between two configurations needs {} seed(s) per configuration unpaired{}; a median region effect of {e} in this design needs {}",
+            "  a difference of {e} between two configurations needs {} seed(s) per configuration unpaired{}; a median \
+                region effect of {e} in this design needs {}",
             say(u),
             if p.sigma_paired.is_some() { format!(", {} paired by seed", say(d)) } else { String::new() },
             say(r)
         ));
         needs = serde_json::json!({"effect": e, "seeds_unpaired": u, "seeds_paired": d, "seeds_regions": r});
     }
-    lines.push("  (80 % power of a two-sided 5 % test by the normal approximation; the pilot's variance is that of its own budget and task: scale with care; docs/analysis.md, Power)".into());
+    lines.push(
+        "  (80 % power of a two-sided 5 % test by the normal approximation; the pilot's variance is that of \
+        its own budget and task: scale with care; docs/analysis.md, Power)"
+            .into(),
+    );
     let json = serde_json::json!({"pilot": p, "seeds": n, "two_configs": {"unpaired": unpaired, "paired": paired}, "regions": regions, "needs": needs});
     Ok(PowerOut { lines, json })
 }

@@ -68,7 +68,8 @@ fn report_once(args: &ReportArgs, experiments: &[sweep::Experiment]) -> Result<P
     for (e, r) in experiments.iter().flat_map(|e| e.runs.iter().map(move |r| (e, r))) {
         if let Some(line) = r.torn_metrics_line {
             eprintln!(
-                "tactile: warning: {}: {} seed {} ({}): the last line ({line}) of metrics.jsonl is torn (a worker killed while writing it): left out of the curve",
+                "tactile: warning: {}: {} seed {} ({}): the last line ({line}) of metrics.jsonl is torn (a worker \
+                    killed while writing it): left out of the curve",
                 e.name, r.label, r.seed, r.run_id
             );
         }

@@ -133,7 +133,8 @@ fn local_gpus() -> Result<Vec<String>> {
         let ids: Vec<String> = v.split(',').map(str::trim).filter(|s| !s.is_empty()).map(String::from).collect();
         if ids.is_empty() {
             return Err(bad_input(
-                "the plan trains on task.device = \"cuda\" but CUDA_VISIBLE_DEVICES is empty (no GPU given to this job); set it, or task.device = \"cpu\"",
+                "the plan trains on task.device = \"cuda\" but CUDA_VISIBLE_DEVICES is empty (no GPU given to this \
+                    job); set it, or task.device = \"cpu\"",
             ));
         }
         return Ok(ids);
@@ -154,7 +155,8 @@ fn local_gpus() -> Result<Vec<String>> {
             Ok(o) => format!("nvidia-smi found none ({})", String::from_utf8_lossy(&o.stderr).trim()),
         };
         return Err(bad_input(format!(
-            "the plan trains on task.device = \"cuda\" but this machine shows no GPU: {why}; `tactile doctor` checks the GPU, or set task.device = \"cpu\""
+            "the plan trains on task.device = \"cuda\" but this machine shows no GPU: {why}; `tactile doctor` checks \
+                the GPU, or set task.device = \"cpu\""
         )));
     }
     Ok(ids)
@@ -257,7 +259,8 @@ fn prepare(store: &mut Store, plan: &Plan, specs: &[RunSpec], args: &RunArgs, ba
     );
     if change.changed {
         eprintln!(
-            "tactile: the plan changed since the last run: {} run(s) added, {} earlier run(s) are not in this plan (kept in the store, left out of this sweep)",
+            "tactile: the plan changed since the last run: {} run(s) added, {} earlier run(s) are not in this plan \
+                (kept in the store, left out of this sweep)",
             change.added.len(),
             change.dropped.len()
         );
@@ -340,7 +343,8 @@ fn print_overhead(outcome: &tactile_runner::SweepOutcome, cpu_at_start: f64) {
     eprintln!(
         "{}",
         paragraph(&format!(
-            "overhead: orchestrator CPU {cpu:.3} s while {} runs ran ({:.1} ms per run; {cpu_at_start:.3} s before, opening the store and checking the environment); {} worker hand-offs, mean {:.1} ms, max {:.1} ms",
+            "overhead: orchestrator CPU {cpu:.3} s while {} runs ran ({:.1} ms per run; {cpu_at_start:.3} s before, \
+                opening the store and checking the environment); {} worker hand-offs, mean {:.1} ms, max {:.1} ms",
             outcome.finished + outcome.failed,
             cpu / runs as f64 * 1e3,
             h.len(),
@@ -457,7 +461,8 @@ fn summary(rows: &[RunRow], elapsed: Duration, store: &Store) {
     eprintln!(
         "{}",
         paragraph(&format!(
-            "score: {}; successes: the running mean of goals per finished episode over the first tenth and the last fifth of the epochs, with a 95 % interval (batch means within one run; over seeds with several); return: episode return, first and last tenth",
+            "score: {}; successes: the running mean of goals per finished episode over the first tenth and the last \
+                fifth of the epochs, with a 95 % interval (batch means within one run; over seeds with several); return: episode return, first and last tenth",
             tactile_analysis::curve::ScoreKind::default().meaning(tactile_analysis::curve::DEFAULT_WINDOW)
         ))
     );

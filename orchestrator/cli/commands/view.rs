@@ -110,7 +110,8 @@ fn store_targets(store: &Path, args: &ViewArgs) -> Result<Vec<PathBuf>> {
         }
         print_runs(store, &runs, &paths);
         return Err(bad_input(format!(
-            "pick a run: `tactile view {} --run RUN_ID` (add --epoch E / --episode N, or --save FILE.rrd without a display); `--curves` shows the learning curves of every run",
+            "pick a run: `tactile view {} --run RUN_ID` (add --epoch E / --episode N, or --save FILE.rrd without a \
+                display); `--curves` shows the learning curves of every run",
             store.display()
         )));
     }

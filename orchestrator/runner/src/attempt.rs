@@ -162,13 +162,15 @@ impl Attempt {
         match code {
             Some(EXIT_INTERRUPTED) => Ending::Interrupted { message: self.detail(exit), then: interrupted },
             Some(EXIT_BAD_INPUT) => Ending::Failed { kind: AttemptOutcome::BadInput, message: self.detail(exit) },
-            _ if self.finished_seen && self.error_message.is_none() => {
-                Ending::Failed { kind: AttemptOutcome::Crashed, message: format!("{exit} after `finished` but without a valid result.json") }
-            }
+            _ if self.finished_seen && self.error_message.is_none() => Ending::Failed {
+                kind: AttemptOutcome::Crashed,
+                message: format!("{exit} after `finished` but without a valid result.json"),
+            },
             Some(0) if self.error_message.is_none() => Ending::Failed {
                 kind: AttemptOutcome::Crashed,
                 message: self.detail(&format!(
-                    "{exit} without a result.json: the worker stopped as if done but wrote no result (is TACTILE_WORKER a program that speaks the worker protocol, or did something in it call exit(0)?)"
+                    "{exit} without a result.json: the worker stopped as if done but wrote no result (is \
+                        TACTILE_WORKER a program that speaks the worker protocol, or did something in it call exit(0)?)"
                 )),
             },
             _ => Ending::Failed { kind: AttemptOutcome::Crashed, message: self.detail(exit) },
@@ -294,7 +296,12 @@ mod tests {
     fn store() -> (tempfile::TempDir, Store, String) {
         let dir = tempfile::tempdir().unwrap();
         let mut store = Store::open(dir.path()).unwrap();
-        let plan = Plan::parse(Path::new("p.toml"), "[sweep]\nname = \"unit\"\n[budget]\nepochs = 2\nnum_envs = 2\n[[object]]\nname = \"golf\"\n[[config]]\nregions = []\n").unwrap();
+        let plan = Plan::parse(
+            Path::new("p.toml"),
+            "[sweep]\nname = \"unit\"\n[budget]\nepochs = 2\nnum_envs = \
+            2\n[[object]]\nname = \"golf\"\n[[config]]\nregions = []\n",
+        )
+        .unwrap();
         let specs = plan.expand();
         store.apply_plan(&plan, &specs).unwrap();
         let id = specs[0].run_id.clone();

@@ -36,7 +36,8 @@ pub enum RunnerError {
     Refused(String),
     /// The worker program could not be started at all.
     #[error(
-        "could not start the worker `{program}`: {source}; check the program exists and is executable (`TACTILE_WORKER`, or `tactile setup` for the worker environment)"
+        "could not start the worker `{program}`: {source}; check the program exists and is executable \
+            (`TACTILE_WORKER`, or `tactile setup` for the worker environment)"
     )]
     Spawn {
         /// The program.

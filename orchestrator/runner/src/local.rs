@@ -110,7 +110,8 @@ impl Backend for LocalBackend {
     fn open(&mut self, store: &mut Store, observer: &mut dyn Observer) -> Result<(), RunnerError> {
         if !store.index().slurm_open_tasks()?.is_empty() {
             return Err(RunnerError::Refused(format!(
-                "{} has runs queued or running in Slurm from an earlier `backend = \"slurm\"` sweep; `tactile cancel {0}` first, or keep the plan's backend at \"slurm\"",
+                "{} has runs queued or running in Slurm from an earlier `backend = \"slurm\"` sweep; `tactile cancel \
+                    {0}` first, or keep the plan's backend at \"slurm\"",
                 store.paths().root().display()
             )));
         }
@@ -142,7 +143,9 @@ impl Backend for LocalBackend {
         _observer: &mut dyn Observer,
     ) -> Result<String, RunnerError> {
         Err(RunnerError::Refused(
-            "--dry-run prints the sbatch scripts of the Slurm backend, and this plan runs locally (backend = \"local\"); `tactile plan check` lists its runs".into(),
+            "--dry-run prints the sbatch scripts of the Slurm backend, and this plan runs locally (backend = \
+                \"local\"); `tactile plan check` lists its runs"
+                .into(),
         ))
     }
 }

@@ -265,7 +265,8 @@ impl Index {
                 let wal = PathBuf::from(format!("{}-wal", path.display()));
                 if std::fs::metadata(&wal).is_ok_and(|m| m.len() > 0) {
                     return Err(StoreError::Incompatible(format!(
-                        "{}: the index has a write-ahead log ({}) that cannot be applied where the store cannot be written; open the store once where it can be (`tactile status` there), or copy it to a writable place",
+                        "{}: the index has a write-ahead log ({}) that cannot be applied where the store cannot be \
+                            written; open the store once where it can be (`tactile status` there), or copy it to a writable place",
                         path.display(),
                         wal.display()
                     )));
@@ -535,7 +536,8 @@ impl Index {
     /// Close attempts left open by a dead orchestrator.
     pub fn close_open_attempts(&self, run_id: &str, outcome: AttemptOutcome) -> Result<()> {
         self.exec(
-            "UPDATE attempts SET ended_at = ?2, outcome = ?3, message = 'the orchestrator stopped while this attempt ran' WHERE run_id = ?1 AND ended_at IS NULL",
+            "UPDATE attempts SET ended_at = ?2, outcome = ?3, message = 'the orchestrator stopped while this attempt \
+                ran' WHERE run_id = ?1 AND ended_at IS NULL",
             params![run_id, now(), outcome.as_str()],
         )
     }
@@ -576,8 +578,17 @@ impl Index {
     /// The run is done with `result`.
     pub fn mark_done(&self, run_id: &str, result: &RunResult) -> Result<()> {
         self.exec(
-            "UPDATE runs SET status = 'done', finished_at = ?2, wall_s = ?3, score = ?4, final_cs = ?5, epochs_done = ?6, env_steps = ?7, error = NULL WHERE run_id = ?1",
-            params![run_id, now(), result.wall_s, result.score, result.final_consecutive_successes, result.epochs as i64, result.env_steps as i64],
+            "UPDATE runs SET status = 'done', finished_at = ?2, wall_s = ?3, score = ?4, final_cs = ?5, epochs_done = \
+                ?6, env_steps = ?7, error = NULL WHERE run_id = ?1",
+            params![
+                run_id,
+                now(),
+                result.wall_s,
+                result.score,
+                result.final_consecutive_successes,
+                result.epochs as i64,
+                result.env_steps as i64
+            ],
         )
     }
 }
@@ -891,7 +902,11 @@ mod status_tests {
         let index = Index::open(&dir.path().join("index.sqlite")).expect("open");
         index
             .conn
-            .execute("INSERT INTO runs(run_id, config_id, label, regions, object, seed, first_revision, queue_pos, epochs_total, status) VALUES ('r1', 'c', 'B1', '[]', 'tennis', 0, 1, 0, 3, 'runing')", [])
+            .execute(
+                "INSERT INTO runs(run_id, config_id, label, regions, object, seed, first_revision, queue_pos, \
+                epochs_total, status) VALUES ('r1', 'c', 'B1', '[]', 'tennis', 0, 1, 0, 3, 'runing')",
+                [],
+            )
             .expect("insert");
         let err = index.runs().expect_err("an unknown status is not read as pending").to_string();
         assert!(err.contains("unknown run status `runing`"), "{err}");

@@ -68,7 +68,8 @@ pub type Result<T, E = StoreError> = std::result::Result<T, E>;
 const FULL_HINT: &str = "; free some space and run the same command again (finished runs are kept)";
 
 /// What to do about a damaged index, said wherever SQLite reports one (also mid-sweep).
-const DAMAGED_INDEX_HINT: &str = ": the index is damaged; nothing in the run folders is lost: stop tactile, then run `tactile run PLAN` again, which sets the index aside and rebuilds it from the run folders (`tactile status --verify STORE` lists what they hold)";
+const DAMAGED_INDEX_HINT: &str = ": the index is damaged; nothing in the run folders is lost: stop tactile, then run \
+    `tactile run PLAN` again, which sets the index aside and rebuilds it from the run folders (`tactile status --verify STORE` lists what they hold)";
 
 fn db_hint(e: &rusqlite::Error) -> &'static str {
     match e.sqlite_error_code() {
@@ -325,7 +326,12 @@ impl Store {
                         for made in [run.result(), run.checkpoints()] {
                             if made.exists() {
                                 let aside = fsutil::set_aside(&made, recover::DAMAGED)?;
-                                self.notes.push(format!("{}: made under that spec, so not the plan's run: set aside as {}; the run trains again from the start", made.display(), aside.display()));
+                                self.notes.push(format!(
+                                    "{}: made under that spec, so not the plan's run: set aside \
+                                    as {}; the run trains again from the start",
+                                    made.display(),
+                                    aside.display()
+                                ));
                                 requeue = true;
                             }
                         }
@@ -393,7 +399,8 @@ impl Store {
             .collect();
         if adopted > 0 {
             self.notes.push(format!(
-                "{adopted} run(s) of this plan differ from earlier runs of the store only in when they checkpoint (or their labels): the earlier runs are kept, with their ids, results and checkpoints"
+                "{adopted} run(s) of this plan differ from earlier runs of the store only in when they checkpoint (or \
+                    their labels): the earlier runs are kept, with their ids, results and checkpoints"
             ));
         }
         Ok(out)

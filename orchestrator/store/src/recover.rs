@@ -260,7 +260,8 @@ fn sync_slurm(ix: &Index, paths: &StorePaths, notes: &mut Vec<String>) -> Result
     }
     if !found.is_empty() {
         notes.push(format!(
-            "Slurm submission(s) {} were not in the index: recorded as past; any of their jobs still queued or running is not watched, so check `squeue --me` and cancel them with `scancel` before running this sweep again",
+            "Slurm submission(s) {} were not in the index: recorded as past; any of their jobs still queued or \
+                running is not watched, so check `squeue --me` and cancel them with `scancel` before running this sweep again",
             found.join(", ")
         ));
     }
@@ -334,7 +335,8 @@ pub(crate) fn summary(index: &Index) -> Result<String> {
     let count = |s: RunStatus| runs.iter().filter(|r| r.status == s).count();
     let attempts: i64 = runs.iter().map(|r| r.attempts).sum();
     Ok(format!(
-        "rebuilt {DB_FILE} from the run folders: {} run(s) ({} done, {} failed, {} to run), {} plan revision(s), {attempts} attempt(s); no finished run runs again",
+        "rebuilt {DB_FILE} from the run folders: {} run(s) ({} done, {} failed, {} to run), {} plan revision(s), \
+            {attempts} attempt(s); no finished run runs again",
         runs.len(),
         count(RunStatus::Done),
         count(RunStatus::Failed),
@@ -351,7 +353,9 @@ mod tests {
     use tactile_core::results::{RESULT_SCHEMA_VERSION, RunResult, Versions};
     use tactile_core::spec::RunSpec;
 
-    const PLAN: &str = "[sweep]\nname = \"unit\"\nseeds = [0]\n[budget]\nepochs = 4\nnum_envs = 2\n[[object]]\nname = \"golf\"\n[[config]]\nregions = []\n[[config]]\nregions = [\"THdis\"]\n[[config]]\nregions = [\"FFdis\"]\n[[config]]\nregions = [\"MFdis\"]\n";
+    const PLAN: &str = "[sweep]\nname = \"unit\"\nseeds = [0]\n[budget]\nepochs = 4\nnum_envs = 2\n[[object]]\nname = \
+        \"golf\"\n[[config]]\nregions = []\n[[config]]\nregions = [\"THdis\"]\n[[config]]\nregions = \
+        [\"FFdis\"]\n[[config]]\nregions = [\"MFdis\"]\n";
     const CHECKPOINT: &[u8] = include_bytes!("../testdata/torch-checkpoint.pt");
 
     fn result(spec: &RunSpec, score: f64) -> String {
@@ -390,7 +394,8 @@ mod tests {
         let run = |i: usize| store.paths().run(&specs[i].run_id);
         let started = line("\"event\": \"started\", \"run_id\": \"x\", \"resumed_from_epoch\": 0, \"pid\": 999999999");
         let epoch = line(
-            "\"event\": \"epoch\", \"epoch\": 2, \"env_steps\": 32, \"steps_per_s\": 800.0, \"consecutive_successes\": 0.25, \"episode_return\": null",
+            "\"event\": \"epoch\", \"epoch\": 2, \"env_steps\": 32, \"steps_per_s\": 800.0, \
+                \"consecutive_successes\": 0.25, \"episode_return\": null",
         );
         std::fs::create_dir_all(run(0).logs()).unwrap();
         std::fs::write(

@@ -83,7 +83,12 @@ pub fn verify(dir: &Path) -> Result<Verification> {
     }
     let mut v = Verification { run_folders: folders.len(), ..Verification::default() };
     if !crate::fsutil::writable(paths.root()) {
-        v.note(paths.root(), "the store's folder cannot be written here (a read-only mount, or another user's files): it is read as it is, which is no damage", "to run or resume the sweep, copy the store where it can be written");
+        v.note(
+            paths.root(),
+            "the store's folder cannot be written here (a read-only mount, or another user's files): \
+            it is read as it is, which is no damage",
+            "to run or resume the sweep, copy the store where it can be written",
+        );
     }
     let rows = index_rows(&paths, &mut v);
     v.runs_in_index = rows.as_ref().map_or(0, Vec::len);
@@ -195,8 +200,19 @@ fn check_run(run: &RunPaths, row: Option<&RunRow>, indexed: bool, v: &mut Verifi
     }
     if finished {
         match files::check_metrics(run) {
-            Err(d) => v.damaged(d, "the report scores this run from its result.json and draws no curve for it; to get the curve back, move the run folder away and run it again"),
-            Ok(Some(line)) => v.note(&run.metrics(), format!("its last line ({line}) is torn (a worker killed while writing it)"), "the report leaves that line out of the curve and says so; nothing to do"),
+            Err(d) => v.damaged(
+                d,
+                "the report scores this run from its result.json and draws no curve for it; to get \
+                the curve back, move the run folder away and run it again",
+            ),
+            Ok(Some(line)) => v.note(
+                &run.metrics(),
+                format!(
+                    "its last line ({line}) is torn (a worker killed while \
+                writing it)"
+                ),
+                "the report leaves that line out of the curve and says so; nothing to do",
+            ),
             Ok(None) => {}
         }
     }

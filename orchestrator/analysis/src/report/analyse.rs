@@ -154,10 +154,20 @@ impl Runs {
         }
         if !short.is_empty() {
             notes.push(format!(
-                "{} run(s) have curves shorter than the {}-epoch window or than their planned epochs, so their scores are from an earlier stage of training than the others' or average a clipped window: {}",
+                "{} run(s) have curves shorter than the {}-epoch window or than their planned epochs, so their scores \
+                    are from an earlier stage of training than the others' or average a clipped window: {}",
                 short.len(),
                 opts.window,
-                short.iter().map(|s| format!("{} seed {} ({})", s.label, s.seed, s.flags.iter().map(ToString::to_string).collect::<Vec<_>>().join("; "))).collect::<Vec<_>>().join(", ")
+                short
+                    .iter()
+                    .map(|s| format!(
+                        "{} seed {} ({})",
+                        s.label,
+                        s.seed,
+                        s.flags.iter().map(ToString::to_string).collect::<Vec<_>>().join("; ")
+                    ))
+                    .collect::<Vec<_>>()
+                    .join(", ")
             ));
         }
         let mut order: Vec<(TactileConfig, String)> = Vec::new();
@@ -229,7 +239,8 @@ impl Baseline {
                 let target = claims::target(&m, claims::SPEEDUP_SHARE);
                 if target.is_none() {
                     notes.push(format!(
-                        "B1's curve does not rise (the mean of its last {:.0} % is not above its first value): the speed-up to {:.0} % of B1's rise is not available",
+                        "B1's curve does not rise (the mean of its last {:.0} % is not above its first value): the \
+                            speed-up to {:.0} % of B1's rise is not available",
                         curve::TAIL_SHARE * 100.0,
                         claims::SPEEDUP_SHARE * 100.0
                     ));
@@ -331,7 +342,8 @@ fn region_importance(
         Ok(i) => {
             if !i.additive.identified {
                 notes.push(format!(
-                    "the additive model is not identified by this design ({} distinct configurations, design rank {}): {} of the varying regions are estimable; read the study's estimator and the configuration scores for the others",
+                    "the additive model is not identified by this design ({} distinct configurations, design rank \
+                        {}): {} of the varying regions are estimable; read the study's estimator and the configuration scores for the others",
                     i.additive.configs_used,
                     i.additive.parameters,
                     i.additive.estimable
@@ -407,7 +419,8 @@ fn analyze_experiment(e: &Experiment, opts: &ReportOptions) -> (ExperimentReport
     let configs = config_summaries(&runs, &baseline, opts);
     let (obs, importance_design) = runs.observations();
     if !importance_design && obs.iter().any(|o| !o.config.is_empty()) {
-        notes.push("no configuration of this experiment comes from an importance design (`subsets`, `fixed-plus`, `adaptive`): region importance below uses every configuration with touch and the experiment has no column in Table II".into());
+        notes.push("no configuration of this experiment comes from an importance design (`subsets`, `fixed-plus`, \
+            `adaptive`): region importance below uses every configuration with touch and the experiment has no column in Table II".into());
     }
     let mut distinct: Vec<TactileConfig> = obs.iter().map(|o| o.config).collect();
     distinct.sort();
@@ -454,7 +467,8 @@ pub fn analyze(experiments: &[Experiment], opts: &ReportOptions) -> Result<Repor
     if reports.iter().all(|r| r.runs_used == 0) {
         let planned: usize = reports.iter().map(|r| r.runs_planned).sum();
         return Err(format!(
-            "no finished runs to analyse ({planned} runs planned, none done with metrics); run the sweep first (`tactile run PLAN`) or check `tactile status`"
+            "no finished runs to analyse ({planned} runs planned, none done with metrics); run the sweep first \
+                (`tactile run PLAN`) or check `tactile status`"
         ));
     }
     let (table2, table2_additive) = table2(&reports, opts);
@@ -525,7 +539,8 @@ pub(crate) fn table1(reports: &[ExperimentReport], opts: &ReportOptions) -> Opti
     };
     cells.iter().any(Option::is_some).then(|| Table {
         caption: format!(
-            "Table I: impact of sensor placement latitude (score: {}; convergence speed: B1's epochs to {:.0} % of its rise over the row's, > N epochs when the row never gets there in its N; epochs to B1's final level: the study's measure)",
+            "Table I: impact of sensor placement latitude (score: {}; convergence speed: B1's epochs to {:.0} % of \
+                its rise over the row's, > N epochs when the row never gets there in its N; epochs to B1's final level: the study's measure)",
             opts.score.meaning(opts.window),
             claims::SPEEDUP_SHARE * 100.0
         ),
@@ -596,11 +611,21 @@ pub(crate) fn table2(reports: &[ExperimentReport], opts: &ReportOptions) -> (Tab
     additive.push(runs_row);
     (
         Table {
-            caption: "Table II: relative importance of the 19 regions, the study's estimator (mean score of the configurations containing the region, 0 worst, 1 best; - : fixed or absent)".into(),
+            caption: "Table II: relative importance of the 19 regions, the study's estimator (mean score of the \
+                configurations containing the region, 0 worst, 1 best; - : fixed or absent)"
+                .into(),
             header: header.clone(),
             rows: study,
         },
-        Table { caption: format!("Table II (additive model): normalised effects with bootstrap 95 % intervals ({} replicates)", opts.importance.bootstrap), header, rows: additive },
+        Table {
+            caption: format!(
+                "Table II (additive model): normalised effects with bootstrap 95 % intervals ({} \
+            replicates)",
+                opts.importance.bootstrap
+            ),
+            header,
+            rows: additive,
+        },
     )
 }
 

@@ -65,7 +65,8 @@ pub fn touch_effect(b1: Scores, b2: Scores, score_meaning: &str) -> TouchEffect 
     let significant = ci.is_some_and(|(lo, hi)| lo > 0.0 || hi < 0.0);
     let sentence = match ci {
         Some((lo, hi)) => format!(
-            "B2 (fingertips) - B1 (no touch): {d:+.2} [{lo:+.2}, {hi:+.2}] on the score ({score_meaning}; 95 % Welch interval over {n2} and {n1} seeds): {}",
+            "B2 (fingertips) - B1 (no touch): {d:+.2} [{lo:+.2}, {hi:+.2}] on the score ({score_meaning}; 95 % Welch \
+                interval over {n2} and {n1} seeds): {}",
             if significant {
                 if d > 0.0 { "touch helps at this budget" } else { "touch hurts at this budget" }
             } else {
@@ -73,7 +74,8 @@ pub fn touch_effect(b1: Scores, b2: Scores, score_meaning: &str) -> TouchEffect 
             }
         ),
         None => format!(
-            "B2 (fingertips) - B1 (no touch): {d:+.2} on the score ({score_meaning}); not significant at this budget: with {} seed(s) of B2 and {} of B1 there is no interval over seeds, and the difference cannot be told from seed-to-seed variation (add seeds)",
+            "B2 (fingertips) - B1 (no touch): {d:+.2} on the score ({score_meaning}); not significant at this budget: \
+                with {} seed(s) of B2 and {} of B1 there is no interval over seeds, and the difference cannot be told from seed-to-seed variation (add seeds)",
             n2, n1
         ),
     };
@@ -90,7 +92,8 @@ pub fn touch_effect_paired(pairs: &[(u64, f64, f64)], seeds: (usize, usize), sco
     let significant = ci.is_some_and(|(lo, hi)| lo > 0.0 || hi < 0.0);
     let sentence = match ci {
         Some((lo, hi)) => format!(
-            "B2 (fingertips) - B1 (no touch): {mean:+.2} [{lo:+.2}, {hi:+.2}] on the score ({score_meaning}; 95 % t-interval of the differences paired by seed, over {} seeds): {}",
+            "B2 (fingertips) - B1 (no touch): {mean:+.2} [{lo:+.2}, {hi:+.2}] on the score ({score_meaning}; 95 % \
+                t-interval of the differences paired by seed, over {} seeds): {}",
             d.len(),
             if significant {
                 if mean > 0.0 { "touch helps at this budget" } else { "touch hurts at this budget" }

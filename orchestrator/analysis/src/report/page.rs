@@ -207,18 +207,24 @@ pub fn details_section(report: &Report, notes: &[String], opts: &PageOptions) ->
                 .map(|(n, c)| vec![n.to_string(), c.to_string()])
                 .collect();
             html.push_str(&format!(
-                "<details><summary>Coverage: each region in {} to {} finished configurations with touch, each pair in {} to {}</summary>{}</details>\n",
+                "<details><summary>Coverage: each region in {} to {} finished configurations with touch, each pair in \
+                    {} to {}</summary>{}</details>\n",
                 e.coverage.iter().filter(|c| **c > 0).min().unwrap_or(&0),
                 e.coverage.iter().max().unwrap_or(&0),
                 e.pair_range.0,
                 e.pair_range.1,
-                html_table("Configurations containing each region", &["region", "configurations"].map(String::from), &rows)
+                html_table(
+                    "Configurations containing each region",
+                    &["region", "configurations"].map(String::from),
+                    &rows
+                )
             ));
         }
         let runs: Vec<&RunLink> = opts.runs.iter().filter(|r| r.experiment == e.name).collect();
         if !runs.is_empty() {
             let mut t = String::from(
-                "<p class=\"cap\">Runs: open a run's recorded episode with its command</p><div class=\"scroll\"><table class=\"sortable\"><thead><tr><th>configuration</th><th>seed</th><th>state</th><th>command</th></tr></thead><tbody>",
+                "<p class=\"cap\">Runs: open a run's recorded episode with its command</p><div \
+                    class=\"scroll\"><table class=\"sortable\"><thead><tr><th>configuration</th><th>seed</th><th>state</th><th>command</th></tr></thead><tbody>",
             );
             for r in runs {
                 let _ = write!(
@@ -259,7 +265,9 @@ pub fn document(title: &str, status: &str, sections: &[(&str, &str, String)], re
         .join(" · ");
     let body: String = sections.iter().map(|(_, _, html)| html.as_str()).collect();
     format!(
-        "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\"><meta name=\"viewport\" content=\"width=device-width, initial-scale=1\">{refresh}<title>{t}</title>\n<style>{CSS}</style></head>\n<body><main>\n<header><h1>{t}</h1>{status}<nav class=\"toc\">{toc}</nav></header>\n{body}</main>\n<script>{SCRIPT}</script>\n</body></html>\n",
+        "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\"><meta name=\"viewport\" \
+            content=\"width=device-width, \
+            initial-scale=1\">{refresh}<title>{t}</title>\n<style>{CSS}</style></head>\n<body><main>\n<header><h1>{t}</h1>{status}<nav class=\"toc\">{toc}</nav></header>\n{body}</main>\n<script>{SCRIPT}</script>\n</body></html>\n",
         t = esc(title)
     )
 }

@@ -285,7 +285,8 @@ pub fn table(all: &[TouchAcrossRegimes]) -> Table {
         "speedup_hi",
     ];
     Table {
-        caption: "Touch across regimes: each configuration's score and its gain over B1 per regime (gain paired by seed with a 95 % t-interval; the unpaired difference with its Welch interval; the probability of improvement with its bootstrap interval; the convergence speed-up with its bootstrap interval over seeds)".into(),
+        caption: "Touch across regimes: each configuration's score and its gain over B1 per regime (gain paired by \
+            seed with a 95 % t-interval; the unpaired difference with its Welch interval; the probability of improvement with its bootstrap interval; the convergence speed-up with its bootstrap interval over seeds)".into(),
         header: header.map(String::from).to_vec(),
         rows,
     }
@@ -312,7 +313,8 @@ pub fn trend_table(all: &[TouchAcrossRegimes]) -> Table {
         })
         .collect();
     Table {
-        caption: "Does the gain change along the regimes? Least-squares slope of the paired gains on the regime's position (per step, 95 % t-interval), its permutation p-value, and the permutation p-value of any difference between the regimes".into(),
+        caption: "Does the gain change along the regimes? Least-squares slope of the paired gains on the regime's \
+            position (per step, 95 % t-interval), its permutation p-value, and the permutation p-value of any difference between the regimes".into(),
         header: ["sweep", "object", "config", "regimes", "slope", "slope_lo", "slope_hi", "trend_p", "heterogeneity_p", "permutations"].map(String::from).to_vec(),
         rows,
     }

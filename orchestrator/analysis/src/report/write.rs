@@ -19,8 +19,12 @@ use tactile_core::regions::{self, REGION_COUNT};
 /// What the regions felt, in words (`task.touch`).
 fn touch_sentence(touch: Option<&str>) -> String {
     match touch {
-        Some("skin") => "The regions felt every contact on their skin (task.touch = skin), finger on finger and finger on palm included: importance partly measures what the hand feels of itself.".into(),
-        Some("object") | Some("object_native") => format!("The regions felt the object only (task.touch = {}).", touch.unwrap_or_default()),
+        Some("skin") => "The regions felt every contact on their skin (task.touch = skin), finger on finger and \
+            finger on palm included: importance partly measures what the hand feels of itself."
+            .into(),
+        Some("object") | Some("object_native") => {
+            format!("The regions felt the object only (task.touch = {}).", touch.unwrap_or_default())
+        }
         Some(other) => format!("task.touch = {other}."),
         None => "What the regions felt is not recorded (no readable spec.json).".into(),
     }
@@ -92,7 +96,8 @@ pub fn clean(dir: &Path, owned: bool) -> Result<(), String> {
 pub fn refuse_clash(path: &Path) -> Result<(), String> {
     if path.exists() {
         return Err(format!(
-            "{} exists and is not a file an earlier report wrote (no report manifest lists it): a report replaces only its own files; move it, or choose another --out",
+            "{} exists and is not a file an earlier report wrote (no report manifest lists it): a report replaces \
+                only its own files; move it, or choose another --out",
             path.display()
         ));
     }
@@ -212,7 +217,10 @@ fn write_into(
         out.table("table2", &report.table2)?;
         out.table("table2_additive", &report.table2_additive)?;
     } else {
-        out.html.push_str("<p class=\"note\">Table II: no experiment has an importance design (`subsets`, `fixed-plus` or `adaptive`), so there is no column to show.</p>\n");
+        out.html.push_str(
+            "<p class=\"note\">Table II: no experiment has an importance design (`subsets`, \
+            `fixed-plus` or `adaptive`), so there is no column to show.</p>\n",
+        );
     }
     out.table("best_configs", &report.table_best)?;
     let mut regime_lead = String::new();
@@ -289,7 +297,8 @@ fn intro_html(report: &Report) -> String {
     let mut html = String::new();
     let _ = writeln!(
         html,
-        "<p>Score: <b>{}</b>, {}. Region importance: the study's estimator and an additive model with {} bootstrap replicates (top-k: {}), on the runs of importance designs (subsets, fixed-plus, adaptive).</p>",
+        "<p>Score: <b>{}</b>, {}. Region importance: the study's estimator and an additive model with {} bootstrap \
+            replicates (top-k: {}), on the runs of importance designs (subsets, fixed-plus, adaptive).</p>",
         report.options.score.as_str(),
         esc(&report.options.score.meaning(report.options.window)),
         report.options.importance.bootstrap,
@@ -322,7 +331,8 @@ fn intro_html(report: &Report) -> String {
 pub fn interaction_sentence(i: &SweepInteraction) -> String {
     match (&i.test, &i.problem) {
         (Some(t), _) => format!(
-            "{} objects ({}), {} shared configurations: permutation p = {} ({} permutations of the object labels within each configuration){}; {:.0} % of the region-explained variation is object-specific. The test asks {}.",
+            "{} objects ({}), {} shared configurations: permutation p = {} ({} permutations of the object labels \
+                within each configuration){}; {:.0} % of the region-explained variation is object-specific. The test asks {}.",
             t.objects.len(),
             t.objects.join(", "),
             t.configs_used,
@@ -360,7 +370,8 @@ fn write_experiment(out: &mut Output<'_>, e: &ExperimentReport, extra: &[ExtraIm
     if let Some(t) = &e.speed_target {
         let _ = writeln!(
             out.html,
-            "<p>Speed-up: B1's mean smoothed curve starts at {:.2} and ends at {:.2} (mean of its last {:.0} %); the target, {:.0} % of that rise, is {:.2}, which B1 reaches at epoch {} of {}. A configuration's speed-up is B1's epochs to the target over its own (&gt; N: never within its N epochs, so the speed-up is below B1's epochs over N); the interval is a percentile bootstrap (see each configuration's interval method in report.json).</p>",
+            "<p>Speed-up: B1's mean smoothed curve starts at {:.2} and ends at {:.2} (mean of its last {:.0} %); the \
+                target, {:.0} % of that rise, is {:.2}, which B1 reaches at epoch {} of {}. A configuration's speed-up is B1's epochs to the target over its own (&gt; N: never within its N epochs, so the speed-up is below B1's epochs over N); the interval is a percentile bootstrap (see each configuration's interval method in report.json).</p>",
             t.start,
             t.end,
             curve::TAIL_SHARE * 100.0,
@@ -383,10 +394,17 @@ fn write_experiment(out: &mut Output<'_>, e: &ExperimentReport, extra: &[ExtraIm
         let plot = CurvePlot {
             title: format!("{}: learning curves", e.name),
             y_label: format!("consecutive successes (moving average of {} epochs)", out.window),
-            band_meaning: "Lines: the mean over seeds of each run's smoothed curve; bands: its 95 % t-interval over seeds, epoch by epoch (none with one seed).".into(),
+            band_meaning: "Lines: the mean over seeds of each run's smoothed curve; bands: its 95 % t-interval over \
+                seeds, epoch by epoch (none with one seed)."
+                .into(),
             lines,
         };
-        out.figure(&format!("curves_{slug}"), &plots::curves(&plot), "Learning curves: the mean over seeds with a 95 % band; B1 (no touch) and B2 (fingertips) are always drawn where they finished.")?;
+        out.figure(
+            &format!("curves_{slug}"),
+            &plots::curves(&plot),
+            "Learning curves: the mean over seeds with a 95 \
+            % band; B1 (no touch) and B2 (fingertips) are always drawn where they finished.",
+        )?;
     }
     for x in extra.iter().filter(|x| x.experiment == e.name) {
         match hand_figure(out, x) {
@@ -581,7 +599,8 @@ fn write_importance(out: &mut Output<'_>, e: &ExperimentReport, imp: &Importance
     if !thin.is_empty() {
         let _ = writeln!(
             out.html,
-            "<div class=\"warn\">The study's estimator: {} of the regions with a value rest on one or two configurations each ({}): their values are one or two runs' scores, not a region's importance{}.</div>",
+            "<div class=\"warn\">The study's estimator: {} of the regions with a value rest on one or two \
+                configurations each ({}): their values are one or two runs' scores, not a region's importance{}.</div>",
             thin.len(),
             esc(&thin.join(", ")),
             if study_ok { "" } else { ", so the study's estimator is not drawn on the hand" }
@@ -590,7 +609,8 @@ fn write_importance(out: &mut Output<'_>, e: &ExperimentReport, imp: &Importance
     if !additive_ok {
         let _ = writeln!(
             out.html,
-            "<p class=\"note\">The additive model estimates no region's effect with this design ({} configurations with touch): no heat map or ranking of it is drawn, and no statistic of it is given.</p>",
+            "<p class=\"note\">The additive model estimates no region's effect with this design ({} configurations \
+                with touch): no heat map or ranking of it is drawn, and no statistic of it is given.</p>",
             imp.additive.configs_used
         );
     }
@@ -626,7 +646,8 @@ fn write_importance(out: &mut Output<'_>, e: &ExperimentReport, imp: &Importance
     if additive_ok || study_ok {
         let _ = writeln!(
             out.html,
-            "<p>{study_line}Additive model: {} runs, {} configurations, design rank {} ({} residual degrees of freedom), {} of 19 regions estimable{fit}; {}.</p>",
+            "<p>{study_line}Additive model: {} runs, {} configurations, design rank {} ({} residual degrees of \
+                freedom), {} of 19 regions estimable{fit}; {}.</p>",
             a.runs_used,
             a.configs_used,
             a.parameters,
@@ -665,7 +686,8 @@ fn write_importance(out: &mut Output<'_>, e: &ExperimentReport, imp: &Importance
     }));
     let ranking = Table {
         caption: format!(
-            "Additive model per region: centred effect on the score with its bootstrap-t 95 % interval; plausible ranks: the ranks the family-wise pair comparisons leave open (95 %, simultaneous); top-{} frequency: the share of bootstrap replicates in which the region is among the top {} (a bootstrap frequency, not a posterior probability)",
+            "Additive model per region: centred effect on the score with its bootstrap-t 95 % interval; plausible \
+                ranks: the ranks the family-wise pair comparisons leave open (95 %, simultaneous); top-{} frequency: the share of bootstrap replicates in which the region is among the top {} (a bootstrap frequency, not a posterior probability)",
             a.top_k, a.top_k
         ),
         header: ["rank", "region", "effect", "95 % interval", "plausible ranks", "top-k frequency"]
@@ -710,7 +732,8 @@ fn write_importance(out: &mut Output<'_>, e: &ExperimentReport, imp: &Importance
         title: format!("{}: regions ranked (additive model)", e.name),
         x_label: "centred effect on the score (consecutive successes)".into(),
         footnote: format!(
-            "Points: centred effects; bars: bootstrap-t 95 % intervals; plausible ranks: simultaneous 95 % set from the family-wise pair comparisons; top-{}: bootstrap frequency.",
+            "Points: centred effects; bars: bootstrap-t 95 % intervals; plausible ranks: simultaneous 95 % set from \
+                the family-wise pair comparisons; top-{}: bootstrap frequency.",
             imp.additive.top_k
         ),
         top_k: imp.additive.top_k,

@@ -101,7 +101,8 @@ impl Rounds {
         };
         if file.design != fingerprint && !file.rounds.is_empty() {
             eprintln!(
-                "tactile: the adaptive design's parameters changed since its {} later round(s) in {} were chosen: they are kept, and the next rounds are chosen under the new ones",
+                "tactile: the adaptive design's parameters changed since its {} later round(s) in {} were chosen: \
+                    they are kept, and the next rounds are chosen under the new ones",
                 file.rounds.len(),
                 path.display()
             );
@@ -161,7 +162,18 @@ fn parse(text: &str) -> std::result::Result<RoundsFile, String> {
 }
 
 fn round_configs(r: &Round) -> std::result::Result<Vec<TactileConfig>, String> {
-    r.configs.iter().map(|id| TactileConfig::parse_id(id).ok_or_else(|| format!("round {}: unknown configuration id `{id}`; move the file away and `tactile run` chooses the rounds again", r.round))).collect()
+    r.configs
+        .iter()
+        .map(|id| {
+            TactileConfig::parse_id(id).ok_or_else(|| {
+                format!(
+                    "round {}: unknown configuration id \
+        `{id}`; move the file away and `tactile run` chooses the rounds again",
+                    r.round
+                )
+            })
+        })
+        .collect()
 }
 
 /// The finished runs of the plan's object with touch, scored as the report scores them by

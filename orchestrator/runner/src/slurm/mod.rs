@@ -149,7 +149,8 @@ fn hint_for(message: &str, slurm: &Slurm, script: &Path) -> String {
         "ask for less: `cpus_per_task` and `mem` in the plan's [slurm] table must fit one node (`sinfo -o \"%P %c %m\"`)".to_string()
     } else if m.contains("array") {
         format!(
-            "the cluster limits job arrays (`scontrol show config | grep MaxArraySize`); tactile submits at most {MAX_ARRAY_TASKS} tasks per array, lower `array_throttle` or ask the admins"
+            "the cluster limits job arrays (`scontrol show config | grep MaxArraySize`); tactile submits at most \
+                {MAX_ARRAY_TASKS} tasks per array, lower `array_throttle` or ask the admins"
         )
     } else if m.contains("qos") {
         "fix the QOS in `extra_sbatch` of the plan's [slurm] table".to_string()
@@ -356,7 +357,10 @@ pub fn run(
     }
     let cancelled = sweep.outcome.cancelled;
     if cancelled > 0 {
-        observer.note(&format!("{cancelled} run(s) were cancelled in Slurm while this sweep ran; `tactile run` again resubmits them, from their checkpoints"));
+        observer.note(&format!(
+            "{cancelled} run(s) were cancelled in Slurm while this sweep ran; `tactile run` again \
+            resubmits them, from their checkpoints"
+        ));
         sweep.outcome.interrupted = true;
     }
     Ok(sweep.outcome)
