@@ -55,3 +55,34 @@ def test_every_physics_touch_and_observation_space_builds_and_steps(physics: str
     assert done.all(), "the 0.1 s goal timeout ends every episode within the steps: the auto-reset ran"
     frame = env.frame(N - 1)
     assert frame["region_wrench"].shape == (core.NUM_REGIONS, 6) and _finite(frame["region_pos"])
+
+
+SENSING = [(physics, encoding) for physics in choices("task", "physics") for encoding in choices("task", "tactile_encoding")]
+
+
+@pytest.mark.parametrize(("physics", "encoding"), SENSING, ids=["-".join(c) for c in SENSING])
+def test_every_physics_and_sensing_model_builds_and_steps(physics: str, encoding: str) -> None:
+    """Each encoding with saturation, quantisation and a 2-step latency through a same-step
+    auto-reset: finite observations, the slots each encoding leaves 0 are 0."""
+    task = {"physics": physics, "goal_timeout_s": 0.1, "tactile_encoding": encoding, "tactile_latency": 2, "tactile_range": 5.0, "tactile_resolution": 0.01}
+    if physics == "warp":
+        pytest.importorskip("mujoco_warp", reason="MuJoCo Warp is installed by `tactile setup` (requirements.txt)")
+        task["device"] = os.environ.get("TACTILE_WARP_DEVICE", "cpu")
+    env = make_batch_env({"name": "tennis"}, ["fingertips"], SLOTS, N, 0, task)
+    env.reset(1)
+    actions = np.random.default_rng(0).uniform(-1.0, 1.0, (STEPS, N, 20)).astype(np.float32)
+    done = np.zeros(N, dtype=bool)
+    for a in actions:
+        r = env.step(a).host()
+        assert _finite(r.obs)
+        tac = r.obs[:, env.base_dim :].reshape(N, SLOTS, 6)
+        if encoding in ("normal", "magnitude", "binary"):
+            assert not tac[..., 1:].any() and (tac[..., 0] >= 0).all()
+        if encoding == "force3":
+            assert not tac[..., 3:].any()
+        if encoding == "binary":
+            assert set(np.unique(tac).tolist()) <= {0.0, 1.0}
+        done |= r.terminated | r.truncated
+    assert done.all()
+    state = env.get_state()
+    assert np.asarray(state["tactile_history"]).shape == (2, N, core.NUM_REGIONS, 6)

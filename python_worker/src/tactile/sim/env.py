@@ -34,7 +34,7 @@ from tactile.sim.batch import StepResult
 from tactile.sim.physics import ALL, Physics, PhysicsLoader, PhysicsSetup, StepInputs
 from tactile.sim.randomize import EpisodeParams, ModelRandomizer, WorldParams
 from tactile.sim.scene import ObjectSpec, build_scene, shape_inertia
-from tactile.sim.sensors import RegionLayout, TouchReader, add_noise
+from tactile.sim.sensors import RegionLayout, TouchReader, add_noise, normal_axes, sense
 
 STATE_VERSION = 3
 
@@ -139,6 +139,14 @@ class TactileBatchEnv:
         self.episode_steps = z((n,), "int64")
         self.push_force = z((n, 3))
         self.wrench = z((n, core.NUM_REGIONS, 6))
+        self.latency = int(self.cfg.tactile_latency)
+        """Control steps between a reading and the observation that holds it (``task.tactile_latency``)."""
+        self._history = z((self.latency, n, core.NUM_REGIONS, 6))
+        """The last ``latency`` readings of every env, a ring: ``_history[_head]`` is the oldest."""
+        self._head = 0
+        self._seen = self.wrench
+        """The wrenches the observation holds: ``wrench`` of ``latency`` steps ago (``wrench`` itself
+        without latency)."""
         self.reset(seed)
 
     # --------------------------------------------------------------------------------------------
@@ -152,6 +160,8 @@ class TactileBatchEnv:
         self.active_idx = np.array([self.region_names.index(r) for r in self.active_names], dtype=np.int64)
         self.active_mask = np.zeros(core.NUM_REGIONS, dtype=bool)
         self.active_mask[self.active_idx] = True
+        self.active_axes = normal_axes(self.active_names)
+        """Site axis of each active region's inward normal (the ``normal`` encoding)."""
         obj_joint = _id(m, J, C.OBJECT_JOINT)
         self.obj_qadr = int(m.jnt_qposadr[obj_joint])
         self.obj_dadr = int(m.jnt_dofadr[obj_joint])
@@ -348,6 +358,7 @@ class TactileBatchEnv:
         self._reset_many(everyone)
         self._finish_resets(everyone)
         self.wrench = self._read_wrench(ALL)
+        self._restart_history(self.physics.index(everyone))
         return self._observe(ALL)
 
     # --------------------------------------------------------------------------------------------
@@ -356,6 +367,26 @@ class TactileBatchEnv:
     def _read_wrench(self, idx: Any) -> Array:
         """``[len(idx), 19, 6]`` region wrenches of the environments ``idx`` (``ALL`` or indices) now."""
         return self.physics.region_wrench(idx)
+
+    def _restart_history(self, rows: Any) -> None:
+        """The delayed readings of the envs ``rows`` (just reset) start as their first reading: a
+        sensor with latency reports the episode's first reading until its own has come through."""
+        if self.latency == 0:
+            self._seen = self.wrench
+            return
+        if self._seen is self.wrench or tuple(self._seen.shape) != tuple(self.wrench.shape):
+            self._seen = xcopy(self.wrench)
+        self._history[:, rows] = self.wrench[rows]
+        self._seen[rows] = self.wrench[rows]
+
+    def _delay(self) -> None:
+        """The new readings into the ring; the observation gets those of ``latency`` steps ago."""
+        if self.latency == 0:
+            self._seen = self.wrench
+            return
+        self._seen = xcopy(self._history[self._head])
+        self._history[self._head] = self.wrench
+        self._head = (self._head + 1) % self.latency
 
     def _observe(self, idx: Any) -> Array:
         """Observations ``float32[len(idx), obs_dim]`` of the environments ``idx`` (``ALL`` or
@@ -393,10 +424,14 @@ class TactileBatchEnv:
             col += width
         k = len(self.active_idx)
         if k:
-            tac = self.wrench[idx][:, self.active_idx]
+            # The sensing model: the transducer's noise, then what it reports, then the ADC's range
+            # and resolution (docs/environment.md, "Sensing models"); the reading of `latency` steps ago.
+            tac = self._seen[idx][:, self.active_idx]
             add_noise(tac, self.draws, cfg.tactile_noise_force, cfg.tactile_noise_torque)
-            tac[..., 0:3] *= cfg.tactile_force_scale
-            tac[..., 3:6] *= cfg.tactile_torque_scale
+            tac = sense(tac, cfg.tactile_encoding, self.active_axes, cfg.tactile_threshold, cfg.tactile_range, cfg.tactile_resolution)
+            if cfg.tactile_encoding != "binary":
+                tac[..., 0:3] *= cfg.tactile_force_scale
+                tac[..., 3:6] *= cfg.tactile_torque_scale
             obs[:, col : col + 6 * k] = tac.reshape(n, 6 * k)
         if cfg.clip_obs > 0:
             obs = obs.clip(-cfg.clip_obs, cfg.clip_obs)
@@ -481,6 +516,7 @@ class TactileBatchEnv:
     def _simulate(self) -> None:
         """The physics of one control step, then the region wrenches."""
         self.wrench = self.physics.step(self._inputs())
+        self._delay()
 
     def _advance_task(self, a: Array) -> StepResult:
         """Errors, success, drops and timeouts, the reward terms, new goals, and the same-step
@@ -518,6 +554,7 @@ class TactileBatchEnv:
             self._finish_resets(done_idx)
             rows = self.physics.index(done_idx)
             self.wrench[rows] = self._read_wrench(rows)
+            self._restart_history(rows)
             obs[rows] = self._observe(rows)
         return StepResult(
             obs=obs,
@@ -547,7 +584,16 @@ class TactileBatchEnv:
             **{key: np.array(to_host(getattr(self, key)), copy=True) for key in TASK_ARRAYS},
             "rng": copy.deepcopy(self.rng.bit_generator.state),
             "draws": self.draws.get_state(),
+            **self._history_state(),
         }
+
+    def _history_state(self) -> dict[str, Any]:
+        """The delayed readings (only with ``tactile_latency``): the ring oldest first, and what the
+        observation holds now."""
+        if self.latency == 0:
+            return {}
+        order = [(self._head + j) % self.latency for j in range(self.latency)]
+        return {"tactile_history": np.array(to_host(self._history[order]), copy=True), "tactile_seen": np.array(to_host(self._seen), copy=True)}
 
     def set_state(self, state: dict[str, Any]) -> None:
         """Continue from ``get_state``'s output (same object, regions, slots, num_envs and task)."""
@@ -568,6 +614,14 @@ class TactileBatchEnv:
         self.draws = self.physics.draws(self.rng, 0)
         if state.get("draws") is not None:
             self.draws.set_state(state["draws"])
+        if self.latency:
+            if "tactile_history" not in state:
+                raise ValueError("state was saved without tactile latency; this batch has task.tactile_latency > 0")
+            self._history = self.physics.asarray(np.array(state["tactile_history"], copy=True))
+            self._seen = self.physics.asarray(np.array(state["tactile_seen"], copy=True))
+            self._head = 0
+        else:
+            self._seen = self.wrench
 
     # --------------------------------------------------------------------------------------------
     # Recording.

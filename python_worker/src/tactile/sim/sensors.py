@@ -7,7 +7,9 @@ the matched contacts in the world frame, with the torque about the force-weighte
 vectorised step for any leading batch shape (envs, substeps). ``python_region_wrench`` is the
 reference implementation from ``data.contact`` (``mj_contactForce``) and the way to get object-only
 readings with geom exclusivity. Noise is added in Python (MuJoCo's sensor ``noise`` attribute does
-not change the simulated values).
+not change the simulated values). ``sense`` turns noisy wrenches into what the task's sensing model
+reports (``task.tactile_encoding`` and its range and resolution; docs/environment.md, "Sensing
+models"); ``env`` applies them in the order noise, encoding, saturation, quantisation.
 
 What a region feels is ``task.touch`` (declared in the Rust core):
 
@@ -222,6 +224,55 @@ def add_noise(wrench: Array, draws: Draws, force_std: float, torque_std: float) 
     if torque_std > 0:
         wrench[..., 3:6] += draws.normal(torque_std, tuple(wrench[..., 3:6].shape))
     return wrench
+
+
+NORMAL_AXIS: dict[str, int] = {"THdis": 0, "THprox": 0}
+"""Site axis of a region's inward surface normal where it is not ``y`` (1). Every box covers the
+palmar half of its link (``mjcf/regions.toml``): the palmar face is on the -y side of the site frame
+(the palm patches, the finger links, the thumb metacarpal) or on the -x side (the thumb's two
+phalanges), so an object pressing on it pushes the hand along +y (+x): the ``normal`` reading."""
+
+
+def normal_axes(names: list[str]) -> np.ndarray:
+    """``int[len(names)]`` the site axis of each region's inward normal (``NORMAL_AXIS``)."""
+    return np.array([NORMAL_AXIS.get(n, 1) for n in names], dtype=np.int64)
+
+
+def sense(wrench: Array, encoding: str, axes: np.ndarray, threshold: float = 0.1, range_: float = 0.0, resolution: float = 0.0) -> Array:
+    """What the regions' sensors report, ``[..., R, 6]`` from (noisy) wrenches ``[..., R, 6]`` (N, N m)
+    of the regions whose normal axes are ``axes`` (``int[R]``, ``normal_axes``); numpy or torch.
+
+    ``encoding`` (``task.tactile_encoding``): ``wrench6`` keeps the wrench, ``force3`` the force
+    (torques 0), ``normal`` puts ``max(0, F[axis])`` in slot 0, ``magnitude`` ``|F|``, ``binary``
+    ``1.0`` where ``|F| > threshold`` (else 0); every other slot is 0. Then the force readings are
+    saturated at ``range_`` (``±range_``; ``[0, range_]`` for ``normal`` and ``magnitude``; 0 = none) and
+    quantised to multiples of ``resolution`` (round half to even; 0 = none). Torques and ``binary``
+    are neither. The default (``wrench6``, no range, no resolution) returns ``wrench`` itself."""
+    if encoding == "wrench6" and range_ == 0 and resolution == 0:
+        return wrench
+    xp = ns(wrench)
+    f = wrench[..., 0:3]
+    out = xp.zeros_like(wrench)
+    if encoding == "wrench6":
+        out[...] = wrench
+    elif encoding == "force3":
+        out[..., 0:3] = f
+    elif encoding == "normal":
+        out[..., 0] = f[..., np.arange(len(axes)), axes].clip(0.0, None)
+    elif encoding in ("magnitude", "binary"):
+        mag = xp.linalg.norm(f, axis=-1)
+        if encoding == "binary":
+            out[..., 0] = mag > threshold
+            return out
+        out[..., 0] = mag
+    else:
+        raise not_a_choice("task", "tactile_encoding", encoding)
+    read = out[..., 0:3] if encoding in ("wrench6", "force3") else out[..., 0:1]
+    if range_ > 0:
+        read[...] = read.clip(-range_ if encoding in ("wrench6", "force3") else 0.0, range_)
+    if resolution > 0:
+        read[...] = xp.round(read / resolution) * resolution
+    return out
 
 
 def world_force(wrench: np.ndarray, site_xmat: np.ndarray) -> np.ndarray:
