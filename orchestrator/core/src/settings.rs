@@ -766,7 +766,7 @@ pub const TASK: Schema = Schema {
             "tactile_threshold",
             0.1,
             SENSE,
-            "Force above which a `binary` sensor reads 1, N (ours: twice the median resting reading of the golf ball, ten noise deviations).",
+            "Force above which a `binary` sensor reads 1, N (ours: about twice the golf ball's median resting reading per region, 0.057 N, and ten deviations of the default noise).",
         ),
         num(
             "tactile_range",

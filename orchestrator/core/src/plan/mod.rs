@@ -659,6 +659,23 @@ regions = ["fingertips"]
     }
 
     #[test]
+    fn a_sensing_model_is_checked_at_its_line_and_makes_its_own_runs() {
+        let e =
+            parse(&GOOD.replace("control_dt = 0.05", "control_dt = 0.05\ntactile_encoding = \"binry\"")).unwrap_err();
+        assert_eq!(e.line, Some(12), "{e}");
+        assert!(e.message.contains("did you mean `binary`"), "{}", e.message);
+        let e = parse(&GOOD.replace("control_dt = 0.05", "control_dt = 0.05\ntactile_latency = -1")).unwrap_err();
+        assert_eq!(e.line, Some(12), "{e}");
+        let ids = |text: &str| -> Vec<String> {
+            parse(text).expect("valid").expand().into_iter().map(|r| r.run_id).collect()
+        };
+        let binary = ids(&GOOD.replace("control_dt = 0.05", "control_dt = 0.05\ntactile_encoding = \"binary\""));
+        let wrench6 = ids(&GOOD.replace("control_dt = 0.05", "control_dt = 0.05\ntactile_encoding = \"wrench6\""));
+        assert_eq!(wrench6, ids(GOOD), "the default is the plan without it");
+        assert!(binary.iter().all(|id| !wrench6.contains(id)), "another sensing model, other runs");
+    }
+
+    #[test]
     fn a_misspelt_table_key_gets_a_did_you_mean() {
         let e = parse(&GOOD.replace("num_envs = 8", "num_env = 8")).unwrap_err();
         assert!(
