@@ -88,6 +88,9 @@ from collections.abc import Callable, Iterable
 from pathlib import Path
 from typing import IO, Any
 
+from tactile.shared import core
+from tactile.shared.runfolder import RunPaths
+
 PARTS = ("doctor", "parity", "bench", "resume", "train")
 """The parts, in the order they run."""
 SHARES = {"doctor": 0.08, "parity": 0.22, "bench": 0.15, "resume": 0.25, "train": 0.3}
@@ -396,7 +399,7 @@ def spec_request(
         "sweep": sweep,
         "regions": regions,
         "tactile_slots": 5,
-        "object": {"name": "tennis"},
+        "object": {"name": core.DEFAULT_OBJECT},
         "seed": seed,
         "budget": {"epochs": epochs, "num_envs": num_envs, "horizon": horizon, "checkpoint_every": checkpoint_every, "eval_every": 0, "eval_episodes": 0},
         "task": task,
@@ -404,14 +407,20 @@ def spec_request(
     }
 
 
+RESUME_CUDA = (1 << 10, 16, 6)
+"""Envs, horizon and epochs of the resume part's run on cuda."""
+RESUME_CPU = (2, 4, 4)
+"""The same on Warp's CPU device."""
+
+
 def resume_spec(device: str, task: dict[str, Any]) -> tuple[dict[str, Any], int]:
     """The resume part's spec (a tiny network, every epoch checkpointed) and the epoch after which it
     is interrupted."""
-    envs, horizon, epochs = (1024, 16, 6) if device == "cuda" else (2, 4, 4)
+    envs, horizon, epochs = RESUME_CUDA if device == "cuda" else RESUME_CPU
     learner = {"dense_units": 64, "lstm_units": 32, "num_minibatches": 2, "seq_length": 4}
     req = spec_request(
         "gpu-check-resume",
-        regions=["FFdis", "THdis"],
+        regions=core.resolve_regions(["fingertips"]),
         num_envs=envs,
         horizon=horizon,
         epochs=epochs,
@@ -426,7 +435,6 @@ def resume_spec(device: str, task: dict[str, Any]) -> tuple[dict[str, Any], int]
 def train_spec(device: str, num_envs: int, horizon: int, task: dict[str, Any]) -> dict[str, Any]:
     """The train part's spec: the study's task at ``num_envs`` envs with an epoch budget it cannot
     finish; the study's network on cuda, the CPU network (the learner's defaults) on cpu."""
-    from tactile.shared import core
 
     learner = {"dense_units": core.STUDY_DENSE_UNITS, "lstm_units": core.STUDY_LSTM_UNITS} if device == "cuda" else {}
     req = spec_request(
@@ -447,7 +455,7 @@ def write_spec(run_dir: Path, spec: dict[str, Any]) -> None:
     if run_dir.exists():
         shutil.rmtree(run_dir)  # a folder of an earlier check would be resumed, not trained anew
     run_dir.mkdir(parents=True)
-    (run_dir / "spec.json").write_text(json.dumps(spec, indent=2), encoding="utf-8")
+    RunPaths(run_dir).spec.write_text(json.dumps(spec, indent=2), encoding="utf-8")
 
 
 def train_command(run_dir: Path) -> list[str]:
@@ -479,7 +487,6 @@ def train_worker(run_dir: Path, on_line: Callable[[dict[str, Any]], None] | None
 
 def run_resume(req: dict[str, Any], figures_path: Path) -> int:
     """The resume part: an uninterrupted run and an interrupted-then-resumed one of the same spec."""
-    from tactile.shared import core
 
     out = Path(req["out"]) / "resume"
     task = dict(req["task"])
@@ -512,7 +519,7 @@ def run_resume(req: dict[str, Any], figures_path: Path) -> int:
     tw.join()
     figures["side_by_side_s"] = round(time.perf_counter() - t0, 1)
     write_json_atomic(figures_path, figures)
-    figures["stopped_at_epoch"] = len(metrics_rows(cut / "metrics.jsonl"))
+    figures["stopped_at_epoch"] = len(metrics_rows(RunPaths(cut).metrics))
     t0 = time.perf_counter()
     started: list[int] = []
     proc, t = train_worker(cut, lambda ln: started.append(int(ln["resumed_from_epoch"])) if ln.get("event") == "started" else None)
@@ -521,7 +528,7 @@ def run_resume(req: dict[str, Any], figures_path: Path) -> int:
     figures["resumed_from_epoch"] = started[0] if started else None
     figures["resumed_s"] = round(time.perf_counter() - t0, 1)
     figures["interrupted_code"] = core.EXIT_INTERRUPTED
-    figures.update(largest_difference(metrics_rows(full / "metrics.jsonl"), metrics_rows(cut / "metrics.jsonl")))
+    figures.update(largest_difference(metrics_rows(RunPaths(full).metrics), metrics_rows(RunPaths(cut).metrics)))
     write_json_atomic(figures_path, figures)
     ok = (
         figures["full_exit"] == 0
@@ -635,7 +642,7 @@ def run_train(req: dict[str, Any], figures_path: Path) -> int:
 
     write_spec(run_dir, spec)
     proc, t = train_worker(run_dir)
-    metrics = run_dir / "metrics.jsonl"
+    metrics = RunPaths(run_dir).metrics
     stopped = "finished"
     while proc.poll() is None:
         if time.monotonic() >= deadline:
