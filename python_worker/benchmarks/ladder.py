@@ -29,7 +29,7 @@ import numpy as np
 
 from tactile.shared import core
 from tactile.shared.runfolder import RunPaths
-from tactile.sim.factory import make_batch_env
+from tactile.sim.controls import control
 
 
 def cpu_model() -> str:
@@ -64,23 +64,6 @@ def binned(rows: list[dict[str, Any]], width: int, key: str = "consecutive_succe
             bins[(int(r["epoch"]) - 1) // width] += [float(r[key])] * int(n)
     last = (max(int(r["epoch"]) for r in rows) - 1) // width if rows else -1
     return [float(np.mean(bins[b])) if bins[b] else None for b in range(last + 1)]
-
-
-def control(spec: dict[str, Any], policy: str, std: float, steps: int) -> tuple[float, float]:
-    """Mean successes per finished episode of ``policy`` on the spec's task, and the share of those
-    episodes that ended in a drop."""
-    n = int(spec["budget"]["num_envs"])
-    env = make_batch_env(spec["object"], list(spec["config"]["regions"]), int(spec["tactile_slots"]), n, 10_007, spec["task"])
-    rng = np.random.default_rng(0)
-    succ: list[int] = []
-    drops: list[bool] = []
-    for _ in range(steps):
-        a = np.clip(rng.normal(0.0, std, (n, env.action_dim)), -1, 1) if policy == "random" else np.zeros((n, env.action_dim))
-        r = env.step(a)
-        done = r.terminated | r.truncated
-        succ += [int(s) for s in r.successes[done]]
-        drops += [bool(x) for x in r.dropped[done]]
-    return (float(np.mean(succ)), float(np.mean(drops))) if succ else (float("nan"), float("nan"))
 
 
 def main() -> int:

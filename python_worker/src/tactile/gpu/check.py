@@ -40,7 +40,7 @@ runs past its limit):
    (4096 on cuda with the study's network, 64 on cpu with the CPU network), horizon 16, with a budget
    of epochs it cannot finish; stopped by SIGTERM when its time runs out (the worker checkpoints and
    exits), keeping the metrics so far. Before it, the negative controls on the same task and envs
-   (``controls``, computed as ``benchmarks/ladder.py`` does, with its function when importable): the
+   (``controls``, ``tactile.sim.controls.control``, as ``benchmarks/ladder.py`` computes them): the
    zero action and the untrained policy's exploration (Gaussian actions of std ``exp(sigma_init)``),
    each the mean successes per finished episode over ``--control-steps`` steps and the share of those
    episodes that ended in a drop. ``curve`` is the run's consecutive successes per epoch (the running
@@ -539,42 +539,6 @@ def run_resume(req: dict[str, Any], figures_path: Path) -> int:
     return 0 if ok else 1
 
 
-def _control(spec: dict[str, Any], policy: str, std: float, steps: int) -> tuple[float, float]:
-    """``benchmarks/ladder.py``'s ``control`` (the same definition, for a node without it): mean
-    successes per finished episode of ``policy`` (``zero`` or ``random``) on the spec's task, and the
-    share of those episodes that ended in a drop."""
-    import numpy as np
-
-    from tactile.sim.factory import make_batch_env
-
-    n = int(spec["budget"]["num_envs"])
-    env = make_batch_env(spec["object"], list(spec["config"]["regions"]), int(spec["tactile_slots"]), n, 10_007, spec["task"])
-    rng = np.random.default_rng(0)
-    succ: list[int] = []
-    drops: list[bool] = []
-    for _ in range(steps):
-        a = np.clip(rng.normal(0.0, std, (n, env.action_dim)), -1, 1) if policy == "random" else np.zeros((n, env.action_dim))
-        r = env.step(a)
-        done = r.terminated | r.truncated
-        succ += [int(s) for s in r.successes[done]]
-        drops += [bool(x) for x in r.dropped[done]]
-    return (float(np.mean(succ)), float(np.mean(drops))) if succ else (float("nan"), float("nan"))
-
-
-def control_function(benchmarks: Path) -> tuple[Callable[[dict[str, Any], str, float, int], tuple[float, float]], str]:
-    """``ladder.control`` from ``benchmarks`` when it imports, else this module's copy; and which."""
-    sys.path.insert(0, str(benchmarks))
-    try:
-        import ladder
-
-        fn: Callable[[dict[str, Any], str, float, int], tuple[float, float]] = ladder.control
-        return fn, str(Path(ladder.__file__).resolve())
-    except ImportError:
-        return _control, "tactile.gpu.check._control"
-    finally:
-        sys.path.remove(str(benchmarks))
-
-
 def _finite(x: float) -> float | None:
     return x if math.isfinite(x) else None
 
@@ -623,7 +587,9 @@ def run_train(req: dict[str, Any], figures_path: Path) -> int:
         "controls": {},
     }
     write_json_atomic(figures_path, figures)
-    control, source = control_function(Path(req["benchmarks"]))
+    from tactile.sim.controls import control
+
+    source = "tactile.sim.controls.control"
     steps = int(req["control_steps"])
     std = math.exp(float(spec["learner"]["sigma_init"]))
     figures["controls_from"] = source

@@ -69,7 +69,6 @@ CHECK_FILES = (
     "benchmarks/common.py",
     "benchmarks/bench_warp.py",
     "benchmarks/bench_train.py",
-    "benchmarks/ladder.py",
 )
 """Files of ``python_worker/`` that ``gpu-check`` runs on the node, copied into the kit as they are."""
 
