@@ -11,6 +11,7 @@ mod envvars;
 mod failure;
 mod progress;
 mod pyenv;
+mod scratch;
 
 use clap::Parser;
 use std::process::ExitCode;

@@ -8,6 +8,7 @@
 use crate::args::{BenchArgs, BenchWhat as What};
 use crate::failure::bad_input;
 use crate::pyenv::{self, PyEnv};
+use crate::scratch::Scratch;
 use anyhow::{Context, Result};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
@@ -324,7 +325,7 @@ fn run_script<T: serde::de::DeserializeOwned>(env: &PyEnv, name: &str, quick: bo
 /// The orchestrator's cost: many short fake runs (CPU per run, hand-offs), fake runs of the
 /// quickstart's epochs, fake runs that wait, and real tiny runs on one worker and on all.
 fn sweep_figures(env: &PyEnv, cores: usize, quick: bool) -> Result<SweepFigures> {
-    let work = Scratch::new()?;
+    let work = Scratch::new("tactile-bench")?;
     let fake = |epoch_s: f64| WorkerCommand {
         program: env.python().display().to_string(),
         args: vec![env.root.join("tests/fault_worker.py").display().to_string()],
@@ -339,7 +340,7 @@ fn sweep_figures(env: &PyEnv, cores: usize, quick: bool) -> Result<SweepFigures>
     let window_s = if quick { 1.0 } else { 5.0 };
     eprintln!("tactile bench: sweep: {short_runs} fake runs of 1 epoch on {cores} workers");
     let short = Sweep { runs: short_runs, epochs: 1, budget: "num_envs = 1\ncheckpoint_every = 1", jobs: cores }
-        .run(&work.0.join("short"), fake(0.0))?;
+        .run(&work.path().join("short"), fake(0.0))?;
     eprintln!("tactile bench: sweep: {cores} fake runs of {long_run_epochs} epochs");
     // The index takes a run's progress every PROGRESS_EVERY and at checkpoints: a checkpoint
     // every that many of the quickstart's epochs gives the fake runs as many index writes.
@@ -348,11 +349,11 @@ fn sweep_figures(env: &PyEnv, cores: usize, quick: bool) -> Result<SweepFigures>
         ((tactile_runner::PROGRESS_EVERY.as_secs_f64() / epoch_s).floor() as u64).clamp(1, long_run_epochs.max(1));
     let long_budget = format!("num_envs = 1\ncheckpoint_every = {writes_every}");
     let long = Sweep { runs: cores, epochs: long_run_epochs, budget: &long_budget, jobs: cores }
-        .run(&work.0.join("long"), fake(LONG_EPOCH_S))?;
+        .run(&work.path().join("long"), fake(LONG_EPOCH_S))?;
     eprintln!("tactile bench: sweep: {cores} fake runs that say nothing for {:.0} s", window_s + WAIT_SETTLE_S + 2.0);
     let cpu_per_s_waiting =
-        waiting_cpu(&work.0.join("waiting"), fake(window_s + WAIT_SETTLE_S + 2.0), cores, window_s)?;
-    let scaling = if quick { None } else { Some(scaling(env, cores, &work.0)?) };
+        waiting_cpu(&work.path().join("waiting"), fake(window_s + WAIT_SETTLE_S + 2.0), cores, window_s)?;
+    let scaling = if quick { None } else { Some(scaling(env, cores, work.path())?) };
 
     let h = &short.handoffs;
     let long_cpu = long.cpu_s / cores as f64;
@@ -494,23 +495,6 @@ impl Observer for Failures {
         }
     }
     fn note(&mut self, _text: &str) {}
-}
-
-/// A scratch folder, removed when dropped.
-struct Scratch(PathBuf);
-
-impl Scratch {
-    fn new() -> Result<Scratch> {
-        let dir = std::env::temp_dir().join(format!("tactile-bench-{}", std::process::id()));
-        std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
-        Ok(Scratch(dir))
-    }
-}
-
-impl Drop for Scratch {
-    fn drop(&mut self) {
-        let _ = std::fs::remove_dir_all(&self.0);
-    }
 }
 
 /// What the reader should know before trusting the figures.

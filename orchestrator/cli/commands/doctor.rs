@@ -2,6 +2,7 @@
 
 use crate::failure::EXIT_FAILED;
 use crate::pyenv::{self, EnvState, PyEnv};
+use crate::scratch::Scratch;
 use anyhow::Result;
 use std::process::ExitCode;
 use std::time::Instant;
@@ -92,12 +93,10 @@ fn report_needs() {
         Err(e) => println!("report figures   WARNING: {e}"),
     }
     let t = Instant::now();
-    let dir = std::env::temp_dir().join(format!("tactile-doctor-{}", std::process::id()));
-    let painted = std::fs::create_dir_all(&dir).map_err(|e| format!("{}: {e}", dir.display())).and_then(|()| {
-        let job = serde_json::json!({"values": {}, "out": dir.join("hand.png"), "size": [96, 120]});
-        super::report::run_paint_jobs(&[job], &dir)
+    let painted = Scratch::new("tactile-doctor").map_err(|e| format!("{e:#}")).and_then(|dir| {
+        let job = serde_json::json!({"values": {}, "out": dir.path().join("hand.png"), "size": [96, 120]});
+        super::report::run_paint_jobs(&[job], dir.path())
     });
-    let _ = std::fs::remove_dir_all(&dir);
     let gl = std::env::var("MUJOCO_GL").unwrap_or_else(|_| "osmesa".into());
     match painted {
         Ok(()) => {

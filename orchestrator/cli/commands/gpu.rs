@@ -7,6 +7,7 @@
 
 use crate::failure::bad_input;
 use crate::pyenv::PyEnv;
+use crate::scratch::Scratch;
 use anyhow::{Context, Result};
 use clap::{Args, Subcommand, ValueEnum};
 use std::path::PathBuf;
@@ -74,10 +75,10 @@ fn kit(args: &KitArgs) -> Result<ExitCode> {
     }
     let env = PyEnv::locate();
     env.ensure()?;
-    let built = tempfile_dir(&args.out)?;
+    let built = Scratch::new("tactile-gpu-kit")?;
     eprintln!("tactile gpu kit: building the native module's wheel (maturin, {:?})", args.profile);
     let mut maturin = Command::new(env.venv.join("bin/maturin"));
-    maturin.current_dir(env.root.join("python_worker")).args(["build", "--quiet", "--out"]).arg(&built);
+    maturin.current_dir(env.root.join("python_worker")).args(["build", "--quiet", "--out"]).arg(built.path());
     if matches!(args.profile, Profile::Release) {
         maturin.arg("--release");
     }
@@ -85,13 +86,13 @@ fn kit(args: &KitArgs) -> Result<ExitCode> {
     if !status.success() {
         anyhow::bail!("maturin could not build the native module's wheel ({status})");
     }
-    let wheels: Vec<PathBuf> = std::fs::read_dir(&built)?
+    let wheels: Vec<PathBuf> = std::fs::read_dir(built.path())?
         .flatten()
         .map(|e| e.path())
         .filter(|p| p.extension().is_some_and(|x| x == "whl"))
         .collect();
     let [wheel] = wheels.as_slice() else {
-        anyhow::bail!("maturin wrote {} wheels into {}, expected one", wheels.len(), built.display());
+        anyhow::bail!("maturin wrote {} wheels into {}, expected one", wheels.len(), built.path().display());
     };
     let mut cmd = Command::new(env.python());
     cmd.args(["-m", "tactile", "gpu-kit", "--python", &args.python, "--out"])
@@ -110,7 +111,6 @@ fn kit(args: &KitArgs) -> Result<ExitCode> {
         cmd.arg("--have").arg(have);
     }
     let status = cmd.status().context("running `python -m tactile gpu-kit` in the worker environment")?;
-    let _ = std::fs::remove_dir_all(&built);
     if !status.success() {
         return Ok(ExitCode::from(status.code().and_then(|c| u8::try_from(c).ok()).unwrap_or(1)));
     }
@@ -119,14 +119,4 @@ fn kit(args: &KitArgs) -> Result<ExitCode> {
         args.out.display()
     );
     Ok(ExitCode::SUCCESS)
-}
-
-/// A fresh folder beside `out` for the native wheel while the kit is made.
-fn tempfile_dir(out: &std::path::Path) -> Result<PathBuf> {
-    let parent = out.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(std::path::Path::new("."));
-    std::fs::create_dir_all(parent).with_context(|| format!("creating {}", parent.display()))?;
-    let dir = parent.join(format!(".tactile-gpu-kit-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
-    Ok(dir)
 }
