@@ -864,14 +864,7 @@ fn a_design_that_identifies_no_region_draws_no_heat_map() {
         "",
         3,
     );
-    let out = tactile_with_fake_worker("")
-        .env("EPOCH_S", "0.0")
-        .env("METRICS", "1")
-        .arg("run")
-        .arg(&plan)
-        .output()
-        .expect("run");
-    assert!(out.status.success(), "{}", text(&out));
+    run_with_metrics(&plan);
     let store = dir.path().join("results/thin");
     let out = tactile().args(["report", "--no-mujoco", "--bootstrap", "50"]).arg(&store).output().expect("report");
     assert!(out.status.success(), "{}", text(&out));
@@ -907,14 +900,7 @@ fn a_design_that_identifies_no_region_draws_no_heat_map() {
 fn two_stores_of_one_sweep_name_never_share_a_figure() {
     let dir = tempfile::tempdir().expect("tmp");
     let plan = crate::util::write_plan(dir.path(), "twin", &[("B1", ""), ("B2", "\"fingertips\"")], "", 3);
-    let out = tactile_with_fake_worker("")
-        .env("EPOCH_S", "0.0")
-        .env("METRICS", "1")
-        .arg("run")
-        .arg(&plan)
-        .output()
-        .expect("run");
-    assert!(out.status.success(), "{}", text(&out));
+    run_with_metrics(&plan);
     copy_tree(&dir.path().join("results/twin"), &dir.path().join("results/twin-copy"));
     let out = tactile()
         .args(["report", "--no-mujoco", "--bootstrap", "20"])
@@ -972,4 +958,16 @@ fn the_published_touch_regimes_report_is_what_its_runs_give() {
         .collect();
     let rounded: Vec<String> = gains.iter().map(|g| format!("{g:+.2}")).collect();
     assert_eq!(rounded, ["-0.68", "-0.38", "-0.15"], "the README quotes these");
+}
+
+/// Run `plan` with the fake worker at no cost per epoch, writing `metrics.jsonl`.
+fn run_with_metrics(plan: &Path) {
+    let out = tactile_with_fake_worker("")
+        .env("EPOCH_S", "0.0")
+        .env("METRICS", "1")
+        .arg("run")
+        .arg(plan)
+        .output()
+        .expect("run");
+    assert!(out.status.success(), "{}", text(&out));
 }
