@@ -95,7 +95,7 @@ def main(argv: list[str] | None = None) -> int:
             run_jobs([{"values": json.loads(args.values), "out": args.out, "object": args.object}])
         elif args.run and args.out:
             job = force_job(args.run, args.out)
-            run_jobs([{"run": args.run, "out": args.out}])
+            handpaint.run_jobs([{k: v for k, v in job.items() if k != "forces"}])
             print(json.dumps({"out": args.out, "steps": job["steps"], "episodes": job["episodes"], "mean_force_n": job["forces"]}))
         else:
             p.error("give --jobs FILE, --values JSON --out FILE.png or --run RUN_DIR --out FILE.png")
