@@ -95,6 +95,10 @@ impl<'a> Summary<'a> {
             "store": plan.store_dir(),
             "counts": {"configs": plan.configs.len(), "objects": plan.objects.len(), "regimes": plan.regimes.len().max(1), "seeds": plan.seeds.len(), "runs": self.runs.len()},
             "regimes": plan.regimes.iter().map(|r| json!({"label": r.label, "task": r.task})).collect::<Vec<_>>(),
+            "sensing": plan.sensing.iter().map(|s| json!({
+                "label": s.label, "task": s.task, "cost": s.cost,
+                "region_cost": s.region_cost.iter().map(|(i, c)| (tactile_core::regions::regions()[*i].name.to_string(), json!(c))).collect::<serde_json::Map<_, _>>(),
+            })).collect::<Vec<_>>(),
             "tactile_slots": plan.tactile_slots,
             "budget": plan.budget,
             "env_steps_per_run": self.per_run,
@@ -113,7 +117,7 @@ impl<'a> Summary<'a> {
             "power": self.power.as_ref().map(|p| &p.json),
             "runs": self.runs.iter().map(|r| json!({
                 "run_id": r.run_id, "config_id": r.config.id, "label": r.config.label,
-                "regions": r.config.regions, "object": r.object.name, "seed": r.seed, "regime": r.regime,
+                "regions": r.config.regions, "object": r.object.name, "seed": r.seed, "regime": r.regime, "sensing": r.sensing,
             })).collect::<Vec<_>>(),
         })
     }
@@ -122,8 +126,13 @@ impl<'a> Summary<'a> {
         let (plan, path) = (self.plan, self.path);
         let b = &plan.budget;
         println!("plan {}: sweep `{}` stored in {}", path.display(), plan.sweep.name, plan.store_dir().display());
-        let regimes =
-            if plan.regimes.is_empty() { String::new() } else { format!(" x {} regime(s)", plan.regimes.len()) };
+        let regimes = if !plan.regimes.is_empty() {
+            format!(" x {} regime(s)", plan.regimes.len())
+        } else if !plan.sensing.is_empty() {
+            format!(" x {} sensing model(s) (no touch once)", plan.sensing.len())
+        } else {
+            String::new()
+        };
         println!(
             "  {} configuration(s) x {} object(s){regimes} x {} seed(s) = {} runs; {} tactile slots",
             plan.configs.len(),
@@ -139,6 +148,15 @@ impl<'a> Summary<'a> {
                 r.label,
                 if set.is_empty() { "the plan's [task] as it is".to_string() } else { set.join(", ") }
             );
+        }
+        for m in &plan.sensing {
+            let set: Vec<String> = m.task.iter().map(|(k, v)| format!("{k} = {v}")).collect();
+            let cost = match m.cost {
+                Some(c) if m.region_cost.is_empty() => format!("; cost {c} per region"),
+                Some(c) => format!("; cost {c} per region, {} region(s) priced apart", m.region_cost.len()),
+                None => String::new(),
+            };
+            println!("    sensing {:<12} {}{cost}", m.label, set.join(", "));
         }
         if let Some(a) = &plan.adaptive {
             let most = (a.budget - a.initial.min(a.budget)) * plan.seeds.len();
@@ -182,8 +200,14 @@ impl<'a> Summary<'a> {
             }
         }
         println!("  runs, in queue order:");
+        let with_axis = self.runs.iter().any(|r| r.regime.is_some() || r.sensing.is_some());
         for (i, r) in self.runs.iter().enumerate() {
-            let regime = r.regime.as_deref().map_or_else(String::new, |g| format!("{g:<10} "));
+            let cell = r.regime.as_deref().or(r.sensing.as_deref());
+            let regime = match cell {
+                Some(g) => format!("{g:<10} "),
+                None if with_axis => format!("{:<10} ", "-"),
+                None => String::new(),
+            };
             println!(
                 "  {:>4}  {:<28} {:<10} {regime}seed {:<3} {}",
                 i + 1,

@@ -370,9 +370,16 @@ fn summary(rows: &[RunRow], elapsed: Duration, store: &Store) {
     }
     // Per (configuration, object, regime): the score and where the curves started and ended, over seeds.
     // A spec or metrics file that cannot be read leaves its run's row without it, and says so.
+    // (In a plan with sensing models, the model takes the regime's column.)
+    let sensing_axis = std::cell::Cell::new(false);
     let regime_of = |r: &RunRow| -> String {
         match tactile_store::files::read_spec(&store.paths().run(&r.run_id)) {
-            Ok(spec) => spec.and_then(|s| s.regime).unwrap_or_default(),
+            Ok(spec) => spec
+                .and_then(|s| {
+                    sensing_axis.set(sensing_axis.get() || s.sensing.is_some());
+                    s.regime.or(s.sensing)
+                })
+                .unwrap_or_default(),
             Err(e) => {
                 eprintln!("warning: {}: {e}; the summary shows it without a regime", r.run_id);
                 String::new()
@@ -401,7 +408,8 @@ fn summary(rows: &[RunRow], elapsed: Duration, store: &Store) {
             .cmp(&b.0.2)
             .then(mean(b.1.iter().filter_map(|r| r.score)).total_cmp(&mean(a.1.iter().filter_map(|r| r.score))))
     });
-    let regime_head = if with_regimes { format!(" {:<10}", "regime") } else { String::new() };
+    let axis = if sensing_axis.get() { "sensing" } else { "regime" };
+    let regime_head = if with_regimes { format!(" {axis:<10}") } else { String::new() };
     println!(
         "{:<20} {:<10}{regime_head} {:>7} {:>5} {:>24} {:>18}",
         "configuration", "object", "score", "seeds", "successes first -> end", "return first->last"

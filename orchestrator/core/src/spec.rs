@@ -160,6 +160,10 @@ pub struct RunSpec {
     /// the id: the regime's settings are in `task`, and two regimes of a plan never set the same.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub regime: Option<String>,
+    /// The plan's `[[sensing]]` model this run belongs to (absent in plans without them, and for
+    /// configurations without touch). Not part of the id, for the reason `regime` is not.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub sensing: Option<String>,
 }
 
 #[derive(Serialize)]
@@ -235,6 +239,7 @@ impl RunSpec {
             task,
             learner,
             regime: None,
+            sensing: None,
         };
         spec.run_id = spec.content_id();
         spec
@@ -361,6 +366,7 @@ pub(crate) mod tests {
             task: settings::TASK.defaults(),
             learner: settings::LEARNER.defaults(),
             regime: None,
+            sensing: None,
         };
         spec.run_id = spec.content_id();
         spec

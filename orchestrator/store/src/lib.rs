@@ -145,6 +145,7 @@ fn computes_the_same(a: &RunSpec, b: &RunSpec) -> bool {
         s.run_id.clear();
         s.sweep.clear();
         s.regime = None;
+        s.sensing = None;
         s.config.label.clear();
         s.budget.checkpoint_every = 0;
         s

@@ -7,10 +7,12 @@ pub mod defaults;
 mod error;
 mod raw;
 pub mod reference;
+mod sensing;
 mod slurm;
 
 pub use error::PlanError;
 pub use reference::{FieldDoc, REFERENCE, reference_markdown};
+pub use sensing::{SENSING_KEYS, SensingModel};
 pub use slurm::{SLURM_RESERVED_OPTIONS, SlurmSettings};
 
 use crate::config::{ConfigRecord, PlannedConfig, TactileConfig};
@@ -107,6 +109,8 @@ pub struct Plan {
     pub adaptive: Option<design::AdaptiveParams>,
     /// Observation regimes in plan order (empty: the sweep's `[task]` alone).
     pub regimes: Vec<Regime>,
+    /// Sensing models in plan order (empty: the sweep's `[task]` alone); never beside regimes.
+    pub sensing: Vec<SensingModel>,
     /// Tactile slots of every run.
     pub tactile_slots: usize,
     /// Whether `sweep.tactile_slots` sets them (else they follow the largest configuration).
@@ -163,6 +167,13 @@ impl Plan {
         if adaptive.is_some() && !regimes.is_empty() {
             return Err(ctx.err(None, "an `adaptive` design chooses its rounds from one set of results; a plan with [[regime]] tables cannot hold one: make one plan per regime"));
         }
+        let sensing_tables = raw.sensing.unwrap_or_default();
+        let first_sensing = sensing_tables.first().map(|s| s.encoding.span());
+        let sensing = sensing::parse_sensing(&ctx, sensing_tables, &task)?;
+        if !sensing.is_empty() && (adaptive.is_some() || !regimes.is_empty()) {
+            let other = if adaptive.is_some() { "an `adaptive` design" } else { "[[regime]] tables" };
+            return Err(ctx.err(first_sensing, format!("a plan crosses its configurations with one axis: [[sensing]] tables cannot stand beside {other}; make one plan per regime (each with the same [[sensing]] tables)")));
+        }
         Ok(Plan {
             source: file.to_path_buf(),
             text: text.to_string(),
@@ -177,23 +188,36 @@ impl Plan {
             configs,
             adaptive,
             regimes,
+            sensing,
             tactile_slots,
             tactile_slots_set,
         })
     }
 
     /// The runs, in queue order: seed by seed (so every configuration gets a first seed early),
-    /// within a seed object by object, then regime by regime, baselines first.
+    /// within a seed object by object, then regime by regime (or sensing model by sensing model),
+    /// baselines first. A configuration without touch runs once per seed and object in a plan with
+    /// sensing models, under the sweep's `[task]`: it has no sensor to model.
     pub fn expand(&self) -> Vec<RunSpec> {
         let mut ordered: Vec<&PlannedConfig> = self.configs.iter().filter(|c| c.baseline).collect();
         ordered.extend(self.configs.iter().filter(|c| !c.baseline));
-        let regimes: Vec<Option<&Regime>> =
-            if self.regimes.is_empty() { vec![None] } else { self.regimes.iter().map(Some).collect() };
+        // The cells of the axis: (regime label, sensing label, settings over the sweep's).
+        let mut cells: Vec<(Option<&str>, Option<&str>, Option<&Map<String, Value>>)> = Vec::new();
+        cells.extend(self.regimes.iter().map(|r| (Some(r.label.as_str()), None, Some(&r.task))));
+        cells.extend(self.sensing.iter().map(|s| (None, Some(s.label.as_str()), Some(&s.task))));
+        if cells.is_empty() {
+            cells.push((None, None, None));
+        }
         let mut runs = Vec::new();
         for &seed in &self.seeds {
             for object in &self.objects {
-                for regime in &regimes {
+                for (k, (regime, sensing, over)) in cells.iter().enumerate() {
                     for c in &ordered {
+                        let untouched = sensing.is_some() && c.config.is_empty();
+                        if untouched && k > 0 {
+                            continue;
+                        }
+                        let over = if untouched { None } else { *over };
                         let mut spec = RunSpec::new(
                             &self.sweep.name,
                             ConfigRecord::new(c.config, c.label.as_deref()),
@@ -201,10 +225,11 @@ impl Plan {
                             object.clone(),
                             seed,
                             self.budget.clone(),
-                            self.config_task(*regime, c),
+                            self.config_task(over, c),
                             self.learner.clone(),
                         );
-                        spec.regime = regime.map(|r| r.label.clone());
+                        spec.regime = regime.map(str::to_string);
+                        spec.sensing = if untouched { None } else { sensing.map(str::to_string) };
                         runs.push(spec);
                     }
                 }
@@ -226,12 +251,12 @@ impl Plan {
         added
     }
 
-    /// The task settings of configuration `c` under `regime`: the sweep's, the regime's over them,
-    /// the configuration's own on top.
-    fn config_task(&self, regime: Option<&Regime>, c: &PlannedConfig) -> Map<String, Value> {
+    /// The task settings of configuration `c` under a regime's or sensing model's settings `over`:
+    /// the sweep's, those over them, the configuration's own on top.
+    fn config_task(&self, over: Option<&Map<String, Value>>, c: &PlannedConfig) -> Map<String, Value> {
         let mut task = self.task.clone();
-        if let Some(r) = regime {
-            task.extend(r.task.clone());
+        if let Some(o) = over {
+            task.extend(o.clone());
         }
         task.extend(c.task.clone());
         task
@@ -725,6 +750,56 @@ regions = ["fingertips"]
     }
 
     #[test]
+    fn sensing_models_cross_the_configurations_with_touch() {
+        let with = |extra: &str| parse(&format!("{GOOD}\n{extra}"));
+        let plan = with(
+            "[[sensing]]\nencoding = \"wrench6\"\ncost = 10\n\n[[sensing]]\nencoding = \"binary\"\nthreshold = 0.5\nlatency = 2\ncost = 1.0\nregion_cost = { THdis = 3, palm = 0.5 }\n",
+        )
+        .expect("valid");
+        assert_eq!(plan.sensing.len(), 2);
+        let binary = &plan.sensing[1];
+        assert_eq!((binary.label.as_str(), binary.encoding()), ("binary", "binary"));
+        assert_eq!(binary.task["tactile_threshold"], 0.5);
+        assert_eq!(binary.task["tactile_latency"], 2);
+        let c = TactileConfig::from_names(["MFpalm", "THdis", "FFdis"]).expect("known");
+        assert_eq!(binary.cost_of(c), Some(0.5 + 3.0 + 1.0), "region costs over the model's");
+        assert_eq!(plan.sensing[0].cost_of(c), Some(30.0));
+        let runs = plan.expand();
+        // Two seeds x (B1 once + two configurations with touch x two models).
+        assert_eq!(runs.len(), 2 * (1 + 2 * 2));
+        let b1: Vec<_> = runs.iter().filter(|r| r.config.label == "B1").collect();
+        assert_eq!(b1.len(), 2, "no touch runs once per seed: it has no sensor to model");
+        assert!(b1.iter().all(|r| r.sensing.is_none() && r.task["tactile_encoding"] == "wrench6"));
+        let bin: Vec<_> = runs.iter().filter(|r| r.sensing.as_deref() == Some("binary")).collect();
+        assert_eq!(bin.len(), 4);
+        assert!(bin.iter().all(|r| r.task["tactile_encoding"] == "binary" && r.task["control_dt"] == 0.05));
+        let ids: std::collections::BTreeSet<_> = runs.iter().map(|r| r.run_id.clone()).collect();
+        assert_eq!(ids.len(), runs.len(), "the sensing model is part of every run's id");
+        assert!(!runs[0].to_json().contains("\"regime\""));
+        assert!(parse(GOOD).expect("valid").expand().iter().all(|r| r.sensing.is_none()));
+        let no_cost = with("[[sensing]]\nencoding = \"normal\"\n").expect("valid");
+        assert_eq!(no_cost.sensing[0].cost_of(c), None);
+        assert_eq!(no_cost.sensing[0].cost_of(TactileConfig::from_indices([])), Some(0.0));
+        let bad = [
+            ("[[sensing]]\nencoding = \"binry\"\n", "sensing.encoding"),
+            ("[[sensing]]\nencoding = \"binary\"\nthreshold = -1.0\n", "sensing.threshold"),
+            ("[[sensing]]\nencoding = \"binary\"\nlatency = 1.5\n", "sensing.latency"),
+            ("[[sensing]]\nencoding = \"binary\"\n[[sensing]]\nencoding = \"binary\"\nthreshold = 0.3\n", "give each a `label`"),
+            ("[[sensing]]\nlabel = \"a\"\nencoding = \"binary\"\n[[sensing]]\nlabel = \"b\"\nencoding = \"binary\"\n", "sets the same values as `a`"),
+            ("[[sensing]]\nencoding = \"binary\"\ncost = -2\n", "at least 0"),
+            ("[[sensing]]\nencoding = \"binary\"\nregion_cost = { THdist = 1 }\n", "did you mean `THdis`"),
+            ("[[sensing]]\nencoding = \"binary\"\nlabel = \"a b\"\n", "sensing label `a b`"),
+            ("[[sensing]]\nencoding = \"binary\"\ncolour = 1\n", "unknown field `colour`"),
+            ("[[sensing]]\nencoding = \"binary\"\n[[regime]]\nlabel = \"x\"\n", "cannot stand beside [[regime]]"),
+        ];
+        for (text, want) in bad {
+            let e = with(text).unwrap_err();
+            assert!(e.message.contains(want), "{text}: {}", e.message);
+            assert!(e.line.is_some(), "{text}: no line in {e}");
+        }
+    }
+
+    #[test]
     fn reference_lists_exactly_the_fields_the_parser_accepts() {
         // serde's unknown-field error lists the fields a table accepts.
         let tables = [
@@ -733,10 +808,14 @@ regions = ["fingertips"]
             ("object", "[[object]]"),
             ("config", "[[config]]"),
             ("regime", "[[regime]]"),
+            ("sensing", "[[sensing]]"),
         ];
         for (table, header) in tables {
-            let base =
-                if table == "regime" { format!("{GOOD}\n[[regime]]\nlabel = \"x\"\n") } else { GOOD.to_string() };
+            let base = match table {
+                "regime" => format!("{GOOD}\n[[regime]]\nlabel = \"x\"\n"),
+                "sensing" => format!("{GOOD}\n[[sensing]]\nencoding = \"binary\"\n"),
+                _ => GOOD.to_string(),
+            };
             let text = base.replacen(header, &format!("{header}\nzzz = 1"), 1);
             let e = parse(&text).unwrap_err();
             let expected = e.message.split("expected").nth(1).unwrap_or(&e.message).to_string();

@@ -64,6 +64,23 @@ pub(super) struct RawRegime {
     pub(super) task: Option<RawSettings>,
 }
 
+/// `[[sensing]]`: one sensing model (what every region's sensor reports, and what it costs) that
+/// every configuration with touch runs under.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(super) struct RawSensing {
+    pub(super) label: Option<Spanned<String>>,
+    pub(super) encoding: Spanned<toml::Value>,
+    pub(super) threshold: Option<Spanned<toml::Value>>,
+    pub(super) range: Option<Spanned<toml::Value>>,
+    pub(super) resolution: Option<Spanned<toml::Value>>,
+    pub(super) latency: Option<Spanned<toml::Value>>,
+    pub(super) noise_force: Option<Spanned<toml::Value>>,
+    pub(super) noise_torque: Option<Spanned<toml::Value>>,
+    pub(super) cost: Option<Spanned<toml::Value>>,
+    pub(super) region_cost: Option<BTreeMap<Spanned<String>, Spanned<toml::Value>>>,
+}
+
 /// `[[design]]`: a design's `kind` and parameters with the place of every key and value; what
 /// each kind takes is checked by [`crate::design::DesignConfig::from_table`].
 pub(super) type RawDesign = BTreeMap<Spanned<String>, Spanned<toml::Value>>;
@@ -98,5 +115,6 @@ pub(super) struct RawPlan {
     pub(super) object: Option<Vec<RawObject>>,
     pub(super) config: Option<Vec<RawConfig>>,
     pub(super) regime: Option<Vec<RawRegime>>,
+    pub(super) sensing: Option<Vec<RawSensing>>,
     pub(super) design: Option<Vec<Spanned<RawDesign>>>,
 }

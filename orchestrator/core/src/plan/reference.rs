@@ -32,7 +32,7 @@ impl Shown {
 /// One documented plan field.
 #[derive(Debug, Clone, Copy)]
 pub struct FieldDoc {
-    /// Table (`sweep`, `budget`, `object`, `config`, `regime`, `design`, `task`, `learner`).
+    /// Table (`sweep`, `budget`, `object`, `config`, `regime`, `sensing`, `design`, `task`, `learner`).
     pub table: &'static str,
     /// Key.
     pub key: &'static str,
@@ -207,6 +207,40 @@ pub const REFERENCE: &[FieldDoc] = &[
         "table",
         Shown::Words("{}"),
         "Task settings of this regime over `[task]` (any `[task]` key, checked as there), e.g. `task = { obs_space = \"blind\" }`; a configuration's own settings (the latitude design's) go on top. Two regimes may not set the same values; one may set none (the plan's `[task]` as it is).",
+    ),
+    f(
+        "sensing",
+        "label",
+        "string",
+        Shown::Words("the encoding"),
+        "Name of the sensing model (letters, digits, `-`, `_`, `.`). With `[[sensing]]` tables every configuration with touch, object and seed runs once under each model; a configuration without touch (B1) runs once per seed and object, under `[task]`, as every model's control. The report's section Sensing models compares them (docs/analysis.md). Not beside `[[regime]]` tables or an `adaptive` design.",
+    ),
+    f(
+        "sensing",
+        "encoding",
+        "string",
+        Shown::Required,
+        "What each region's sensor reports: `wrench6`, `force3`, `normal`, `magnitude` or `binary` (task.tactile_encoding, docs/environment.md, Sensing models).",
+    ),
+    f("sensing", "threshold", "float", Shown::Words("[task]'s"), "`binary`: contact when |F| exceeds this many newtons (task.tactile_threshold)."),
+    f("sensing", "range", "float", Shown::Words("[task]'s"), "Saturation of each reported value, N or N·m; 0 none (task.tactile_range)."),
+    f("sensing", "resolution", "float", Shown::Words("[task]'s"), "Quantisation step of each reported value; 0 none (task.tactile_resolution)."),
+    f("sensing", "latency", "integer", Shown::Words("[task]'s"), "Control steps between a reading and the policy seeing it (task.tactile_latency)."),
+    f("sensing", "noise_force", "float", Shown::Words("[task]'s"), "Gaussian noise of each force component before encoding, N (task.tactile_noise_force)."),
+    f("sensing", "noise_torque", "float", Shown::Words("[task]'s"), "Gaussian noise of each torque component before encoding, N·m (task.tactile_noise_torque)."),
+    f(
+        "sensing",
+        "cost",
+        "float",
+        Shown::Words("none"),
+        "What one region's sensor of this kind costs, in any unit the plan chooses (price, wiring, mass); a configuration costs the sum over its regions. With costs on every model the report draws the Pareto front of cost against score.",
+    ),
+    f(
+        "sensing",
+        "region_cost",
+        "table",
+        Shown::Words("{}"),
+        "Costs of particular regions or groups over `cost`, e.g. `region_cost = { THdis = 3.0, palm = 0.5 }`.",
     ),
     f(
         "design",
@@ -421,7 +455,7 @@ pub fn reference_markdown() -> String {
         if d.table != table {
             table = d.table;
             let header = match table {
-                "object" | "config" | "regime" | "design" => format!("[[{table}]]"),
+                "object" | "config" | "regime" | "sensing" | "design" => format!("[[{table}]]"),
                 _ => format!("[{table}]"),
             };
             out.push_str(&format!("\n## `{header}`\n\n| key | type | default | meaning |\n|---|---|---|---|\n"));
