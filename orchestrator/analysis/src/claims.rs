@@ -615,6 +615,7 @@ mod tests {
             runs,
             touch: None,
             regime: None,
+            sensing: None,
         }
     }
 

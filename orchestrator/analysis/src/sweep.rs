@@ -141,6 +141,64 @@ pub struct Experiment {
     pub touch: Option<String>,
     /// The plan's `[[regime]]` these runs ran under (`None` in plans without regimes).
     pub regime: Option<String>,
+    /// The plan's `[[sensing]]` model of these runs (`None` in plans without them); the runs
+    /// without touch, which have no sensor to model, are in every model's experiment.
+    pub sensing: Option<SensingCell>,
+}
+
+/// A sensing model as the report needs it: its label, encoding and costs (from the store's latest
+/// plan copy; only the label when that cannot be read).
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct SensingCell {
+    /// Label.
+    pub label: String,
+    /// `task.tactile_encoding` (`None` when the plan copy cannot be read).
+    pub encoding: Option<String>,
+    /// The cost of one region's sensor (`None`: the plan gives none).
+    pub cost: Option<f64>,
+    /// Regions priced apart, by name.
+    pub region_cost: Vec<(String, f64)>,
+}
+
+impl SensingCell {
+    /// The cost of configuration `c`'s sensors (`None` where some region has no cost).
+    pub fn cost_of(&self, c: TactileConfig) -> Option<f64> {
+        let names = tactile_core::regions::regions();
+        c.indices()
+            .into_iter()
+            .map(|i| self.region_cost.iter().find(|(r, _)| r.as_str() == names[i].name.as_str()).map(|(_, v)| *v).or(self.cost))
+            .sum()
+    }
+}
+
+/// The `[[sensing]]` models of a store's latest plan copy, in plan order.
+fn plan_sensing(paths: &StorePaths) -> Vec<SensingCell> {
+    let Some((_, latest)) = paths.plan_copies().into_iter().max_by_key(|(rev, _)| *rev) else { return Vec::new() };
+    let Ok(text) = std::fs::read_to_string(&latest) else { return Vec::new() };
+    let names = tactile_core::regions::regions();
+    match tactile_core::Plan::parse(&latest, &text) {
+        Ok(plan) => plan
+            .sensing
+            .iter()
+            .map(|m| SensingCell {
+                label: m.label.clone(),
+                encoding: Some(m.encoding().to_string()),
+                cost: m.cost,
+                region_cost: m.region_cost.iter().map(|(i, v)| (names[*i].name.to_string(), *v)).collect(),
+            })
+            .collect(),
+        // A plan copy of another version: the labels alone, from the TOML.
+        Err(_) => toml::from_str::<toml::Table>(&text)
+            .ok()
+            .and_then(|t| t.get("sensing").and_then(|r| r.as_array()).cloned())
+            .into_iter()
+            .flatten()
+            .filter_map(|r| {
+                let label = r.get("label").or_else(|| r.get("encoding"))?.as_str()?.to_string();
+                Some(SensingCell { label, encoding: None, cost: None, region_cost: Vec::new() })
+            })
+            .collect(),
+    }
 }
 
 /// The regime of each run (its `spec.json`'s `regime`; `None` without one or without a readable
@@ -149,7 +207,8 @@ pub struct Experiment {
 fn run_regimes(paths: &StorePaths, rows: &[tactile_store::RunRow]) -> (Vec<Option<String>>, Vec<Option<String>>) {
     let of = |r: &tactile_store::RunRow| -> Option<String> {
         let text = std::fs::read_to_string(paths.run(&r.run_id).spec()).ok()?;
-        tactile_core::RunSpec::from_json(&text).ok()?.regime
+        let spec = tactile_core::RunSpec::from_json(&text).ok()?;
+        spec.regime.or(spec.sensing)
     };
     let per_run: Vec<Option<String>> = rows.iter().map(of).collect();
     let mut order: Vec<Option<String>> = paths
@@ -157,7 +216,11 @@ fn run_regimes(paths: &StorePaths, rows: &[tactile_store::RunRow]) -> (Vec<Optio
         .into_iter()
         .max_by_key(|(rev, _)| *rev)
         .and_then(|(_, latest)| std::fs::read_to_string(latest).ok())
-        .map(|text| regime_labels(&text).into_iter().map(Some).collect())
+        .map(|text| {
+            let mut labels = regime_labels(&text);
+            labels.extend(sensing_labels(&text));
+            labels.into_iter().map(Some).collect()
+        })
         .unwrap_or_default();
     let mut others: Vec<Option<String>> = per_run.iter().filter(|g| !order.contains(g)).cloned().collect();
     others.sort();
@@ -179,6 +242,18 @@ pub fn regime_labels(text: &str) -> Vec<String> {
         .into_iter()
         .flatten()
         .filter_map(|r| r.get("label")?.as_str().map(str::to_string))
+        .collect()
+}
+
+/// The `[[sensing]]` labels of a plan's text (a table's `label`, else its `encoding`), in order.
+pub fn sensing_labels(text: &str) -> Vec<String> {
+    let Ok(table) = toml::from_str::<toml::Table>(text) else { return Vec::new() };
+    table
+        .get("sensing")
+        .and_then(|r| r.as_array())
+        .into_iter()
+        .flatten()
+        .filter_map(|r| r.get("label").or_else(|| r.get("encoding"))?.as_str().map(str::to_string))
         .collect()
 }
 
@@ -258,11 +333,22 @@ pub fn load_store(dir: &Path) -> Result<Vec<Experiment>, String> {
     objects.dedup();
     let touch = sweep_touch(&paths, &rows);
     let roles = Roles::of(&paths);
-    let (run_regime, regimes) = run_regimes(&paths, &rows);
+    let (run_regime, mut regimes) = run_regimes(&paths, &rows);
+    let models = plan_sensing(&paths);
+    // In a plan with sensing models, a run without touch belongs to every model's experiment.
+    let shared = |r: &tactile_store::RunRow, g: &Option<String>| {
+        !models.is_empty() && g.is_none() && r.regions.is_empty()
+    };
+    if !models.is_empty() && regimes.len() > 1 {
+        regimes.retain(Option::is_some);
+    }
     let mut out = Vec::new();
     for (object, regime) in objects.iter().flat_map(|o| regimes.iter().map(move |g| (o, g))) {
         let mut runs = Vec::new();
-        for r in rows.iter().zip(&run_regime).filter(|(r, g)| &r.object == object && *g == regime).map(|(r, _)| r) {
+        let here = |(r, g): &(&tactile_store::RunRow, &Option<String>)| {
+            &r.object == object && (*g == regime || (regime.is_some() && shared(r, g)))
+        };
+        for r in rows.iter().zip(&run_regime).filter(here).map(|(r, _)| r) {
             let config = TactileConfig::parse_id(&r.config_id)
                 .or_else(|| TactileConfig::from_names(r.regions.iter().map(String::as_str)).ok())
                 .ok_or_else(|| {
@@ -314,13 +400,24 @@ pub fn load_store(dir: &Path) -> Result<Vec<Experiment>, String> {
         if let Some(g) = regime {
             name = format!("{name}/{g}");
         }
+        let sensing = regime.as_ref().and_then(|g| {
+            models.iter().find(|m| &m.label == g).cloned().or_else(|| {
+                (!models.is_empty()).then(|| SensingCell {
+                    label: g.clone(),
+                    encoding: None,
+                    cost: None,
+                    region_cost: Vec::new(),
+                })
+            })
+        });
         out.push(Experiment {
             name,
             sweep: sweep.clone(),
             object: object.clone(),
             runs,
             touch: touch.clone(),
-            regime: regime.clone(),
+            regime: if sensing.is_some() { None } else { regime.clone() },
+            sensing,
         });
     }
     Ok(out)

@@ -7,6 +7,7 @@ use super::findings::{
 };
 use super::headline;
 use super::regimes;
+use super::sensing;
 use crate::claims::{self, SpeedOptions, Target};
 use crate::curve::{self, ScoreKind};
 use crate::importance::{self, ConfigScore, Importance, ImportanceOptions, Observation};
@@ -440,6 +441,7 @@ fn analyze_experiment(e: &Experiment, opts: &ReportOptions) -> (ExperimentReport
         sweep: e.sweep.clone(),
         object: e.object.clone(),
         regime: e.regime.clone(),
+        sensing: e.sensing.clone(),
         touch: e.touch.clone(),
         runs_planned: e.runs.len(),
         runs_used: runs.used.len(),
@@ -482,6 +484,7 @@ pub fn analyze(experiments: &[Experiment], opts: &ReportOptions) -> Result<Repor
         interactions: interactions(&reports, &obs, opts),
         headlines: reports.iter().map(|e| headline::of(e, opts.importance.top_k, opts.score.as_str())).collect(),
         regimes: regimes::across(&reports, opts.importance.bootstrap, opts.importance.seed),
+        sensing: sensing::across(&reports, opts.importance.bootstrap, opts.importance.seed),
         experiments: reports,
     })
 }
@@ -495,13 +498,16 @@ pub(crate) fn interactions(
 ) -> Vec<SweepInteraction> {
     let mut keys: Vec<(&str, Option<&str>)> = Vec::new();
     for r in reports {
-        if !keys.contains(&(r.sweep.as_str(), r.regime.as_deref())) {
-            keys.push((r.sweep.as_str(), r.regime.as_deref()));
+        let cell = r.regime.as_deref().or(r.sensing.as_ref().map(|s| s.label.as_str()));
+        if !keys.contains(&(r.sweep.as_str(), cell)) {
+            keys.push((r.sweep.as_str(), cell));
         }
     }
     keys.into_iter()
         .filter_map(|(sweep, regime)| {
-            let here = |r: &ExperimentReport| r.sweep == sweep && r.regime.as_deref() == regime;
+            let here = |r: &ExperimentReport| {
+                r.sweep == sweep && r.regime.as_deref().or(r.sensing.as_ref().map(|s| s.label.as_str())) == regime
+            };
             let per: Vec<(String, Vec<Observation>)> = reports
                 .iter()
                 .zip(obs)
@@ -755,7 +761,7 @@ mod tests {
     }
 
     fn experiment(runs: Vec<RunData>) -> Experiment {
-        Experiment { name: "e".into(), sweep: "e".into(), object: "tennis".into(), runs, touch: None, regime: None }
+        Experiment { name: "e".into(), sweep: "e".into(), object: "tennis".into(), runs, touch: None, regime: None, sensing: None }
     }
 
     const B2: [&str; 5] = ["FFdis", "MFdis", "RFdis", "LFdis", "THdis"];

@@ -173,6 +173,8 @@ pub struct ExperimentReport {
     pub object: String,
     /// The plan's `[[regime]]` of these runs (`None` in plans without regimes).
     pub regime: Option<String>,
+    /// The plan's `[[sensing]]` model of these runs (`None` in plans without them).
+    pub sensing: Option<crate::sweep::SensingCell>,
     /// What the regions felt (`task.touch`).
     pub touch: Option<String>,
     /// Runs in the plan.
@@ -240,6 +242,8 @@ pub struct Report {
     /// Per sweep with `[[regime]]` tables: each configuration's gain over B1 in every regime and
     /// whether it changes along them ([`super::regimes`]).
     pub regimes: Vec<TouchAcrossRegimes>,
+    /// Per sweep with `[[sensing]]` tables: the models compared ([`super::sensing`]).
+    pub sensing: Vec<SensingComparison>,
 }
 
 /// The object x region interaction test of one sweep, or why there is none.
@@ -439,5 +443,135 @@ pub struct TouchAcrossRegimes {
     /// Whether the gain differs between regimes at all.
     pub heterogeneity: Option<Permuted>,
     /// The answer in words.
+    pub sentence: String,
+}
+
+/// One sensing model's row of a configuration: its score and gain over B1 (paired by seed, as in
+/// [`RegimeGain`], whose `regime` is the model's label), what it costs, and its paired difference
+/// to the reference model.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct SensingRow {
+    /// The model's label.
+    pub model: String,
+    /// Its encoding (`None` when the plan copy cannot be read).
+    pub encoding: Option<String>,
+    /// The configuration's sensor cost under it (`None` without costs in the plan).
+    pub cost: Option<f64>,
+    /// Score, B1 and the gain over B1.
+    pub gain: RegimeGain,
+    /// This model's score minus the reference model's, paired by seed (`None` for the reference).
+    pub vs_reference: Option<Level>,
+    /// Whether the interval of `vs_reference` lies above minus the tolerance (the reference: true).
+    pub within_tolerance: Option<bool>,
+}
+
+/// One configuration with touch under every sensing model.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct SensingConfig {
+    /// Label.
+    pub label: String,
+    /// Configuration id.
+    pub config: String,
+    /// Per model, in plan order.
+    pub rows: Vec<SensingRow>,
+    /// The cheapest model within the tolerance of the reference (`None`: no costs, or none).
+    pub cheapest: Option<String>,
+}
+
+/// A point of the cost-score plane.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ParetoPoint {
+    /// Configuration label.
+    pub label: String,
+    /// Sensing model (`None`: the configuration without touch, cost 0).
+    pub model: Option<String>,
+    /// Sensor cost.
+    pub cost: f64,
+    /// Score over seeds.
+    pub score: Level,
+    /// No other point costs at most as much and scores more on the mean.
+    pub on_front: bool,
+}
+
+/// How well one model's ranking of regions agrees with the reference model's.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct RankAgreement {
+    /// The model.
+    pub model: String,
+    /// Kendall's tau-b of the centred region effects under both, over the regions both identify.
+    pub tau: f64,
+    /// 95 % percentile interval over bootstrap resamples of the seeds.
+    pub ci: Option<(f64, f64)>,
+    /// Regions compared.
+    pub regions: usize,
+    /// Bootstrap resamples where tau was defined.
+    pub resamples: usize,
+}
+
+/// One region's centred effect under every model and the cheapest model within the tolerance.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct RegionEncoding {
+    /// Region name.
+    pub region: String,
+    /// Per model: its label, the effect and the bootstrap interval of its difference to the
+    /// reference's effect (`None` for the reference).
+    pub effects: Vec<(String, f64, Option<(f64, f64)>)>,
+    /// The cheapest model whose difference interval lies above minus the tolerance.
+    pub cheapest: Option<String>,
+}
+
+/// The region x sensing-model interaction: an F statistic of the run-level additive model with a
+/// region effect per model against one with shared region effects and a shift per model.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct EncodingInteraction {
+    /// F statistic (the drop in residual sum of squares per interaction degree of freedom, over
+    /// the residual mean square).
+    pub f: f64,
+    /// Interaction degrees of freedom.
+    pub df: usize,
+    /// Residual degrees of freedom of the larger model.
+    pub df_residual: usize,
+    /// Freedman-Lane permutation p-value.
+    pub test: Permuted,
+}
+
+/// Does the ranking of regions depend on the sensing model?
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct SensingRanking {
+    /// Per model other than the reference.
+    pub agreement: Vec<RankAgreement>,
+    /// The interaction test.
+    pub interaction: Option<EncodingInteraction>,
+    /// Why the test could not be computed.
+    pub interaction_problem: Option<String>,
+    /// Per region both identify.
+    pub regions: Vec<RegionEncoding>,
+}
+
+/// The sensing models of one sweep and object compared ([`super::sensing`]).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct SensingComparison {
+    /// Sweep.
+    pub sweep: String,
+    /// Object.
+    pub object: String,
+    /// Models in plan order.
+    pub models: Vec<String>,
+    /// The reference model (`wrench6`, the study's sensor, where the plan has it; else the first).
+    pub reference: String,
+    /// The tolerance in score units: this share of the reference's mean score over its
+    /// configurations with touch.
+    pub tolerance: f64,
+    /// The share it is.
+    pub tolerance_share: f64,
+    /// Per configuration with touch.
+    pub configs: Vec<SensingConfig>,
+    /// The cost-score plane (only with costs on every model).
+    pub pareto: Vec<ParetoPoint>,
+    /// The ranking question (`None` when the design identifies fewer than two region effects).
+    pub ranking: Option<SensingRanking>,
+    /// Why `ranking` is `None`.
+    pub ranking_problem: Option<String>,
+    /// The answer in a few sentences.
     pub sentence: String,
 }
