@@ -147,6 +147,11 @@ class TactileBatchEnv:
         self._seen = self.wrench
         """The wrenches the observation holds: ``wrench`` of ``latency`` steps ago (``wrench`` itself
         without latency)."""
+        self.sensed = z((n, core.NUM_REGIONS, 6))
+        """What each active region's sensor delivered to the last observation of every env, in
+        physical units before the observation scales (N and N m; ``binary`` 0 or 1; the slots its
+        encoding leaves unused 0): after the latency, the noise, the encoding, the saturation and
+        the quantisation (``_observe``). Inactive regions stay 0."""
         self.reset(seed)
 
     # --------------------------------------------------------------------------------------------
@@ -429,6 +434,10 @@ class TactileBatchEnv:
             tac = self._seen[idx][:, self.active_idx]
             add_noise(tac, self.draws, cfg.tactile_noise_force, cfg.tactile_noise_torque)
             tac = sense(tac, cfg.tactile_encoding, self.active_axes, cfg.tactile_threshold, cfg.tactile_range, cfg.tactile_resolution)
+            # What the sensors delivered, kept before the scales (which work in place on `tac`).
+            sensed = self.sensed[idx]
+            sensed[:, self.active_idx] = tac
+            self.sensed[idx] = sensed
             if cfg.tactile_encoding != "binary":
                 tac[..., 0:3] *= cfg.tactile_force_scale
                 tac[..., 3:6] *= cfg.tactile_torque_scale
@@ -627,7 +636,10 @@ class TactileBatchEnv:
     # Recording.
 
     def frame(self, index: int) -> dict[str, Any]:
-        """What a recorder needs of environment ``index`` now (keys in the module doc)."""
+        """What a recorder needs of environment ``index`` now (keys in the module doc), and
+        ``region_sensed`` (float[19, 6]: ``sensed``, the readings the last observation holds, in
+        physical units before the observation scales; 0 for inactive regions) with the encoding
+        that produced them, ``tactile_encoding``."""
         d = self.physics.frame_data(index)
         sids = self.layout.site_ids
         rq = np.zeros((core.NUM_REGIONS, 4))
@@ -647,6 +659,8 @@ class TactileBatchEnv:
             "region_names": list(self.region_names),
             "active": self.active_mask.copy(),
             "region_wrench": np.array(to_host(self.wrench[index]), dtype=np.float64),
+            "region_sensed": np.array(to_host(self.sensed[index]), dtype=np.float64),
+            "tactile_encoding": str(self.cfg.tactile_encoding),
             "region_pos": d.site_xpos[sids].copy(),
             "region_quat": rq,
             "body_names": list(self.body_names),
