@@ -9,7 +9,8 @@ channel, with zstd-compressed chunks and protobuf encoding:
 channel                   schema                      content
 ========================  ==========================  =============================================
 ``/episode/step``         ``tactile.EpisodeStep``     step, time, qpos, ctrl, action, the 19 region
-                                                      wrenches, reward terms, flags, errors
+                                                      wrenches (and readings as the policy sensed
+                                                      them), reward terms, flags, errors
 ``/tf``                   ``foxglove.FrameTransforms`` world -> each hand body, object, target and
                                                       region frame (``region:<name>``)
 ``/object/pose``          ``foxglove.PoseInFrame``    the object's pose in ``world``
@@ -26,8 +27,9 @@ channel                   schema                      content
 
 Message log and publish times are ``time_base_ns`` (0 by default) plus the step's simulated time
 in ns, strictly increasing. Run information is in the MCAP metadata records ``tactile.run``
-(the caller's dict), ``tactile.model`` (joint, region and body names, object shape and size, as
-JSON) and ``tactile.summary`` (written on close). ``docs/episodes.md`` describes everything.
+(the caller's dict), ``tactile.model`` (joint, region and body names, object shape and size, the
+sensing model's ``tactile_encoding`` when the frames name it, as JSON) and ``tactile.summary``
+(written on close). ``docs/episodes.md`` describes everything.
 """
 
 from __future__ import annotations
@@ -121,6 +123,31 @@ class SceneStyle:
     body_sphere_m: float = 0.012
     """m, diameter of the sphere drawn at each hand body origin."""
 
+
+SENSED_SCALAR: dict[str, tuple[str, str]] = {
+    "wrench6": ("|F| sensed", "N"),
+    "force3": ("|F| sensed", "N"),
+    "normal": ("F_n sensed", "N"),
+    "magnitude": ("|F| sensed", "N"),
+    "binary": ("contact", "0/1"),
+}
+"""What ``sensed_scalar`` is for each ``tactile_encoding``: a label and its unit."""
+
+
+def sensed_scalar(sensed: np.ndarray) -> np.ndarray:
+    """One number per region of sensed readings ``[..., R, 6]`` (``region_sensed``): |F| of slots
+    0:3, i.e. the sensed force's magnitude under ``wrench6`` and ``force3``, and slot 0 itself under
+    ``normal``, ``magnitude`` and ``binary`` (their slot 0 is >= 0 and slots 1 and 2 are 0)."""
+    return np.linalg.norm(np.asarray(sensed, dtype=np.float64)[..., 0:3], axis=-1)
+
+
+def sensed_label(encoding: str | None) -> tuple[str, str]:
+    """``SENSED_SCALAR`` of ``encoding``, a generic label for an encoding it does not know (or none)."""
+    if encoding in SENSED_SCALAR:
+        return SENSED_SCALAR[encoding]
+    return ("|slots 0:3| sensed", "encoding " + (encoding or "not recorded"))
+
+
 def schemas() -> dict[str, FileDescriptorSet]:
     """Each schema name of ``CHANNELS`` and the protobuf file descriptors that define it."""
     return {
@@ -134,8 +161,9 @@ def schemas() -> dict[str, FileDescriptorSet]:
 
 
 def model_metadata(layout: dict[str, Any], time_base_ns: int) -> dict[str, str]:
-    """The ``tactile.model`` metadata record of an episode's layout."""
-    return {
+    """The ``tactile.model`` metadata record of an episode's layout (``tactile_encoding`` only when
+    the frames name it)."""
+    record = {
         "joint_names": json.dumps(layout["joint_names"]),
         "region_names": json.dumps(layout["region_names"]),
         "body_names": json.dumps(layout["body_names"]),
@@ -144,6 +172,9 @@ def model_metadata(layout: dict[str, Any], time_base_ns: int) -> dict[str, str]:
         "object_size": json.dumps(layout["object_size"]),
         "time_base_ns": json.dumps(time_base_ns),
     }
+    if layout.get("tactile_encoding") is not None:
+        record["tactile_encoding"] = json.dumps(layout["tactile_encoding"])
+    return record
 
 
 def step_message(msgs: Any, f: dict[str, Any], action: np.ndarray, terms: dict[str, float], goal_reached: bool, dropped: bool) -> Any:
@@ -161,9 +192,10 @@ def step_message(msgs: Any, f: dict[str, Any], action: np.ndarray, terms: dict[s
     wrench = f["region_wrench"]
     fmag = np.linalg.norm(wrench[:, :3], axis=1)
     tmag = np.linalg.norm(wrench[:, 3:], axis=1)
+    sensed = f.get("region_sensed")
     for i, name in enumerate(f["region_names"]):
         w = wrench[i].tolist()
-        msg.regions.add(
+        region = msg.regions.add(
             name=name,
             active=bool(f["active"][i]),
             force_x=w[0],
@@ -175,6 +207,8 @@ def step_message(msgs: Any, f: dict[str, Any], action: np.ndarray, terms: dict[s
             force_magnitude=float(fmag[i]),
             torque_magnitude=float(tmag[i]),
         )
+        if sensed is not None:
+            region.sensed.extend(sensed[i].tolist())
     for name, value in terms.items():
         msg.reward_terms.add(name=name, value=value)
     if f["rot_error"] is not None:

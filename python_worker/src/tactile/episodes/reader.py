@@ -39,8 +39,10 @@ class Episode:
     end_time_ns: int | None
     steps: list[dict[str, Any]]
     """One dict per ``/episode/step`` message: step, time, log_time_ns, qpos, ctrl, action,
-    region_names, active, region_wrench ``[R, 6]``, force_magnitude ``[R]``, reward_terms, reward,
-    goal_reached, dropped, rot_error, pos_error (the errors ``None`` when not recorded)."""
+    region_names, active, region_wrench ``[R, 6]``, force_magnitude ``[R]``, region_sensed
+    ``[R, 6]`` (the readings as the policy sensed them; ``None`` in files without them),
+    reward_terms, reward, goal_reached, dropped, rot_error, pos_error (the errors ``None`` when not
+    recorded)."""
     events: list[dict[str, Any]]
     """``/episode/events``: log_time_ns, level, message."""
     object_pose: dict[str, np.ndarray]
@@ -50,6 +52,13 @@ class Episode:
     tf: dict[int, dict[str, tuple[list[float], list[float]]]] = field(default_factory=dict)
     """``/tf`` (``read_episode(transforms=True)``, else empty): log time (ns) -> child frame ->
     (translation, rotation xyzw)."""
+
+    @property
+    def tactile_encoding(self) -> str | None:
+        """The sensing model's encoding that produced the steps' ``region_sensed`` (``tactile.model``),
+        ``None`` when the recording does not name it."""
+        value = self.model.get("tactile_encoding")
+        return None if value is None else str(value)
 
 
 def read_episode(path: str | os.PathLike[str], transforms: bool = False) -> Episode:
@@ -142,6 +151,7 @@ def _step_dict(msg: Any, log_time: int) -> dict[str, Any]:
         "active": np.array([r.active for r in regions], dtype=bool),
         "region_wrench": wrench,
         "force_magnitude": np.array([r.force_magnitude for r in regions], dtype=np.float64),
+        "region_sensed": _sensed(regions),
         "reward_terms": {t.name: t.value for t in msg.reward_terms},
         "reward": msg.reward,
         "goal_reached": msg.goal_reached,
@@ -149,6 +159,18 @@ def _step_dict(msg: Any, log_time: int) -> dict[str, Any]:
         "rot_error": msg.rot_error if msg.HasField("rot_error") else None,
         "pos_error": msg.pos_error if msg.HasField("pos_error") else None,
     }
+
+
+def _sensed(regions: list[Any]) -> np.ndarray | None:
+    """``[R, 6]`` readings as the policy sensed them (``RegionWrench.sensed``, field 11), ``None``
+    when the step has none: a file whose schema predates the field decodes its regions without the
+    attribute, and a newer file leaves it empty when the recorder was given no readings."""
+    rows = [list(getattr(r, "sensed", ())) for r in regions]
+    if not any(rows):
+        return None
+    if any(len(row) != 6 for row in rows):
+        raise ValueError(f"a step's regions carry sensed readings of {sorted({len(row) for row in rows})} values; expected 6 for every region")
+    return np.array(rows, dtype=np.float64).reshape(len(regions), 6)
 
 
 def _pose_arrays(rows: list[tuple[int, list[float], list[float]]]) -> dict[str, np.ndarray]:

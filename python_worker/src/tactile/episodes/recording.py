@@ -6,8 +6,9 @@ the builders), with zstd-compressed chunks and protobuf encoding.
 
 Message log and publish times are ``time_base_ns`` (0 by default) plus the step's simulated time
 in ns, strictly increasing. Run information is in the MCAP metadata records ``tactile.run``
-(the caller's dict), ``tactile.model`` (joint, region and body names, object shape and size, as
-JSON) and ``tactile.summary`` (written on close). ``docs/episodes.md`` describes everything.
+(the caller's dict), ``tactile.model`` (joint, region and body names, object shape and size, the
+``tactile_encoding`` when the frames name it, as JSON) and ``tactile.summary`` (written on close).
+``docs/episodes.md`` describes everything.
 
 The file is written to ``<path>.tmp`` and renamed to ``<path>`` by ``close()``, so a finished file
 is always complete; ``abort()`` (or an exception inside ``with``) removes the temporary file.
@@ -274,6 +275,13 @@ class EpisodeRecorder:
         f["active"] = active.astype(bool)
         if "region_half_size" in frame:
             f["region_half_size"] = _array(frame, "region_half_size", (nr, 3))
+        # The readings as the policy sensed them and their encoding: optional (a frame without
+        # them records the clean wrench only), but the same for a whole episode (the layout).
+        f["region_sensed"] = None if frame.get("region_sensed") is None else _array(frame, "region_sensed", (nr, 6))
+        encoding = frame.get("tactile_encoding")
+        if encoding is not None and (not isinstance(encoding, str) or not encoding):
+            raise ValueError(f"frame['tactile_encoding'] must be the encoding's name (e.g. 'wrench6'), got {encoding!r}")
+        f["tactile_encoding"] = encoding
         for key in ("rot_error", "pos_error"):
             value = frame.get(key)
             f[key] = None if value is None else float(value)
@@ -289,6 +297,8 @@ class EpisodeRecorder:
             "ctrl_size": f["ctrl"].shape[0],
             "object_shape": shape,
             "object_size": f["object_size"].tolist(),
+            "tactile_encoding": encoding,
+            "region_sensed": f["region_sensed"] is not None,
         }
         if self._layout is None:
             self._layout = layout
@@ -297,7 +307,8 @@ class EpisodeRecorder:
             changed = [k for k in layout if layout[k] != self._layout[k]]
             raise ValueError(
                 f"frame of step {f['step']} changes {changed} within the episode; names, "
-                f"sizes and the object must stay the same for a whole episode"
+                f"sizes, the object and the sensing (tactile_encoding, whether region_sensed is "
+                f"given) must stay the same for a whole episode"
             )
         if "region_half_size" not in f and self._region_half is None:
             self._region_half = _region_half_sizes(regions)

@@ -31,7 +31,9 @@ _TYPES = {
 }
 
 # (message, [(field name, number, type or message name, label)]), label in {"", "repeated",
-# "optional"}; a type that is not a scalar names a message of this package.
+# "optional"}; a type that is not a scalar names a message of this package. Fields are only ever
+# added, with new numbers, so that files written before a field existed still decode (the field is
+# then unset, or empty when repeated).
 _MESSAGES: tuple[tuple[str, tuple[tuple[str, int, str, str], ...]], ...] = (
     (
         "RegionWrench",
@@ -46,6 +48,7 @@ _MESSAGES: tuple[tuple[str, tuple[tuple[str, int, str, str], ...]], ...] = (
             ("torque_z", 8, "double", ""),
             ("force_magnitude", 9, "double", ""),
             ("torque_magnitude", 10, "double", ""),
+            ("sensed", 11, "double", "repeated"),
         ),
     ),
     (
