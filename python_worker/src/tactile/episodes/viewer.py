@@ -22,12 +22,17 @@ The recording (application id ``tactile``):
 - ``world/forces/<region>``: an arrow from the region centre along the measured force (world
   frame, ``--arrow-m-per-n`` m per N, capped at ``--arrow-max``), per sensed region;
 - ``plots/force/<region>``: force magnitude (N) of every region per step;
+- ``plots/sensed/<region>``: per sensed region, the reading as the policy observed it (after the
+  sensing model's delay, noise, saturation and quantisation; ``tactile.episodes.messages.sensed_scalar``:
+  |F| under ``wrench6`` and ``force3``, F_n under ``normal``, |F| under ``magnitude``, 0 or 1 under
+  ``binary``), for recordings that carry it;
 - ``plots/reward/<term>`` and ``plots/reward/total``; ``plots/error/rotation`` (rad) and
   ``plots/error/position`` (m); ``plots/events/success`` (successes so far) and
   ``plots/events/drop`` as markers at the steps they happen; ``events``: the episode's log lines;
 - ``curves/<metric>/<run>``: every numeric column of the run's ``metrics.jsonl``;
-- recording properties ``run`` (run id, configuration, regions, object, seed, epoch, episode) and
-  ``episode`` (steps, successes, drops, return, simulated time).
+- recording properties ``run`` (run id, configuration, regions, object, seed, epoch, episode),
+  ``episode`` (steps, successes, drops, return, simulated time) and ``sensing`` (the encoding and
+  the run's other sensing settings).
 
 Exit codes: 0 done, 2 bad input (the message says what to do), 1 an unexpected error.
 Rerun's anonymous usage analytics are switched off for this process and everything it starts
@@ -51,6 +56,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from tactile.episodes.colours import INACTIVE_RGBA, force_rgb
+from tactile.episodes.messages import sensed_label, sensed_scalar
 from tactile.shared import core, quat
 from tactile.shared.runfolder import RunPaths
 
@@ -275,6 +281,7 @@ def log_episode(rec: Any, run: Run, ep: Episode, style: Style) -> LoggedEpisode:
     log.hand(geo)
     log.object_and_target(geo, spec)
     log.regions(geo, style)
+    log.sensed()
     log.series()
     log.events()
     return log.out
@@ -417,6 +424,25 @@ class _EpisodeLog:
             path = _path("plots", "force", name)
             rec.log(path, rr.SeriesLines(names=[f"{name}{'' if active[i] else ' (not sensed)'} N"], widths=[1.5]), static=True)
             self.send(path, rr.Scalars.columns(scalars=fmag[:, i]))
+
+    def sensed(self) -> None:
+        """Per sensed region, its reading as the policy observed it (``sensed_scalar`` of
+        ``region_sensed``), next to the clean force of ``plots/force``; nothing for a recording
+        without readings."""
+        rr, rec, steps = self.rr, self.rec, self.steps
+        if any(s["region_sensed"] is None for s in steps):
+            return
+        names = steps[0]["region_names"]
+        active = np.asarray(steps[0]["active"], dtype=bool)
+        reading = sensed_scalar(np.stack([s["region_sensed"] for s in steps]))  # [T, R]
+        encoding = self.ep.tactile_encoding
+        label, unit = sensed_label(encoding)
+        for i, name in enumerate(names):
+            if not active[i]:
+                continue
+            path = _path("plots", "sensed", name)
+            rec.log(path, rr.SeriesLines(names=[f"{name} {label} ({encoding or 'encoding not recorded'}, {unit})"], widths=[1.5]), static=True)
+            self.send(path, rr.Scalars.columns(scalars=reading[:, i]))
 
     def series(self) -> None:
         """The reward terms and their total, the rotation and position errors, success and drop marks."""
@@ -582,6 +608,8 @@ def send_properties(rec: Any, run: Run, ep: Episode | None, episode_path: Path |
         props["epoch"] = str(meta.get("epoch", ""))
         props["episode"] = str(meta.get("episode", ""))
     rec.send_property("run", rr.AnyValues(**props))
+    if ep is not None and ep.steps and ep.steps[0]["region_sensed"] is not None:
+        rec.send_property("sensing", rr.AnyValues(**sensing_properties(spec, ep)))
     if ep is not None:
         s = ep.summary
         rec.send_property(
@@ -595,6 +623,32 @@ def send_properties(rec: Any, run: Run, ep: Episode | None, episode_path: Path |
                 sim_time_s=repr(float(s.get("sim_time_s", ep.steps[-1]["time"]))),
             ),
         )
+
+
+SENSING_SETTINGS = ("tactile_threshold", "tactile_range", "tactile_resolution", "tactile_latency", "tactile_noise_force", "tactile_noise_torque")
+"""The task settings of the sensing model besides the encoding (docs/environment.md, "Sensing models")."""
+
+
+def sensing_properties(spec: dict[str, Any], ep: Episode) -> dict[str, Any]:
+    """The ``sensing`` property: the encoding the recording names, what its plotted reading is, and
+    the run's other sensing settings where its spec has them (a setting absent from an older
+    spec.json is at its default)."""
+    encoding = ep.tactile_encoding
+    label, unit = sensed_label(encoding)
+    props: dict[str, Any] = {"tactile_encoding": encoding or "not recorded", "plots_sensed": f"{label} ({unit}), as the policy observed it"}
+    task: dict[str, Any] = spec["task"] if isinstance(spec.get("task"), dict) else {}
+    for key in SENSING_SETTINGS:
+        if key in task:
+            props[key] = json.dumps(task[key])
+    return props
+
+
+def sensed_view_name(ep: Episode | None) -> str | None:
+    """The title of the plot of sensed readings, ``None`` for an episode without them."""
+    if ep is None or not ep.steps or ep.steps[0]["region_sensed"] is None:
+        return None
+    label, unit = sensed_label(ep.tactile_encoding)
+    return f"as the policy senses it: {label} ({ep.tactile_encoding or 'encoding not recorded'}, {unit})"
 
 
 def camera(ep: Episode | None) -> tuple[list[float], list[float]] | None:
@@ -617,7 +671,9 @@ def camera(ep: Episode | None) -> tuple[list[float], list[float]] | None:
     return eye.tolist(), centre.tolist()
 
 
-def blueprint(curves_only: bool, has_episode: bool, eye: tuple[list[float], list[float]] | None = None) -> Any:
+def blueprint(curves_only: bool, has_episode: bool, eye: tuple[list[float], list[float]] | None = None, sensed: str | None = None) -> Any:
+    """The default layout; ``sensed``: the title of the sensed readings' plot (``sensed_view_name``),
+    shown under the force plot when given."""
     import rerun.blueprint as rrb
 
     if curves_only or not has_episode:
@@ -631,6 +687,7 @@ def blueprint(curves_only: bool, has_episode: bool, eye: tuple[list[float], list
             ),
             rrb.Vertical(
                 rrb.TimeSeriesView(origin="/plots/force", name="region force (N)"),
+                *([rrb.TimeSeriesView(origin="/plots/sensed", name=sensed)] if sensed else []),
                 rrb.TimeSeriesView(origin="/plots/reward", name="reward terms"),
                 rrb.TimeSeriesView(origin="/plots/error", name="errors"),
                 rrb.Horizontal(
@@ -808,7 +865,7 @@ def run(args: argparse.Namespace) -> int:
         recs = open_recordings(args, targets, episodes)
         for k, shown in enumerate(recs):
             rec, ep = shown[0], shown[2]
-            bp = blueprint(args.curves, ep is not None, camera(ep))
+            bp = blueprint(args.curves, ep is not None, camera(ep), sensed_view_name(ep))
             if tmpdir is not None:
                 part = Path(tmpdir.name) / f"part-{k}.rrd"
                 rec.save(part, default_blueprint=bp)
