@@ -15,8 +15,8 @@ the top left, ``null`` when it is outside or behind the camera) and what was pai
 Only the palm and the fingers are drawn (the wrist and its mount are hidden), so the picture is the
 surface the regions cover. ``run_jobs`` renders a list of ``{"values": {"FFdis": 0.4, ...},
 "out": "hand.png", "object": "golf", "size": [960, 1200]}``; the ``python -m tactile paint-hand``
-command (``tactile.episodes.handforces``, which also paints a run's recorded forces) runs it for
-``tactile report``. A headless machine needs an OpenGL context: ``MUJOCO_GL=osmesa``
+command (``tactile.episodes.handforces``, which also paints a run's recorded forces, or with
+``--reading sensed`` the readings as its policy sensed them) runs it for ``tactile report``. A headless machine needs an OpenGL context: ``MUJOCO_GL=osmesa``
 (``apt-get install libosmesa6``) or ``MUJOCO_GL=egl``, set before MuJoCo is imported (this
 module sets osmesa when nothing is set).
 """
