@@ -116,8 +116,9 @@ def test_frame_keys_and_shapes():
     assert set(f) == {
         "time", "step", "joint_names", "qpos", "ctrl", "object_pos", "object_quat", "target_pos",
         "target_quat", "region_names", "active", "region_wrench", "region_pos", "region_quat",
-        "body_names", "body_pos", "body_quat", "object_shape", "object_size",
+        "body_names", "body_pos", "body_quat", "object_shape", "object_size", "region_sensed", "tactile_encoding",
     }  # fmt: skip
+    assert f["region_sensed"].shape == (19, 6) and f["tactile_encoding"] == "wrench6"
     assert len(f["joint_names"]) == 24 and f["qpos"].shape == (24,) and f["ctrl"].shape == (20,)
     assert f["region_wrench"].shape == (19, 6) and f["region_pos"].shape == (19, 3) and f["region_quat"].shape == (19, 4)
     assert f["body_pos"].shape == (len(f["body_names"]), 3) and f["body_quat"].shape == (len(f["body_names"]), 4)
