@@ -971,3 +971,92 @@ fn run_with_metrics(plan: &Path) {
         .expect("run");
     assert!(out.status.success(), "{}", text(&out));
 }
+
+#[test]
+fn a_sensing_sweep_compares_the_models_with_costs_and_says_what_it_cannot_rank() {
+    let dir = tempfile::tempdir().expect("tmp");
+    let plan = format!(
+        "[sweep]\nname = \"sensing\"\nresults_dir = \"{}\"\njobs = 2\nmax_attempts = 1\nseeds = [0, 1, 2, 3]\n\n\
+         [budget]\nepochs = 2\nnum_envs = 2\ncheckpoint_every = 1\n\n[[object]]\nname = \"tennis\"\n\n\
+         [[design]]\nkind = \"baselines\"\n\n[[sensing]]\nencoding = \"wrench6\"\ncost = 10\n\n\
+         [[sensing]]\nencoding = \"force3\"\ncost = 4\n\n[[sensing]]\nencoding = \"binary\"\ncost = 1\n",
+        dir.path().join("results").display()
+    );
+    let path = dir.path().join("sensing.toml");
+    std::fs::write(&path, plan).expect("plan");
+    let out = tactile_with_fake_worker("").env("EPOCH_S", "0.0").arg("run").arg(&path).output().expect("run");
+    assert!(out.status.success(), "{}", text(&out));
+    let store = dir.path().join("results").join("sensing");
+    let runs = run_dirs(&store);
+    assert_eq!(runs.len(), 4 * (1 + 3), "B1 once per seed, B2 under each of three models");
+    // B2 gains 1.0 over B1 with the six-axis sensor, 0.95 with the three-axis one, 0.2 with a switch.
+    let gains = [("wrench6", 1.0), ("force3", 0.95), ("binary", 0.2)];
+    let seed_effect = [0.8, -0.6, 0.3, -0.5];
+    let extra = [0.02, -0.02, 0.01, -0.01];
+    for run in runs {
+        let spec: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(run.join("spec.json")).expect("spec")).expect("json");
+        let seed = spec["seed"].as_u64().expect("seed") as usize;
+        let gain = match spec["sensing"].as_str() {
+            Some(m) => {
+                assert_eq!(spec["task"]["tactile_encoding"], m, "the model's settings are the run's");
+                gains.iter().find(|g| g.0 == m).expect("a planned model").1 + extra[seed]
+            }
+            None => {
+                assert!(spec["config"]["regions"].as_array().expect("regions").is_empty(), "only B1 has no model");
+                0.0
+            }
+        };
+        let level = 10.0 + seed_effect[seed] + gain;
+        let lines: String = (1..=120)
+            .map(|e| {
+                format!(
+                    "{{\"epoch\":{e},\"env_steps\":{},\"consecutive_successes\":{},\"episode_return\":0.0}}\n",
+                    e * 32,
+                    level * (1.0 - (-(e as f64) / 10.0).exp())
+                )
+            })
+            .collect();
+        std::fs::write(run.join("metrics.jsonl"), lines).expect("metrics");
+    }
+    let out = tactile().args(["report", "--no-mujoco", "--bootstrap", "200"]).arg(&store).output().expect("report");
+    assert!(out.status.success(), "{}", text(&out));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("sensing models:"), "{err}");
+    let rep = store.join("report");
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(rep.join("report.json")).expect("json")).expect("parses");
+    let names: Vec<&str> =
+        json["experiments"].as_array().expect("experiments").iter().map(|e| e["name"].as_str().expect("name")).collect();
+    assert_eq!(names, ["sensing/wrench6", "sensing/force3", "sensing/binary"], "one experiment per model, plan order");
+    let s = &json["sensing"][0];
+    assert_eq!(s["reference"], "wrench6");
+    let b2 = &s["configs"][0];
+    assert_eq!(b2["label"], "B2");
+    let rows = b2["rows"].as_array().expect("rows");
+    for (row, (model, want)) in rows.iter().zip(gains) {
+        assert_eq!(row["model"], model);
+        let gain = row["gain"]["paired"]["mean"].as_f64().expect("gain");
+        assert!((gain - want).abs() < 0.03, "{row}");
+    }
+    assert_eq!(rows[0]["cost"], 50.0, "five fingertips at 10");
+    // The tolerance is 10 % of wrench6's score (about 1.1): force3 is 0.05 below, binary 0.8.
+    assert_eq!(rows[1]["within_tolerance"], true, "{}", rows[1]);
+    assert_eq!(rows[2]["within_tolerance"], false, "{}", rows[2]);
+    assert_eq!(b2["cheapest"], "force3");
+    let front: Vec<String> = s["pareto"]
+        .as_array()
+        .expect("pareto")
+        .iter()
+        .filter(|p| p["on_front"] == true)
+        .map(|p| format!("{} {}", p["label"].as_str().unwrap_or(""), p["model"].as_str().unwrap_or("-")))
+        .collect();
+    assert_eq!(front, ["B1 -", "B2 binary", "B2 force3", "B2 wrench6"], "every step up in cost buys score here");
+    assert!(s["ranking"].is_null());
+    assert!(s["ranking_problem"].as_str().expect("why").contains("identifies 0 centred region effect"), "{s}");
+    for f in ["sensing_models.csv", "sensing_models.md", "sensing_ranking.csv", "sensing_sensing_tennis_B2.svg", "pareto_sensing_tennis.svg"] {
+        assert!(rep.join(f).exists(), "{f} missing");
+    }
+    let html = std::fs::read_to_string(rep.join("index.html")).expect("page");
+    assert!(html.contains("Sensing models (sensing, tennis)") && html.contains("The cheapest model shown to be within"), "the answer leads the page");
+}

@@ -685,6 +685,107 @@ pub fn ranking(p: &RankPlot) -> String {
 }
 
 // ---------------------------------------------------------------------------------------------
+// Cost against score.
+
+/// One point of the cost-score plane.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CostPoint {
+    /// Label drawn beside it.
+    pub name: String,
+    /// Cost.
+    pub cost: f64,
+    /// Mean score.
+    pub score: f64,
+    /// Its interval.
+    pub ci: Option<(f64, f64)>,
+    /// On the Pareto front.
+    pub on_front: bool,
+}
+
+/// What a cost-score plot shows.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CostPlot {
+    /// Title.
+    pub title: String,
+    /// The x axis with its unit.
+    pub x_label: String,
+    /// The y axis with its unit.
+    pub y_label: String,
+    /// What the bars are.
+    pub footnote: String,
+    /// Points.
+    pub points: Vec<CostPoint>,
+}
+
+/// Each point at its cost and mean score with its interval; the Pareto front joined as a step line
+/// and its points filled, the others hollow.
+pub fn cost_score(p: &CostPlot) -> String {
+    let (w, left, right, top, bottom) = (760.0, 80.0, 720.0, 56.0, 420.0);
+    let note = wrap(&p.footnote, 115);
+    let h = bottom + 60.0 + 14.0 * note.len() as f64;
+    let mut s = Svg::new(w, h);
+    s.text_full(w / 2.0, 26.0, 15.0, Anchor::Middle, INK, true, false, &p.title);
+    let finite = |v: &f64| v.is_finite();
+    let xs: Vec<f64> = p.points.iter().map(|q| q.cost).filter(finite).collect();
+    let ys: Vec<f64> =
+        p.points.iter().flat_map(|q| [Some(q.score), q.ci.map(|c| c.0), q.ci.map(|c| c.1)]).flatten().filter(finite).collect();
+    let span = |v: &[f64]| v.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| (a.min(*x), b.max(*x)));
+    let (x0, x1) = span(&xs);
+    let (y0, y1) = span(&ys);
+    let (x0, x1) = if x0.is_finite() { (x0.min(0.0), x1.max(x0 + 1.0)) } else { (0.0, 1.0) };
+    let (y0, y1) = if y0.is_finite() { (y0, y1.max(y0 + 1e-6)) } else { (0.0, 1.0) };
+    let (xpad, ypad) = ((x1 - x0) * 0.05, (y1 - y0) * 0.08);
+    let (x0, x1, y0, y1) = (x0 - xpad, x1 + xpad, y0 - ypad, y1 + ypad);
+    let px = |v: f64| left + (right - left) * (v - x0) / (x1 - x0);
+    let py = |v: f64| bottom - (bottom - top) * (v - y0) / (y1 - y0);
+    let xt = ticks(x0, x1, 8);
+    let yt = ticks(y0, y1, 6);
+    let step = |t: &[f64]| if t.len() > 1 { t[1] - t[0] } else { 1.0 };
+    for &t in &xt {
+        s.line((px(t), top), (px(t), bottom), GRID, 1.0, "");
+        s.text(px(t), bottom + 18.0, 11.0, Anchor::Middle, &tick_label(t, step(&xt)));
+    }
+    for &t in &yt {
+        s.line((left, py(t)), (right, py(t)), GRID, 1.0, "");
+        s.text(left - 8.0, py(t) + 4.0, 11.0, Anchor::End, &tick_label(t, step(&yt)));
+    }
+    s.line((left, bottom), (right, bottom), INK, 1.2, "");
+    s.line((left, top), (left, bottom), INK, 1.2, "");
+    s.text((left + right) / 2.0, bottom + 40.0, 12.0, Anchor::Middle, &p.x_label);
+    s.text_full(22.0, (top + bottom) / 2.0, 12.0, Anchor::Middle, INK, false, true, &p.y_label);
+    let mut front: Vec<&CostPoint> = p.points.iter().filter(|q| q.on_front).collect();
+    front.sort_by(|a, b| a.cost.total_cmp(&b.cost));
+    let mut steps = Vec::new();
+    for (i, q) in front.iter().enumerate() {
+        if i > 0 {
+            steps.push((px(q.cost), py(front[i - 1].score)));
+        }
+        steps.push((px(q.cost), py(q.score)));
+    }
+    if steps.len() > 1 {
+        s.polyline(&steps, OKABE_ITO[1], 1.5);
+    }
+    for q in &p.points {
+        let (x, y) = (px(q.cost), py(q.score));
+        let c = if q.on_front { OKABE_ITO[1] } else { OKABE_ITO[0] };
+        if let Some((a, b)) = q.ci {
+            s.line((x, py(a)), (x, py(b)), c, 1.5, "");
+        }
+        let fill = if q.on_front { hex(c) } else { "#ffffff".to_string() };
+        let _ = writeln!(
+            s.body,
+            "<circle cx=\"{x:.1}\" cy=\"{y:.1}\" r=\"4.5\" fill=\"{fill}\" stroke=\"{}\" stroke-width=\"1.5\"/>",
+            hex(c)
+        );
+        s.halo_text(x + 7.0, y - 6.0, 10.5, Anchor::Start, q.on_front, &q.name);
+    }
+    for (i, line) in note.iter().enumerate() {
+        s.text_full(left, bottom + 62.0 + 14.0 * i as f64, 10.5, Anchor::Start, MUTED, false, false, line);
+    }
+    s.finish(&p.title)
+}
+
+// ---------------------------------------------------------------------------------------------
 // The MuJoCo-rendered hand.
 
 /// A region's label on the rendered hand.

@@ -129,6 +129,9 @@ fn report_once(args: &ReportArgs, experiments: &[sweep::Experiment]) -> Result<P
     for i in &rep.interactions {
         eprintln!("tactile: {}: does importance depend on the object? {}", i.sweep, report::interaction_sentence(i));
     }
+    for s in &rep.sensing {
+        eprintln!("tactile: {}: sensing models: {}", s.sweep, s.sentence);
+    }
     for t in &rep.regimes {
         eprintln!("tactile: {}: touch across regimes: {}", t.sweep, t.sentence);
     }

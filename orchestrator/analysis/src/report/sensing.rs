@@ -24,7 +24,7 @@
 
 use super::findings::{
     ConfigSummary, EncodingInteraction, ExperimentReport, Level, ParetoPoint, Permuted, RankAgreement, RegionEncoding,
-    SensingComparison, SensingConfig, SensingRanking, SensingRow,
+    SensingComparison, SensingConfig, SensingRanking, SensingRow, Table,
 };
 use super::regimes;
 use crate::model::{Groups, Model};
@@ -528,6 +528,186 @@ pub fn sentence(s: &SensingComparison) -> String {
         (None, None) => {}
     }
     parts.join(". ") + "."
+}
+
+fn num(v: Option<f64>) -> String {
+    regimes::num(v)
+}
+
+fn lo(ci: Option<(f64, f64)>) -> String {
+    num(ci.map(|c| c.0))
+}
+
+fn hi(ci: Option<(f64, f64)>) -> String {
+    num(ci.map(|c| c.1))
+}
+
+/// Every configuration under every model as one table.
+pub fn table(all: &[SensingComparison]) -> Table {
+    let mut rows = Vec::new();
+    for s in all {
+        for c in &s.configs {
+            for r in &c.rows {
+                let g = &r.gain;
+                let p = g.paired.as_ref();
+                let v = r.vs_reference.as_ref();
+                rows.push(vec![
+                    s.sweep.clone(),
+                    s.object.clone(),
+                    c.label.clone(),
+                    r.model.clone(),
+                    r.encoding.clone().unwrap_or_default(),
+                    num(r.cost),
+                    num(Some(g.config.mean)),
+                    lo(g.config.ci),
+                    hi(g.config.ci),
+                    g.config.seeds.to_string(),
+                    num(p.map(|p| p.mean)),
+                    lo(p.and_then(|p| p.ci)),
+                    hi(p.and_then(|p| p.ci)),
+                    num(v.map(|v| v.mean)),
+                    lo(v.and_then(|v| v.ci)),
+                    hi(v.and_then(|v| v.ci)),
+                    r.within_tolerance.map_or_else(String::new, |w| w.to_string()),
+                    num(g.improvement.as_ref().map(|i| i.p)),
+                    if c.cheapest.as_deref() == Some(r.model.as_str()) { "yes".into() } else { String::new() },
+                ]);
+            }
+        }
+    }
+    let header = [
+        "sweep", "object", "config", "model", "encoding", "cost", "score", "score_lo", "score_hi", "seeds", "gain_b1",
+        "gain_b1_lo", "gain_b1_hi", "vs_reference", "vs_reference_lo", "vs_reference_hi", "within_tolerance",
+        "p_improvement", "cheapest_within_tolerance",
+    ];
+    Table {
+        caption: "Sensing models: each configuration's score under each model (95 % t-interval over seeds), its gain \
+            over B1 and its difference to the reference model (wrench6), both paired by seed; within the tolerance: \
+            the difference's interval lies above minus 10 % of the reference's score; the cheapest such model".into(),
+        header: header.map(String::from).to_vec(),
+        rows,
+    }
+}
+
+/// Rank agreement and the interaction test as one table.
+pub fn ranking_table(all: &[SensingComparison]) -> Table {
+    let mut rows = Vec::new();
+    for s in all {
+        let Some(r) = &s.ranking else {
+            rows.push(vec![s.sweep.clone(), s.object.clone(), String::new(), String::new(), String::new(), String::new(),
+                String::new(), String::new(), String::new(), String::new(), String::new(),
+                s.ranking_problem.clone().unwrap_or_default()]);
+            continue;
+        };
+        let t = r.interaction.as_ref();
+        for a in &r.agreement {
+            rows.push(vec![
+                s.sweep.clone(),
+                s.object.clone(),
+                a.model.clone(),
+                num(Some(a.tau)),
+                lo(a.ci),
+                hi(a.ci),
+                a.regions.to_string(),
+                a.resamples.to_string(),
+                num(t.map(|t| t.f)),
+                t.map_or_else(String::new, |t| format!("{}/{}", t.df, t.df_residual)),
+                num(t.map(|t| t.test.p_value)),
+                r.interaction_problem.clone().unwrap_or_default(),
+            ]);
+        }
+    }
+    Table {
+        caption: "Does the ranking of regions depend on the sensing model? Kendall's tau-b between each model's \
+            centred region effects and the reference's (95 % interval over bootstrap resamples of the seeds), and the \
+            region x model interaction (F, its degrees of freedom, Freedman-Lane permutation p-value)".into(),
+        header: ["sweep", "object", "model", "tau", "tau_lo", "tau_hi", "regions", "resamples", "interaction_f", "df",
+            "interaction_p", "note"].map(String::from).to_vec(),
+        rows,
+    }
+}
+
+/// Per region: each model's centred effect, its difference to the reference and the cheapest model.
+pub fn regions_table(all: &[SensingComparison]) -> Table {
+    let mut rows = Vec::new();
+    for s in all {
+        for r in s.ranking.iter().flat_map(|r| &r.regions) {
+            for (model, effect, ci) in &r.effects {
+                rows.push(vec![
+                    s.sweep.clone(),
+                    s.object.clone(),
+                    r.region.clone(),
+                    model.clone(),
+                    num(Some(*effect)),
+                    lo(*ci),
+                    hi(*ci),
+                    if r.cheapest.as_deref() == Some(model.as_str()) { "yes".into() } else { String::new() },
+                ]);
+            }
+        }
+    }
+    Table {
+        caption: "Per region and sensing model: the centred region effect, the bootstrap interval of its difference to \
+            the reference's, and the cheapest model within the tolerance".into(),
+        header: ["sweep", "object", "region", "model", "effect", "vs_reference_lo", "vs_reference_hi", "cheapest"]
+            .map(String::from)
+            .to_vec(),
+        rows,
+    }
+}
+
+/// Each model's gain over B1 for one configuration as a forest plot.
+pub fn forest(s: &SensingComparison, c: &SensingConfig, score_meaning: &str) -> crate::plots::RankPlot {
+    crate::plots::RankPlot {
+        title: format!("{} - B1 under each sensing model ({}, {})", c.label, s.sweep, s.object),
+        x_label: format!("gain over B1 on the score, paired by seed ({score_meaning})"),
+        footnote: format!(
+            "points: mean gain over the seeds both finished; bars: 95 % t-interval over seeds; B1 has no sensor and \
+                is the same runs for every model. {}",
+            c.rows
+                .iter()
+                .filter_map(|r| r.cost.map(|k| format!("{} costs {k}", r.model)))
+                .collect::<Vec<_>>()
+                .join(", ")
+        ),
+        top_k: 0,
+        rows: c
+            .rows
+            .iter()
+            .map(|r| crate::plots::RankRow {
+                name: r.model.clone(),
+                effect: r.gain.paired.as_ref().map(|p| p.mean),
+                ci: r.gain.paired.as_ref().and_then(|p| p.ci),
+                rank_set: None,
+                p_top_k: None,
+                note: None,
+            })
+            .collect(),
+    }
+}
+
+/// The cost-score plane of one comparison.
+pub fn cost_plot(s: &SensingComparison, score_meaning: &str) -> crate::plots::CostPlot {
+    crate::plots::CostPlot {
+        title: format!("Sensor cost against score ({}, {})", s.sweep, s.object),
+        x_label: "sensor cost of the configuration (the plan's costs, summed over its regions)".into(),
+        y_label: format!("score ({score_meaning})"),
+        footnote: "points: mean over seeds; bars: 95 % t-interval over seeds; filled and joined: the Pareto front on \
+            the mean (nothing cheaper or as cheap scores more). A front point whose interval overlaps a cheaper \
+            point's is not shown to be better than it."
+            .into(),
+        points: s
+            .pareto
+            .iter()
+            .map(|p| crate::plots::CostPoint {
+                name: p.model.as_ref().map_or_else(|| p.label.clone(), |m| format!("{} {m}", p.label)),
+                cost: p.cost,
+                score: p.score.mean,
+                ci: p.score.ci,
+                on_front: p.on_front,
+            })
+            .collect(),
+    }
 }
 
 #[cfg(test)]

@@ -6,6 +6,7 @@ use super::analyse::{STUDY_MIN_CONFIGS, heat_regions, pictures_supported};
 use super::findings::{ExperimentReport, ExtraImage, Progress, Report, SweepInteraction, Table, f2};
 use super::page::{self, PageOptions};
 use super::regimes;
+use super::sensing;
 use crate::claims::Speedup;
 use crate::curve;
 use crate::importance::{self, Importance, Observation};
@@ -32,7 +33,7 @@ fn touch_sentence(touch: Option<&str>) -> String {
 
 /// File-name prefixes of what a report writes: in a folder without a manifest that the report
 /// owns (the default `STORE/report` of earlier versions), [`clean`] takes these for its own.
-pub const OUTPUT_PREFIXES: [&str; 14] = [
+pub const OUTPUT_PREFIXES: [&str; 16] = [
     "table1.",
     "table2.",
     "table2_additive.",
@@ -46,6 +47,8 @@ pub const OUTPUT_PREFIXES: [&str; 14] = [
     "touch_regimes.",
     "touch_trend.",
     "regimes_",
+    "sensing_",
+    "pareto_",
     "index.html",
 ];
 
@@ -238,6 +241,35 @@ fn write_into(
                 esc(&t.sweep),
                 esc(&t.label),
                 esc(&t.sentence)
+            );
+        }
+    }
+    if !report.sensing.is_empty() {
+        out.html.push_str("<h3 id=\"sensing\">Sensing models</h3>\n");
+        out.table("sensing_models", &sensing::table(&report.sensing))?;
+        out.table("sensing_ranking", &sensing::ranking_table(&report.sensing))?;
+        if report.sensing.iter().any(|s| s.ranking.is_some()) {
+            out.table("sensing_regions", &sensing::regions_table(&report.sensing))?;
+        }
+        let meaning = report.options.score.meaning(report.options.window);
+        for s in &report.sensing {
+            let mut figures = String::new();
+            for c in &s.configs {
+                let svg = plots::ranking(&sensing::forest(s, c, &meaning));
+                let name = format!("sensing_{}", slug(&format!("{}_{}_{}", s.sweep, s.object, c.label)));
+                figures += &out.figure(&name, &svg, &format!("{} - B1 under each sensing model, paired by seed", c.label))?;
+            }
+            if !s.pareto.is_empty() {
+                let svg = plots::cost_score(&sensing::cost_plot(s, &meaning));
+                let name = format!("pareto_{}", slug(&format!("{}_{}", s.sweep, s.object)));
+                figures += &out.figure(&name, &svg, "Sensor cost against score, with the Pareto front")?;
+            }
+            let _ = writeln!(
+                regime_lead,
+                "<p><b>Sensing models ({}, {})</b> {}</p>{figures}",
+                esc(&s.sweep),
+                esc(&s.object),
+                esc(&s.sentence)
             );
         }
     }
