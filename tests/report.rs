@@ -989,8 +989,8 @@ fn a_sensing_sweep_compares_the_models_with_costs_and_says_what_it_cannot_rank()
     let store = dir.path().join("results").join("sensing");
     let runs = run_dirs(&store);
     assert_eq!(runs.len(), 4 * (1 + 3), "B1 once per seed, B2 under each of three models");
-    // B2 gains 1.0 over B1 with the six-axis sensor, 0.95 with the three-axis one, 0.2 with a switch.
-    let gains = [("wrench6", 1.0), ("force3", 0.95), ("binary", 0.2)];
+    // B2 gains 2.0 over B1 with the six-axis sensor, 1.9 with the three-axis one, 0.2 with a switch.
+    let gains = [("wrench6", 2.0), ("force3", 1.9), ("binary", 0.2)];
     let seed_effect = [0.8, -0.6, 0.3, -0.5];
     let extra = [0.02, -0.02, 0.01, -0.01];
     for run in runs {
@@ -1040,7 +1040,7 @@ fn a_sensing_sweep_compares_the_models_with_costs_and_says_what_it_cannot_rank()
         assert!((gain - want).abs() < 0.03, "{row}");
     }
     assert_eq!(rows[0]["cost"], 50.0, "five fingertips at 10");
-    // The tolerance is 10 % of wrench6's score (about 1.1): force3 is 0.05 below, binary 0.8.
+    // The tolerance is 10 % of wrench6's score (about 1.2): force3 is 0.1 below, binary 1.8.
     assert_eq!(rows[1]["within_tolerance"], true, "{}", rows[1]);
     assert_eq!(rows[2]["within_tolerance"], false, "{}", rows[2]);
     assert_eq!(b2["cheapest"], "force3");

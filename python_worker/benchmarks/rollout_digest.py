@@ -7,7 +7,9 @@ CPU environment (``task.physics = "mujoco"``) is built with ``--envs`` worlds, s
 ``--steps`` times under seeded random actions, with short goal timeouts (auto-resets), an explicit
 re-seeded reset half-way, and a checkpoint round trip (``get_state`` into a fresh batch, which then
 takes the steps) at three quarters. Every observation, reward, termination, truncation, critic state
-and region wrench goes into the digest, with the checkpoint's contents. Prints
+and region wrench goes into the digest, with the checkpoint's contents and the recorder's frame
+(the keys it had before the sensed readings: ``region_sensed`` is a copy of what the observation's
+tactile slots hold before their scales, so the observations cover it). Prints
 ``{"digest": ..., "variants": {name: digest}}`` as one JSON line.
 
     python benchmarks/rollout_digest.py [--steps 200] [--envs 3]
@@ -35,6 +37,8 @@ VARIANTS: dict[str, dict[str, Any]] = {
     "joints_near": {**SHORT, "obs_space": "study_joints", "goal_rotation": "near", "action_noise_mode": "integrated"},
     "axis_tips": {**SHORT, "goal_rotation": "axis", "position_points": "tip_sites", "obs_space": "openai"},
 }
+# Frame keys added with the recorded sensed readings, left out so the digest stays comparable.
+SENSED_FRAME_KEYS = ("region_sensed", "tactile_encoding")
 
 
 def feed(h: Any, value: Any) -> None:
@@ -73,7 +77,7 @@ def rollout(task: dict[str, Any], steps: int, envs: int) -> str:
         feed(h, [r.obs, r.reward, r.terminated, r.truncated, r.reward_terms, r.successes, r.extras])
         feed(h, [env.privileged_state(), env.wrench])
     feed(h, env.get_state())
-    feed(h, env.frame(0))
+    feed(h, {k: v for k, v in env.frame(0).items() if k not in SENSED_FRAME_KEYS})
     return h.hexdigest()
 
 

@@ -566,7 +566,7 @@ pub struct SensingComparison {
     pub tolerance_share: f64,
     /// Per configuration with touch.
     pub configs: Vec<SensingConfig>,
-    /// The cost-score plane (only with costs on every model).
+    /// The cost-score plane (only with costs on every model), cheapest first.
     pub pareto: Vec<ParetoPoint>,
     /// The ranking question (`None` when the design identifies fewer than two region effects).
     pub ranking: Option<SensingRanking>,

@@ -409,6 +409,7 @@ fn compare(
         pareto.clear();
     }
     mark_front(&mut pareto);
+    pareto.sort_by(|a, b| a.cost.total_cmp(&b.cost).then(b.score.mean.total_cmp(&a.score.mean)));
     // The runs, each once: those without touch from the first model's experiment.
     let mut runs = Vec::new();
     for (m, e) in exps.iter().enumerate() {

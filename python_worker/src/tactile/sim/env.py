@@ -11,7 +11,9 @@ The Gymnasium faces are in ``tactile.sim.gym_wrappers``.
 ``frame(index)`` returns, for recorders: ``time`` (sim s since episode start), ``step``,
 ``joint_names``, ``qpos`` (hand joints), ``ctrl`` (20), ``object_pos``, ``object_quat`` (wxyz),
 ``target_pos``, ``target_quat``, ``region_names`` (19), ``active`` (bool[19]), ``region_wrench``
-(float[19, 6], all regions, without noise), ``region_pos`` ([19, 3] world), ``region_quat``
+(float[19, 6], all regions, without noise), ``region_sensed`` (float[19, 6]: each active region's
+reading as the policy received it, after latency, noise, encoding, saturation and quantisation and
+before the observation scales; 0 on inactive regions), ``tactile_encoding``, ``region_pos`` ([19, 3] world), ``region_quat``
 ([19, 4] wxyz), ``body_names`` (hand bodies), ``body_pos`` ([B, 3]), ``body_quat`` ([B, 4]),
 ``object_shape``, ``object_size``.
 """
