@@ -1023,6 +1023,7 @@ fn a_sensing_sweep_compares_the_models_with_costs_and_says_what_it_cannot_rank()
     assert!(out.status.success(), "{}", text(&out));
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("sensing models:"), "{err}");
+    assert!(!err.contains("partial"), "B1's runs are every model's and counted once: {err}");
     let rep = store.join("report");
     let json: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(rep.join("report.json")).expect("json")).expect("parses");

@@ -718,17 +718,23 @@ pub struct CostPlot {
 }
 
 /// Each point at its cost and mean score with its interval; the Pareto front joined as a step line
-/// and its points filled, the others hollow.
+/// and its points filled, the others hollow. Front points are always labelled; another point is
+/// labelled where its label overlaps none drawn before (the tables hold every point).
 pub fn cost_score(p: &CostPlot) -> String {
-    let (w, left, right, top, bottom) = (760.0, 80.0, 720.0, 56.0, 420.0);
+    let (w, left, right, top, bottom) = (760.0, 70.0, 620.0, 56.0, 420.0);
     let note = wrap(&p.footnote, 115);
     let h = bottom + 60.0 + 14.0 * note.len() as f64;
     let mut s = Svg::new(w, h);
     s.text_full(w / 2.0, 26.0, 15.0, Anchor::Middle, INK, true, false, &p.title);
     let finite = |v: &f64| v.is_finite();
     let xs: Vec<f64> = p.points.iter().map(|q| q.cost).filter(finite).collect();
-    let ys: Vec<f64> =
-        p.points.iter().flat_map(|q| [Some(q.score), q.ci.map(|c| c.0), q.ci.map(|c| c.1)]).flatten().filter(finite).collect();
+    let ys: Vec<f64> = p
+        .points
+        .iter()
+        .flat_map(|q| [Some(q.score), q.ci.map(|c| c.0), q.ci.map(|c| c.1)])
+        .flatten()
+        .filter(finite)
+        .collect();
     let span = |v: &[f64]| v.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| (a.min(*x), b.max(*x)));
     let (x0, x1) = span(&xs);
     let (y0, y1) = span(&ys);
@@ -765,7 +771,19 @@ pub fn cost_score(p: &CostPlot) -> String {
     if steps.len() > 1 {
         s.polyline(&steps, OKABE_ITO[1], 1.5);
     }
-    for q in &p.points {
+    // Front points first, so theirs are the labels that are always placed.
+    let mut order: Vec<&CostPoint> = p.points.iter().collect();
+    order.sort_by_key(|q| !q.on_front);
+    // Labels avoid every point and every label placed before them.
+    let mut boxes: Vec<(f64, f64, f64, f64)> = p
+        .points
+        .iter()
+        .map(|q| (px(q.cost) - 5.0, py(q.score) - 5.0, px(q.cost) + 5.0, py(q.score) + 5.0))
+        .collect();
+    let overlaps = |b: (f64, f64, f64, f64), boxes: &[(f64, f64, f64, f64)]| {
+        boxes.iter().any(|o| b.0 < o.2 && o.0 < b.2 && b.1 < o.3 && o.1 < b.3)
+    };
+    for q in &order {
         let (x, y) = (px(q.cost), py(q.score));
         let c = if q.on_front { OKABE_ITO[1] } else { OKABE_ITO[0] };
         if let Some((a, b)) = q.ci {
@@ -777,7 +795,23 @@ pub fn cost_score(p: &CostPlot) -> String {
             "<circle cx=\"{x:.1}\" cy=\"{y:.1}\" r=\"4.5\" fill=\"{fill}\" stroke=\"{}\" stroke-width=\"1.5\"/>",
             hex(c)
         );
-        s.halo_text(x + 7.0, y - 6.0, 10.5, Anchor::Start, q.on_front, &q.name);
+        let width = 6.3 * q.name.chars().count() as f64;
+        let places = [(x + 7.0, y - 6.0, Anchor::Start), (x + 7.0, y + 14.0, Anchor::Start), (x - 7.0, y - 6.0, Anchor::End), (x - 7.0, y + 14.0, Anchor::End)];
+        let fits = |(tx, _, anchor): &(f64, f64, Anchor)| {
+            let x_from = if matches!(anchor, Anchor::End) { tx - width } else { *tx };
+            x_from >= left + 2.0 && x_from + width <= w - 4.0
+        };
+        let boxed = |(tx, ty, anchor): &(f64, f64, Anchor)| {
+            let x_from = if matches!(anchor, Anchor::End) { tx - width } else { *tx };
+            (x_from, ty - 10.0, x_from + width, ty + 2.0)
+        };
+        let free = places.iter().filter(|pl| fits(pl)).find(|pl| !overlaps(boxed(pl), &boxes));
+        // A front point's label goes where it fits best; another's only where it overlaps none.
+        let chosen = free.or_else(|| if q.on_front { places.iter().find(|pl| fits(pl)) } else { None });
+        if let Some(pl) = chosen {
+            boxes.push(boxed(pl));
+            s.halo_text(pl.0, pl.1, 10.5, pl.2, q.on_front, &q.name);
+        }
     }
     for (i, line) in note.iter().enumerate() {
         s.text_full(left, bottom + 62.0 + 14.0 * i as f64, 10.5, Anchor::Start, MUTED, false, false, line);

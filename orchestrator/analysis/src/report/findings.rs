@@ -294,8 +294,24 @@ pub struct Progress {
 impl Progress {
     /// Counts of one experiment, from its missing runs' states.
     pub fn of(e: &ExperimentReport) -> Progress {
-        let mut p = Progress { planned: e.runs_planned, used: e.runs_used, ..Progress::default() };
-        for m in &e.missing {
+        Progress::counted(e, false)
+    }
+
+    /// The counts, without the runs of configurations without touch when `untouched_elsewhere`
+    /// (a sensing model's experiment after the first: its B1 runs are the first one's).
+    fn counted(e: &ExperimentReport, untouched_elsewhere: bool) -> Progress {
+        let untouched: Vec<&ConfigSummary> =
+            if untouched_elsewhere { e.configs.iter().filter(|c| c.regions.is_empty()).collect() } else { Vec::new() };
+        let skip = |label: &str| untouched.iter().any(|c| c.label == label);
+        let missing: Vec<&MissingRun> = e.missing.iter().filter(|m| !skip(&m.label)).collect();
+        let used_skipped: usize = untouched.iter().map(|c| c.runs).sum();
+        let missing_skipped = e.missing.len() - missing.len();
+        let mut p = Progress {
+            planned: e.runs_planned.saturating_sub(used_skipped + missing_skipped),
+            used: e.runs_used.saturating_sub(used_skipped),
+            ..Progress::default()
+        };
+        for m in missing {
             match m.status.as_str() {
                 "running" => p.running += 1,
                 "pending" | "queued" | "waiting" => p.waiting += 1,
@@ -305,15 +321,26 @@ impl Progress {
         p
     }
 
-    /// The sum over experiments.
+    /// The sum over experiments, each run once (the runs without touch of a sweep with sensing
+    /// models are in every model's experiment, and counted with the first).
     pub fn total(es: &[ExperimentReport]) -> Progress {
-        es.iter().map(Progress::of).fold(Progress::default(), |a, b| Progress {
-            planned: a.planned + b.planned,
-            used: a.used + b.used,
-            running: a.running + b.running,
-            waiting: a.waiting + b.waiting,
-            failed: a.failed + b.failed,
-        })
+        let mut seen: Vec<(&str, &str)> = Vec::new();
+        es.iter()
+            .map(|e| {
+                let key = (e.sweep.as_str(), e.object.as_str());
+                let elsewhere = e.sensing.is_some() && seen.contains(&key);
+                if e.sensing.is_some() && !elsewhere {
+                    seen.push(key);
+                }
+                Progress::counted(e, elsewhere)
+            })
+            .fold(Progress::default(), |a, b| Progress {
+                planned: a.planned + b.planned,
+                used: a.used + b.used,
+                running: a.running + b.running,
+                waiting: a.waiting + b.waiting,
+                failed: a.failed + b.failed,
+            })
     }
 
     /// Whether runs are still to come (running or waiting).

@@ -457,6 +457,11 @@ fn interval(ci: Option<(f64, f64)>) -> String {
 
 /// The answer in a few sentences.
 pub fn sentence(s: &SensingComparison) -> String {
+    lines(s).join(". ") + "."
+}
+
+/// The answer, one sentence per configuration, the front and the ranking.
+pub fn lines(s: &SensingComparison) -> Vec<String> {
     let mut parts = Vec::new();
     for c in &s.configs {
         let per: Vec<String> = c
@@ -528,7 +533,7 @@ pub fn sentence(s: &SensingComparison) -> String {
         (None, Some(e)) => parts.push(format!("The ranking of regions across models is not answered: {e}")),
         (None, None) => {}
     }
-    parts.join(". ") + "."
+    parts
 }
 
 fn num(v: Option<f64>) -> String {
@@ -692,11 +697,13 @@ pub fn cost_plot(s: &SensingComparison, score_meaning: &str) -> crate::plots::Co
     crate::plots::CostPlot {
         title: format!("Sensor cost against score ({}, {})", s.sweep, s.object),
         x_label: "sensor cost of the configuration (the plan's costs, summed over its regions)".into(),
-        y_label: format!("score ({score_meaning})"),
-        footnote: "points: mean over seeds; bars: 95 % t-interval over seeds; filled and joined: the Pareto front on \
-            the mean (nothing cheaper or as cheap scores more). A front point whose interval overlaps a cheaper \
-            point's is not shown to be better than it."
-            .into(),
+        y_label: "score".into(),
+        footnote: format!(
+            "score: {score_meaning}. Points: mean over seeds; bars: 95 % t-interval over seeds; filled and joined: the \
+                Pareto front on the mean (nothing cheaper or as cheap scores more). A front point whose interval \
+                overlaps a cheaper point's is not shown to be better than it. Points whose label would overlap \
+                another are unlabelled; sensing_models.csv has every point."
+        ),
         points: s
             .pareto
             .iter()

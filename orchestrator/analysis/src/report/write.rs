@@ -264,12 +264,14 @@ fn write_into(
                 let name = format!("pareto_{}", slug(&format!("{}_{}", s.sweep, s.object)));
                 figures += &out.figure(&name, &svg, "Sensor cost against score, with the Pareto front")?;
             }
+            let items: String =
+                sensing::lines(s).iter().map(|l| format!("<li>{}.</li>", esc(l))).collect::<Vec<_>>().join("\n");
             let _ = writeln!(
                 regime_lead,
-                "<p><b>Sensing models ({}, {})</b> {}</p>{figures}",
+                "<p><b>Sensing models ({}, {})</b>, reference {}:</p>\n<ul>\n{items}\n</ul>{figures}",
                 esc(&s.sweep),
                 esc(&s.object),
-                esc(&s.sentence)
+                esc(&s.reference)
             );
         }
     }
