@@ -1027,8 +1027,12 @@ fn a_sensing_sweep_compares_the_models_with_costs_and_says_what_it_cannot_rank()
     let rep = store.join("report");
     let json: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(rep.join("report.json")).expect("json")).expect("parses");
-    let names: Vec<&str> =
-        json["experiments"].as_array().expect("experiments").iter().map(|e| e["name"].as_str().expect("name")).collect();
+    let names: Vec<&str> = json["experiments"]
+        .as_array()
+        .expect("experiments")
+        .iter()
+        .map(|e| e["name"].as_str().expect("name"))
+        .collect();
     assert_eq!(names, ["sensing/wrench6", "sensing/force3", "sensing/binary"], "one experiment per model, plan order");
     let s = &json["sensing"][0];
     assert_eq!(s["reference"], "wrench6");
@@ -1055,9 +1059,18 @@ fn a_sensing_sweep_compares_the_models_with_costs_and_says_what_it_cannot_rank()
     assert_eq!(front, ["B1 -", "B2 binary", "B2 force3", "B2 wrench6"], "every step up in cost buys score here");
     assert!(s["ranking"].is_null());
     assert!(s["ranking_problem"].as_str().expect("why").contains("identifies 0 centred region effect"), "{s}");
-    for f in ["sensing_models.csv", "sensing_models.md", "sensing_ranking.csv", "sensing_sensing_tennis_B2.svg", "pareto_sensing_tennis.svg"] {
+    for f in [
+        "sensing_models.csv",
+        "sensing_models.md",
+        "sensing_ranking.csv",
+        "sensing_sensing_tennis_B2.svg",
+        "pareto_sensing_tennis.svg",
+    ] {
         assert!(rep.join(f).exists(), "{f} missing");
     }
     let html = std::fs::read_to_string(rep.join("index.html")).expect("page");
-    assert!(html.contains("Sensing models (sensing, tennis)") && html.contains("The cheapest model shown to be within"), "the answer leads the page");
+    assert!(
+        html.contains("Sensing models (sensing, tennis)") && html.contains("The cheapest model shown to be within"),
+        "the answer leads the page"
+    );
 }

@@ -775,11 +775,8 @@ pub fn cost_score(p: &CostPlot) -> String {
     let mut order: Vec<&CostPoint> = p.points.iter().collect();
     order.sort_by_key(|q| !q.on_front);
     // Labels avoid every point and every label placed before them.
-    let mut boxes: Vec<(f64, f64, f64, f64)> = p
-        .points
-        .iter()
-        .map(|q| (px(q.cost) - 5.0, py(q.score) - 5.0, px(q.cost) + 5.0, py(q.score) + 5.0))
-        .collect();
+    let mut boxes: Vec<(f64, f64, f64, f64)> =
+        p.points.iter().map(|q| (px(q.cost) - 5.0, py(q.score) - 5.0, px(q.cost) + 5.0, py(q.score) + 5.0)).collect();
     let overlaps = |b: (f64, f64, f64, f64), boxes: &[(f64, f64, f64, f64)]| {
         boxes.iter().any(|o| b.0 < o.2 && o.0 < b.2 && b.1 < o.3 && o.1 < b.3)
     };
@@ -796,7 +793,12 @@ pub fn cost_score(p: &CostPlot) -> String {
             hex(c)
         );
         let width = 6.3 * q.name.chars().count() as f64;
-        let places = [(x + 7.0, y - 6.0, Anchor::Start), (x + 7.0, y + 14.0, Anchor::Start), (x - 7.0, y - 6.0, Anchor::End), (x - 7.0, y + 14.0, Anchor::End)];
+        let places = [
+            (x + 7.0, y - 6.0, Anchor::Start),
+            (x + 7.0, y + 14.0, Anchor::Start),
+            (x - 7.0, y - 6.0, Anchor::End),
+            (x - 7.0, y + 14.0, Anchor::End),
+        ];
         let fits = |(tx, _, anchor): &(f64, f64, Anchor)| {
             let x_from = if matches!(anchor, Anchor::End) { tx - width } else { *tx };
             x_from >= left + 2.0 && x_from + width <= w - 4.0

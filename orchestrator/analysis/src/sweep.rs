@@ -166,7 +166,13 @@ impl SensingCell {
         let names = tactile_core::regions::regions();
         c.indices()
             .into_iter()
-            .map(|i| self.region_cost.iter().find(|(r, _)| r.as_str() == names[i].name.as_str()).map(|(_, v)| *v).or(self.cost))
+            .map(|i| {
+                self.region_cost
+                    .iter()
+                    .find(|(r, _)| r.as_str() == names[i].name.as_str())
+                    .map(|(_, v)| *v)
+                    .or(self.cost)
+            })
             .sum()
     }
 }
@@ -336,9 +342,8 @@ pub fn load_store(dir: &Path) -> Result<Vec<Experiment>, String> {
     let (run_regime, mut regimes) = run_regimes(&paths, &rows);
     let models = plan_sensing(&paths);
     // In a plan with sensing models, a run without touch belongs to every model's experiment.
-    let shared = |r: &tactile_store::RunRow, g: &Option<String>| {
-        !models.is_empty() && g.is_none() && r.regions.is_empty()
-    };
+    let shared =
+        |r: &tactile_store::RunRow, g: &Option<String>| !models.is_empty() && g.is_none() && r.regions.is_empty();
     if !models.is_empty() && regimes.len() > 1 {
         regimes.retain(Option::is_some);
     }

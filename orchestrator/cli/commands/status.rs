@@ -27,7 +27,9 @@ pub fn status(args: &StatusArgs) -> Result<ExitCode> {
     let paths = tactile_store::StorePaths::new(&args.dir);
     let regimes: Vec<Option<String>> = runs
         .iter()
-        .map(|r| tactile_store::files::read_spec(&paths.run(&r.run_id)).ok().flatten().and_then(|s| s.regime.or(s.sensing)))
+        .map(|r| {
+            tactile_store::files::read_spec(&paths.run(&r.run_id)).ok().flatten().and_then(|s| s.regime.or(s.sensing))
+        })
         .collect();
     let with_regimes = regimes.iter().any(Option::is_some);
     if args.json {

@@ -761,7 +761,15 @@ mod tests {
     }
 
     fn experiment(runs: Vec<RunData>) -> Experiment {
-        Experiment { name: "e".into(), sweep: "e".into(), object: "tennis".into(), runs, touch: None, regime: None, sensing: None }
+        Experiment {
+            name: "e".into(),
+            sweep: "e".into(),
+            object: "tennis".into(),
+            runs,
+            touch: None,
+            regime: None,
+            sensing: None,
+        }
     }
 
     const B2: [&str; 5] = ["FFdis", "MFdis", "RFdis", "LFdis", "THdis"];

@@ -321,13 +321,7 @@ pub fn across(reports: &[ExperimentReport], permutations: usize, seed: u64) -> V
         .collect()
 }
 
-fn compare(
-    sweep: &str,
-    object: &str,
-    exps: &[&ExperimentReport],
-    permutations: usize,
-    seed: u64,
-) -> SensingComparison {
+fn compare(sweep: &str, object: &str, exps: &[&ExperimentReport], permutations: usize, seed: u64) -> SensingComparison {
     let cells: Vec<&SensingCell> = exps.iter().filter_map(|e| e.sensing.as_ref()).collect();
     let labels: Vec<String> = cells.iter().map(|c| c.label.clone()).collect();
     let reference = cells.iter().position(|c| c.encoding.as_deref() == Some("wrench6")).unwrap_or(0);
@@ -505,7 +499,15 @@ pub fn lines(s: &SensingComparison) -> Vec<String> {
         .pareto
         .iter()
         .filter(|p| p.on_front)
-        .map(|p| format!("{}{} (cost {}, {:.2})", p.label, p.model.as_ref().map_or(String::new(), |m| format!(" {m}")), p.cost, p.score.mean))
+        .map(|p| {
+            format!(
+                "{}{} (cost {}, {:.2})",
+                p.label,
+                p.model.as_ref().map_or(String::new(), |m| format!(" {m}")),
+                p.cost,
+                p.score.mean
+            )
+        })
         .collect();
     if !front.is_empty() {
         parts.push(format!("Pareto front of cost against the mean score: {}", front.join(", ")));
@@ -517,7 +519,11 @@ pub fn lines(s: &SensingComparison) -> Vec<String> {
                 .iter()
                 .map(|a| format!("{} tau {:+.2} {} over {} regions", a.model, a.tau, interval(a.ci), a.regions))
                 .collect();
-            let mut p = format!("Does the ranking of regions depend on the model? Rank agreement with {}: {}", s.reference, agree.join("; "));
+            let mut p = format!(
+                "Does the ranking of regions depend on the model? Rank agreement with {}: {}",
+                s.reference,
+                agree.join("; ")
+            );
             match (&r.interaction, &r.interaction_problem) {
                 (Some(t), _) => {
                     p += &format!(
@@ -582,14 +588,31 @@ pub fn table(all: &[SensingComparison]) -> Table {
         }
     }
     let header = [
-        "sweep", "object", "config", "model", "encoding", "cost", "score", "score_lo", "score_hi", "seeds", "gain_b1",
-        "gain_b1_lo", "gain_b1_hi", "vs_reference", "vs_reference_lo", "vs_reference_hi", "within_tolerance",
-        "p_improvement", "cheapest_within_tolerance",
+        "sweep",
+        "object",
+        "config",
+        "model",
+        "encoding",
+        "cost",
+        "score",
+        "score_lo",
+        "score_hi",
+        "seeds",
+        "gain_b1",
+        "gain_b1_lo",
+        "gain_b1_hi",
+        "vs_reference",
+        "vs_reference_lo",
+        "vs_reference_hi",
+        "within_tolerance",
+        "p_improvement",
+        "cheapest_within_tolerance",
     ];
     Table {
         caption: "Sensing models: each configuration's score under each model (95 % t-interval over seeds), its gain \
             over B1 and its difference to the reference model (wrench6), both paired by seed; within the tolerance: \
-            the difference's interval lies above minus 10 % of the reference's score; the cheapest such model".into(),
+            the difference's interval lies above minus 10 % of the reference's score; the cheapest such model"
+            .into(),
         header: header.map(String::from).to_vec(),
         rows,
     }
@@ -600,9 +623,20 @@ pub fn ranking_table(all: &[SensingComparison]) -> Table {
     let mut rows = Vec::new();
     for s in all {
         let Some(r) = &s.ranking else {
-            rows.push(vec![s.sweep.clone(), s.object.clone(), String::new(), String::new(), String::new(), String::new(),
-                String::new(), String::new(), String::new(), String::new(), String::new(),
-                s.ranking_problem.clone().unwrap_or_default()]);
+            rows.push(vec![
+                s.sweep.clone(),
+                s.object.clone(),
+                String::new(),
+                String::new(),
+                String::new(),
+                String::new(),
+                String::new(),
+                String::new(),
+                String::new(),
+                String::new(),
+                String::new(),
+                s.ranking_problem.clone().unwrap_or_default(),
+            ]);
             continue;
         };
         let t = r.interaction.as_ref();
@@ -626,9 +660,24 @@ pub fn ranking_table(all: &[SensingComparison]) -> Table {
     Table {
         caption: "Does the ranking of regions depend on the sensing model? Kendall's tau-b between each model's \
             centred region effects and the reference's (95 % interval over bootstrap resamples of the seeds), and the \
-            region x model interaction (F, its degrees of freedom, Freedman-Lane permutation p-value)".into(),
-        header: ["sweep", "object", "model", "tau", "tau_lo", "tau_hi", "regions", "resamples", "interaction_f", "df",
-            "interaction_p", "note"].map(String::from).to_vec(),
+            region x model interaction (F, its degrees of freedom, Freedman-Lane permutation p-value)"
+            .into(),
+        header: [
+            "sweep",
+            "object",
+            "model",
+            "tau",
+            "tau_lo",
+            "tau_hi",
+            "regions",
+            "resamples",
+            "interaction_f",
+            "df",
+            "interaction_p",
+            "note",
+        ]
+        .map(String::from)
+        .to_vec(),
         rows,
     }
 }
@@ -653,8 +702,10 @@ pub fn regions_table(all: &[SensingComparison]) -> Table {
         }
     }
     Table {
-        caption: "Per region and sensing model: the centred region effect, the bootstrap interval of its difference to \
-            the reference's, and the cheapest model within the tolerance".into(),
+        caption:
+            "Per region and sensing model: the centred region effect, the bootstrap interval of its difference to \
+            the reference's, and the cheapest model within the tolerance"
+                .into(),
         header: ["sweep", "object", "region", "model", "effect", "vs_reference_lo", "vs_reference_hi", "cheapest"]
             .map(String::from)
             .to_vec(),
@@ -783,8 +834,18 @@ mod tests {
         assert!(t.test.p_value > 0.05, "{t:?}");
         let labels = ["wrench6".to_string(), "binary".to_string()];
         let cells = [
-            SensingCell { label: "wrench6".into(), encoding: Some("wrench6".into()), cost: Some(10.0), region_cost: vec![] },
-            SensingCell { label: "binary".into(), encoding: Some("binary".into()), cost: Some(1.0), region_cost: vec![] },
+            SensingCell {
+                label: "wrench6".into(),
+                encoding: Some("wrench6".into()),
+                cost: Some(10.0),
+                region_cost: vec![],
+            },
+            SensingCell {
+                label: "binary".into(),
+                encoding: Some("binary".into()),
+                cost: Some(1.0),
+                region_cost: vec![],
+            },
         ];
         let r = ranking(&runs, &labels, &[Some(&cells[0]), Some(&cells[1])], 0, 0.5, 200, 1).expect("identified");
         assert!(r.agreement[0].tau > 0.9, "{:?}", r.agreement);

@@ -257,7 +257,8 @@ fn write_into(
             for c in &s.configs {
                 let svg = plots::ranking(&sensing::forest(s, c, &meaning));
                 let name = format!("sensing_{}", slug(&format!("{}_{}_{}", s.sweep, s.object, c.label)));
-                figures += &out.figure(&name, &svg, &format!("{} - B1 under each sensing model, paired by seed", c.label))?;
+                figures +=
+                    &out.figure(&name, &svg, &format!("{} - B1 under each sensing model, paired by seed", c.label))?;
             }
             if !s.pareto.is_empty() {
                 let svg = plots::cost_score(&sensing::cost_plot(s, &meaning));

@@ -784,8 +784,14 @@ regions = ["fingertips"]
             ("[[sensing]]\nencoding = \"binry\"\n", "sensing.encoding"),
             ("[[sensing]]\nencoding = \"binary\"\nthreshold = -1.0\n", "sensing.threshold"),
             ("[[sensing]]\nencoding = \"binary\"\nlatency = 1.5\n", "sensing.latency"),
-            ("[[sensing]]\nencoding = \"binary\"\n[[sensing]]\nencoding = \"binary\"\nthreshold = 0.3\n", "give each a `label`"),
-            ("[[sensing]]\nlabel = \"a\"\nencoding = \"binary\"\n[[sensing]]\nlabel = \"b\"\nencoding = \"binary\"\n", "sets the same values as `a`"),
+            (
+                "[[sensing]]\nencoding = \"binary\"\n[[sensing]]\nencoding = \"binary\"\nthreshold = 0.3\n",
+                "give each a `label`",
+            ),
+            (
+                "[[sensing]]\nlabel = \"a\"\nencoding = \"binary\"\n[[sensing]]\nlabel = \"b\"\nencoding = \"binary\"\n",
+                "sets the same values as `a`",
+            ),
             ("[[sensing]]\nencoding = \"binary\"\ncost = -2\n", "at least 0"),
             ("[[sensing]]\nencoding = \"binary\"\nregion_cost = { THdist = 1 }\n", "did you mean `THdis`"),
             ("[[sensing]]\nencoding = \"binary\"\nlabel = \"a b\"\n", "sensing label `a b`"),

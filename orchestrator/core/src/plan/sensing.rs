@@ -96,7 +96,9 @@ pub(super) fn parse_sensing(
             None => (encoding.clone(), s.encoding.span()),
         };
         if label.is_empty() || !label.chars().all(|c| c.is_ascii_alphanumeric() || "-_.".contains(c)) {
-            return Err(ctx.err(Some(place), format!("sensing label `{label}` must be letters, digits, `-`, `_` or `.`")));
+            return Err(
+                ctx.err(Some(place), format!("sensing label `{label}` must be letters, digits, `-`, `_` or `.`"))
+            );
         }
         let line_of = |span: &Range<usize>| ctx.err(Some(span.clone()), "").line.unwrap_or(0);
         if let Some((_, first)) = out.iter().find(|(x, _)| x.label == label) {
@@ -125,8 +127,8 @@ pub(super) fn parse_sensing(
         let mut region_cost = Vec::new();
         for (name, value) in s.region_cost.iter().flatten() {
             let v = number(ctx, value, &format!("sensing.region_cost.{}", name.get_ref()))?;
-            let members = regions::resolve_name(name.get_ref())
-                .map_err(|m| ctx.at(name, format!("sensing.region_cost: {m}")))?;
+            let members =
+                regions::resolve_name(name.get_ref()).map_err(|m| ctx.at(name, format!("sensing.region_cost: {m}")))?;
             for i in members {
                 region_cost.retain(|(r, _)| *r != i);
                 region_cost.push((i, v));
