@@ -535,6 +535,10 @@ pub struct RankAgreement {
     pub resamples: usize,
 }
 
+/// A model's label, a region's centred effect under it and the interval of its difference to the
+/// reference's (`None` for the reference).
+pub type ModelEffect = (String, f64, Option<(f64, f64)>);
+
 /// One region's centred effect under every model and the cheapest model within the tolerance.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct RegionEncoding {
@@ -542,7 +546,7 @@ pub struct RegionEncoding {
     pub region: String,
     /// Per model: its label, the effect and the bootstrap interval of its difference to the
     /// reference's effect (`None` for the reference).
-    pub effects: Vec<(String, f64, Option<(f64, f64)>)>,
+    pub effects: Vec<ModelEffect>,
     /// The cheapest model whose difference interval lies above minus the tolerance.
     pub cheapest: Option<String>,
 }

@@ -23,8 +23,8 @@
 //!     bootstrap interval, and the cheapest model within the tolerance.
 
 use super::findings::{
-    ConfigSummary, EncodingInteraction, ExperimentReport, Level, ParetoPoint, Permuted, RankAgreement, RegionEncoding,
-    SensingComparison, SensingConfig, SensingRanking, SensingRow, Table,
+    ConfigSummary, EncodingInteraction, ExperimentReport, Level, ModelEffect, ParetoPoint, Permuted, RankAgreement,
+    RegionEncoding, SensingComparison, SensingConfig, SensingRanking, SensingRow, Table,
 };
 use super::regimes;
 use crate::model::{Groups, Model};
@@ -268,7 +268,7 @@ pub fn ranking(
     let region_rows = common
         .iter()
         .map(|&r| {
-            let effects: Vec<(String, f64, Option<(f64, f64)>)> = (0..labels.len())
+            let effects: Vec<ModelEffect> = (0..labels.len())
                 .map(|m| (labels[m].clone(), point[m][r], if m == reference { None } else { pct(&diffs[m][r]) }))
                 .collect();
             let config = TactileConfig::from_indices([r]);

@@ -202,7 +202,8 @@ impl Plan {
         let mut ordered: Vec<&PlannedConfig> = self.configs.iter().filter(|c| c.baseline).collect();
         ordered.extend(self.configs.iter().filter(|c| !c.baseline));
         // The cells of the axis: (regime label, sensing label, settings over the sweep's).
-        let mut cells: Vec<(Option<&str>, Option<&str>, Option<&Map<String, Value>>)> = Vec::new();
+        type Cell<'a> = (Option<&'a str>, Option<&'a str>, Option<&'a Map<String, Value>>);
+        let mut cells: Vec<Cell<'_>> = Vec::new();
         cells.extend(self.regimes.iter().map(|r| (Some(r.label.as_str()), None, Some(&r.task))));
         cells.extend(self.sensing.iter().map(|s| (None, Some(s.label.as_str()), Some(&s.task))));
         if cells.is_empty() {
