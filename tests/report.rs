@@ -960,6 +960,52 @@ fn the_published_touch_regimes_report_is_what_its_runs_give() {
     assert_eq!(rounded, ["-0.68", "-0.38", "-0.15"], "the README quotes these");
 }
 
+#[test]
+fn the_published_sensing_report_is_what_its_runs_give() {
+    // docs/results/sensing-fingertips holds the report and the runs it came from; the answer its
+    // README quotes must come back from those runs.
+    let published = root().join("docs/results/sensing-fingertips");
+    let dir = tempfile::tempdir().expect("tmp");
+    let store = dir.path().join("store");
+    copy_tree(&published.join("store/plans"), &store.join("plans"));
+    for run in std::fs::read_dir(published.join("store/runs")).expect("runs").flatten() {
+        copy_tree(&run.path(), &store.join("runs").join(run.file_name()));
+    }
+    let out = tactile()
+        .args(["report", "--no-mujoco", "--out"])
+        .arg(dir.path().join("rep"))
+        .arg(&store)
+        .output()
+        .expect("report");
+    assert!(out.status.success(), "{}", text(&out));
+    let read = |p: &Path| -> serde_json::Value {
+        serde_json::from_str(&std::fs::read_to_string(p).expect("report.json")).expect("json")
+    };
+    let (ours, theirs) = (read(&dir.path().join("rep/report.json")), read(&published.join("report.json")));
+    assert_eq!(ours["sensing"], theirs["sensing"], "the comparison of the sensing models");
+    assert_eq!(ours["headlines"], theirs["headlines"], "every model's answer");
+    let s = &ours["sensing"][0];
+    let b2 = s["configs"].as_array().expect("configs").iter().find(|c| c["label"] == "B2").expect("B2");
+    let gains: Vec<String> = b2["rows"]
+        .as_array()
+        .expect("rows")
+        .iter()
+        .map(|r| {
+            format!(
+                "{} {:+.2}",
+                r["model"].as_str().expect("model"),
+                r["gain"]["paired"]["mean"].as_f64().expect("gain")
+            )
+        })
+        .collect();
+    assert_eq!(gains, ["wrench6 +0.09", "force3 +0.58", "normal +0.27", "binary +0.36"], "the README quotes these");
+    let t = &s["ranking"]["interaction"];
+    assert_eq!(
+        format!("{:.2} {:.3}", t["f"].as_f64().expect("f"), t["test"]["p_value"].as_f64().expect("p")),
+        "1.34 0.261"
+    );
+}
+
 /// Run `plan` with the fake worker at no cost per epoch, writing `metrics.jsonl`.
 fn run_with_metrics(plan: &Path) {
     let out = tactile_with_fake_worker("")

@@ -640,8 +640,12 @@ pub fn ranking(p: &RankPlot) -> String {
     for i in (0..rows.len()).step_by(2) {
         s.rect(8.0, top + row_h * i as f64, w - 16.0, row_h, "#f4f4f4", "");
     }
-    s.text_full(right + 20.0, top - 10.0, 11.0, Anchor::Start, INK, true, false, "plausible ranks");
-    s.text_full(right + 124.0, top - 10.0, 11.0, Anchor::Start, INK, true, false, &format!("top-{}", p.top_k));
+    // The rank columns only where there are ranks (a forest of gains has none).
+    let ranked = p.top_k > 0 || rows.iter().any(|r| r.rank_set.is_some() || r.p_top_k.is_some());
+    if ranked {
+        s.text_full(right + 20.0, top - 10.0, 11.0, Anchor::Start, INK, true, false, "plausible ranks");
+        s.text_full(right + 124.0, top - 10.0, 11.0, Anchor::Start, INK, true, false, &format!("top-{}", p.top_k));
+    }
     for &t in &xt {
         s.line((px(t), top), (px(t), bottom), GRID, 1.0, "");
         s.line((px(t), bottom), (px(t), bottom + 5.0), INK, 1.0, "");
@@ -667,10 +671,13 @@ pub fn ranking(p: &RankPlot) -> String {
                 hex(c)
             );
         }
-        let ranks =
-            r.rank_set.map_or("-".to_string(), |(a, b)| if a == b { a.to_string() } else { format!("{a} to {b}") });
-        s.text(right + 20.0, y + 4.0, 11.5, Anchor::Start, &ranks);
-        s.text(right + 124.0, y + 4.0, 11.5, Anchor::Start, &r.p_top_k.map_or("-".to_string(), |v| format!("{v:.2}")));
+        if ranked {
+            let ranks =
+                r.rank_set.map_or("-".to_string(), |(a, b)| if a == b { a.to_string() } else { format!("{a} to {b}") });
+            s.text(right + 20.0, y + 4.0, 11.5, Anchor::Start, &ranks);
+            let top = r.p_top_k.map_or("-".to_string(), |v| format!("{v:.2}"));
+            s.text(right + 124.0, y + 4.0, 11.5, Anchor::Start, &top);
+        }
     }
     let mut y = bottom + 58.0;
     if !missing.is_empty() {

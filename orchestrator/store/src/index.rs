@@ -461,6 +461,11 @@ impl Index {
         Ok(self.query_runs("WHERE run_id = ?1", &[&run_id])?.into_iter().next())
     }
 
+    /// Set a run's place in the queue.
+    pub fn set_queue_pos(&self, run_id: &str, pos: i64) -> Result<()> {
+        self.exec("UPDATE runs SET queue_pos = ?2 WHERE run_id = ?1", params![run_id, pos])
+    }
+
     /// Set a run's status (and its error message).
     pub fn set_status(&self, run_id: &str, status: RunStatus, error: Option<&str>) -> Result<()> {
         self.exec("UPDATE runs SET status = ?2, error = ?3 WHERE run_id = ?1", params![run_id, status.as_str(), error])

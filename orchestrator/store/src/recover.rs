@@ -98,10 +98,17 @@ fn sync_plans(ix: &Index, paths: &StorePaths, notes: &mut Vec<String>) -> Result
 fn sync_runs(ix: &Index, paths: &StorePaths, notes: &mut Vec<String>) -> Result<()> {
     let rows: HashMap<String, RunRow> = ix.runs()?.into_iter().map(|r| (r.run_id.clone(), r)).collect();
     let revision = ix.latest_plan()?.map_or(1, |(r, _)| r);
+    let order = plan_order(ix)?;
     for id in paths.run_folders() {
         let run = paths.run(&id);
         match rows.get(&id) {
-            None => add_run(ix, &run, revision, notes)?,
+            None => {
+                add_run(ix, &run, revision, notes)?;
+                // Its place in the latest plan's queue (runs no plan copy expands to keep 0).
+                if let Some(&pos) = order.get(&id) {
+                    ix.set_queue_pos(&id, pos)?;
+                }
+            }
             Some(row) => {
                 let known: HashSet<i64> = ix.attempts(&id)?.iter().map(|a| a.attempt).collect();
                 let logged = record_attempts(ix, &run, &known)?;
@@ -119,6 +126,16 @@ fn sync_runs(ix: &Index, paths: &StorePaths, notes: &mut Vec<String>) -> Result<
         }
     }
     Ok(())
+}
+
+/// The queue position of every run of the latest plan copy the index holds (none when it has none
+/// or the copy no longer parses), so a rebuilt index keeps the plan's order.
+fn plan_order(ix: &Index) -> Result<HashMap<String, i64>> {
+    let Some(text) = ix.latest_plan_text()? else { return Ok(HashMap::new()) };
+    Ok(match tactile_core::Plan::parse(std::path::Path::new("plan.toml"), &text) {
+        Ok(plan) => plan.expand().into_iter().enumerate().map(|(i, s)| (s.run_id, i as i64)).collect(),
+        Err(_) => HashMap::new(),
+    })
 }
 
 /// Attempts recorded from a run's logs.
@@ -473,6 +490,20 @@ mod tests {
         let v = verify::verify(dir.path()).unwrap();
         assert!(v.ok(), "{v:#?}");
         assert_eq!((v.runs_in_index, v.run_folders, v.checkpoints), (4, 4, 2));
+    }
+
+    #[test]
+    fn a_rebuilt_index_keeps_the_plans_queue_order() {
+        let dir = tempfile::tempdir().unwrap();
+        let specs = store(dir.path());
+        let planned: Vec<String> = specs.iter().map(|s| s.run_id.clone()).collect();
+        let mut sorted = planned.clone();
+        sorted.sort();
+        assert_ne!(planned, sorted, "the plan's order is not the ids' order, or the test proves nothing");
+        remove_index(dir.path());
+        let store = Store::open(dir.path()).unwrap();
+        let rebuilt: Vec<String> = store.index().runs_in_plan().unwrap().into_iter().map(|r| r.run_id).collect();
+        assert_eq!(rebuilt, planned);
     }
 
     #[test]

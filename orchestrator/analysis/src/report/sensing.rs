@@ -717,10 +717,10 @@ pub fn regions_table(all: &[SensingComparison]) -> Table {
 pub fn forest(s: &SensingComparison, c: &SensingConfig, score_meaning: &str) -> crate::plots::RankPlot {
     crate::plots::RankPlot {
         title: format!("{} - B1 under each sensing model ({}, {})", c.label, s.sweep, s.object),
-        x_label: format!("gain over B1 on the score, paired by seed ({score_meaning})"),
+        x_label: "gain over B1 on the score, paired by seed".into(),
         footnote: format!(
-            "points: mean gain over the seeds both finished; bars: 95 % t-interval over seeds; B1 has no sensor and \
-                is the same runs for every model. {}",
+            "score: {score_meaning}. Points: mean gain over the seeds both finished; bars: 95 % t-interval over \
+                seeds; B1 has no sensor and is the same runs for every model. {}",
             c.rows
                 .iter()
                 .filter_map(|r| r.cost.map(|k| format!("{} costs {k}", r.model)))
