@@ -79,11 +79,20 @@ fn pooled<'a>(groups: impl Iterator<Item = &'a [f64]>) -> Option<(f64, usize, us
 /// The pilot's noise from its experiments, scored with `opts`.
 pub fn pilot(experiments: &[Experiment], source: &str, opts: &ReportOptions) -> Result<Pilot, String> {
     let rep = report::analyze(experiments, opts)?;
-    let cells: Vec<Vec<f64>> = rep
-        .experiments
-        .iter()
-        .flat_map(|e| e.configs.iter().map(|c| c.seed_scores.iter().map(|s| s.score).collect()))
-        .collect();
+    // Each run once: in a sweep with sensing models, the runs without touch are in every model's
+    // experiment, and count with the first.
+    let mut seen: Vec<(&str, &str)> = Vec::new();
+    let mut cells: Vec<Vec<f64>> = Vec::new();
+    for e in &rep.experiments {
+        let key = (e.sweep.as_str(), e.object.as_str());
+        let shared_elsewhere = e.sensing.is_some() && seen.contains(&key);
+        if e.sensing.is_some() && !shared_elsewhere {
+            seen.push(key);
+        }
+        for c in e.configs.iter().filter(|c| !(shared_elsewhere && c.regions.is_empty())) {
+            cells.push(c.seed_scores.iter().map(|s| s.score).collect());
+        }
+    }
     let Some((sigma, df, n_cells, range)) = pooled(cells.iter().map(Vec::as_slice)) else {
         return Err(format!(
             "{source}: no configuration has two or more finished seeds, so the pilot says nothing about seed-to-seed \
