@@ -1035,6 +1035,11 @@ fn a_sensing_sweep_compares_the_models_with_costs_and_says_what_it_cannot_rank()
     let store = dir.path().join("results").join("sensing");
     let runs = run_dirs(&store);
     assert_eq!(runs.len(), 4 * (1 + 3), "B1 once per seed, B2 under each of three models");
+    let status = crate::util::status_json(&store);
+    let models: Vec<Option<&str>> =
+        status["runs"].as_array().expect("runs").iter().map(|r| r["sensing"].as_str()).collect();
+    assert_eq!(models.iter().filter(|m| **m == Some("binary")).count(), 4, "status says each run's model: {models:?}");
+    assert_eq!(models.iter().filter(|m| m.is_none()).count(), 4, "B1 has none: {models:?}");
     // B2 gains 2.0 over B1 with the six-axis sensor, 1.9 with the three-axis one, 0.2 with a switch.
     let gains = [("wrench6", 2.0), ("force3", 1.9), ("binary", 0.2)];
     let seed_effect = [0.8, -0.6, 0.3, -0.5];

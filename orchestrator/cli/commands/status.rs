@@ -23,20 +23,26 @@ pub fn status(args: &StatusArgs) -> Result<ExitCode> {
     let (done, running, pending, failed) =
         (count(RunStatus::Done), count(RunStatus::Running), count(RunStatus::Pending), count(RunStatus::Failed));
     let tasks = slurm_tasks(&index)?;
-    // The `[[regime]]` of each run, from its spec (plans without regimes have none).
+    // The `[[regime]]` or `[[sensing]]` model of each run, from its spec (plans without either
+    // have none; a plan has at most one of the two axes).
     let paths = tactile_store::StorePaths::new(&args.dir);
-    let regimes: Vec<Option<String>> = runs
+    let cells: Vec<(Option<String>, Option<String>)> = runs
         .iter()
         .map(|r| {
-            tactile_store::files::read_spec(&paths.run(&r.run_id)).ok().flatten().and_then(|s| s.regime.or(s.sensing))
+            tactile_store::files::read_spec(&paths.run(&r.run_id))
+                .ok()
+                .flatten()
+                .map_or((None, None), |s| (s.regime, s.sensing))
         })
         .collect();
+    let axis = if cells.iter().any(|c| c.1.is_some()) { "sensing" } else { "regime" };
+    let regimes: Vec<Option<String>> = cells.into_iter().map(|(g, m)| g.or(m)).collect();
     let with_regimes = regimes.iter().any(Option::is_some);
     if args.json {
         let mut runs_json = serde_json::to_value(&runs)?;
         if with_regimes && let Some(list) = runs_json.as_array_mut() {
             for (r, g) in list.iter_mut().zip(&regimes) {
-                r["regime"] = g.clone().map_or(serde_json::Value::Null, serde_json::Value::from);
+                r[axis] = g.clone().map_or(serde_json::Value::Null, serde_json::Value::from);
             }
         }
         if !tasks.is_empty()
@@ -69,7 +75,7 @@ pub fn status(args: &StatusArgs) -> Result<ExitCode> {
     if !tasks.is_empty() {
         return print_with_slurm(&runs, &tasks);
     }
-    let regime_head = if with_regimes { format!(" {:<10}", "regime") } else { String::new() };
+    let regime_head = if with_regimes { format!(" {axis:<10}") } else { String::new() };
     println!(
         "  {:<8} {:<26} {:<10}{regime_head} {:>4} {:>11} {:>8} {:>8} {:>3}  run",
         "state", "config", "object", "seed", "epochs", "cons.s.", "score", "att"

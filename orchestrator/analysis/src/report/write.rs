@@ -33,7 +33,7 @@ fn touch_sentence(touch: Option<&str>) -> String {
 
 /// File-name prefixes of what a report writes: in a folder without a manifest that the report
 /// owns (the default `STORE/report` of earlier versions), [`clean`] takes these for its own.
-pub const OUTPUT_PREFIXES: [&str; 16] = [
+pub const OUTPUT_PREFIXES: [&str; 17] = [
     "table1.",
     "table2.",
     "table2_additive.",
@@ -49,6 +49,7 @@ pub const OUTPUT_PREFIXES: [&str; 16] = [
     "regimes_",
     "sensing_",
     "pareto_",
+    "selection_",
     "index.html",
 ];
 
