@@ -930,24 +930,7 @@ fn two_stores_of_one_sweep_name_never_share_a_figure() {
 fn the_published_touch_regimes_report_is_what_its_runs_give() {
     // docs/results/touch-regimes holds the report and the runs it came from; the answer the README
     // quotes must come back from those runs.
-    let published = root().join("docs/results/touch-regimes");
-    let dir = tempfile::tempdir().expect("tmp");
-    let store = dir.path().join("store");
-    copy_tree(&published.join("store/plans"), &store.join("plans"));
-    for run in std::fs::read_dir(published.join("store/runs")).expect("runs").flatten() {
-        copy_tree(&run.path(), &store.join("runs").join(run.file_name()));
-    }
-    let out = tactile()
-        .args(["report", "--no-mujoco", "--curves", "B1,B2,all19", "--out"])
-        .arg(dir.path().join("rep"))
-        .arg(&store)
-        .output()
-        .expect("report");
-    assert!(out.status.success(), "{}", text(&out));
-    let read = |p: &Path| -> serde_json::Value {
-        serde_json::from_str(&std::fs::read_to_string(p).expect("report.json")).expect("json")
-    };
-    let (ours, theirs) = (read(&dir.path().join("rep/report.json")), read(&published.join("report.json")));
+    let (ours, theirs) = published_report("touch-regimes", &["--curves", "B1,B2,all19"]);
     assert_eq!(ours["regimes"], theirs["regimes"], "the comparison across regimes");
     assert_eq!(ours["headlines"], theirs["headlines"], "every regime's answer");
     let gains: Vec<f64> = ours["regimes"][0]["rows"]
@@ -964,24 +947,7 @@ fn the_published_touch_regimes_report_is_what_its_runs_give() {
 fn the_published_sensing_report_is_what_its_runs_give() {
     // docs/results/sensing-fingertips holds the report and the runs it came from; the answer its
     // README quotes must come back from those runs.
-    let published = root().join("docs/results/sensing-fingertips");
-    let dir = tempfile::tempdir().expect("tmp");
-    let store = dir.path().join("store");
-    copy_tree(&published.join("store/plans"), &store.join("plans"));
-    for run in std::fs::read_dir(published.join("store/runs")).expect("runs").flatten() {
-        copy_tree(&run.path(), &store.join("runs").join(run.file_name()));
-    }
-    let out = tactile()
-        .args(["report", "--no-mujoco", "--out"])
-        .arg(dir.path().join("rep"))
-        .arg(&store)
-        .output()
-        .expect("report");
-    assert!(out.status.success(), "{}", text(&out));
-    let read = |p: &Path| -> serde_json::Value {
-        serde_json::from_str(&std::fs::read_to_string(p).expect("report.json")).expect("json")
-    };
-    let (ours, theirs) = (read(&dir.path().join("rep/report.json")), read(&published.join("report.json")));
+    let (ours, theirs) = published_report("sensing-fingertips", &[]);
     assert_eq!(ours["sensing"], theirs["sensing"], "the comparison of the sensing models");
     assert_eq!(ours["headlines"], theirs["headlines"], "every model's answer");
     let s = &ours["sensing"][0];
@@ -1004,6 +970,32 @@ fn the_published_sensing_report_is_what_its_runs_give() {
         format!("{:.2} {:.3}", t["f"].as_f64().expect("f"), t["test"]["p_value"].as_f64().expect("p")),
         "1.34 0.261"
     );
+}
+
+/// The `report.json` that `tactile report --no-mujoco ARGS` makes from the runs published in
+/// `docs/results/NAME/store` (copied, so the store's index is rebuilt from its folders), and the
+/// published `report.json`.
+fn published_report(name: &str, args: &[&str]) -> (serde_json::Value, serde_json::Value) {
+    let published = root().join("docs/results").join(name);
+    let dir = tempfile::tempdir().expect("tmp");
+    let store = dir.path().join("store");
+    copy_tree(&published.join("store/plans"), &store.join("plans"));
+    for run in std::fs::read_dir(published.join("store/runs")).expect("runs").flatten() {
+        copy_tree(&run.path(), &store.join("runs").join(run.file_name()));
+    }
+    let out = tactile()
+        .args(["report", "--no-mujoco"])
+        .args(args)
+        .arg("--out")
+        .arg(dir.path().join("rep"))
+        .arg(&store)
+        .output()
+        .expect("report");
+    assert!(out.status.success(), "{}", text(&out));
+    let read = |p: &Path| -> serde_json::Value {
+        serde_json::from_str(&std::fs::read_to_string(p).expect("report.json")).expect("json")
+    };
+    (read(&dir.path().join("rep/report.json")), read(&published.join("report.json")))
 }
 
 /// Run `plan` with the fake worker at no cost per epoch, writing `metrics.jsonl`.

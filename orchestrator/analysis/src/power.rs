@@ -81,14 +81,9 @@ pub fn pilot(experiments: &[Experiment], source: &str, opts: &ReportOptions) -> 
     let rep = report::analyze(experiments, opts)?;
     // Each run once: in a sweep with sensing models, the runs without touch are in every model's
     // experiment, and count with the first.
-    let mut seen: Vec<(&str, &str)> = Vec::new();
     let mut cells: Vec<Vec<f64>> = Vec::new();
-    for e in &rep.experiments {
-        let key = (e.sweep.as_str(), e.object.as_str());
-        let shared_elsewhere = e.sensing.is_some() && seen.contains(&key);
-        if e.sensing.is_some() && !shared_elsewhere {
-            seen.push(key);
-        }
+    let elsewhere = report::findings::untouched_counted_elsewhere(&rep.experiments);
+    for (e, shared_elsewhere) in rep.experiments.iter().zip(elsewhere) {
         for c in e.configs.iter().filter(|c| !(shared_elsewhere && c.regions.is_empty())) {
             cells.push(c.seed_scores.iter().map(|s| s.score).collect());
         }

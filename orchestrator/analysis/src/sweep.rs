@@ -161,19 +161,17 @@ pub struct SensingCell {
 }
 
 impl SensingCell {
+    /// A model known by its label alone (a run names it, the plan copy does not describe it).
+    fn unpriced(label: String) -> SensingCell {
+        SensingCell { label, encoding: None, cost: None, region_cost: Vec::new() }
+    }
+
     /// The cost of configuration `c`'s sensors (`None` where some region has no cost).
     pub fn cost_of(&self, c: TactileConfig) -> Option<f64> {
         let names = tactile_core::regions::regions();
-        c.indices()
-            .into_iter()
-            .map(|i| {
-                self.region_cost
-                    .iter()
-                    .find(|(r, _)| r.as_str() == names[i].name.as_str())
-                    .map(|(_, v)| *v)
-                    .or(self.cost)
-            })
-            .sum()
+        tactile_core::plan::sensor_cost(c, self.cost, |i| {
+            self.region_cost.iter().find(|(r, _)| r.as_str() == names[i].name.as_str()).map(|(_, v)| *v)
+        })
     }
 }
 
@@ -194,16 +192,7 @@ fn plan_sensing(paths: &StorePaths) -> Vec<SensingCell> {
             })
             .collect(),
         // A plan copy of another version: the labels alone, from the TOML.
-        Err(_) => toml::from_str::<toml::Table>(&text)
-            .ok()
-            .and_then(|t| t.get("sensing").and_then(|r| r.as_array()).cloned())
-            .into_iter()
-            .flatten()
-            .filter_map(|r| {
-                let label = r.get("label").or_else(|| r.get("encoding"))?.as_str()?.to_string();
-                Some(SensingCell { label, encoding: None, cost: None, region_cost: Vec::new() })
-            })
-            .collect(),
+        Err(_) => sensing_labels(&text).into_iter().map(SensingCell::unpriced).collect(),
     }
 }
 
@@ -406,14 +395,11 @@ pub fn load_store(dir: &Path) -> Result<Vec<Experiment>, String> {
             name = format!("{name}/{g}");
         }
         let sensing = regime.as_ref().and_then(|g| {
-            models.iter().find(|m| &m.label == g).cloned().or_else(|| {
-                (!models.is_empty()).then(|| SensingCell {
-                    label: g.clone(),
-                    encoding: None,
-                    cost: None,
-                    region_cost: Vec::new(),
-                })
-            })
+            models
+                .iter()
+                .find(|m| &m.label == g)
+                .cloned()
+                .or_else(|| (!models.is_empty()).then(|| SensingCell::unpriced(g.clone())))
         });
         out.push(Experiment {
             name,

@@ -276,6 +276,23 @@ pub struct ExtraImage {
     pub intervals: BTreeMap<String, (f64, f64)>,
 }
 
+/// Per experiment, whether its runs without touch are another experiment's too, and counted
+/// there: a sweep with sensing models has them in every model's experiment, counted with the first
+/// of its sweep and object.
+pub fn untouched_counted_elsewhere(es: &[ExperimentReport]) -> Vec<bool> {
+    let mut seen: Vec<(&str, &str)> = Vec::new();
+    es.iter()
+        .map(|e| {
+            let key = (e.sweep.as_str(), e.object.as_str());
+            let elsewhere = e.sensing.is_some() && seen.contains(&key);
+            if e.sensing.is_some() && !elsewhere {
+                seen.push(key);
+            }
+            elsewhere
+        })
+        .collect()
+}
+
 /// How far a sweep has got.
 #[derive(Debug, Clone, Default, PartialEq, Eq, Serialize)]
 pub struct Progress {
@@ -324,23 +341,16 @@ impl Progress {
     /// The sum over experiments, each run once (the runs without touch of a sweep with sensing
     /// models are in every model's experiment, and counted with the first).
     pub fn total(es: &[ExperimentReport]) -> Progress {
-        let mut seen: Vec<(&str, &str)> = Vec::new();
-        es.iter()
-            .map(|e| {
-                let key = (e.sweep.as_str(), e.object.as_str());
-                let elsewhere = e.sensing.is_some() && seen.contains(&key);
-                if e.sensing.is_some() && !elsewhere {
-                    seen.push(key);
-                }
-                Progress::counted(e, elsewhere)
-            })
-            .fold(Progress::default(), |a, b| Progress {
+        es.iter().zip(untouched_counted_elsewhere(es)).map(|(e, elsewhere)| Progress::counted(e, elsewhere)).fold(
+            Progress::default(),
+            |a, b| Progress {
                 planned: a.planned + b.planned,
                 used: a.used + b.used,
                 running: a.running + b.running,
                 waiting: a.waiting + b.waiting,
                 failed: a.failed + b.failed,
-            })
+            },
+        )
     }
 
     /// Whether runs are still to come (running or waiting).

@@ -26,7 +26,7 @@ use super::findings::{
     ConfigSummary, EncodingInteraction, ExperimentReport, Level, ModelEffect, ParetoPoint, Permuted, RankAgreement,
     RegionEncoding, SensingComparison, SensingConfig, SensingRanking, SensingRow, Table,
 };
-use super::regimes;
+use super::regimes::{self, interval, num};
 use crate::model::{Groups, Model};
 use crate::stats::{self, PseudoInverse};
 use crate::sweep::SensingCell;
@@ -204,17 +204,17 @@ pub fn interaction(
     })
 }
 
-/// Rank agreement and per-region answers, or why the design cannot give them.
-#[allow(clippy::too_many_arguments)]
+/// Rank agreement and per-region answers under the models `cells` (a run's `model` indexes them),
+/// or why the design cannot give them.
 pub fn ranking(
     runs: &[SensedRun],
-    labels: &[String],
-    cells: &[Option<&SensingCell>],
+    cells: &[&SensingCell],
     reference: usize,
     tolerance: f64,
     resamples: usize,
     seed: u64,
 ) -> Result<SensingRanking, String> {
+    let labels: Vec<String> = cells.iter().map(|c| c.label.clone()).collect();
     let point: Vec<[f64; REGION_COUNT]> = (0..labels.len()).map(|m| effects(runs, m)).collect();
     let common: Vec<usize> = (0..REGION_COUNT).filter(|&r| point.iter().all(|e| e[r].is_finite())).collect();
     if common.len() < 2 {
@@ -276,7 +276,7 @@ pub fn ranking(
                 .iter()
                 .enumerate()
                 .filter(|(m, (_, _, ci))| *m == reference || ci.is_some_and(|c| c.0 > -tolerance))
-                .filter_map(|(m, (l, _, _))| Some((l.clone(), cells[m]?.cost_of(config)?)))
+                .filter_map(|(m, (l, _, _))| Some((l.clone(), cells[m].cost_of(config)?)))
                 .min_by(|a, b| a.1.total_cmp(&b.1))
                 .map(|(l, _)| l);
             RegionEncoding { region: names[r].name.to_string(), effects, cheapest }
@@ -416,18 +416,16 @@ fn compare(sweep: &str, object: &str, exps: &[&ExperimentReport], permutations: 
             runs.extend(c.seed_scores.iter().map(|s| SensedRun { config, model, seed: s.seed, score: s.score }));
         }
     }
-    let with_cells: Vec<Option<&SensingCell>> = cells.iter().map(|c| Some(*c)).collect();
-    let (ranking, ranking_problem) =
-        match ranking(&runs, &labels, &with_cells, reference, tolerance, permutations.min(1000), seed) {
-            Ok(mut r) => {
-                match interaction(&runs, labels.len(), permutations, seed) {
-                    Ok(t) => r.interaction = Some(t),
-                    Err(e) => r.interaction_problem = Some(e),
-                }
-                (Some(r), None)
+    let (ranking, ranking_problem) = match ranking(&runs, &cells, reference, tolerance, permutations.min(1000), seed) {
+        Ok(mut r) => {
+            match interaction(&runs, labels.len(), permutations, seed) {
+                Ok(t) => r.interaction = Some(t),
+                Err(e) => r.interaction_problem = Some(e),
             }
-            Err(e) => (None, Some(e)),
-        };
+            (Some(r), None)
+        }
+        Err(e) => (None, Some(e)),
+    };
     let mut out = SensingComparison {
         sweep: sweep.into(),
         object: object.into(),
@@ -443,10 +441,6 @@ fn compare(sweep: &str, object: &str, exps: &[&ExperimentReport], permutations: 
     };
     out.sentence = sentence(&out);
     out
-}
-
-fn interval(ci: Option<(f64, f64)>) -> String {
-    regimes::interval(ci)
 }
 
 /// The answer in a few sentences.
@@ -540,10 +534,6 @@ pub fn lines(s: &SensingComparison) -> Vec<String> {
         (None, None) => {}
     }
     parts
-}
-
-fn num(v: Option<f64>) -> String {
-    regimes::num(v)
 }
 
 fn lo(ci: Option<(f64, f64)>) -> String {
@@ -773,6 +763,10 @@ pub fn cost_plot(s: &SensingComparison, score_meaning: &str) -> crate::plots::Co
 mod tests {
     use super::*;
 
+    fn unpriced(label: &str) -> SensingCell {
+        SensingCell { label: label.into(), encoding: None, cost: None, region_cost: vec![] }
+    }
+
     fn cfg(names: &[&str]) -> TactileConfig {
         TactileConfig::from_names(names.iter().copied()).expect("known")
     }
@@ -814,8 +808,8 @@ mod tests {
         let t = interaction(&runs, 2, 499, 1).expect("a test");
         assert!(t.test.p_value < 0.01, "{t:?}");
         assert_eq!(t.df, 3, "B1 and singletons identify three region effects per model; all three can differ");
-        let labels = ["wrench6".to_string(), "binary".to_string()];
-        let r = ranking(&runs, &labels, &[None, None], 0, 0.1, 200, 1).expect("identified");
+        let cells = [unpriced("wrench6"), unpriced("binary")];
+        let r = ranking(&runs, &[&cells[0], &cells[1]], 0, 0.1, 200, 1).expect("identified");
         let a = &r.agreement[0];
         assert_eq!((a.model.as_str(), a.regions), ("binary", 3));
         assert!((a.tau + 1.0).abs() < 1e-9, "{a:?}");
@@ -832,7 +826,6 @@ mod tests {
         }
         let t = interaction(&runs, 2, 499, 1).expect("a test");
         assert!(t.test.p_value > 0.05, "{t:?}");
-        let labels = ["wrench6".to_string(), "binary".to_string()];
         let cells = [
             SensingCell {
                 label: "wrench6".into(),
@@ -847,7 +840,7 @@ mod tests {
                 region_cost: vec![],
             },
         ];
-        let r = ranking(&runs, &labels, &[Some(&cells[0]), Some(&cells[1])], 0, 0.5, 200, 1).expect("identified");
+        let r = ranking(&runs, &[&cells[0], &cells[1]], 0, 0.5, 200, 1).expect("identified");
         assert!(r.agreement[0].tau > 0.9, "{:?}", r.agreement);
         // Centred effects are the same under both, so binary is within the tolerance and cheaper.
         assert!(r.regions.iter().all(|x| x.cheapest.as_deref() == Some("binary")), "{:?}", r.regions);
@@ -866,8 +859,8 @@ mod tests {
             })
             .collect();
         assert!(interaction(&runs, 2, 99, 0).unwrap_err().contains("no region is in some"));
-        let labels = ["a".to_string(), "b".to_string()];
-        let e = ranking(&runs, &labels, &[None, None], 0, 0.1, 50, 0).unwrap_err();
+        let cells = [unpriced("a"), unpriced("b")];
+        let e = ranking(&runs, &[&cells[0], &cells[1]], 0, 0.1, 50, 0).unwrap_err();
         assert!(e.contains("identifies 0 centred region effect"), "{e}");
     }
 

@@ -12,7 +12,7 @@ mod slurm;
 
 pub use error::PlanError;
 pub use reference::{FieldDoc, REFERENCE, reference_markdown};
-pub use sensing::{SENSING_KEYS, SensingModel};
+pub use sensing::{SENSING_KEYS, SensingModel, sensor_cost};
 pub use slurm::{SLURM_RESERVED_OPTIONS, SlurmSettings};
 
 use crate::config::{ConfigRecord, PlannedConfig, TactileConfig};

@@ -46,11 +46,18 @@ impl SensingModel {
     /// The cost of configuration `c`'s sensors under this model (`None` when the plan gives no
     /// cost for some region of it).
     pub fn cost_of(&self, c: TactileConfig) -> Option<f64> {
-        c.indices()
-            .into_iter()
-            .map(|i| self.region_cost.iter().find(|(r, _)| *r == i).map(|(_, v)| *v).or(self.cost))
-            .sum()
+        sensor_cost(c, self.cost, |i| self.region_cost.iter().find(|(r, _)| *r == i).map(|(_, v)| *v))
     }
+}
+
+/// The sensor cost of configuration `c`: the sum over its regions of the region's own price
+/// (`priced_apart`, by region index) or else `per_region`; `None` when some region has neither.
+pub fn sensor_cost(
+    c: TactileConfig,
+    per_region: Option<f64>,
+    priced_apart: impl Fn(usize) -> Option<f64>,
+) -> Option<f64> {
+    c.indices().into_iter().map(|i| priced_apart(i).or(per_region)).sum()
 }
 
 fn number(ctx: &Ctx, v: &Spanned<toml::Value>, what: &str) -> Result<f64, super::PlanError> {
